@@ -1,0 +1,1 @@
+//! Criterion benchmarks of the bahn workspace live in `benches/`; this library is empty on purpose.

@@ -1,0 +1,51 @@
+//! Developer tasks for the bahn workspace, run as `cargo xtask <command>`.
+//!
+//! * `layers`  — checks that every crate of the stack depends only on crates below it.
+//! * `regress` — runs the worked-example regression suite and writes
+//!   `target/regress/results.json`.
+//! * `bench`   — runs the criterion benchmarks (extra arguments go to `cargo bench`).
+
+mod layers;
+mod regress;
+
+use std::process::{Command, ExitCode};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("layers") => layers::run(),
+        Some("regress") => regress::run(),
+        Some("bench") => bench(&args[1..]),
+        _ => {
+            eprintln!(
+                "usage: cargo xtask <command>\n\n\
+                 commands:\n  \
+                 layers    check the crate stack (a crate may depend only on crates below it)\n  \
+                 regress   run the worked-example regression suite\n  \
+                 bench     run the criterion benchmarks (extra arguments are passed to cargo bench)"
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("xtask: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn bench(extra: &[String]) -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args(["bench", "--package", "bahn-benches"])
+        .args(extra)
+        .status()
+        .map_err(|e| format!("cannot run cargo bench: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("cargo bench failed ({status})"))
+    }
+}

@@ -1,0 +1,1 @@
+pub fn run() -> Result<(), String> { Err("no cases yet".into()) }
