@@ -39,7 +39,10 @@ pub fn run() -> Result<(), String> {
         .map_err(|e| format!("cargo metadata printed invalid JSON: {e}"))?;
     let violations = check(&metadata)?;
     if violations.is_empty() {
-        println!("layers: ok ({} crates of the stack checked)", count_stack(&metadata));
+        println!(
+            "layers: ok ({} crates of the stack checked)",
+            count_stack(&metadata)
+        );
         Ok(())
     } else {
         for v in &violations {
@@ -153,12 +156,19 @@ mod tests {
         let m = meta(&[("bahn-bspline", &["bahn-nlp"]), ("bahn-nlp", &[])]);
         let v = check(&m).unwrap();
         assert_eq!(v.len(), 1);
-        assert!(v[0].contains("`bahn-bspline`") && v[0].contains("`bahn-nlp`"), "{v:?}");
+        assert!(
+            v[0].contains("`bahn-bspline`") && v[0].contains("`bahn-nlp`"),
+            "{v:?}"
+        );
     }
 
     #[test]
     fn unknown_crate_and_tool_dependency_fail() {
-        let m = meta(&[("bahn-extra", &[]), ("bahn-nlp", &["xtask"]), ("xtask", &[])]);
+        let m = meta(&[
+            ("bahn-extra", &[]),
+            ("bahn-nlp", &["xtask"]),
+            ("xtask", &[]),
+        ]);
         let v = check(&m).unwrap();
         assert_eq!(v.len(), 2, "{v:?}");
     }

@@ -1,1 +1,3 @@
-pub fn run() -> Result<(), String> { Err("no cases yet".into()) }
+pub fn run() -> Result<(), String> {
+    Err("no cases yet".into())
+}

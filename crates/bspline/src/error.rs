@@ -25,7 +25,9 @@ pub enum BsplineError {
         previous: f64,
     },
     /// A knot value occurs more than `degree + 1` times.
-    #[error("knot {value} (first at index {index}) has multiplicity {multiplicity}, more than degree + 1 = {max}")]
+    #[error(
+        "knot {value} (first at index {index}) has multiplicity {multiplicity}, more than degree + 1 = {max}"
+    )]
     MultiplicityTooHigh {
         /// Index of the first occurrence.
         index: usize,
@@ -98,7 +100,9 @@ pub enum BsplineError {
         reason: &'static str,
     },
     /// A constrained approximation has more equality constraints than unknowns.
-    #[error("{constraints} equality constraints per coordinate but only {control_points} control points")]
+    #[error(
+        "{constraints} equality constraints per coordinate but only {control_points} control points"
+    )]
     TooManyConstraints {
         /// Number of equality constraints.
         constraints: usize,
@@ -117,7 +121,9 @@ pub enum BsplineError {
         ratio: f64,
     },
     /// Adaptive quadrature did not reach its tolerance.
-    #[error("arc length quadrature did not reach tolerance {tolerance:e} on [{t0}, {t1}] (estimated error {error:e})")]
+    #[error(
+        "arc length quadrature did not reach tolerance {tolerance:e} on [{t0}, {t1}] (estimated error {error:e})"
+    )]
     QuadratureFailed {
         /// Start of the interval.
         t0: f64,
