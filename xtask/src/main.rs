@@ -3,7 +3,8 @@
 //! * `layers`  — checks that every crate of the stack depends only on crates below it.
 //! * `regress` — runs the worked-example regression suite and writes
 //!   `target/regress/results.json`.
-//! * `bench`   — runs the criterion benchmarks (extra arguments go to `cargo bench`).
+//! * `bench`   — runs the criterion benchmarks (extra arguments go to `cargo bench`), then
+//!   the peer comparison scripts in `benches/peers/` (Python; skipped if unavailable).
 
 mod layers;
 mod regress;
@@ -43,9 +44,35 @@ fn bench(extra: &[String]) -> Result<(), String> {
         .args(extra)
         .status()
         .map_err(|e| format!("cannot run cargo bench: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!("cargo bench failed ({status})"))
+    if !status.success() {
+        return Err(format!("cargo bench failed ({status})"));
+    }
+    peers();
+    Ok(())
+}
+
+/// Runs the peer scripts in `benches/peers/` right after the criterion run, so that the
+/// figures are measured on the same machine in the same run. A missing Python or package is
+/// reported and skipped: the peers are comparisons, not dependencies.
+fn peers() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../benches/peers");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    let mut scripts: Vec<_> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "py"))
+        .collect();
+    scripts.sort();
+    for script in scripts {
+        println!("peer: {}", script.display());
+        match Command::new("python3").arg(&script).status() {
+            Ok(s) if s.success() => {}
+            Ok(s) => eprintln!("peer {} failed ({s})", script.display()),
+            Err(e) => eprintln!(
+                "peer {} skipped: cannot run python3 ({e})",
+                script.display()
+            ),
+        }
     }
 }

@@ -82,6 +82,33 @@ impl Workspace {
     }
 }
 
+/// `out[i] = Σ_r ders[i][r] · ctrl[r]` for every derivative order `i` (rows of `w` weights,
+/// control points and outputs of `D` coordinates).
+#[inline(always)]
+fn combine<const D: usize>(ders: &[f64], ctrl: &[f64], w: usize, out: &mut [f64]) {
+    for (row, o) in ders.chunks_exact(w).zip(out.chunks_exact_mut(D)) {
+        let mut acc = [0.0; D];
+        for (&nr, d) in row.iter().zip(ctrl.chunks_exact(D)) {
+            for c in 0..D {
+                acc[c] += nr * d[c];
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+}
+
+/// [`combine`] for a dimension known only at run time.
+fn combine_dyn(ders: &[f64], ctrl: &[f64], w: usize, dim: usize, out: &mut [f64]) {
+    for (row, o) in ders.chunks_exact(w).zip(out.chunks_exact_mut(dim)) {
+        o.fill(0.0);
+        for (&nr, d) in row.iter().zip(ctrl.chunks_exact(dim)) {
+            for (oc, &dc) in o.iter_mut().zip(d) {
+                *oc += nr * dc;
+            }
+        }
+    }
+}
+
 fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
     if got < expected {
         return Err(BsplineError::DimensionMismatch {
@@ -343,16 +370,20 @@ impl BSpline {
             .basis_derivatives(span, t, k, &mut ws.basis, &mut ws.ders);
         let first = span - p;
         let ctrl = &self.ctrl[first * dim..(first + w) * dim];
-        for i in 0..=k {
-            let row = &ws.ders[i * w..(i + 1) * w];
-            let o = &mut out[i * dim..(i + 1) * dim];
-            o.fill(0.0);
-            for (r, &nr) in row.iter().enumerate() {
-                let d = &ctrl[r * dim..(r + 1) * dim];
-                for c in 0..dim {
-                    o[c] += nr * d[c];
-                }
-            }
+        let ders = &ws.ders[..(k + 1) * w];
+        let out = &mut out[..(k + 1) * dim];
+        // Small dimensions get a combination loop of compile-time width (unrolled and
+        // vectorized); the arithmetic is the same.
+        match dim {
+            1 => combine::<1>(ders, ctrl, w, out),
+            2 => combine::<2>(ders, ctrl, w, out),
+            3 => combine::<3>(ders, ctrl, w, out),
+            4 => combine::<4>(ders, ctrl, w, out),
+            5 => combine::<5>(ders, ctrl, w, out),
+            6 => combine::<6>(ders, ctrl, w, out),
+            7 => combine::<7>(ders, ctrl, w, out),
+            8 => combine::<8>(ders, ctrl, w, out),
+            _ => combine_dyn(ders, ctrl, w, dim, out),
         }
         Ok(())
     }

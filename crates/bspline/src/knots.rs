@@ -364,76 +364,94 @@ impl KnotVector {
         scratch: &mut BasisScratch,
         out: &mut [f64],
     ) {
-        let p = self.degree;
-        let w = p + 1;
-        let kk = k.min(p);
-        let BasisScratch {
-            ndu,
-            a,
-            left,
-            right,
-        } = scratch;
-        // ndu[j][r] (row j, column r), stored row-major with stride w: upper triangle holds
-        // basis functions, lower triangle the knot differences.
-        ndu[0] = 1.0;
-        for j in 1..=p {
-            left[j] = t - self.knots[span + 1 - j];
-            right[j] = self.knots[span + j] - t;
-            let mut saved = 0.0;
-            for r in 0..j {
-                ndu[j * w + r] = right[r + 1] + left[j - r];
-                let temp = ndu[r * w + j - 1] / ndu[j * w + r];
-                ndu[r * w + j] = saved + right[r + 1] * temp;
-                saved = left[j - r] * temp;
-            }
-            ndu[j * w + j] = saved;
+        let knots = &self.knots[..];
+        // Small degrees use stack arrays of compile-time size (no bounds checks, no
+        // indirection); the algorithm is the same function, inlined with a constant width.
+        macro_rules! fixed {
+            ($w:literal) => {{
+                let mut ndu = [0.0; $w * $w];
+                let mut left = [0.0; $w];
+                let mut right = [0.0; $w];
+                let out = &mut out[..(k + 1) * $w];
+                basis_derivatives_core($w, knots, span, t, k, &mut ndu, &mut left, &mut right, out)
+            }};
         }
-        for r in 0..=p {
-            out[r] = ndu[r * w + p];
-        }
-        // Derivatives (rows a[s1*w..], a[s2*w..] alternate).
-        for r in 0..=p {
-            let (mut s1, mut s2) = (0usize, 1usize);
-            a[0] = 1.0;
-            for i in 1..=kk {
-                let mut d = 0.0;
-                let rk = r as isize - i as isize;
-                let pk = p - i;
-                if r >= i {
-                    let rk = rk as usize;
-                    a[s2 * w] = a[s1 * w] / ndu[(pk + 1) * w + rk];
-                    d = a[s2 * w] * ndu[rk * w + pk];
-                }
-                let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if (r as isize - 1) <= pk as isize {
-                    i - 1
-                } else {
-                    p - r
-                };
-                for j in j1..=j2 {
-                    let idx = (rk + j as isize) as usize;
-                    a[s2 * w + j] = (a[s1 * w + j] - a[s1 * w + j - 1]) / ndu[(pk + 1) * w + idx];
-                    d += a[s2 * w + j] * ndu[idx * w + pk];
-                }
-                if r <= pk {
-                    a[s2 * w + i] = -a[s1 * w + i - 1] / ndu[(pk + 1) * w + r];
-                    d += a[s2 * w + i] * ndu[r * w + pk];
-                }
-                out[i * w + r] = d;
-                std::mem::swap(&mut s1, &mut s2);
+        match self.degree {
+            0 => fixed!(1),
+            1 => fixed!(2),
+            2 => fixed!(3),
+            3 => fixed!(4),
+            4 => fixed!(5),
+            5 => fixed!(6),
+            p => {
+                let BasisScratch { ndu, left, right } = scratch;
+                basis_derivatives_core(p + 1, knots, span, t, k, ndu, left, right, out)
             }
         }
-        // Multiply by p!/(p-i)!.
-        let mut factor = p as f64;
-        for i in 1..=kk {
-            for r in 0..=p {
-                out[i * w + r] *= factor;
+    }
+}
+
+/// The basis functions and their derivatives at `t` in span `s = span`.
+///
+/// 1. The Cox–de Boor triangle (2.2.2) gives the non-zero basis functions of every degree
+///    `q ≤ p`: `ndu[r*w + q] = N_{s−q+r,q}(t)` (upper triangle). Its denominators are the knot
+///    differences `t_{s+r+1} − t_{s−q+r+1}`, all positive on a non-empty span; their
+///    reciprocals are kept in the strict lower triangle `ndu[q*w + r]`, so only `p(p+1)/2`
+///    divisions are done.
+/// 2. Differentiating `Σ_r N_{s−q+r,q} c_r` gives (2.2.6)–(2.2.7) the degree-`q−1` curve with
+///    control points `f_r (c_{r+1} − c_r)`, `f_r = q / (t_{s+r+1} − t_{s−q+r+1})`. Transposed,
+///    the weights of order `i` on the degree-`p` control points follow from the degree-`(p−i)`
+///    basis values by `i` expansions `w_r ← f_{r−1} w_{r−1} − f_r w_r` for `q = p−i+1 … p`.
+///
+/// `w = p + 1`; `ndu` is `w×w` row-major.
+#[inline(always)]
+fn basis_derivatives_core(
+    w: usize,
+    knots: &[f64],
+    span: usize,
+    t: f64,
+    k: usize,
+    ndu: &mut [f64],
+    left: &mut [f64],
+    right: &mut [f64],
+    out: &mut [f64],
+) {
+    let p = w - 1;
+    let kk = k.min(p);
+    ndu[0] = 1.0;
+    for j in 1..w {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let inv = 1.0 / (right[r + 1] + left[j - r]);
+            ndu[j * w + r] = inv;
+            let temp = ndu[r * w + j - 1] * inv;
+            ndu[r * w + j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j * w + j] = saved;
+    }
+    for r in 0..w {
+        out[r] = ndu[r * w + p];
+    }
+    for i in 1..kk + 1 {
+        let row = &mut out[i * w..(i + 1) * w];
+        for r in 0..w - i {
+            row[r] = ndu[r * w + p - i];
+        }
+        for q in w - i..w {
+            let fq = q as f64;
+            let inv = &ndu[q * w..q * w + q];
+            row[q] = fq * inv[q - 1] * row[q - 1];
+            for r in (1..q).rev() {
+                row[r] = fq * (inv[r - 1] * row[r - 1] - inv[r] * row[r]);
             }
-            factor *= (p - i) as f64;
+            row[0] *= -fq * inv[0];
         }
-        for v in out[(kk + 1) * w..(k + 1) * w].iter_mut() {
-            *v = 0.0;
-        }
+    }
+    for v in out[(kk + 1) * w..(k + 1) * w].iter_mut() {
+        *v = 0.0;
     }
 }
 
@@ -447,7 +465,6 @@ impl KnotVector {
 #[derive(Debug, Clone)]
 pub struct BasisScratch {
     ndu: Vec<f64>,
-    a: Vec<f64>,
     left: Vec<f64>,
     right: Vec<f64>,
 }
@@ -463,7 +480,6 @@ impl BasisScratch {
         let w = degree + 1;
         Self {
             ndu: vec![0.0; w * w],
-            a: vec![0.0; 2 * w],
             left: vec![0.0; w],
             right: vec![0.0; w],
         }
