@@ -256,7 +256,7 @@ fn bspline_arc_length() -> Result<Vec<Row>, String> {
         "worst |t_hat(l(t)) - t| (Algorithm 4)",
         worst,
         0.0,
-        1e-5,
+        1e-7,
     ));
     Ok(rows)
 }

@@ -48,3 +48,8 @@ pub use error::{BsplineError, Result};
 pub use knots::{BasisScratch, KnotVector};
 pub use power::{PowerBasisForm, differentiation_matrix};
 pub use timescale::TimeScaled;
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctest;
