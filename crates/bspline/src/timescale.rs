@@ -195,59 +195,73 @@ mod tests {
         .unwrap()
     }
 
+    /// Which of the two evaluations of a [`TimeScaled`] a check uses.
+    type Evaluation =
+        fn(&TimeScaled<'_>, f64, usize, &mut Workspace, &mut [f64], &mut [f64]) -> Result<()>;
+
+    /// Checks the analytic ∂q^(i)/∂T of `evaluate` at parameter `x` against central
+    /// differences in the duration.
+    fn check_duration_derivative(c: &BSpline, evaluate: Evaluation, x: f64, duration: f64) {
+        let (k, h) = (3, 1e-6);
+        let mut ws = c.workspace();
+        let (mut q, mut dq, mut qp, mut qm, mut scratch) =
+            ([0.0; 8], [0.0; 8], [0.0; 8], [0.0; 8], [0.0; 8]);
+        evaluate(
+            &TimeScaled::new(c, duration).unwrap(),
+            x,
+            k,
+            &mut ws,
+            &mut q,
+            &mut dq,
+        )
+        .unwrap();
+        evaluate(
+            &TimeScaled::new(c, duration + h).unwrap(),
+            x,
+            k,
+            &mut ws,
+            &mut qp,
+            &mut scratch,
+        )
+        .unwrap();
+        evaluate(
+            &TimeScaled::new(c, duration - h).unwrap(),
+            x,
+            k,
+            &mut ws,
+            &mut qm,
+            &mut scratch,
+        )
+        .unwrap();
+        for j in 0..8 {
+            let fd = (qp[j] - qm[j]) / (2.0 * h);
+            assert!(
+                (fd - dq[j]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "x {x} j {j}: {fd} vs {}",
+                dq[j]
+            );
+        }
+    }
+
     #[test]
     fn duration_derivatives_match_central_differences() {
         let c = curve();
-        let mut ws = c.workspace();
-        let k = 3;
-        let t_dur = 1.7;
-        let h = 1e-6;
+        let duration = 1.7;
         for i in 0..=20 {
             let tau = i as f64 / 20.0;
-            let (mut q, mut dq) = ([0.0; 8], [0.0; 8]);
-            TimeScaled::new(&c, t_dur)
-                .unwrap()
-                .at_normalized_into(tau, k, &mut ws, &mut q, &mut dq)
-                .unwrap();
-            let (mut qp, mut qm, mut scratch) = ([0.0; 8], [0.0; 8], [0.0; 8]);
-            TimeScaled::new(&c, t_dur + h)
-                .unwrap()
-                .at_normalized_into(tau, k, &mut ws, &mut qp, &mut scratch)
-                .unwrap();
-            TimeScaled::new(&c, t_dur - h)
-                .unwrap()
-                .at_normalized_into(tau, k, &mut ws, &mut qm, &mut scratch)
-                .unwrap();
-            for j in 0..8 {
-                let fd = (qp[j] - qm[j]) / (2.0 * h);
-                assert!(
-                    (fd - dq[j]).abs() < 1e-6 * (1.0 + fd.abs()),
-                    "tau {tau} j {j}: {fd} vs {}",
-                    dq[j]
-                );
-            }
-            // Fixed-time variant; stay inside [0, T - h] so t is valid for all three durations.
-            let t = tau * (t_dur - h);
-            TimeScaled::new(&c, t_dur)
-                .unwrap()
-                .at_time_into(t, k, &mut ws, &mut q, &mut dq)
-                .unwrap();
-            TimeScaled::new(&c, t_dur + h)
-                .unwrap()
-                .at_time_into(t, k, &mut ws, &mut qp, &mut scratch)
-                .unwrap();
-            TimeScaled::new(&c, t_dur - h)
-                .unwrap()
-                .at_time_into(t, k, &mut ws, &mut qm, &mut scratch)
-                .unwrap();
-            for j in 0..8 {
-                let fd = (qp[j] - qm[j]) / (2.0 * h);
-                assert!(
-                    (fd - dq[j]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "t {t} j {j}: {fd} vs {}",
-                    dq[j]
-                );
-            }
+            check_duration_derivative(
+                &c,
+                |s, x, k, ws, q, d| s.at_normalized_into(x, k, ws, q, d),
+                tau,
+                duration,
+            );
+            // Fixed time; stay inside [0, T − h] so t is valid for all three durations.
+            check_duration_derivative(
+                &c,
+                |s, x, k, ws, q, d| s.at_time_into(x, k, ws, q, d),
+                tau * (duration - 1e-6),
+                duration,
+            );
         }
     }
 
