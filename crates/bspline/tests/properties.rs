@@ -1,8 +1,9 @@
-//! Property tests over random knot vectors and control points (proptest, fixed seed via
-//! proptest's deterministic default runner).
+//! Property tests over random knot vectors and control points (proptest with a fixed seed, so
+//! every run checks the same cases; change the seed locally to explore).
 
 use bahn_bspline::{BSpline, BasisScratch, KnotVector, PowerBasisForm};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 /// A random valid knot vector: degree 0..=5, clamped or not, interior multiplicities ≤ p.
 fn knot_vector() -> impl Strategy<Value = KnotVector> {
@@ -64,7 +65,12 @@ fn params(kv: &KnotVector, fractions: &[f64]) -> Vec<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: RngSeed::Fixed(20261214),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn basis_is_a_nonnegative_partition_of_unity(kv in knot_vector(), f in prop::collection::vec(0.0f64..=1.0, 16)) {
@@ -97,6 +103,15 @@ proptest! {
             c.derivatives_into(t, k, &mut ws, &mut d).unwrap();
             c.derivatives_into(t + h, k, &mut ws, &mut dp).unwrap();
             c.derivatives_into(t - h, k, &mut ws, &mut dm).unwrap();
+            // The derivative curve (2.2.7) against central differences of the curve itself.
+            if p >= 1 {
+                let derivative = c.derivative_curve();
+                let v = derivative.evaluate(t).unwrap();
+                for j in 0..dim {
+                    let fd = (dp[j] - dm[j]) / (2.0 * h);
+                    prop_assert!((fd - v[j]).abs() < 1e-5 * (1.0 + v[j].abs()), "derivative curve at {t}: fd {fd} vs {}", v[j]);
+                }
+            }
             for order in 1..=k {
                 for j in 0..dim {
                     let fd = (dp[(order - 1) * dim + j] - dm[(order - 1) * dim + j]) / (2.0 * h);
