@@ -1,0 +1,568 @@
+//! Exact derivative blocks from dense functions written once, generically over the
+//! scalar type, differentiated with num-dual; and a block-sparse [`Problem`] built
+//! from many such blocks over variable index sets.
+//!
+//! A [`DenseBlock<N>`] maps `N` inputs (and the parameters) to `num_outputs()`
+//! outputs. [`BlockDerivatives`] evaluates it in `f64`, with `DualSVec64<N>` (one
+//! pass gives the full dense Jacobian) and with `Dual2SVec64<N>` applied to the
+//! weighted sum `Σ wᵢ outᵢ` (one pass gives the Hessian of the Lagrangian block).
+//! The dual numbers of fixed size `N` are `Copy` and live on the stack; the output
+//! scratch is allocated once, so evaluation does not allocate.
+//!
+//! ```
+//! use bahn_nlp::dual::{BlockDerivatives, DenseBlock};
+//! use num_dual::DualNum;
+//! struct Product;
+//! impl DenseBlock<2> for Product {
+//!     fn num_outputs(&self) -> usize { 1 }
+//!     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 2], _p: &[f64], out: &mut [T]) {
+//!         out[0] = x[0] * x[1] * x[1];
+//!     }
+//! }
+//! let mut d = BlockDerivatives::<2>::new(1);
+//! let mut jac = [0.0; 2];
+//! let mut hess = [0.0; 3]; // packed lower: (0,0), (1,0), (1,1)
+//! d.jacobian(&Product, &[3.0, 2.0], &[], &mut jac);
+//! d.hessian(&Product, &[3.0, 2.0], &[], &[1.0], &mut hess);
+//! assert_eq!(jac, [4.0, 12.0]);
+//! assert_eq!(hess, [0.0, 4.0, 6.0]);
+//! ```
+
+use std::cell::RefCell;
+
+use num_dual::{Dual2SVec64, DualNum, DualSVec64};
+
+use crate::{NlpError, Problem};
+
+/// A small dense function of `N` inputs, written once generically over the scalar.
+///
+/// ```
+/// use bahn_nlp::dual::DenseBlock;
+/// use num_dual::DualNum;
+/// struct Circle;
+/// impl DenseBlock<2> for Circle {
+///     fn num_outputs(&self) -> usize { 1 }
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 2], _: &[f64], out: &mut [T]) {
+///         out[0] = x[0] * x[0] + x[1] * x[1];
+///     }
+/// }
+/// let mut out = [0.0];
+/// Circle.eval(&[3.0, 4.0], &[], &mut out);
+/// assert_eq!(out[0], 25.0);
+/// ```
+pub trait DenseBlock<const N: usize> {
+    /// Number of outputs.
+    fn num_outputs(&self) -> usize;
+    /// Evaluates the outputs into `out` (length `num_outputs()`).
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; N], p: &[f64], out: &mut [T]);
+}
+
+/// Reusable scratch for exact derivatives of one [`DenseBlock<N>`] shape.
+///
+/// ```
+/// let d = bahn_nlp::dual::BlockDerivatives::<3>::new(2);
+/// assert_eq!(d.num_outputs(), 2);
+/// ```
+#[derive(Debug)]
+pub struct BlockDerivatives<const N: usize> {
+    m: usize,
+    d1: Vec<DualSVec64<N>>,
+    d2: Vec<Dual2SVec64<N>>,
+}
+
+impl<const N: usize> BlockDerivatives<N> {
+    /// Scratch for a block with `m` outputs.
+    ///
+    /// ```
+    /// let d = bahn_nlp::dual::BlockDerivatives::<1>::new(1);
+    /// assert_eq!(d.num_outputs(), 1);
+    /// ```
+    pub fn new(m: usize) -> Self {
+        BlockDerivatives {
+            m,
+            d1: vec![DualSVec64::from_re(0.0); m],
+            d2: vec![Dual2SVec64::from_re(0.0); m],
+        }
+    }
+
+    /// Number of outputs this scratch was built for.
+    ///
+    /// ```
+    /// assert_eq!(bahn_nlp::dual::BlockDerivatives::<2>::new(4).num_outputs(), 4);
+    /// ```
+    pub fn num_outputs(&self) -> usize {
+        self.m
+    }
+
+    /// Dense Jacobian, row-major `m × N`, into `jac`.
+    ///
+    /// ```
+    /// use bahn_nlp::dual::{BlockDerivatives, DenseBlock};
+    /// use num_dual::DualNum;
+    /// struct F;
+    /// impl DenseBlock<2> for F {
+    ///     fn num_outputs(&self) -> usize { 2 }
+    ///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 2], _: &[f64], o: &mut [T]) {
+    ///         o[0] = x[0].sin(); o[1] = x[0] * x[1];
+    ///     }
+    /// }
+    /// let mut j = [0.0; 4];
+    /// BlockDerivatives::<2>::new(2).jacobian(&F, &[0.0, 2.0], &[], &mut j);
+    /// assert_eq!(j, [1.0, 0.0, 2.0, 0.0]);
+    /// ```
+    pub fn jacobian<F: DenseBlock<N> + ?Sized>(
+        &mut self,
+        f: &F,
+        x: &[f64; N],
+        p: &[f64],
+        jac: &mut [f64],
+    ) {
+        let xd: [DualSVec64<N>; N] =
+            core::array::from_fn(|i| DualSVec64::from_re(x[i]).derivative(i));
+        f.eval(&xd, p, &mut self.d1);
+        for (r, o) in self.d1.iter().enumerate() {
+            match &o.eps.0 {
+                Some(v) => {
+                    for c in 0..N {
+                        jac[r * N + c] = v[c];
+                    }
+                }
+                None => jac[r * N..r * N + N].fill(0.0),
+            }
+        }
+    }
+
+    /// Packed lower-triangular Hessian (row-major: `(0,0), (1,0), (1,1), (2,0), …`,
+    /// `N(N+1)/2` entries) of `Σ wᵢ outᵢ`.
+    ///
+    /// ```
+    /// use bahn_nlp::dual::{BlockDerivatives, DenseBlock};
+    /// use num_dual::DualNum;
+    /// struct F;
+    /// impl DenseBlock<2> for F {
+    ///     fn num_outputs(&self) -> usize { 2 }
+    ///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 2], _: &[f64], o: &mut [T]) {
+    ///         o[0] = x[0] * x[0]; o[1] = x[0] * x[1];
+    ///     }
+    /// }
+    /// let mut h = [0.0; 3];
+    /// BlockDerivatives::<2>::new(2).hessian(&F, &[1.0, 1.0], &[], &[2.0, 3.0], &mut h);
+    /// assert_eq!(h, [4.0, 3.0, 0.0]);
+    /// ```
+    pub fn hessian<F: DenseBlock<N> + ?Sized>(
+        &mut self,
+        f: &F,
+        x: &[f64; N],
+        p: &[f64],
+        weights: &[f64],
+        hess: &mut [f64],
+    ) {
+        let xd: [Dual2SVec64<N>; N] =
+            core::array::from_fn(|i| Dual2SVec64::from_re(x[i]).derivative(i));
+        f.eval(&xd, p, &mut self.d2);
+        let mut acc = Dual2SVec64::<N>::from_re(0.0);
+        for (o, &w) in self.d2.iter().zip(weights) {
+            if w != 0.0 {
+                acc += *o * w;
+            }
+        }
+        let mut k = 0;
+        match &acc.v2.0 {
+            Some(h) => {
+                for r in 0..N {
+                    for c in 0..=r {
+                        hess[k] = h[(r, c)];
+                        k += 1;
+                    }
+                }
+            }
+            None => hess[..N * (N + 1) / 2].fill(0.0),
+        }
+    }
+}
+
+/// Object-safe view of a block placed in a [`BlockProblem`].
+trait PlacedBlock {
+    fn n_in(&self) -> usize;
+    fn n_out(&self) -> usize;
+    fn vars(&self) -> &[usize];
+    fn value(&self, w: &[f64], p: &[f64], out: &mut [f64]);
+    fn jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]);
+    fn hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]);
+}
+
+struct Placed<F, const N: usize> {
+    f: F,
+    vars: [usize; N],
+    m: usize,
+    deriv: RefCell<BlockDerivatives<N>>,
+}
+
+impl<F: DenseBlock<N>, const N: usize> Placed<F, N> {
+    fn gather(&self, w: &[f64]) -> [f64; N] {
+        core::array::from_fn(|i| w[self.vars[i]])
+    }
+}
+
+impl<F: DenseBlock<N>, const N: usize> PlacedBlock for Placed<F, N> {
+    fn n_in(&self) -> usize {
+        N
+    }
+    fn n_out(&self) -> usize {
+        self.m
+    }
+    fn vars(&self) -> &[usize] {
+        &self.vars
+    }
+    fn value(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
+        let x = self.gather(w);
+        self.f.eval(&x, p, out);
+    }
+    fn jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
+        let x = self.gather(w);
+        self.deriv.borrow_mut().jacobian(&self.f, &x, p, out);
+    }
+    fn hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]) {
+        let x = self.gather(w);
+        self.deriv
+            .borrow_mut()
+            .hessian(&self.f, &x, p, weights, out);
+    }
+}
+
+/// A [`Problem`] assembled from many dense blocks over variable index sets: the
+/// objective is the sum of the objective blocks' single outputs, the constraints are
+/// the outputs of the constraint blocks stacked in the order they were added.
+/// Jacobian and Hessian structures are the union of the dense block patterns
+/// (duplicates are summed by the solver). Evaluation writes each block's values
+/// into its slice of the value array: no allocation per call.
+///
+/// ```
+/// use bahn_nlp::dual::{BlockProblem, DenseBlock};
+/// use bahn_nlp::{Solver, Settings};
+/// use num_dual::DualNum;
+/// struct Sq(f64);
+/// impl DenseBlock<1> for Sq {
+///     fn num_outputs(&self) -> usize { 1 }
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], _: &[f64], o: &mut [T]) {
+///         o[0] = (x[0] - self.0) * (x[0] - self.0);
+///     }
+/// }
+/// struct Sum;
+/// impl DenseBlock<2> for Sum {
+///     fn num_outputs(&self) -> usize { 1 }
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 2], _: &[f64], o: &mut [T]) {
+///         o[0] = x[0] + x[1];
+///     }
+/// }
+/// let mut bp = BlockProblem::new(2, 0);
+/// bp.add_objective(Sq(1.0), [0]).unwrap();
+/// bp.add_objective(Sq(2.0), [1]).unwrap();
+/// bp.add_constraint(Sum, [0, 1], &[1.0], &[1.0]).unwrap();
+/// let r = Solver::new(&bp, Settings::default()).unwrap().solve(&bp);
+/// assert!((r.w[0] - 0.0).abs() < 1e-7 && (r.w[1] - 1.0).abs() < 1e-7);
+/// ```
+pub struct BlockProblem {
+    n: usize,
+    np: usize,
+    wl: Vec<f64>,
+    wu: Vec<f64>,
+    w0: Vec<f64>,
+    gl: Vec<f64>,
+    gu: Vec<f64>,
+    objective: Vec<Box<dyn PlacedBlock>>,
+    constraints: Vec<(usize, Box<dyn PlacedBlock>)>,
+    scratch: RefCell<Vec<f64>>,
+}
+
+impl core::fmt::Debug for BlockProblem {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("BlockProblem")
+            .field("n", &self.n)
+            .field("m", &self.gl.len())
+            .field("objective_blocks", &self.objective.len())
+            .field("constraint_blocks", &self.constraints.len())
+            .finish()
+    }
+}
+
+impl BlockProblem {
+    /// `n` free variables (bounds ±∞, start 0) and `np` parameters.
+    ///
+    /// ```
+    /// let bp = bahn_nlp::dual::BlockProblem::new(3, 0);
+    /// assert_eq!(bahn_nlp::Problem::num_variables(&bp), 3);
+    /// ```
+    pub fn new(n: usize, np: usize) -> Self {
+        BlockProblem {
+            n,
+            np,
+            wl: vec![f64::NEG_INFINITY; n],
+            wu: vec![f64::INFINITY; n],
+            w0: vec![0.0; n],
+            gl: vec![],
+            gu: vec![],
+            objective: vec![],
+            constraints: vec![],
+            scratch: RefCell::new(vec![]),
+        }
+    }
+
+    /// Sets the bounds of variable `i`.
+    ///
+    /// ```
+    /// let mut bp = bahn_nlp::dual::BlockProblem::new(1, 0);
+    /// assert!(bp.set_bounds(0, 0.0, 1.0).is_ok());
+    /// assert!(bp.set_bounds(1, 0.0, 1.0).is_err());
+    /// ```
+    pub fn set_bounds(&mut self, i: usize, lower: f64, upper: f64) -> Result<(), NlpError> {
+        if i >= self.n {
+            return Err(NlpError::DimensionMismatch {
+                what: "variable index",
+                expected: self.n,
+                got: i,
+            });
+        }
+        self.wl[i] = lower;
+        self.wu[i] = upper;
+        Ok(())
+    }
+
+    /// Sets the start point.
+    ///
+    /// ```
+    /// let mut bp = bahn_nlp::dual::BlockProblem::new(2, 0);
+    /// assert!(bp.set_initial_point(&[1.0]).is_err());
+    /// ```
+    pub fn set_initial_point(&mut self, w0: &[f64]) -> Result<(), NlpError> {
+        if w0.len() != self.n {
+            return Err(NlpError::DimensionMismatch {
+                what: "initial point",
+                expected: self.n,
+                got: w0.len(),
+            });
+        }
+        self.w0.copy_from_slice(w0);
+        Ok(())
+    }
+
+    fn check_vars(&self, vars: &[usize]) -> Result<(), NlpError> {
+        for &v in vars {
+            if v >= self.n {
+                return Err(NlpError::DimensionMismatch {
+                    what: "block variable index",
+                    expected: self.n,
+                    got: v,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds an objective block (its first output is added to f).
+    ///
+    /// ```
+    /// # use bahn_nlp::dual::{BlockProblem, DenseBlock};
+    /// # use num_dual::DualNum;
+    /// # struct Sq;
+    /// # impl DenseBlock<1> for Sq {
+    /// #   fn num_outputs(&self) -> usize { 1 }
+    /// #   fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], _: &[f64], o: &mut [T]) { o[0] = x[0] * x[0]; }
+    /// # }
+    /// let mut bp = BlockProblem::new(1, 0);
+    /// assert!(bp.add_objective(Sq, [3]).is_err());
+    /// ```
+    pub fn add_objective<F: DenseBlock<N> + 'static, const N: usize>(
+        &mut self,
+        f: F,
+        vars: [usize; N],
+    ) -> Result<(), NlpError> {
+        self.check_vars(&vars)?;
+        let m = f.num_outputs();
+        if m != 1 {
+            return Err(NlpError::DimensionMismatch {
+                what: "objective block outputs",
+                expected: 1,
+                got: m,
+            });
+        }
+        self.grow_scratch(m);
+        self.objective.push(Box::new(Placed {
+            f,
+            vars,
+            m,
+            deriv: RefCell::new(BlockDerivatives::new(m)),
+        }));
+        Ok(())
+    }
+
+    /// Adds a constraint block with bounds `lower ≤ out ≤ upper` (length `num_outputs()`);
+    /// returns the index of its first constraint row.
+    ///
+    /// ```
+    /// # use bahn_nlp::dual::{BlockProblem, DenseBlock};
+    /// # use num_dual::DualNum;
+    /// # struct Sq;
+    /// # impl DenseBlock<1> for Sq {
+    /// #   fn num_outputs(&self) -> usize { 1 }
+    /// #   fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], _: &[f64], o: &mut [T]) { o[0] = x[0] * x[0]; }
+    /// # }
+    /// let mut bp = BlockProblem::new(1, 0);
+    /// assert_eq!(bp.add_constraint(Sq, [0], &[0.0], &[1.0]).unwrap(), 0);
+    /// assert_eq!(bp.add_constraint(Sq, [0], &[0.0], &[1.0]).unwrap(), 1);
+    /// assert!(bp.add_constraint(Sq, [0], &[0.0, 1.0], &[1.0]).is_err());
+    /// ```
+    pub fn add_constraint<F: DenseBlock<N> + 'static, const N: usize>(
+        &mut self,
+        f: F,
+        vars: [usize; N],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<usize, NlpError> {
+        self.check_vars(&vars)?;
+        let m = f.num_outputs();
+        if lower.len() != m || upper.len() != m {
+            return Err(NlpError::DimensionMismatch {
+                what: "constraint block bounds",
+                expected: m,
+                got: lower.len().max(upper.len()),
+            });
+        }
+        let row0 = self.gl.len();
+        self.gl.extend_from_slice(lower);
+        self.gu.extend_from_slice(upper);
+        self.grow_scratch(m);
+        self.constraints.push((
+            row0,
+            Box::new(Placed {
+                f,
+                vars,
+                m,
+                deriv: RefCell::new(BlockDerivatives::new(m)),
+            }),
+        ));
+        Ok(row0)
+    }
+
+    fn grow_scratch(&mut self, m: usize) {
+        let mut s = self.scratch.borrow_mut();
+        if s.len() < m {
+            s.resize(m, 0.0);
+        }
+    }
+}
+
+fn packed_lower_pairs(vars: &[usize], out: &mut Vec<(usize, usize)>) {
+    for r in 0..vars.len() {
+        for c in 0..=r {
+            let (a, b) = (vars[r], vars[c]);
+            out.push(if a >= b { (a, b) } else { (b, a) });
+        }
+    }
+}
+
+impl Problem for BlockProblem {
+    fn num_variables(&self) -> usize {
+        self.n
+    }
+    fn num_constraints(&self) -> usize {
+        self.gl.len()
+    }
+    fn num_parameters(&self) -> usize {
+        self.np
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.copy_from_slice(&self.wl);
+        wu.copy_from_slice(&self.wu);
+        gl.copy_from_slice(&self.gl);
+        gu.copy_from_slice(&self.gu);
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w.copy_from_slice(&self.w0);
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        let mut s = self.scratch.borrow_mut();
+        let mut f = 0.0;
+        for b in &self.objective {
+            b.value(w, p, &mut s[..1]);
+            f += s[0];
+        }
+        f
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], grad: &mut [f64]) {
+        grad.fill(0.0);
+        let mut s = [0.0; 64];
+        for b in &self.objective {
+            let k = b.n_in();
+            if k <= 64 {
+                b.jacobian(w, p, &mut s[..k]);
+                for (i, &v) in b.vars().iter().enumerate() {
+                    grad[v] += s[i];
+                }
+            } else {
+                let mut big = vec![0.0; k];
+                b.jacobian(w, p, &mut big);
+                for (i, &v) in b.vars().iter().enumerate() {
+                    grad[v] += big[i];
+                }
+            }
+        }
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        for (row0, b) in &self.constraints {
+            b.value(w, p, &mut g[*row0..*row0 + b.n_out()]);
+        }
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        let mut s = vec![];
+        for (row0, b) in &self.constraints {
+            for r in 0..b.n_out() {
+                for &v in b.vars() {
+                    s.push((row0 + r, v));
+                }
+            }
+        }
+        s
+    }
+    fn jacobian_values(&self, w: &[f64], p: &[f64], values: &mut [f64]) {
+        let mut k = 0;
+        for (_, b) in &self.constraints {
+            let len = b.n_out() * b.n_in();
+            b.jacobian(w, p, &mut values[k..k + len]);
+            k += len;
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        let mut s = vec![];
+        for b in &self.objective {
+            packed_lower_pairs(b.vars(), &mut s);
+        }
+        for (_, b) in &self.constraints {
+            packed_lower_pairs(b.vars(), &mut s);
+        }
+        s
+    }
+    fn hessian_values(&self, w: &[f64], p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
+        let mut k = 0;
+        let sig = [sigma];
+        for b in &self.objective {
+            let len = b.n_in() * (b.n_in() + 1) / 2;
+            if sigma == 0.0 {
+                values[k..k + len].fill(0.0);
+            } else {
+                b.hessian(w, p, &sig, &mut values[k..k + len]);
+            }
+            k += len;
+        }
+        for (row0, b) in &self.constraints {
+            let len = b.n_in() * (b.n_in() + 1) / 2;
+            b.hessian(
+                w,
+                p,
+                &lambda[*row0..*row0 + b.n_out()],
+                &mut values[k..k + len],
+            );
+            k += len;
+        }
+    }
+}

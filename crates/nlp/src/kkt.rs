@@ -1,0 +1,785 @@
+//! The sparse KKT core: the symmetric indefinite primal-dual system
+//!
+//! ```text
+//! K = [ H + D_p + δ_w I      Aᵀ      ]
+//!     [        A          D_d − δ_c I ]
+//! ```
+//!
+//! with `n` primal and `m` dual (constraint) rows, assembled in compressed sparse
+//! column form (lower triangle) on a pattern fixed at construction, factorized by
+//! LDLᵀ and checked for the inertia `(n, m, 0)`.
+//!
+//! # Backends
+//! * **sparse** — faer's simplicial/supernodal LDLᵀ with an AMD ordering. The
+//!   symbolic analysis is done once in [`KktSystem::new`]; every
+//!   [`KktSystem::factor`] is a numeric factorization on the same pattern into
+//!   preallocated factor values and a preallocated scratch [`MemBuffer`]. The
+//!   inertia is read from the diagonal factor `D`.
+//! * **dense** — for small systems (`dim ≤ dense_threshold`) an in-place dense
+//!   LDLᵀ without pivoting of the same matrix (same inertia semantics), which avoids
+//!   the fixed cost of the sparse machinery.
+//!
+//! Neither backend pivots across the primal/dual blocks, so a zero pivot is
+//! reported as a singular matrix (a zero eigenvalue in [`Inertia`]); the caller
+//! corrects it with `δ_c > 0`, which makes the matrix quasi-definite once `δ_w` is
+//! large enough.
+//!
+//! # Active constraint subsets
+//! [`KktSystem::set_active_rows`] selects a subset `a` of constraint rows, giving
+//! `[H Aₐᵀ; Aₐ 0]` (plus regularization). Rows outside the subset are decoupled in
+//! place: their Jacobian values are left out of the assembly and their diagonal is
+//! set to `−1`, so they contribute `Δλᵢ = −rhsᵢ` and one negative eigenvalue each.
+//! When the subset changes, **everything is reused**: the CSC pattern, the entry
+//! maps from the problem's Hessian/Jacobian structure to CSC positions, the
+//! symbolic factorization (ordering and elimination tree), the factor value
+//! storage and the scratch memory. Only the numeric factorization is redone. The
+//! price is that the fill of the full pattern is paid for every subset.
+//!
+//! ```
+//! use bahn_nlp::kkt::{KktSystem, KktBackend};
+//! // H = diag(2, 2), A = [1 1], one equality row.
+//! let mut k = KktSystem::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0), (0, 1)], KktBackend::Sparse).unwrap();
+//! k.assemble(&[2.0, 2.0], &[1.0, 1.0], &[0.0, 0.0]);
+//! let inertia = k.factor(0.0, 0.0);
+//! assert_eq!((inertia.positive, inertia.negative, inertia.zero), (2, 1, 0));
+//! let mut rhs = [2.0, 4.0, 1.0]; // [-grad; -c] of min (x-1)²+(y-2)² s.t. x+y=1 at 0
+//! k.solve(&mut rhs, 5);
+//! assert!((rhs[0] - 0.0).abs() < 1e-12 && (rhs[1] - 1.0).abs() < 1e-12);
+//! ```
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::perm::PermRef;
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::amd;
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, supernodal::SupernodalLdltRef,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+use crate::NlpError;
+
+/// Which factorization backend a [`KktSystem`] uses.
+///
+/// ```
+/// use bahn_nlp::kkt::KktBackend;
+/// assert_ne!(KktBackend::Dense, KktBackend::Sparse);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KktBackend {
+    /// Dense in-place LDLᵀ (small systems).
+    Dense,
+    /// faer sparse LDLᵀ with AMD ordering.
+    Sparse,
+}
+
+/// Inertia of the last factorized matrix: numbers of positive, negative and zero
+/// pivots of `D`.
+///
+/// ```
+/// let i = bahn_nlp::kkt::Inertia { positive: 3, negative: 1, zero: 0 };
+/// assert!(i.is_correct(3, 1));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Inertia {
+    /// Positive pivots.
+    pub positive: usize,
+    /// Negative pivots.
+    pub negative: usize,
+    /// Zero (or numerically zero) pivots; a non-zero count means singular.
+    pub zero: usize,
+}
+
+impl Inertia {
+    /// `true` when the inertia is `(n, m, 0)`.
+    ///
+    /// ```
+    /// let i = bahn_nlp::kkt::Inertia { positive: 2, negative: 2, zero: 0 };
+    /// assert!(!i.is_correct(3, 1));
+    /// ```
+    pub fn is_correct(&self, n: usize, m: usize) -> bool {
+        self.positive == n && self.negative == m && self.zero == 0
+    }
+}
+
+struct SparseLdlt {
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+}
+
+struct DenseLdlt {
+    a: Vec<f64>,
+}
+
+enum Backend {
+    Dense(DenseLdlt),
+    Sparse(Box<SparseLdlt>),
+}
+
+/// A KKT matrix with a fixed pattern and its factorization. See the
+/// [module documentation](self).
+///
+/// ```
+/// use bahn_nlp::kkt::{KktSystem, KktBackend};
+/// let k = KktSystem::new(1, 0, &[(0, 0)], &[], KktBackend::Dense).unwrap();
+/// assert_eq!(k.dim(), 1);
+/// ```
+pub struct KktSystem {
+    n: usize,
+    m: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    hess_pos: Vec<usize>,
+    jac_pos: Vec<usize>,
+    jac_row: Vec<usize>,
+    diag_pos: Vec<usize>,
+    base_diag: Vec<f64>,
+    active: Vec<bool>,
+    d: Vec<f64>,
+    backend: Backend,
+    inertia: Inertia,
+    factored_ok: bool,
+    rhs0: Vec<f64>,
+    resid: Vec<f64>,
+    corr: Vec<f64>,
+}
+
+impl core::fmt::Debug for KktSystem {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("KktSystem")
+            .field("n", &self.n)
+            .field("m", &self.m)
+            .field("nnz", &self.row_idx.len())
+            .field("dense", &matches!(self.backend, Backend::Dense(_)))
+            .finish()
+    }
+}
+
+/// AMD on the full pattern, then every constraint row is moved to just after the
+/// last of its primal neighbours in that order. faer's sparse LDLᵀ does not pivot;
+/// with this order the pivot of a constraint row is a pivot of the Schur complement
+/// `−A_P (H_PP)⁻¹ A_Pᵀ` over the eliminated primal set P, which is non-zero when
+/// `H_PP` is definite and the rows are linearly independent (moving a row only
+/// after the *first* neighbour is not enough: two rows sharing one eliminated
+/// variable give an exactly zero pivot). Returns `(forward, inverse)`.
+fn kkt_ordering(
+    n: usize,
+    m: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> Result<(Vec<usize>, Vec<usize>), NlpError> {
+    let dim = n + m;
+    let mut fwd = vec![0usize; dim];
+    let mut inv = vec![0usize; dim];
+    {
+        let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, col_ptr, None, row_idx);
+        let mut mem = MemBuffer::new(amd::order_maybe_unsorted_scratch::<usize>(
+            dim,
+            row_idx.len(),
+        ));
+        let stack = MemStack::new(&mut mem);
+        amd::order_maybe_unsorted(&mut fwd, &mut inv, pattern, Default::default(), stack)
+            .map_err(|e| NlpError::Factorization(format!("AMD ordering: {e:?}")))?;
+    }
+    // Number of primal neighbours of each dual node (lower pattern: primal column j
+    // holds the rows n + i of the constraints it appears in).
+    let mut remaining = vec![0usize; m];
+    for j in 0..n {
+        for &r in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if r >= n {
+                remaining[r - n] += 1;
+            }
+        }
+    }
+    let mut order = Vec::with_capacity(dim);
+    for i in 0..m {
+        if remaining[i] == 0 {
+            order.push(n + i);
+        }
+    }
+    for &v in &fwd {
+        if v < n {
+            order.push(v);
+            for &r in &row_idx[col_ptr[v]..col_ptr[v + 1]] {
+                if r >= n {
+                    remaining[r - n] -= 1;
+                    if remaining[r - n] == 0 {
+                        order.push(r);
+                    }
+                }
+            }
+        }
+    }
+    for (i, &v) in order.iter().enumerate() {
+        inv[v] = i;
+    }
+    Ok((order, inv))
+}
+
+impl KktSystem {
+    /// Builds the pattern from the lower-triangular Hessian structure (entries over
+    /// `0..n`, mirrored if `row < col`) and the Jacobian structure (`(row in 0..m,
+    /// col in 0..n)`), and does the symbolic analysis for the sparse backend.
+    /// Duplicate entries are allowed and summed.
+    ///
+    /// ```
+    /// use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// assert!(KktSystem::new(2, 1, &[(5, 0)], &[], KktBackend::Sparse).is_err());
+    /// ```
+    pub fn new(
+        n: usize,
+        m: usize,
+        hess: &[(usize, usize)],
+        jac: &[(usize, usize)],
+        backend: KktBackend,
+    ) -> Result<Self, NlpError> {
+        let dim = n + m;
+        for (e, &(r, c)) in hess.iter().enumerate() {
+            if r >= n || c >= n {
+                return Err(NlpError::StructureOutOfRange {
+                    what: "hessian",
+                    entry: e,
+                    row: r,
+                    col: c,
+                    nrows: n,
+                    ncols: n,
+                });
+            }
+        }
+        for (e, &(r, c)) in jac.iter().enumerate() {
+            if r >= m || c >= n {
+                return Err(NlpError::StructureOutOfRange {
+                    what: "jacobian",
+                    entry: e,
+                    row: r,
+                    col: c,
+                    nrows: m,
+                    ncols: n,
+                });
+            }
+        }
+        // Column lists (lower triangle), diagonal always present.
+        let mut cols: Vec<Vec<usize>> = (0..dim).map(|j| vec![j]).collect();
+        for &(r, c) in hess {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            cols[c].push(r);
+        }
+        for &(r, c) in jac {
+            cols[c].push(n + r);
+        }
+        let mut col_ptr = Vec::with_capacity(dim + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for col in cols.iter_mut() {
+            col.sort_unstable();
+            col.dedup();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let find = |r: usize, c: usize| -> usize {
+            let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+            col_ptr[c] + s.binary_search(&r).unwrap_or(0)
+        };
+        let hess_pos = hess
+            .iter()
+            .map(|&(r, c)| if r >= c { find(r, c) } else { find(c, r) })
+            .collect();
+        let jac_pos = jac.iter().map(|&(r, c)| find(n + r, c)).collect();
+        let jac_row = jac.iter().map(|&(r, _)| r).collect();
+        let diag_pos = (0..dim).map(|j| col_ptr[j]).collect();
+        let nnz = row_idx.len();
+        let backend = match backend {
+            KktBackend::Dense => Backend::Dense(DenseLdlt {
+                a: vec![0.0; dim * dim],
+            }),
+            KktBackend::Sparse => {
+                let pattern =
+                    SymbolicSparseColMatRef::new_checked(dim, dim, &col_ptr, None, &row_idx);
+                let params = CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+                    ..Default::default()
+                };
+                let (fwd, inv) = kkt_ordering(n, m, &col_ptr, &row_idx)?;
+                let perm = PermRef::new_checked(&fwd, &inv, dim);
+                let symbolic = factorize_symbolic_cholesky(
+                    pattern,
+                    Side::Lower,
+                    SymmetricOrdering::Custom(perm),
+                    params,
+                )
+                .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
+                let req = StackReq::or(
+                    symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+                    symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+                );
+                let l_values = vec![0.0; symbolic.len_val()];
+                Backend::Sparse(Box::new(SparseLdlt {
+                    symbolic,
+                    l_values,
+                    mem: MemBuffer::new(req),
+                }))
+            }
+        };
+        Ok(KktSystem {
+            n,
+            m,
+            col_ptr,
+            row_idx,
+            values: vec![0.0; nnz],
+            hess_pos,
+            jac_pos,
+            jac_row,
+            diag_pos,
+            base_diag: vec![0.0; dim],
+            active: vec![true; m],
+            d: vec![0.0; dim],
+            backend,
+            inertia: Inertia::default(),
+            factored_ok: false,
+            rhs0: vec![0.0; dim],
+            resid: vec![0.0; dim],
+            corr: vec![0.0; dim],
+        })
+    }
+
+    /// Total dimension `n + m`.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let k = KktSystem::new(3, 2, &[], &[], KktBackend::Dense).unwrap();
+    /// assert_eq!(k.dim(), 5);
+    /// ```
+    pub fn dim(&self) -> usize {
+        self.n + self.m
+    }
+
+    /// Number of stored lower-triangle entries.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let k = KktSystem::new(2, 1, &[(1, 0)], &[(0, 1)], KktBackend::Dense).unwrap();
+    /// assert_eq!(k.nnz(), 5); // 3 diagonal + H10 + A01
+    /// ```
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// `true` for the dense backend.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// assert!(KktSystem::new(1, 0, &[], &[], KktBackend::Dense).unwrap().is_dense());
+    /// ```
+    pub fn is_dense(&self) -> bool {
+        matches!(self.backend, Backend::Dense(_))
+    }
+
+    /// Selects the active constraint rows (`active.len() == m`); inactive rows are
+    /// decoupled (see the [module documentation](self)). Takes effect at the next
+    /// [`KktSystem::assemble`].
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 2, &[(0, 0)], &[(0, 0), (1, 0)], KktBackend::Sparse).unwrap();
+    /// k.set_active_rows(&[true, false]).unwrap();
+    /// k.assemble(&[1.0], &[1.0, 1.0], &[0.0]);
+    /// let i = k.factor(0.0, 0.0);
+    /// assert!(i.is_correct(1, 2));
+    /// let mut rhs = [1.0, 2.0, 3.0];
+    /// k.solve(&mut rhs, 3);
+    /// assert!((rhs[2] + 3.0).abs() < 1e-12); // inactive row: Δλ = −rhs
+    /// ```
+    pub fn set_active_rows(&mut self, active: &[bool]) -> Result<(), NlpError> {
+        if active.len() != self.m {
+            return Err(NlpError::DimensionMismatch {
+                what: "active rows",
+                expected: self.m,
+                got: active.len(),
+            });
+        }
+        self.active.copy_from_slice(active);
+        Ok(())
+    }
+
+    /// Writes the matrix values: Hessian values (order of the Hessian structure),
+    /// Jacobian values (order of the Jacobian structure) and an extra primal
+    /// diagonal `D_p` (length n, e.g. the barrier term Σ). The regularization is added
+    /// in [`KktSystem::factor`]. Extra slice entries are ignored; missing ones are
+    /// treated as zero.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 0, &[(0, 0)], &[], KktBackend::Dense).unwrap();
+    /// k.assemble(&[-1.0], &[], &[0.5]);
+    /// assert_eq!(k.factor(0.0, 0.0).negative, 1);
+    /// ```
+    pub fn assemble(&mut self, hess: &[f64], jac: &[f64], primal_diag: &[f64]) {
+        self.values.fill(0.0);
+        for (&p, &v) in self.hess_pos.iter().zip(hess) {
+            self.values[p] += v;
+        }
+        for ((&p, &r), &v) in self.jac_pos.iter().zip(&self.jac_row).zip(jac) {
+            if self.active[r] {
+                self.values[p] += v;
+            }
+        }
+        for (&p, &v) in self.diag_pos.iter().zip(primal_diag) {
+            self.values[p] += v;
+        }
+        for j in 0..self.dim() {
+            self.base_diag[j] = self.values[self.diag_pos[j]];
+        }
+        for i in 0..self.m {
+            if !self.active[i] {
+                self.base_diag[self.n + i] = -1.0;
+            }
+        }
+        self.factored_ok = false;
+    }
+
+    /// Sets the diagonal of the assembled matrix to `base + δ_w` (primal) and
+    /// `base − δ_c` (active dual rows), factorizes, and returns the inertia. A
+    /// failed factorization (zero pivot) is reported with `zero > 0`.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(2, 1, &[], &[(0, 0), (0, 1)], KktBackend::Sparse).unwrap();
+    /// k.assemble(&[], &[1.0, 1.0], &[0.0, 0.0]);
+    /// assert!(!k.factor(0.0, 0.0).is_correct(2, 1)); // H = 0: singular
+    /// assert!(k.factor(1e-4, 0.0).is_correct(2, 1));
+    /// ```
+    pub fn factor(&mut self, delta_w: f64, delta_c: f64) -> Inertia {
+        let n = self.n;
+        for j in 0..self.dim() {
+            let v = if j < n {
+                self.base_diag[j] + delta_w
+            } else if self.active[j - n] {
+                self.base_diag[j] - delta_c
+            } else {
+                -1.0
+            };
+            self.values[self.diag_pos[j]] = v;
+        }
+        let dim = self.dim();
+        let mut maxabs: f64 = 0.0;
+        for v in &self.values {
+            maxabs = maxabs.max(v.abs());
+        }
+        let ztol = 1e-300_f64.max(1e-15 * maxabs);
+        let ok = match &mut self.backend {
+            Backend::Dense(dn) => {
+                let a = &mut dn.a;
+                a.fill(0.0);
+                for j in 0..dim {
+                    for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                        a[self.row_idx[k] + j * dim] = self.values[k];
+                    }
+                }
+                let mut ok = true;
+                for j in 0..dim {
+                    let dj = a[j + j * dim];
+                    if dj.abs() <= ztol || !dj.is_finite() {
+                        ok = false;
+                        break;
+                    }
+                    self.d[j] = dj;
+                    let inv = 1.0 / dj;
+                    for i in j + 1..dim {
+                        a[i + j * dim] *= inv;
+                    }
+                    for c in j + 1..dim {
+                        let lcj = a[c + j * dim];
+                        if lcj == 0.0 {
+                            continue;
+                        }
+                        let f = lcj * dj;
+                        let (left, right) = a.split_at_mut(c * dim);
+                        let colj = &left[j * dim..j * dim + dim];
+                        let colc = &mut right[..dim];
+                        for r in c..dim {
+                            colc[r] -= colj[r] * f;
+                        }
+                    }
+                }
+                ok
+            }
+            Backend::Sparse(sp) => {
+                let pattern = SymbolicSparseColMatRef::new_checked(
+                    dim,
+                    dim,
+                    &self.col_ptr,
+                    None,
+                    &self.row_idx,
+                );
+                let mat = SparseColMatRef::new(pattern, &self.values);
+                let stack = MemStack::new(&mut sp.mem);
+                let res = sp.symbolic.factorize_numeric_ldlt(
+                    &mut sp.l_values,
+                    mat,
+                    Side::Lower,
+                    LdltRegularization::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                );
+                if res.is_err() {
+                    false
+                } else {
+                    match sp.symbolic.raw() {
+                        SymbolicCholeskyRaw::Simplicial(s) => {
+                            let cp = s.col_ptr();
+                            for j in 0..dim {
+                                self.d[j] = sp.l_values[cp[j]];
+                            }
+                        }
+                        SymbolicCholeskyRaw::Supernodal(s) => {
+                            let lr = SupernodalLdltRef::new(s, &sp.l_values);
+                            for k in 0..s.n_supernodes() {
+                                let sn = lr.supernode(k);
+                                let start = sn.start();
+                                let v = sn.val();
+                                for c in 0..v.ncols() {
+                                    self.d[start + c] = v[(c, c)];
+                                }
+                            }
+                        }
+                    }
+                    true
+                }
+            }
+        };
+        let mut inertia = Inertia::default();
+        if ok {
+            for &dj in &self.d {
+                if !dj.is_finite() || dj.abs() <= ztol {
+                    inertia.zero += 1;
+                } else if dj > 0.0 {
+                    inertia.positive += 1;
+                } else {
+                    inertia.negative += 1;
+                }
+            }
+        } else {
+            inertia.zero = 1;
+        }
+        self.factored_ok = ok && inertia.zero == 0;
+        self.inertia = inertia;
+        inertia
+    }
+
+    /// Inertia of the last factorization.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 0, &[], &[], KktBackend::Dense).unwrap();
+    /// k.assemble(&[], &[], &[1.0]);
+    /// k.factor(0.0, 0.0);
+    /// assert_eq!(k.inertia().positive, 1);
+    /// ```
+    pub fn inertia(&self) -> Inertia {
+        self.inertia
+    }
+
+    fn solve_raw(&mut self, x: &mut [f64]) {
+        let dim = self.n + self.m;
+        match &mut self.backend {
+            Backend::Dense(dn) => {
+                let a = &dn.a;
+                for j in 0..dim {
+                    let xj = x[j];
+                    if xj != 0.0 {
+                        let col = &a[j * dim..j * dim + dim];
+                        for i in j + 1..dim {
+                            x[i] -= col[i] * xj;
+                        }
+                    }
+                }
+                for j in 0..dim {
+                    x[j] /= self.d[j];
+                }
+                for j in (0..dim).rev() {
+                    let col = &a[j * dim..j * dim + dim];
+                    let mut s = x[j];
+                    for i in j + 1..dim {
+                        s -= col[i] * x[i];
+                    }
+                    x[j] = s;
+                }
+            }
+            Backend::Sparse(sp) => {
+                let stack = MemStack::new(&mut sp.mem);
+                let ldlt = LdltRef::new(&sp.symbolic, &sp.l_values);
+                let rhs = MatMut::from_column_major_slice_mut(x, dim, 1);
+                ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+            }
+        }
+    }
+
+    /// `y = K x` with the current values (including the regularization of the last
+    /// [`KktSystem::factor`]).
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 1, &[(0, 0)], &[(0, 0)], KktBackend::Dense).unwrap();
+    /// k.assemble(&[2.0], &[3.0], &[0.0]);
+    /// k.factor(0.0, 0.0);
+    /// let mut y = [0.0; 2];
+    /// k.multiply(&[1.0, 1.0], &mut y);
+    /// assert_eq!(y, [5.0, 3.0]);
+    /// ```
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for j in 0..self.dim() {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let i = self.row_idx[k];
+                let v = self.values[k];
+                y[i] += v * x[j];
+                if i != j {
+                    y[j] += v * x[i];
+                }
+            }
+        }
+    }
+
+    /// Solves `K x = rhs` in place with up to `max_refinement` steps of iterative
+    /// refinement; returns the final residual ∞-norm (∞ if the last factorization
+    /// failed, in which case `rhs` is left unchanged).
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 0, &[(0, 0)], &[], KktBackend::Sparse).unwrap();
+    /// k.assemble(&[4.0], &[], &[0.0]);
+    /// k.factor(0.0, 0.0);
+    /// let mut x = [2.0];
+    /// assert!(k.solve(&mut x, 2) < 1e-14);
+    /// assert_eq!(x[0], 0.5);
+    /// ```
+    pub fn solve(&mut self, rhs: &mut [f64], max_refinement: usize) -> f64 {
+        if !self.factored_ok || rhs.len() != self.dim() {
+            return f64::INFINITY;
+        }
+        self.rhs0.copy_from_slice(rhs);
+        self.solve_raw(rhs);
+        let bnorm = self.rhs0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let mut last = f64::INFINITY;
+        let mut resid = core::mem::take(&mut self.resid);
+        let mut corr = core::mem::take(&mut self.corr);
+        let mut rnorm = f64::INFINITY;
+        for step in 0..=max_refinement {
+            self.multiply(rhs, &mut resid);
+            rnorm = 0.0;
+            for i in 0..resid.len() {
+                resid[i] = self.rhs0[i] - resid[i];
+                rnorm = rnorm.max(resid[i].abs());
+            }
+            if step == max_refinement
+                || rnorm <= 1e-15 * (1.0 + bnorm)
+                || rnorm >= 0.9 * last
+                || !rnorm.is_finite()
+            {
+                break;
+            }
+            last = rnorm;
+            corr.copy_from_slice(&resid);
+            self.solve_raw(&mut corr);
+            for i in 0..corr.len() {
+                rhs[i] += corr[i];
+            }
+        }
+        self.resid = resid;
+        self.corr = corr;
+        rnorm
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    /// Random sparse KKT systems: dense and sparse backends agree, inertia is
+    /// (n, m, 0) for a positive definite H and full-rank A, residuals are tiny.
+    #[test]
+    fn dense_and_sparse_agree_on_random_systems() {
+        let mut seed = 7_u64;
+        for &(n, m) in &[(3, 1), (10, 4), (40, 15), (120, 50)] {
+            let mut hess = vec![];
+            let mut hv = vec![];
+            for i in 0..n {
+                hess.push((i, i));
+                hv.push(4.0 + lcg(&mut seed));
+                if i + 1 < n {
+                    hess.push((i + 1, i));
+                    hv.push(lcg(&mut seed));
+                }
+            }
+            let mut jac = vec![];
+            let mut jv = vec![];
+            for r in 0..m {
+                jac.push((r, r));
+                jv.push(1.0 + lcg(&mut seed).abs());
+                let c = (r * 7 + 3) % n;
+                if c != r {
+                    jac.push((r, c));
+                    jv.push(lcg(&mut seed));
+                }
+            }
+            let diag: Vec<f64> = (0..n).map(|_| lcg(&mut seed).abs()).collect();
+            let rhs: Vec<f64> = (0..n + m).map(|_| lcg(&mut seed)).collect();
+            let mut sols = vec![];
+            for be in [KktBackend::Dense, KktBackend::Sparse] {
+                let mut k = KktSystem::new(n, m, &hess, &jac, be).unwrap();
+                k.assemble(&hv, &jv, &diag);
+                let inertia = k.factor(0.0, 0.0);
+                assert!(inertia.is_correct(n, m), "{be:?} {inertia:?} n {n} m {m}");
+                let mut x = rhs.clone();
+                let r = k.solve(&mut x, 5);
+                assert!(r < 1e-12, "{be:?} residual {r}");
+                sols.push(x);
+            }
+            for i in 0..n + m {
+                assert!((sols[0][i] - sols[1][i]).abs() < 1e-9 * (1.0 + sols[0][i].abs()));
+            }
+        }
+    }
+
+    /// An indefinite H gives too few positive pivots; δ_w fixes it.
+    #[test]
+    fn wrong_inertia_detected_and_corrected() {
+        for be in [KktBackend::Dense, KktBackend::Sparse] {
+            let mut k = KktSystem::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0)], be).unwrap();
+            k.assemble(&[1.0, -1.0], &[1.0], &[0.0, 0.0]);
+            let i = k.factor(0.0, 0.0);
+            assert_eq!((i.positive, i.negative, i.zero), (1, 2, 0), "{be:?}");
+            assert!(k.factor(2.0, 0.0).is_correct(2, 1));
+        }
+    }
+
+    /// A duplicated constraint row makes K singular; δ_c > 0 regularizes it.
+    #[test]
+    fn rank_deficient_jacobian_needs_delta_c() {
+        for be in [KktBackend::Dense, KktBackend::Sparse] {
+            let mut k = KktSystem::new(
+                2,
+                2,
+                &[(0, 0), (1, 1)],
+                &[(0, 0), (0, 1), (1, 0), (1, 1)],
+                be,
+            )
+            .unwrap();
+            k.assemble(&[1.0, 1.0], &[1.0, 1.0, 1.0, 1.0], &[0.0, 0.0]);
+            assert!(!k.factor(0.0, 0.0).is_correct(2, 2), "{be:?}");
+            assert!(k.factor(0.0, 1e-8).is_correct(2, 2), "{be:?}");
+        }
+    }
+}
