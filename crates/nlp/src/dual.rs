@@ -30,6 +30,10 @@
 
 use std::cell::RefCell;
 
+/// The num-dual version the blocks are written against (re-exported so that
+/// `DualNum` always matches).
+pub use num_dual;
+
 use num_dual::{Dual2SVec64, DualNum, DualSVec64};
 
 use crate::{NlpError, Problem};

@@ -140,6 +140,9 @@ pub struct KktSystem {
     base_diag: Vec<f64>,
     active: Vec<bool>,
     d: Vec<f64>,
+    row_scale: Vec<f64>,
+    /// Elimination order (original index of each pivot) for mapping D to rows.
+    order: Vec<usize>,
     backend: Backend,
     inertia: Inertia,
     factored_ok: bool,
@@ -292,6 +295,7 @@ impl KktSystem {
         let jac_row = jac.iter().map(|&(r, _)| r).collect();
         let diag_pos = (0..dim).map(|j| col_ptr[j]).collect();
         let nnz = row_idx.len();
+        let mut order: Vec<usize> = (0..dim).collect();
         let backend = match backend {
             KktBackend::Dense => Backend::Dense(DenseLdlt {
                 a: vec![0.0; dim * dim],
@@ -304,6 +308,7 @@ impl KktSystem {
                     ..Default::default()
                 };
                 let (fwd, inv) = kkt_ordering(n, m, &col_ptr, &row_idx)?;
+                order.copy_from_slice(&fwd);
                 let perm = PermRef::new_checked(&fwd, &inv, dim);
                 let symbolic = factorize_symbolic_cholesky(
                     pattern,
@@ -337,6 +342,8 @@ impl KktSystem {
             base_diag: vec![0.0; dim],
             active: vec![true; m],
             d: vec![0.0; dim],
+            row_scale: vec![0.0; dim],
+            order,
             backend,
             inertia: Inertia::default(),
             factored_ok: false,
@@ -465,11 +472,19 @@ impl KktSystem {
             self.values[self.diag_pos[j]] = v;
         }
         let dim = self.dim();
-        let mut maxabs: f64 = 0.0;
-        for v in &self.values {
-            maxabs = maxabs.max(v.abs());
+        // Per-row scale: a pivot is numerically zero when it is tiny relative to the
+        // largest entry of its row of K (cancellation, e.g. dependent constraints).
+        self.row_scale.fill(0.0);
+        for j in 0..dim {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let v = self.values[k].abs();
+                let i = self.row_idx[k];
+                self.row_scale[i] = self.row_scale[i].max(v);
+                self.row_scale[j] = self.row_scale[j].max(v);
+            }
         }
-        let ztol = 1e-300_f64.max(1e-15 * maxabs);
+        const ZERO_PIVOT_REL: f64 = 1e-13;
+        let ztol = 1e-300_f64;
         let ok = match &mut self.backend {
             Backend::Dense(dn) => {
                 let a = &mut dn.a;
@@ -482,7 +497,7 @@ impl KktSystem {
                 let mut ok = true;
                 for j in 0..dim {
                     let dj = a[j + j * dim];
-                    if dj.abs() <= ztol || !dj.is_finite() {
+                    if dj.abs() <= ztol.max(ZERO_PIVOT_REL * self.row_scale[j]) || !dj.is_finite() {
                         ok = false;
                         break;
                     }
@@ -554,8 +569,9 @@ impl KktSystem {
         };
         let mut inertia = Inertia::default();
         if ok {
-            for &dj in &self.d {
-                if !dj.is_finite() || dj.abs() <= ztol {
+            for (k, &dj) in self.d.iter().enumerate() {
+                let scale = self.row_scale[self.order[k]];
+                if !dj.is_finite() || dj.abs() <= ztol.max(ZERO_PIVOT_REL * scale) {
                     inertia.zero += 1;
                 } else if dj > 0.0 {
                     inertia.positive += 1;
