@@ -1289,7 +1289,10 @@ impl Solver {
             } else {
                 acceptable_count = 0;
             }
-            if (f / self.df) < -1e20 || inf_norm(&self.y[..n]) > 1e20 {
+            if (f / self.df) < -1e20
+                || (inf_norm(&self.y[..n]) > st.diverging_iterates_tol
+                    && unscaled_viol <= st.constr_viol_tol)
+            {
                 return self.finish(p, SolveStatus::Unbounded, iter, mu, e0, start, None);
             }
             if iter >= st.max_iter {

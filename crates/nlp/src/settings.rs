@@ -87,6 +87,10 @@ pub struct Settings {
     pub print_log: bool,
     /// Maximum restoration-phase iterations per call (default 200).
     pub max_restoration_iter: usize,
+    /// Iterates with ‖w‖∞ above this at a feasible point are reported as
+    /// [`SolveStatus::Unbounded`](crate::SolveStatus::Unbounded) (default 1e15; the
+    /// Hessian regularization limits a step to about 1e13 per iteration).
+    pub diverging_iterates_tol: f64,
 }
 
 impl Default for Settings {
@@ -116,6 +120,7 @@ impl Default for Settings {
             dense_threshold: 60,
             print_log: false,
             max_restoration_iter: 200,
+            diverging_iterates_tol: 1e15,
         }
     }
 }
@@ -177,6 +182,7 @@ impl Settings {
         pos("bound_mult_init", self.bound_mult_init)?;
         pos("constr_mult_init_max", self.constr_mult_init_max)?;
         pos("obj_scaling_factor", self.obj_scaling_factor)?;
+        pos("diverging_iterates_tol", self.diverging_iterates_tol)?;
         if self.nlp_scaling_max_gradient.is_nan() || self.nlp_scaling_max_gradient < 0.0 {
             return Err(NlpError::InvalidSetting {
                 name: "nlp_scaling_max_gradient",
