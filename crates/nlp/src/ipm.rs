@@ -367,6 +367,7 @@ impl Solver {
         for k in 0..slack_con.len() {
             jac[nnz_j + k] = -1.0;
         }
+        let settings_max_iter_cap = settings.max_iter.min(1000) + 1;
         Ok(Solver {
             settings,
             n,
@@ -383,7 +384,7 @@ impl Solver {
             nnz_j,
             nnz_h,
             kkt,
-            log: Vec::new(),
+            log: Vec::with_capacity(settings_max_iter_cap),
             yl: vec![0.0; nt],
             yu: vec![0.0; nt],
             has_l: vec![false; nt],
@@ -967,17 +968,17 @@ impl Solver {
             "   - ".to_string()
         };
         println!(
-            "{:4}{}{:14.7e} {:8.2e} {:8.2e} {:5.1} {:8.2e} {} {:8.2e} {:8.2e}{} {:2}",
+            "{:4}{}{} {} {} {:5.1} {} {} {} {}{} {:2}",
             row.iter,
             if row.tag == 'r' { 'r' } else { ' ' },
-            row.objective,
-            row.inf_pr,
-            row.inf_du,
+            sci(row.objective, 7),
+            sci(row.inf_pr, 2),
+            sci(row.inf_du, 2),
             row.lg_mu,
-            row.d_norm,
+            sci(row.d_norm, 2),
             rg,
-            row.alpha_du,
-            row.alpha_pr,
+            sci(row.alpha_du, 2),
+            sci(row.alpha_pr, 2),
             if row.tag == 's' || row.tag == 'f' || row.tag == 'h' {
                 row.tag
             } else {
@@ -1758,9 +1759,12 @@ impl Solver {
         (ok, false)
     }
 
-    /// Feasibility restoration: Gauss–Newton steps on
-    /// ½‖c(y)‖² + ζ/2 ‖D_R (y − y_R)‖² − μ_R Σ ln(bounds), from the current point,
-    /// until a point acceptable to the filter with θ ≤ 0.9 θ_R is found.
+    /// Feasibility restoration: damped Gauss–Newton (Levenberg–Marquardt) steps on
+    /// ½‖c(y)‖² + ζ/2 ‖D_R (y − y_R)‖² − μ_R Σ ln(bounds), ζ = √μ, with the proximity
+    /// centre y_R moved to each accepted point and μ_R decreased geometrically,
+    /// until a point acceptable to the filter with θ ≤ 0.9 θ_R is found. Stagnation
+    /// of θ > 0 (relative decrease < 1e-4 over 10 steps, or no descent) is reported
+    /// as local infeasibility.
     fn restoration<P: Problem + ?Sized>(
         &mut self,
         p: &P,
@@ -1858,6 +1862,8 @@ impl Solver {
                 };
             }
             self.y.copy_from_slice(&self.yt);
+            // proximal point / Levenberg–Marquardt: re-centre the proximity term
+            self.yr.copy_from_slice(&self.y);
             core::mem::swap(&mut self.c, &mut self.ct);
             if let Eval::Bad(..) = self.eval_grad_jac(p) {
                 return RestOutcome::Failed;
@@ -1869,7 +1875,7 @@ impl Solver {
             }
             hist.push(th);
             let k = hist.len();
-            if k >= 10 && th > 1e-6 && hist[k - 10] - th <= 1e-6 * hist[k - 10] {
+            if k >= 10 && th > 1e-6 && hist[k - 10] - th <= 1e-4 * hist[k - 10] {
                 return RestOutcome::Infeasible;
             }
             mu_r = (mu_r * 0.2).max(1e-12);
@@ -1879,6 +1885,22 @@ impl Solver {
         } else {
             RestOutcome::Failed
         }
+    }
+}
+
+/// Ipopt-style scientific notation: `1.7014017e+01`.
+fn sci(v: f64, digits: usize) -> String {
+    let s = format!("{v:.digits$e}");
+    match s.split_once('e') {
+        Some((m, e)) => {
+            let (sign, e) = if let Some(e) = e.strip_prefix('-') {
+                ('-', e)
+            } else {
+                ('+', e)
+            };
+            format!("{m:>w$}e{sign}{e:0>2}", w = digits + 3)
+        }
+        None => s,
     }
 }
 

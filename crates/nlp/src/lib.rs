@@ -66,3 +66,8 @@ pub use error::{Callback, NlpError, SolveStatus};
 pub use ipm::{IterationLog, Residuals, SolveResult, Solver, Timings, WarmStart};
 pub use problem::Problem;
 pub use settings::{BarrierStrategy, LinearSolver, Settings};
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -27,10 +27,6 @@ const EXCEPTIONS: &[(&str, &str)] = &[
         "nonconvex: converges to another KKT point, f = 40.19873",
     ),
     (
-        "hs027",
-        "KNOWN FAILURE: the iterates leave the feasible region and the simple restoration phase stalls; reported as LocallyInfeasible although the problem is feasible",
-    ),
-    (
         "hs044",
         "nonconvex (bilinear): converges to the local minimum f = -13 at another vertex",
     ),
@@ -67,7 +63,6 @@ fn hock_schittkowski_set_reaches_published_optima() {
                     "hs020" => {
                         r.status == SolveStatus::Solved && (r.objective - 40.19873).abs() < 1e-4
                     }
-                    "hs027" => r.status == SolveStatus::LocallyInfeasible,
                     "hs044" => r.status == SolveStatus::Solved && (r.objective + 13.0).abs() < 1e-6,
                     _ => false,
                 };
