@@ -155,6 +155,9 @@ pub enum SolveStatus {
     EvaluationError,
     /// The linear algebra failed (inertia correction exhausted).
     NumericalError,
+    /// The problem passed to [`Solver::solve`](crate::Solver::solve) does not match
+    /// the structure the solver was built for; see [`SolveResult::failure`](crate::SolveResult::failure).
+    InvalidProblem,
 }
 
 impl SolveStatus {

@@ -499,7 +499,7 @@ impl Solver {
     /// assert_eq!(r.status, SolveStatus::Unbounded);
     /// ```
     pub fn solve<P: Problem + ?Sized>(&mut self, problem: &P) -> SolveResult {
-        let mut w0 = vec![0.0; self.n];
+        let mut w0 = vec![0.0; problem.num_variables()];
         problem.initial_point(&mut w0);
         let ws = WarmStart {
             w: w0,
@@ -988,8 +988,55 @@ impl Solver {
         );
     }
 
+    /// The problem must have the dimensions and structure sizes the solver was built for.
+    fn structure_mismatch<P: Problem + ?Sized>(&self, p: &P) -> Option<NlpError> {
+        let checks = [
+            ("num_variables", self.n, p.num_variables()),
+            ("num_constraints", self.m, p.num_constraints()),
+            ("num_parameters", self.np, p.num_parameters()),
+            (
+                "jacobian_structure",
+                self.nnz_j,
+                p.jacobian_structure().len(),
+            ),
+            ("hessian_structure", self.nnz_h, p.hessian_structure().len()),
+        ];
+        checks
+            .iter()
+            .find(|c| c.1 != c.2)
+            .map(|c| NlpError::DimensionMismatch {
+                what: c.0,
+                expected: c.1,
+                got: c.2,
+            })
+    }
+
     fn run<P: Problem + ?Sized>(&mut self, p: &P, ws: &WarmStart) -> SolveResult {
         let start = Instant::now();
+        if let Some(e) = self.structure_mismatch(p) {
+            return SolveResult {
+                status: SolveStatus::InvalidProblem,
+                w: ws.w.clone(),
+                lambda: vec![0.0; self.m],
+                z_lower: vec![0.0; self.n],
+                z_upper: vec![0.0; self.n],
+                objective: f64::NAN,
+                constraint_values: vec![f64::NAN; self.m],
+                iterations: 0,
+                residuals: Residuals {
+                    primal_infeasibility: f64::INFINITY,
+                    dual_infeasibility: f64::INFINITY,
+                    complementarity: f64::INFINITY,
+                    kkt_error: f64::INFINITY,
+                },
+                mu: 0.0,
+                timings: Timings {
+                    total: start.elapsed(),
+                    ..Default::default()
+                },
+                failure: Some(e),
+            };
+        }
         self.t_cb = Duration::ZERO;
         self.t_la = Duration::ZERO;
         self.log.clear();

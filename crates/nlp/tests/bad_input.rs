@@ -59,7 +59,9 @@ impl Problem for Quad {
         }
     }
     fn initial_point(&self, w: &mut [f64]) {
-        w.copy_from_slice(&self.start[..w.len()]);
+        for (i, v) in w.iter_mut().enumerate() {
+            *v = self.start.get(i).copied().unwrap_or(0.0);
+        }
     }
     fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
         self.calls.set(self.calls.get() + 1);
@@ -481,4 +483,28 @@ fn parameters_of_wrong_length_are_rejected_and_solver_is_reusable() {
     let b = s.solve(&fx.problem);
     assert_eq!(a.iterations, b.iterations);
     assert_eq!(a.w, b.w);
+}
+
+#[test]
+fn solving_a_different_problem_is_rejected_not_a_panic() {
+    let q = Quad::free();
+    let mut s = Solver::new(&q, Settings::default()).unwrap();
+    let mut other = Quad::free();
+    other.rows = vec![([1.0, 1.0], 0.0, 1.0)];
+    let r = s.solve(&other);
+    assert_eq!(r.status, SolveStatus::InvalidProblem);
+    assert!(matches!(
+        r.failure,
+        Some(NlpError::DimensionMismatch {
+            what: "num_constraints",
+            expected: 0,
+            got: 1
+        })
+    ));
+    let three = Quad {
+        wl: vec![-INF; 3],
+        wu: vec![INF; 3],
+        ..Quad::free()
+    };
+    assert_eq!(s.solve(&three).status, SolveStatus::InvalidProblem);
 }
