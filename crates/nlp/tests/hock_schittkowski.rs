@@ -144,6 +144,8 @@ fn hs071_iteration_count() {
     assert!(r.timings.callbacks <= r.timings.total && r.timings.linear_algebra <= r.timings.total);
 }
 
+/// Debugging helper: `HS=hs044 cargo test --release --test hock_schittkowski debug_one -- --ignored --nocapture`
+/// prints the iteration log of one problem.
 #[test]
 #[ignore]
 fn debug_one() {
@@ -160,4 +162,97 @@ fn debug_one() {
         let r = solver.solve(&fx.problem);
         println!("{:?} {} {:?}", r.status, r.objective, r.w);
     }
+}
+
+/// Gradient-based scaling: multiplying the objective by 1e6 does not change the
+/// solution or (much) the iteration count.
+#[test]
+fn badly_scaled_objective_is_handled_by_gradient_scaling() {
+    use bahn_nlp::Problem;
+    struct Scaled<'a>(&'a dyn Problem, f64);
+    impl Problem for Scaled<'_> {
+        fn num_variables(&self) -> usize {
+            self.0.num_variables()
+        }
+        fn num_constraints(&self) -> usize {
+            self.0.num_constraints()
+        }
+        fn bounds(&self, a: &mut [f64], b: &mut [f64], c: &mut [f64], d: &mut [f64]) {
+            self.0.bounds(a, b, c, d)
+        }
+        fn initial_point(&self, w: &mut [f64]) {
+            self.0.initial_point(w)
+        }
+        fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+            self.1 * self.0.objective(w, p)
+        }
+        fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+            self.0.gradient(w, p, g);
+            g.iter_mut().for_each(|v| *v *= self.1);
+        }
+        fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+            self.0.constraints(w, p, g)
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            self.0.jacobian_structure()
+        }
+        fn jacobian_values(&self, w: &[f64], p: &[f64], v: &mut [f64]) {
+            self.0.jacobian_values(w, p, v)
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            self.0.hessian_structure()
+        }
+        fn hessian_values(&self, w: &[f64], p: &[f64], s: f64, l: &[f64], v: &mut [f64]) {
+            self.0.hessian_values(w, p, s * self.1, l, v)
+        }
+    }
+    let fx = hs_set::hs071();
+    let base = Solver::new(&fx.problem, Settings::default())
+        .unwrap()
+        .solve(&fx.problem);
+    let scaled = Scaled(&fx.problem, 1e6);
+    let r = Solver::new(&scaled, Settings::default())
+        .unwrap()
+        .solve(&scaled);
+    assert_eq!(r.status, SolveStatus::Solved);
+    assert!(
+        matches_published(r.objective / 1e6, fx.f_star),
+        "{}",
+        r.objective
+    );
+    for i in 0..4 {
+        assert!((r.w[i] - base.w[i]).abs() < 1e-6);
+    }
+    assert!(
+        r.iterations <= base.iterations + 3,
+        "{} vs {}",
+        r.iterations,
+        base.iterations
+    );
+}
+
+/// The adaptive barrier option on the whole set (reported, with a floor).
+#[test]
+fn adaptive_barrier_on_the_set() {
+    let settings = Settings {
+        barrier: bahn_nlp::BarrierStrategy::Adaptive,
+        ..Default::default()
+    };
+    let all = hs_set::fixtures();
+    let mut ok = 0;
+    let mut iters = 0;
+    for fx in &all {
+        let r = Solver::new(&fx.problem, settings.clone())
+            .unwrap()
+            .solve(&fx.problem);
+        if r.status == SolveStatus::Solved && matches_published(r.objective, fx.f_star) {
+            ok += 1;
+            iters += r.iterations;
+        }
+    }
+    println!(
+        "adaptive barrier: {ok}/{} at the published optimum, {iters} iterations",
+        all.len()
+    );
+    assert!(ok >= 65, "adaptive barrier solved only {ok}");
 }

@@ -91,3 +91,39 @@ fn thesis_example_missing_parameter_derivatives_are_errors() {
         .unwrap_err();
     assert!(e.to_string().contains("∂f/∂p"));
 }
+
+#[test]
+fn thesis_example_replanning_with_warm_start() {
+    let mut solver = Solver::new(&Thesis, Settings::default()).unwrap();
+    solver.set_parameters(&[1.0]).unwrap();
+    let first = solver.solve(&Thesis);
+    solver.set_parameters(&[2.5]).unwrap();
+    let ws = bahn_nlp::WarmStart {
+        w: first.w.clone(),
+        lambda: Some(first.lambda.clone()),
+        ..Default::default()
+    };
+    let second = solver.solve_warm(&Thesis, &ws).unwrap();
+    assert_eq!(second.status, SolveStatus::Solved);
+    assert!((second.w[0] - 2.5).abs() < 1e-7 && (second.w[1] - 1.0).abs() < 1e-7);
+    assert!((second.lambda[0] - 11.0).abs() < 1e-6 && (second.lambda[1] - 2.0).abs() < 1e-6);
+}
+
+#[test]
+fn iteration_log_has_ipopt_columns() {
+    let mut solver = Solver::new(&Thesis, Settings::default()).unwrap();
+    solver.set_parameters(&[1.0]).unwrap();
+    let r = solver.solve(&Thesis);
+    let log = solver.iteration_log();
+    assert_eq!(log.len(), r.iterations + 1);
+    assert_eq!(log[0].iter, 0);
+    let last = log.last().unwrap();
+    assert!(last.inf_pr < 1e-8 && last.inf_du < 1e-6);
+    assert!(
+        log[1..]
+            .iter()
+            .all(|row| row.alpha_pr > 0.0 && row.alpha_pr <= 1.0 && row.ls >= 1)
+    );
+    // μ never increases in the monotone mode
+    assert!(log.windows(2).all(|w| w[1].lg_mu <= w[0].lg_mu));
+}
