@@ -71,8 +71,11 @@ use crate::NlpError;
 pub enum KktBackend {
     /// Dense in-place LDLᵀ (small systems).
     Dense,
-    /// faer sparse LDLᵀ with AMD ordering.
+    /// faer sparse LDLᵀ with AMD ordering; faer chooses simplicial or supernodal
+    /// by its flop-ratio heuristic.
     Sparse,
+    /// faer sparse LDLᵀ, supernodal factorization forced (large, denser systems).
+    SparseSupernodal,
 }
 
 /// Inertia of the last factorized matrix: numbers of positive, negative and zero
@@ -300,11 +303,16 @@ impl KktSystem {
             KktBackend::Dense => Backend::Dense(DenseLdlt {
                 a: vec![0.0; dim * dim],
             }),
-            KktBackend::Sparse => {
+            KktBackend::Sparse | KktBackend::SparseSupernodal => {
                 let pattern =
                     SymbolicSparseColMatRef::new_checked(dim, dim, &col_ptr, None, &row_idx);
+                let threshold = if backend == KktBackend::SparseSupernodal {
+                    SupernodalThreshold::FORCE_SUPERNODAL
+                } else {
+                    SupernodalThreshold::AUTO
+                };
                 let params = CholeskySymbolicParams {
-                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+                    supernodal_flop_ratio_threshold: threshold,
                     ..Default::default()
                 };
                 let (fwd, inv) = kkt_ordering(n, m, &col_ptr, &row_idx)?;
@@ -753,7 +761,11 @@ mod tests {
             let diag: Vec<f64> = (0..n).map(|_| lcg(&mut seed).abs()).collect();
             let rhs: Vec<f64> = (0..n + m).map(|_| lcg(&mut seed)).collect();
             let mut sols = vec![];
-            for be in [KktBackend::Dense, KktBackend::Sparse] {
+            for be in [
+                KktBackend::Dense,
+                KktBackend::Sparse,
+                KktBackend::SparseSupernodal,
+            ] {
                 let mut k = KktSystem::new(n, m, &hess, &jac, be).unwrap();
                 k.assemble(&hv, &jv, &diag);
                 let inertia = k.factor(0.0, 0.0);
@@ -763,16 +775,64 @@ mod tests {
                 assert!(r < 1e-12, "{be:?} residual {r}");
                 sols.push(x);
             }
-            for i in 0..n + m {
-                assert!((sols[0][i] - sols[1][i]).abs() < 1e-9 * (1.0 + sols[0][i].abs()));
+            for s in &sols[1..] {
+                for i in 0..n + m {
+                    assert!((sols[0][i] - s[i]).abs() < 1e-9 * (1.0 + sols[0][i].abs()));
+                }
             }
+        }
+    }
+
+    /// Random indefinite systems: all backends report the same inertia (Sylvester).
+    #[test]
+    fn backends_agree_on_inertia_of_indefinite_systems() {
+        let mut seed = 11_u64;
+        for &(n, m) in &[(6, 2), (30, 10), (200, 80)] {
+            let mut hess = vec![];
+            let mut hv = vec![];
+            for i in 0..n {
+                hess.push((i, i));
+                hv.push(2.0 * lcg(&mut seed) + 0.3);
+                for d in [1, 3] {
+                    if i + d < n {
+                        hess.push((i + d, i));
+                        hv.push(0.3 * lcg(&mut seed));
+                    }
+                }
+            }
+            let mut jac = vec![];
+            let mut jv = vec![];
+            for r in 0..m {
+                for c in [r, (r * 5 + 1) % n, (r * 11 + 7) % n] {
+                    jac.push((r, c));
+                    jv.push(lcg(&mut seed) + 0.7);
+                }
+            }
+            let diag = vec![0.0; n];
+            let mut inertias = vec![];
+            for be in [
+                KktBackend::Dense,
+                KktBackend::Sparse,
+                KktBackend::SparseSupernodal,
+            ] {
+                let mut k = KktSystem::new(n, m, &hess, &jac, be).unwrap();
+                k.assemble(&hv, &jv, &diag);
+                inertias.push(k.factor(0.0, 1e-8));
+            }
+            assert_eq!(inertias[0], inertias[1], "n {n}");
+            assert_eq!(inertias[0], inertias[2], "n {n}");
+            assert_eq!(inertias[0].positive + inertias[0].negative, n + m);
         }
     }
 
     /// An indefinite H gives too few positive pivots; δ_w fixes it.
     #[test]
     fn wrong_inertia_detected_and_corrected() {
-        for be in [KktBackend::Dense, KktBackend::Sparse] {
+        for be in [
+            KktBackend::Dense,
+            KktBackend::Sparse,
+            KktBackend::SparseSupernodal,
+        ] {
             let mut k = KktSystem::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0)], be).unwrap();
             k.assemble(&[1.0, -1.0], &[1.0], &[0.0, 0.0]);
             let i = k.factor(0.0, 0.0);
@@ -784,7 +844,11 @@ mod tests {
     /// A duplicated constraint row makes K singular; δ_c > 0 regularizes it.
     #[test]
     fn rank_deficient_jacobian_needs_delta_c() {
-        for be in [KktBackend::Dense, KktBackend::Sparse] {
+        for be in [
+            KktBackend::Dense,
+            KktBackend::Sparse,
+            KktBackend::SparseSupernodal,
+        ] {
             let mut k = KktSystem::new(
                 2,
                 2,
