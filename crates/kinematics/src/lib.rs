@@ -24,14 +24,31 @@
 //! # Ok::<(), bahn_kinematics::KinematicsError>(())
 //! ```
 #![deny(missing_docs)]
+// `!(x > 0.0)` is used on purpose: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod analysis;
 mod error;
+mod ik;
 mod kinematics;
+mod linalg;
 mod model;
+mod orientation;
+mod redundancy;
+mod task;
 mod urdf;
+pub mod velocity;
 
+pub use analysis::PlanarBoundary;
 pub use error::{KinematicsError, Result};
+pub use ik::{IkReport, IkSettings, planar_3r_ik};
 pub use kinematics::{MAX_ORDER, Pose, Workspace};
 pub use model::{
     ChainBuilder, Frame, Inertial, Joint, JointDynamics, JointKind, JointLimits, KinematicModel,
 };
+pub use orientation::{
+    AxesFrame, Axis, RotationSequence, SequenceAngles, matrix_from_quaternion, orientation_error,
+    quaternion_from_matrix,
+};
+pub use redundancy::NullspaceBasis;
+pub use task::{Task, wrap_angle};

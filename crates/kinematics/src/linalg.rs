@@ -1,0 +1,97 @@
+//! Small dense linear-algebra helpers (linear solves only, never explicit inverses).
+
+use nalgebra::{DMatrix, DVector, RealField};
+
+use crate::error::{KinematicsError, Result};
+
+/// Real part as f64 (for messages and thresholds).
+pub(crate) fn to_f64<T: RealField + Copy>(x: T) -> f64 {
+    // RealField: SupersetOf<f64>.
+    x.to_subset().unwrap_or(f64::NAN)
+}
+
+/// Smallest singular value of `a` (for error messages and checks).
+pub(crate) fn sigma_min<T: RealField + Copy>(a: &DMatrix<T>) -> f64 {
+    let s = a.clone().svd(false, false).singular_values;
+    s.iter().map(|x| to_f64(*x)).fold(f64::INFINITY, f64::min)
+}
+
+/// Solves the symmetric positive definite system `m x = b` by Cholesky; on failure reports the
+/// smallest singular value of `m`.
+pub(crate) fn spd_solve<T: RealField + Copy>(
+    what: &'static str,
+    m: &DMatrix<T>,
+    b: &DMatrix<T>,
+    threshold: f64,
+) -> Result<DMatrix<T>> {
+    if let Some(ch) = m.clone().cholesky() {
+        // Relative pivot check.
+        let l = ch.l_dirty();
+        let dmax = (0..l.nrows())
+            .map(|i| to_f64(l[(i, i)]))
+            .fold(0.0, f64::max);
+        let dmin = (0..l.nrows())
+            .map(|i| to_f64(l[(i, i)]))
+            .fold(f64::INFINITY, f64::min);
+        if dmin * dmin > threshold * threshold * dmax.max(1.0) * dmax.max(1.0) {
+            return Ok(ch.solve(b));
+        }
+    }
+    Err(KinematicsError::Singular {
+        what,
+        sigma_min: sigma_min(m),
+        threshold,
+    })
+}
+
+/// Solves the square system `a x = b` by LU with partial pivoting; singular if a pivot is below
+/// `threshold` times the largest.
+pub(crate) fn lu_solve<T: RealField + Copy>(
+    what: &'static str,
+    a: &DMatrix<T>,
+    b: &DMatrix<T>,
+    threshold: f64,
+) -> Result<DMatrix<T>> {
+    let lu = a.clone().lu();
+    let u = lu.u();
+    let dmax = (0..u.nrows())
+        .map(|i| to_f64(u[(i, i)]).abs())
+        .fold(0.0, f64::max);
+    let dmin = (0..u.nrows())
+        .map(|i| to_f64(u[(i, i)]).abs())
+        .fold(f64::INFINITY, f64::min);
+    if dmin > threshold * dmax.max(1.0)
+        && let Some(x) = lu.solve(b)
+    {
+        return Ok(x);
+    }
+    Err(KinematicsError::Singular {
+        what,
+        sigma_min: sigma_min(a),
+        threshold,
+    })
+}
+
+/// Vector version of [`lu_solve`].
+pub(crate) fn lu_solve_vec<T: RealField + Copy>(
+    what: &'static str,
+    a: &DMatrix<T>,
+    b: &DVector<T>,
+    threshold: f64,
+) -> Result<DVector<T>> {
+    let bm = DMatrix::from_column_slice(b.len(), 1, b.as_slice());
+    let x = lu_solve(what, a, &bm, threshold)?;
+    Ok(DVector::from_column_slice(x.as_slice()))
+}
+
+/// Vector version of [`spd_solve`].
+pub(crate) fn spd_solve_vec<T: RealField + Copy>(
+    what: &'static str,
+    m: &DMatrix<T>,
+    b: &DVector<T>,
+    threshold: f64,
+) -> Result<DVector<T>> {
+    let bm = DMatrix::from_column_slice(b.len(), 1, b.as_slice());
+    let x = spd_solve(what, m, &bm, threshold)?;
+    Ok(DVector::from_column_slice(x.as_slice()))
+}
