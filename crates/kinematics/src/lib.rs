@@ -46,9 +46,15 @@ pub use kinematics::{MAX_ORDER, Pose, Workspace};
 pub use model::{
     ChainBuilder, Frame, Inertial, Joint, JointDynamics, JointKind, JointLimits, KinematicModel,
 };
+/// The nalgebra version this crate's API uses (re-exported so callers match it).
+pub use nalgebra;
 pub use orientation::{
     AxesFrame, Axis, RotationSequence, SequenceAngles, matrix_from_quaternion, orientation_error,
     quaternion_from_matrix,
 };
 pub use redundancy::NullspaceBasis;
 pub use task::{Task, wrap_angle};
+
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
