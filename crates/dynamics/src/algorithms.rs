@@ -1,0 +1,517 @@
+//! Recursive Newton–Euler inverse dynamics, the composite-rigid-body mass matrix, the
+//! Coriolis matrix, forward dynamics and energies.
+
+use crate::error::{DynamicsError, Result};
+use crate::model::DynamicModel;
+use nalgebra::{DMatrix, DVector, Matrix3, RealField, Vector3};
+use num_dual::Dual64;
+
+/// Reusable storage for the algorithms of one model and one scalar type.
+///
+/// ```
+/// use bahn_dynamics::{DynamicModel, Workspace};
+/// # use bahn_kinematics::ChainBuilder;
+/// # use nalgebra::{Isometry3, Vector3};
+/// # let model = DynamicModel::new(ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::z()).build()?)?;
+/// let ws: Workspace<f64> = Workspace::new(&model);
+/// assert_eq!(ws.dof(), 1);
+/// # Ok::<(), bahn_dynamics::DynamicsError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Workspace<T: RealField + Copy> {
+    /// Rotation of body i+1 relative to body i (its parent).
+    rot: Vec<Matrix3<T>>,
+    /// Origin of body i+1 in body i.
+    pos: Vec<Vector3<T>>,
+    omega: Vec<Vector3<T>>,
+    domega: Vec<Vector3<T>>,
+    acc: Vec<Vector3<T>>,
+    force: Vec<Vector3<T>>,
+    torque: Vec<Vector3<T>>,
+    /// Composite inertias (mass, first moment, inertia about the body origin).
+    comp_mass: Vec<T>,
+    comp_h: Vec<Vector3<T>>,
+    comp_i: Vec<Matrix3<T>>,
+    /// Mass matrix (n×n) of the last CRBA.
+    mass: DMatrix<T>,
+    /// Cholesky factor storage for forward dynamics.
+    factor: DMatrix<T>,
+    rhs: DVector<T>,
+}
+
+impl<T: RealField + Copy> Workspace<T> {
+    /// Storage for `model`.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Vector3};
+    /// # let model = DynamicModel::new(ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::z()).build()?)?;
+    /// let ws = Workspace::<f64>::new(&model);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn new(model: &DynamicModel) -> Self {
+        let n = model.dof();
+        let z = Vector3::zeros();
+        Self {
+            rot: vec![Matrix3::identity(); n],
+            pos: vec![z; n],
+            omega: vec![z; n],
+            domega: vec![z; n],
+            acc: vec![z; n],
+            force: vec![z; n],
+            torque: vec![z; n],
+            comp_mass: vec![T::zero(); n],
+            comp_h: vec![z; n],
+            comp_i: vec![Matrix3::zeros(); n],
+            mass: DMatrix::zeros(n, n),
+            factor: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+        }
+    }
+
+    /// Number of joints served.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Vector3};
+    /// # let model = DynamicModel::new(ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::z()).build()?)?;
+    /// assert_eq!(Workspace::<f64>::new(&model).dof(), 1);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn dof(&self) -> usize {
+        self.rot.len()
+    }
+
+    /// The mass matrix computed by the last [`DynamicModel::mass_matrix`] call.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Vector3};
+    /// # let model = DynamicModel::new(ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::z()).build()?)?;
+    /// let ws = Workspace::<f64>::new(&model);
+    /// assert_eq!(ws.mass_matrix().nrows(), 1);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn mass_matrix(&self) -> &DMatrix<T> {
+        &self.mass
+    }
+}
+
+#[inline]
+fn c<T: RealField + Copy>(x: f64) -> T {
+    nalgebra::convert(x)
+}
+
+#[inline]
+fn v3<T: RealField + Copy>(v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::new(c(v.x), c(v.y), c(v.z))
+}
+
+#[inline]
+fn m3<T: RealField + Copy>(m: &Matrix3<f64>) -> Matrix3<T> {
+    m.map(|x| c(x))
+}
+
+/// Rotation by angle `q` about the unit axis `s` (Rodrigues).
+#[inline]
+fn axis_rotation<T: RealField + Copy>(s: &Vector3<T>, q: T) -> Matrix3<T> {
+    let k = s.cross_matrix();
+    let (sin, cos) = q.sin_cos();
+    Matrix3::identity() + k * sin + k * k * (T::one() - cos)
+}
+
+fn check_args<T: RealField + Copy>(model: &DynamicModel, ws: &Workspace<T>, args: &[(&'static str, usize)]) -> Result<()> {
+    let n = model.dof();
+    if ws.dof() != n {
+        return Err(DynamicsError::DimensionMismatch {
+            what: "workspace",
+            expected: n,
+            got: ws.dof(),
+        });
+    }
+    for &(what, got) in args {
+        if got != n {
+            return Err(DynamicsError::DimensionMismatch { what, expected: n, got });
+        }
+    }
+    Ok(())
+}
+
+impl DynamicModel {
+    /// Joint transforms of the current configuration into the workspace.
+    fn place<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
+        for (i, j) in self.joints.iter().enumerate() {
+            let r0 = m3::<T>(&j.rotation);
+            let p0 = v3::<T>(&j.position);
+            if j.prismatic {
+                ws.rot[i] = r0;
+                ws.pos[i] = p0 + r0 * v3::<T>(&j.axis) * q[i];
+            } else {
+                ws.rot[i] = r0 * axis_rotation(&v3::<T>(&j.axis), q[i]);
+                ws.pos[i] = p0;
+            }
+        }
+    }
+
+    /// Recursive Newton–Euler inverse dynamics: the joint forces/torques
+    /// `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)` (N m for revolute, N for prismatic joints) of the rigid
+    /// bodies and payload, without friction or drives. Written to `tau`; no allocation.
+    ///
+    /// ```
+    /// use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// use bahn_kinematics::ChainBuilder;
+    /// use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// // Pendulum about y with a 1 kg point-like mass 0.5 m out on x, held horizontal:
+    /// // the gravity torque is m g l = 4.905 N m.
+    /// let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let mut tau = [0.0];
+    /// model.rnea(&mut ws, &[0.0], &[0.0], &[0.0], &mut tau)?;
+    /// assert!((tau[0] + 4.905).abs() < 1e-12); // torque about +y that holds the mass up
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn rnea<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        tau: &mut [T],
+    ) -> Result<()> {
+        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len()), ("tau", tau.len())])?;
+        self.rnea_unchecked(ws, q, qd, qdd, tau, true);
+        Ok(())
+    }
+
+    /// RNEA core; `with_gravity = false` drops the gravity term.
+    fn rnea_unchecked<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        tau: &mut [T],
+        with_gravity: bool,
+    ) {
+        let n = self.dof();
+        self.place(ws, q);
+        // Base: at rest, accelerating upwards against gravity.
+        let mut omega_p = Vector3::<T>::zeros();
+        let mut domega_p = Vector3::<T>::zeros();
+        let mut acc_p = if with_gravity { -v3::<T>(&self.gravity) } else { Vector3::zeros() };
+        for i in 0..n {
+            let j = &self.joints[i];
+            let s = v3::<T>(&j.axis);
+            let rt = ws.rot[i].transpose();
+            let p = ws.pos[i];
+            let acc_origin = acc_p + domega_p.cross(&p) + omega_p.cross(&omega_p.cross(&p));
+            let omega_in = rt * omega_p;
+            let (omega, domega, acc) = if j.prismatic {
+                let omega = omega_in;
+                let acc = rt * acc_origin + omega.cross(&(s * qd[i])) * c::<T>(2.0) + s * qdd[i];
+                (omega, rt * domega_p, acc)
+            } else {
+                let omega = omega_in + s * qd[i];
+                let domega = rt * domega_p + omega_in.cross(&(s * qd[i])) + s * qdd[i];
+                (omega, domega, rt * acc_origin)
+            };
+            ws.omega[i] = omega;
+            ws.domega[i] = domega;
+            ws.acc[i] = acc;
+            let b = &self.bodies[i];
+            let m = c::<T>(b.mass);
+            let h = v3::<T>(&b.first_moment);
+            let inertia = m3::<T>(&b.inertia);
+            ws.force[i] = acc * m + domega.cross(&h) + omega.cross(&omega.cross(&h));
+            ws.torque[i] = inertia * domega + omega.cross(&(inertia * omega)) + h.cross(&acc);
+            omega_p = omega;
+            domega_p = domega;
+            acc_p = acc;
+        }
+        for i in (0..n).rev() {
+            if i + 1 < n {
+                let f_child = ws.rot[i + 1] * ws.force[i + 1];
+                let n_child = ws.rot[i + 1] * ws.torque[i + 1] + ws.pos[i + 1].cross(&f_child);
+                ws.force[i] += f_child;
+                ws.torque[i] += n_child;
+            }
+            let s = v3::<T>(&self.joints[i].axis);
+            tau[i] = if self.joints[i].prismatic { s.dot(&ws.force[i]) } else { s.dot(&ws.torque[i]) };
+        }
+    }
+
+    /// Gravity torques `g(q)` (RNEA with `q̇ = q̈ = 0`).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let mut g = [0.0];
+    /// model.gravity_torques(&mut ws, &[std::f64::consts::FRAC_PI_2], &mut g)?; // hanging down
+    /// assert!(g[0].abs() < 1e-12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn gravity_torques<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], g: &mut [T]) -> Result<()> {
+        check_args(self, ws, &[("q", q.len()), ("g", g.len())])?;
+        let mut zero = std::mem::take(&mut ws.rhs);
+        zero.fill(T::zero());
+        self.rnea_unchecked(ws, q, zero.as_slice(), zero.as_slice(), g, true);
+        ws.rhs = zero;
+        Ok(())
+    }
+
+    /// The bias (nonlinear-effects) torques `C(q, q̇) q̇ + g(q)` (RNEA with `q̈ = 0`).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let (mut b, mut g) = ([0.0], [0.0]);
+    /// model.bias_torques(&mut ws, &[0.3], &[2.0], &mut b)?;
+    /// model.gravity_torques(&mut ws, &[0.3], &mut g)?;
+    /// assert!((b[0] - g[0]).abs() < 1e-12); // one joint: no Coriolis/centrifugal torque
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn bias_torques<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T], out: &mut [T]) -> Result<()> {
+        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("out", out.len())])?;
+        let mut zero = std::mem::take(&mut ws.rhs);
+        zero.fill(T::zero());
+        self.rnea_unchecked(ws, q, qd, zero.as_slice(), out, true);
+        ws.rhs = zero;
+        Ok(())
+    }
+
+    /// The joint-space mass matrix `M(q)` by the composite-rigid-body algorithm, stored in the
+    /// workspace ([`Workspace::mass_matrix`]) and returned by reference.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let m = model.mass_matrix(&mut ws, &[0.1])?;
+    /// assert!((m[(0, 0)] - (0.25 + 1e-6)).abs() < 1e-12); // m l² + I_yy
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn mass_matrix<'w, T: RealField + Copy>(&self, ws: &'w mut Workspace<T>, q: &[T]) -> Result<&'w DMatrix<T>> {
+        check_args(self, ws, &[("q", q.len())])?;
+        self.crba_unchecked(ws, q);
+        Ok(&ws.mass)
+    }
+
+    fn crba_unchecked<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
+        let n = self.dof();
+        self.place(ws, q);
+        for i in 0..n {
+            let b = &self.bodies[i];
+            ws.comp_mass[i] = c(b.mass);
+            ws.comp_h[i] = v3(&b.first_moment);
+            ws.comp_i[i] = m3(&b.inertia);
+        }
+        // Composite inertias, tip to base: express body i+1's composite in body i.
+        for i in (1..n).rev() {
+            let r = ws.rot[i];
+            let p = ws.pos[i];
+            let m = ws.comp_mass[i];
+            let h = r * ws.comp_h[i];
+            let px = p.cross_matrix();
+            let hx = h.cross_matrix();
+            let inertia = r * ws.comp_i[i] * r.transpose() - (hx * px + px * hx) - px * px * m;
+            ws.comp_mass[i - 1] += m;
+            ws.comp_h[i - 1] += h + p * m;
+            ws.comp_i[i - 1] += inertia;
+        }
+        for i in 0..n {
+            let s = v3::<T>(&self.joints[i].axis);
+            let (m, h, inertia) = (ws.comp_mass[i], ws.comp_h[i], ws.comp_i[i]);
+            // Spatial force F = Ic_i S_i in body i: (moment about the origin; force).
+            let (mut moment, mut force) = if self.joints[i].prismatic {
+                (h.cross(&s), s * m)
+            } else {
+                (inertia * s, s.cross(&h))
+            };
+            ws.mass[(i, i)] = if self.joints[i].prismatic { s.dot(&force) } else { s.dot(&moment) };
+            for j in (1..=i).rev() {
+                // Express in body j-1 (the parent of body j).
+                let r = ws.rot[j];
+                force = r * force;
+                moment = r * moment + ws.pos[j].cross(&force);
+                let sj = v3::<T>(&self.joints[j - 1].axis);
+                let value = if self.joints[j - 1].prismatic { sj.dot(&force) } else { sj.dot(&moment) };
+                ws.mass[(i, j - 1)] = value;
+                ws.mass[(j - 1, i)] = value;
+            }
+        }
+    }
+
+    /// Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q))` by a Cholesky factorization of
+    /// the mass matrix (reusing the workspace's storage; no allocation).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let mut qdd = [0.0];
+    /// model.forward_dynamics(&mut ws, &[0.0], &[0.0], &[0.0], &mut qdd)?;
+    /// // Released horizontally, the pendulum starts to fall: q̈ = g l / (l² + I/m).
+    /// assert!((qdd[0] - 9.81 * 0.5 / (0.25 + 1e-6)).abs() < 1e-9);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn forward_dynamics<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        tau: &[T],
+        qdd: &mut [T],
+    ) -> Result<()> {
+        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("tau", tau.len()), ("qdd", qdd.len())])?;
+        self.bias_torques(ws, q, qd, qdd)?;
+        for i in 0..qdd.len() {
+            qdd[i] = tau[i] - qdd[i];
+        }
+        self.crba_unchecked(ws, q);
+        self.solve_mass(ws, qdd)
+    }
+
+    /// Solves `M x = b` in place with the mass matrix currently in the workspace; the factor
+    /// lives in its own buffer, so [`Workspace::mass_matrix`] still returns `M`.
+    pub(crate) fn solve_mass<T: RealField + Copy>(&self, ws: &mut Workspace<T>, b: &mut [T]) -> Result<()> {
+        let mut factor = std::mem::replace(&mut ws.factor, DMatrix::zeros(0, 0));
+        factor.copy_from(&ws.mass);
+        match nalgebra::linalg::Cholesky::new(factor) {
+            Some(chol) => {
+                ws.rhs.copy_from_slice(b);
+                chol.solve_mut(&mut ws.rhs);
+                b.copy_from_slice(ws.rhs.as_slice());
+                ws.factor = chol.unpack();
+                Ok(())
+            }
+            None => {
+                let n = self.dof();
+                ws.factor = DMatrix::zeros(n, n);
+                Err(DynamicsError::MassMatrixNotPositiveDefinite)
+            }
+        }
+    }
+
+    /// The Coriolis matrix `C(q, q̇)` from the Christoffel symbols of the mass matrix,
+    /// `C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k`, so that `C(q, q̇) q̇` is the
+    /// Coriolis/centrifugal torque and `Ṁ − 2C` is skew-symmetric. The partial derivatives of `M`
+    /// are exact (forward-mode dual numbers through the CRBA, one pass per joint).
+    ///
+    /// ```
+    /// # use bahn_dynamics::DynamicModel;
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Vector3};
+    /// # let kin = ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::z()).build()?;
+    /// # let model = DynamicModel::new(kin)?;
+    /// let c = model.coriolis_matrix(&[0.2], &[1.0])?;
+    /// assert_eq!(c.nrows(), 1);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn coriolis_matrix(&self, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>> {
+        let n = self.dof();
+        let mut ws = Workspace::<Dual64>::new(self);
+        check_args(self, &ws, &[("q", q.len()), ("qd", qd.len())])?;
+        // dm[k] = ∂M/∂q_k.
+        let mut dm = Vec::with_capacity(n);
+        let mut qdual: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
+        for k in 0..n {
+            qdual[k] = Dual64::new(q[k], 1.0);
+            self.crba_unchecked(&mut ws, &qdual);
+            dm.push(ws.mass.map(|x| x.eps));
+            qdual[k] = Dual64::from(q[k]);
+        }
+        let mut cm = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in 0..n {
+                let mut sum = 0.0;
+                for k in 0..n {
+                    sum += 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]) * qd[k];
+                }
+                cm[(i, j)] = sum;
+            }
+        }
+        Ok(cm)
+    }
+
+    /// Kinetic energy `½ q̇ᵀ M(q) q̇` (J).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// let e = model.kinetic_energy(&mut ws, &[0.0], &[2.0])?;
+    /// assert!((e - 0.5 * (0.25 + 1e-6) * 4.0).abs() < 1e-12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn kinetic_energy<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T]) -> Result<T> {
+        check_args(self, ws, &[("q", q.len()), ("qd", qd.len())])?;
+        self.crba_unchecked(ws, q);
+        let n = self.dof();
+        let mut e = T::zero();
+        for i in 0..n {
+            for j in 0..n {
+                e += ws.mass[(i, j)] * qd[i] * qd[j];
+            }
+        }
+        Ok(e * c::<T>(0.5))
+    }
+
+    /// Potential energy of gravity `−gᵀ Σ_b m_b c_b` (J, zero at the base origin).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::new(&model);
+    /// // Rotating by −π/2 about y lifts the mass to z = 0.5 m.
+    /// let u = model.potential_energy(&mut ws, &[-std::f64::consts::FRAC_PI_2])?;
+    /// assert!((u - 9.81 * 0.5).abs() < 1e-12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn potential_energy<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) -> Result<T> {
+        check_args(self, ws, &[("q", q.len())])?;
+        self.place(ws, q);
+        let g = v3::<T>(&self.gravity);
+        let mut rot = Matrix3::<T>::identity();
+        let mut pos = Vector3::<T>::zeros();
+        let mut moment = Vector3::<T>::zeros();
+        for i in 0..self.dof() {
+            pos += rot * ws.pos[i];
+            rot *= ws.rot[i];
+            let b = &self.bodies[i];
+            moment += pos * c::<T>(b.mass) + rot * v3::<T>(&b.first_moment);
+        }
+        Ok(-g.dot(&moment))
+    }
+}
+

@@ -1,0 +1,70 @@
+//! The error type of this crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong when building a dynamic model or running its algorithms.
+///
+/// ```
+/// use bahn_dynamics::DynamicsError;
+/// let e = DynamicsError::DimensionMismatch { what: "q", expected: 6, got: 5 };
+/// assert_eq!(e.to_string(), "q: expected 6 values, got 5");
+/// ```
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DynamicsError {
+    /// The kinematic layer reported an error (URDF, chain).
+    #[error(transparent)]
+    Kinematics(#[from] bahn_kinematics::KinematicsError),
+    /// A link's mass properties are not physical.
+    #[error("link '{link}': {reason}")]
+    InvalidInertia {
+        /// The link (or "payload").
+        link: String,
+        /// What is wrong, with the offending values.
+        reason: String,
+    },
+    /// An argument vector has the wrong length.
+    #[error("{what}: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// Which argument.
+        what: &'static str,
+        /// Expected length (usually the number of joints).
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which argument.
+        what: &'static str,
+        /// Index of the value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The mass matrix is not positive definite at this configuration (a massless chain end
+    /// or a model error).
+    #[error("the mass matrix is not positive definite at this configuration")]
+    MassMatrixNotPositiveDefinite,
+    /// An argument is outside its admissible range.
+    #[error("invalid argument `{name}` = {value}: {reason}")]
+    InvalidArgument {
+        /// Argument name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// The adaptive integrator could not keep its error below the tolerance.
+    #[error("integration failed at t = {t} s: {reason}")]
+    IntegrationFailed {
+        /// Time reached (s).
+        t: f64,
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+/// Result alias of this crate.
+pub type Result<T> = std::result::Result<T, DynamicsError>;

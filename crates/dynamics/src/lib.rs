@@ -1,0 +1,36 @@
+//! Rigid-body dynamics of serial robots (thesis (4.2.1f), (5.2.2i), Appendix B).
+//!
+//! * [`DynamicModel`]: a kinematic chain ([`bahn_kinematics::KinematicModel`]) with validated
+//!   mass properties, gravity and a changeable tip payload.
+//! * Inverse dynamics by the recursive Newton–Euler algorithm ([`DynamicModel::rnea`]), gravity
+//!   and bias torques, the mass matrix by the composite-rigid-body algorithm
+//!   ([`DynamicModel::mass_matrix`]), the Coriolis matrix with `Ṁ − 2C` skew-symmetric,
+//!   forward dynamics through a Cholesky factorization of `M`, kinetic and potential energy.
+//! * [`simulate`]: fixed-step RK4 and adaptive Dormand–Prince integration of the equations of
+//!   motion under a torque input.
+//!
+//! All algorithms take the model and a reusable [`Workspace`] and are generic over
+//! `T: nalgebra::RealField + Copy`, so num-dual numbers give exact derivatives of torques.
+//! Units: SI (m, kg, s, rad, N, N m).
+//!
+//! ```
+//! use bahn_dynamics::{DynamicModel, Workspace};
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
+//! let model = DynamicModel::from_urdf_file(path, "base_link", "tool0")?;
+//! let mut ws = Workspace::new(&model);
+//! let q = [0.1, -1.2, 1.0, -0.5, 1.5, 0.0];
+//! let mut tau = [0.0; 6];
+//! model.rnea(&mut ws, &q, &[0.0; 6], &[0.0; 6], &mut tau)?;
+//! assert!(tau[1].abs() > 1.0); // the shoulder holds the arm against gravity
+//! # Ok::<(), bahn_dynamics::DynamicsError>(())
+//! ```
+#![deny(missing_docs)]
+
+mod algorithms;
+mod error;
+mod model;
+pub mod simulate;
+
+pub use algorithms::Workspace;
+pub use error::{DynamicsError, Result};
+pub use model::{DynamicModel, InertiaCheck, RigidInertia};
