@@ -123,7 +123,11 @@ fn axis_rotation<T: RealField + Copy>(s: &Vector3<T>, q: T) -> Matrix3<T> {
     Matrix3::identity() + k * sin + k * k * (T::one() - cos)
 }
 
-fn check_args<T: RealField + Copy>(model: &DynamicModel, ws: &Workspace<T>, args: &[(&'static str, usize)]) -> Result<()> {
+fn check_args<T: RealField + Copy>(
+    model: &DynamicModel,
+    ws: &Workspace<T>,
+    args: &[(&'static str, usize)],
+) -> Result<()> {
     let n = model.dof();
     if ws.dof() != n {
         return Err(DynamicsError::DimensionMismatch {
@@ -134,7 +138,11 @@ fn check_args<T: RealField + Copy>(model: &DynamicModel, ws: &Workspace<T>, args
     }
     for &(what, got) in args {
         if got != n {
-            return Err(DynamicsError::DimensionMismatch { what, expected: n, got });
+            return Err(DynamicsError::DimensionMismatch {
+                what,
+                expected: n,
+                got,
+            });
         }
     }
     Ok(())
@@ -169,8 +177,8 @@ impl DynamicModel {
     /// let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
-    /// let mut tau = [0.0];
+    /// let mut ws = Workspace::<f64>::new(&model);
+    /// let mut tau = [0.0f64];
     /// model.rnea(&mut ws, &[0.0], &[0.0], &[0.0], &mut tau)?;
     /// assert!((tau[0] + 4.905).abs() < 1e-12); // torque about +y that holds the mass up
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
@@ -183,7 +191,16 @@ impl DynamicModel {
         qdd: &[T],
         tau: &mut [T],
     ) -> Result<()> {
-        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len()), ("tau", tau.len())])?;
+        check_args(
+            self,
+            ws,
+            &[
+                ("q", q.len()),
+                ("qd", qd.len()),
+                ("qdd", qdd.len()),
+                ("tau", tau.len()),
+            ],
+        )?;
         self.rnea_unchecked(ws, q, qd, qdd, tau, true);
         Ok(())
     }
@@ -203,7 +220,11 @@ impl DynamicModel {
         // Base: at rest, accelerating upwards against gravity.
         let mut omega_p = Vector3::<T>::zeros();
         let mut domega_p = Vector3::<T>::zeros();
-        let mut acc_p = if with_gravity { -v3::<T>(&self.gravity) } else { Vector3::zeros() };
+        let mut acc_p = if with_gravity {
+            -v3::<T>(&self.gravity)
+        } else {
+            Vector3::zeros()
+        };
         for i in 0..n {
             let j = &self.joints[i];
             let s = v3::<T>(&j.axis);
@@ -241,7 +262,11 @@ impl DynamicModel {
                 ws.torque[i] += n_child;
             }
             let s = v3::<T>(&self.joints[i].axis);
-            tau[i] = if self.joints[i].prismatic { s.dot(&ws.force[i]) } else { s.dot(&ws.torque[i]) };
+            tau[i] = if self.joints[i].prismatic {
+                s.dot(&ws.force[i])
+            } else {
+                s.dot(&ws.torque[i])
+            };
         }
     }
 
@@ -254,13 +279,18 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
+    /// let mut ws = Workspace::<f64>::new(&model);
     /// let mut g = [0.0];
     /// model.gravity_torques(&mut ws, &[std::f64::consts::FRAC_PI_2], &mut g)?; // hanging down
     /// assert!(g[0].abs() < 1e-12);
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn gravity_torques<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], g: &mut [T]) -> Result<()> {
+    pub fn gravity_torques<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        g: &mut [T],
+    ) -> Result<()> {
         check_args(self, ws, &[("q", q.len()), ("g", g.len())])?;
         let mut zero = std::mem::take(&mut ws.rhs);
         zero.fill(T::zero());
@@ -278,15 +308,25 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
-    /// let (mut b, mut g) = ([0.0], [0.0]);
+    /// let mut ws = Workspace::<f64>::new(&model);
+    /// let (mut b, mut g) = ([0.0f64], [0.0f64]);
     /// model.bias_torques(&mut ws, &[0.3], &[2.0], &mut b)?;
     /// model.gravity_torques(&mut ws, &[0.3], &mut g)?;
     /// assert!((b[0] - g[0]).abs() < 1e-12); // one joint: no Coriolis/centrifugal torque
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn bias_torques<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T], out: &mut [T]) -> Result<()> {
-        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("out", out.len())])?;
+    pub fn bias_torques<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        out: &mut [T],
+    ) -> Result<()> {
+        check_args(
+            self,
+            ws,
+            &[("q", q.len()), ("qd", qd.len()), ("out", out.len())],
+        )?;
         let mut zero = std::mem::take(&mut ws.rhs);
         zero.fill(T::zero());
         self.rnea_unchecked(ws, q, qd, zero.as_slice(), out, true);
@@ -304,12 +344,16 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
+    /// let mut ws = Workspace::<f64>::new(&model);
     /// let m = model.mass_matrix(&mut ws, &[0.1])?;
     /// assert!((m[(0, 0)] - (0.25 + 1e-6)).abs() < 1e-12); // m l² + I_yy
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn mass_matrix<'w, T: RealField + Copy>(&self, ws: &'w mut Workspace<T>, q: &[T]) -> Result<&'w DMatrix<T>> {
+    pub fn mass_matrix<'w, T: RealField + Copy>(
+        &self,
+        ws: &'w mut Workspace<T>,
+        q: &[T],
+    ) -> Result<&'w DMatrix<T>> {
         check_args(self, ws, &[("q", q.len())])?;
         self.crba_unchecked(ws, q);
         Ok(&ws.mass)
@@ -346,14 +390,22 @@ impl DynamicModel {
             } else {
                 (inertia * s, s.cross(&h))
             };
-            ws.mass[(i, i)] = if self.joints[i].prismatic { s.dot(&force) } else { s.dot(&moment) };
+            ws.mass[(i, i)] = if self.joints[i].prismatic {
+                s.dot(&force)
+            } else {
+                s.dot(&moment)
+            };
             for j in (1..=i).rev() {
                 // Express in body j-1 (the parent of body j).
                 let r = ws.rot[j];
                 force = r * force;
                 moment = r * moment + ws.pos[j].cross(&force);
                 let sj = v3::<T>(&self.joints[j - 1].axis);
-                let value = if self.joints[j - 1].prismatic { sj.dot(&force) } else { sj.dot(&moment) };
+                let value = if self.joints[j - 1].prismatic {
+                    sj.dot(&force)
+                } else {
+                    sj.dot(&moment)
+                };
                 ws.mass[(i, j - 1)] = value;
                 ws.mass[(j - 1, i)] = value;
             }
@@ -370,8 +422,8 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
-    /// let mut qdd = [0.0];
+    /// let mut ws = Workspace::<f64>::new(&model);
+    /// let mut qdd = [0.0f64];
     /// model.forward_dynamics(&mut ws, &[0.0], &[0.0], &[0.0], &mut qdd)?;
     /// // Released horizontally, the pendulum starts to fall: q̈ = g l / (l² + I/m).
     /// assert!((qdd[0] - 9.81 * 0.5 / (0.25 + 1e-6)).abs() < 1e-9);
@@ -385,7 +437,16 @@ impl DynamicModel {
         tau: &[T],
         qdd: &mut [T],
     ) -> Result<()> {
-        check_args(self, ws, &[("q", q.len()), ("qd", qd.len()), ("tau", tau.len()), ("qdd", qdd.len())])?;
+        check_args(
+            self,
+            ws,
+            &[
+                ("q", q.len()),
+                ("qd", qd.len()),
+                ("tau", tau.len()),
+                ("qdd", qdd.len()),
+            ],
+        )?;
         self.bias_torques(ws, q, qd, qdd)?;
         for i in 0..qdd.len() {
             qdd[i] = tau[i] - qdd[i];
@@ -396,7 +457,11 @@ impl DynamicModel {
 
     /// Solves `M x = b` in place with the mass matrix currently in the workspace; the factor
     /// lives in its own buffer, so [`Workspace::mass_matrix`] still returns `M`.
-    pub(crate) fn solve_mass<T: RealField + Copy>(&self, ws: &mut Workspace<T>, b: &mut [T]) -> Result<()> {
+    pub(crate) fn solve_mass<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        b: &mut [T],
+    ) -> Result<()> {
         let mut factor = std::mem::replace(&mut ws.factor, DMatrix::zeros(0, 0));
         factor.copy_from(&ws.mass);
         match nalgebra::linalg::Cholesky::new(factor) {
@@ -465,12 +530,17 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
+    /// let mut ws = Workspace::<f64>::new(&model);
     /// let e = model.kinetic_energy(&mut ws, &[0.0], &[2.0])?;
     /// assert!((e - 0.5 * (0.25 + 1e-6) * 4.0).abs() < 1e-12);
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn kinetic_energy<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T], qd: &[T]) -> Result<T> {
+    pub fn kinetic_energy<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+    ) -> Result<T> {
         check_args(self, ws, &[("q", q.len()), ("qd", qd.len())])?;
         self.crba_unchecked(ws, q);
         let n = self.dof();
@@ -492,13 +562,17 @@ impl DynamicModel {
     /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
     /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
     /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-    /// let mut ws = Workspace::new(&model);
+    /// let mut ws = Workspace::<f64>::new(&model);
     /// // Rotating by −π/2 about y lifts the mass to z = 0.5 m.
     /// let u = model.potential_energy(&mut ws, &[-std::f64::consts::FRAC_PI_2])?;
     /// assert!((u - 9.81 * 0.5).abs() < 1e-12);
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn potential_energy<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) -> Result<T> {
+    pub fn potential_energy<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+    ) -> Result<T> {
         check_args(self, ws, &[("q", q.len())])?;
         self.place(ws, q);
         let g = v3::<T>(&self.gravity);
@@ -514,4 +588,3 @@ impl DynamicModel {
         Ok(-g.dot(&moment))
     }
 }
-

@@ -19,7 +19,7 @@
 //! let model = DynamicModel::from_urdf_file(path, "base_link", "tool0")?;
 //! let mut ws = Workspace::new(&model);
 //! let q = [0.1, -1.2, 1.0, -0.5, 1.5, 0.0];
-//! let mut tau = [0.0; 6];
+//! let mut tau = [0.0f64; 6];
 //! model.rnea(&mut ws, &q, &[0.0; 6], &[0.0; 6], &mut tau)?;
 //! assert!(tau[1].abs() > 1.0); // the shoulder holds the arm against gravity
 //! # Ok::<(), bahn_dynamics::DynamicsError>(())

@@ -46,7 +46,13 @@ impl RigidInertia {
     /// assert!(RigidInertia::checked("l", 1.0, Vector3::zeros(), i, InertiaCheck::Physical).is_err());
     /// assert!(RigidInertia::checked("l", 1.0, Vector3::zeros(), i, InertiaCheck::SemiDefinite).is_ok());
     /// ```
-    pub fn checked(name: &str, mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>, check: InertiaCheck) -> Result<Self> {
+    pub fn checked(
+        name: &str,
+        mass: f64,
+        com: Vector3<f64>,
+        inertia: Matrix3<f64>,
+        check: InertiaCheck,
+    ) -> Result<Self> {
         Self::validate(name, mass, com, inertia, check)
     }
 
@@ -66,13 +72,24 @@ impl RigidInertia {
         Self::validate(name, mass, com, inertia, InertiaCheck::Physical)
     }
 
-    fn validate(name: &str, mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>, check: InertiaCheck) -> Result<Self> {
+    fn validate(
+        name: &str,
+        mass: f64,
+        com: Vector3<f64>,
+        inertia: Matrix3<f64>,
+        check: InertiaCheck,
+    ) -> Result<Self> {
         let bad = |reason: String| DynamicsError::InvalidInertia {
             link: name.to_string(),
             reason,
         };
-        if !mass.is_finite() || com.iter().any(|v| !v.is_finite()) || inertia.iter().any(|v| !v.is_finite()) {
-            return Err(bad(format!("non-finite mass properties (mass {mass}, com {com:?})")));
+        if !mass.is_finite()
+            || com.iter().any(|v| !v.is_finite())
+            || inertia.iter().any(|v| !v.is_finite())
+        {
+            return Err(bad(format!(
+                "non-finite mass properties (mass {mass}, com {com:?})"
+            )));
         }
         if !(mass > 0.0) {
             return Err(bad(format!("mass must be positive, got {mass} kg")));
@@ -80,7 +97,9 @@ impl RigidInertia {
         let asym = (inertia - inertia.transpose()).abs().max();
         let scale = inertia.abs().max();
         if asym > 1e-12 * scale.max(f64::MIN_POSITIVE) {
-            return Err(bad(format!("inertia tensor is not symmetric (asymmetry {asym:e})")));
+            return Err(bad(format!(
+                "inertia tensor is not symmetric (asymmetry {asym:e})"
+            )));
         }
         let eig = inertia.symmetric_eigenvalues();
         let mut l = [eig[0], eig[1], eig[2]];
@@ -308,7 +327,11 @@ impl DynamicModel {
     /// # use bahn_dynamics::DynamicModel;
     /// assert!(DynamicModel::from_urdf_file("no/such/file.urdf", "base", "tip").is_err());
     /// ```
-    pub fn from_urdf_file(path: impl AsRef<std::path::Path>, base: &str, tip: &str) -> Result<Self> {
+    pub fn from_urdf_file(
+        path: impl AsRef<std::path::Path>,
+        base: &str,
+        tip: &str,
+    ) -> Result<Self> {
         Self::new(KinematicModel::from_urdf_file(path, base, tip)?)
     }
 

@@ -100,18 +100,28 @@ impl SampledTorque {
                 return Err(DynamicsError::InvalidArgument {
                     name: "sample time",
                     value: w[1],
-                    reason: if i == usize::MAX { "" } else { "sample times must increase strictly" },
+                    reason: if i == usize::MAX {
+                        ""
+                    } else {
+                        "sample times must increase strictly"
+                    },
                 });
             }
         }
-        if let Some(index) = torques.iter().chain(&times).position(|v| !v.is_finite()) {
-            return Err(DynamicsError::NonFinite {
-                what: "sampled torque or time",
-                index,
-                value: f64::NAN,
-            });
+        for (what, values) in [("sample time", &times), ("sampled torque", &torques)] {
+            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+                return Err(DynamicsError::NonFinite {
+                    what,
+                    index,
+                    value: values[index],
+                });
+            }
         }
-        Ok(Self { dof, times, torques })
+        Ok(Self {
+            dof,
+            times,
+            torques,
+        })
     }
 }
 
@@ -264,7 +274,8 @@ impl<I: TorqueInput> System<'_, I> {
         let (q, qd) = y.split_at(n);
         self.input.torque(t, q, qd, &mut self.tau);
         dy[..n].copy_from_slice(qd);
-        self.model.forward_dynamics(&mut self.ws, q, qd, &self.tau, &mut dy[n..])
+        self.model
+            .forward_dynamics(&mut self.ws, q, qd, &self.tau, &mut dy[n..])
     }
 }
 
@@ -297,10 +308,18 @@ pub fn simulate<I: TorqueInput>(
     let n = model.dof();
     for (what, v) in [("q0", q0), ("qd0", qd0)] {
         if v.len() != n {
-            return Err(DynamicsError::DimensionMismatch { what, expected: n, got: v.len() });
+            return Err(DynamicsError::DimensionMismatch {
+                what,
+                expected: n,
+                got: v.len(),
+            });
         }
         if let Some(index) = v.iter().position(|x| !x.is_finite()) {
-            return Err(DynamicsError::NonFinite { what, index, value: v[index] });
+            return Err(DynamicsError::NonFinite {
+                what,
+                index,
+                value: v[index],
+            });
         }
     }
     if !(settings.duration > 0.0 && settings.duration.is_finite()) {
@@ -310,35 +329,77 @@ pub fn simulate<I: TorqueInput>(
             reason: "the simulated time span must be finite and positive (s)",
         });
     }
-    let mut system = System { model, ws: Workspace::new(model), input, tau: vec![0.0; n] };
+    let mut system = System {
+        model,
+        ws: Workspace::new(model),
+        input,
+        tau: vec![0.0; n],
+    };
     let mut y: Vec<f64> = q0.iter().chain(qd0).copied().collect();
-    let mut traj = Trajectory { dof: n, times: Vec::new(), positions: Vec::new(), velocities: Vec::new() };
+    let mut traj = Trajectory {
+        dof: n,
+        times: Vec::new(),
+        positions: Vec::new(),
+        velocities: Vec::new(),
+    };
     traj.push(0.0, &y);
     match settings.integrator {
         Integrator::Rk4 { step } => rk4(&mut system, &mut y, settings.duration, step, &mut traj)?,
-        Integrator::DormandPrince { relative, absolute, max_steps } => {
-            dormand_prince(&mut system, &mut y, settings.duration, relative, absolute, max_steps, &mut traj)?
-        }
+        Integrator::DormandPrince {
+            relative,
+            absolute,
+            max_steps,
+        } => dormand_prince(
+            &mut system,
+            &mut y,
+            settings.duration,
+            relative,
+            absolute,
+            max_steps,
+            &mut traj,
+        )?,
     }
     Ok(traj)
 }
 
-fn rk4<I: TorqueInput>(sys: &mut System<'_, I>, y: &mut [f64], duration: f64, step: f64, traj: &mut Trajectory) -> Result<()> {
+fn rk4<I: TorqueInput>(
+    sys: &mut System<'_, I>,
+    y: &mut [f64],
+    duration: f64,
+    step: f64,
+    traj: &mut Trajectory,
+) -> Result<()> {
     if !(step > 0.0 && step.is_finite()) {
-        return Err(DynamicsError::InvalidArgument { name: "step", value: step, reason: "the RK4 step must be finite and positive (s)" });
+        return Err(DynamicsError::InvalidArgument {
+            name: "step",
+            value: step,
+            reason: "the RK4 step must be finite and positive (s)",
+        });
     }
     let steps = (duration / step).ceil().max(1.0) as usize;
     let h = duration / steps as f64;
     let m = y.len();
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; m],
+        vec![0.0; m],
+        vec![0.0; m],
+        vec![0.0; m],
+        vec![0.0; m],
+    );
     for s in 0..steps {
         let t = s as f64 * h;
         sys.rhs(t, y, &mut k1)?;
-        for i in 0..m { tmp[i] = y[i] + 0.5 * h * k1[i]; }
+        for i in 0..m {
+            tmp[i] = y[i] + 0.5 * h * k1[i];
+        }
         sys.rhs(t + 0.5 * h, &tmp, &mut k2)?;
-        for i in 0..m { tmp[i] = y[i] + 0.5 * h * k2[i]; }
+        for i in 0..m {
+            tmp[i] = y[i] + 0.5 * h * k2[i];
+        }
         sys.rhs(t + 0.5 * h, &tmp, &mut k3)?;
-        for i in 0..m { tmp[i] = y[i] + h * k3[i]; }
+        for i in 0..m {
+            tmp[i] = y[i] + h * k3[i];
+        }
         sys.rhs(t + h, &tmp, &mut k4)?;
         for i in 0..m {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -355,14 +416,51 @@ const A: [[f64; 6]; 7] = [
     [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// Fifth-order weights (= last row of A: first same as last).
-const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+const B5: [f64; 7] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+    0.0,
+];
 /// Embedded fourth-order weights.
-const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+const B4: [f64; 7] = [
+    5179.0 / 57600.0,
+    0.0,
+    7571.0 / 16695.0,
+    393.0 / 640.0,
+    -92097.0 / 339200.0,
+    187.0 / 2100.0,
+    1.0 / 40.0,
+];
 
 fn dormand_prince<I: TorqueInput>(
     sys: &mut System<'_, I>,
@@ -374,7 +472,11 @@ fn dormand_prince<I: TorqueInput>(
     traj: &mut Trajectory,
 ) -> Result<()> {
     if !(relative > 0.0 && absolute > 0.0 && relative.is_finite() && absolute.is_finite()) {
-        return Err(DynamicsError::InvalidArgument { name: "tolerance", value: relative.min(absolute), reason: "tolerances must be finite and positive" });
+        return Err(DynamicsError::InvalidArgument {
+            name: "tolerance",
+            value: relative.min(absolute),
+            reason: "tolerances must be finite and positive",
+        });
     }
     let m = y.len();
     let mut k = vec![vec![0.0; m]; 7];
@@ -385,7 +487,10 @@ fn dormand_prince<I: TorqueInput>(
     let mut steps = 0;
     while t < duration {
         if steps >= max_steps {
-            return Err(DynamicsError::IntegrationFailed { t, reason: "maximum number of steps reached" });
+            return Err(DynamicsError::IntegrationFailed {
+                t,
+                reason: "maximum number of steps reached",
+            });
         }
         steps += 1;
         let last = t + h >= duration;
@@ -400,9 +505,7 @@ fn dormand_prince<I: TorqueInput>(
                 }
                 stage[i] = acc;
             }
-            let (head, tail) = k.split_at_mut(s);
-            let _ = head;
-            sys.rhs(t + C[s] * h, &stage, &mut tail[0])?;
+            sys.rhs(t + C[s] * h, &stage, &mut k[s])?;
         }
         // Stage 7 was evaluated at y_new (FSAL): stage holds y + h Σ A[6][j] k_j.
         y_new.copy_from_slice(&stage);
@@ -417,7 +520,10 @@ fn dormand_prince<I: TorqueInput>(
         }
         let err = (err / m as f64).sqrt();
         if !err.is_finite() {
-            return Err(DynamicsError::IntegrationFailed { t, reason: "non-finite state" });
+            return Err(DynamicsError::IntegrationFailed {
+                t,
+                reason: "non-finite state",
+            });
         }
         if err <= 1.0 {
             t = if last { duration } else { t + h };
@@ -426,10 +532,17 @@ fn dormand_prince<I: TorqueInput>(
             first[0].copy_from_slice(&rest[5]);
             traj.push(t, y);
         }
-        let factor = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+        let factor = if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+        };
         h *= factor;
         if h < 1e-14 * duration.max(1.0) && t < duration {
-            return Err(DynamicsError::IntegrationFailed { t, reason: "step size underflow" });
+            return Err(DynamicsError::IntegrationFailed {
+                t,
+                reason: "step size underflow",
+            });
         }
     }
     Ok(())
