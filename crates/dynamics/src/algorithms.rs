@@ -23,9 +23,6 @@ pub struct Workspace<T: RealField + Copy> {
     rot: Vec<Matrix3<T>>,
     /// Origin of body i+1 in body i.
     pos: Vec<Vector3<T>>,
-    omega: Vec<Vector3<T>>,
-    domega: Vec<Vector3<T>>,
-    acc: Vec<Vector3<T>>,
     force: Vec<Vector3<T>>,
     torque: Vec<Vector3<T>>,
     /// Composite inertias (mass, first moment, inertia about the body origin).
@@ -34,6 +31,8 @@ pub struct Workspace<T: RealField + Copy> {
     comp_i: Vec<Matrix3<T>>,
     /// Mass matrix (n×n) of the last CRBA.
     mass: DMatrix<T>,
+    /// The model's constants converted to `T` once (re-converted when the model changes).
+    consts: Constants<T>,
     /// Cholesky factor storage for forward dynamics.
     factor: DMatrix<T>,
     rhs: DVector<T>,
@@ -56,15 +55,13 @@ impl<T: RealField + Copy> Workspace<T> {
         Self {
             rot: vec![Matrix3::identity(); n],
             pos: vec![z; n],
-            omega: vec![z; n],
-            domega: vec![z; n],
-            acc: vec![z; n],
             force: vec![z; n],
             torque: vec![z; n],
             comp_mass: vec![T::zero(); n],
             comp_h: vec![z; n],
             comp_i: vec![Matrix3::zeros(); n],
             mass: DMatrix::zeros(n, n),
+            consts: Constants::new(model),
             factor: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
         }
@@ -100,6 +97,34 @@ impl<T: RealField + Copy> Workspace<T> {
     }
 }
 
+/// Model constants in the workspace's scalar type.
+#[derive(Debug, Clone)]
+struct Constants<T: RealField + Copy> {
+    stamp: u64,
+    rotation: Vec<Matrix3<T>>,
+    position: Vec<Vector3<T>>,
+    axis: Vec<Vector3<T>>,
+    mass: Vec<T>,
+    first_moment: Vec<Vector3<T>>,
+    inertia: Vec<Matrix3<T>>,
+    gravity: Vector3<T>,
+}
+
+impl<T: RealField + Copy> Constants<T> {
+    fn new(model: &DynamicModel) -> Self {
+        Self {
+            stamp: model.stamp,
+            rotation: model.joints.iter().map(|j| m3(&j.rotation)).collect(),
+            position: model.joints.iter().map(|j| v3(&j.position)).collect(),
+            axis: model.joints.iter().map(|j| v3(&j.axis)).collect(),
+            mass: model.bodies.iter().map(|b| c(b.mass)).collect(),
+            first_moment: model.bodies.iter().map(|b| v3(&b.first_moment)).collect(),
+            inertia: model.bodies.iter().map(|b| m3(&b.inertia)).collect(),
+            gravity: v3(&model.gravity),
+        }
+    }
+}
+
 #[inline]
 fn c<T: RealField + Copy>(x: f64) -> T {
     nalgebra::convert(x)
@@ -123,9 +148,10 @@ fn axis_rotation<T: RealField + Copy>(s: &Vector3<T>, q: T) -> Matrix3<T> {
     Matrix3::identity() + k * sin + k * k * (T::one() - cos)
 }
 
+/// Checks argument lengths and brings the workspace's constants up to date with the model.
 fn check_args<T: RealField + Copy>(
     model: &DynamicModel,
-    ws: &Workspace<T>,
+    ws: &mut Workspace<T>,
     args: &[(&'static str, usize)],
 ) -> Result<()> {
     let n = model.dof();
@@ -145,20 +171,23 @@ fn check_args<T: RealField + Copy>(
             });
         }
     }
+    if ws.consts.stamp != model.stamp {
+        ws.consts = Constants::new(model);
+    }
     Ok(())
 }
 
 impl DynamicModel {
     /// Joint transforms of the current configuration into the workspace.
     fn place<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
-        for (i, j) in self.joints.iter().enumerate() {
-            let r0 = m3::<T>(&j.rotation);
-            let p0 = v3::<T>(&j.position);
-            if j.prismatic {
+        let k = &ws.consts;
+        for i in 0..self.joints.len() {
+            let (r0, p0, s) = (k.rotation[i], k.position[i], k.axis[i]);
+            if self.joints[i].prismatic {
                 ws.rot[i] = r0;
-                ws.pos[i] = p0 + r0 * v3::<T>(&j.axis) * q[i];
+                ws.pos[i] = p0 + r0 * s * q[i];
             } else {
-                ws.rot[i] = r0 * axis_rotation(&v3::<T>(&j.axis), q[i]);
+                ws.rot[i] = r0 * axis_rotation(&s, q[i]);
                 ws.pos[i] = p0;
             }
         }
@@ -217,37 +246,35 @@ impl DynamicModel {
     ) {
         let n = self.dof();
         self.place(ws, q);
+        let two: T = c(2.0);
         // Base: at rest, accelerating upwards against gravity.
         let mut omega_p = Vector3::<T>::zeros();
         let mut domega_p = Vector3::<T>::zeros();
         let mut acc_p = if with_gravity {
-            -v3::<T>(&self.gravity)
+            -ws.consts.gravity
         } else {
             Vector3::zeros()
         };
         for i in 0..n {
-            let j = &self.joints[i];
-            let s = v3::<T>(&j.axis);
+            let s = ws.consts.axis[i];
             let rt = ws.rot[i].transpose();
             let p = ws.pos[i];
             let acc_origin = acc_p + domega_p.cross(&p) + omega_p.cross(&omega_p.cross(&p));
             let omega_in = rt * omega_p;
-            let (omega, domega, acc) = if j.prismatic {
+            let (omega, domega, acc) = if self.joints[i].prismatic {
                 let omega = omega_in;
-                let acc = rt * acc_origin + omega.cross(&(s * qd[i])) * c::<T>(2.0) + s * qdd[i];
+                let acc = rt * acc_origin + omega.cross(&(s * qd[i])) * two + s * qdd[i];
                 (omega, rt * domega_p, acc)
             } else {
                 let omega = omega_in + s * qd[i];
                 let domega = rt * domega_p + omega_in.cross(&(s * qd[i])) + s * qdd[i];
                 (omega, domega, rt * acc_origin)
             };
-            ws.omega[i] = omega;
-            ws.domega[i] = domega;
-            ws.acc[i] = acc;
-            let b = &self.bodies[i];
-            let m = c::<T>(b.mass);
-            let h = v3::<T>(&b.first_moment);
-            let inertia = m3::<T>(&b.inertia);
+            let (m, h, inertia) = (
+                ws.consts.mass[i],
+                ws.consts.first_moment[i],
+                ws.consts.inertia[i],
+            );
             ws.force[i] = acc * m + domega.cross(&h) + omega.cross(&omega.cross(&h));
             ws.torque[i] = inertia * domega + omega.cross(&(inertia * omega)) + h.cross(&acc);
             omega_p = omega;
@@ -261,7 +288,7 @@ impl DynamicModel {
                 ws.force[i] += f_child;
                 ws.torque[i] += n_child;
             }
-            let s = v3::<T>(&self.joints[i].axis);
+            let s = ws.consts.axis[i];
             tau[i] = if self.joints[i].prismatic {
                 s.dot(&ws.force[i])
             } else {
@@ -362,27 +389,30 @@ impl DynamicModel {
     fn crba_unchecked<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
         let n = self.dof();
         self.place(ws, q);
-        for i in 0..n {
-            let b = &self.bodies[i];
-            ws.comp_mass[i] = c(b.mass);
-            ws.comp_h[i] = v3(&b.first_moment);
-            ws.comp_i[i] = m3(&b.inertia);
-        }
-        // Composite inertias, tip to base: express body i+1's composite in body i.
+        ws.comp_mass.copy_from_slice(&ws.consts.mass);
+        ws.comp_h.copy_from_slice(&ws.consts.first_moment);
+        ws.comp_i.copy_from_slice(&ws.consts.inertia);
+        // Composite inertias, tip to base: body i's composite expressed in body i − 1. With
+        // h' = R h, the inertia about the parent origin is
+        // R I Rᵀ − (h'pᵀ + p h'ᵀ − 2 (h'·p) 1) − m (p pᵀ − (p·p) 1)   (ã b̃ = b aᵀ − (a·b) 1).
         for i in (1..n).rev() {
             let r = ws.rot[i];
             let p = ws.pos[i];
             let m = ws.comp_mass[i];
             let h = r * ws.comp_h[i];
-            let px = p.cross_matrix();
-            let hx = h.cross_matrix();
-            let inertia = r * ws.comp_i[i] * r.transpose() - (hx * px + px * hx) - px * px * m;
+            let mut inertia = r * ws.comp_i[i] * r.transpose()
+                - (h * p.transpose() + p * h.transpose())
+                - p * p.transpose() * m;
+            let diag = h.dot(&p) * c::<T>(2.0) + p.dot(&p) * m;
+            for d in 0..3 {
+                inertia[(d, d)] += diag;
+            }
             ws.comp_mass[i - 1] += m;
             ws.comp_h[i - 1] += h + p * m;
             ws.comp_i[i - 1] += inertia;
         }
         for i in 0..n {
-            let s = v3::<T>(&self.joints[i].axis);
+            let s = ws.consts.axis[i];
             let (m, h, inertia) = (ws.comp_mass[i], ws.comp_h[i], ws.comp_i[i]);
             // Spatial force F = Ic_i S_i in body i: (moment about the origin; force).
             let (mut moment, mut force) = if self.joints[i].prismatic {
@@ -396,11 +426,11 @@ impl DynamicModel {
                 s.dot(&moment)
             };
             for j in (1..=i).rev() {
-                // Express in body j-1 (the parent of body j).
+                // Express in body j − 1 (the parent of body j).
                 let r = ws.rot[j];
                 force = r * force;
                 moment = r * moment + ws.pos[j].cross(&force);
-                let sj = v3::<T>(&self.joints[j - 1].axis);
+                let sj = ws.consts.axis[j - 1];
                 let value = if self.joints[j - 1].prismatic {
                     sj.dot(&force)
                 } else {
@@ -498,7 +528,7 @@ impl DynamicModel {
     pub fn coriolis_matrix(&self, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>> {
         let n = self.dof();
         let mut ws = Workspace::<Dual64>::new(self);
-        check_args(self, &ws, &[("q", q.len()), ("qd", qd.len())])?;
+        check_args(self, &mut ws, &[("q", q.len()), ("qd", qd.len())])?;
         // dm[k] = ∂M/∂q_k.
         let mut dm = Vec::with_capacity(n);
         let mut qdual: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
@@ -575,15 +605,14 @@ impl DynamicModel {
     ) -> Result<T> {
         check_args(self, ws, &[("q", q.len())])?;
         self.place(ws, q);
-        let g = v3::<T>(&self.gravity);
+        let g = ws.consts.gravity;
         let mut rot = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         let mut moment = Vector3::<T>::zeros();
         for i in 0..self.dof() {
             pos += rot * ws.pos[i];
             rot *= ws.rot[i];
-            let b = &self.bodies[i];
-            moment += pos * c::<T>(b.mass) + rot * v3::<T>(&b.first_moment);
+            moment += pos * ws.consts.mass[i] + rot * ws.consts.first_moment[i];
         }
         Ok(-g.dot(&moment))
     }

@@ -245,6 +245,15 @@ pub struct DynamicModel {
     pub(crate) bodies: Vec<BodyInertia>,
     payload: Option<RigidInertia>,
     pub(crate) gravity: Vector3<f64>,
+    /// Identifies this model's numbers: a fresh value at construction and after every change,
+    /// so that workspaces holding converted constants notice a changed model.
+    pub(crate) stamp: u64,
+}
+
+fn next_stamp() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
 impl DynamicModel {
@@ -353,6 +362,7 @@ impl DynamicModel {
             links,
             payload: None,
             gravity: Vector3::new(0.0, 0.0, -9.81),
+            stamp: next_stamp(),
         }
     }
 
@@ -419,6 +429,7 @@ impl DynamicModel {
             });
         }
         self.gravity = gravity;
+        self.stamp = next_stamp();
         Ok(())
     }
 
@@ -457,6 +468,7 @@ impl DynamicModel {
             let tip = *self.kinematics.tip_offset();
             self.bodies[last].add(p, &tip);
         }
+        self.stamp = next_stamp();
     }
 
     /// Total mass of the moving bodies and the payload (kg).
