@@ -56,6 +56,28 @@ pub enum DynamicsError {
         /// What is required.
         reason: &'static str,
     },
+    /// A drive-data file could not be read or parsed (the message has line and column).
+    #[error("drive data {source_name}: {message}")]
+    DriveFile {
+        /// The file (or "string").
+        source_name: String,
+        /// What went wrong, with its position in the file.
+        message: String,
+    },
+    /// A drive-data entry names a joint the chain does not have.
+    #[error("drive data names joint '{joint}', which is not a movable joint of the chain")]
+    UnknownJoint {
+        /// The name given.
+        joint: String,
+    },
+    /// Drive or friction parameters that are not admissible.
+    #[error("joint '{joint}': {reason}")]
+    InvalidDrive {
+        /// The joint.
+        joint: String,
+        /// What is wrong, with the value.
+        reason: String,
+    },
     /// The adaptive integrator could not keep its error below the tolerance.
     #[error("integration failed at t = {t} s: {reason}")]
     IntegrationFailed {

@@ -6,6 +6,8 @@
 //!   and bias torques, the mass matrix by the composite-rigid-body algorithm
 //!   ([`DynamicModel::mass_matrix`]), the Coriolis matrix with `Ṁ − 2C` skew-symmetric,
 //!   forward dynamics through a Cholesky factorization of `M`, kinetic and potential energy.
+//! * [`drives`]: gear ratios, reflected rotor inertia, motor torques and limits, viscous,
+//!   Coulomb and Stribeck friction, and the TOML drive-data file beside a URDF.
 //! * [`simulate`]: fixed-step RK4 and adaptive Dormand–Prince integration of the equations of
 //!   motion under a torque input.
 //!
@@ -27,10 +29,12 @@
 #![deny(missing_docs)]
 
 mod algorithms;
+pub mod drives;
 mod error;
 mod model;
 pub mod simulate;
 
 pub use algorithms::Workspace;
+pub use drives::{Drive, Friction, FrictionMode};
 pub use error::{DynamicsError, Result};
 pub use model::{DynamicModel, InertiaCheck, RigidInertia};

@@ -1,5 +1,6 @@
 //! The dynamic model: a kinematic chain plus validated mass properties, gravity and payload.
 
+use crate::drives::{Drive, Friction};
 use crate::error::{DynamicsError, Result};
 use bahn_kinematics::{Inertial, JointKind, KinematicModel};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -245,9 +246,18 @@ pub struct DynamicModel {
     pub(crate) bodies: Vec<BodyInertia>,
     payload: Option<RigidInertia>,
     pub(crate) gravity: Vector3<f64>,
+    pub(crate) drives: Vec<Drive>,
+    pub(crate) friction: Vec<Friction>,
     /// Identifies this model's numbers: a fresh value at construction and after every change,
     /// so that workspaces holding converted constants notice a changed model.
     pub(crate) stamp: u64,
+}
+
+impl DynamicModel {
+    /// Marks the model's numbers as changed (workspaces re-convert their constants).
+    pub(crate) fn refresh_stamp(&mut self) {
+        self.stamp = next_stamp();
+    }
 }
 
 fn next_stamp() -> u64 {
@@ -296,7 +306,7 @@ impl DynamicModel {
                 links[frame.body - 1].add(&body, &frame.offset);
             }
         }
-        Ok(Self::assemble(kinematics, links))
+        Self::assemble(kinematics, links)
     }
 
     /// The model with explicitly given mass properties, one per movable joint (body `j + 1`,
@@ -326,7 +336,7 @@ impl DynamicModel {
                 acc
             })
             .collect();
-        Ok(Self::assemble(kinematics, links))
+        Self::assemble(kinematics, links)
     }
 
     /// Reads a URDF file and builds the chain from `base` to `tip` (link names) with its
@@ -344,7 +354,36 @@ impl DynamicModel {
         Self::new(KinematicModel::from_urdf_file(path, base, tip)?)
     }
 
-    fn assemble(kinematics: KinematicModel, links: Vec<BodyInertia>) -> Self {
+    fn assemble(kinematics: KinematicModel, links: Vec<BodyInertia>) -> Result<Self> {
+        let limit = |v: f64| {
+            if v.is_finite() && v > 0.0 {
+                v
+            } else {
+                f64::INFINITY
+            }
+        };
+        let drives = kinematics
+            .joints()
+            .iter()
+            .map(|j| Drive {
+                max_motor_torque: limit(j.limits.effort),
+                max_motor_speed: limit(j.limits.velocity),
+                ..Drive::default()
+            })
+            .collect();
+        let friction: Vec<Friction> = kinematics
+            .joints()
+            .iter()
+            .map(|j| Friction {
+                viscous: j.dynamics.damping,
+                coulomb: j.dynamics.friction,
+                static_friction: j.dynamics.friction,
+                ..Friction::default()
+            })
+            .collect();
+        for (f, j) in friction.iter().zip(kinematics.joints()) {
+            f.validate(&j.name)?;
+        }
         let joints = kinematics
             .joints()
             .iter()
@@ -355,15 +394,17 @@ impl DynamicModel {
                 prismatic: j.kind == JointKind::Prismatic,
             })
             .collect();
-        Self {
+        Ok(Self {
             kinematics,
             joints,
             bodies: links.clone(),
             links,
             payload: None,
             gravity: Vector3::new(0.0, 0.0, -9.81),
+            drives,
+            friction,
             stamp: next_stamp(),
-        }
+        })
     }
 
     /// Number of joints.

@@ -1,0 +1,506 @@
+//! Drive trains and joint friction: gear ratios, reflected rotor inertia, motor torques and
+//! their limits, viscous, Coulomb and Stribeck friction, and the drive-data file (TOML) that
+//! sits beside a URDF.
+//!
+//! # Drive-data file
+//!
+//! URDF carries only damping, Coulomb friction and the joint limits; everything else about a
+//! drive goes into a small TOML file. Every key but `name` is optional: a missing key keeps
+//! the current value, whose default comes from the URDF (see [`Drive`] and [`Friction`]).
+//!
+//! ```toml
+//! # drives of robots/scara4.urdf
+//! coulomb_smoothing = 0.01      # rad/s, for all joints unless a joint sets its own
+//!
+//! [[joint]]
+//! name = "joint1"
+//! gear_ratio = 50.0             # motor revolutions per joint revolution
+//! rotor_inertia = 3.3e-6        # kg m², motor side
+//! efficiency = 1.0              # (0, 1]
+//! max_motor_torque = 0.336      # N m, motor side
+//! max_motor_speed = 125.5       # rad/s, motor side
+//! viscous = 0.5                 # N m s/rad, joint side
+//! coulomb = 0.3                 # N m, joint side
+//! static_friction = 0.3         # N m; above `coulomb` adds a Stribeck peak
+//! stribeck_velocity = 0.05      # rad/s
+//! ```
+//!
+//! Unknown keys and unknown joint names are errors; parse errors give line and column.
+
+use crate::algorithms::Workspace;
+use crate::error::{DynamicsError, Result};
+use crate::model::DynamicModel;
+use nalgebra::RealField;
+use serde::Deserialize;
+
+/// The drive train of one joint. Joint-side quantities relate to motor-side ones by the gear
+/// ratio `i`: `q̇_mot = i q̇`, `τ_mot = τ / (i η)`.
+///
+/// Defaults (without a drive file): `i = 1`, no rotor inertia, `η = 1`, the motor torque limit
+/// equal to the URDF effort limit and the motor speed limit equal to the URDF velocity limit
+/// (infinite where the URDF gives none).
+///
+/// ```
+/// let d = bahn_dynamics::Drive::default();
+/// assert_eq!((d.gear_ratio, d.rotor_inertia, d.efficiency), (1.0, 0.0, 1.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
+    /// Gear ratio `i` (motor revolutions per joint revolution), > 0.
+    pub gear_ratio: f64,
+    /// Rotor inertia `J_m` on the motor side (kg m²); reflected as `i² J_m` onto the joint.
+    pub rotor_inertia: f64,
+    /// Gear efficiency `η ∈ (0, 1]`, applied as `τ_mot = τ / (i η)`.
+    pub efficiency: f64,
+    /// Motor torque limit (N m, motor side), `|τ_mot| ≤` this.
+    pub max_motor_torque: f64,
+    /// Motor speed limit (rad/s, motor side), `|i q̇| ≤` this.
+    pub max_motor_speed: f64,
+}
+
+impl Default for Drive {
+    fn default() -> Self {
+        Self {
+            gear_ratio: 1.0,
+            rotor_inertia: 0.0,
+            efficiency: 1.0,
+            max_motor_torque: f64::INFINITY,
+            max_motor_speed: f64::INFINITY,
+        }
+    }
+}
+
+/// Joint friction (joint side):
+///
+/// `τ_f(q̇) = d q̇ + (F_c + (F_s − F_c) exp(−(q̇/v_s)²)) σ(q̇)`
+///
+/// with viscous coefficient `d`, Coulomb level `F_c`, static (breakaway) level `F_s ≥ F_c`
+/// and Stribeck velocity `v_s`. `σ` is `tanh(q̇/ε)` with the smoothing width `ε` in
+/// [`FrictionMode::Smooth`] (for optimization: differentiable) and the sign function in
+/// [`FrictionMode::Exact`] (for simulation). Defaults: `d` and `F_c` from the URDF
+/// `<dynamics damping friction>`, `F_s = F_c` (no Stribeck peak), `v_s = 0.1 rad/s`,
+/// `ε = 0.01 rad/s` (the SCARA4 benchmark's width).
+///
+/// ```
+/// use bahn_dynamics::{Friction, FrictionMode};
+/// let f = Friction { viscous: 0.5, coulomb: 0.3, static_friction: 0.3, ..Default::default() };
+/// assert!((f.torque(2.0f64, FrictionMode::Exact) - 1.3).abs() < 1e-12);
+/// assert!((f.torque(2.0f64, FrictionMode::Smooth) - (1.0 + 0.3 * (200.0f64).tanh())).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction {
+    /// Viscous coefficient `d` (N m s/rad or N s/m), ≥ 0.
+    pub viscous: f64,
+    /// Coulomb level `F_c` (N m or N), ≥ 0.
+    pub coulomb: f64,
+    /// Static level `F_s ≥ F_c` (N m or N).
+    pub static_friction: f64,
+    /// Stribeck velocity `v_s` (rad/s or m/s), > 0.
+    pub stribeck_velocity: f64,
+    /// Smoothing width `ε` of the smooth sign (rad/s or m/s), > 0.
+    pub smoothing: f64,
+}
+
+impl Default for Friction {
+    fn default() -> Self {
+        Self {
+            viscous: 0.0,
+            coulomb: 0.0,
+            static_friction: 0.0,
+            stribeck_velocity: 0.1,
+            smoothing: 0.01,
+        }
+    }
+}
+
+/// How the sign of the velocity enters Coulomb and Stribeck friction.
+///
+/// ```
+/// use bahn_dynamics::FrictionMode;
+/// assert_ne!(FrictionMode::Smooth, FrictionMode::Exact);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrictionMode {
+    /// `tanh(q̇/ε)`: smooth, for optimization.
+    Smooth,
+    /// `sign(q̇)` (0 at rest): for simulation and checking.
+    Exact,
+}
+
+impl Friction {
+    /// The friction torque at joint velocity `qd` (generic over the scalar type).
+    ///
+    /// ```
+    /// use bahn_dynamics::{Friction, FrictionMode};
+    /// let f = Friction { coulomb: 0.3, static_friction: 0.5, stribeck_velocity: 0.1, ..Default::default() };
+    /// // Near rest the Stribeck peak raises the friction towards F_s.
+    /// assert!(f.torque(0.001f64, FrictionMode::Exact) > 0.49);
+    /// assert!((f.torque(10.0f64, FrictionMode::Exact) - 0.3).abs() < 1e-12);
+    /// ```
+    pub fn torque<T: RealField + Copy>(&self, qd: T, mode: FrictionMode) -> T {
+        let c = |x: f64| -> T { nalgebra::convert(x) };
+        let sigma = match mode {
+            FrictionMode::Smooth => (qd / c(self.smoothing)).tanh(),
+            FrictionMode::Exact => {
+                if qd > T::zero() {
+                    T::one()
+                } else if qd < T::zero() {
+                    -T::one()
+                } else {
+                    T::zero()
+                }
+            }
+        };
+        let ratio = qd / c(self.stribeck_velocity);
+        let level: T =
+            c(self.coulomb) + c(self.static_friction - self.coulomb) * (-(ratio * ratio)).exp();
+        qd * c(self.viscous) + level * sigma
+    }
+
+    pub(crate) fn validate(&self, joint: &str) -> Result<()> {
+        let bad = |reason: String| {
+            Err(DynamicsError::InvalidDrive {
+                joint: joint.to_string(),
+                reason,
+            })
+        };
+        let values = [
+            self.viscous,
+            self.coulomb,
+            self.static_friction,
+            self.stribeck_velocity,
+            self.smoothing,
+        ];
+        if values.iter().any(|v| !v.is_finite()) {
+            return bad(format!("friction parameters must be finite: {self:?}"));
+        }
+        if self.viscous < 0.0 || self.coulomb < 0.0 {
+            return bad(format!(
+                "viscous ({}) and Coulomb ({}) friction must be ≥ 0",
+                self.viscous, self.coulomb
+            ));
+        }
+        if self.static_friction < self.coulomb {
+            return bad(format!(
+                "static friction {} is below the Coulomb level {}",
+                self.static_friction, self.coulomb
+            ));
+        }
+        if !(self.stribeck_velocity > 0.0 && self.smoothing > 0.0) {
+            return bad(format!(
+                "Stribeck velocity ({}) and smoothing width ({}) must be > 0",
+                self.stribeck_velocity, self.smoothing
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Drive {
+    fn validate(&self, joint: &str) -> Result<()> {
+        let bad = |reason: String| {
+            Err(DynamicsError::InvalidDrive {
+                joint: joint.to_string(),
+                reason,
+            })
+        };
+        if !(self.gear_ratio.is_finite() && self.gear_ratio > 0.0) {
+            return bad(format!(
+                "gear ratio must be finite and > 0, got {}",
+                self.gear_ratio
+            ));
+        }
+        if !(self.rotor_inertia.is_finite() && self.rotor_inertia >= 0.0) {
+            return bad(format!(
+                "rotor inertia must be finite and ≥ 0 kg m², got {}",
+                self.rotor_inertia
+            ));
+        }
+        if !(self.efficiency > 0.0 && self.efficiency <= 1.0) {
+            return bad(format!(
+                "efficiency must lie in (0, 1], got {}",
+                self.efficiency
+            ));
+        }
+        if !(self.max_motor_torque > 0.0 && self.max_motor_speed > 0.0) {
+            return bad(format!(
+                "motor limits must be > 0 (torque {} N m, speed {} rad/s)",
+                self.max_motor_torque, self.max_motor_speed
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DriveFile {
+    coulomb_smoothing: Option<f64>,
+    #[serde(default)]
+    joint: Vec<JointEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointEntry {
+    name: String,
+    gear_ratio: Option<f64>,
+    rotor_inertia: Option<f64>,
+    efficiency: Option<f64>,
+    max_motor_torque: Option<f64>,
+    max_motor_speed: Option<f64>,
+    viscous: Option<f64>,
+    coulomb: Option<f64>,
+    static_friction: Option<f64>,
+    stribeck_velocity: Option<f64>,
+    coulomb_smoothing: Option<f64>,
+}
+
+impl DynamicModel {
+    /// The drive of every joint.
+    ///
+    /// ```
+    /// # use bahn_dynamics::DynamicModel;
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// assert_eq!(model.drives()[0].max_motor_torque, 16.8); // URDF effort, gear ratio 1
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn drives(&self) -> &[Drive] {
+        &self.drives
+    }
+
+    /// The friction model of every joint.
+    ///
+    /// ```
+    /// # use bahn_dynamics::DynamicModel;
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// assert_eq!(model.friction()[0].viscous, 0.5); // URDF <dynamics damping>
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn friction(&self) -> &[Friction] {
+        &self.friction
+    }
+
+    /// Replaces the drives (one per joint, validated; nothing changes on error).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Drive};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let bad = vec![Drive { gear_ratio: -1.0, ..Drive::default() }; 4];
+    /// assert!(model.set_drives(bad).is_err());
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn set_drives(&mut self, drives: Vec<Drive>) -> Result<()> {
+        self.check_count("drives", drives.len())?;
+        for (d, j) in drives.iter().zip(self.kinematics().joints()) {
+            d.validate(&j.name)?;
+        }
+        self.drives = drives;
+        self.refresh_stamp();
+        Ok(())
+    }
+
+    /// Replaces the friction models (one per joint, validated; nothing changes on error).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Friction};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// model.set_friction(vec![Friction::default(); 4])?;
+    /// assert_eq!(model.friction()[3].coulomb, 0.0);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn set_friction(&mut self, friction: Vec<Friction>) -> Result<()> {
+        self.check_count("friction models", friction.len())?;
+        for (f, j) in friction.iter().zip(self.kinematics().joints()) {
+            f.validate(&j.name)?;
+        }
+        self.friction = friction;
+        Ok(())
+    }
+
+    fn check_count(&self, what: &'static str, got: usize) -> Result<()> {
+        if got != self.dof() {
+            return Err(DynamicsError::DimensionMismatch {
+                what,
+                expected: self.dof(),
+                got,
+            });
+        }
+        Ok(())
+    }
+
+    /// Applies a drive-data file (TOML, format in the [module docs](crate::drives)).
+    ///
+    /// ```
+    /// # use bahn_dynamics::DynamicModel;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let drives = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.drives.toml");
+    /// model.load_drive_file(drives)?;
+    /// assert_eq!(model.drives()[0].gear_ratio, 50.0);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn load_drive_file(&mut self, path: impl AsRef<std::path::Path>) -> Result<()> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| DynamicsError::DriveFile {
+            source_name: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        self.apply_drive_data(&text, &path.display().to_string())
+    }
+
+    /// Applies drive data given as TOML text; `source_name` labels errors. All entries are
+    /// validated before anything is changed.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, DynamicsError};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let err = model.apply_drive_data("[[joint]]\nname = \"joint9\"\n", "inline").unwrap_err();
+    /// assert!(matches!(err, DynamicsError::UnknownJoint { .. }));
+    /// let err = model.apply_drive_data("[[joint]]\nname = \"joint1\"\ngear = 3\n", "inline").unwrap_err();
+    /// assert!(err.to_string().contains("line 3"), "{err}");
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn apply_drive_data(&mut self, toml_text: &str, source_name: &str) -> Result<()> {
+        let file: DriveFile = toml::from_str(toml_text).map_err(|e| DynamicsError::DriveFile {
+            source_name: source_name.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let mut drives = self.drives.clone();
+        let mut friction = self.friction.clone();
+        if let Some(eps) = file.coulomb_smoothing {
+            for f in &mut friction {
+                f.smoothing = eps;
+            }
+        }
+        for entry in &file.joint {
+            let Some(i) = self
+                .kinematics()
+                .joints()
+                .iter()
+                .position(|j| j.name == entry.name)
+            else {
+                return Err(DynamicsError::UnknownJoint {
+                    joint: entry.name.clone(),
+                });
+            };
+            let d = &mut drives[i];
+            let set = |target: &mut f64, value: Option<f64>| {
+                if let Some(v) = value {
+                    *target = v;
+                }
+            };
+            set(&mut d.gear_ratio, entry.gear_ratio);
+            set(&mut d.rotor_inertia, entry.rotor_inertia);
+            set(&mut d.efficiency, entry.efficiency);
+            set(&mut d.max_motor_torque, entry.max_motor_torque);
+            set(&mut d.max_motor_speed, entry.max_motor_speed);
+            let f = &mut friction[i];
+            set(&mut f.viscous, entry.viscous);
+            set(&mut f.coulomb, entry.coulomb);
+            // Without an explicit static level, keep "no Stribeck peak" when F_c changes.
+            f.static_friction = entry
+                .static_friction
+                .unwrap_or(f.static_friction.max(f.coulomb));
+            set(&mut f.stribeck_velocity, entry.stribeck_velocity);
+            set(&mut f.smoothing, entry.coulomb_smoothing);
+        }
+        self.set_drives(drives)?;
+        self.set_friction(friction)
+    }
+
+    /// Friction torques `τ_f(q̇)` of all joints.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let mut f = [0.0f64; 4];
+    /// model.friction_torques(&[1.0, 0.0, -1.0, 0.0], FrictionMode::Exact, &mut f)?;
+    /// assert!((f[0] - 0.8).abs() < 1e-12 && f[1] == 0.0 && (f[2] + 0.3).abs() < 1e-12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn friction_torques<T: RealField + Copy>(
+        &self,
+        qd: &[T],
+        mode: FrictionMode,
+        out: &mut [T],
+    ) -> Result<()> {
+        self.check_count("qd", qd.len())?;
+        self.check_count("out", out.len())?;
+        for ((o, f), &v) in out.iter_mut().zip(&self.friction).zip(qd) {
+            *o = f.torque(v, mode);
+        }
+        Ok(())
+    }
+
+    /// Joint torques including the drive trains and friction:
+    /// `τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + diag(i² J_m) q̈ + τ_f(q̇)` (the thesis' (4.2.1f) with
+    /// the drive model of the SCARA4 benchmark).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// model.load_drive_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.drives.toml"))?;
+    /// let mut ws = Workspace::new(&model);
+    /// let mut tau = [0.0f64; 4];
+    /// model.joint_torques(&mut ws, &[0.0; 4], &[0.0; 4], &[1.0, 0.0, 0.0, 0.0], FrictionMode::Smooth, &mut tau)?;
+    /// assert!(tau[0] > 8.25e-3); // at least the reflected rotor inertia of joint 1
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn joint_torques<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        mode: FrictionMode,
+        tau: &mut [T],
+    ) -> Result<()> {
+        self.rnea(ws, q, qd, qdd, tau)?;
+        for i in 0..self.dof() {
+            let d = &self.drives[i];
+            let reflected: T = nalgebra::convert(d.gear_ratio * d.gear_ratio * d.rotor_inertia);
+            tau[i] += reflected * qdd[i] + self.friction[i].torque(qd[i], mode);
+        }
+        Ok(())
+    }
+
+    /// Motor torques `τ_mot = τ / (i η)` (N m, motor side) for the joint torques of
+    /// [`DynamicModel::joint_torques`].
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// model.load_drive_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.drives.toml"))?;
+    /// let mut ws = Workspace::new(&model);
+    /// let (mut tau, mut mot) = ([0.0f64; 4], [0.0f64; 4]);
+    /// let (q, qd, qdd) = ([0.1; 4], [0.5; 4], [2.0; 4]);
+    /// model.joint_torques(&mut ws, &q, &qd, &qdd, FrictionMode::Smooth, &mut tau)?;
+    /// model.motor_torques(&mut ws, &q, &qd, &qdd, FrictionMode::Smooth, &mut mot)?;
+    /// assert!((mot[0] - tau[0] / 50.0).abs() < 1e-12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn motor_torques<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        mode: FrictionMode,
+        out: &mut [T],
+    ) -> Result<()> {
+        self.joint_torques(ws, q, qd, qdd, mode, out)?;
+        for (o, d) in out.iter_mut().zip(&self.drives) {
+            *o /= nalgebra::convert::<f64, T>(d.gear_ratio * d.efficiency);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,132 @@
+//! The drive model on the SCARA4 of the benchmark specification (robots/scara4.urdf +
+//! robots/scara4.drives.toml) against a hand-derived planar Lagrange model in absolute link
+//! angles θ = S q:
+//!
+//! `M_θ,jk = Σ_i m_i a_ij a_ik cos(θ_j − θ_k) + δ_jk m_j l_j²/12`,
+//! `h_j = Σ_k (Σ_i m_i a_ij a_ik) sin(θ_j − θ_k) θ̇_k²`, with `a_ij = l_j` (j < i), `l_i/2` (j = i),
+//!
+//! `τ = Sᵀ (M_θ S q̈ + h) + diag(i_g² J_m) q̈ + d ∘ q̇ + c ∘ tanh(q̇ / 0.01)`.
+
+use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
+
+const L: [f64; 4] = [0.30, 0.30, 0.30, 0.15];
+const M: [f64; 4] = [0.8, 0.6, 0.4, 0.2];
+const GEAR: [f64; 4] = [50.0, 50.0, 30.0, 30.0];
+const ROTOR: [f64; 4] = [3.3e-6, 3.3e-6, 1.5e-6, 1.5e-6];
+const DAMPING: [f64; 4] = [0.5, 0.5, 0.2, 0.2];
+const COULOMB: [f64; 4] = [0.3, 0.3, 0.1, 0.1];
+
+fn scara() -> DynamicModel {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    let mut model =
+        DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
+    model
+        .load_drive_file(format!("{dir}/scara4.drives.toml"))
+        .unwrap();
+    model
+}
+
+fn hand_torques(q: &[f64; 4], qd: &[f64; 4], qdd: &[f64; 4]) -> [f64; 4] {
+    let mut theta = [0.0; 4];
+    let mut thetad = [0.0; 4];
+    let mut thetadd = [0.0; 4];
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for i in 0..4 {
+        a += q[i];
+        b += qd[i];
+        c += qdd[i];
+        theta[i] = a;
+        thetad[i] = b;
+        thetadd[i] = c;
+    }
+    let arm = |i: usize, j: usize| -> f64 {
+        if j < i {
+            L[j]
+        } else if j == i {
+            L[i] / 2.0
+        } else {
+            0.0
+        }
+    };
+    let coupling =
+        |j: usize, k: usize| -> f64 { (0..4).map(|i| M[i] * arm(i, j) * arm(i, k)).sum() };
+    // Generalized forces conjugate to the absolute angles.
+    let mut q_theta = [0.0; 4];
+    for j in 0..4 {
+        let mut v = M[j] * L[j] * L[j] / 12.0 * thetadd[j];
+        for k in 0..4 {
+            let ajk = coupling(j, k);
+            v += ajk * (theta[j] - theta[k]).cos() * thetadd[k]
+                + ajk * (theta[j] - theta[k]).sin() * thetad[k].powi(2);
+        }
+        q_theta[j] = v;
+    }
+    // τ = Sᵀ Q_θ: joint i moves all links j ≥ i.
+    let mut tau = [0.0; 4];
+    for i in 0..4 {
+        tau[i] = (i..4).map(|j| q_theta[j]).sum::<f64>()
+            + GEAR[i] * GEAR[i] * ROTOR[i] * qdd[i]
+            + DAMPING[i] * qd[i]
+            + COULOMB[i] * (qd[i] / 0.01).tanh();
+    }
+    tau
+}
+
+#[test]
+fn joint_and_motor_torques_match_the_hand_derived_model() {
+    let model = scara();
+    let mut ws = Workspace::new(&model);
+    let states: [([f64; 4], [f64; 4], [f64; 4]); 4] = [
+        ([-0.5, 1.0, 1.2, 1.1], [0.0; 4], [0.0; 4]),
+        (
+            [0.3, -0.7, 1.4, -1.2],
+            [1.0, -2.0, 0.5, 3.0],
+            [10.0, -5.0, 20.0, -30.0],
+        ),
+        (
+            [1.6, 1.6, -1.6, 0.0],
+            [-2.5, 2.5, -5.8, 5.8],
+            [40.0, 40.0, -80.0, 80.0],
+        ),
+        (
+            [0.0, 0.0, 0.0, 0.0],
+            [0.005, -0.003, 0.0, 0.02],
+            [1.0, 2.0, 3.0, 4.0],
+        ),
+    ];
+    for (q, qd, qdd) in states {
+        let expected = hand_torques(&q, &qd, &qdd);
+        let mut tau = [0.0; 4];
+        model
+            .joint_torques(&mut ws, &q, &qd, &qdd, FrictionMode::Smooth, &mut tau)
+            .unwrap();
+        let mut mot = [0.0; 4];
+        model
+            .motor_torques(&mut ws, &q, &qd, &qdd, FrictionMode::Smooth, &mut mot)
+            .unwrap();
+        for i in 0..4 {
+            assert!(
+                (tau[i] - expected[i]).abs() < 1e-12 * (1.0 + expected[i].abs()),
+                "joint {i}: {} vs {}",
+                tau[i],
+                expected[i]
+            );
+            assert!((mot[i] - expected[i] / GEAR[i]).abs() < 1e-12, "motor {i}");
+        }
+    }
+}
+
+#[test]
+fn drive_limits_and_reflected_inertia_match_the_specification() {
+    let model = scara();
+    let max_joint_torque = [16.8, 16.8, 4.26, 4.26];
+    let reflected = [8.25e-3, 8.25e-3, 1.35e-3, 1.35e-3];
+    for i in 0..4 {
+        let d = model.drives()[i];
+        assert!((d.max_motor_torque * d.gear_ratio - max_joint_torque[i]).abs() < 1e-12);
+        assert!((d.gear_ratio * d.gear_ratio * d.rotor_inertia - reflected[i]).abs() < 1e-15);
+        assert_eq!(model.friction()[i].viscous, DAMPING[i]);
+        assert_eq!(model.friction()[i].coulomb, COULOMB[i]);
+        assert_eq!(model.friction()[i].smoothing, 0.01);
+    }
+}
