@@ -8,6 +8,8 @@
 //!   forward dynamics through a Cholesky factorization of `M`, kinetic and potential energy.
 //! * [`drives`]: gear ratios, reflected rotor inertia, motor torques and limits, viscous,
 //!   Coulomb and Stribeck friction, and the TOML drive-data file beside a URDF.
+//! * [`constraints`]: systems with holonomic constraints (Appendix B, (B.1.7)–(B.1.9)) with
+//!   Baumgarte stabilization.
 //! * [`simulate`]: fixed-step RK4 and adaptive Dormand–Prince integration of the equations of
 //!   motion under a torque input.
 //!
@@ -29,6 +31,7 @@
 #![deny(missing_docs)]
 
 mod algorithms;
+pub mod constraints;
 pub mod drives;
 mod error;
 mod model;

@@ -17,6 +17,7 @@
 //! ```
 
 use crate::algorithms::Workspace;
+use crate::constraints::{ConstrainedSystem, ConstraintWorkspace, HolonomicConstraints};
 use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
 
@@ -260,23 +261,156 @@ impl Trajectory {
     }
 }
 
-/// The right-hand side `ẏ = (q̇, q̈(t, q, q̇))` of the first-order system.
-struct System<'a, I: TorqueInput> {
+/// Accelerations `q̈(t, q, q̇)` of a mechanical system: what the integrators need.
+trait Accelerations {
+    fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()>;
+}
+
+/// A free (unconstrained) robot under a torque input.
+struct Free<'a, I: TorqueInput> {
     model: &'a DynamicModel,
     ws: Workspace<f64>,
     input: &'a mut I,
     tau: Vec<f64>,
 }
 
-impl<I: TorqueInput> System<'_, I> {
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
-        let n = self.model.dof();
-        let (q, qd) = y.split_at(n);
+impl<I: TorqueInput> Accelerations for Free<'_, I> {
+    fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()> {
         self.input.torque(t, q, qd, &mut self.tau);
-        dy[..n].copy_from_slice(qd);
         self.model
-            .forward_dynamics(&mut self.ws, q, qd, &self.tau, &mut dy[n..])
+            .forward_dynamics(&mut self.ws, q, qd, &self.tau, qdd)
     }
+}
+
+/// A robot with holonomic constraints under a torque input.
+struct Constrained<'a, 's, C: HolonomicConstraints, I: TorqueInput> {
+    system: &'s ConstrainedSystem<'a, C>,
+    ws: ConstraintWorkspace,
+    input: &'s mut I,
+    tau: Vec<f64>,
+    lambda: Vec<f64>,
+}
+
+impl<C: HolonomicConstraints, I: TorqueInput> Accelerations for Constrained<'_, '_, C, I> {
+    fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()> {
+        self.input.torque(t, q, qd, &mut self.tau);
+        self.system
+            .accelerations(&mut self.ws, q, qd, &self.tau, qdd, &mut self.lambda)
+    }
+}
+
+/// The first-order right-hand side `ẏ = (q̇, q̈)`.
+fn rhs<A: Accelerations>(sys: &mut A, t: f64, y: &[f64], dy: &mut [f64]) -> Result<()> {
+    let n = y.len() / 2;
+    let (q, qd) = y.split_at(n);
+    dy[..n].copy_from_slice(qd);
+    sys.accelerations(t, q, qd, &mut dy[n..])
+}
+
+fn check_initial_state(
+    n: usize,
+    q0: &[f64],
+    qd0: &[f64],
+    settings: &SimulationSettings,
+) -> Result<()> {
+    for (what, v) in [("q0", q0), ("qd0", qd0)] {
+        if v.len() != n {
+            return Err(DynamicsError::DimensionMismatch {
+                what,
+                expected: n,
+                got: v.len(),
+            });
+        }
+        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+            return Err(DynamicsError::NonFinite {
+                what,
+                index,
+                value: v[index],
+            });
+        }
+    }
+    if !(settings.duration > 0.0 && settings.duration.is_finite()) {
+        return Err(DynamicsError::InvalidArgument {
+            name: "duration",
+            value: settings.duration,
+            reason: "the simulated time span must be finite and positive (s)",
+        });
+    }
+    Ok(())
+}
+
+fn integrate<A: Accelerations>(
+    sys: &mut A,
+    q0: &[f64],
+    qd0: &[f64],
+    settings: &SimulationSettings,
+) -> Result<Trajectory> {
+    let n = q0.len();
+    let mut y: Vec<f64> = q0.iter().chain(qd0).copied().collect();
+    let mut traj = Trajectory {
+        dof: n,
+        times: Vec::new(),
+        positions: Vec::new(),
+        velocities: Vec::new(),
+    };
+    traj.push(0.0, &y);
+    match settings.integrator {
+        Integrator::Rk4 { step } => rk4(sys, &mut y, settings.duration, step, &mut traj)?,
+        Integrator::DormandPrince {
+            relative,
+            absolute,
+            max_steps,
+        } => dormand_prince(
+            sys,
+            &mut y,
+            settings.duration,
+            relative,
+            absolute,
+            max_steps,
+            &mut traj,
+        )?,
+    }
+    Ok(traj)
+}
+
+/// Integrates the motion of a constrained system (see [`crate::constraints`]) from a
+/// consistent initial state `(q0, q̇0)` (`g(q0) = 0`, `A(q0) q̇0 = 0`) at t = 0.
+///
+/// ```
+/// # use bahn_dynamics::constraints::*;
+/// # use bahn_dynamics::simulate::*;
+/// # use bahn_dynamics::{DynamicModel, RigidInertia};
+/// # use bahn_kinematics::ChainBuilder;
+/// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+/// # struct Pinned;
+/// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+/// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+/// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+/// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+/// let system = ConstrainedSystem::new(&model, Pinned, 10.0, 10.0)?;
+/// let settings = SimulationSettings { duration: 0.5, ..Default::default() };
+/// let traj = simulate_constrained(&system, &[0.0], &[0.0], &mut ZeroTorque, &settings)?;
+/// assert!(traj.final_positions()[0].abs() < 1e-9); // stays pinned
+/// # Ok::<(), bahn_dynamics::DynamicsError>(())
+/// ```
+pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
+    system: &ConstrainedSystem<'_, C>,
+    q0: &[f64],
+    qd0: &[f64],
+    input: &mut I,
+    settings: &SimulationSettings,
+) -> Result<Trajectory> {
+    let n = system.model().dof();
+    check_initial_state(n, q0, qd0, settings)?;
+    let m = system.workspace().g_len();
+    let mut sys = Constrained {
+        system,
+        ws: system.workspace(),
+        input,
+        tau: vec![0.0; n],
+        lambda: vec![0.0; m],
+    };
+    integrate(&mut sys, q0, qd0, settings)
 }
 
 /// Integrates the equations of motion from `(q0, q̇0)` at t = 0 over `settings.duration`.
@@ -306,64 +440,18 @@ pub fn simulate<I: TorqueInput>(
     settings: &SimulationSettings,
 ) -> Result<Trajectory> {
     let n = model.dof();
-    for (what, v) in [("q0", q0), ("qd0", qd0)] {
-        if v.len() != n {
-            return Err(DynamicsError::DimensionMismatch {
-                what,
-                expected: n,
-                got: v.len(),
-            });
-        }
-        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
-            return Err(DynamicsError::NonFinite {
-                what,
-                index,
-                value: v[index],
-            });
-        }
-    }
-    if !(settings.duration > 0.0 && settings.duration.is_finite()) {
-        return Err(DynamicsError::InvalidArgument {
-            name: "duration",
-            value: settings.duration,
-            reason: "the simulated time span must be finite and positive (s)",
-        });
-    }
-    let mut system = System {
+    check_initial_state(n, q0, qd0, settings)?;
+    let mut sys = Free {
         model,
         ws: Workspace::new(model),
         input,
         tau: vec![0.0; n],
     };
-    let mut y: Vec<f64> = q0.iter().chain(qd0).copied().collect();
-    let mut traj = Trajectory {
-        dof: n,
-        times: Vec::new(),
-        positions: Vec::new(),
-        velocities: Vec::new(),
-    };
-    traj.push(0.0, &y);
-    match settings.integrator {
-        Integrator::Rk4 { step } => rk4(&mut system, &mut y, settings.duration, step, &mut traj)?,
-        Integrator::DormandPrince {
-            relative,
-            absolute,
-            max_steps,
-        } => dormand_prince(
-            &mut system,
-            &mut y,
-            settings.duration,
-            relative,
-            absolute,
-            max_steps,
-            &mut traj,
-        )?,
-    }
-    Ok(traj)
+    integrate(&mut sys, q0, qd0, settings)
 }
 
-fn rk4<I: TorqueInput>(
-    sys: &mut System<'_, I>,
+fn rk4<A: Accelerations>(
+    sys: &mut A,
     y: &mut [f64],
     duration: f64,
     step: f64,
@@ -388,19 +476,19 @@ fn rk4<I: TorqueInput>(
     );
     for s in 0..steps {
         let t = s as f64 * h;
-        sys.rhs(t, y, &mut k1)?;
+        rhs(sys, t, y, &mut k1)?;
         for i in 0..m {
             tmp[i] = y[i] + 0.5 * h * k1[i];
         }
-        sys.rhs(t + 0.5 * h, &tmp, &mut k2)?;
+        rhs(sys, t + 0.5 * h, &tmp, &mut k2)?;
         for i in 0..m {
             tmp[i] = y[i] + 0.5 * h * k2[i];
         }
-        sys.rhs(t + 0.5 * h, &tmp, &mut k3)?;
+        rhs(sys, t + 0.5 * h, &tmp, &mut k3)?;
         for i in 0..m {
             tmp[i] = y[i] + h * k3[i];
         }
-        sys.rhs(t + h, &tmp, &mut k4)?;
+        rhs(sys, t + h, &tmp, &mut k4)?;
         for i in 0..m {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -462,8 +550,8 @@ const B4: [f64; 7] = [
     1.0 / 40.0,
 ];
 
-fn dormand_prince<I: TorqueInput>(
-    sys: &mut System<'_, I>,
+fn dormand_prince<A: Accelerations>(
+    sys: &mut A,
     y: &mut [f64],
     duration: f64,
     relative: f64,
@@ -482,7 +570,7 @@ fn dormand_prince<I: TorqueInput>(
     let mut k = vec![vec![0.0; m]; 7];
     let (mut stage, mut y_new) = (vec![0.0; m], vec![0.0; m]);
     let mut t = 0.0;
-    sys.rhs(t, y, &mut k[0])?;
+    rhs(sys, t, y, &mut k[0])?;
     let mut h = (duration * 1e-3).min(1e-2);
     let mut steps = 0;
     while t < duration {
@@ -505,7 +593,7 @@ fn dormand_prince<I: TorqueInput>(
                 }
                 stage[i] = acc;
             }
-            sys.rhs(t + C[s] * h, &stage, &mut k[s])?;
+            rhs(sys, t + C[s] * h, &stage, &mut k[s])?;
         }
         // Stage 7 was evaluated at y_new (FSAL): stage holds y + h Σ A[6][j] k_j.
         y_new.copy_from_slice(&stage);
