@@ -116,7 +116,7 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
                 });
             }
         }
-        if constraints.count() == 0 || constraints.count() >= model.dof() + 1 {
+        if constraints.count() == 0 || constraints.count() > model.dof() {
             return Err(DynamicsError::InvalidArgument {
                 name: "constraint count",
                 value: constraints.count() as f64,
