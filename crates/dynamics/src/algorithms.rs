@@ -95,6 +95,13 @@ impl<T: RealField + Copy> Workspace<T> {
     pub fn mass_matrix(&self) -> &DMatrix<T> {
         &self.mass
     }
+
+    /// Adds `diag(values)` to the stored mass matrix (reflected rotor inertias).
+    pub(crate) fn add_to_mass_diagonal(&mut self, values: &[f64]) {
+        for (i, &v) in values.iter().enumerate() {
+            self.mass[(i, i)] += c::<T>(v);
+        }
+    }
 }
 
 /// Model constants in the workspace's scalar type.

@@ -29,7 +29,7 @@
 //! let (mut qdd, mut lambda) = ([0.0], [0.0]);
 //! system.accelerations(&mut ws, &[0.0], &[0.0], &[0.0], &mut qdd, &mut lambda)?;
 //! assert!(qdd[0].abs() < 1e-12);               // the constraint holds the arm
-//! assert!((lambda[0] - 0.5 * 9.81).abs() < 1e-9); // with the gravity torque m g l
+//! assert!((lambda[0] + 0.5 * 9.81).abs() < 1e-9); // by the torque that rnea needs, −m g l
 //! # Ok::<(), bahn_dynamics::DynamicsError>(())
 //! ```
 

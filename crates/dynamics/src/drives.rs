@@ -503,4 +503,96 @@ impl DynamicModel {
         }
         Ok(())
     }
+
+    /// Forward dynamics with the drive trains and friction:
+    /// `(M(q) + diag(i² J_m)) q̈ = τ − C(q, q̇) q̇ − g(q) − τ_f(q̇)` (joint torques `τ`).
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let mut model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// model.load_drive_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.drives.toml"))?;
+    /// let mut ws = Workspace::new(&model);
+    /// let (q, qd, qdd) = ([0.1, 0.2, 0.3, 0.4], [0.5, -0.5, 1.0, 0.0], [1.0, 2.0, -1.0, 0.5]);
+    /// let mut tau = [0.0f64; 4];
+    /// model.joint_torques(&mut ws, &q, &qd, &qdd, FrictionMode::Exact, &mut tau)?;
+    /// let mut back = [0.0f64; 4];
+    /// model.forward_dynamics_with_drives(&mut ws, &q, &qd, &tau, FrictionMode::Exact, &mut back)?;
+    /// for i in 0..4 { assert!((back[i] - qdd[i]).abs() < 1e-9); }
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn forward_dynamics_with_drives(
+        &self,
+        ws: &mut Workspace<f64>,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        mode: FrictionMode,
+        qdd: &mut [f64],
+    ) -> Result<()> {
+        self.check_count("tau", tau.len())?;
+        self.bias_torques(ws, q, qd, qdd)?;
+        for i in 0..self.dof() {
+            qdd[i] = tau[i] - qdd[i] - self.friction[i].torque(qd[i], mode);
+        }
+        self.mass_matrix(ws, q)?;
+        let reflected: Vec<f64> = self
+            .drives
+            .iter()
+            .map(|d| d.gear_ratio * d.gear_ratio * d.rotor_inertia)
+            .collect();
+        ws.add_to_mass_diagonal(&reflected);
+        self.solve_mass(ws, qdd)
+    }
+
+    /// The time derivative `τ̇ = ∂τ/∂q q̇ + ∂τ/∂q̇ q̈ + ∂τ/∂q̈ q⃛` of the joint torques of
+    /// [`DynamicModel::joint_torques`] along a trajectory, exactly: one RNEA pass in dual
+    /// numbers seeded with the next derivative of each argument. Path-tracking problems with
+    /// torque-rate limits need it.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let (mut tau, mut rate) = ([0.0; 4], [0.0; 4]);
+    /// model.joint_torque_rates(&[0.1; 4], &[0.0; 4], &[1.0; 4], &[0.0; 4], FrictionMode::Smooth, &mut tau, &mut rate)?;
+    /// // At rest only friction changes: d/dt (d q̇ + c tanh(q̇/ε)) = (d + c/ε) q̈ at q̇ = 0.
+    /// let expected = [0.5 + 0.3 / 0.01, 0.5 + 0.3 / 0.01, 0.2 + 0.1 / 0.01, 0.2 + 0.1 / 0.01];
+    /// for i in 0..4 { assert!((rate[i] - expected[i]).abs() < 1e-9); }
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn joint_torque_rates(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        qddd: &[f64],
+        mode: FrictionMode,
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<()> {
+        use num_dual::Dual64;
+        for (what, len) in [
+            ("q", q.len()),
+            ("qd", qd.len()),
+            ("qdd", qdd.len()),
+            ("qddd", qddd.len()),
+            ("tau", tau.len()),
+            ("rate", rate.len()),
+        ] {
+            self.check_count(what, len)?;
+        }
+        let seed = |x: &[f64], dx: &[f64]| -> Vec<Dual64> {
+            x.iter().zip(dx).map(|(&v, &d)| Dual64::new(v, d)).collect()
+        };
+        let (qx, qdx, qddx) = (seed(q, qd), seed(qd, qdd), seed(qdd, qddd));
+        let mut ws = Workspace::<Dual64>::new(self);
+        let mut out = vec![Dual64::from(0.0); self.dof()];
+        self.joint_torques(&mut ws, &qx, &qdx, &qddx, mode, &mut out)?;
+        for i in 0..self.dof() {
+            tau[i] = out[i].re;
+            rate[i] = out[i].eps;
+        }
+        Ok(())
+    }
 }

@@ -130,3 +130,73 @@ fn drive_limits_and_reflected_inertia_match_the_specification() {
         assert_eq!(model.friction()[i].smoothing, 0.01);
     }
 }
+
+#[test]
+fn torque_rates_match_time_differences_along_a_trajectory() {
+    let model = scara();
+    // q(t) = a + b sin(ω t) per joint, with its derivatives.
+    let state = |t: f64| {
+        let mut x = [[0.0; 4]; 4];
+        for i in 0..4 {
+            let (a, b, w) = (
+                0.2 * i as f64 - 0.3,
+                0.4 + 0.1 * i as f64,
+                1.5 + 0.5 * i as f64,
+            );
+            let s = (w * t).sin();
+            let c = (w * t).cos();
+            x[0][i] = a + b * s;
+            x[1][i] = b * w * c;
+            x[2][i] = -b * w * w * s;
+            x[3][i] = -b * w * w * w * c;
+        }
+        x
+    };
+    for &t in &[0.1, 0.7, 1.3] {
+        let x = state(t);
+        let (mut tau, mut rate) = ([0.0; 4], [0.0; 4]);
+        model
+            .joint_torque_rates(
+                &x[0],
+                &x[1],
+                &x[2],
+                &x[3],
+                FrictionMode::Smooth,
+                &mut tau,
+                &mut rate,
+            )
+            .unwrap();
+        let h = 1e-6;
+        let mut ws = Workspace::new(&model);
+        let (xp, xm) = (state(t + h), state(t - h));
+        let (mut tp, mut tm) = ([0.0; 4], [0.0; 4]);
+        model
+            .joint_torques(
+                &mut ws,
+                &xp[0],
+                &xp[1],
+                &xp[2],
+                FrictionMode::Smooth,
+                &mut tp,
+            )
+            .unwrap();
+        model
+            .joint_torques(
+                &mut ws,
+                &xm[0],
+                &xm[1],
+                &xm[2],
+                FrictionMode::Smooth,
+                &mut tm,
+            )
+            .unwrap();
+        for i in 0..4 {
+            let fd = (tp[i] - tm[i]) / (2.0 * h);
+            assert!(
+                (fd - rate[i]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "t {t} joint {i}: fd {fd} vs {}",
+                rate[i]
+            );
+        }
+    }
+}
