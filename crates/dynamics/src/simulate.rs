@@ -10,7 +10,7 @@
 //! let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
 //! let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
 //! let model = DynamicModel::with_inertias(kin, &[bob])?;
-//! let settings = SimulationSettings { duration: 0.2, integrator: Integrator::Rk4 { step: 1e-3 } };
+//! let settings = SimulationSettings { duration: 0.2, integrator: Integrator::Rk4 { step: 1e-3 }, drives: None };
 //! let traj = simulate(&model, &[0.0], &[0.0], &mut ZeroTorque, &settings)?;
 //! assert!(traj.final_positions()[0] > 0.0);
 //! # Ok::<(), bahn_dynamics::DynamicsError>(())
@@ -18,6 +18,7 @@
 
 use crate::algorithms::Workspace;
 use crate::constraints::{ConstrainedSystem, ConstraintWorkspace, HolonomicConstraints};
+use crate::drives::FrictionMode;
 use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
 
@@ -193,6 +194,10 @@ pub struct SimulationSettings {
     pub duration: f64,
     /// Integration method.
     pub integrator: Integrator,
+    /// `None`: rigid bodies only. `Some(mode)`: include the drive trains (reflected rotor
+    /// inertia) and joint friction in that mode (use [`FrictionMode::Exact`] to check a plan
+    /// that was optimized with the smooth model).
+    pub drives: Option<FrictionMode>,
 }
 
 impl Default for SimulationSettings {
@@ -200,6 +205,7 @@ impl Default for SimulationSettings {
         Self {
             duration: 1.0,
             integrator: Integrator::default(),
+            drives: None,
         }
     }
 }
@@ -214,7 +220,7 @@ impl Default for SimulationSettings {
 /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
 /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
 /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
-/// let settings = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.01 } };
+/// let settings = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.01 }, drives: None };
 /// let traj = simulate(&model, &[0.0], &[0.0], &mut ZeroTorque, &settings)?;
 /// assert_eq!(traj.times().len(), 11);
 /// assert!((traj.times()[10] - 0.1).abs() < 1e-12);
@@ -269,6 +275,7 @@ trait Accelerations {
 /// A free (unconstrained) robot under a torque input.
 struct Free<'a, I: TorqueInput> {
     model: &'a DynamicModel,
+    drives: Option<FrictionMode>,
     ws: Workspace<f64>,
     input: &'a mut I,
     tau: Vec<f64>,
@@ -277,8 +284,15 @@ struct Free<'a, I: TorqueInput> {
 impl<I: TorqueInput> Accelerations for Free<'_, I> {
     fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()> {
         self.input.torque(t, q, qd, &mut self.tau);
-        self.model
-            .forward_dynamics(&mut self.ws, q, qd, &self.tau, qdd)
+        match self.drives {
+            None => self
+                .model
+                .forward_dynamics(&mut self.ws, q, qd, &self.tau, qdd),
+            Some(mode) => {
+                self.model
+                    .forward_dynamics_with_drives(&mut self.ws, q, qd, &self.tau, mode, qdd)
+            }
+        }
     }
 }
 
@@ -374,7 +388,8 @@ fn integrate<A: Accelerations>(
 }
 
 /// Integrates the motion of a constrained system (see [`crate::constraints`]) from a
-/// consistent initial state `(q0, q̇0)` (`g(q0) = 0`, `A(q0) q̇0 = 0`) at t = 0.
+/// consistent initial state `(q0, q̇0)` (`g(q0) = 0`, `A(q0) q̇0 = 0`) at t = 0. Rigid-body
+/// dynamics only: `settings.drives` must be `None`.
 ///
 /// ```
 /// # use bahn_dynamics::constraints::*;
@@ -402,6 +417,13 @@ pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
 ) -> Result<Trajectory> {
     let n = system.model().dof();
     check_initial_state(n, q0, qd0, settings)?;
+    if settings.drives.is_some() {
+        return Err(DynamicsError::InvalidArgument {
+            name: "drives",
+            value: 1.0,
+            reason: "constrained systems are simulated with rigid-body dynamics only (drives: None)",
+        });
+    }
     let m = system.workspace().g_len();
     let mut sys = Constrained {
         system,
@@ -443,6 +465,7 @@ pub fn simulate<I: TorqueInput>(
     check_initial_state(n, q0, qd0, settings)?;
     let mut sys = Free {
         model,
+        drives: settings.drives,
         ws: Workspace::new(model),
         input,
         tau: vec![0.0; n],

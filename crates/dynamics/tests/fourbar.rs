@@ -94,6 +94,7 @@ fn max_drift(
             absolute: 1e-11,
             max_steps: 2_000_000,
         },
+        drives: None,
     };
     let traj = simulate_constrained(system, q0, qd0, &mut ZeroTorque, &settings).unwrap();
     let model = system.model();

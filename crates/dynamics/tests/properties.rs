@@ -222,6 +222,7 @@ fn free_motion_conserves_energy() {
                 absolute: 1e-12,
                 max_steps: 2_000_000,
             },
+            drives: None,
         };
         let traj = simulate(&model, &q0, &qd0, &mut ZeroTorque, &settings).unwrap();
         let mut ws = Workspace::new(&model);
@@ -273,6 +274,7 @@ fn rk4_converges_with_fourth_order() {
         let s = SimulationSettings {
             duration: 1.0,
             integrator,
+            drives: None,
         };
         simulate(&model, &q0, &qd0, &mut ZeroTorque, &s)
             .unwrap()

@@ -200,3 +200,53 @@ fn torque_rates_match_time_differences_along_a_trajectory() {
         }
     }
 }
+
+#[test]
+fn resimulating_planned_torques_with_the_drive_model_tracks_the_plan() {
+    use bahn_dynamics::simulate::{Integrator, SampledTorque, SimulationSettings, simulate};
+    // A smooth planned motion, its torques from the drive model (exact friction) sampled at
+    // 1 kHz, then simulated forward with the same model: the motion must be reproduced up to
+    // the error of the linear torque interpolation.
+    let model = scara();
+    let plan = |t: f64| {
+        let mut x = [[0.0; 4]; 3];
+        for i in 0..4 {
+            let w = 2.0 + i as f64;
+            x[0][i] = 0.3 * (w * t).sin();
+            x[1][i] = 0.3 * w * (w * t).cos();
+            x[2][i] = -0.3 * w * w * (w * t).sin();
+        }
+        x
+    };
+    let mut ws = Workspace::new(&model);
+    let (mut times, mut torques) = (Vec::new(), Vec::new());
+    for k in 0..=500 {
+        let t = k as f64 * 1e-3;
+        let x = plan(t);
+        let mut tau = [0.0; 4];
+        model
+            .joint_torques(&mut ws, &x[0], &x[1], &x[2], FrictionMode::Smooth, &mut tau)
+            .unwrap();
+        times.push(t);
+        torques.extend_from_slice(&tau);
+    }
+    let mut input = SampledTorque::new(4, times, torques).unwrap();
+    let settings = SimulationSettings {
+        duration: 0.5,
+        integrator: Integrator::DormandPrince {
+            relative: 1e-10,
+            absolute: 1e-12,
+            max_steps: 1_000_000,
+        },
+        drives: Some(FrictionMode::Smooth),
+    };
+    let start = plan(0.0);
+    let traj = simulate(&model, &start[0], &start[1], &mut input, &settings).unwrap();
+    let end = plan(0.5);
+    let error = traj
+        .final_positions()
+        .iter()
+        .zip(&end[0])
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(error < 1e-4, "tracking error {error:e} rad");
+}
