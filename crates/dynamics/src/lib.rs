@@ -1,4 +1,4 @@
-//! Rigid-body dynamics of serial robots (thesis (4.2.1f), (5.2.2i), Appendix B).
+//! Rigid-body dynamics of serial robots (see the crate README; thesis (4.2.1f), (5.2.2i), Appendix B).
 //!
 //! * [`DynamicModel`]: a kinematic chain ([`bahn_kinematics::KinematicModel`]) with validated
 //!   mass properties, gravity and a changeable tip payload.
@@ -41,3 +41,8 @@ pub use algorithms::Workspace;
 pub use drives::{Drive, Friction, FrictionMode};
 pub use error::{DynamicsError, Result};
 pub use model::{DynamicModel, InertiaCheck, RigidInertia};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctest;
