@@ -595,4 +595,125 @@ impl DynamicModel {
         }
         Ok(())
     }
+
+    /// Motor torques (N m, motor side) along a joint trajectory given as a B-spline
+    /// `q(t)` with `dim = dof` (time in seconds), at the times `times`: row `k` of the result
+    /// (`times.len() × dof`, row-major) belongs to `times[k]`.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, FrictionMode};
+    /// use bahn_bspline::{BSpline, KnotVector};
+    /// # let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    /// # let mut model = DynamicModel::from_urdf_file(format!("{robots}/scara4.urdf"), "base_link", "ee")?;
+    /// # model.load_drive_file(format!("{robots}/scara4.drives.toml"))?;
+    /// // All four joints move from 0 to 0.5 rad in 1 s along one cubic.
+    /// let knots = KnotVector::open_uniform_on(3, 4, 0.0, 1.0)?;
+    /// let ctrl = [0.0, 0.0, 0.5, 0.5].iter().flat_map(|&v| [v; 4]).collect();
+    /// let q = BSpline::new(knots, 4, ctrl)?;
+    /// let tau = model.motor_torques_along(&q, &[0.0, 0.5, 1.0], FrictionMode::Smooth)?;
+    /// assert_eq!(tau.len(), 12);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn motor_torques_along(
+        &self,
+        trajectory: &bahn_bspline::BSpline,
+        times: &[f64],
+        mode: FrictionMode,
+    ) -> Result<Vec<f64>> {
+        let n = self.dof();
+        if trajectory.dim() != n {
+            return Err(DynamicsError::DimensionMismatch {
+                what: "trajectory dimension",
+                expected: n,
+                got: trajectory.dim(),
+            });
+        }
+        let mut spline_ws = trajectory.workspace();
+        let mut ws = Workspace::new(self);
+        let mut derivs = vec![0.0; 3 * n];
+        let mut out = vec![0.0; times.len() * n];
+        for (k, &t) in times.iter().enumerate() {
+            trajectory.derivatives_into(t, 2, &mut spline_ws, &mut derivs)?;
+            let (q, rest) = derivs.split_at(n);
+            let (qd, qdd) = rest.split_at(n);
+            self.motor_torques(&mut ws, q, qd, qdd, mode, &mut out[k * n..(k + 1) * n])?;
+        }
+        Ok(out)
+    }
+
+    /// The motor limits a state breaks: for each joint whose motor torque `|τ_mot|` or motor
+    /// speed `|i q̇|` exceeds its limit, a [`LimitViolation`]. Empty when the state is admissible.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, LimitKind};
+    /// # let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    /// # let mut model = DynamicModel::from_urdf_file(format!("{robots}/scara4.urdf"), "base_link", "ee")?;
+    /// # model.load_drive_file(format!("{robots}/scara4.drives.toml"))?;
+    /// let v = model.motor_limit_violations(&[3.0, 0.0, 0.0, 0.0], &[0.4, 0.0, 0.0, 0.0])?;
+    /// assert_eq!(v.len(), 2); // joint 1: 150 rad/s > 125.5 and 0.4 N m > 0.336
+    /// assert_eq!(v[0].kind, LimitKind::MotorSpeed);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn motor_limit_violations(
+        &self,
+        qd: &[f64],
+        motor_torques: &[f64],
+    ) -> Result<Vec<LimitViolation>> {
+        self.check_count("qd", qd.len())?;
+        self.check_count("motor torques", motor_torques.len())?;
+        let mut out = Vec::new();
+        for (i, d) in self.drives.iter().enumerate() {
+            let speed = (d.gear_ratio * qd[i]).abs();
+            if speed > d.max_motor_speed {
+                out.push(LimitViolation {
+                    joint: i,
+                    kind: LimitKind::MotorSpeed,
+                    value: speed,
+                    limit: d.max_motor_speed,
+                });
+            }
+            let torque = motor_torques[i].abs();
+            if torque > d.max_motor_torque {
+                out.push(LimitViolation {
+                    joint: i,
+                    kind: LimitKind::MotorTorque,
+                    value: torque,
+                    limit: d.max_motor_torque,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Which drive limit is broken.
+///
+/// ```
+/// assert_ne!(bahn_dynamics::LimitKind::MotorSpeed, bahn_dynamics::LimitKind::MotorTorque);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitKind {
+    /// `|i q̇| > max_motor_speed` (rad/s).
+    MotorSpeed,
+    /// `|τ_mot| > max_motor_torque` (N m).
+    MotorTorque,
+}
+
+/// A broken drive limit: joint index, which limit, the magnitude reached and the limit.
+///
+/// ```
+/// use bahn_dynamics::{LimitKind, LimitViolation};
+/// let v = LimitViolation { joint: 0, kind: LimitKind::MotorTorque, value: 0.4, limit: 0.336 };
+/// assert!(v.value > v.limit);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitViolation {
+    /// Joint index (0-based).
+    pub joint: usize,
+    /// Which limit.
+    pub kind: LimitKind,
+    /// The magnitude reached (rad/s or N m, motor side).
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
 }

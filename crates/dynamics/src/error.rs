@@ -78,6 +78,9 @@ pub enum DynamicsError {
         /// What is wrong, with the value.
         reason: String,
     },
+    /// A B-spline trajectory could not be evaluated.
+    #[error(transparent)]
+    Trajectory(#[from] bahn_bspline::BsplineError),
     /// The adaptive integrator could not keep its error below the tolerance.
     #[error("integration failed at t = {t} s: {reason}")]
     IntegrationFailed {

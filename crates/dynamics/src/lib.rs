@@ -38,7 +38,7 @@ mod model;
 pub mod simulate;
 
 pub use algorithms::Workspace;
-pub use drives::{Drive, Friction, FrictionMode};
+pub use drives::{Drive, Friction, FrictionMode, LimitKind, LimitViolation};
 pub use error::{DynamicsError, Result};
 pub use model::{DynamicModel, InertiaCheck, RigidInertia};
 
