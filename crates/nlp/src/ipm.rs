@@ -1217,6 +1217,7 @@ impl Solver {
             }
         }
         let y0 = self.y.clone();
+        // g(x0) was checked finite above; this only forms the scaled residual c(y0)
         let _ = self.eval_c(p, &y0, false);
         if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
             return self.finish(
@@ -1262,7 +1263,6 @@ impl Solver {
             for i in 0..m {
                 self.lam[i] = l[i] * self.df / self.dc[i];
             }
-            // slack multipliers consistent with the dual equation for the slacks
         } else if m > 0 {
             let t = Instant::now();
             let zeros = vec![0.0; self.nnz_h];
@@ -1299,7 +1299,6 @@ impl Solver {
         let mut adaptive = st.barrier == BarrierStrategy::Adaptive;
         let mut best_e = f64::INFINITY;
         let mut no_progress = 0usize;
-        let mut restoration_calls = 0usize;
         loop {
             // --- errors and termination ---
             let (dual, primal, _c0, e0) = self.errors(0.0, &jac_struct, &mut dual_buf);
@@ -1617,7 +1616,6 @@ impl Solver {
                     );
                 }
                 // --- feasibility restoration ---
-                restoration_calls += 1;
                 tag = 'r';
                 match self.restoration(p, mu, tau, theta_max) {
                     RestOutcome::Ok(fnew) => {
@@ -1659,7 +1657,6 @@ impl Solver {
                         row.ls = ls;
                         row.tag = tag;
                         iter += 1;
-                        let _ = restoration_calls;
                         continue;
                     }
                     RestOutcome::Infeasible => {
@@ -1692,9 +1689,6 @@ impl Solver {
                     .push((theta * (1.0 - GAMMA_THETA), phi - GAMMA_PHI * theta));
             }
             let alpha_y = if tag == 's' { alpha } else { alpha_pr_used };
-            if tag != 's' {
-                alpha = alpha_pr_used;
-            }
             for i in 0..nt {
                 self.y[i] += alpha_y * self.dx[i];
             }
@@ -1748,7 +1742,6 @@ impl Solver {
                 tag
             };
             iter += 1;
-            let _ = alpha;
         }
     }
 
