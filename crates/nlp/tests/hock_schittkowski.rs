@@ -256,3 +256,58 @@ fn adaptive_barrier_on_the_set() {
     );
     assert!(ok >= 65, "adaptive barrier solved only {ok}");
 }
+
+/// Seeded randomized robustness run: every problem from 5 perturbed start points.
+/// Never a panic; whenever the status is `Solved` the returned point really is a
+/// KKT point (unscaled residuals small); failures are reported with their status.
+#[test]
+fn perturbed_start_points_never_report_false_success() {
+    use bahn_nlp::Problem;
+    let mut seed = 20_240_601_u64;
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let (mut runs, mut solved) = (0, 0);
+    for mut fx in hs_set::fixtures() {
+        let n = fx.problem.num_variables();
+        let mut x0 = vec![0.0; n];
+        fx.problem.initial_point(&mut x0);
+        for _ in 0..5 {
+            let x: Vec<f64> = x0
+                .iter()
+                .map(|v| v + 0.5 * (1.0 + v.abs()) * next())
+                .collect();
+            fx.problem.set_initial_point(&x).unwrap();
+            let r = Solver::new(&fx.problem, Settings::default())
+                .unwrap()
+                .solve(&fx.problem);
+            runs += 1;
+            if r.status == SolveStatus::Solved {
+                solved += 1;
+                let scale = 1.0
+                    + r.lambda
+                        .iter()
+                        .chain(&r.z_lower)
+                        .chain(&r.z_upper)
+                        .fold(0.0_f64, |a, v| a.max(v.abs()));
+                assert!(
+                    r.residuals.primal_infeasibility < 1e-4,
+                    "{}: {:?}",
+                    fx.name,
+                    r.residuals
+                );
+                assert!(
+                    r.residuals.dual_infeasibility < 1e-5 * scale.max(100.0),
+                    "{}: {:?}",
+                    fx.name,
+                    r.residuals
+                );
+            }
+        }
+    }
+    println!("perturbed starts: {solved}/{runs} solved");
+    assert!(solved * 10 >= runs * 8, "only {solved}/{runs} solved");
+}
