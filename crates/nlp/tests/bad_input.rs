@@ -508,3 +508,70 @@ fn solving_a_different_problem_is_rejected_not_a_panic() {
     };
     assert_eq!(s.solve(&three).status, SolveStatus::InvalidProblem);
 }
+
+#[test]
+fn acceptable_level_is_reported_when_tol_is_out_of_reach() {
+    let fx = hs_set::hs071();
+    let s = Settings {
+        tol: 1e-30,
+        acceptable_tol: 1e-6,
+        acceptable_iter: 3,
+        ..Default::default()
+    };
+    let r = Solver::new(&fx.problem, s).unwrap().solve(&fx.problem);
+    assert_eq!(r.status, SolveStatus::SolvedToAcceptableLevel);
+    assert!((r.objective - fx.f_star).abs() < 1e-5);
+}
+
+#[test]
+fn non_finite_hessian_fails_naming_the_hessian() {
+    struct BadHessian(Quad);
+    impl Problem for BadHessian {
+        fn num_variables(&self) -> usize {
+            self.0.num_variables()
+        }
+        fn num_constraints(&self) -> usize {
+            self.0.num_constraints()
+        }
+        fn bounds(&self, a: &mut [f64], b: &mut [f64], c: &mut [f64], d: &mut [f64]) {
+            self.0.bounds(a, b, c, d)
+        }
+        fn initial_point(&self, w: &mut [f64]) {
+            self.0.initial_point(w)
+        }
+        fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+            self.0.objective(w, p)
+        }
+        fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+            self.0.gradient(w, p, g)
+        }
+        fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+            self.0.constraints(w, p, g)
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            self.0.jacobian_structure()
+        }
+        fn jacobian_values(&self, w: &[f64], p: &[f64], v: &mut [f64]) {
+            self.0.jacobian_values(w, p, v)
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            self.0.hessian_structure()
+        }
+        fn hessian_values(&self, _: &[f64], _: &[f64], _: f64, _: &[f64], v: &mut [f64]) {
+            v[0] = 2.0;
+            v[1] = f64::INFINITY;
+        }
+    }
+    let p = BadHessian(Quad::free());
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::EvaluationError);
+    assert!(matches!(
+        r.failure,
+        Some(NlpError::NonFiniteEvaluation {
+            callback: Callback::Hessian,
+            index: 1,
+            ..
+        })
+    ));
+    assert!(r.w.iter().all(|v| v.is_finite()));
+}
