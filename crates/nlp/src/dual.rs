@@ -193,6 +193,146 @@ trait PlacedBlock {
     fn value(&self, w: &[f64], p: &[f64], out: &mut [f64]);
     fn jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]);
     fn hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]);
+    /// Global parameter indices the block reads (empty: no parameter dependence).
+    fn params(&self) -> &[usize] {
+        &[]
+    }
+    /// ∂out/∂p, row-major `n_out × params().len()`.
+    fn param_jacobian(&self, _w: &[f64], _p: &[f64], _out: &mut [f64]) {}
+    /// ∂²(Σ wᵢ outᵢ)/∂x∂p, row-major `n_in × params().len()`.
+    fn mixed_hessian(&self, _w: &[f64], _p: &[f64], _weights: &[f64], _out: &mut [f64]) {}
+}
+
+/// A dense block that also depends on parameters `p` (given as the same scalar
+/// type, so num-dual differentiates with respect to them too). Placed with
+/// [`BlockProblem::add_parametric_objective`] /
+/// [`BlockProblem::add_parametric_constraint`], it supplies the parametric
+/// derivatives ∂f/∂p, ∂g/∂p and ∂²L/∂w∂p for the sensitivity layer.
+///
+/// ```
+/// use bahn_nlp::dual::ParametricBlock;
+/// use bahn_nlp::dual::num_dual::DualNum;
+/// struct Shift;
+/// impl ParametricBlock<1, 1> for Shift {
+///     fn num_outputs(&self) -> usize { 1 }
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], p: &[T; 1], o: &mut [T]) {
+///         o[0] = p[0] - x[0];
+///     }
+/// }
+/// let mut o = [0.0];
+/// Shift.eval(&[1.0], &[3.0], &mut o);
+/// assert_eq!(o[0], 2.0);
+/// ```
+pub trait ParametricBlock<const N: usize, const NP: usize> {
+    /// Number of outputs.
+    fn num_outputs(&self) -> usize;
+    /// Evaluates the outputs into `out`.
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; N], p: &[T; NP], out: &mut [T]);
+}
+
+/// A parametric block with joint derivatives over `NT = N + NP` inputs.
+struct PlacedParam<F, const N: usize, const NP: usize, const NT: usize> {
+    f: F,
+    vars: [usize; N],
+    params: [usize; NP],
+    m: usize,
+    d1: RefCell<Vec<DualSVec64<NT>>>,
+    d2: RefCell<Vec<Dual2SVec64<NT>>>,
+}
+
+impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize>
+    PlacedParam<F, N, NP, NT>
+{
+    fn eval_d1(&self, w: &[f64], p: &[f64]) {
+        let z: [DualSVec64<NT>; NT] = core::array::from_fn(|i| {
+            let v = if i < N {
+                w[self.vars[i]]
+            } else {
+                p[self.params[i - N]]
+            };
+            DualSVec64::from_re(v).derivative(i)
+        });
+        let x: [DualSVec64<NT>; N] = core::array::from_fn(|i| z[i]);
+        let q: [DualSVec64<NT>; NP] = core::array::from_fn(|i| z[N + i]);
+        self.f.eval(&x, &q, &mut self.d1.borrow_mut());
+    }
+    fn eval_d2(&self, w: &[f64], p: &[f64], weights: &[f64]) -> Dual2SVec64<NT> {
+        let z: [Dual2SVec64<NT>; NT] = core::array::from_fn(|i| {
+            let v = if i < N {
+                w[self.vars[i]]
+            } else {
+                p[self.params[i - N]]
+            };
+            Dual2SVec64::from_re(v).derivative(i)
+        });
+        let x: [Dual2SVec64<NT>; N] = core::array::from_fn(|i| z[i]);
+        let q: [Dual2SVec64<NT>; NP] = core::array::from_fn(|i| z[N + i]);
+        let mut d2 = self.d2.borrow_mut();
+        self.f.eval(&x, &q, &mut d2);
+        let mut acc = Dual2SVec64::<NT>::from_re(0.0);
+        for (o, &wt) in d2.iter().zip(weights) {
+            if wt != 0.0 {
+                acc += *o * wt;
+            }
+        }
+        acc
+    }
+}
+
+impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize> PlacedBlock
+    for PlacedParam<F, N, NP, NT>
+{
+    fn n_in(&self) -> usize {
+        N
+    }
+    fn n_out(&self) -> usize {
+        self.m
+    }
+    fn vars(&self) -> &[usize] {
+        &self.vars
+    }
+    fn params(&self) -> &[usize] {
+        &self.params
+    }
+    fn value(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
+        let x: [f64; N] = core::array::from_fn(|i| w[self.vars[i]]);
+        let q: [f64; NP] = core::array::from_fn(|i| p[self.params[i]]);
+        self.f.eval(&x, &q, out);
+    }
+    fn jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
+        self.eval_d1(w, p);
+        for (r, o) in self.d1.borrow().iter().enumerate() {
+            for c in 0..N {
+                out[r * N + c] = o.eps.0.as_ref().map_or(0.0, |v| v[c]);
+            }
+        }
+    }
+    fn param_jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
+        self.eval_d1(w, p);
+        for (r, o) in self.d1.borrow().iter().enumerate() {
+            for k in 0..NP {
+                out[r * NP + k] = o.eps.0.as_ref().map_or(0.0, |v| v[N + k]);
+            }
+        }
+    }
+    fn hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]) {
+        let acc = self.eval_d2(w, p, weights);
+        let mut k = 0;
+        for r in 0..N {
+            for c in 0..=r {
+                out[k] = acc.v2.0.as_ref().map_or(0.0, |h| h[(r, c)]);
+                k += 1;
+            }
+        }
+    }
+    fn mixed_hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]) {
+        let acc = self.eval_d2(w, p, weights);
+        for r in 0..N {
+            for k in 0..NP {
+                out[r * NP + k] = acc.v2.0.as_ref().map_or(0.0, |h| h[(r, N + k)]);
+            }
+        }
+    }
 }
 
 struct Placed<F, const N: usize> {
@@ -448,6 +588,144 @@ impl BlockProblem {
         Ok(row0)
     }
 
+    fn check_params<const NP: usize, const N: usize, const NT: usize>(
+        &self,
+        params: &[usize; NP],
+    ) -> Result<(), NlpError> {
+        if NT != N + NP {
+            return Err(NlpError::DimensionMismatch {
+                what: "parametric block NT (must be N + NP)",
+                expected: N + NP,
+                got: NT,
+            });
+        }
+        for &k in params {
+            if k >= self.np {
+                return Err(NlpError::DimensionMismatch {
+                    what: "block parameter index",
+                    expected: self.np,
+                    got: k,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds a parametric objective block (one output) reading variables `vars` and
+    /// parameters `params`. `NT` must be `N + NP` (the joint dual size; Rust cannot
+    /// compute it from the other two yet).
+    ///
+    /// ```
+    /// use bahn_nlp::dual::{BlockProblem, ParametricBlock, num_dual::DualNum};
+    /// use bahn_nlp::Problem;
+    /// struct Track; // (x − p)²
+    /// impl ParametricBlock<1, 1> for Track {
+    ///     fn num_outputs(&self) -> usize { 1 }
+    ///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], p: &[T; 1], o: &mut [T]) {
+    ///         o[0] = (x[0] - p[0]) * (x[0] - p[0]);
+    ///     }
+    /// }
+    /// let mut bp = BlockProblem::new(1, 1);
+    /// bp.add_parametric_objective::<_, 1, 1, 2>(Track, [0], [0]).unwrap();
+    /// let mut g = [0.0];
+    /// bp.objective_parameter_gradient(&[3.0], &[1.0], &mut g).unwrap();
+    /// assert_eq!(g[0], -4.0); // ∂/∂p (x − p)² = −2(x − p)
+    /// assert!(bp.add_parametric_objective::<_, 1, 1, 3>(Track, [0], [0]).is_err());
+    /// ```
+    pub fn add_parametric_objective<
+        F: ParametricBlock<N, NP> + 'static,
+        const N: usize,
+        const NP: usize,
+        const NT: usize,
+    >(
+        &mut self,
+        f: F,
+        vars: [usize; N],
+        params: [usize; NP],
+    ) -> Result<(), NlpError> {
+        self.check_vars(&vars)?;
+        self.check_params::<NP, N, NT>(&params)?;
+        let m = f.num_outputs();
+        if m != 1 {
+            return Err(NlpError::DimensionMismatch {
+                what: "objective block outputs",
+                expected: 1,
+                got: m,
+            });
+        }
+        self.grow_scratch(m);
+        self.objective.push(Box::new(PlacedParam::<F, N, NP, NT> {
+            f,
+            vars,
+            params,
+            m,
+            d1: RefCell::new(vec![DualSVec64::from_re(0.0); m]),
+            d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
+        }));
+        Ok(())
+    }
+
+    /// Adds a parametric constraint block; returns its first constraint row.
+    /// `NT` must be `N + NP`.
+    ///
+    /// ```
+    /// use bahn_nlp::dual::{BlockProblem, ParametricBlock, num_dual::DualNum};
+    /// use bahn_nlp::Problem;
+    /// struct Lower; // −x + p ≤ 0
+    /// impl ParametricBlock<1, 1> for Lower {
+    ///     fn num_outputs(&self) -> usize { 1 }
+    ///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, x: &[T; 1], p: &[T; 1], o: &mut [T]) {
+    ///         o[0] = p[0] - x[0];
+    ///     }
+    /// }
+    /// let mut bp = BlockProblem::new(1, 1);
+    /// bp.add_parametric_constraint::<_, 1, 1, 2>(Lower, [0], [0], &[f64::NEG_INFINITY], &[0.0]).unwrap();
+    /// assert_eq!(bp.constraint_parameter_jacobian_structure().unwrap(), vec![(0, 0)]);
+    /// let mut v = [0.0];
+    /// bp.constraint_parameter_jacobian_values(&[2.0], &[1.0], &mut v).unwrap();
+    /// assert_eq!(v[0], 1.0);
+    /// ```
+    pub fn add_parametric_constraint<
+        F: ParametricBlock<N, NP> + 'static,
+        const N: usize,
+        const NP: usize,
+        const NT: usize,
+    >(
+        &mut self,
+        f: F,
+        vars: [usize; N],
+        params: [usize; NP],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<usize, NlpError> {
+        self.check_vars(&vars)?;
+        self.check_params::<NP, N, NT>(&params)?;
+        let m = f.num_outputs();
+        if lower.len() != m || upper.len() != m {
+            return Err(NlpError::DimensionMismatch {
+                what: "constraint block bounds",
+                expected: m,
+                got: lower.len().max(upper.len()),
+            });
+        }
+        let row0 = self.gl.len();
+        self.gl.extend_from_slice(lower);
+        self.gu.extend_from_slice(upper);
+        self.grow_scratch(m);
+        self.constraints.push((
+            row0,
+            Box::new(PlacedParam::<F, N, NP, NT> {
+                f,
+                vars,
+                params,
+                m,
+                d1: RefCell::new(vec![DualSVec64::from_re(0.0); m]),
+                d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
+            }),
+        ));
+        Ok(row0)
+    }
+
     fn grow_scratch(&mut self, m: usize) {
         let mut s = self.scratch.borrow_mut();
         if s.len() < m {
@@ -568,5 +846,113 @@ impl Problem for BlockProblem {
             );
             k += len;
         }
+    }
+
+    fn objective_parameter_gradient(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), NlpError> {
+        if out.len() != self.np {
+            return Err(NlpError::DimensionMismatch {
+                what: "∂f/∂p output",
+                expected: self.np,
+                got: out.len(),
+            });
+        }
+        out.fill(0.0);
+        let mut buf = [0.0; 64];
+        for b in &self.objective {
+            let k = b.params().len();
+            if k == 0 {
+                continue;
+            }
+            let mut big;
+            let s: &mut [f64] = if k <= 64 {
+                &mut buf[..k]
+            } else {
+                big = vec![0.0; k];
+                &mut big
+            };
+            b.param_jacobian(w, p, s);
+            for (i, &pk) in b.params().iter().enumerate() {
+                out[pk] += s[i];
+            }
+        }
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        let mut s = vec![];
+        for (row0, b) in &self.constraints {
+            for r in 0..b.n_out() {
+                for &k in b.params() {
+                    s.push((row0 + r, k));
+                }
+            }
+        }
+        Ok(s)
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        let mut k = 0;
+        for (_, b) in &self.constraints {
+            let len = b.n_out() * b.params().len();
+            if len > 0 {
+                b.param_jacobian(w, p, &mut values[k..k + len]);
+            }
+            k += len;
+        }
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        let mut s = vec![];
+        let blocks = self
+            .objective
+            .iter()
+            .chain(self.constraints.iter().map(|(_, b)| b));
+        for b in blocks {
+            for &v in b.vars() {
+                for &k in b.params() {
+                    s.push((v, k));
+                }
+            }
+        }
+        Ok(s)
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        let mut k = 0;
+        let sig = [sigma];
+        for b in &self.objective {
+            let len = b.n_in() * b.params().len();
+            if len > 0 {
+                b.mixed_hessian(w, p, &sig, &mut values[k..k + len]);
+            }
+            k += len;
+        }
+        for (row0, b) in &self.constraints {
+            let len = b.n_in() * b.params().len();
+            if len > 0 {
+                b.mixed_hessian(
+                    w,
+                    p,
+                    &lambda[*row0..*row0 + b.n_out()],
+                    &mut values[k..k + len],
+                );
+            }
+            k += len;
+        }
+        Ok(())
     }
 }
