@@ -8,6 +8,9 @@
 //! weighted sum `Σ wᵢ outᵢ` (one pass gives the Hessian of the Lagrangian block).
 //! The dual numbers of fixed size `N` are `Copy` and live on the stack; the output
 //! scratch is allocated once, so evaluation does not allocate.
+//! [`ParametricBlock<N, NP>`] blocks take the parameters as the same scalar type and
+//! are differentiated jointly over `N + NP` inputs, which gives the parametric
+//! derivatives ∂f/∂p, ∂g/∂p and ∂²L/∂w∂p of a [`BlockProblem`].
 //!
 //! ```
 //! use bahn_nlp::dual::{BlockDerivatives, DenseBlock};
