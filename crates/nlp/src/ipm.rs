@@ -1689,9 +1689,6 @@ impl Solver {
                     .push((theta * (1.0 - GAMMA_THETA), phi - GAMMA_PHI * theta));
             }
             let alpha_y = if tag == 's' { alpha } else { alpha_pr_used };
-            if tag != 's' {
-                alpha = alpha_pr_used;
-            }
             for i in 0..nt {
                 self.y[i] += alpha_y * self.dx[i];
             }
