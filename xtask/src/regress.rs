@@ -25,7 +25,7 @@ pub struct Row {
 }
 
 impl Row {
-    fn new(
+    pub fn new(
         case: &'static str,
         figure: &'static str,
         value: f64,
@@ -56,6 +56,19 @@ const CASES: &[(&str, CaseFn)] = &[
     ("bspline/approximation", bspline_approximation),
     ("bspline/time-scaling", bspline_time_scaling),
     ("bspline/refinement", bspline_refinement),
+    (
+        "nlp/thesis-2.1.28",
+        crate::regress_upper::nlp_thesis_example,
+    ),
+    ("nlp/hs071", crate::regress_upper::nlp_hs071),
+    (
+        "dynamics/pinocchio",
+        crate::regress_upper::dynamics_pinocchio_panda,
+    ),
+    (
+        "dynamics/pendulum",
+        crate::regress_upper::dynamics_pendulum_period,
+    ),
 ];
 
 pub fn run() -> Result<(), String> {
@@ -134,7 +147,7 @@ fn write_json(rows: &[Row]) -> Result<(), String> {
     Ok(())
 }
 
-fn err<E: std::fmt::Display>(e: E) -> String {
+pub fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
