@@ -34,6 +34,7 @@ mod kinematics;
 mod linalg;
 mod model;
 mod orientation;
+mod pieper;
 mod redundancy;
 mod task;
 mod urdf;
