@@ -400,94 +400,103 @@ impl KinematicModel {
         self.fk_pass(ws, derivs[0]);
         let order = derivs.len() - 1;
         ws.order = order;
-        if order == 0 {
-            return Ok(());
+        match order {
+            1 => self.derivative_pass::<T, 1>(ws, derivs),
+            2 => self.derivative_pass::<T, 2>(ws, derivs),
+            3 => self.derivative_pass::<T, 3>(ws, derivs),
+            4 => self.derivative_pass::<T, 4>(ws, derivs),
+            _ => {}
         }
+        Ok(())
+    }
+
+    /// The derivative recursion for a fixed order `K` (loops unrolled, updates in place).
+    fn derivative_pass<T: RealField + Copy, const K: usize>(
+        &self,
+        ws: &mut Workspace<T>,
+        derivs: &[&[T]],
+    ) {
         let n = self.dof();
         let b = |k: usize, m: usize| -> T { c(BINOM[k][m]) };
-        // Body 0 is at rest.
         for i in 0..n {
-            let wb = ws.omega[i];
-            let ob = ws.org[i];
-            // Anchor offset from body origin, fixed in body i.
+            let (w_lo, w_hi) = ws.omega.split_at_mut(i + 1);
+            let wb = &w_lo[i];
+            let wc = &mut w_hi[0];
+            let (o_lo, o_hi) = ws.org.split_at_mut(i + 1);
+            let ob = &o_lo[i];
+            let oc = &mut o_hi[0];
+            let z = &mut ws.axis[i];
+            let anchor = &mut ws.anchor[i];
+            // Anchor offset from the body origin, fixed in body i.
             let mut d = zero_derivs::<T>();
-            d[0] = ws.anchor[i][0] - ob[0];
-            let mut z = ws.axis[i];
-            for k in 0..order {
-                let mut dk = Vector3::zeros();
-                let mut zk = Vector3::zeros();
-                for m in 0..=k {
+            d[0] = anchor[0] - ob[0];
+            for k in 0..K {
+                let mut dk = wb[0].cross(&d[k]);
+                let mut zk = wb[0].cross(&z[k]);
+                for m in 1..=k {
                     dk += wb[m].cross(&d[k - m]) * b(k, m);
                     zk += wb[m].cross(&z[k - m]) * b(k, m);
                 }
                 d[k + 1] = dk;
                 z[k + 1] = zk;
             }
-            let mut anchor = ws.anchor[i];
-            for k in 1..=order {
+            for k in 1..=K {
                 anchor[k] = ob[k] + d[k];
             }
-            ws.axis[i] = z;
-            ws.anchor[i] = anchor;
             if self.steps[i].prismatic {
-                ws.omega[i + 1] = wb;
-                let mut o = ws.org[i + 1];
-                for k in 1..=order {
+                wc[..K].copy_from_slice(&wb[..K]);
+                for k in 1..=K {
                     let mut s = anchor[k];
                     for m in 0..=k {
                         s += z[m] * (derivs[k - m][i] * b(k, m));
                     }
-                    o[k] = s;
+                    oc[k] = s;
                 }
-                ws.org[i + 1] = o;
             } else {
-                let mut w = wb;
-                for k in 0..order {
+                for k in 0..K {
                     let mut s = wb[k];
                     for m in 0..=k {
                         s += z[m] * (derivs[k - m + 1][i] * b(k, m));
                     }
-                    w[k] = s;
+                    wc[k] = s;
                 }
-                ws.omega[i + 1] = w;
-                let mut o = ws.org[i + 1];
-                o[1..=order].copy_from_slice(&anchor[1..=order]);
-                ws.org[i + 1] = o;
+                oc[1..=K].copy_from_slice(&anchor[1..=K]);
             }
         }
         // Tip offset fixed in body n.
-        let wn = ws.omega[n];
-        let on = ws.org[n];
+        let wn = &ws.omega[n];
+        let on = &ws.org[n];
         let mut e = zero_derivs::<T>();
         e[0] = ws.tip_pos[0] - on[0];
-        for k in 0..order {
-            let mut ek = Vector3::zeros();
-            for m in 0..=k {
+        for k in 0..K {
+            let mut ek = wn[0].cross(&e[k]);
+            for m in 1..=k {
                 ek += wn[m].cross(&e[k - m]) * b(k, m);
             }
             e[k + 1] = ek;
         }
-        for k in 1..=order {
+        for k in 1..=K {
             ws.tip_pos[k] = on[k] + e[k];
         }
         // Jacobian derivatives.
-        for k in 1..=order.min(MAX_ORDER - 1) {
+        for k in 1..=K.min(MAX_ORDER - 1) {
+            let jac = &mut ws.jac[k];
             for i in 0..n {
                 let z = &ws.axis[i];
                 if self.steps[i].prismatic {
-                    ws.jac[k].fixed_view_mut::<3, 1>(0, i).fill(T::zero());
-                    ws.jac[k].fixed_view_mut::<3, 1>(3, i).copy_from(&z[k]);
+                    jac.fixed_view_mut::<3, 1>(0, i).fill(T::zero());
+                    jac.fixed_view_mut::<3, 1>(3, i).copy_from(&z[k]);
                 } else {
-                    let mut v = Vector3::zeros();
-                    for m in 0..=k {
-                        v += z[m].cross(&(ws.tip_pos[k - m] - ws.anchor[i][k - m])) * b(k, m);
+                    let a = &ws.anchor[i];
+                    let mut v = z[0].cross(&(ws.tip_pos[k] - a[k]));
+                    for m in 1..=k {
+                        v += z[m].cross(&(ws.tip_pos[k - m] - a[k - m])) * b(k, m);
                     }
-                    ws.jac[k].fixed_view_mut::<3, 1>(0, i).copy_from(&z[k]);
-                    ws.jac[k].fixed_view_mut::<3, 1>(3, i).copy_from(&v);
+                    jac.fixed_view_mut::<3, 1>(0, i).copy_from(&z[k]);
+                    jac.fixed_view_mut::<3, 1>(3, i).copy_from(&v);
                 }
             }
         }
-        Ok(())
     }
 
     /// Pose of frame `frame` (an index into [`KinematicModel::frames`]) from the last
