@@ -223,3 +223,34 @@ fn singular_jacobian_is_an_error_with_sigma_min() {
     assert!(matches!(e, KinematicsError::Singular { .. }), "{e}");
     assert!(e.to_string().contains("smallest singular value"));
 }
+
+#[test]
+fn position_and_tool_axis_task_on_the_rail_robot() {
+    // Thesis Example 5.2: TX90L on a linear rail, 5-DOF task (position + tool axis, free
+    // rotation about the tool axis), 2 redundant DOF.
+    let m = load("tx90l_on_rail.urdf", "tool0");
+    let task = Task::PositionAxis {
+        tool_axis: nalgebra::Vector3::z(),
+    };
+    let lo = m.lower_limits();
+    let hi = m.upper_limits();
+    let mut rng = Rng(41);
+    let mut ok = 0;
+    for _ in 0..200 {
+        let q: Vec<f64> = (0..7).map(|i| rng.uniform(lo[i], hi[i])).collect();
+        let target = m.tip_pose(&q).unwrap();
+        let q0: Vec<f64> = (0..7).map(|i| 0.5 * (lo[i] + hi[i])).collect();
+        let r = m
+            .inverse_kinematics(&task, &target, &q0, &IkSettings::default())
+            .unwrap();
+        if r.converged {
+            ok += 1;
+            let p = m.tip_pose(&r.q).unwrap();
+            assert!((p.position - target.position).amax() < 1e-9);
+            // The tool axis matches; the rotation about it is free.
+            assert!((p.rotation.column(2) - target.rotation.column(2)).amax() < 1e-9);
+        }
+    }
+    eprintln!("tx90l_on_rail position + tool axis: {ok}/200");
+    assert!(ok >= 199);
+}
