@@ -297,15 +297,67 @@ fn nullspace_basis_derivatives<T: RealField + Copy>(
                     ),
                 });
             }
-            let mut out = Vec::with_capacity(k + 1);
-            for order in 0..=k {
-                let mut a = DMatrix::zeros(n, 1);
-                for i in 0..n {
-                    let cols: Vec<usize> = (0..n).filter(|&c| c != i).collect();
-                    let d = det_derivative(jd, &cols, order);
-                    a[(i, 0)] = if i % 2 == 0 { d } else { -d };
+            // a⁽⁰⁾ from the minors; higher derivatives from J a = 0 differentiated plus one
+            // scalar condition x·a = det([xᵀ; J]) with x = a⁽⁰⁾ held fixed, whose derivatives
+            // follow from those of log det B, B = [xᵀ; J] (Jacobi's formula): LU solves only.
+            let mut a0 = DMatrix::zeros(n, 1);
+            for i in 0..n {
+                let cols: Vec<usize> = (0..n).filter(|&c| c != i).collect();
+                let d = DMatrix::from_fn(m, m, |r, c| jd[0][(r, cols[c])]).determinant();
+                a0[(i, 0)] = if i % 2 == 0 { d } else { -d };
+            }
+            let mut out = vec![a0.clone()];
+            if k == 0 {
+                return Ok(out);
+            }
+            let mut b = DMatrix::zeros(n, n);
+            for c in 0..n {
+                b[(0, c)] = a0[(c, 0)];
+            }
+            b.rows_mut(1, m).copy_from(&jd[0]);
+            let bi = |i: usize| {
+                let mut x = DMatrix::zeros(n, n);
+                x.rows_mut(1, m).copy_from(&jd[i]);
+                x
+            };
+            let ms: Vec<DMatrix<T>> = (1..=k)
+                .map(|i| {
+                    lu_solve(
+                        "[aᵀ; J] (cross-product basis)",
+                        &b,
+                        &bi(i),
+                        SINGULAR_THRESHOLD,
+                    )
+                })
+                .collect::<Result<_>>()?;
+            let tr = |x: &DMatrix<T>| x.trace();
+            let f0 = a0.norm_squared();
+            let y1 = tr(&ms[0]);
+            let mut fk = vec![f0, f0 * y1];
+            if k >= 2 {
+                let y2 = tr(&ms[1]) - tr(&(&ms[0] * &ms[0]));
+                fk.push(f0 * (y2 + y1 * y1));
+                if k >= 3 {
+                    let m11 = &ms[0] * &ms[0];
+                    let y3 = tr(&ms[2]) - tr(&(&ms[0] * &ms[1])) * c::<T>(3.0)
+                        + tr(&(&m11 * &ms[0])) * c::<T>(2.0);
+                    fk.push(f0 * (y3 + y1 * y2 * c::<T>(3.0) + y1 * y1 * y1));
                 }
-                out.push(a);
+            }
+            for order in 1..=k {
+                let mut rhs = DMatrix::zeros(n, 1);
+                rhs[(0, 0)] = fk[order];
+                let mut s = DMatrix::<T>::zeros(m, 1);
+                for i in 1..=order {
+                    s -= &jd[i] * &out[order - i] * c::<T>(BINOM[order][i]);
+                }
+                rhs.rows_mut(1, m).copy_from(&s);
+                out.push(lu_solve(
+                    "[aᵀ; J] (cross-product basis)",
+                    &b,
+                    &rhs,
+                    SINGULAR_THRESHOLD,
+                )?);
             }
             Ok(out)
         }
@@ -357,40 +409,3 @@ fn nullspace_basis_derivatives<T: RealField + Copy>(
         }
     }
 }
-
-/// k-th time derivative of det[J_{:,cols}] given J⁽ⁱ⁾: Σ over distributions of the k
-/// derivatives among the columns with multinomial weights.
-fn det_derivative<T: RealField + Copy>(jd: &[DMatrix<T>], cols: &[usize], k: usize) -> T {
-    let m = cols.len();
-    let mut total = T::zero();
-    let mut dist = vec![0usize; m];
-    fn rec<T: RealField + Copy>(
-        jd: &[DMatrix<T>],
-        cols: &[usize],
-        dist: &mut Vec<usize>,
-        pos: usize,
-        left: usize,
-        total: &mut T,
-        k: usize,
-    ) {
-        let m = cols.len();
-        if pos == m - 1 {
-            dist[pos] = left;
-            let mut coef = FACT[k];
-            for &d in dist.iter() {
-                coef /= FACT[d];
-            }
-            let mat = DMatrix::from_fn(m, m, |r, c| jd[dist[c]][(r, cols[c])]);
-            *total += mat.determinant() * crate::kinematics::c::<T>(coef);
-            return;
-        }
-        for d in 0..=left {
-            dist[pos] = d;
-            rec(jd, cols, dist, pos + 1, left - d, total, k);
-        }
-    }
-    rec(jd, cols, &mut dist, 0, k, &mut total, k);
-    total
-}
-
-const FACT: [f64; 5] = [1.0, 1.0, 2.0, 6.0, 24.0];
