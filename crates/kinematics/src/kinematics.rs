@@ -250,10 +250,22 @@ impl<T: RealField + Copy> Workspace<T> {
     /// let m = bahn_kinematics::ChainBuilder::new("r").revolute_dh("j1", 1.0, 0.0, 0.0, 0.0).build().unwrap();
     /// let mut ws = bahn_kinematics::Workspace::<f64>::new(&m);
     /// m.forward_kinematics(&mut ws, &[0.0]).unwrap();
-    /// assert_eq!(ws.joint_axis(0), nalgebra::Vector3::z());
+    /// assert_eq!(ws.joint_axis(0).unwrap(), nalgebra::Vector3::z());
+    /// assert!(ws.joint_axis(1).is_err());
     /// ```
-    pub fn joint_axis(&self, i: usize) -> Vector3<T> {
-        self.axis[i][0]
+    pub fn joint_axis(&self, i: usize) -> Result<Vector3<T>> {
+        self.check_joint(i)?;
+        Ok(self.axis[i][0])
+    }
+
+    fn check_joint(&self, i: usize) -> Result<()> {
+        if i >= self.n {
+            return Err(KinematicsError::InvalidArgument {
+                what: "joint index",
+                reason: format!("{i} out of range (model has {} joints)", self.n),
+            });
+        }
+        Ok(())
     }
 
     /// Origin of joint frame `i` (a point on the axis) in the base frame.
@@ -262,10 +274,11 @@ impl<T: RealField + Copy> Workspace<T> {
     /// let m = bahn_kinematics::ChainBuilder::new("r").revolute_dh("j1", 1.0, 0.0, 0.0, 0.0).build().unwrap();
     /// let mut ws = bahn_kinematics::Workspace::<f64>::new(&m);
     /// m.forward_kinematics(&mut ws, &[0.0]).unwrap();
-    /// assert_eq!(ws.joint_origin(0), nalgebra::Vector3::zeros());
+    /// assert_eq!(ws.joint_origin(0).unwrap(), nalgebra::Vector3::zeros());
     /// ```
-    pub fn joint_origin(&self, i: usize) -> Vector3<T> {
-        self.anchor[i][0]
+    pub fn joint_origin(&self, i: usize) -> Result<Vector3<T>> {
+        self.check_joint(i)?;
+        Ok(self.anchor[i][0])
     }
 
     fn check_order(&self, k: usize, extra: usize) -> Result<()> {

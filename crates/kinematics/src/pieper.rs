@@ -164,8 +164,8 @@ impl KinematicModel {
         }
         let mut ws = Workspace::<f64>::new(self);
         self.forward_kinematics(&mut ws, &[0.0; 6])?;
-        let w: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_axis(i)).collect();
-        let r: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_origin(i)).collect();
+        let w: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_axis(i)).collect::<Result<_>>()?;
+        let r: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_origin(i)).collect::<Result<_>>()?;
         if w[1].cross(&w[2]).norm() > 1e-9 {
             return bad("axes 2 and 3 are not parallel");
         }
