@@ -231,3 +231,51 @@ fn furuta_geometry() {
     assert_eq!(m.joints()[0].dynamics.damping, 0.005);
     assert_eq!(m.joints()[1].limits.velocity, 40.0);
 }
+
+#[test]
+fn manipulability_gradient_matches_dual_numbers() {
+    // The whole manipulability computation runs on Dual64: its ε-part along e_k must equal the
+    // analytic gradient component.
+    use bahn_kinematics::Task;
+    let m = load("panda.urdf", "fer_link8");
+    let mut ws = Workspace::<f64>::new(&m);
+    let mut wsd = Workspace::<Dual64>::new(&m);
+    let q = [0.3, -0.5, 0.4, -1.9, 0.2, 1.4, -0.3];
+    let (w, g) = m.manipulability_gradient(&mut ws, &Task::Pose, &q).unwrap();
+    for k in 0..7 {
+        let qd: Vec<Dual64> = (0..7)
+            .map(|i| Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
+            .collect();
+        let wd = m.manipulability(&mut wsd, &Task::Pose, &qd).unwrap();
+        assert!((wd.re - w).abs() < 1e-15);
+        assert!(
+            (wd.eps - g[k]).abs() < 1e-12 * (1.0 + g.amax()),
+            "{k}: {} vs {}",
+            wd.eps,
+            g[k]
+        );
+    }
+}
+
+#[test]
+fn jacobian_derivative_runs_on_dual_numbers() {
+    // J̇ is linear in q̇: with q̇ = e_k it is ∂J/∂q_k, which dual numbers give directly.
+    let m = load("ur5e.urdf", "tool0");
+    let mut ws = Workspace::<f64>::new(&m);
+    let mut wsd = Workspace::<Dual64>::new(&m);
+    let q = [0.2, -1.1, 1.4, -0.3, 0.7, 0.1];
+    for k in 0..6 {
+        let mut e = [0.0; 6];
+        e[k] = 1.0;
+        m.motion(&mut ws, &[&q, &e]).unwrap();
+        let qd: Vec<Dual64> = (0..6).map(|i| Dual64::new(q[i], e[i])).collect();
+        m.forward_kinematics(&mut wsd, &qd).unwrap();
+        let jd = ws.jacobian_derivative(1).unwrap();
+        for r in 0..6 {
+            for c in 0..6 {
+                let d = wsd.jacobian()[(r, c)].eps - jd[(r, c)];
+                assert!(d.abs() < 1e-13, "k={k} ({r},{c}): {d:e}");
+            }
+        }
+    }
+}
