@@ -254,3 +254,22 @@ fn position_and_tool_axis_task_on_the_rail_robot() {
     eprintln!("tx90l_on_rail position + tool axis: {ok}/200");
     assert!(ok >= 199);
 }
+
+#[test]
+fn joint_limit_index_gradient_matches_finite_differences() {
+    let m = load("panda.urdf", "fer_link8");
+    let (lo, hi) = (m.lower_limits(), m.upper_limits());
+    let mut rng = Rng(50);
+    let q: Vec<f64> = (0..7).map(|i| rng.uniform(lo[i], hi[i])).collect();
+    let (_, g) = joint_limit_index(&q, &lo, &hi);
+    let h = 1e-6;
+    for k in 0..7 {
+        let mut qp = q.clone();
+        qp[k] += h;
+        let mut qm = q.clone();
+        qm[k] -= h;
+        let fd =
+            (joint_limit_index(&qp, &lo, &hi).0 - joint_limit_index(&qm, &lo, &hi).0) / (2.0 * h);
+        assert!((fd - g[k]).abs() < 1e-8, "{k}: {fd} vs {}", g[k]);
+    }
+}
