@@ -110,7 +110,6 @@ struct Constants<T: RealField + Copy> {
     stamp: u64,
     rotation: Vec<Matrix3<T>>,
     position: Vec<Vector3<T>>,
-    axis: Vec<Vector3<T>>,
     mass: Vec<T>,
     first_moment: Vec<Vector3<T>>,
     inertia: Vec<Matrix3<T>>,
@@ -123,7 +122,6 @@ impl<T: RealField + Copy> Constants<T> {
             stamp: model.stamp,
             rotation: model.joints.iter().map(|j| m3(&j.rotation)).collect(),
             position: model.joints.iter().map(|j| v3(&j.position)).collect(),
-            axis: model.joints.iter().map(|j| v3(&j.axis)).collect(),
             mass: model.bodies.iter().map(|b| c(b.mass)).collect(),
             first_moment: model.bodies.iter().map(|b| v3(&b.first_moment)).collect(),
             inertia: model.bodies.iter().map(|b| m3(&b.inertia)).collect(),
@@ -147,12 +145,29 @@ fn m3<T: RealField + Copy>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(|x| c(x))
 }
 
-/// Rotation by angle `q` about the unit axis `s` (Rodrigues).
+/// `a · Rz(q)`: the first two columns of `a` rotated by `q`, the third kept.
 #[inline]
-fn axis_rotation<T: RealField + Copy>(s: &Vector3<T>, q: T) -> Matrix3<T> {
-    let k = s.cross_matrix();
+fn times_rot_z<T: RealField + Copy>(a: &Matrix3<T>, q: T) -> Matrix3<T> {
     let (sin, cos) = q.sin_cos();
-    Matrix3::identity() + k * sin + k * k * (T::one() - cos)
+    let (c0, c1) = (a.column(0).into_owned(), a.column(1).into_owned());
+    Matrix3::from_columns(&[
+        c0 * cos + c1 * sin,
+        c1 * cos - c0 * sin,
+        a.column(2).into_owned(),
+    ])
+}
+
+/// `v × (0, 0, a)`.
+#[inline]
+fn cross_z<T: RealField + Copy>(v: &Vector3<T>, a: T) -> Vector3<T> {
+    Vector3::new(v.y * a, -(v.x * a), T::zero())
+}
+
+/// `v + (0, 0, a)`.
+#[inline]
+fn plus_z<T: RealField + Copy>(mut v: Vector3<T>, a: T) -> Vector3<T> {
+    v.z += a;
+    v
 }
 
 /// Checks argument lengths and brings the workspace's constants up to date with the model.
@@ -189,12 +204,12 @@ impl DynamicModel {
     fn place<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
         let k = &ws.consts;
         for i in 0..self.joints.len() {
-            let (r0, p0, s) = (k.rotation[i], k.position[i], k.axis[i]);
+            let (r0, p0) = (&k.rotation[i], k.position[i]);
             if self.joints[i].prismatic {
-                ws.rot[i] = r0;
-                ws.pos[i] = p0 + r0 * s * q[i];
+                ws.rot[i] = *r0;
+                ws.pos[i] = p0 + r0.column(2) * q[i];
             } else {
-                ws.rot[i] = r0 * axis_rotation(&s, q[i]);
+                ws.rot[i] = times_rot_z(r0, q[i]);
                 ws.pos[i] = p0;
             }
         }
@@ -263,18 +278,18 @@ impl DynamicModel {
             Vector3::zeros()
         };
         for i in 0..n {
-            let s = ws.consts.axis[i];
+            // Joint axis = local z (aligned frames).
             let rt = ws.rot[i].transpose();
             let p = ws.pos[i];
             let acc_origin = acc_p + domega_p.cross(&p) + omega_p.cross(&omega_p.cross(&p));
             let omega_in = rt * omega_p;
             let (omega, domega, acc) = if self.joints[i].prismatic {
                 let omega = omega_in;
-                let acc = rt * acc_origin + omega.cross(&(s * qd[i])) * two + s * qdd[i];
+                let acc = plus_z(rt * acc_origin + cross_z(&omega, qd[i] * two), qdd[i]);
                 (omega, rt * domega_p, acc)
             } else {
-                let omega = omega_in + s * qd[i];
-                let domega = rt * domega_p + omega_in.cross(&(s * qd[i])) + s * qdd[i];
+                let omega = plus_z(omega_in, qd[i]);
+                let domega = plus_z(rt * domega_p + cross_z(&omega_in, qd[i]), qdd[i]);
                 (omega, domega, rt * acc_origin)
             };
             let (m, h, inertia) = (
@@ -295,11 +310,10 @@ impl DynamicModel {
                 ws.force[i] += f_child;
                 ws.torque[i] += n_child;
             }
-            let s = ws.consts.axis[i];
             tau[i] = if self.joints[i].prismatic {
-                s.dot(&ws.force[i])
+                ws.force[i].z
             } else {
-                s.dot(&ws.torque[i])
+                ws.torque[i].z
             };
         }
     }
@@ -419,29 +433,34 @@ impl DynamicModel {
             ws.comp_i[i - 1] += inertia;
         }
         for i in 0..n {
-            let s = ws.consts.axis[i];
             let (m, h, inertia) = (ws.comp_mass[i], ws.comp_h[i], ws.comp_i[i]);
-            // Spatial force F = Ic_i S_i in body i: (moment about the origin; force).
+            // Spatial force F = Ic_i S_i in body i (moment about the origin; force), S_i = e_z
+            // (revolute: (e_z; 0), prismatic: (0; e_z)).
             let (mut moment, mut force) = if self.joints[i].prismatic {
-                (h.cross(&s), s * m)
+                (
+                    Vector3::new(h.y, -h.x, T::zero()),
+                    Vector3::new(T::zero(), T::zero(), m),
+                )
             } else {
-                (inertia * s, s.cross(&h))
+                (
+                    inertia.column(2).into_owned(),
+                    Vector3::new(-h.y, h.x, T::zero()),
+                )
             };
             ws.mass[(i, i)] = if self.joints[i].prismatic {
-                s.dot(&force)
+                force.z
             } else {
-                s.dot(&moment)
+                moment.z
             };
             for j in (1..=i).rev() {
                 // Express in body j − 1 (the parent of body j).
                 let r = ws.rot[j];
                 force = r * force;
                 moment = r * moment + ws.pos[j].cross(&force);
-                let sj = ws.consts.axis[j - 1];
                 let value = if self.joints[j - 1].prismatic {
-                    sj.dot(&force)
+                    force.z
                 } else {
-                    sj.dot(&moment)
+                    moment.z
                 };
                 ws.mass[(i, j - 1)] = value;
                 ws.mass[(j - 1, i)] = value;

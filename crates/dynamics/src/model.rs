@@ -203,16 +203,31 @@ impl BodyInertia {
     }
 }
 
-/// Per-joint constants of the recursion.
+/// Per-joint constants of the recursion, in internal body frames.
+///
+/// The recursions work in "aligned" body frames: body `i`'s URDF frame rotated by `align_i`
+/// (with `align_i e_z = s_i`, the joint axis), so that every joint moves about or along its
+/// local z axis. A joint step is then `R = A Rz(q)` (12 multiplications instead of a
+/// Rodrigues rotation) and every projection on the axis is a z component.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct JointData {
-    /// Rotation of the joint frame in the previous body frame (at q = 0).
+    /// `A_i = align_{i−1}ᵀ R0_i align_i`: the aligned joint frame at q = 0 in the aligned
+    /// previous body frame.
     pub(crate) rotation: Matrix3<f64>,
-    /// Origin of the joint frame in the previous body frame.
+    /// Origin of the joint frame in the aligned previous body frame.
     pub(crate) position: Vector3<f64>,
-    /// Unit joint axis in the joint (= child body) frame.
-    pub(crate) axis: Vector3<f64>,
+    /// `align_i`: the rotation from the aligned to the URDF body frame.
+    pub(crate) align: Matrix3<f64>,
     pub(crate) prismatic: bool,
+}
+
+/// A rotation that maps e_z onto the unit vector `axis`.
+fn align_z_to(axis: &Vector3<f64>) -> Matrix3<f64> {
+    match nalgebra::Rotation3::rotation_between(&Vector3::z(), axis) {
+        Some(r) => r.into_inner(),
+        // Antiparallel: half a turn about x.
+        None => Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0),
+    }
 }
 
 /// An immutable dynamic model of a serial chain: the kinematic model, the mass properties
@@ -384,17 +399,20 @@ impl DynamicModel {
         for (f, j) in friction.iter().zip(kinematics.joints()) {
             f.validate(&j.name)?;
         }
-        let joints = kinematics
-            .joints()
-            .iter()
-            .map(|j| JointData {
-                rotation: j.origin.rotation.to_rotation_matrix().into_inner(),
-                position: j.origin.translation.vector,
-                axis: j.axis.normalize(),
+        let mut joints: Vec<JointData> = Vec::with_capacity(kinematics.dof());
+        let mut previous = Matrix3::identity();
+        for j in kinematics.joints() {
+            let align = align_z_to(&j.axis.normalize());
+            let r0 = j.origin.rotation.to_rotation_matrix().into_inner();
+            joints.push(JointData {
+                rotation: previous.transpose() * r0 * align,
+                position: previous.transpose() * j.origin.translation.vector,
+                align,
                 prismatic: j.kind == JointKind::Prismatic,
-            })
-            .collect();
-        Ok(Self {
+            });
+            previous = align;
+        }
+        let mut model = Self {
             kinematics,
             joints,
             bodies: links.clone(),
@@ -404,7 +422,9 @@ impl DynamicModel {
             drives,
             friction,
             stamp: next_stamp(),
-        })
+        };
+        model.refresh_bodies();
+        Ok(model)
     }
 
     /// Number of joints.
@@ -503,13 +523,28 @@ impl DynamicModel {
     /// ```
     pub fn set_payload(&mut self, payload: Option<RigidInertia>) {
         self.payload = payload;
-        let last = self.links.len() - 1;
-        self.bodies[last] = self.links[last];
-        if let Some(p) = &self.payload {
-            let tip = *self.kinematics.tip_offset();
-            self.bodies[last].add(p, &tip);
-        }
+        self.refresh_bodies();
         self.stamp = next_stamp();
+    }
+
+    /// The mass properties the recursions use: the links, the payload folded into the last
+    /// one, all expressed in the aligned body frames.
+    fn refresh_bodies(&mut self) {
+        let last = self.links.len() - 1;
+        for (i, (link, joint)) in self.links.iter().zip(&self.joints).enumerate() {
+            let mut body = *link;
+            if i == last {
+                if let Some(p) = &self.payload {
+                    body.add(p, self.kinematics.tip_offset());
+                }
+            }
+            let q = joint.align;
+            self.bodies[i] = BodyInertia {
+                mass: body.mass,
+                first_moment: q.transpose() * body.first_moment,
+                inertia: q.transpose() * body.inertia * q,
+            };
+        }
     }
 
     /// Total mass of the moving bodies and the payload (kg).
