@@ -533,10 +533,8 @@ impl DynamicModel {
         let last = self.links.len() - 1;
         for (i, (link, joint)) in self.links.iter().zip(&self.joints).enumerate() {
             let mut body = *link;
-            if i == last {
-                if let Some(p) = &self.payload {
-                    body.add(p, self.kinematics.tip_offset());
-                }
+            if let (true, Some(p)) = (i == last, &self.payload) {
+                body.add(p, self.kinematics.tip_offset());
             }
             let q = joint.align;
             self.bodies[i] = BodyInertia {
