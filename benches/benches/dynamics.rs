@@ -2,7 +2,7 @@
 //! RNEA with exact first derivatives w.r.t. (q, q̇, q̈) through num-dual (one pass with a
 //! 3n-direction dual vector). Peer: `benches/peers/pinocchio_dynamics.py`.
 
-use bahn_dynamics::{DynamicModel, InertiaCheck, Workspace};
+use bahn_dynamics::{AbaWorkspace, DynamicModel, InertiaCheck, Workspace};
 use bahn_kinematics::KinematicModel;
 use criterion::{Criterion, criterion_group, criterion_main};
 use num_dual::DualSVec64;
@@ -72,6 +72,28 @@ fn bench(c: &mut Criterion) {
                         .mass_matrix(&mut ws, black_box(&q))
                         .expect("sizes match"),
                 );
+            })
+        });
+        let torque = vec![1.0; n];
+        let mut qdd_out = vec![0.0; n];
+        c.bench_function(
+            &format!("dynamics/{label} forward dynamics (crba + cholesky)"),
+            |b| {
+                b.iter(|| {
+                    model
+                        .forward_dynamics(&mut ws, black_box(&q), &qd, &torque, &mut qdd_out)
+                        .expect("sizes match");
+                    black_box(&qdd_out);
+                })
+            },
+        );
+        let mut aba = AbaWorkspace::<f64>::new(model);
+        c.bench_function(&format!("dynamics/{label} forward dynamics (aba)"), |b| {
+            b.iter(|| {
+                model
+                    .forward_dynamics_aba(&mut aba, black_box(&q), &qd, &torque, &mut qdd_out)
+                    .expect("sizes match");
+                black_box(&qdd_out);
             })
         });
     }

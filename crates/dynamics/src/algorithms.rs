@@ -96,6 +96,30 @@ impl<T: RealField + Copy> Workspace<T> {
         &self.mass
     }
 
+    /// Rotation of body `i + 1` in body `i` after the last placement.
+    pub(crate) fn rotation(&self, i: usize) -> Matrix3<T> {
+        self.rot[i]
+    }
+
+    /// Origin of body `i + 1` in body `i` after the last placement.
+    pub(crate) fn position(&self, i: usize) -> Vector3<T> {
+        self.pos[i]
+    }
+
+    /// Mass properties of body `i` (aligned frame): mass, first moment, inertia about origin.
+    pub(crate) fn body(&self, i: usize) -> (T, Vector3<T>, Matrix3<T>) {
+        (
+            self.consts.mass[i],
+            self.consts.first_moment[i],
+            self.consts.inertia[i],
+        )
+    }
+
+    /// Gravity in the base frame.
+    pub(crate) fn gravity(&self) -> Vector3<T> {
+        self.consts.gravity
+    }
+
     /// Adds `diag(values)` to the stored mass matrix (reflected rotor inertias).
     pub(crate) fn add_to_mass_diagonal(&mut self, values: &[f64]) {
         for (i, &v) in values.iter().enumerate() {
@@ -200,6 +224,18 @@ fn check_args<T: RealField + Copy>(
 }
 
 impl DynamicModel {
+    /// Checks argument lengths, syncs the workspace's constants and places the joints at `q`.
+    pub(crate) fn prepare<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        args: &[(&'static str, usize)],
+        q: &[T],
+    ) -> Result<()> {
+        check_args(self, ws, args)?;
+        self.place(ws, q);
+        Ok(())
+    }
+
     /// Joint transforms of the current configuration into the workspace.
     fn place<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
         let k = &ws.consts;

@@ -30,6 +30,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod aba;
 mod algorithms;
 pub mod constraints;
 pub mod drives;
@@ -37,6 +38,7 @@ mod error;
 mod model;
 pub mod simulate;
 
+pub use aba::AbaWorkspace;
 pub use algorithms::Workspace;
 pub use drives::{Drive, Friction, FrictionMode, LimitKind, LimitViolation};
 pub use error::{DynamicsError, Result};

@@ -328,3 +328,33 @@ fn bad_input_is_reported() {
     assert!(RigidInertia::new(1.0, Vector3::zeros(), asym).is_err());
     assert!(RigidInertia::new(1.0, Vector3::new(f64::NAN, 0.0, 0.0), Matrix3::identity()).is_err());
 }
+
+#[test]
+fn articulated_body_algorithm_agrees_with_cholesky_forward_dynamics() {
+    use bahn_dynamics::AbaWorkspace;
+    let mut rng = Rng(0x5eed_0005);
+    for name in ["ur5e", "panda"] {
+        let model = robot(name);
+        let n = model.dof();
+        let mut ws = Workspace::new(&model);
+        let mut aba = AbaWorkspace::new(&model);
+        for _ in 0..20 {
+            let (q, qd, tau) = (rng.vec(n, 3.0), rng.vec(n, 2.0), rng.vec(n, 20.0));
+            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            model
+                .forward_dynamics(&mut ws, &q, &qd, &tau, &mut a)
+                .unwrap();
+            model
+                .forward_dynamics_aba(&mut aba, &q, &qd, &tau, &mut b)
+                .unwrap();
+            for i in 0..n {
+                assert!(
+                    (a[i] - b[i]).abs() < 1e-8 * (1.0 + a[i].abs()),
+                    "{name} joint {i}: {} vs {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+}
