@@ -62,6 +62,14 @@ const CASES: &[(&str, CaseFn)] = &[
     ),
     ("nlp/hs071", crate::regress_upper::nlp_hs071),
     (
+        "kinematics/scara4",
+        crate::regress_upper::kinematics_scara4_tip,
+    ),
+    (
+        "kinematics/pinocchio",
+        crate::regress_upper::kinematics_pinocchio_panda,
+    ),
+    (
         "dynamics/pinocchio",
         crate::regress_upper::dynamics_pinocchio_panda,
     ),

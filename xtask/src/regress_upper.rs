@@ -222,3 +222,67 @@ pub fn dynamics_pendulum_period() -> Result<Vec<Row>, String> {
         1e-8 * period,
     )])
 }
+
+/// The SCARA4 end effector at the benchmark's initial configuration q0 = (−0.5, 1.0, 1.2, 1.1):
+/// the specification gives (0.34656, 0.34775) m (5 digits).
+pub fn kinematics_scara4_tip() -> Result<Vec<Row>, String> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/scara4.urdf");
+    let model = KinematicModel::from_urdf_file(path, "base_link", "ee").map_err(err)?;
+    let pose = model
+        .tip_pose(&[-0.5, 1.0, 1.2, 1.1])
+        .map_err(err)?
+        .to_isometry();
+    let p = pose.translation.vector;
+    Ok(vec![
+        Row::new(
+            "kinematics/scara4",
+            "EE x at q0 [m] (spec, 5 digits)",
+            p.x,
+            0.34656,
+            5e-6,
+        ),
+        Row::new(
+            "kinematics/scara4",
+            "EE y at q0 [m] (spec, 5 digits)",
+            p.y,
+            0.34775,
+            5e-6,
+        ),
+    ])
+}
+
+/// The Panda's geometric Jacobian against Pinocchio 4.1.0 (rows (ω, v) here; the reference
+/// stores linear and angular rows separately), worst absolute deviation over 10 samples.
+pub fn kinematics_pinocchio_panda() -> Result<Vec<Row>, String> {
+    let text = include_str!("../../crates/dynamics/tests/data/panda.json");
+    let reference: serde_json::Value = serde_json::from_str(text).map_err(err)?;
+    let floats = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default()
+    };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/panda.urdf");
+    let model = KinematicModel::from_urdf_file(path, "base", "fer_link8").map_err(err)?;
+    let mut ws = bahn_kinematics::Workspace::new(&model);
+    let mut worst = 0.0f64;
+    for s in reference["samples"].as_array().ok_or("no samples")? {
+        model
+            .forward_kinematics(&mut ws, &floats(&s["q"]))
+            .map_err(err)?;
+        let j = ws.jacobian();
+        for (offset, key) in [(3, "jacobian_linear"), (0, "jacobian_angular")] {
+            for (r, row) in s[key].as_array().ok_or("no jacobian")?.iter().enumerate() {
+                for (c, v) in floats(row).iter().enumerate() {
+                    worst = worst.max((j[(offset + r, c)] - v).abs());
+                }
+            }
+        }
+    }
+    Ok(vec![Row::new(
+        "kinematics/pinocchio",
+        "Panda geometric J: worst abs. deviation",
+        worst,
+        0.0,
+        1e-9,
+    )])
+}
