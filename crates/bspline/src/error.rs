@@ -137,4 +137,9 @@ pub enum BsplineError {
 }
 
 /// Result alias of this crate.
+///
+/// ```
+/// fn degree() -> bahn_bspline::Result<usize> { Ok(bahn_bspline::KnotVector::open_uniform(3, 4)?.degree()) }
+/// assert_eq!(degree().unwrap(), 3);
+/// ```
 pub type Result<T> = std::result::Result<T, BsplineError>;

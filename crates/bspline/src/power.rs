@@ -61,6 +61,10 @@ const MAX_ORDER: usize = PowerBasisForm::MAX_DEGREE + 1;
 
 impl PowerBasisForm {
     /// The highest supported degree.
+    ///
+    /// ```
+    /// assert_eq!(bahn_bspline::PowerBasisForm::MAX_DEGREE, 20);
+    /// ```
     pub const MAX_DEGREE: usize = 20;
 
     /// Converts a curve: the rows of `N_j` are the Taylor coefficients

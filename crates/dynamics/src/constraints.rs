@@ -43,6 +43,22 @@ use num_dual::{Dual64, HyperDual64};
 ///
 /// Implement [`HolonomicConstraints::evaluate`] generically over the scalar: the derivatives
 /// the constrained equations of motion need are obtained from it exactly.
+///
+/// ```
+/// # use bahn_dynamics::constraints::*;
+/// # use bahn_dynamics::{DynamicModel, RigidInertia};
+/// # use bahn_kinematics::ChainBuilder;
+/// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+/// # struct Pinned;
+/// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+/// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+/// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+/// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+/// let mut g = [0.0];
+/// Pinned.evaluate(&[0.25], &mut g);
+/// assert_eq!((Pinned.count(), g[0]), (1, 0.25));
+/// # Ok::<(), bahn_dynamics::DynamicsError>(())
+/// ```
 pub trait HolonomicConstraints {
     /// Number of constraint equations `m`.
     fn count(&self) -> usize;
@@ -54,6 +70,21 @@ pub trait HolonomicConstraints {
 ///
 /// The constraints must be independent (`A` of full row rank) at the configurations visited;
 /// otherwise [`ConstrainedSystem::accelerations`] reports a singular constraint matrix.
+///
+/// ```
+/// # use bahn_dynamics::constraints::*;
+/// # use bahn_dynamics::{DynamicModel, RigidInertia};
+/// # use bahn_kinematics::ChainBuilder;
+/// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+/// # struct Pinned;
+/// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+/// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+/// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+/// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+/// let system = ConstrainedSystem::new(&model, Pinned, 1.0, 1.0)?;
+/// assert_eq!(system.model().dof(), 1);
+/// # Ok::<(), bahn_dynamics::DynamicsError>(())
+/// ```
 pub struct ConstrainedSystem<'a, C: HolonomicConstraints> {
     model: &'a DynamicModel,
     constraints: C,
@@ -132,11 +163,41 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
     }
 
     /// The dynamic model.
+    ///
+    /// ```
+    /// # use bahn_dynamics::constraints::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+    /// # struct Pinned;
+    /// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+    /// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let system = ConstrainedSystem::new(&model, Pinned, 0.0, 0.0)?;
+    /// assert_eq!(system.model().dof(), 1);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn model(&self) -> &DynamicModel {
         self.model
     }
 
     /// Scratch memory sized for this system.
+    ///
+    /// ```
+    /// # use bahn_dynamics::constraints::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+    /// # struct Pinned;
+    /// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+    /// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let system = ConstrainedSystem::new(&model, Pinned, 0.0, 0.0)?;
+    /// let _ws = system.workspace();
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn workspace(&self) -> ConstraintWorkspace {
         let (n, m) = (self.model.dof(), self.constraints.count());
         ConstraintWorkspace {
@@ -157,6 +218,23 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
     }
 
     /// The constraint residual `g(q)` (e.g. to monitor drift).
+    ///
+    /// ```
+    /// # use bahn_dynamics::constraints::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+    /// # struct Pinned;
+    /// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+    /// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let system = ConstrainedSystem::new(&model, Pinned, 0.0, 0.0)?;
+    /// let mut g = [0.0];
+    /// system.residual(&[1e-3], &mut g)?;
+    /// assert_eq!(g, [1e-3]);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn residual(&self, q: &[f64], g: &mut [f64]) -> Result<()> {
         let m = self.constraints.count();
         if q.len() != self.model.dof() || g.len() != m {
@@ -172,6 +250,24 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
 
     /// Accelerations `q̈` and constraint forces `λ` (generalized, `A^T λ` acts on the joints)
     /// at state `(q, q̇)` under joint torques `τ`.
+    ///
+    /// ```
+    /// # use bahn_dynamics::constraints::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, RealField, Vector3};
+    /// # struct Pinned;
+    /// # impl HolonomicConstraints for Pinned { fn count(&self) -> usize { 1 } fn evaluate<T: RealField + Copy>(&self, q: &[T], g: &mut [T]) { g[0] = q[0]; } }
+    /// # let kin = ChainBuilder::new("a").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let system = ConstrainedSystem::new(&model, Pinned, 0.0, 0.0)?;
+    /// let mut ws = system.workspace();
+    /// let (mut qdd, mut lambda) = ([0.0], [0.0]);
+    /// system.accelerations(&mut ws, &[0.0], &[0.0], &[1.0], &mut qdd, &mut lambda)?;
+    /// assert!(qdd[0].abs() < 1e-12 && lambda[0] < 0.0);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn accelerations(
         &self,
         ws: &mut ConstraintWorkspace,

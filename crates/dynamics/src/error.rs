@@ -92,4 +92,9 @@ pub enum DynamicsError {
 }
 
 /// Result alias of this crate.
+///
+/// ```
+/// fn check() -> bahn_dynamics::Result<()> { Ok(()) }
+/// assert!(check().is_ok());
+/// ```
 pub type Result<T> = std::result::Result<T, DynamicsError>;

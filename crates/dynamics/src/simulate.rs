@@ -236,26 +236,96 @@ pub struct Trajectory {
 
 impl Trajectory {
     /// Sample times (s).
+    ///
+    /// ```
+    /// # use bahn_dynamics::simulate::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let s = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.05 }, drives: None };
+    /// let traj = simulate(&model, &[0.0], &[1.0], &mut ZeroTorque, &s)?;
+    /// assert_eq!(traj.times(), &[0.0, 0.05, 0.1]);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn times(&self) -> &[f64] {
         &self.times
     }
 
     /// Joint positions at sample `k`.
+    ///
+    /// ```
+    /// # use bahn_dynamics::simulate::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let s = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.05 }, drives: None };
+    /// let traj = simulate(&model, &[0.0], &[1.0], &mut ZeroTorque, &s)?;
+    /// assert_eq!(traj.positions(0), &[0.0]);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn positions(&self, k: usize) -> &[f64] {
         &self.positions[k * self.dof..(k + 1) * self.dof]
     }
 
     /// Joint velocities at sample `k`.
+    ///
+    /// ```
+    /// # use bahn_dynamics::simulate::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let s = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.05 }, drives: None };
+    /// let traj = simulate(&model, &[0.0], &[1.0], &mut ZeroTorque, &s)?;
+    /// assert_eq!(traj.velocities(0), &[1.0]);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn velocities(&self, k: usize) -> &[f64] {
         &self.velocities[k * self.dof..(k + 1) * self.dof]
     }
 
     /// Joint positions at the end.
+    ///
+    /// ```
+    /// # use bahn_dynamics::simulate::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let s = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.05 }, drives: None };
+    /// let traj = simulate(&model, &[0.0], &[1.0], &mut ZeroTorque, &s)?;
+    /// assert!(traj.final_positions()[0] > 0.0);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn final_positions(&self) -> &[f64] {
         self.positions(self.times.len() - 1)
     }
 
     /// Joint velocities at the end.
+    ///
+    /// ```
+    /// # use bahn_dynamics::simulate::*;
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-4))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let s = SimulationSettings { duration: 0.1, integrator: Integrator::Rk4 { step: 0.05 }, drives: None };
+    /// let traj = simulate(&model, &[0.0], &[1.0], &mut ZeroTorque, &s)?;
+    /// assert_eq!(traj.final_velocities().len(), 1);
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
     pub fn final_velocities(&self) -> &[f64] {
         self.velocities(self.times.len() - 1)
     }

@@ -150,4 +150,9 @@ pub enum KinematicsError {
 }
 
 /// Shorthand for results of this crate.
+///
+/// ```
+/// fn ok() -> bahn_kinematics::Result<()> { Ok(()) }
+/// assert!(ok().is_ok());
+/// ```
 pub type Result<T> = std::result::Result<T, KinematicsError>;

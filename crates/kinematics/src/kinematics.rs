@@ -15,6 +15,10 @@ use crate::error::{KinematicsError, Result};
 use crate::model::KinematicModel;
 
 /// Highest order of joint-trajectory derivative accepted (`q⁽⁴⁾`, jounce).
+///
+/// ```
+/// assert_eq!(bahn_kinematics::MAX_ORDER, 4);
+/// ```
 pub const MAX_ORDER: usize = 4;
 
 const BINOM: [[f64; 5]; 5] = [

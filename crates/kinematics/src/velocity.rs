@@ -8,6 +8,10 @@ use crate::error::{KinematicsError, Result};
 use crate::linalg::{lu_solve, lu_solve_vec, spd_solve_vec};
 
 /// Relative pivot threshold for singularity detection.
+///
+/// ```
+/// assert!(bahn_kinematics::velocity::SINGULAR_THRESHOLD < 1e-6);
+/// ```
 pub const SINGULAR_THRESHOLD: f64 = 1e-10;
 
 fn check_dims<T: RealField + Copy>(j: &DMatrix<T>, v: &DVector<T>) -> Result<()> {
