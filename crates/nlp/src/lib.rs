@@ -60,6 +60,7 @@ mod error;
 mod ipm;
 pub mod kkt;
 mod problem;
+pub mod sensitivity;
 mod settings;
 
 pub use error::{Callback, NlpError, SolveStatus};

@@ -1,0 +1,1524 @@
+//! Parametric sensitivities and fast admissible re-solves (thesis Section 2.1.3).
+//!
+//! After one exact solve of `min f(w, p) s.t. w_l ≤ w ≤ w_u, g_l ≤ g(w, p) ≤ g_u`
+//! at `p_nom`, a [`Sensitivity`] identifies the active set, factors the KKT matrix
+//! of the active constraints once and approximates the solution at `p_pert`:
+//!
+//! * [`Sensitivity::first_order`] — the tangential predictor (2.1.11)–(2.1.12)
+//!   `ŵ = w* + (dw*/dp) Δp`, `λ̂ₐ = λₐ* + (dλₐ*/dp) Δp` (inactive multipliers 0) with
+//!   the nominal active set fixed. This is what sIpopt computes; it is kept as the
+//!   baseline and is *not* admissible in general (see [`Approximation::max_violation`]).
+//! * [`Sensitivity::directional`] — (2.1.17)–(2.1.19): the predictor followed
+//!   piecewise along `Δp`; at each boundary of the admissible range the blocking
+//!   constraint is added to (or the multiplier that reaches zero is dropped from)
+//!   the active set, the sensitivities are recomputed on the same factorization
+//!   pattern and the path continues. It works on linearized constraints, so it is
+//!   exact for QPs with parametric right-hand sides and first-order accurate
+//!   otherwise.
+//! * [`Sensitivity::iterative`] — Algorithm 1: Newton iterations on the KKT
+//!   conditions of the nominal active set at `p_pert`, re-evaluating `f`, `g` and
+//!   their derivatives; this is Newton's method on the residual ρ(w, λ, p) of
+//!   (2.1.23) restricted to the fixed active set (the min-function of an active
+//!   inequality is `−g`, of an inactive one `λ`).
+//! * [`Sensitivity::iterative_plus`] — Algorithm 2: the same iteration, but the
+//!   active set is updated at every iterate from the constraint *functions*
+//!   (violated inequalities are added) and the multipliers (active inequalities
+//!   whose multiplier has the wrong sign are dropped). Added rows that make the
+//!   active Jacobian rank deficient (LICQ) are removed again, in priority order.
+//!   The result is certified: [`ApproximationStatus::Converged`] only when the
+//!   KKT residual is below tolerance *and* every constraint holds within
+//!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
+//! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
+//!   interval in which the active set of the first-order estimate does not change,
+//!   with the constraint or multiplier that limits each end.
+//!
+//! # Rows
+//! Constraint rows `0..m` are the problem's constraints; after them come one row
+//! per variable with a finite bound (`w_j` with bounds `[w_l, w_u]`). A row's
+//! multiplier ν follows `L = f + Σ νᵣ cᵣ`: for constraint rows ν = λ, for a bound
+//! row ν = z_u − z_l (the solver's convention `L = f + λᵀg − z_lᵀ(w − w_l) −
+//! z_uᵀ(w_u − w)`). ν ≥ 0 at an upper bound, ν ≤ 0 at a lower bound.
+//!
+//! # Active-set rule
+//! A row is active at its upper bound when `u − c ≤ active_tol · (1 + |u|)`
+//! (at its lower bound likewise), and always when `l = u` (equality). An active
+//! inequality row with `|ν| ≤ multiplier_tol · (1 + ‖ν‖∞)` is *weakly active*:
+//! strict complementarity fails there, it is kept in the active set and reported
+//! in [`ActiveSetReport::weakly_active`].
+//!
+//! # Existence of sensitivities
+//! The KKT matrix `[H Jₐᵀ; Jₐ 0]` is factorized with LDLᵀ (the crate's
+//! [`KktSystem`], one symbolic analysis for every active set) and its inertia
+//! checked: `(n, |a| + inactive, 0)` holds exactly when LICQ holds and the reduced
+//! Hessian is positive definite (the second-order sufficient condition, SOSC). A
+//! singular matrix is re-factorized with a large primal shift to tell a rank
+//! deficient active Jacobian (LICQ fails) from a singular reduced Hessian.
+//! Active bound rows get an extra primal diagonal ρ (exactly compensated in
+//! their multiplier), which keeps the pivots of fixed variables non-zero.
+//!
+//! ```
+//! use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
+//! use bahn_nlp::{Problem, Settings, Solver, NlpError};
+//! // Thesis example (2.1.28): min (w0 + 1)² + (w1 − 2)²  s.t. −w0 + p ≤ 0, 2 w0 + w1 − 6 ≤ 0
+//! struct T;
+//! impl Problem for T {
+//!     fn num_variables(&self) -> usize { 2 }
+//!     fn num_constraints(&self) -> usize { 2 }
+//!     fn num_parameters(&self) -> usize { 1 }
+//!     fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+//!         wl.fill(f64::NEG_INFINITY); wu.fill(f64::INFINITY); gl.fill(f64::NEG_INFINITY); gu.fill(0.0);
+//!     }
+//!     fn initial_point(&self, w: &mut [f64]) { w.fill(0.0) }
+//!     fn objective(&self, w: &[f64], _: &[f64]) -> f64 { (w[0] + 1.0).powi(2) + (w[1] - 2.0).powi(2) }
+//!     fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) { g[0] = 2.0 * (w[0] + 1.0); g[1] = 2.0 * (w[1] - 2.0) }
+//!     fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) { g[0] = -w[0] + p[0]; g[1] = 2.0 * w[0] + w[1] - 6.0 }
+//!     fn jacobian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0), (1, 0), (1, 1)] }
+//!     fn jacobian_values(&self, _: &[f64], _: &[f64], v: &mut [f64]) { v.copy_from_slice(&[-1.0, 2.0, 1.0]) }
+//!     fn hessian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0), (1, 1)] }
+//!     fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) { v.fill(2.0 * s) }
+//!     fn objective_parameter_gradient(&self, _: &[f64], _: &[f64], o: &mut [f64]) -> Result<(), NlpError> { o[0] = 0.0; Ok(()) }
+//!     fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> { Ok(vec![(0, 0)]) }
+//!     fn constraint_parameter_jacobian_values(&self, _: &[f64], _: &[f64], v: &mut [f64]) -> Result<(), NlpError> { v[0] = 1.0; Ok(()) }
+//!     fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> { Ok(vec![]) }
+//!     fn lagrangian_mixed_hessian_values(&self, _: &[f64], _: &[f64], _: f64, _: &[f64], _: &mut [f64]) -> Result<(), NlpError> { Ok(()) }
+//! }
+//! let mut solver = Solver::new(&T, Settings::default()).unwrap();
+//! solver.set_parameters(&[1.0]).unwrap();
+//! let nominal = solver.solve(&T);
+//! let mut s = Sensitivity::new(&T, &[1.0], &nominal, SensitivitySettings::default()).unwrap();
+//! assert!((s.dw_dp(0)[0] - 1.0).abs() < 1e-9 && s.dw_dp(0)[1].abs() < 1e-9);
+//! let mut a = s.new_approximation();
+//! s.first_order(&T, &[2.5], &mut a).unwrap();
+//! assert!(!a.admissible); // (2.5, 2) violates g2
+//! s.iterative_plus(&T, &[2.5], &mut a).unwrap();
+//! assert!(a.is_success() && a.admissible);
+//! assert!((a.w[0] - 2.5).abs() < 1e-9 && (a.w[1] - 1.0).abs() < 1e-9);
+//! assert!((a.lambda[0] - 11.0).abs() < 1e-8 && (a.lambda[1] - 2.0).abs() < 1e-8);
+//! ```
+
+use crate::kkt::{KktBackend, KktSystem};
+use crate::{NlpError, Problem, SolveResult, SolveStatus};
+
+/// Hard errors of the sensitivity layer.
+///
+/// ```
+/// use bahn_nlp::sensitivity::SensitivityError;
+/// let e = SensitivityError::LicqViolated { rows: vec![1, 3] };
+/// assert!(e.to_string().contains("[1, 3]"));
+/// ```
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SensitivityError {
+    /// A problem-level error, e.g. a missing parametric derivative.
+    #[error(transparent)]
+    Nlp(#[from] NlpError),
+    /// The nominal result is not a successful solve.
+    #[error("the nominal solve did not succeed (status {status:?}); sensitivities need a solution")]
+    NotASolution {
+        /// The status of the nominal solve.
+        status: SolveStatus,
+    },
+    /// A slice has the wrong length.
+    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
+    DimensionMismatch {
+        /// What has the wrong size.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A non-finite input or derivative value.
+    #[error("{what} entry {index} is not finite ({value})")]
+    NonFinite {
+        /// Which quantity.
+        what: &'static str,
+        /// First offending entry.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// The gradients of the active rows are linearly dependent at the nominal
+    /// solution: the sensitivities do not exist. `rows` are the active rows
+    /// (constraint indices `< m`, bound rows `m + k`).
+    #[error(
+        "LICQ violated at the nominal solution: active rows {rows:?} have linearly dependent gradients"
+    )]
+    LicqViolated {
+        /// The active rows.
+        rows: Vec<usize>,
+    },
+    /// The reduced Hessian is not positive definite on the null space of the
+    /// active Jacobian (SOSC fails): the sensitivities do not exist.
+    #[error(
+        "second-order sufficient condition violated: the reduced Hessian has {negative} negative and {zero} zero eigenvalue(s)"
+    )]
+    SoscViolated {
+        /// Negative eigenvalues of the reduced Hessian.
+        negative: usize,
+        /// Zero eigenvalues (singular reduced Hessian).
+        zero: usize,
+    },
+    /// A setting out of range.
+    #[error("invalid sensitivity setting {name} = {value}: {reason}")]
+    InvalidSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+}
+
+/// Settings of the sensitivity layer, with defaults.
+///
+/// ```
+/// let s = bahn_nlp::sensitivity::SensitivitySettings::default();
+/// assert!(s.validate().is_ok());
+/// let bad = bahn_nlp::sensitivity::SensitivitySettings { max_iter: 0, ..s };
+/// assert!(bad.validate().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensitivitySettings {
+    /// A row is active when its slack is `≤ active_tol · (1 + |bound|)` (default 1e-6).
+    pub active_tol: f64,
+    /// Relative multiplier threshold for weak activity and for dropping rows with
+    /// a wrong-sign multiplier (default 1e-8).
+    pub multiplier_tol: f64,
+    /// Admissibility: every row within this absolute tolerance of its bounds (default 1e-8).
+    pub feasibility_tol: f64,
+    /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-9).
+    pub kkt_tol: f64,
+    /// Newton iterations of the iterative schemes (default 25).
+    pub max_iter: usize,
+    /// Active-set changes allowed in iterative+ before it reports cycling (default 50).
+    pub max_active_set_changes: usize,
+    /// Pieces of the directional homotopy (default 50).
+    pub max_pieces: usize,
+    /// Iterative refinement steps per KKT solve (default 2).
+    pub max_refinement: usize,
+    /// Dense KKT backend up to this dimension `n + rows`, sparse above (default 40).
+    pub dense_threshold: usize,
+}
+
+impl Default for SensitivitySettings {
+    fn default() -> Self {
+        SensitivitySettings {
+            active_tol: 1e-6,
+            multiplier_tol: 1e-8,
+            feasibility_tol: 1e-8,
+            kkt_tol: 1e-9,
+            max_iter: 25,
+            max_active_set_changes: 50,
+            max_pieces: 50,
+            max_refinement: 2,
+            dense_threshold: 40,
+        }
+    }
+}
+
+impl SensitivitySettings {
+    /// Checks the ranges (positive finite tolerances, non-zero iteration limits).
+    ///
+    /// ```
+    /// let s = bahn_nlp::sensitivity::SensitivitySettings { kkt_tol: -1.0, ..Default::default() };
+    /// assert!(s.validate().unwrap_err().to_string().contains("kkt_tol"));
+    /// ```
+    pub fn validate(&self) -> Result<(), SensitivityError> {
+        for (name, v) in [
+            ("active_tol", self.active_tol),
+            ("multiplier_tol", self.multiplier_tol),
+            ("feasibility_tol", self.feasibility_tol),
+            ("kkt_tol", self.kkt_tol),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SensitivityError::InvalidSetting {
+                    name,
+                    value: v,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        for (name, v) in [
+            ("max_iter", self.max_iter),
+            ("max_active_set_changes", self.max_active_set_changes),
+            ("max_pieces", self.max_pieces),
+        ] {
+            if v == 0 {
+                return Err(SensitivityError::InvalidSetting {
+                    name,
+                    value: 0.0,
+                    reason: "must be at least 1",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// State of one row in an active set.
+///
+/// ```
+/// use bahn_nlp::sensitivity::RowState;
+/// assert!(RowState::Upper.is_active() && !RowState::Inactive.is_active());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowState {
+    /// Not in the active set (multiplier 0).
+    Inactive,
+    /// Active at its lower bound (multiplier ≤ 0).
+    Lower,
+    /// Active at its upper bound (multiplier ≥ 0).
+    Upper,
+    /// Equality row (always active).
+    Equality,
+}
+
+impl RowState {
+    /// `true` unless [`RowState::Inactive`].
+    ///
+    /// ```
+    /// assert!(bahn_nlp::sensitivity::RowState::Equality.is_active());
+    /// ```
+    pub fn is_active(self) -> bool {
+        self != RowState::Inactive
+    }
+}
+
+/// The active set identified at the nominal solution.
+///
+/// ```
+/// let r = bahn_nlp::sensitivity::ActiveSetReport::default();
+/// assert!(r.strict_complementarity);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActiveSetReport {
+    /// State of every row (constraints `0..m`, then bound rows).
+    pub rows: Vec<RowState>,
+    /// Variable of each bound row (`rows[m + k]` bounds `w[bound_variables[k]]`).
+    pub bound_variables: Vec<usize>,
+    /// Active inequality rows with a (numerically) zero multiplier.
+    pub weakly_active: Vec<usize>,
+    /// `true` when no active inequality is weakly active.
+    pub strict_complementarity: bool,
+    /// Inertia check of the active KKT matrix passed (LICQ and SOSC hold).
+    pub licq_and_sosc: bool,
+}
+
+impl Default for ActiveSetReport {
+    fn default() -> Self {
+        ActiveSetReport {
+            rows: vec![],
+            bound_variables: vec![],
+            weakly_active: vec![],
+            strict_complementarity: true,
+            licq_and_sosc: true,
+        }
+    }
+}
+
+/// Which method produced an [`Approximation`].
+///
+/// ```
+/// use bahn_nlp::sensitivity::Method;
+/// assert_ne!(Method::FirstOrder, Method::IterativePlus);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Tangential predictor with the nominal active set (sIpopt-like baseline).
+    FirstOrder,
+    /// Piecewise (homotopy) directional sensitivities.
+    Directional,
+    /// Algorithm 1: Newton with the nominal active set.
+    Iterative,
+    /// Algorithm 2: Newton with active-set updates.
+    IterativePlus,
+    /// A warm-started exact solve (fallback of [`Sensitivity::approximate`]).
+    ExactWarm,
+}
+
+/// Outcome of an approximation (apart from hard errors).
+///
+/// ```
+/// use bahn_nlp::sensitivity::ApproximationStatus;
+/// assert_ne!(ApproximationStatus::Converged, ApproximationStatus::MaxIterations);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ApproximationStatus {
+    /// An estimate without iterations (first-order, directional): see `admissible`.
+    Estimate,
+    /// An iterative scheme converged: KKT residual ≤ `kkt_tol`, and for
+    /// iterative+ every row admissible with consistent multiplier signs.
+    Converged,
+    /// The iterative scheme converged for its (fixed) active set, but the point
+    /// violates a constraint outside it or has a wrong-sign multiplier.
+    ConvergedWrongActiveSet,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// Too many active-set changes (cycling) or homotopy pieces.
+    ActiveSetLimit,
+    /// The KKT matrix of the current active set is singular or has the wrong inertia.
+    SingularKkt,
+    /// A callback returned non-finite values.
+    EvaluationError,
+    /// The exact fallback solve failed.
+    ExactSolveFailed,
+}
+
+/// An approximate solution at `p_pert`, with its certificate. Buffers are
+/// allocated once ([`Sensitivity::new_approximation`]) and reused.
+///
+/// ```
+/// let a = bahn_nlp::sensitivity::Approximation::new(2, 1);
+/// assert_eq!(a.w.len(), 2);
+/// assert!(!a.is_success());
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Approximation {
+    /// Method that produced it.
+    pub method: Method,
+    /// Outcome.
+    pub status: ApproximationStatus,
+    /// Primal point.
+    pub w: Vec<f64>,
+    /// Constraint multipliers.
+    pub lambda: Vec<f64>,
+    /// Lower-bound multipliers (≥ 0).
+    pub z_lower: Vec<f64>,
+    /// Upper-bound multipliers (≥ 0).
+    pub z_upper: Vec<f64>,
+    /// g(w, p_pert), evaluated with the constraint functions.
+    pub constraint_values: Vec<f64>,
+    /// Largest violation of a variable or constraint bound at `w`.
+    pub max_violation: f64,
+    /// Row (constraint `< m`, bound row `m + k`) with the largest violation.
+    pub worst_row: Option<usize>,
+    /// `max_violation ≤ feasibility_tol`: the point satisfies every constraint.
+    pub admissible: bool,
+    /// ∞-norm of ∇f + Jᵀλ − z_l + z_u at `(w, p_pert)`.
+    pub stationarity: f64,
+    /// Newton iterations (or homotopy pieces for the directional method).
+    pub iterations: usize,
+    /// Active-set changes made.
+    pub active_set_changes: usize,
+    /// Rows removed from the active set because their gradients were linearly
+    /// dependent on the others (LICQ handling of iterative+).
+    pub licq_removed: usize,
+}
+
+impl Approximation {
+    /// Empty buffers for `n` variables and `m` constraints.
+    ///
+    /// ```
+    /// let a = bahn_nlp::sensitivity::Approximation::new(3, 0);
+    /// assert_eq!(a.z_lower.len(), 3);
+    /// ```
+    pub fn new(n: usize, m: usize) -> Self {
+        Approximation {
+            method: Method::FirstOrder,
+            status: ApproximationStatus::Estimate,
+            w: vec![0.0; n],
+            lambda: vec![0.0; m],
+            z_lower: vec![0.0; n],
+            z_upper: vec![0.0; n],
+            constraint_values: vec![0.0; m],
+            max_violation: f64::INFINITY,
+            worst_row: None,
+            admissible: false,
+            stationarity: f64::INFINITY,
+            iterations: 0,
+            active_set_changes: 0,
+            licq_removed: 0,
+        }
+    }
+
+    /// `true` when the point is admissible and the method ended normally
+    /// ([`ApproximationStatus::Estimate`] or [`ApproximationStatus::Converged`]).
+    /// An inadmissible point is never a success.
+    ///
+    /// ```
+    /// let mut a = bahn_nlp::sensitivity::Approximation::new(1, 0);
+    /// a.status = bahn_nlp::sensitivity::ApproximationStatus::Converged;
+    /// assert!(!a.is_success()); // not admissible
+    /// a.admissible = true;
+    /// assert!(a.is_success());
+    /// ```
+    pub fn is_success(&self) -> bool {
+        self.admissible
+            && matches!(
+                self.status,
+                ApproximationStatus::Estimate | ApproximationStatus::Converged
+            )
+    }
+}
+
+/// One end of an admissible parameter range and what limits it.
+///
+/// ```
+/// use bahn_nlp::sensitivity::RangeLimit;
+/// assert_ne!(RangeLimit::Unbounded, RangeLimit::MultiplierZero { row: 0 });
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RangeLimit {
+    /// No row limits this end.
+    Unbounded,
+    /// An inactive row (constraint `< m`, bound row `m + k`) reaches its bound.
+    BecomesActive {
+        /// The row.
+        row: usize,
+        /// `true`: the upper bound, `false`: the lower bound.
+        upper: bool,
+    },
+    /// The multiplier of an active inequality row reaches zero.
+    MultiplierZero {
+        /// The row.
+        row: usize,
+    },
+}
+
+/// Admissible range (2.1.13)–(2.1.16) of one parameter, the others at nominal.
+///
+/// ```
+/// use bahn_nlp::sensitivity::{AdmissibleRange, RangeLimit};
+/// let r = AdmissibleRange { parameter: 0, lower: -1.0, upper: 2.0,
+///     lower_limit: RangeLimit::MultiplierZero { row: 0 },
+///     upper_limit: RangeLimit::BecomesActive { row: 1, upper: true } };
+/// assert!(r.upper > r.lower);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdmissibleRange {
+    /// Parameter index.
+    pub parameter: usize,
+    /// Smallest parameter value with the nominal active set.
+    pub lower: f64,
+    /// Largest parameter value with the nominal active set.
+    pub upper: f64,
+    /// What limits `lower`.
+    pub lower_limit: RangeLimit,
+    /// What limits `upper`.
+    pub upper_limit: RangeLimit,
+}
+
+/// Sensitivities at a nominal solution and the approximation methods. See the
+/// [module documentation](self).
+///
+/// ```
+/// # use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
+/// # use bahn_nlp::{Problem, Settings, Solver};
+/// # struct P;
+/// # impl Problem for P {
+/// #  fn num_variables(&self) -> usize { 1 } fn num_constraints(&self) -> usize { 0 }
+/// #  fn num_parameters(&self) -> usize { 1 }
+/// #  fn bounds(&self, wl: &mut [f64], wu: &mut [f64], _: &mut [f64], _: &mut [f64]) { wl[0] = f64::NEG_INFINITY; wu[0] = f64::INFINITY }
+/// #  fn initial_point(&self, w: &mut [f64]) { w[0] = 0.0 }
+/// #  fn objective(&self, w: &[f64], p: &[f64]) -> f64 { (w[0] - p[0]).powi(2) }
+/// #  fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) { g[0] = 2.0 * (w[0] - p[0]) }
+/// #  fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+/// #  fn jacobian_structure(&self) -> Vec<(usize, usize)> { vec![] }
+/// #  fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+/// #  fn hessian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0)] }
+/// #  fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) { v[0] = 2.0 * s }
+/// # }
+/// // P has no parametric derivatives: a clear error.
+/// let r = Solver::new(&P, Settings::default()).unwrap().solve(&P);
+/// let e = Sensitivity::new(&P, &[0.0], &r, SensitivitySettings::default()).unwrap_err();
+/// assert!(e.to_string().contains("∂g/∂p"));
+/// ```
+#[derive(Debug)]
+pub struct Sensitivity {
+    settings: SensitivitySettings,
+    n: usize,
+    m: usize,
+    np: usize,
+    lo: Vec<f64>,
+    up: Vec<f64>,
+    bvar: Vec<usize>,
+    nnz_j: usize,
+    jstruct: Vec<(usize, usize)>,
+    dgdp_struct: Vec<(usize, usize)>,
+    mixed_struct: Vec<(usize, usize)>,
+    kkt: KktSystem,
+    // nominal data
+    p0: Vec<f64>,
+    w0: Vec<f64>,
+    nu0: Vec<f64>,
+    c0: Vec<f64>,
+    state0: Vec<RowState>,
+    jv0: Vec<f64>,
+    hv0: Vec<f64>,
+    dgdp0: Vec<f64>,
+    mixed0: Vec<f64>,
+    dw: Vec<f64>,
+    dnu: Vec<f64>,
+    report: ActiveSetReport,
+    // workspace
+    w: Vec<f64>,
+    nu: Vec<f64>,
+    c: Vec<f64>,
+    grad: Vec<f64>,
+    jv: Vec<f64>,
+    hv: Vec<f64>,
+    pdiag: Vec<f64>,
+    rhs: Vec<f64>,
+    state: Vec<RowState>,
+    active: Vec<bool>,
+    added: Vec<usize>,
+    dp: Vec<f64>,
+    dc: Vec<f64>,
+    rho: f64,
+}
+
+fn slack_tol(tol: f64, b: f64) -> f64 {
+    tol * (1.0 + b.abs())
+}
+
+fn check_finite(what: &'static str, v: &[f64]) -> Result<(), SensitivityError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(SensitivityError::NonFinite {
+            what,
+            index,
+            value: v[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+impl Sensitivity {
+    /// Identifies the active set at the nominal solution `nominal` (a successful
+    /// solve of `problem` at `p_nom`), factors the active KKT matrix, checks LICQ
+    /// and SOSC, and computes dw*/dp and dν*/dp for all parameters (one
+    /// factorization, np right-hand sides). Needs the problem's parametric
+    /// derivatives (else [`NlpError::MissingDerivative`]).
+    ///
+    /// ```
+    /// # use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings, SensitivityError};
+    /// # use bahn_nlp::{Problem, Settings, Solver, SolveStatus};
+    /// # struct P;
+    /// # impl Problem for P {
+    /// #  fn num_variables(&self) -> usize { 1 } fn num_constraints(&self) -> usize { 0 }
+    /// #  fn bounds(&self, wl: &mut [f64], wu: &mut [f64], _: &mut [f64], _: &mut [f64]) { wl[0] = f64::NEG_INFINITY; wu[0] = f64::INFINITY }
+    /// #  fn initial_point(&self, w: &mut [f64]) { w[0] = 0.0 }
+    /// #  fn objective(&self, w: &[f64], _: &[f64]) -> f64 { w[0] * w[0] }
+    /// #  fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) { g[0] = 2.0 * w[0] }
+    /// #  fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn jacobian_structure(&self) -> Vec<(usize, usize)> { vec![] }
+    /// #  fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn hessian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0)] }
+    /// #  fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) { v[0] = 2.0 * s }
+    /// # }
+    /// let mut r = Solver::new(&P, Settings::default()).unwrap().solve(&P);
+    /// r.status = SolveStatus::MaxIterations;
+    /// let e = Sensitivity::new(&P, &[], &r, SensitivitySettings::default()).unwrap_err();
+    /// assert!(matches!(e, SensitivityError::NotASolution { .. }));
+    /// ```
+    pub fn new<P: Problem + ?Sized>(
+        problem: &P,
+        p_nom: &[f64],
+        nominal: &SolveResult,
+        settings: SensitivitySettings,
+    ) -> Result<Self, SensitivityError> {
+        settings.validate()?;
+        if !nominal.status.is_success() {
+            return Err(SensitivityError::NotASolution {
+                status: nominal.status,
+            });
+        }
+        let n = problem.num_variables();
+        let m = problem.num_constraints();
+        let np = problem.num_parameters();
+        let chk = |what, got: usize, expected: usize| {
+            if got != expected {
+                Err(SensitivityError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                })
+            } else {
+                Ok(())
+            }
+        };
+        chk("p_nom", p_nom.len(), np)?;
+        chk("nominal w", nominal.w.len(), n)?;
+        chk("nominal lambda", nominal.lambda.len(), m)?;
+        chk("nominal z_lower", nominal.z_lower.len(), n)?;
+        chk("nominal z_upper", nominal.z_upper.len(), n)?;
+        check_finite("p_nom", p_nom)?;
+        check_finite("nominal w", &nominal.w)?;
+        check_finite("nominal lambda", &nominal.lambda)?;
+        // Parametric derivative structures (clear error when missing).
+        let dgdp_struct = problem.constraint_parameter_jacobian_structure()?;
+        let mixed_struct = problem.lagrangian_mixed_hessian_structure()?;
+        {
+            let mut t = vec![0.0; np];
+            problem.objective_parameter_gradient(&nominal.w, p_nom, &mut t)?;
+        }
+        for (e, &(r, c)) in dgdp_struct.iter().enumerate() {
+            if r >= m || c >= np {
+                return Err(NlpError::StructureOutOfRange {
+                    what: "∂g/∂p",
+                    entry: e,
+                    row: r,
+                    col: c,
+                    nrows: m,
+                    ncols: np,
+                }
+                .into());
+            }
+        }
+        for (e, &(r, c)) in mixed_struct.iter().enumerate() {
+            if r >= n || c >= np {
+                return Err(NlpError::StructureOutOfRange {
+                    what: "∂²L/∂w∂p",
+                    entry: e,
+                    row: r,
+                    col: c,
+                    nrows: n,
+                    ncols: np,
+                }
+                .into());
+            }
+        }
+        let mut wl = vec![0.0; n];
+        let mut wu = vec![0.0; n];
+        let mut gl = vec![0.0; m];
+        let mut gu = vec![0.0; m];
+        problem.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+        let mut lo = gl;
+        let mut up = gu;
+        let mut bvar = vec![];
+        for j in 0..n {
+            if wl[j].is_finite() || wu[j].is_finite() {
+                bvar.push(j);
+                lo.push(wl[j]);
+                up.push(wu[j]);
+            }
+        }
+        let nb = bvar.len();
+        let rows = m + nb;
+        let mut jac_struct = problem.jacobian_structure();
+        let nnz_j = jac_struct.len();
+        for (k, &j) in bvar.iter().enumerate() {
+            jac_struct.push((m + k, j));
+        }
+        let hess_struct = problem.hessian_structure();
+        let backend = if n + rows <= settings.dense_threshold {
+            KktBackend::Dense
+        } else {
+            KktBackend::Sparse
+        };
+        let kkt = KktSystem::new(n, rows, &hess_struct, &jac_struct, backend)?;
+        let nnz_h = hess_struct.len();
+        let mut jv = vec![0.0; nnz_j + nb];
+        jv[nnz_j..].fill(1.0);
+        let mut s = Sensitivity {
+            settings,
+            n,
+            m,
+            np,
+            lo,
+            up,
+            bvar,
+            nnz_j,
+            jstruct: jac_struct[..nnz_j].to_vec(),
+            hv0: vec![0.0; nnz_h],
+            hv: vec![0.0; nnz_h],
+            dgdp0: vec![0.0; dgdp_struct.len()],
+            dgdp_struct,
+            mixed0: vec![0.0; mixed_struct.len()],
+            mixed_struct,
+            kkt,
+            p0: p_nom.to_vec(),
+            w0: nominal.w.clone(),
+            nu0: vec![0.0; rows],
+            c0: vec![0.0; rows],
+            state0: vec![RowState::Inactive; rows],
+            jv0: jv.clone(),
+            dw: vec![0.0; n * np],
+            dnu: vec![0.0; rows * np],
+            report: ActiveSetReport::default(),
+            w: vec![0.0; n],
+            nu: vec![0.0; rows],
+            c: vec![0.0; rows],
+            grad: vec![0.0; n],
+            jv,
+            pdiag: vec![0.0; n],
+            rhs: vec![0.0; n + rows],
+            state: vec![RowState::Inactive; rows],
+            active: vec![false; rows],
+            added: Vec::with_capacity(rows),
+            dp: vec![0.0; np],
+            dc: vec![0.0; rows],
+            rho: 1.0,
+        };
+        // Nominal multipliers per row.
+        s.nu0[..m].copy_from_slice(&nominal.lambda);
+        for (k, &j) in s.bvar.iter().enumerate() {
+            s.nu0[m + k] = nominal.z_upper[j] - nominal.z_lower[j];
+        }
+        check_finite("nominal bound multipliers", &s.nu0)?;
+        // Nominal evaluations.
+        let w0 = s.w0.clone();
+        s.eval_rows(problem, &w0, p_nom, true)?;
+        s.c0.copy_from_slice(&s.c);
+        s.jv0.copy_from_slice(&s.jv);
+        problem.hessian_values(&w0, p_nom, 1.0, &s.nu0[..m], &mut s.hv0);
+        check_finite("Hessian at the nominal solution", &s.hv0)?;
+        problem.constraint_parameter_jacobian_values(&w0, p_nom, &mut s.dgdp0)?;
+        check_finite("∂g/∂p", &s.dgdp0)?;
+        problem.lagrangian_mixed_hessian_values(&w0, p_nom, 1.0, &s.nu0[..m], &mut s.mixed0)?;
+        check_finite("∂²L/∂w∂p", &s.mixed0)?;
+        s.rho = 1.0 + s.hv0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        // Active set.
+        let numax = s.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let mut weak = vec![];
+        for r in 0..rows {
+            let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
+            s.state0[r] = if l == u {
+                RowState::Equality
+            } else if u.is_finite() && u - c <= slack_tol(settings.active_tol, u) {
+                RowState::Upper
+            } else if l.is_finite() && c - l <= slack_tol(settings.active_tol, l) {
+                RowState::Lower
+            } else {
+                RowState::Inactive
+            };
+            if matches!(s.state0[r], RowState::Upper | RowState::Lower)
+                && s.nu0[r].abs() <= settings.multiplier_tol * (1.0 + numax)
+            {
+                weak.push(r);
+            }
+            if !s.state0[r].is_active() {
+                s.nu0[r] = 0.0;
+            }
+        }
+        s.report = ActiveSetReport {
+            rows: s.state0.clone(),
+            bound_variables: s.bvar.clone(),
+            strict_complementarity: weak.is_empty(),
+            weakly_active: weak,
+            licq_and_sosc: false,
+        };
+        // Factor the nominal active KKT matrix and check the inertia.
+        s.state.copy_from_slice(&s.state0);
+        s.factor_nominal()?;
+        s.report.licq_and_sosc = true;
+        // Sensitivities, one right-hand side per parameter.
+        for j in 0..np {
+            s.dp.fill(0.0);
+            s.dp[j] = 1.0;
+            s.directional_rhs();
+            s.solve_rhs();
+            s.dw[j * n..(j + 1) * n].copy_from_slice(&s.rhs[..n]);
+            s.dnu[j * rows..(j + 1) * rows].copy_from_slice(&s.rhs[n..]);
+        }
+        Ok(s)
+    }
+
+    /// Number of rows (constraints plus bound rows).
+    fn rows(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// Evaluates the row values c (and the Jacobian values when `jac`) at (w, p).
+    fn eval_rows<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        w: &[f64],
+        p: &[f64],
+        jac: bool,
+    ) -> Result<(), SensitivityError> {
+        let m = self.m;
+        problem.constraints(w, p, &mut self.c[..m]);
+        for (k, &j) in self.bvar.iter().enumerate() {
+            self.c[m + k] = w[j];
+        }
+        check_finite("constraint values", &self.c)?;
+        if jac {
+            problem.jacobian_values(w, p, &mut self.jv[..self.nnz_j]);
+            check_finite("Jacobian values", &self.jv)?;
+        }
+        Ok(())
+    }
+
+    /// Sets `active` from `state`, the primal diagonal ρ at active bound rows.
+    fn set_pattern(&mut self) {
+        self.pdiag.fill(0.0);
+        for r in 0..self.rows() {
+            self.active[r] = self.state[r].is_active();
+            if r >= self.m && self.active[r] {
+                self.pdiag[self.bvar[r - self.m]] = self.rho;
+            }
+        }
+        // Length always matches.
+        let _ = self.kkt.set_active_rows(&self.active);
+    }
+
+    /// Assembles and factors the KKT matrix at the nominal point with `state`;
+    /// `true` when the inertia is correct.
+    fn factor_at_nominal(&mut self) -> bool {
+        self.set_pattern();
+        self.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
+        let i = self.kkt.factor(0.0, 0.0);
+        i.is_correct(self.n, self.rows())
+    }
+
+    fn factor_nominal(&mut self) -> Result<(), SensitivityError> {
+        if self.factor_at_nominal() {
+            return Ok(());
+        }
+        let inertia = self.kkt.inertia();
+        // Tell LICQ from SOSC: with a large primal shift H + δI is definite, so the
+        // matrix is singular only if the active Jacobian is rank deficient.
+        let hnorm = self.rho * (1.0 + self.n as f64);
+        let big = self.kkt.factor(hnorm, 0.0);
+        if !big.is_correct(self.n, self.rows()) {
+            let rows = (0..self.rows())
+                .filter(|&r| self.state[r].is_active())
+                .collect();
+            return Err(SensitivityError::LicqViolated { rows });
+        }
+        let zero = inertia.zero;
+        let negative = (inertia.negative + zero).saturating_sub(self.rows());
+        Err(SensitivityError::SoscViolated {
+            negative: if zero > 0 { 0 } else { negative },
+            zero,
+        })
+    }
+
+    /// rhs = −[∂²L/∂w∂p Δp; ∂cₐ/∂p Δp] at the nominal point (inactive rows 0).
+    fn directional_rhs(&mut self) {
+        let n = self.n;
+        self.rhs.fill(0.0);
+        for (k, &(r, c)) in self.mixed_struct.iter().enumerate() {
+            self.rhs[r] -= self.mixed0[k] * self.dp[c];
+        }
+        for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
+            if self.state[r].is_active() {
+                self.rhs[n + r] -= self.dgdp0[k] * self.dp[c];
+            }
+        }
+    }
+
+    /// Solves in place with the current factorization and undoes the ρ shift of
+    /// the bound rows in their multipliers.
+    fn solve_rhs(&mut self) -> f64 {
+        let n = self.n;
+        let m = self.m;
+        // the ρ correction needs the bound rows' right-hand sides
+        for k in 0..self.bvar.len() {
+            self.dc[m + k] = self.rhs[n + m + k];
+        }
+        let res = self.kkt.solve(&mut self.rhs, self.settings.max_refinement);
+        for k in 0..self.bvar.len() {
+            if self.active[m + k] {
+                self.rhs[n + m + k] += self.rho * self.dc[m + k];
+            }
+        }
+        res
+    }
+
+    /// The active-set report of the nominal solution.
+    ///
+    /// ```
+    /// # // see the module example for a full problem
+    /// let r = bahn_nlp::sensitivity::ActiveSetReport::default();
+    /// assert!(r.weakly_active.is_empty());
+    /// ```
+    pub fn active_set(&self) -> &ActiveSetReport {
+        &self.report
+    }
+
+    /// dw*/dp_j (length n).
+    ///
+    /// ```
+    /// // see the module documentation: dw/dp = (1, 0) for the thesis example
+    /// ```
+    pub fn dw_dp(&self, j: usize) -> &[f64] {
+        &self.dw[j * self.n..(j + 1) * self.n]
+    }
+
+    /// dλ*/dp_j for the constraint rows (length m; zero for inactive rows).
+    ///
+    /// ```
+    /// // see the module documentation: dλ/dp = (2, 0) for the thesis example
+    /// ```
+    pub fn dlambda_dp(&self, j: usize) -> &[f64] {
+        let rows = self.rows();
+        &self.dnu[j * rows..j * rows + self.m]
+    }
+
+    /// A buffer for the approximation methods (allocated once).
+    ///
+    /// ```
+    /// // see the module documentation
+    /// ```
+    pub fn new_approximation(&self) -> Approximation {
+        Approximation::new(self.n, self.m)
+    }
+
+    fn check_p(&mut self, p_pert: &[f64], out: &Approximation) -> Result<(), SensitivityError> {
+        if p_pert.len() != self.np {
+            return Err(SensitivityError::DimensionMismatch {
+                what: "p_pert",
+                expected: self.np,
+                got: p_pert.len(),
+            });
+        }
+        check_finite("p_pert", p_pert)?;
+        if out.w.len() != self.n || out.lambda.len() != self.m {
+            return Err(SensitivityError::DimensionMismatch {
+                what: "approximation buffer (w)",
+                expected: self.n,
+                got: out.w.len(),
+            });
+        }
+        for j in 0..self.np {
+            self.dp[j] = p_pert[j] - self.p0[j];
+        }
+        Ok(())
+    }
+
+    /// Writes w, multipliers, g, the violation and stationarity of (self.w,
+    /// self.nu) at p into `out` (re-evaluates the functions).
+    fn certify<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p: &[f64],
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        let (n, m) = (self.n, self.m);
+        let w = core::mem::take(&mut self.w);
+        let r = self.eval_rows(problem, &w, p, true);
+        self.w = w;
+        if r.is_err() {
+            out.status = ApproximationStatus::EvaluationError;
+            out.admissible = false;
+            return Ok(());
+        }
+        problem.gradient(&self.w, p, &mut self.grad);
+        out.w.copy_from_slice(&self.w);
+        out.lambda.copy_from_slice(&self.nu[..m]);
+        out.z_lower.fill(0.0);
+        out.z_upper.fill(0.0);
+        for (k, &j) in self.bvar.iter().enumerate() {
+            let v = self.nu[m + k];
+            if v >= 0.0 {
+                out.z_upper[j] = v;
+            } else {
+                out.z_lower[j] = -v;
+            }
+        }
+        out.constraint_values.copy_from_slice(&self.c[..m]);
+        let (viol, worst) = self.violation();
+        out.max_violation = viol;
+        out.worst_row = worst;
+        out.admissible = viol <= self.settings.feasibility_tol;
+        out.stationarity = self.stationarity();
+        let _ = n;
+        Ok(())
+    }
+
+    fn violation(&self) -> (f64, Option<usize>) {
+        let mut viol = 0.0;
+        let mut worst = None;
+        for r in 0..self.rows() {
+            let v = (self.lo[r] - self.c[r]).max(self.c[r] - self.up[r]);
+            if v > viol || v.is_nan() {
+                viol = if v.is_nan() { f64::INFINITY } else { v };
+                worst = Some(r);
+            }
+        }
+        (viol, worst)
+    }
+
+    /// ‖∇f + Jᵀν‖∞ with the current grad, jv, nu (rhs[..n] as scratch).
+    fn stationarity(&mut self) -> f64 {
+        let n = self.n;
+        let m = self.m;
+        self.rhs[..n].copy_from_slice(&self.grad);
+        for k in 0..self.nnz_j {
+            let (r, c) = self.jstruct[k];
+            self.rhs[c] += self.jv[k] * self.nu[r];
+        }
+        for (k, &j) in self.bvar.iter().enumerate() {
+            self.rhs[j] += self.nu[m + k];
+        }
+        self.rhs[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+    }
+}
+
+impl Sensitivity {
+    /// The first-order estimate (2.1.11)–(2.1.12) with the nominal active set
+    /// fixed (the sIpopt-like baseline). The constraint functions are evaluated at
+    /// the estimate to report [`Approximation::admissible`] and the violation.
+    ///
+    /// ```
+    /// // see the module documentation: (2.5, 2) at p = 2.5 violates g2 by 1
+    /// ```
+    pub fn first_order<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        self.check_p(p_pert, out)?;
+        let (n, rows) = (self.n, self.rows());
+        self.w.copy_from_slice(&self.w0);
+        self.nu.copy_from_slice(&self.nu0);
+        for j in 0..self.np {
+            let d = self.dp[j];
+            for i in 0..n {
+                self.w[i] += self.dw[j * n + i] * d;
+            }
+            for r in 0..rows {
+                self.nu[r] += self.dnu[j * rows + r] * d;
+            }
+        }
+        out.method = Method::FirstOrder;
+        out.status = ApproximationStatus::Estimate;
+        out.iterations = 0;
+        out.active_set_changes = 0;
+        out.licq_removed = 0;
+        self.certify(problem, p_pert, out)
+    }
+
+    /// Admissible ranges (2.1.13)–(2.1.16): for each parameter alone, the interval
+    /// of values in which the first-order estimate keeps the nominal active set
+    /// (inactive rows stay within their bounds, active multipliers keep their
+    /// sign), and the row that limits each end.
+    ///
+    /// ```
+    /// // see the module documentation; for the thesis example at p = 1 the range
+    /// // is [−1, 2]: λ1 reaches 0 below, g2 becomes active above.
+    /// ```
+    pub fn admissible_ranges(&mut self) -> Vec<AdmissibleRange> {
+        let (n, rows) = (self.n, self.rows());
+        let mut out = Vec::with_capacity(self.np);
+        for j in 0..self.np {
+            self.dp.fill(0.0);
+            self.dp[j] = 1.0;
+            // dc/dp_j = J dw/dp_j + ∂c/∂p_j for every row, at the nominal point
+            let dwj = &self.dw[j * n..(j + 1) * n];
+            self.dc.fill(0.0);
+            for k in 0..self.nnz_j {
+                let (r, c) = self.jstruct[k];
+                self.dc[r] += self.jv0[k] * dwj[c];
+            }
+            for (k, &v) in self.bvar.iter().enumerate() {
+                self.dc[self.m + k] = dwj[v];
+            }
+            for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
+                if c == j {
+                    self.dc[r] += self.dgdp0[k];
+                }
+            }
+            let (mut lo_d, mut up_d) = (f64::NEG_INFINITY, f64::INFINITY);
+            let (mut lo_l, mut up_l) = (RangeLimit::Unbounded, RangeLimit::Unbounded);
+            for r in 0..rows {
+                match self.state0[r] {
+                    RowState::Inactive => {
+                        let d = self.dc[r];
+                        if d == 0.0 {
+                            continue;
+                        }
+                        for (b, upper) in [(self.up[r], true), (self.lo[r], false)] {
+                            if !b.is_finite() {
+                                continue;
+                            }
+                            let t = (b - self.c0[r]) / d;
+                            if t >= 0.0 && t < up_d {
+                                up_d = t;
+                                up_l = RangeLimit::BecomesActive { row: r, upper };
+                            }
+                            if t <= 0.0 && t > lo_d {
+                                lo_d = t;
+                                lo_l = RangeLimit::BecomesActive { row: r, upper };
+                            }
+                        }
+                    }
+                    RowState::Upper | RowState::Lower => {
+                        let d = self.dnu[j * rows + r];
+                        if d == 0.0 {
+                            continue;
+                        }
+                        let t = -self.nu0[r] / d;
+                        if t >= 0.0 && t < up_d {
+                            up_d = t;
+                            up_l = RangeLimit::MultiplierZero { row: r };
+                        }
+                        if t <= 0.0 && t > lo_d {
+                            lo_d = t;
+                            lo_l = RangeLimit::MultiplierZero { row: r };
+                        }
+                    }
+                    RowState::Equality => {}
+                }
+            }
+            out.push(AdmissibleRange {
+                parameter: j,
+                lower: self.p0[j] + lo_d,
+                upper: self.p0[j] + up_d,
+                lower_limit: lo_l,
+                upper_limit: up_l,
+            });
+        }
+        out
+    }
+
+    /// Directional sensitivities (2.1.17)–(2.1.19) followed piecewise from
+    /// `p_nom` to `p_pert`: on each piece the sensitivities of the current active
+    /// set along Δp (at the nominal derivatives, on the same factorization
+    /// pattern); at the first row that becomes active or multiplier that reaches
+    /// zero the active set changes and the next piece starts. At most
+    /// `max_pieces` pieces ([`ApproximationStatus::ActiveSetLimit`] beyond).
+    ///
+    /// ```
+    /// // see tests/sensitivity_thesis.rs: exact (2.5, 1), λ = (11, 2) for (2.1.28)
+    /// ```
+    pub fn directional<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        self.check_p(p_pert, out)?;
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        out.method = Method::Directional;
+        out.status = ApproximationStatus::Estimate;
+        out.licq_removed = 0;
+        out.active_set_changes = 0;
+        self.w.copy_from_slice(&self.w0);
+        self.nu.copy_from_slice(&self.nu0);
+        self.state.copy_from_slice(&self.state0);
+        // linearized row values along the path, in self.c (start: nominal)
+        let mut cl = core::mem::take(&mut self.c);
+        cl.copy_from_slice(&self.c0);
+        let mut t = 0.0;
+        let mut pieces = 0;
+        let mut last_row = usize::MAX;
+        while t < 1.0 {
+            if pieces >= self.settings.max_pieces {
+                out.status = ApproximationStatus::ActiveSetLimit;
+                break;
+            }
+            pieces += 1;
+            if !self.factor_at_nominal() {
+                out.status = ApproximationStatus::SingularKkt;
+                break;
+            }
+            self.directional_rhs();
+            self.solve_rhs();
+            // dc along the piece for every row
+            self.dc.fill(0.0);
+            for k in 0..self.nnz_j {
+                let (r, c) = self.jstruct[k];
+                self.dc[r] += self.jv0[k] * self.rhs[c];
+            }
+            for (k, &v) in self.bvar.iter().enumerate() {
+                self.dc[m + k] = self.rhs[v];
+            }
+            for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
+                self.dc[r] += self.dgdp0[k] * self.dp[c];
+            }
+            // longest step τ ≤ 1 − t on this piece
+            let mut tau = 1.0 - t;
+            let mut block: Option<(usize, RowState)> = None;
+            let eps = 1e-14;
+            for r in 0..rows {
+                if r == last_row {
+                    continue;
+                }
+                match self.state[r] {
+                    RowState::Inactive => {
+                        let d = self.dc[r];
+                        if d > eps && self.up[r].is_finite() {
+                            let s = ((self.up[r] - cl[r]) / d).max(0.0);
+                            if s < tau {
+                                tau = s;
+                                block = Some((r, RowState::Upper));
+                            }
+                        } else if d < -eps && self.lo[r].is_finite() {
+                            let s = ((self.lo[r] - cl[r]) / d).max(0.0);
+                            if s < tau {
+                                tau = s;
+                                block = Some((r, RowState::Lower));
+                            }
+                        }
+                    }
+                    RowState::Upper | RowState::Lower => {
+                        let d = self.rhs[n + r];
+                        let v = self.nu[r];
+                        let toward_zero = (self.state[r] == RowState::Upper && d < -eps)
+                            || (self.state[r] == RowState::Lower && d > eps);
+                        if toward_zero {
+                            let s = (-v / d).max(0.0);
+                            if s < tau {
+                                tau = s;
+                                block = Some((r, RowState::Inactive));
+                            }
+                        }
+                    }
+                    RowState::Equality => {}
+                }
+            }
+            for i in 0..n {
+                self.w[i] += tau * self.rhs[i];
+            }
+            for r in 0..rows {
+                if self.state[r].is_active() {
+                    self.nu[r] += tau * self.rhs[n + r];
+                }
+                cl[r] += tau * self.dc[r];
+            }
+            t += tau;
+            match block {
+                Some((r, st)) => {
+                    self.state[r] = st;
+                    if st == RowState::Inactive {
+                        self.nu[r] = 0.0;
+                    } else {
+                        cl[r] = if st == RowState::Upper {
+                            self.up[r]
+                        } else {
+                            self.lo[r]
+                        };
+                    }
+                    last_row = r;
+                    out.active_set_changes += 1;
+                }
+                None => break,
+            }
+        }
+        self.c = cl;
+        out.iterations = pieces;
+        self.certify(problem, p_pert, out)
+    }
+
+    /// Algorithm 1 (`iterative`): Newton iterations on the KKT conditions of the
+    /// nominal active set at `p_pert`, started from the first-order estimate,
+    /// with the constraint functions and derivatives re-evaluated at each
+    /// iterate. [`ApproximationStatus::Converged`] when the KKT residual of that
+    /// active set is below `kkt_tol` and the point is admissible with consistent
+    /// multiplier signs; [`ApproximationStatus::ConvergedWrongActiveSet`] when
+    /// the residual is small but a row outside the active set is violated (or a
+    /// multiplier has the wrong sign).
+    ///
+    /// ```
+    /// // see tests/sensitivity_thesis.rs: at p = 2.5 Algorithm 1 keeps g2 inactive
+    /// // and ends at the inadmissible (2.5, 2).
+    /// ```
+    pub fn iterative<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        self.newton(problem, p_pert, out, false)
+    }
+
+    /// Algorithm 2 (`iterative+`): Newton iterations at `p_pert` with active-set
+    /// updates from the constraint functions and the multipliers, LICQ handling
+    /// (rows whose gradients are dependent on the active ones are removed, in
+    /// priority order: equalities and nominally active rows first, then added
+    /// rows by decreasing violation) and a certified result. See the
+    /// [module documentation](self).
+    ///
+    /// ```
+    /// // see the module documentation: exact (2.5, 1), λ = (11, 2) for (2.1.28)
+    /// ```
+    pub fn iterative_plus<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        self.newton(problem, p_pert, out, true)
+    }
+
+    /// Assembles and factors at the current iterate (hv, jv current) with `state`.
+    fn factor_current(&mut self) -> bool {
+        self.set_pattern();
+        self.kkt.assemble(&self.hv, &self.jv, &self.pdiag);
+        let i = self.kkt.factor(0.0, 0.0);
+        i.is_correct(self.n, self.rows())
+    }
+
+    fn newton<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        out: &mut Approximation,
+        update: bool,
+    ) -> Result<(), SensitivityError> {
+        // start: the first-order estimate
+        self.first_order(problem, p_pert, out)?;
+        out.method = if update {
+            Method::IterativePlus
+        } else {
+            Method::Iterative
+        };
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let tol = self.settings.kkt_tol;
+        let ftol = self.settings.feasibility_tol;
+        self.state.copy_from_slice(&self.state0);
+        let mut changes = 0;
+        let mut removed = 0;
+        let mut status = ApproximationStatus::MaxIterations;
+        let mut iters = 0;
+        loop {
+            // evaluate at the iterate (c, jv, grad; hv below)
+            let w = core::mem::take(&mut self.w);
+            let ev = self.eval_rows(problem, &w, p_pert, true);
+            self.w = w;
+            if ev.is_err() {
+                status = ApproximationStatus::EvaluationError;
+                break;
+            }
+            problem.gradient(&self.w, p_pert, &mut self.grad);
+            if self.grad.iter().any(|v| !v.is_finite()) {
+                status = ApproximationStatus::EvaluationError;
+                break;
+            }
+            // active-set update (iterative+)
+            let mut changed = false;
+            self.added.clear();
+            if update {
+                let numax = self.nu.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                let mtol = self.settings.multiplier_tol * (1.0 + numax);
+                for r in 0..rows {
+                    match self.state[r] {
+                        RowState::Inactive => {
+                            if self.c[r] > self.up[r] + ftol {
+                                self.state[r] = RowState::Upper;
+                                self.added.push(r);
+                            } else if self.c[r] < self.lo[r] - ftol {
+                                self.state[r] = RowState::Lower;
+                                self.added.push(r);
+                            }
+                        }
+                        RowState::Upper if self.nu[r] < -mtol => {
+                            self.state[r] = RowState::Inactive;
+                            self.nu[r] = 0.0;
+                            changed = true;
+                        }
+                        RowState::Lower if self.nu[r] > mtol => {
+                            self.state[r] = RowState::Inactive;
+                            self.nu[r] = 0.0;
+                            changed = true;
+                        }
+                        _ => {}
+                    }
+                }
+                if !self.added.is_empty() {
+                    changed = true;
+                }
+                if changed {
+                    changes += 1;
+                    if changes > self.settings.max_active_set_changes {
+                        status = ApproximationStatus::ActiveSetLimit;
+                        break;
+                    }
+                }
+            }
+            // residual of the current active set
+            let stat = self.stationarity();
+            let mut res = stat;
+            for r in 0..rows {
+                match self.state[r] {
+                    RowState::Upper => res = res.max((self.c[r] - self.up[r]).abs()),
+                    RowState::Lower | RowState::Equality => {
+                        res = res.max((self.c[r] - self.lo[r]).abs())
+                    }
+                    RowState::Inactive => {}
+                }
+            }
+            if !changed && res <= tol {
+                let (viol, _) = self.violation();
+                let signs_ok = (0..rows).all(|r| match self.state[r] {
+                    RowState::Upper => self.nu[r] >= -self.settings.multiplier_tol,
+                    RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
+                    _ => true,
+                });
+                status = if viol <= ftol && signs_ok {
+                    ApproximationStatus::Converged
+                } else {
+                    ApproximationStatus::ConvergedWrongActiveSet
+                };
+                break;
+            }
+            if iters >= self.settings.max_iter {
+                break;
+            }
+            iters += 1;
+            // Newton step: [H Jₐᵀ; Jₐ 0] [Δw; ν⁺] = −[∇f; cₐ − bₐ]
+            problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
+            if self.hv.iter().any(|v| !v.is_finite()) {
+                status = ApproximationStatus::EvaluationError;
+                break;
+            }
+            let mut ok = self.factor_current();
+            if !ok && update && !self.added.is_empty() {
+                // LICQ handling: re-add the new rows one by one by decreasing
+                // violation, keeping only those that leave the matrix regular.
+                let mut added = core::mem::take(&mut self.added);
+                for &r in &added {
+                    self.state[r] = RowState::Inactive;
+                }
+                let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
+                added.sort_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+                ok = self.factor_current();
+                for &r in &added {
+                    if !ok {
+                        break;
+                    }
+                    self.state[r] = if self.c[r] > self.up[r] {
+                        RowState::Upper
+                    } else {
+                        RowState::Lower
+                    };
+                    if !self.factor_current() {
+                        self.state[r] = RowState::Inactive;
+                        removed += 1;
+                        ok = self.factor_current();
+                    }
+                }
+                self.added = added;
+            }
+            if !ok {
+                status = ApproximationStatus::SingularKkt;
+                break;
+            }
+            self.rhs[..n].copy_from_slice(&self.grad);
+            for v in &mut self.rhs[..n] {
+                *v = -*v;
+            }
+            for r in 0..rows {
+                self.rhs[n + r] = match self.state[r] {
+                    RowState::Upper => self.up[r] - self.c[r],
+                    RowState::Lower | RowState::Equality => self.lo[r] - self.c[r],
+                    RowState::Inactive => 0.0,
+                };
+            }
+            self.solve_rhs();
+            for i in 0..n {
+                self.w[i] += self.rhs[i];
+            }
+            for r in 0..rows {
+                self.nu[r] = if self.state[r].is_active() {
+                    self.rhs[n + r]
+                } else {
+                    0.0
+                };
+            }
+        }
+        out.status = status;
+        out.iterations = iters;
+        out.active_set_changes = changes;
+        out.licq_removed = removed;
+        self.certify(problem, p_pert, out)?;
+        if status == ApproximationStatus::Converged && !out.admissible {
+            out.status = ApproximationStatus::ConvergedWrongActiveSet;
+        }
+        Ok(())
+    }
+}

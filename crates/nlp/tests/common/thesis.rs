@@ -1,0 +1,113 @@
+//! The thesis example (2.1.28) with exact parametric derivatives:
+//! min (w1+1)² + (w2−2)² s.t. g1 = −w1 + p ≤ 0, g2 = 2w1 + w2 − 6 ≤ 0,
+//! optionally with duplicated (scaled) copies of g1 or g2 to violate LICQ.
+#![allow(dead_code)]
+
+use bahn_nlp::{NlpError, Problem};
+
+/// `dup_g1`/`dup_g2`: append `2 g1 ≤ 0` / `2 g2 ≤ 0` (linearly dependent rows).
+#[derive(Clone, Copy, Default)]
+pub struct Thesis {
+    pub dup_g1: bool,
+    pub dup_g2: bool,
+}
+
+impl Thesis {
+    fn rows(&self) -> Vec<(f64, f64, f64, f64)> {
+        // (a0, a1, ap, b): a0 w1 + a1 w2 + ap p + b
+        let mut r = vec![(-1.0, 0.0, 1.0, 0.0), (2.0, 1.0, 0.0, -6.0)];
+        if self.dup_g1 {
+            r.push((-2.0, 0.0, 2.0, 0.0));
+        }
+        if self.dup_g2 {
+            r.push((4.0, 2.0, 0.0, -12.0));
+        }
+        r
+    }
+}
+
+impl Problem for Thesis {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        self.rows().len()
+    }
+    fn num_parameters(&self) -> usize {
+        1
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu.fill(f64::INFINITY);
+        gl.fill(f64::NEG_INFINITY);
+        gu.fill(0.0);
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w.fill(0.0);
+    }
+    fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
+        (w[0] + 1.0).powi(2) + (w[1] - 2.0).powi(2)
+    }
+    fn gradient(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        g[0] = 2.0 * (w[0] + 1.0);
+        g[1] = 2.0 * (w[1] - 2.0);
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        for (i, (a0, a1, ap, b)) in self.rows().into_iter().enumerate() {
+            g[i] = a0 * w[0] + a1 * w[1] + ap * p[0] + b;
+        }
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        (0..self.num_constraints())
+            .flat_map(|i| [(i, 0), (i, 1)])
+            .collect()
+    }
+    fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
+        for (i, (a0, a1, _, _)) in self.rows().into_iter().enumerate() {
+            v[2 * i] = a0;
+            v[2 * i + 1] = a1;
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _w: &[f64], _p: &[f64], sigma: f64, _l: &[f64], v: &mut [f64]) {
+        v.fill(2.0 * sigma);
+    }
+    fn objective_parameter_gradient(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), NlpError> {
+        out[0] = 0.0;
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        Ok((0..self.num_constraints()).map(|i| (i, 0)).collect())
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        for (i, (_, _, ap, _)) in self.rows().into_iter().enumerate() {
+            values[i] = ap;
+        }
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        Ok(vec![])
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        _sigma: f64,
+        _lambda: &[f64],
+        _values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        Ok(())
+    }
+}

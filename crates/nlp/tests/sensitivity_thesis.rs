@@ -1,0 +1,235 @@
+//! Parametric sensitivities on the thesis example (2.1.28), every number checked
+//! against a fresh exact solve (and finite differences of exact solves).
+
+#[path = "common/thesis.rs"]
+mod thesis;
+
+use bahn_nlp::sensitivity::{
+    Approximation, ApproximationStatus, RangeLimit, RowState, Sensitivity, SensitivityError,
+    SensitivitySettings,
+};
+use bahn_nlp::{Settings, SolveResult, Solver};
+use thesis::Thesis;
+
+fn exact(problem: &Thesis, p: f64) -> SolveResult {
+    let mut s = Solver::new(problem, Settings::default()).unwrap();
+    s.set_parameters(&[p]).unwrap();
+    let r = s.solve(problem);
+    assert!(r.status.is_success(), "p = {p}: {:?}", r.status);
+    r
+}
+
+fn sens(problem: &Thesis, p: f64) -> Sensitivity {
+    Sensitivity::new(
+        problem,
+        &[p],
+        &exact(problem, p),
+        SensitivitySettings::default(),
+    )
+    .unwrap()
+}
+
+fn assert_matches_exact(a: &Approximation, e: &SolveResult, tol: f64) {
+    for i in 0..a.w.len() {
+        assert!(
+            (a.w[i] - e.w[i]).abs() < tol,
+            "{:?}: w {:?} vs {:?}",
+            a.method,
+            a.w,
+            e.w
+        );
+    }
+    for i in 0..a.lambda.len() {
+        assert!(
+            (a.lambda[i] - e.lambda[i]).abs() < 1e3 * tol,
+            "{:?}: λ {:?} vs {:?}",
+            a.method,
+            a.lambda,
+            e.lambda
+        );
+    }
+}
+
+#[test]
+fn nominal_active_set_and_first_order_sensitivities() {
+    let mut s = sens(&Thesis::default(), 1.0);
+    let r = s.active_set();
+    assert_eq!(r.rows, vec![RowState::Upper, RowState::Inactive]);
+    assert!(r.strict_complementarity && r.licq_and_sosc && r.weakly_active.is_empty());
+    // finite differences of exact solves (active set unchanged near p = 1)
+    let h = 1e-3;
+    let (ep, em) = (
+        exact(&Thesis::default(), 1.0 + h),
+        exact(&Thesis::default(), 1.0 - h),
+    );
+    for i in 0..2 {
+        let fd_w = (ep.w[i] - em.w[i]) / (2.0 * h);
+        let fd_l = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
+        assert!(
+            (s.dw_dp(0)[i] - fd_w).abs() < 1e-5,
+            "dw/dp {:?} vs fd {fd_w}",
+            s.dw_dp(0)
+        );
+        assert!(
+            (s.dlambda_dp(0)[i] - fd_l).abs() < 1e-4,
+            "dλ/dp {:?} vs fd {fd_l}",
+            s.dlambda_dp(0)
+        );
+    }
+    // the published values
+    assert!((s.dw_dp(0)[0] - 1.0).abs() < 1e-9 && s.dw_dp(0)[1].abs() < 1e-9);
+    assert!((s.dlambda_dp(0)[0] - 2.0).abs() < 1e-8 && s.dlambda_dp(0)[1] == 0.0);
+    let _ = &mut s;
+}
+
+#[test]
+fn admissible_range_is_minus_one_to_two() {
+    let mut s = sens(&Thesis::default(), 1.0);
+    let r = s.admissible_ranges();
+    assert_eq!(r.len(), 1);
+    assert!((r[0].lower + 1.0).abs() < 1e-7, "{r:?}");
+    assert!((r[0].upper - 2.0).abs() < 1e-7, "{r:?}");
+    assert_eq!(r[0].lower_limit, RangeLimit::MultiplierZero { row: 0 });
+    assert_eq!(
+        r[0].upper_limit,
+        RangeLimit::BecomesActive {
+            row: 1,
+            upper: true
+        }
+    );
+    // independent check: just inside the range the exact active set is the
+    // nominal one, just outside it is not
+    let inside = exact(&Thesis::default(), 1.99);
+    assert!(inside.lambda[1].abs() < 1e-6 && inside.constraint_values[1] < -1e-3);
+    let outside = exact(&Thesis::default(), 2.01);
+    assert!(outside.lambda[1] > 1e-3);
+    let below = exact(&Thesis::default(), -1.01);
+    assert!(below.lambda[0].abs() < 1e-6);
+}
+
+#[test]
+fn within_the_range_every_method_is_exact() {
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let e = exact(&pr, 1.7);
+    let mut a = s.new_approximation();
+    s.first_order(&pr, &[1.7], &mut a).unwrap();
+    assert!(a.is_success());
+    assert_matches_exact(&a, &e, 1e-7);
+    s.directional(&pr, &[1.7], &mut a).unwrap();
+    assert!(a.is_success());
+    assert_matches_exact(&a, &e, 1e-7);
+    s.iterative(&pr, &[1.7], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged);
+    assert_matches_exact(&a, &e, 1e-7);
+    s.iterative_plus(&pr, &[1.7], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged);
+    assert_matches_exact(&a, &e, 1e-7);
+}
+
+#[test]
+fn p_pert_2_5_only_active_set_aware_methods_are_admissible() {
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let e = exact(&pr, 2.5);
+    assert!((e.w[0] - 2.5).abs() < 1e-7 && (e.w[1] - 1.0).abs() < 1e-7);
+    let mut a = s.new_approximation();
+    // first-order (sIpopt-like): (2.5, 2), g2 = 1 > 0
+    s.first_order(&pr, &[2.5], &mut a).unwrap();
+    assert!(!a.admissible && !a.is_success());
+    assert!(
+        (a.w[0] - 2.5).abs() < 1e-7 && (a.w[1] - 2.0).abs() < 1e-7,
+        "{:?}",
+        a.w
+    );
+    assert!((a.max_violation - 1.0).abs() < 1e-7 && a.worst_row == Some(1));
+    // Algorithm 1: the fixed active set cannot see g2
+    s.iterative(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::ConvergedWrongActiveSet);
+    assert!(!a.admissible && (a.max_violation - 1.0).abs() < 1e-7);
+    // directional: exact for this QP
+    s.directional(&pr, &[2.5], &mut a).unwrap();
+    assert!(a.is_success(), "{a:?}");
+    assert_eq!(a.active_set_changes, 1);
+    assert_matches_exact(&a, &e, 1e-7);
+    // iterative+: exact, admissible, certified
+    s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged);
+    assert!(a.is_success() && a.max_violation <= 1e-8 && a.stationarity < 1e-9);
+    assert!(a.active_set_changes >= 1);
+    assert_matches_exact(&a, &e, 1e-7);
+    assert!((a.lambda[0] - 11.0).abs() < 1e-7 && (a.lambda[1] - 2.0).abs() < 1e-7);
+}
+
+#[test]
+fn multiplier_sign_change_drops_the_constraint() {
+    // p = −2 < −1: λ1 would turn negative, g1 becomes inactive, w = (−1, 2)
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let e = exact(&pr, -2.0);
+    let mut a = s.new_approximation();
+    s.first_order(&pr, &[-2.0], &mut a).unwrap();
+    assert!(a.lambda[0] < 0.0); // wrong sign, although admissible
+    s.iterative_plus(&pr, &[-2.0], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged);
+    assert_matches_exact(&a, &e, 1e-7);
+    assert!(a.lambda[0].abs() < 1e-12);
+    s.directional(&pr, &[-2.0], &mut a).unwrap();
+    assert!(a.is_success());
+    assert_matches_exact(&a, &e, 1e-7);
+}
+
+#[test]
+fn licq_violated_after_active_set_change_is_handled() {
+    // g2 duplicated: at p = 2.5 both copies become active together, their
+    // gradients are parallel; iterative+ keeps one (documented priority).
+    let pr = Thesis {
+        dup_g1: false,
+        dup_g2: true,
+    };
+    let mut s = sens(&pr, 1.0);
+    let e = exact(&Thesis::default(), 2.5);
+    let mut a = s.new_approximation();
+    s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged, "{a:?}");
+    assert!(a.admissible && a.licq_removed == 1);
+    assert!(
+        (a.w[0] - e.w[0]).abs() < 1e-7 && (a.w[1] - e.w[1]).abs() < 1e-7,
+        "{a:?}"
+    );
+    // the kept multipliers represent λ2 of the original problem
+    assert!(
+        (a.lambda[1] + 2.0 * a.lambda[2] - 2.0).abs() < 1e-7,
+        "{:?}",
+        a.lambda
+    );
+}
+
+#[test]
+fn licq_violated_at_the_nominal_solution_is_an_error() {
+    let pr = Thesis {
+        dup_g1: true,
+        dup_g2: false,
+    };
+    let r = exact(&pr, 1.0);
+    match Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()) {
+        Err(SensitivityError::LicqViolated { rows }) => assert_eq!(rows, vec![0, 2]),
+        other => panic!("expected a LICQ error, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let mut a = s.new_approximation();
+    let e = s.first_order(&pr, &[1.0, 2.0], &mut a).unwrap_err();
+    assert!(e.to_string().contains("p_pert") && e.to_string().contains("expected 1, got 2"));
+    let e = s.iterative_plus(&pr, &[f64::NAN], &mut a).unwrap_err();
+    assert!(e.to_string().contains("p_pert entry 0"), "{e}");
+    let mut small = Approximation::new(1, 2);
+    assert!(s.directional(&pr, &[2.0], &mut small).is_err());
+    // wrong p_nom length
+    let r = exact(&pr, 1.0);
+    assert!(Sensitivity::new(&pr, &[], &r, SensitivitySettings::default()).is_err());
+}
