@@ -1,0 +1,191 @@
+//! Sensitivities of a nonlinear parametric problem with an active nonlinear
+//! inequality, an equality and an active variable bound, checked against
+//! central finite differences of exact solves; approximations checked against
+//! fresh exact solves at p_pert.
+
+use bahn_nlp::dual::num_dual::DualNum;
+use bahn_nlp::dual::{BlockProblem, ParametricBlock};
+use bahn_nlp::sensitivity::{ApproximationStatus, RowState, Sensitivity, SensitivitySettings};
+use bahn_nlp::{Settings, SolveResult, Solver};
+
+struct Obj;
+impl ParametricBlock<3, 2> for Obj {
+    fn num_outputs(&self) -> usize {
+        1
+    }
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, w: &[T; 3], p: &[T; 2], o: &mut [T]) {
+        let a = w[0] - p[0] * 2.0;
+        let b = w[1] - p[1];
+        let c = w[2] - 1.0;
+        o[0] = a * a + b * b + c * c + w[0] * w[1] * 0.1;
+    }
+}
+struct Con;
+impl ParametricBlock<3, 2> for Con {
+    fn num_outputs(&self) -> usize {
+        2
+    }
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, w: &[T; 3], p: &[T; 2], o: &mut [T]) {
+        o[0] = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] - p[0]; // ≤ 2
+        o[1] = w[0] - w[1] + p[1] * w[2]; // = 0.2
+    }
+}
+
+fn problem() -> BlockProblem {
+    let mut bp = BlockProblem::new(3, 2);
+    bp.set_bounds(2, f64::NEG_INFINITY, 0.5).unwrap();
+    bp.add_parametric_objective::<_, 3, 2, 5>(Obj, [0, 1, 2], [0, 1])
+        .unwrap();
+    bp.add_parametric_constraint::<_, 3, 2, 5>(
+        Con,
+        [0, 1, 2],
+        [0, 1],
+        &[f64::NEG_INFINITY, 0.2],
+        &[2.0, 0.2],
+    )
+    .unwrap();
+    bp
+}
+
+fn exact(bp: &BlockProblem, p: &[f64]) -> SolveResult {
+    let settings = Settings {
+        tol: 1e-11,
+        ..Default::default()
+    };
+    let mut s = Solver::new(bp, settings).unwrap();
+    s.set_parameters(p).unwrap();
+    let r = s.solve(bp);
+    assert!(r.status.is_success(), "{p:?}: {:?}", r.status);
+    r
+}
+
+const P_NOM: [f64; 2] = [1.0, 0.5];
+
+#[test]
+fn active_set_has_inequality_equality_and_bound() {
+    let bp = problem();
+    let s = Sensitivity::new(
+        &bp,
+        &P_NOM,
+        &exact(&bp, &P_NOM),
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let r = s.active_set();
+    assert_eq!(
+        r.rows,
+        vec![RowState::Upper, RowState::Equality, RowState::Upper],
+        "{r:?}"
+    );
+    assert_eq!(r.bound_variables, vec![2]);
+    assert!(r.strict_complementarity && r.licq_and_sosc);
+}
+
+#[test]
+fn sensitivities_match_finite_differences_of_exact_solves() {
+    let bp = problem();
+    let s = Sensitivity::new(
+        &bp,
+        &P_NOM,
+        &exact(&bp, &P_NOM),
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let h = 1e-4;
+    for j in 0..2 {
+        let mut pp = P_NOM;
+        let mut pm = P_NOM;
+        pp[j] += h;
+        pm[j] -= h;
+        let (ep, em) = (exact(&bp, &pp), exact(&bp, &pm));
+        for i in 0..3 {
+            let fd = (ep.w[i] - em.w[i]) / (2.0 * h);
+            let d = s.dw_dp(j)[i];
+            assert!(
+                (d - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                "dw{i}/dp{j}: {d} vs fd {fd}"
+            );
+        }
+        for i in 0..2 {
+            let fd = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
+            let d = s.dlambda_dp(j)[i];
+            assert!(
+                (d - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                "dλ{i}/dp{j}: {d} vs fd {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn predictor_error_is_second_order_and_iterative_plus_is_exact() {
+    let bp = problem();
+    let mut s = Sensitivity::new(
+        &bp,
+        &P_NOM,
+        &exact(&bp, &P_NOM),
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let mut a = s.new_approximation();
+    let mut errs = vec![];
+    for t in [0.02, 0.01] {
+        let pp = [P_NOM[0] + t, P_NOM[1] - 0.5 * t];
+        let e = exact(&bp, &pp);
+        s.first_order(&bp, &pp, &mut a).unwrap();
+        let err = (0..3).fold(0.0_f64, |m, i| m.max((a.w[i] - e.w[i]).abs()));
+        errs.push(err);
+        // the nonlinear constraint is violated at second order: inadmissible
+        assert!(a.max_violation > 0.0);
+        s.iterative_plus(&bp, &pp, &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged);
+        assert!(a.is_success());
+        for i in 0..3 {
+            assert!((a.w[i] - e.w[i]).abs() < 1e-8, "{:?} vs {:?}", a.w, e.w);
+        }
+        assert!(
+            (bp_objective(&bp, &a.w, &pp) - e.objective).abs() < 1e-9 * (1.0 + e.objective.abs())
+        );
+    }
+    // halving Δp divides the predictor error by ≈ 4
+    let ratio = errs[0] / errs[1];
+    assert!(ratio > 3.5 && ratio < 4.5, "errors {errs:?}");
+}
+
+fn bp_objective(bp: &BlockProblem, w: &[f64], p: &[f64]) -> f64 {
+    use bahn_nlp::Problem;
+    bp.objective(w, p)
+}
+
+#[test]
+fn large_perturbations_change_the_active_set() {
+    // Perturbations that change the active set (the bound w2 ≤ 0.5 or the
+    // sphere leaves it): iterative+ must find the exact solution's point.
+    let bp = problem();
+    let mut s = Sensitivity::new(
+        &bp,
+        &P_NOM,
+        &exact(&bp, &P_NOM),
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let mut a = s.new_approximation();
+    for pp in [[0.2, 0.5], [1.0, -1.0], [3.0, 2.0], [-1.0, 0.0]] {
+        let e = exact(&bp, &pp);
+        s.iterative_plus(&bp, &pp, &mut a).unwrap();
+        println!(
+            "{pp:?}: {:?} w {:?} exact {:?} changes {}",
+            a.status, a.w, e.w, a.active_set_changes
+        );
+        assert!(a.is_success(), "{pp:?}: {a:?}");
+        assert!(a.active_set_changes >= 1, "{pp:?}");
+        for i in 0..3 {
+            assert!(
+                (a.w[i] - e.w[i]).abs() < 1e-7,
+                "{pp:?}: {:?} vs {:?}",
+                a.w,
+                e.w
+            );
+        }
+    }
+}
