@@ -54,7 +54,12 @@
 //! singular matrix is re-factorized with a large primal shift to tell a rank
 //! deficient active Jacobian (LICQ fails) from a singular reduced Hessian.
 //! Active bound rows get an extra primal diagonal ρ (exactly compensated in
-//! their multiplier), which keeps the pivots of fixed variables non-zero.
+//! their multiplier), which keeps the pivots of fixed variables non-zero. The
+//! LDLᵀ does not pivot; when a zero pivot remains (a variable with a zero Hessian
+//! diagonal eliminated before its constraint rows, e.g. a final state fixed by an
+//! equality), the matrix is factored with a primal shift `δ = 1e-8 ρ` and every
+//! solve is refined against the unshifted matrix (static pivoting plus iterative
+//! refinement), so the sensitivities stay exact.
 //!
 //! ```
 //! use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
@@ -565,7 +570,11 @@ pub struct Sensitivity {
     added: Vec<usize>,
     dp: Vec<f64>,
     dc: Vec<f64>,
+    r0: Vec<f64>,
+    kx: Vec<f64>,
+    corr: Vec<f64>,
     rho: f64,
+    delta_w: f64,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -748,7 +757,11 @@ impl Sensitivity {
             added: Vec::with_capacity(rows),
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
+            r0: vec![0.0; n + rows],
+            kx: vec![0.0; n + rows],
+            corr: vec![0.0; n + rows],
             rho: 1.0,
+            delta_w: 0.0,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -853,13 +866,36 @@ impl Sensitivity {
         let _ = self.kkt.set_active_rows(&self.active);
     }
 
+    /// Factors the assembled matrix: first unshifted; a zero pivot (the LDLᵀ does
+    /// not pivot, so e.g. a variable with a zero Hessian diagonal eliminated
+    /// before its constraint rows) is retried with a tiny primal shift δ, whose
+    /// effect [`Sensitivity::solve_rhs`] removes by iterative refinement against
+    /// the unshifted matrix. `true` when the inertia is `(n, rows, 0)`.
+    fn factor_assembled(&mut self) -> bool {
+        let (n, rows) = (self.n, self.rows());
+        self.delta_w = 0.0;
+        let i = self.kkt.factor(0.0, 0.0);
+        if i.is_correct(n, rows) {
+            return true;
+        }
+        if i.zero > 0 {
+            let d = 1e-8 * self.rho;
+            if self.kkt.factor(d, 0.0).is_correct(n, rows) {
+                self.delta_w = d;
+                return true;
+            }
+            // restore the unshifted inertia for the diagnosis
+            self.kkt.factor(0.0, 0.0);
+        }
+        false
+    }
+
     /// Assembles and factors the KKT matrix at the nominal point with `state`;
     /// `true` when the inertia is correct.
     fn factor_at_nominal(&mut self) -> bool {
         self.set_pattern();
         self.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
-        let i = self.kkt.factor(0.0, 0.0);
-        i.is_correct(self.n, self.rows())
+        self.factor_assembled()
     }
 
     fn factor_nominal(&mut self) -> Result<(), SensitivityError> {
@@ -908,7 +944,32 @@ impl Sensitivity {
         for k in 0..self.bvar.len() {
             self.dc[m + k] = self.rhs[n + m + k];
         }
-        let res = self.kkt.solve(&mut self.rhs, self.settings.max_refinement);
+        if self.delta_w > 0.0 {
+            self.r0.copy_from_slice(&self.rhs);
+        }
+        let mut res = self.kkt.solve(&mut self.rhs, self.settings.max_refinement);
+        if self.delta_w > 0.0 {
+            // refinement against the unshifted matrix K = K_δ − δ [I 0; 0 0]
+            let bnorm = self.r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for _ in 0..30 {
+                self.kkt.multiply(&self.rhs, &mut self.kx);
+                for i in 0..n {
+                    self.kx[i] -= self.delta_w * self.rhs[i];
+                }
+                res = 0.0;
+                for i in 0..self.kx.len() {
+                    self.corr[i] = self.r0[i] - self.kx[i];
+                    res = res.max(self.corr[i].abs());
+                }
+                if res <= 1e-14 * (1.0 + bnorm) {
+                    break;
+                }
+                self.kkt.solve(&mut self.corr, self.settings.max_refinement);
+                for i in 0..self.kx.len() {
+                    self.rhs[i] += self.corr[i];
+                }
+            }
+        }
         for k in 0..self.bvar.len() {
             if self.active[m + k] {
                 self.rhs[n + m + k] += self.rho * self.dc[m + k];
@@ -1339,8 +1400,7 @@ impl Sensitivity {
     fn factor_current(&mut self) -> bool {
         self.set_pattern();
         self.kkt.assemble(&self.hv, &self.jv, &self.pdiag);
-        let i = self.kkt.factor(0.0, 0.0);
-        i.is_correct(self.n, self.rows())
+        self.factor_assembled()
     }
 
     fn newton<P: Problem + ?Sized>(

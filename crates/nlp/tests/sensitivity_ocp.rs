@@ -1,0 +1,108 @@
+//! The scalable sparse parametric OCP: sensitivities vs finite differences of
+//! exact solves, and iterative+ across control-bound active-set changes vs fresh
+//! exact solves.
+
+#[path = "common/param_ocp.rs"]
+mod param_ocp;
+
+use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
+use bahn_nlp::{Problem, Settings, SolveResult, Solver};
+use param_ocp::{P_NOM, active_controls, pendulum};
+
+fn exact(bp: &bahn_nlp::dual::BlockProblem, p: &[f64]) -> SolveResult {
+    let settings = Settings {
+        tol: 1e-10,
+        ..Default::default()
+    };
+    let mut s = Solver::new(bp, settings).unwrap();
+    s.set_parameters(p).unwrap();
+    let r = s.solve(bp);
+    assert!(r.status.is_success(), "{p:?}: {:?}", r.status);
+    r
+}
+
+const T: f64 = 2.0;
+const U_MAX: f64 = 1.0;
+
+#[test]
+fn ocp_sensitivities_match_finite_differences() {
+    let n = 50;
+    let bp = pendulum(n, T, U_MAX);
+    let nom = exact(&bp, &P_NOM);
+    let active = active_controls(&nom.w, n, U_MAX, 1e-6);
+    assert!(
+        active > 5,
+        "the control bounds must matter: {active} active"
+    );
+    let s = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+    assert!(s.active_set().licq_and_sosc);
+    let h = 1e-5;
+    for j in 0..2 {
+        let mut pp = P_NOM;
+        let mut pm = P_NOM;
+        pp[j] += h;
+        pm[j] -= h;
+        let (ep, em) = (exact(&bp, &pp), exact(&bp, &pm));
+        let mut worst = 0.0_f64;
+        for i in 0..bp.num_variables() {
+            let fd = (ep.w[i] - em.w[i]) / (2.0 * h);
+            worst = worst.max((s.dw_dp(j)[i] - fd).abs() / (1.0 + fd.abs()));
+        }
+        assert!(worst < 1e-4, "p{j}: worst relative dw/dp error {worst:e}");
+        let mut worst_l = 0.0_f64;
+        for i in 0..bp.num_constraints() {
+            let fd = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
+            worst_l = worst_l.max((s.dlambda_dp(j)[i] - fd).abs() / (1.0 + fd.abs()));
+        }
+        assert!(
+            worst_l < 1e-4,
+            "p{j}: worst relative dλ/dp error {worst_l:e}"
+        );
+    }
+}
+
+#[test]
+fn ocp_iterative_plus_across_active_set_changes() {
+    for n in [50, 200] {
+        let bp = pendulum(n, T, U_MAX);
+        let nom = exact(&bp, &P_NOM);
+        let mut s = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+        let mut a = s.new_approximation();
+        for pp in [[1.05, 1.0], [1.0, 1.1], [1.1, 0.9], [0.9, 1.05]] {
+            let e = exact(&bp, &pp);
+            let changed =
+                active_controls(&e.w, n, U_MAX, 1e-6) != active_controls(&nom.w, n, U_MAX, 1e-6);
+            s.first_order(&bp, &pp, &mut a).unwrap();
+            let fo_violation = a.max_violation;
+            s.iterative_plus(&bp, &pp, &mut a).unwrap();
+            println!(
+                "N {n} p {pp:?}: first-order violation {fo_violation:.2e}, iterative+ {:?} in {} it, {} changes, violation {:.1e}, Δf rel {:.1e}",
+                a.status,
+                a.iterations,
+                a.active_set_changes,
+                a.max_violation,
+                (bp.objective(&a.w, &pp) - e.objective).abs() / e.objective.abs()
+            );
+            assert!(a.is_success(), "N {n} {pp:?}: {a:?}");
+            if changed {
+                assert!(a.active_set_changes >= 1);
+                assert!(fo_violation > 1e-6, "first-order should be inadmissible");
+            }
+            let f = bp.objective(&a.w, &pp);
+            assert!(
+                (f - e.objective).abs() <= 1e-6 * e.objective.abs(),
+                "{f} vs {}",
+                e.objective
+            );
+            let dw =
+                a.w.iter()
+                    .zip(&e.w)
+                    .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            // the interior-point reference is itself only ~1e-8 accurate in f (it
+            // stays inside relaxed bounds); near-weakly-active controls the primal
+            // point is less well determined than f, hence the looser w tolerance
+            assert!(dw < 1e-4, "N {n} {pp:?}: |w − w_exact| = {dw:e}");
+            assert!(a.stationarity < 1e-8, "{}", a.stationarity);
+        }
+    }
+}
