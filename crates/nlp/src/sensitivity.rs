@@ -190,7 +190,8 @@ pub struct SensitivitySettings {
     /// Relative multiplier threshold for weak activity and for dropping rows with
     /// a wrong-sign multiplier (default 1e-8).
     pub multiplier_tol: f64,
-    /// Admissibility: every row within this absolute tolerance of its bounds (default 1e-8).
+    /// Admissibility: every row within `feasibility_tol · (1 + |bound|)` of its
+    /// bounds (default 1e-8, the interior-point solver's bound relaxation).
     pub feasibility_tol: f64,
     /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-9).
     pub kkt_tol: f64,
@@ -398,7 +399,8 @@ pub struct Approximation {
     pub max_violation: f64,
     /// Row (constraint `< m`, bound row `m + k`) with the largest violation.
     pub worst_row: Option<usize>,
-    /// `max_violation ≤ feasibility_tol`: the point satisfies every constraint.
+    /// Every row within `feasibility_tol · (1 + |bound|)` of its bounds: the
+    /// point satisfies every constraint.
     pub admissible: bool,
     /// ∞-norm of ∇f + Jᵀλ − z_l + z_u at `(w, p_pert)`.
     pub stationarity: f64,
@@ -1070,26 +1072,34 @@ impl Sensitivity {
             }
         }
         out.constraint_values.copy_from_slice(&self.c[..m]);
-        let (viol, worst) = self.violation();
+        let (viol, worst, ok) = self.violation();
         out.max_violation = viol;
         out.worst_row = worst;
-        out.admissible = viol <= self.settings.feasibility_tol;
+        out.admissible = ok;
         out.stationarity = self.stationarity();
         let _ = n;
         Ok(())
     }
 
-    fn violation(&self) -> (f64, Option<usize>) {
+    /// Largest absolute bound violation over all rows, its row, and whether every
+    /// row is within `feasibility_tol · (1 + |bound|)`.
+    fn violation(&self) -> (f64, Option<usize>, bool) {
         let mut viol = 0.0;
         let mut worst = None;
+        let mut ok = true;
+        let tol = self.settings.feasibility_tol;
         for r in 0..self.rows() {
-            let v = (self.lo[r] - self.c[r]).max(self.c[r] - self.up[r]);
+            let (l, u, c) = (self.lo[r], self.up[r], self.c[r]);
+            let v = (l - c).max(c - u);
             if v > viol || v.is_nan() {
                 viol = if v.is_nan() { f64::INFINITY } else { v };
                 worst = Some(r);
             }
+            if v.is_nan() || l - c > slack_tol(tol, l) || c - u > slack_tol(tol, u) {
+                ok = false;
+            }
         }
-        (viol, worst)
+        (viol, worst, ok)
     }
 
     /// ‖∇f + Jᵀν‖∞ with the current grad, jv, nu (rhs[..n] as scratch).
@@ -1448,10 +1458,10 @@ impl Sensitivity {
                 for r in 0..rows {
                     match self.state[r] {
                         RowState::Inactive => {
-                            if self.c[r] > self.up[r] + ftol {
+                            if self.c[r] > self.up[r] + slack_tol(ftol, self.up[r]) {
                                 self.state[r] = RowState::Upper;
                                 self.added.push(r);
-                            } else if self.c[r] < self.lo[r] - ftol {
+                            } else if self.c[r] < self.lo[r] - slack_tol(ftol, self.lo[r]) {
                                 self.state[r] = RowState::Lower;
                                 self.added.push(r);
                             }
@@ -1493,13 +1503,13 @@ impl Sensitivity {
                 }
             }
             if !changed && res <= tol {
-                let (viol, _) = self.violation();
+                let (_, _, feasible) = self.violation();
                 let signs_ok = (0..rows).all(|r| match self.state[r] {
                     RowState::Upper => self.nu[r] >= -self.settings.multiplier_tol,
                     RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
                     _ => true,
                 });
-                status = if viol <= ftol && signs_ok {
+                status = if feasible && signs_ok {
                     ApproximationStatus::Converged
                 } else {
                     ApproximationStatus::ConvergedWrongActiveSet
@@ -1580,5 +1590,104 @@ impl Sensitivity {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())
+    }
+}
+
+/// The default method order of [`Sensitivity::approximate`]: the first-order
+/// estimate if it is admissible, else iterative+, else a warm-started exact solve.
+///
+/// ```
+/// assert_eq!(bahn_nlp::sensitivity::DEFAULT_ORDER.len(), 3);
+/// ```
+pub const DEFAULT_ORDER: [Method; 3] =
+    [Method::FirstOrder, Method::IterativePlus, Method::ExactWarm];
+
+impl Sensitivity {
+    /// Tries the methods in `order` and stops at the first successful (admissible)
+    /// result; [`Approximation::method`] says which one produced it. A
+    /// [`Method::ExactWarm`] entry solves the problem at `p_pert` with `solver`,
+    /// warm-started from the nominal primal-dual solution (skipped when `solver`
+    /// is `None`). When no method succeeds, `out` holds the last attempt and
+    /// [`Approximation::is_success`] is `false`. This is the call for re-planning.
+    ///
+    /// ```
+    /// // see tests/sensitivity_thesis.rs: at p = 2.5 the first-order estimate is
+    /// // inadmissible and iterative+ produces the answer.
+    /// ```
+    pub fn approximate<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        order: &[Method],
+        mut solver: Option<&mut crate::Solver>,
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        for &method in order {
+            match method {
+                Method::FirstOrder => self.first_order(problem, p_pert, out)?,
+                Method::Directional => self.directional(problem, p_pert, out)?,
+                Method::Iterative => self.iterative(problem, p_pert, out)?,
+                Method::IterativePlus => self.iterative_plus(problem, p_pert, out)?,
+                Method::ExactWarm => match solver.as_deref_mut() {
+                    Some(s) => self.exact_warm(problem, p_pert, s, out)?,
+                    None => continue,
+                },
+            }
+            if out.is_success() {
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
+
+    /// A warm-started exact solve at `p_pert` from the nominal solution, certified
+    /// like the other methods.
+    ///
+    /// ```
+    /// // see tests/sensitivity_thesis.rs
+    /// ```
+    pub fn exact_warm<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        solver: &mut crate::Solver,
+        out: &mut Approximation,
+    ) -> Result<(), SensitivityError> {
+        self.check_p(p_pert, out)?;
+        let (n, m) = (self.n, self.m);
+        solver.set_parameters(p_pert)?;
+        let mut zl = vec![0.0; n];
+        let mut zu = vec![0.0; n];
+        for (k, &j) in self.bvar.iter().enumerate() {
+            let v = self.nu0[m + k];
+            if v >= 0.0 {
+                zu[j] = v;
+            } else {
+                zl[j] = -v;
+            }
+        }
+        let start = crate::WarmStart {
+            w: self.w0.clone(),
+            lambda: Some(self.nu0[..m].to_vec()),
+            z_lower: Some(zl),
+            z_upper: Some(zu),
+            mu: None,
+        };
+        let r = solver.solve_warm(problem, &start)?;
+        self.w.copy_from_slice(&r.w);
+        self.nu[..m].copy_from_slice(&r.lambda);
+        for (k, &j) in self.bvar.iter().enumerate() {
+            self.nu[m + k] = r.z_upper[j] - r.z_lower[j];
+        }
+        out.method = Method::ExactWarm;
+        out.status = if r.status.is_success() {
+            ApproximationStatus::Converged
+        } else {
+            ApproximationStatus::ExactSolveFailed
+        };
+        out.iterations = r.iterations;
+        out.active_set_changes = 0;
+        out.licq_removed = 0;
+        self.certify(problem, p_pert, out)
     }
 }

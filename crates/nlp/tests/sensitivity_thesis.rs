@@ -233,3 +233,41 @@ fn bad_input_gives_clear_errors() {
     let r = exact(&pr, 1.0);
     assert!(Sensitivity::new(&pr, &[], &r, SensitivitySettings::default()).is_err());
 }
+
+#[test]
+fn entry_point_reports_which_method_answered() {
+    use bahn_nlp::sensitivity::{DEFAULT_ORDER, Method};
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let mut solver = Solver::new(&pr, Settings::default()).unwrap();
+    let mut a = s.new_approximation();
+    // inside the admissible range the first-order estimate is admissible
+    s.approximate(&pr, &[1.5], &DEFAULT_ORDER, Some(&mut solver), &mut a)
+        .unwrap();
+    assert!(a.is_success() && a.method == Method::FirstOrder);
+    // at 2.5 it is not: iterative+ answers
+    s.approximate(&pr, &[2.5], &DEFAULT_ORDER, Some(&mut solver), &mut a)
+        .unwrap();
+    assert!(a.is_success() && a.method == Method::IterativePlus);
+    // with only the fixed-active-set methods, the exact fallback answers
+    s.approximate(
+        &pr,
+        &[2.5],
+        &[Method::FirstOrder, Method::Iterative, Method::ExactWarm],
+        Some(&mut solver),
+        &mut a,
+    )
+    .unwrap();
+    assert!(a.is_success() && a.method == Method::ExactWarm, "{a:?}");
+    assert_matches_exact(&a, &exact(&pr, 2.5), 1e-7);
+    // without a solver and without iterative+: an honest failure
+    s.approximate(
+        &pr,
+        &[2.5],
+        &[Method::FirstOrder, Method::Iterative],
+        None,
+        &mut a,
+    )
+    .unwrap();
+    assert!(!a.is_success() && !a.admissible);
+}
