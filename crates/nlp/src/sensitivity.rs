@@ -205,6 +205,11 @@ pub struct SensitivitySettings {
     pub max_refinement: usize,
     /// Dense KKT backend up to this dimension `n + rows`, sparse above (default 40).
     pub dense_threshold: usize,
+    /// Iterative schemes: Newton-type steps on the KKT matrix at the nominal
+    /// solution (refactorized only on active-set changes, no Hessian
+    /// evaluations), switching to exact Newton when the residual does not halve
+    /// (default `true`); `false`: exact Newton from the start.
+    pub frozen_matrix: bool,
 }
 
 impl Default for SensitivitySettings {
@@ -219,6 +224,7 @@ impl Default for SensitivitySettings {
             max_pieces: 50,
             max_refinement: 2,
             dense_threshold: 40,
+            frozen_matrix: true,
         }
     }
 }
@@ -875,6 +881,12 @@ impl Sensitivity {
     /// the unshifted matrix. `true` when the inertia is `(n, rows, 0)`.
     fn factor_assembled(&mut self) -> bool {
         let (n, rows) = (self.n, self.rows());
+        if self.delta_w > 0.0 {
+            // the last matrix needed the shift: try it first (same pattern)
+            if self.kkt.factor(self.delta_w, 0.0).is_correct(n, rows) {
+                return true;
+            }
+        }
         self.delta_w = 0.0;
         let i = self.kkt.factor(0.0, 0.0);
         if i.is_correct(n, rows) {
@@ -1049,16 +1061,29 @@ impl Sensitivity {
         p: &[f64],
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
+        self.certify_with(problem, p, out, false)
+    }
+
+    /// `evaluated`: c, jv and grad are already those of (self.w, p).
+    fn certify_with<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p: &[f64],
+        out: &mut Approximation,
+        evaluated: bool,
+    ) -> Result<(), SensitivityError> {
         let (n, m) = (self.n, self.m);
-        let w = core::mem::take(&mut self.w);
-        let r = self.eval_rows(problem, &w, p, true);
-        self.w = w;
-        if r.is_err() {
-            out.status = ApproximationStatus::EvaluationError;
-            out.admissible = false;
-            return Ok(());
+        if !evaluated {
+            let w = core::mem::take(&mut self.w);
+            let r = self.eval_rows(problem, &w, p, true);
+            self.w = w;
+            if r.is_err() {
+                out.status = ApproximationStatus::EvaluationError;
+                out.admissible = false;
+                return Ok(());
+            }
+            problem.gradient(&self.w, p, &mut self.grad);
         }
-        problem.gradient(&self.w, p, &mut self.grad);
         out.w.copy_from_slice(&self.w);
         out.lambda.copy_from_slice(&self.nu[..m]);
         out.z_lower.fill(0.0);
@@ -1133,11 +1158,25 @@ impl Sensitivity {
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
         self.check_p(p_pert, out)?;
+        self.predict();
+        out.method = Method::FirstOrder;
+        out.status = ApproximationStatus::Estimate;
+        out.iterations = 0;
+        out.active_set_changes = 0;
+        out.licq_removed = 0;
+        self.certify(problem, p_pert, out)
+    }
+
+    /// (w, ν) ← the first-order estimate for the current Δp.
+    fn predict(&mut self) {
         let (n, rows) = (self.n, self.rows());
         self.w.copy_from_slice(&self.w0);
         self.nu.copy_from_slice(&self.nu0);
         for j in 0..self.np {
             let d = self.dp[j];
+            if d == 0.0 {
+                continue;
+            }
             for i in 0..n {
                 self.w[i] += self.dw[j * n + i] * d;
             }
@@ -1145,12 +1184,6 @@ impl Sensitivity {
                 self.nu[r] += self.dnu[j * rows + r] * d;
             }
         }
-        out.method = Method::FirstOrder;
-        out.status = ApproximationStatus::Estimate;
-        out.iterations = 0;
-        out.active_set_changes = 0;
-        out.licq_removed = 0;
-        self.certify(problem, p_pert, out)
     }
 
     /// Admissible ranges (2.1.13)–(2.1.16): for each parameter alone, the interval
@@ -1421,7 +1454,8 @@ impl Sensitivity {
         update: bool,
     ) -> Result<(), SensitivityError> {
         // start: the first-order estimate
-        self.first_order(problem, p_pert, out)?;
+        self.check_p(p_pert, out)?;
+        self.predict();
         out.method = if update {
             Method::IterativePlus
         } else {
@@ -1435,7 +1469,16 @@ impl Sensitivity {
         let mut removed = 0;
         let mut status = ApproximationStatus::MaxIterations;
         let mut iters = 0;
+        // Newton-type iteration on the factorization at the nominal point (no
+        // Hessian evaluations, refactorized only when the active set changes);
+        // switches to exact Newton (re-evaluated Hessian and Jacobian) when the
+        // residual does not contract by half.
+        let mut exact = !self.settings.frozen_matrix;
+        let mut res_prev = f64::INFINITY;
+        let mut factored_state = false; // kkt holds the nominal matrix for `state`
+        let mut evaluated;
         loop {
+            evaluated = false;
             // evaluate at the iterate (c, jv, grad; hv below)
             let w = core::mem::take(&mut self.w);
             let ev = self.eval_rows(problem, &w, p_pert, true);
@@ -1449,6 +1492,7 @@ impl Sensitivity {
                 status = ApproximationStatus::EvaluationError;
                 break;
             }
+            evaluated = true;
             // active-set update (iterative+)
             let mut changed = false;
             self.added.clear();
@@ -1520,45 +1564,42 @@ impl Sensitivity {
                 break;
             }
             iters += 1;
-            // Newton step: [H Jₐᵀ; Jₐ 0] [Δw; ν⁺] = −[∇f; cₐ − bₐ]
-            problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
-            if self.hv.iter().any(|v| !v.is_finite()) {
-                status = ApproximationStatus::EvaluationError;
-                break;
+            if !exact && !changed && res > 0.5 * res_prev {
+                exact = true;
             }
-            let mut ok = self.factor_current();
-            if !ok && update && !self.added.is_empty() {
-                // LICQ handling: re-add the new rows one by one by decreasing
-                // violation, keeping only those that leave the matrix regular.
-                let mut added = core::mem::take(&mut self.added);
-                for &r in &added {
-                    self.state[r] = RowState::Inactive;
+            res_prev = res;
+            // Newton(-type) step: [H Jₐᵀ; Jₐ 0] [Δw; Δν] = −[∇f + Jᵀν; cₐ − bₐ]
+            if exact {
+                problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
+                if self.hv.iter().any(|v| !v.is_finite()) {
+                    status = ApproximationStatus::EvaluationError;
+                    break;
                 }
-                let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
-                added.sort_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+            } else {
+                self.hv.copy_from_slice(&self.hv0);
+            }
+            let mut ok = true;
+            if exact || changed || !factored_state {
+                // the frozen matrix: nominal Jacobian (current Jacobian kept for
+                // the residual in self.jv)
+                if !exact {
+                    core::mem::swap(&mut self.jv, &mut self.jv0);
+                }
                 ok = self.factor_current();
-                for &r in &added {
-                    if !ok {
-                        break;
-                    }
-                    self.state[r] = if self.c[r] > self.up[r] {
-                        RowState::Upper
-                    } else {
-                        RowState::Lower
-                    };
-                    if !self.factor_current() {
-                        self.state[r] = RowState::Inactive;
-                        removed += 1;
-                        ok = self.factor_current();
-                    }
+                if !ok && update && !self.added.is_empty() {
+                    ok = self.licq_fix(&mut removed);
                 }
-                self.added = added;
+                if !exact {
+                    core::mem::swap(&mut self.jv, &mut self.jv0);
+                }
+                factored_state = !exact;
             }
             if !ok {
                 status = ApproximationStatus::SingularKkt;
                 break;
             }
-            self.rhs[..n].copy_from_slice(&self.grad);
+            // residual of the stationarity in rhs[..n] (∇f + Jᵀν at the iterate)
+            self.stationarity();
             for v in &mut self.rhs[..n] {
                 *v = -*v;
             }
@@ -1575,7 +1616,7 @@ impl Sensitivity {
             }
             for r in 0..rows {
                 self.nu[r] = if self.state[r].is_active() {
-                    self.rhs[n + r]
+                    self.nu[r] + self.rhs[n + r]
                 } else {
                     0.0
                 };
@@ -1585,11 +1626,41 @@ impl Sensitivity {
         out.iterations = iters;
         out.active_set_changes = changes;
         out.licq_removed = removed;
-        self.certify(problem, p_pert, out)?;
+        self.certify_with(problem, p_pert, out, evaluated)?;
         if status == ApproximationStatus::Converged && !out.admissible {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())
+    }
+
+    /// LICQ handling after a failed factorization with newly added rows: re-adds
+    /// them one by one by decreasing violation, keeping only those that leave the
+    /// matrix regular. `true` when the final matrix is regular.
+    fn licq_fix(&mut self, removed: &mut usize) -> bool {
+        let mut added = core::mem::take(&mut self.added);
+        for &r in &added {
+            self.state[r] = RowState::Inactive;
+        }
+        let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
+        added.sort_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+        let mut ok = self.factor_current();
+        for &r in &added {
+            if !ok {
+                break;
+            }
+            self.state[r] = if self.c[r] > self.up[r] {
+                RowState::Upper
+            } else {
+                RowState::Lower
+            };
+            if !self.factor_current() {
+                self.state[r] = RowState::Inactive;
+                *removed += 1;
+                ok = self.factor_current();
+            }
+        }
+        self.added = added;
+        ok
     }
 }
 

@@ -63,10 +63,14 @@ fn ocp_sensitivities_match_finite_differences() {
 
 #[test]
 fn ocp_iterative_plus_across_active_set_changes() {
-    for n in [50, 200] {
+    for (n, frozen_matrix) in [(50, true), (200, true), (50, false)] {
         let bp = pendulum(n, T, U_MAX);
         let nom = exact(&bp, &P_NOM);
-        let mut s = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+        let settings = SensitivitySettings {
+            frozen_matrix,
+            ..Default::default()
+        };
+        let mut s = Sensitivity::new(&bp, &P_NOM, &nom, settings).unwrap();
         let mut a = s.new_approximation();
         for pp in [[1.05, 1.0], [1.0, 1.1], [1.1, 0.9], [0.9, 1.05]] {
             let e = exact(&bp, &pp);

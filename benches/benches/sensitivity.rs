@@ -1,0 +1,163 @@
+//! bahn-nlp sensitivity benchmarks: time per approximation (first-order,
+//! directional, iterative, iterative+) vs a fresh exact solve at the same
+//! perturbed parameters, cold (problem start point) and warm-started (nominal
+//! primal-dual solution), in the same run. Problems: the thesis example (2.1.28)
+//! at p = 1 → 2.5 (the active set changes) and the parametric pendulum OCP for
+//! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
+//! active set). A summary table with the ratios is printed before the criterion
+//! runs.
+
+#[path = "../../crates/nlp/tests/common/param_ocp.rs"]
+mod param_ocp;
+#[path = "../../crates/nlp/tests/common/thesis.rs"]
+mod thesis;
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use bahn_nlp::sensitivity::{Approximation, Sensitivity, SensitivitySettings};
+use bahn_nlp::{Problem, Settings, SolveResult, Solver, WarmStart};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn mean_time<F: FnMut()>(mut f: F) -> Duration {
+    f();
+    let mut reps = 0u32;
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_millis(300) || reps < 3 {
+        f();
+        reps += 1;
+    }
+    t.elapsed() / reps
+}
+
+struct Case<P: Problem> {
+    name: String,
+    problem: P,
+    p_nom: Vec<f64>,
+    p_pert: Vec<f64>,
+}
+
+fn warm(r: &SolveResult) -> WarmStart {
+    WarmStart {
+        w: r.w.clone(),
+        lambda: Some(r.lambda.clone()),
+        z_lower: Some(r.z_lower.clone()),
+        z_upper: Some(r.z_upper.clone()),
+        mu: None,
+    }
+}
+
+type Method = fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation);
+
+fn methods() -> [(&'static str, Method); 4] {
+    [
+        ("first-order", |s, p, q, a| s.first_order(p, q, a).unwrap()),
+        ("directional", |s, p, q, a| s.directional(p, q, a).unwrap()),
+        ("iterative", |s, p, q, a| s.iterative(p, q, a).unwrap()),
+        ("iterative+", |s, p, q, a| {
+            s.iterative_plus(p, q, a).unwrap()
+        }),
+    ]
+}
+
+fn setup<P: Problem>(c: &Case<P>) -> (Solver, SolveResult, Sensitivity) {
+    let mut solver = Solver::new(&c.problem, Settings::default()).unwrap();
+    solver.set_parameters(&c.p_nom).unwrap();
+    let nom = solver.solve(&c.problem);
+    assert!(nom.status.is_success());
+    let s = Sensitivity::new(&c.problem, &c.p_nom, &nom, SensitivitySettings::default()).unwrap();
+    solver.set_parameters(&c.p_pert).unwrap();
+    (solver, nom, s)
+}
+
+fn summary<P: Problem>(c: &Case<P>) {
+    let (mut solver, nom, mut s) = setup(c);
+    let ws = warm(&nom);
+    let pr: &dyn Problem = &c.problem;
+    let cold = solver.solve(pr);
+    let t_cold = mean_time(|| {
+        black_box(solver.solve(pr));
+    });
+    let wr = solver.solve_warm(pr, &ws).unwrap();
+    let t_warm = mean_time(|| {
+        black_box(solver.solve_warm(pr, &ws).unwrap());
+    });
+    println!("\n== {} ==", c.name);
+    println!(
+        "exact cold: {} it, {:.2} µs; exact warm: {} it, {:.2} µs",
+        cold.iterations,
+        t_cold.as_secs_f64() * 1e6,
+        wr.iterations,
+        t_warm.as_secs_f64() * 1e6
+    );
+    println!(
+        "| method | µs | vs cold | vs warm | admissible | max violation | iterations | active-set changes |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut a = s.new_approximation();
+    for (name, m) in methods() {
+        m(&mut s, pr, &c.p_pert, &mut a);
+        let t = mean_time(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)));
+        println!(
+            "| {name} | {:.2} | {:.0}× | {:.0}× | {} | {:.1e} | {} | {} |",
+            t.as_secs_f64() * 1e6,
+            t_cold.as_secs_f64() / t.as_secs_f64(),
+            t_warm.as_secs_f64() / t.as_secs_f64(),
+            a.admissible,
+            a.max_violation,
+            a.iterations,
+            a.active_set_changes
+        );
+    }
+}
+
+fn bench_case<P: Problem>(cr: &mut Criterion, c: &Case<P>) {
+    let (mut solver, nom, mut s) = setup(c);
+    let ws = warm(&nom);
+    let pr: &dyn Problem = &c.problem;
+    let mut g = cr.benchmark_group(format!("sensitivity/{}", c.name));
+    g.bench_function("exact_cold", |b| b.iter(|| black_box(solver.solve(pr))));
+    g.bench_function("exact_warm", |b| {
+        b.iter(|| black_box(solver.solve_warm(pr, &ws).unwrap()))
+    });
+    let mut a = s.new_approximation();
+    for (name, m) in methods() {
+        g.bench_function(name, |b| {
+            b.iter(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)))
+        });
+    }
+    g.finish();
+}
+
+fn benches(cr: &mut Criterion) {
+    let th = Case {
+        name: "thesis_2.1.28".into(),
+        problem: thesis::Thesis::default(),
+        p_nom: vec![1.0],
+        p_pert: vec![2.5],
+    };
+    let ocps: Vec<_> = [50, 200]
+        .into_iter()
+        .map(|n| Case {
+            name: format!("pendulum_N={n}"),
+            problem: param_ocp::pendulum(n, 2.0, 1.0),
+            p_nom: param_ocp::P_NOM.to_vec(),
+            p_pert: vec![1.05, 1.0],
+        })
+        .collect();
+    summary(&th);
+    for c in &ocps {
+        summary(c);
+    }
+    bench_case(cr, &th);
+    for c in &ocps {
+        bench_case(cr, c);
+    }
+}
+
+criterion_group! {
+    name = sensitivity;
+    config = Criterion::default().sample_size(20).warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1));
+    targets = benches
+}
+criterion_main!(sensitivity);
