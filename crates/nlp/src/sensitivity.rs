@@ -417,6 +417,10 @@ pub struct Approximation {
     /// Rows removed from the active set because their gradients were linearly
     /// dependent on the others (LICQ handling of iterative+).
     pub licq_removed: usize,
+    /// KKT factorizations done by this call (0 when the nominal one was reused).
+    pub factorizations: usize,
+    /// KKT back-solves done by this call (including refinement).
+    pub solves: usize,
 }
 
 impl Approximation {
@@ -442,6 +446,8 @@ impl Approximation {
             iterations: 0,
             active_set_changes: 0,
             licq_removed: 0,
+            factorizations: 0,
+            solves: 0,
         }
     }
 
@@ -583,6 +589,10 @@ pub struct Sensitivity {
     corr: Vec<f64>,
     rho: f64,
     delta_w: f64,
+    /// The factorization held by `kkt` is the nominal matrix with `state0`.
+    nominal_factored: bool,
+    n_factor: usize,
+    n_solve: usize,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -770,6 +780,9 @@ impl Sensitivity {
             corr: vec![0.0; n + rows],
             rho: 1.0,
             delta_w: 0.0,
+            nominal_factored: false,
+            n_factor: 0,
+            n_solve: 0,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -881,6 +894,8 @@ impl Sensitivity {
     /// the unshifted matrix. `true` when the inertia is `(n, rows, 0)`.
     fn factor_assembled(&mut self) -> bool {
         let (n, rows) = (self.n, self.rows());
+        self.nominal_factored = false;
+        self.n_factor += 1;
         if self.delta_w > 0.0 {
             // the last matrix needed the shift: try it first (same pattern)
             if self.kkt.factor(self.delta_w, 0.0).is_correct(n, rows) {
@@ -909,7 +924,9 @@ impl Sensitivity {
     fn factor_at_nominal(&mut self) -> bool {
         self.set_pattern();
         self.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
-        self.factor_assembled()
+        let ok = self.factor_assembled();
+        self.nominal_factored = ok && self.state == self.state0;
+        ok
     }
 
     fn factor_nominal(&mut self) -> Result<(), SensitivityError> {
@@ -961,10 +978,19 @@ impl Sensitivity {
         if self.delta_w > 0.0 {
             self.r0.copy_from_slice(&self.rhs);
         }
-        let mut res = self.kkt.solve(&mut self.rhs, self.settings.max_refinement);
+        self.n_solve += 1;
+        // with the shift, the refinement below (against the unshifted matrix)
+        // replaces the refinement against the shifted one
+        let inner = if self.delta_w > 0.0 {
+            0
+        } else {
+            self.settings.max_refinement
+        };
+        let mut res = self.kkt.solve(&mut self.rhs, inner);
         if self.delta_w > 0.0 {
             // refinement against the unshifted matrix K = K_δ − δ [I 0; 0 0]
             let bnorm = self.r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let mut prev = f64::INFINITY;
             for _ in 0..30 {
                 self.kkt.multiply(&self.rhs, &mut self.kx);
                 for i in 0..n {
@@ -975,10 +1001,13 @@ impl Sensitivity {
                     self.corr[i] = self.r0[i] - self.kx[i];
                     res = res.max(self.corr[i].abs());
                 }
-                if res <= 1e-14 * (1.0 + bnorm) {
+                // converged, or stalled at the rounding level
+                if res <= 1e-14 * (1.0 + bnorm) || res > 0.5 * prev {
                     break;
                 }
-                self.kkt.solve(&mut self.corr, self.settings.max_refinement);
+                prev = res;
+                self.n_solve += 1;
+                self.kkt.solve(&mut self.corr, 0);
                 for i in 0..self.kx.len() {
                     self.rhs[i] += self.corr[i];
                 }
@@ -1050,6 +1079,8 @@ impl Sensitivity {
         for j in 0..self.np {
             self.dp[j] = p_pert[j] - self.p0[j];
         }
+        self.n_factor = 0;
+        self.n_solve = 0;
         Ok(())
     }
 
@@ -1073,6 +1104,8 @@ impl Sensitivity {
         evaluated: bool,
     ) -> Result<(), SensitivityError> {
         let (n, m) = (self.n, self.m);
+        out.factorizations = self.n_factor;
+        out.solves = self.n_solve;
         if !evaluated {
             let w = core::mem::take(&mut self.w);
             let r = self.eval_rows(problem, &w, p, true);
@@ -1579,6 +1612,9 @@ impl Sensitivity {
                 self.hv.copy_from_slice(&self.hv0);
             }
             let mut ok = true;
+            if !exact && !factored_state && self.nominal_factored && self.state == self.state0 {
+                factored_state = true; // reuse the factorization of `new`
+            }
             if exact || changed || !factored_state {
                 // the frozen matrix: nominal Jacobian (current Jacobian kept for
                 // the residual in self.jv)
@@ -1591,6 +1627,7 @@ impl Sensitivity {
                 }
                 if !exact {
                     core::mem::swap(&mut self.jv, &mut self.jv0);
+                    self.nominal_factored = ok && self.state == self.state0;
                 }
                 factored_state = !exact;
             }
