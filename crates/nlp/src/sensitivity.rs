@@ -44,7 +44,12 @@
 //! (at its lower bound likewise), and always when `l = u` (equality). An active
 //! inequality row with `|ν| ≤ multiplier_tol · (1 + ‖ν‖∞)` is *weakly active*:
 //! strict complementarity fails there, it is kept in the active set and reported
-//! in [`ActiveSetReport::weakly_active`].
+//! in [`ActiveSetReport::weakly_active`]. An interior-point solution of a
+//! degenerate problem leaves such a row with slack and multiplier both of order
+//! √μ; a row with `slack ≤ √active_tol · (1 + |bound|)` and
+//! `|ν| ≤ √multiplier_tol · (1 + ‖ν‖∞)` is therefore reported as weakly active
+//! too (its state follows the slack rule above). iterative+ resolves either
+//! choice at `p_pert`.
 //!
 //! # Existence of sensitivities
 //! The KKT matrix `[H Jₐᵀ; Jₐ 0]` is factorized with LDLᵀ (the crate's
@@ -816,8 +821,20 @@ impl Sensitivity {
             } else {
                 RowState::Inactive
             };
-            if matches!(s.state0[r], RowState::Upper | RowState::Lower)
-                && s.nu0[r].abs() <= settings.multiplier_tol * (1.0 + numax)
+            // degenerate rows: active with a zero multiplier, or (an interior-point
+            // solution of a degenerate problem) slack and multiplier both of the
+            // order √μ
+            let slack = (u - c).min(c - l);
+            let near = l != u
+                && slack
+                    <= slack_tol(
+                        settings.active_tol.sqrt(),
+                        if u - c < c - l { u } else { l },
+                    )
+                && s.nu0[r].abs() <= settings.multiplier_tol.sqrt() * (1.0 + numax);
+            if (matches!(s.state0[r], RowState::Upper | RowState::Lower)
+                && s.nu0[r].abs() <= settings.multiplier_tol * (1.0 + numax))
+                || near
             {
                 weak.push(r);
             }
@@ -1679,7 +1696,7 @@ impl Sensitivity {
             self.state[r] = RowState::Inactive;
         }
         let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
-        added.sort_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+        added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
         let mut ok = self.factor_current();
         for &r in &added {
             if !ok {
@@ -1717,6 +1734,9 @@ impl Sensitivity {
     /// warm-started from the nominal primal-dual solution (skipped when `solver`
     /// is `None`). When no method succeeds, `out` holds the last attempt and
     /// [`Approximation::is_success`] is `false`. This is the call for re-planning.
+    /// The sensitivity methods do not allocate (all storage is made in
+    /// [`Sensitivity::new`] and [`Sensitivity::new_approximation`]); the exact
+    /// fallback allocates its warm start and result like any solve.
     ///
     /// ```
     /// // see tests/sensitivity_thesis.rs: at p = 2.5 the first-order estimate is

@@ -271,3 +271,24 @@ fn entry_point_reports_which_method_answered() {
     .unwrap();
     assert!(!a.is_success() && !a.admissible);
 }
+
+#[test]
+fn weakly_active_constraint_is_reported_and_handled() {
+    // p = 2: w = (2, 2), g2 = 0 with λ2 = 0 — strict complementarity fails.
+    let pr = Thesis::default();
+    let e2 = exact(&pr, 2.0);
+    // the interior-point solution leaves slack and multiplier of g2 both ~√μ
+    assert!(e2.constraint_values[1] > -1e-3 && e2.lambda[1] < 1e-3);
+    let mut s = sens(&pr, 2.0);
+    let r = s.active_set().clone();
+    assert_eq!(r.weakly_active, vec![1], "{r:?}");
+    assert!(!r.strict_complementarity && r.licq_and_sosc);
+    let mut a = s.new_approximation();
+    // on both sides iterative+ finds the exact solution (g2 kept, or dropped
+    // when its multiplier turns negative)
+    for p in [2.5, 1.5] {
+        s.iterative_plus(&pr, &[p], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "p = {p}: {a:?}");
+        assert_matches_exact(&a, &exact(&pr, p), 1e-7);
+    }
+}
