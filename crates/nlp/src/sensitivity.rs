@@ -215,6 +215,11 @@ pub struct SensitivitySettings {
     /// evaluations), switching to exact Newton when the residual does not halve
     /// (default `true`); `false`: exact Newton from the start.
     pub frozen_matrix: bool,
+    /// Active-set changes of the frozen-matrix iteration handled by a low-rank
+    /// (Woodbury) update of the nominal factorization instead of a numeric
+    /// refactorization, up to this many changed rows (default 32; 0: always
+    /// refactorize).
+    pub max_low_rank_rows: usize,
 }
 
 impl Default for SensitivitySettings {
@@ -230,6 +235,7 @@ impl Default for SensitivitySettings {
             max_refinement: 2,
             dense_threshold: 40,
             frozen_matrix: true,
+            max_low_rank_rows: 32,
         }
     }
 }
@@ -598,6 +604,14 @@ pub struct Sensitivity {
     nominal_factored: bool,
     n_factor: usize,
     n_solve: usize,
+    // low-rank (Woodbury) update of the nominal factorization: K = K0 + U C Uᵀ
+    wb_q: usize,
+    wb_u: Vec<f64>,
+    wb_z: Vec<f64>,
+    wb_s: Vec<f64>,
+    wb_piv: Vec<usize>,
+    wb_t: Vec<f64>,
+    wb_col: Vec<f64>,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -788,6 +802,13 @@ impl Sensitivity {
             nominal_factored: false,
             n_factor: 0,
             n_solve: 0,
+            wb_q: 0,
+            wb_u: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
+            wb_z: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
+            wb_s: vec![0.0; 9 * settings.max_low_rank_rows * settings.max_low_rank_rows],
+            wb_piv: vec![0; 3 * settings.max_low_rank_rows],
+            wb_t: vec![0.0; 3 * settings.max_low_rank_rows],
+            wb_col: vec![0.0; n + rows],
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -912,6 +933,7 @@ impl Sensitivity {
     fn factor_assembled(&mut self) -> bool {
         let (n, rows) = (self.n, self.rows());
         self.nominal_factored = false;
+        self.wb_q = 0;
         self.n_factor += 1;
         if self.delta_w > 0.0 {
             // the last matrix needed the shift: try it first (same pattern)
@@ -992,10 +1014,28 @@ impl Sensitivity {
         for k in 0..self.bvar.len() {
             self.dc[m + k] = self.rhs[n + m + k];
         }
-        if self.delta_w > 0.0 {
-            self.r0.copy_from_slice(&self.rhs);
+        let mut x = core::mem::take(&mut self.rhs);
+        let res = self.raw_solve(&mut x);
+        if self.wb_q > 0 {
+            self.woodbury_apply(&mut x);
         }
+        self.rhs = x;
+        for k in 0..self.bvar.len() {
+            if self.active[m + k] {
+                self.rhs[n + m + k] += self.rho * self.dc[m + k];
+            }
+        }
+        res
+    }
+
+    /// x ← K⁻¹ x with the factored matrix (no ρ correction); with a primal shift,
+    /// refined against the unshifted matrix.
+    fn raw_solve(&mut self, x: &mut [f64]) -> f64 {
+        let n = self.n;
         self.n_solve += 1;
+        if self.delta_w > 0.0 {
+            self.r0.copy_from_slice(x);
+        }
         // with the shift, the refinement below (against the unshifted matrix)
         // replaces the refinement against the shifted one
         let inner = if self.delta_w > 0.0 {
@@ -1003,15 +1043,15 @@ impl Sensitivity {
         } else {
             self.settings.max_refinement
         };
-        let mut res = self.kkt.solve(&mut self.rhs, inner);
+        let mut res = self.kkt.solve(x, inner);
         if self.delta_w > 0.0 {
             // refinement against the unshifted matrix K = K_δ − δ [I 0; 0 0]
             let bnorm = self.r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut prev = f64::INFINITY;
             for _ in 0..30 {
-                self.kkt.multiply(&self.rhs, &mut self.kx);
+                self.kkt.multiply(x, &mut self.kx);
                 for i in 0..n {
-                    self.kx[i] -= self.delta_w * self.rhs[i];
+                    self.kx[i] -= self.delta_w * x[i];
                 }
                 res = 0.0;
                 for i in 0..self.kx.len() {
@@ -1026,16 +1066,176 @@ impl Sensitivity {
                 self.n_solve += 1;
                 self.kkt.solve(&mut self.corr, 0);
                 for i in 0..self.kx.len() {
-                    self.rhs[i] += self.corr[i];
+                    x[i] += self.corr[i];
                 }
             }
         }
-        for k in 0..self.bvar.len() {
-            if self.active[m + k] {
-                self.rhs[n + m + k] += self.rho * self.dc[m + k];
+        res
+    }
+
+    /// Sets up K = K0 + U C Uᵀ for the rows whose state differs from the
+    /// factored pattern (`active`): an added row couples its nominal gradient and
+    /// zeroes its dual diagonal; a dropped row decouples (and a dropped bound row
+    /// loses its ρ). `false` when too many rows changed or the capacitance matrix
+    /// is singular (the caller refactorizes).
+    fn woodbury_setup(&mut self) -> bool {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let dim = n + rows;
+        self.wb_q = 0;
+        let changed: usize = (0..rows)
+            .filter(|&r| self.state[r].is_active() != self.active[r])
+            .count();
+        if changed == 0 {
+            return true;
+        }
+        if changed > self.settings.max_low_rank_rows {
+            return false;
+        }
+        let qmax = 3 * self.settings.max_low_rank_rows;
+        // columns of U and the blocks of C⁻¹ (stored into wb_s afterwards)
+        let mut q = 0;
+        // block kinds: 1 = added pair, 2 = dropped pair, 3 = ρ column
+        let mut kinds = [0u8; 3 * 64];
+        let use_kinds = qmax <= kinds.len();
+        if !use_kinds {
+            return false;
+        }
+        for r in 0..rows {
+            let now = self.state[r].is_active();
+            if now == self.active[r] {
+                continue;
+            }
+            let ua = &mut self.wb_u[q * dim..(q + 1) * dim];
+            ua.fill(0.0);
+            if r < m {
+                for k in 0..self.nnz_j {
+                    if self.jstruct[k].0 == r {
+                        ua[self.jstruct[k].1] += self.jv0[k];
+                    }
+                }
+            } else {
+                ua[self.bvar[r - m]] = 1.0;
+            }
+            let ue = &mut self.wb_u[(q + 1) * dim..(q + 2) * dim];
+            ue.fill(0.0);
+            ue[n + r] = 1.0;
+            kinds[q] = if now { 1 } else { 2 };
+            kinds[q + 1] = kinds[q];
+            q += 2;
+            if !now && r >= m {
+                let ur = &mut self.wb_u[q * dim..(q + 1) * dim];
+                ur.fill(0.0);
+                ur[self.bvar[r - m]] = 1.0;
+                kinds[q] = 3;
+                q += 1;
             }
         }
-        res
+        // Z = K0⁻¹ U
+        for c in 0..q {
+            let mut col = core::mem::take(&mut self.wb_col);
+            col.copy_from_slice(&self.wb_u[c * dim..(c + 1) * dim]);
+            self.raw_solve(&mut col);
+            self.wb_z[c * dim..(c + 1) * dim].copy_from_slice(&col);
+            self.wb_col = col;
+        }
+        // S = C⁻¹ + Uᵀ Z (q × q, column-major)
+        for j in 0..q {
+            for i in 0..q {
+                let u = &self.wb_u[i * dim..(i + 1) * dim];
+                let z = &self.wb_z[j * dim..(j + 1) * dim];
+                let mut v = 0.0;
+                for k in 0..dim {
+                    v += u[k] * z[k];
+                }
+                self.wb_s[i + j * q] = v;
+            }
+        }
+        let mut i = 0;
+        while i < q {
+            match kinds[i] {
+                // [[0, 1], [1, 1]]⁻¹ = [[−1, 1], [1, 0]]
+                1 => {
+                    self.wb_s[i + i * q] -= 1.0;
+                    self.wb_s[i + (i + 1) * q] += 1.0;
+                    self.wb_s[i + 1 + i * q] += 1.0;
+                    i += 2;
+                }
+                // [[0, −1], [−1, −1]]⁻¹ = [[1, −1], [−1, 0]]
+                2 => {
+                    self.wb_s[i + i * q] += 1.0;
+                    self.wb_s[i + (i + 1) * q] -= 1.0;
+                    self.wb_s[i + 1 + i * q] -= 1.0;
+                    i += 2;
+                }
+                _ => {
+                    self.wb_s[i + i * q] -= 1.0 / self.rho;
+                    i += 1;
+                }
+            }
+        }
+        // LU with partial pivoting in place
+        let smax = self.wb_s[..q * q]
+            .iter()
+            .fold(0.0_f64, |a, v| a.max(v.abs()));
+        for k in 0..q {
+            let mut p = k;
+            for r in k + 1..q {
+                if self.wb_s[r + k * q].abs() > self.wb_s[p + k * q].abs() {
+                    p = r;
+                }
+            }
+            if self.wb_s[p + k * q].abs() <= 1e-12 * (1.0 + smax) {
+                return false; // singular: LICQ fails for the new active set
+            }
+            self.wb_piv[k] = p;
+            if p != k {
+                for c in 0..q {
+                    self.wb_s.swap(k + c * q, p + c * q);
+                }
+            }
+            let d = self.wb_s[k + k * q];
+            for r in k + 1..q {
+                let l = self.wb_s[r + k * q] / d;
+                self.wb_s[r + k * q] = l;
+                for c in k + 1..q {
+                    self.wb_s[r + c * q] -= l * self.wb_s[k + c * q];
+                }
+            }
+        }
+        self.wb_q = q;
+        true
+    }
+
+    /// x ← x − Z S⁻¹ Uᵀ x (x = K0⁻¹ b on entry gives K⁻¹ b).
+    fn woodbury_apply(&mut self, x: &mut [f64]) {
+        let dim = x.len();
+        let q = self.wb_q;
+        for i in 0..q {
+            let u = &self.wb_u[i * dim..(i + 1) * dim];
+            self.wb_t[i] = u.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
+        }
+        for k in 0..q {
+            self.wb_t.swap(k, self.wb_piv[k]);
+        }
+        for k in 0..q {
+            for r in k + 1..q {
+                self.wb_t[r] -= self.wb_s[r + k * q] * self.wb_t[k];
+            }
+        }
+        for k in (0..q).rev() {
+            let mut v = self.wb_t[k];
+            for c in k + 1..q {
+                v -= self.wb_s[k + c * q] * self.wb_t[c];
+            }
+            self.wb_t[k] = v / self.wb_s[k + k * q];
+        }
+        for i in 0..q {
+            let t = self.wb_t[i];
+            let z = &self.wb_z[i * dim..(i + 1) * dim];
+            for k in 0..dim {
+                x[k] -= z[k] * t;
+            }
+        }
     }
 
     /// The active-set report of the nominal solution.
@@ -1524,6 +1724,7 @@ impl Sensitivity {
         // switches to exact Newton (re-evaluated Hessian and Jacobian) when the
         // residual does not contract by half.
         let mut exact = !self.settings.frozen_matrix;
+        self.wb_q = 0;
         let mut res_prev = f64::INFINITY;
         let mut factored_state = false; // kkt holds the nominal matrix for `state`
         let mut evaluated;
@@ -1632,7 +1833,17 @@ impl Sensitivity {
             if !exact && !factored_state && self.nominal_factored && self.state == self.state0 {
                 factored_state = true; // reuse the factorization of `new`
             }
-            if exact || changed || !factored_state {
+            let mut need = exact || changed || !factored_state;
+            if need
+                && !exact
+                && self.nominal_factored
+                && self.settings.max_low_rank_rows > 0
+                && self.woodbury_setup()
+            {
+                need = false;
+                factored_state = true;
+            }
+            if need {
                 // the frozen matrix: nominal Jacobian (current Jacobian kept for
                 // the residual in self.jv)
                 if !exact {

@@ -80,14 +80,19 @@ fn ocp_iterative_plus_across_active_set_changes() {
             let fo_violation = a.max_violation;
             s.iterative_plus(&bp, &pp, &mut a).unwrap();
             println!(
-                "N {n} p {pp:?}: first-order violation {fo_violation:.2e}, iterative+ {:?} in {} it, {} changes, violation {:.1e}, Δf rel {:.1e}",
+                "N {n} p {pp:?}: first-order violation {fo_violation:.2e}, iterative+ {:?} in {} it, {} changes, {} factorizations, violation {:.1e}, Δf rel {:.1e}",
                 a.status,
                 a.iterations,
                 a.active_set_changes,
+                a.factorizations,
                 a.max_violation,
                 (bp.objective(&a.w, &pp) - e.objective).abs() / e.objective.abs()
             );
             assert!(a.is_success(), "N {n} {pp:?}: {a:?}");
+            if frozen_matrix && pp == [1.05, 1.0] {
+                // active-set changes by low-rank updates of the nominal factorization
+                assert_eq!(a.factorizations, 0, "N {n} {pp:?}");
+            }
             if changed {
                 assert!(a.active_set_changes >= 1);
                 assert!(fo_violation > 1e-6, "first-order should be inadmissible");
