@@ -217,8 +217,9 @@ pub struct SensitivitySettings {
     pub frozen_matrix: bool,
     /// Active-set changes of the frozen-matrix iteration handled by a low-rank
     /// (Woodbury) update of the nominal factorization instead of a numeric
-    /// refactorization, up to this many changed rows (default 32; 0: always
-    /// refactorize).
+    /// refactorization, up to this many changed rows (default 4: each changed
+    /// row costs two extra back-solves to set up, so many simultaneous changes
+    /// are cheaper as one refactorization; 0: always refactorize).
     pub max_low_rank_rows: usize,
 }
 
@@ -235,7 +236,7 @@ impl Default for SensitivitySettings {
             max_refinement: 2,
             dense_threshold: 40,
             frozen_matrix: true,
-            max_low_rank_rows: 32,
+            max_low_rank_rows: 4,
         }
     }
 }
@@ -604,6 +605,7 @@ pub struct Sensitivity {
     nominal_factored: bool,
     n_factor: usize,
     n_solve: usize,
+    state_tmp: Vec<RowState>,
     // low-rank (Woodbury) update of the nominal factorization: K = K0 + U C Uᵀ
     wb_q: usize,
     wb_u: Vec<f64>,
@@ -802,6 +804,7 @@ impl Sensitivity {
             nominal_factored: false,
             n_factor: 0,
             n_solve: 0,
+            state_tmp: vec![RowState::Inactive; rows],
             wb_q: 0,
             wb_u: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
             wb_z: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
@@ -1834,14 +1837,21 @@ impl Sensitivity {
                 factored_state = true; // reuse the factorization of `new`
             }
             let mut need = exact || changed || !factored_state;
-            if need
-                && !exact
-                && self.nominal_factored
-                && self.settings.max_low_rank_rows > 0
-                && self.woodbury_setup()
-            {
-                need = false;
-                factored_state = true;
+            if need && !exact && self.settings.max_low_rank_rows > 0 {
+                let diff = (0..rows)
+                    .filter(|&r| self.state[r].is_active() != self.state0[r].is_active())
+                    .count();
+                if !self.nominal_factored && diff <= self.settings.max_low_rank_rows {
+                    // restore the nominal factorization (kept for later calls)
+                    self.state_tmp.copy_from_slice(&self.state);
+                    self.state.copy_from_slice(&self.state0);
+                    self.factor_at_nominal();
+                    self.state.copy_from_slice(&self.state_tmp);
+                }
+                if self.nominal_factored && self.woodbury_setup() {
+                    need = false;
+                    factored_state = true;
+                }
             }
             if need {
                 // the frozen matrix: nominal Jacobian (current Jacobian kept for

@@ -89,10 +89,6 @@ fn ocp_iterative_plus_across_active_set_changes() {
                 (bp.objective(&a.w, &pp) - e.objective).abs() / e.objective.abs()
             );
             assert!(a.is_success(), "N {n} {pp:?}: {a:?}");
-            if frozen_matrix && pp == [1.05, 1.0] {
-                // active-set changes by low-rank updates of the nominal factorization
-                assert_eq!(a.factorizations, 0, "N {n} {pp:?}");
-            }
             if changed {
                 assert!(a.active_set_changes >= 1);
                 assert!(fo_violation > 1e-6, "first-order should be inadmissible");

@@ -158,6 +158,20 @@ fn p_pert_2_5_only_active_set_aware_methods_are_admissible() {
     assert!(a.is_success() && a.max_violation <= 1e-8 && a.stationarity < 1e-9);
     assert!(a.active_set_changes >= 1);
     assert_matches_exact(&a, &e, 1e-7);
+    // straight after `new`: g2 is added by a low-rank update of the nominal
+    // factorization; with low-rank updates off, by one refactorization
+    for (max_low_rank_rows, factorizations) in [(4, 0), (0, 1)] {
+        let settings = SensitivitySettings {
+            max_low_rank_rows,
+            ..Default::default()
+        };
+        let mut s2 = Sensitivity::new(&pr, &[1.0], &exact(&pr, 1.0), settings).unwrap();
+        let mut b = s2.new_approximation();
+        s2.iterative_plus(&pr, &[2.5], &mut b).unwrap();
+        assert!(b.is_success());
+        assert_eq!(b.factorizations, factorizations);
+        assert_matches_exact(&b, &e, 1e-7);
+    }
     assert!((a.lambda[0] - 11.0).abs() < 1e-7 && (a.lambda[1] - 2.0).abs() < 1e-7);
 }
 
