@@ -217,9 +217,10 @@ pub struct SensitivitySettings {
     pub frozen_matrix: bool,
     /// Active-set changes of the frozen-matrix iteration handled by a low-rank
     /// (Woodbury) update of the nominal factorization instead of a numeric
-    /// refactorization, up to this many changed rows (default 4: each changed
-    /// row costs two extra back-solves to set up, so many simultaneous changes
-    /// are cheaper as one refactorization; 0: always refactorize).
+    /// refactorization, up to this many changed rows (default 0: off — each
+    /// changed row costs two or three extra refined back-solves to set up, and
+    /// on the benchmarked problems that was slower than one numeric
+    /// refactorization; worth it for large KKT systems with few changes).
     pub max_low_rank_rows: usize,
 }
 
@@ -236,7 +237,7 @@ impl Default for SensitivitySettings {
             max_refinement: 2,
             dense_threshold: 40,
             frozen_matrix: true,
-            max_low_rank_rows: 4,
+            max_low_rank_rows: 0,
         }
     }
 }

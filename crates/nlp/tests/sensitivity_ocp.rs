@@ -63,11 +63,17 @@ fn ocp_sensitivities_match_finite_differences() {
 
 #[test]
 fn ocp_iterative_plus_across_active_set_changes() {
-    for (n, frozen_matrix) in [(50, true), (200, true), (50, false)] {
+    for (n, frozen_matrix, max_low_rank_rows) in [
+        (50, true, 0),
+        (200, true, 0),
+        (50, false, 0),
+        (50, true, 32),
+    ] {
         let bp = pendulum(n, T, U_MAX);
         let nom = exact(&bp, &P_NOM);
         let settings = SensitivitySettings {
             frozen_matrix,
+            max_low_rank_rows,
             ..Default::default()
         };
         let mut s = Sensitivity::new(&bp, &P_NOM, &nom, settings).unwrap();

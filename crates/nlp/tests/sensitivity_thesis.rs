@@ -158,8 +158,8 @@ fn p_pert_2_5_only_active_set_aware_methods_are_admissible() {
     assert!(a.is_success() && a.max_violation <= 1e-8 && a.stationarity < 1e-9);
     assert!(a.active_set_changes >= 1);
     assert_matches_exact(&a, &e, 1e-7);
-    // straight after `new`: g2 is added by a low-rank update of the nominal
-    // factorization; with low-rank updates off, by one refactorization
+    // straight after `new`: with low-rank updates on, g2 is added by a low-rank
+    // update of the nominal factorization; off (default), by one refactorization
     for (max_low_rank_rows, factorizations) in [(4, 0), (0, 1)] {
         let settings = SensitivitySettings {
             max_low_rank_rows,
