@@ -165,30 +165,8 @@ pub fn check_derivatives<P: Problem + ?Sized>(
     };
     let js = problem.jacobian_structure();
     let hs = problem.hessian_structure();
-    for (e, &(r, c)) in js.iter().enumerate() {
-        if r >= m || c >= n {
-            return Err(NlpError::StructureOutOfRange {
-                what: "jacobian",
-                entry: e,
-                row: r,
-                col: c,
-                nrows: m,
-                ncols: n,
-            });
-        }
-    }
-    for (e, &(r, c)) in hs.iter().enumerate() {
-        if r >= n || c >= n {
-            return Err(NlpError::StructureOutOfRange {
-                what: "hessian",
-                entry: e,
-                row: r,
-                col: c,
-                nrows: n,
-                ncols: n,
-            });
-        }
-    }
+    crate::problem::check_structure("jacobian", &js, m, n)?;
+    crate::problem::check_structure("hessian", &hs, n, n)?;
     // provided values, dense
     let mut grad = vec![0.0; n];
     problem.gradient(w, params, &mut grad);

@@ -921,6 +921,33 @@ impl Solver {
         (res, f, g)
     }
 
+    /// Ends the solve after a non-finite callback value: status `EvaluationError` with an
+    /// error that names the callback, the entry and the iteration.
+    fn fail_evaluation<P: Problem + ?Sized>(
+        &mut self,
+        p: &P,
+        callback: Callback,
+        index: usize,
+        iteration: usize,
+        mu: f64,
+        kkt_error: f64,
+        start: Instant,
+    ) -> SolveResult {
+        self.finish(
+            p,
+            SolveStatus::EvaluationError,
+            iteration,
+            mu,
+            kkt_error,
+            start,
+            Some(NlpError::NonFiniteEvaluation {
+                callback,
+                index,
+                iteration,
+            }),
+        )
+    }
+
     fn finish<P: Problem + ?Sized>(
         &mut self,
         p: &P,
@@ -1077,19 +1104,7 @@ impl Solver {
         self.dc.fill(1.0);
         let mut mu = ws.mu.unwrap_or(st.mu_init);
         if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
-            return self.finish(
-                p,
-                SolveStatus::EvaluationError,
-                0,
-                mu,
-                f64::INFINITY,
-                start,
-                Some(NlpError::NonFiniteEvaluation {
-                    callback: cb,
-                    index: idx,
-                    iteration: 0,
-                }),
-            );
+            return self.fail_evaluation(p, cb, idx, 0, mu, f64::INFINITY, start);
         }
         if st.nlp_scaling_max_gradient > 0.0 {
             let gmax = inf_norm(&self.grad[..n]);
@@ -1171,19 +1186,7 @@ impl Solver {
         let y0 = self.y.clone();
         f = self.df * self.eval_f(p, &y0);
         if !f.is_finite() {
-            return self.finish(
-                p,
-                SolveStatus::EvaluationError,
-                0,
-                mu,
-                f64::INFINITY,
-                start,
-                Some(NlpError::NonFiniteEvaluation {
-                    callback: Callback::Objective,
-                    index: 0,
-                    iteration: 0,
-                }),
-            );
+            return self.fail_evaluation(p, Callback::Objective, 0, 0, mu, f64::INFINITY, start);
         }
         // slacks from g(x0)
         if m > 0 {
@@ -1191,18 +1194,14 @@ impl Solver {
             p.constraints(&y0[..n], &self.params, &mut self.gtmp);
             self.t_cb += t.elapsed();
             if let Some(i) = first_non_finite(&self.gtmp) {
-                return self.finish(
+                return self.fail_evaluation(
                     p,
-                    SolveStatus::EvaluationError,
+                    Callback::Constraints,
+                    i,
                     0,
                     mu,
                     f64::INFINITY,
                     start,
-                    Some(NlpError::NonFiniteEvaluation {
-                        callback: Callback::Constraints,
-                        index: i,
-                        iteration: 0,
-                    }),
                 );
             }
             for (k, &i) in self.slack_con.iter().enumerate() {
@@ -1220,19 +1219,7 @@ impl Solver {
         // g(x0) was checked finite above; this only forms the scaled residual c(y0)
         let _ = self.eval_c(p, &y0, false);
         if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
-            return self.finish(
-                p,
-                SolveStatus::EvaluationError,
-                0,
-                mu,
-                f64::INFINITY,
-                start,
-                Some(NlpError::NonFiniteEvaluation {
-                    callback: cb,
-                    index: idx,
-                    iteration: 0,
-                }),
-            );
+            return self.fail_evaluation(p, cb, idx, 0, mu, f64::INFINITY, start);
         }
         // bound multipliers
         for i in 0..nt {
@@ -1409,19 +1396,7 @@ impl Solver {
             let tau = st.tau_min.max(1.0 - mu);
             // --- Newton step ---
             if let Eval::Bad(cb, idx) = self.eval_hess(p) {
-                return self.finish(
-                    p,
-                    SolveStatus::EvaluationError,
-                    iter,
-                    mu,
-                    e0,
-                    start,
-                    Some(NlpError::NonFiniteEvaluation {
-                        callback: cb,
-                        index: idx,
-                        iteration: iter,
-                    }),
-                );
+                return self.fail_evaluation(p, cb, idx, iter, mu, e0, start);
             }
             let t = Instant::now();
             self.assemble_newton();
@@ -1601,19 +1576,7 @@ impl Solver {
                     && !any_finite
                 {
                     // every trial step, cut back to α_min, hit a non-finite value
-                    return self.finish(
-                        p,
-                        SolveStatus::EvaluationError,
-                        iter,
-                        mu,
-                        e0,
-                        start,
-                        Some(NlpError::NonFiniteEvaluation {
-                            callback: cb,
-                            index: idx,
-                            iteration: iter,
-                        }),
-                    );
+                    return self.fail_evaluation(p, cb, idx, iter, mu, e0, start);
                 }
                 // --- feasibility restoration ---
                 tag = 'r';
@@ -1635,19 +1598,7 @@ impl Solver {
                         }
                         self.lam.fill(0.0);
                         if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
-                            return self.finish(
-                                p,
-                                SolveStatus::EvaluationError,
-                                iter,
-                                mu,
-                                e0,
-                                start,
-                                Some(NlpError::NonFiniteEvaluation {
-                                    callback: cb,
-                                    index: idx,
-                                    iteration: iter,
-                                }),
-                            );
+                            return self.fail_evaluation(p, cb, idx, iter, mu, e0, start);
                         }
                         self.lsq_multipliers();
                         self.filter
@@ -1719,19 +1670,7 @@ impl Solver {
             f = ft;
             core::mem::swap(&mut self.c, &mut self.ct);
             if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
-                return self.finish(
-                    p,
-                    SolveStatus::EvaluationError,
-                    iter,
-                    mu,
-                    e0,
-                    start,
-                    Some(NlpError::NonFiniteEvaluation {
-                        callback: cb,
-                        index: idx,
-                        iteration: iter,
-                    }),
-                );
+                return self.fail_evaluation(p, cb, idx, iter, mu, e0, start);
             }
             row.alpha_du = az;
             row.alpha_pr = alpha_y;

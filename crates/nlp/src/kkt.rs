@@ -244,30 +244,8 @@ impl KktSystem {
         backend: KktBackend,
     ) -> Result<Self, NlpError> {
         let dim = n + m;
-        for (e, &(r, c)) in hess.iter().enumerate() {
-            if r >= n || c >= n {
-                return Err(NlpError::StructureOutOfRange {
-                    what: "hessian",
-                    entry: e,
-                    row: r,
-                    col: c,
-                    nrows: n,
-                    ncols: n,
-                });
-            }
-        }
-        for (e, &(r, c)) in jac.iter().enumerate() {
-            if r >= m || c >= n {
-                return Err(NlpError::StructureOutOfRange {
-                    what: "jacobian",
-                    entry: e,
-                    row: r,
-                    col: c,
-                    nrows: m,
-                    ncols: n,
-                });
-            }
-        }
+        crate::problem::check_structure("hessian", hess, n, n)?;
+        crate::problem::check_structure("jacobian", jac, m, n)?;
         // Column lists (lower triangle), diagonal always present.
         let mut cols: Vec<Vec<usize>> = (0..dim).map(|j| vec![j]).collect();
         for &(r, c) in hess {

@@ -213,3 +213,24 @@ pub trait Problem {
         })
     }
 }
+
+/// Checks that every `(row, col)` entry of a sparsity structure lies inside an
+/// `nrows × ncols` matrix; the error names the structure and the first offending entry.
+pub(crate) fn check_structure(
+    what: &'static str,
+    entries: &[(usize, usize)],
+    nrows: usize,
+    ncols: usize,
+) -> Result<(), NlpError> {
+    match entries.iter().position(|&(r, c)| r >= nrows || c >= ncols) {
+        Some(entry) => Err(NlpError::StructureOutOfRange {
+            what,
+            entry,
+            row: entries[entry].0,
+            col: entries[entry].1,
+            nrows,
+            ncols,
+        }),
+        None => Ok(()),
+    }
+}

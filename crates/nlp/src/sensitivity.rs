@@ -701,32 +701,8 @@ impl Sensitivity {
             let mut t = vec![0.0; np];
             problem.objective_parameter_gradient(&nominal.w, p_nom, &mut t)?;
         }
-        for (e, &(r, c)) in dgdp_struct.iter().enumerate() {
-            if r >= m || c >= np {
-                return Err(NlpError::StructureOutOfRange {
-                    what: "∂g/∂p",
-                    entry: e,
-                    row: r,
-                    col: c,
-                    nrows: m,
-                    ncols: np,
-                }
-                .into());
-            }
-        }
-        for (e, &(r, c)) in mixed_struct.iter().enumerate() {
-            if r >= n || c >= np {
-                return Err(NlpError::StructureOutOfRange {
-                    what: "∂²L/∂w∂p",
-                    entry: e,
-                    row: r,
-                    col: c,
-                    nrows: n,
-                    ncols: np,
-                }
-                .into());
-            }
-        }
+        crate::problem::check_structure("∂g/∂p", &dgdp_struct, m, np)?;
+        crate::problem::check_structure("∂²L/∂w∂p", &mixed_struct, n, np)?;
         let mut wl = vec![0.0; n];
         let mut wu = vec![0.0; n];
         let mut gl = vec![0.0; m];
