@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Exact time-optimal peer for the UR5e rest-to-rest motion: Ruckig (offline calculation,
+jerk-limited, time / phase synchronization) and an independent closed-form 1-DOF S-curve
+cross-check.
+
+Motion: q_a = (0, -1.8, 1.6, -1.4, -1.57, 0) -> q_b = (2, -1, 0.6, -2.2, -0.8, 1.5) rad, zero
+velocity and acceleration at both ends; limits on every joint: |qd| <= pi rad/s
+(robots/ur5e.urdf), |qdd| <= 10 rad/s^2, |qddd| <= 100 rad/s^3.
+
+Closed form (rest-to-rest, symmetric 7-segment profile, distance D, limits V, A, J): the time
+to accelerate from rest to a peak velocity v is t_a(v) = v/A + A/J if v >= A^2/J (acceleration
+limit reached) else 2 sqrt(v/J); accelerating and braking cover v * t_a(v). If
+D >= V t_a(V) the cruise phase at V lasts D/V - t_a(V), so T = D/V + t_a(V); otherwise the peak
+v_p < V solves v_p t_a(v_p) = D (a quadratic if A is reached, v_p = (J D^2/4)^(1/3) if not) and
+T = 2 t_a(v_p). The multi-DOF time-synchronized duration is the max of the per-joint times
+(rest-to-rest: slower joints can always be stretched, no blocked intervals).
+
+Writes benches/peers/reference/ur5e_ruckig.json. If ruckig is missing, the closed form alone
+produces the JSON (said in the output).
+
+Usage: python3 benches/peers/ruckig_ur5e.py   (optionally with ruckig from PyPI)
+"""
+import json
+import math
+import os
+import sys
+
+Q_A = [0.0, -1.8, 1.6, -1.4, -1.57, 0.0]
+Q_B = [2.0, -1.0, 0.6, -2.2, -0.8, 1.5]
+V_MAX = [math.pi] * 6
+A_MAX = [10.0] * 6
+J_MAX = [100.0] * 6
+
+
+def accel_time(v, a, j):
+    return v / a + a / j if v >= a * a / j else 2.0 * math.sqrt(v / j)
+
+
+def s_curve_time(dist, v, a, j):
+    """Returns (T, case) of the time-optimal rest-to-rest jerk-limited profile."""
+    d = abs(dist)
+    if d == 0.0:
+        return 0.0, "zero"
+    ta = accel_time(v, a, j)
+    if d >= v * ta:
+        return d / v + ta, "v_max reached" + (", a_max reached" if v >= a * a / j else ", a_max not reached")
+    # peak velocity below V; try with the acceleration limit reached
+    # v^2/a + v a/j - d = 0
+    vp = 0.5 * a * (-a / j + math.sqrt((a / j) ** 2 + 4.0 * d / a))
+    if vp >= a * a / j:
+        return 2.0 * accel_time(vp, a, j), "v_max not reached, a_max reached"
+    vp = (j * d * d / 4.0) ** (1.0 / 3.0)  # 2 vp sqrt(vp/j) = d
+    return 2.0 * accel_time(vp, a, j), "v_max not reached, a_max not reached"
+
+
+def main():
+    closed = [s_curve_time(b - a, v, am, jm) for a, b, v, am, jm in zip(Q_A, Q_B, V_MAX, A_MAX, J_MAX)]
+    t_closed = [t for t, _ in closed]
+    out = {
+        "producer": "benches/peers/ruckig_ur5e.py",
+        "q_a": Q_A, "q_b": Q_B, "v_a": [0.0] * 6, "v_b": [0.0] * 6, "a_a": [0.0] * 6, "a_b": [0.0] * 6,
+        "max_velocity": V_MAX, "max_acceleration": A_MAX, "max_jerk": J_MAX,
+        "closed_form_per_joint_s": t_closed,
+        "closed_form_cases": [c for _, c in closed],
+        "closed_form_duration_s": max(t_closed),
+    }
+    try:
+        import ruckig
+        from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
+    except ImportError as err:
+        ruckig = None
+        print(f"ruckig not available ({err}): closed form only")
+    if ruckig is not None:
+        out["ruckig_version"] = getattr(ruckig, "__version__", "?")
+        for name, sync in (("time", Synchronization.Time), ("phase", Synchronization.Phase)):
+            inp = InputParameter(6)
+            inp.current_position, inp.target_position = Q_A, Q_B
+            inp.current_velocity = inp.target_velocity = [0.0] * 6
+            inp.current_acceleration = inp.target_acceleration = [0.0] * 6
+            inp.max_velocity, inp.max_acceleration, inp.max_jerk = V_MAX, A_MAX, J_MAX
+            inp.synchronization = sync
+            traj = Trajectory(6)
+            res = Ruckig(6).calculate(inp, traj)
+            assert res in (Result.Working, Result.Finished), res
+            out[f"ruckig_{name}_sync_duration_s"] = traj.duration
+            out["ruckig_independent_min_durations_s"] = list(traj.independent_min_durations)
+        mins = out["ruckig_independent_min_durations_s"]
+        for i, (tc, tr) in enumerate(zip(t_closed, mins)):
+            assert abs(tc - tr) <= 1e-9, (i, tc, tr)
+        assert abs(max(t_closed) - out["ruckig_time_sync_duration_s"]) <= 1e-9
+        out["duration_s"] = out["ruckig_time_sync_duration_s"]
+        print(f"ruckig {out['ruckig_version']} ur5e: duration {out['duration_s']:.12f} s "
+              f"(phase sync {out['ruckig_phase_sync_duration_s']:.12f} s); per-joint minimum "
+              + ", ".join(f"{t:.9f}" for t in mins) + " s; closed form agrees to 1e-9")
+    else:
+        out["duration_s"] = out["closed_form_duration_s"]
+        print(f"closed-form ur5e (ruckig missing): duration {out['duration_s']:.12f} s; per joint "
+              + ", ".join(f"{t:.9f}" for t in t_closed) + " s")
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference", "ur5e_ruckig.json")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(out, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
