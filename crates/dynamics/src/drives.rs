@@ -140,7 +140,19 @@ impl Friction {
     pub fn torque<T: RealField + Copy>(&self, qd: T, mode: FrictionMode) -> T {
         let c = |x: f64| -> T { nalgebra::convert(x) };
         let sigma = match mode {
-            FrictionMode::Smooth => (qd / c(self.smoothing)).tanh(),
+            FrictionMode::Smooth => {
+                // tanh saturates to ±1 within 1 ulp beyond |x| = 20 (its slope there is
+                // below 1e-17). Saturating explicitly keeps dual numbers finite: num-dual's
+                // tanh is sinh/cosh, which overflows to ∞/∞ for |x| > 710.
+                let x = qd / c(self.smoothing);
+                if x > c(20.0) {
+                    T::one()
+                } else if x < c(-20.0) {
+                    -T::one()
+                } else {
+                    x.tanh()
+                }
+            }
             FrictionMode::Exact => {
                 if qd > T::zero() {
                     T::one()

@@ -1,0 +1,38 @@
+//! The SCARA4 conveyor pick (thesis Examples 4.3/4.4): minimum time with acceleration limits,
+//! with motor-torque limits, and minimum energy, for one `Δx` (m, first argument, default 0.8).
+//!
+//! `cargo run --release -p bahn-ocp --example scara4_conveyor -- 0.8`
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::Settings;
+use bahn_ocp::scara4::{self, Variant};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let dx: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(0.8);
+    let verbose = std::env::args().any(|a| a == "-v");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")?;
+    model.load_drive_file(format!("{dir}/scara4.drives.toml"))?;
+    let mut t_min = 0.0;
+    for variant in [Variant::Acceleration, Variant::Torque, Variant::Energy { duration: 0.0 }] {
+        let variant = match variant {
+            Variant::Energy { .. } => Variant::Energy { duration: 1.5 * t_min },
+            v => v,
+        };
+        let p = scara4::problem(model.clone(), dx, variant)?;
+        let settings = Settings { print_log: verbose, ..Settings::default() };
+        let mut solver = p.solver(settings)?;
+        let r = solver.solve(&p);
+        if variant == Variant::Torque {
+            t_min = r.objective;
+        }
+        println!(
+            "{variant:?}: status {:?}, objective {:.6}, {} iterations, {:.2} ms",
+            r.status,
+            r.objective,
+            r.iterations,
+            r.timings.total.as_secs_f64() * 1e3
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! Errors of the transcriptions.
+
+use thiserror::Error;
+
+/// Hard errors: invalid input or a failed lower layer. Solver outcomes (infeasible, not
+/// converged, limits exceeded after refinement) are reported in the result types instead.
+///
+/// ```
+/// let e = bahn_ocp::OcpError::InvalidSetting { name: "n_control_points", value: 2.0, reason: "must be > degree" };
+/// assert!(e.to_string().contains("n_control_points"));
+/// ```
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum OcpError {
+    /// A setting is out of range.
+    #[error("invalid setting {name} = {value}: {reason}")]
+    InvalidSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// Why it is rejected.
+        reason: &'static str,
+    },
+    /// A vector has the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    DimensionMismatch {
+        /// What was passed.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A number is not finite or a bound pair is inverted.
+    #[error("{what}[{index}]: invalid value {value}")]
+    InvalidValue {
+        /// What was passed.
+        what: &'static str,
+        /// Index of the offending entry.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// The robot has more joints than the transcription supports.
+    #[error("{dof} joints: the transcriptions support 1..={max} joints")]
+    UnsupportedDof {
+        /// Joints of the model.
+        dof: usize,
+        /// Supported maximum.
+        max: usize,
+    },
+    /// A parameter index is out of range.
+    #[error("parameter index {index} out of range (the problem has {count} parameters)")]
+    ParameterIndex {
+        /// Offending index.
+        index: usize,
+        /// Number of parameters.
+        count: usize,
+    },
+    /// A motor-torque constraint on a joint without drive data (or without a motor-torque limit).
+    #[error("joint {joint}: motor-torque limit requested but the drive has no finite limit")]
+    MissingDriveLimit {
+        /// Joint index.
+        joint: usize,
+    },
+    /// From bahn-bspline.
+    #[error(transparent)]
+    Bspline(#[from] bahn_bspline::BsplineError),
+    /// From bahn-nlp.
+    #[error(transparent)]
+    Nlp(#[from] bahn_nlp::NlpError),
+    /// From bahn-kinematics.
+    #[error(transparent)]
+    Kinematics(#[from] bahn_kinematics::KinematicsError),
+    /// From bahn-dynamics.
+    #[error(transparent)]
+    Dynamics(#[from] bahn_dynamics::DynamicsError),
+}
+
+/// Result alias.
+pub type Result<T> = std::result::Result<T, OcpError>;

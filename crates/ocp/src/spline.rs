@@ -1,0 +1,1529 @@
+//! B-spline collocation (thesis (4.2.4)): every joint trajectory is a clamped B-spline over
+//! normalized time `τ = t/T`; the decision variables are its control points and, when free,
+//! the duration `T`.
+//!
+//! * Limits on `q` are bounds on the control points, limits on `q̇, q̈, q⃛` rows on the control
+//!   points of the derivative splines (2.2.7) divided by `T^k`. By the convex-hull property they
+//!   hold on the whole trajectory, not only at sample points.
+//! * Torque, motor-torque and work-space limits are rows at check points `τ_j`
+//!   ([`PointTerm`]s), boundary conditions rows at `τ = 1` (and at `τ = 0` when the start is
+//!   not a rest).
+//! * A rest boundary `q = q₀, q̇ = … = q^(p−1) = 0` fixes the first (last) `p` control points
+//!   to `q₀`; they are eliminated from the variables.
+//! * Variables: the free control points, control-point index major and joint index fastest,
+//!   then `T` (when free). Rows: derivative control-point rows (velocity, acceleration, jerk;
+//!   control point major, joint fastest), then each path constraint over all check points
+//!   (check point major), then the terminal rows.
+//!
+//! All derivatives are exact: analytic for the control-point rows and the pseudo-energy, and
+//! num-dual through the generic kinematics and dynamics for the point terms (see [`point`]).
+//!
+//! [`point`]: crate::point
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+
+use bahn_bspline::{BSpline, BasisScratch, KnotVector};
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::{NlpError, Problem};
+
+use crate::error::{OcpError, Result};
+use crate::point::{PointDerivatives, PointTerm, evaluator};
+use crate::trajectory::Trajectory;
+
+/// Spline resolution of the transcription.
+///
+/// ```
+/// let g = bahn_ocp::SplineGrid::default();
+/// assert_eq!((g.degree, g.n_control_points, g.n_check_points), (3, 20, 50));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplineGrid {
+    /// Polynomial degree `p` (default 3).
+    pub degree: usize,
+    /// Control points per joint, `N_CP` (default 20).
+    pub n_control_points: usize,
+    /// Uniform check points `τ_j = j/(N_ch − 1)` for the path constraints (default 50).
+    pub n_check_points: usize,
+}
+
+impl Default for SplineGrid {
+    fn default() -> Self {
+        Self {
+            degree: 3,
+            n_control_points: 20,
+            n_check_points: 50,
+        }
+    }
+}
+
+/// Duration of the motion.
+///
+/// ```
+/// let d = bahn_ocp::Duration::Free { initial: 1.0, lower: 0.05, upper: 5.0 };
+/// assert!(matches!(d, bahn_ocp::Duration::Free { .. }));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum Duration {
+    /// `T` is a variable with bounds (s).
+    Free {
+        /// Initial guess (s).
+        initial: f64,
+        /// Lower bound (s), > 0.
+        lower: f64,
+        /// Upper bound (s).
+        upper: f64,
+    },
+    /// `T` is fixed (s).
+    Fixed(f64),
+}
+
+/// A boundary of the motion.
+///
+/// ```
+/// let b = bahn_ocp::Boundary::Rest(vec![0.0, 1.0]);
+/// assert!(matches!(b, bahn_ocp::Boundary::Rest(_)));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum Boundary {
+    /// No condition through the control points (use terminal [`PointConstraint`]s).
+    Free,
+    /// At rest at the given joint position: `q = q₀` and all derivatives up to order `p − 1`
+    /// zero (fixes `p` end control points).
+    Rest(Vec<f64>),
+}
+
+/// Symmetric joint-space limits, per joint; an empty vector means "no limit of this order".
+/// Position limits become control-point bounds, the others rows on the derivative control
+/// points (SI units: rad, rad/s, rad/s², rad/s³, or m for prismatic joints).
+///
+/// ```
+/// let l = bahn_ocp::JointLimits { velocity: vec![2.0; 4], ..Default::default() };
+/// assert!(l.jerk.is_empty());
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limits.
+    pub position_lower: Vec<f64>,
+    /// Upper position limits.
+    pub position_upper: Vec<f64>,
+    /// `|q̇| ≤ velocity`.
+    pub velocity: Vec<f64>,
+    /// `|q̈| ≤ acceleration`.
+    pub acceleration: Vec<f64>,
+    /// `|q⃛| ≤ jerk`.
+    pub jerk: Vec<f64>,
+}
+
+impl JointLimits {
+    /// The limits of derivative order `k` (1 = velocity, 2 = acceleration, 3 = jerk).
+    ///
+    /// ```
+    /// let l = bahn_ocp::JointLimits { acceleration: vec![10.0], ..Default::default() };
+    /// assert_eq!(l.of_order(2), &[10.0]);
+    /// assert!(l.of_order(1).is_empty());
+    /// ```
+    pub fn of_order(&self, k: usize) -> &[f64] {
+        match k {
+            1 => &self.velocity,
+            2 => &self.acceleration,
+            3 => &self.jerk,
+            _ => &[],
+        }
+    }
+}
+
+/// A constraint `lower ≤ term ≤ upper` (one bound pair per output of the term).
+///
+/// ```
+/// use bahn_ocp::{PointConstraint, PointTerm};
+/// let c = PointConstraint::new(PointTerm::JointAcceleration, vec![0.0; 2], vec![0.0; 2]);
+/// assert_eq!(c.lower.len(), 2);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointConstraint {
+    /// The function of the state.
+    pub term: PointTerm,
+    /// Lower bounds (may be −∞).
+    pub lower: Vec<f64>,
+    /// Upper bounds (may be +∞).
+    pub upper: Vec<f64>,
+}
+
+impl PointConstraint {
+    /// A constraint with the given bounds.
+    ///
+    /// ```
+    /// use bahn_ocp::{PointConstraint, PointTerm};
+    /// let c = PointConstraint::new(PointTerm::TipVelocity { axis: 1 }, vec![0.2], vec![0.2]);
+    /// assert_eq!(c.upper, vec![0.2]);
+    /// ```
+    pub fn new(term: PointTerm, lower: Vec<f64>, upper: Vec<f64>) -> Self {
+        Self { term, lower, upper }
+    }
+
+    /// `term = value` (equality).
+    ///
+    /// ```
+    /// use bahn_ocp::{PointConstraint, PointTerm};
+    /// let c = PointConstraint::equal(PointTerm::JointAcceleration, vec![0.0; 3]);
+    /// assert_eq!(c.lower, c.upper);
+    /// ```
+    pub fn equal(term: PointTerm, value: Vec<f64>) -> Self {
+        Self {
+            term,
+            lower: value.clone(),
+            upper: value,
+        }
+    }
+
+    /// `|term| ≤ limit`, per output.
+    ///
+    /// ```
+    /// use bahn_ocp::{PointConstraint, PointTerm};
+    /// let c = PointConstraint::symmetric(PointTerm::MotorTorque, vec![0.3, 0.1]);
+    /// assert_eq!(c.lower, vec![-0.3, -0.1]);
+    /// ```
+    pub fn symmetric(term: PointTerm, limit: Vec<f64>) -> Self {
+        Self {
+            term,
+            lower: limit.iter().map(|l| -l).collect(),
+            upper: limit,
+        }
+    }
+}
+
+/// The objective `w_T T + w_E J_E`, with the pseudo-energy `J_E = Σ_i Σ_k (Q_ik/T)²` of the
+/// velocity control points `Q_ik / T` (rad/s; thesis Example 4.4). Weighted sums such as
+/// (4.2.5a) set both.
+///
+/// ```
+/// let o = bahn_ocp::Objective::minimum_time();
+/// assert_eq!((o.time, o.pseudo_energy), (1.0, 0.0));
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Objective {
+    /// Weight of `T` (1/s).
+    pub time: f64,
+    /// Weight of `J_E` (s²/rad²).
+    pub pseudo_energy: f64,
+}
+
+impl Objective {
+    /// `min T`.
+    ///
+    /// ```
+    /// assert_eq!(bahn_ocp::Objective::minimum_time().time, 1.0);
+    /// ```
+    pub fn minimum_time() -> Self {
+        Self {
+            time: 1.0,
+            pseudo_energy: 0.0,
+        }
+    }
+
+    /// `min J_E`.
+    ///
+    /// ```
+    /// assert_eq!(bahn_ocp::Objective::minimum_energy().pseudo_energy, 1.0);
+    /// ```
+    pub fn minimum_energy() -> Self {
+        Self {
+            time: 0.0,
+            pseudo_energy: 1.0,
+        }
+    }
+}
+
+/// The complete description of a B-spline collocation problem; [`SplineProblem::new`] checks
+/// it and builds the NLP.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// let spec = SplineSpec {
+///     start: Boundary::Rest(vec![0.0; 4]),
+///     end: Boundary::Rest(vec![0.5; 4]),
+///     limits: JointLimits { velocity: vec![2.0; 4], acceleration: vec![20.0; 4], ..Default::default() },
+///     ..SplineSpec::new(model)
+/// };
+/// let problem = SplineProblem::new(spec)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&problem), 4 * 14 + 1);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SplineSpec {
+    /// The robot (kinematics, inertias, drives).
+    pub model: DynamicModel,
+    /// Spline resolution.
+    pub grid: SplineGrid,
+    /// Duration (default free in [0.05, 10] s, initial 1 s).
+    pub duration: Duration,
+    /// Start boundary (default free).
+    pub start: Boundary,
+    /// End boundary (default free).
+    pub end: Boundary,
+    /// Joint limits (default none).
+    pub limits: JointLimits,
+    /// Constraints at the check points (default none).
+    pub path: Vec<PointConstraint>,
+    /// Constraints at `τ = 1`.
+    pub terminal: Vec<PointConstraint>,
+    /// Constraints at `τ = 0`.
+    pub initial: Vec<PointConstraint>,
+    /// Objective (default minimum time).
+    pub objective: Objective,
+    /// Nominal parameter values (read by [`PointTerm::TipPosition`]).
+    pub parameters: Vec<f64>,
+    /// Extra check points `τ ∈ [0, 1]` on top of the uniform ones (added by refinement).
+    pub extra_check_points: Vec<f64>,
+}
+
+impl SplineSpec {
+    /// Defaults for `model`: the default grid, free `T ∈ [0.05, 10]` s, free boundaries, no
+    /// limits, minimum time.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let spec = bahn_ocp::SplineSpec::new(model);
+    /// assert!(spec.path.is_empty());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(model: DynamicModel) -> Self {
+        Self {
+            model,
+            grid: SplineGrid::default(),
+            duration: Duration::Free {
+                initial: 1.0,
+                lower: 0.05,
+                upper: 10.0,
+            },
+            start: Boundary::Free,
+            end: Boundary::Free,
+            limits: JointLimits::default(),
+            path: Vec::new(),
+            terminal: Vec::new(),
+            initial: Vec::new(),
+            objective: Objective::minimum_time(),
+            parameters: Vec::new(),
+            extra_check_points: Vec::new(),
+        }
+    }
+}
+
+/// One evaluation site: a `τ` with its terms, basis weights, local variables and the places
+/// of its rows and derivative entries.
+#[derive(Clone, Debug)]
+struct Site {
+    tau: f64,
+    /// First control point with non-zero weight.
+    first: usize,
+    /// Basis weights `b[a][r]`, order `a = 0..3`, `r = 0..=p`, flattened `a*(p+1) + r`.
+    basis: Vec<f64>,
+    /// Indices into the problem's constraint list (path, terminal or initial).
+    constraints: Vec<usize>,
+    terms: Vec<PointTerm>,
+    /// Global row of every output.
+    rows: Vec<usize>,
+    /// Local variables: `(r, i)` control point offset and joint; `usize::MAX` marks `T`.
+    local: Vec<(usize, usize)>,
+    /// Global variable index of each local variable.
+    vars: Vec<usize>,
+    /// Offset of this site's Jacobian values (row-major `outputs × local`).
+    jac_offset: usize,
+    /// Global Hessian index of every local lower pair `(u ≥ v)`, packed row-major.
+    hess_index: Vec<usize>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct BoxRow {
+    order: usize,
+    joint: usize,
+    /// Index of the derivative control point.
+    index: usize,
+    /// `k + 1` coefficients on `P_{index..=index+k}`.
+    coeff: [f64; 4],
+    /// Jacobian value offset: one entry per variable control point, then `T` if free.
+    jac_offset: usize,
+    /// Hessian indices: `(P_r, T)` for each variable control point, then `(T, T)`.
+    hess_offset: usize,
+}
+
+#[derive(Debug)]
+struct Scratch {
+    ctrl: Vec<f64>,
+    z: Vec<f64>,
+    out: Vec<f64>,
+    jac: Vec<f64>,
+    hess: Vec<f64>,
+    weights: Vec<f64>,
+    g_loc: Vec<f64>,
+}
+
+/// A B-spline collocation problem: implements [`bahn_nlp::Problem`] (with the parametric
+/// derivatives for sensitivities) and turns solutions into [`Trajectory`]s.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// let spec = SplineSpec {
+///     start: Boundary::Rest(vec![0.0; 4]),
+///     end: Boundary::Rest(vec![0.5, 0.0, 0.0, 0.0]),
+///     limits: JointLimits { velocity: vec![2.0; 4], acceleration: vec![20.0; 4], ..Default::default() },
+///     ..SplineSpec::new(model)
+/// };
+/// let problem = SplineProblem::new(spec)?;
+/// let mut solver = bahn_nlp::Solver::new(&problem, bahn_nlp::Settings::default())?;
+/// let r = solver.solve(&problem);
+/// assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
+/// let traj = problem.trajectory(&r.w)?;
+/// assert!(traj.duration() > 0.5 / 2.0); // at least distance / velocity limit
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub struct SplineProblem {
+    spec: SplineSpec,
+    knots: KnotVector,
+    n: usize,
+    ncp: usize,
+    /// Variable index of control point `(k, i)` at `k * n + i`, or `None` when fixed.
+    var_of: Vec<Option<usize>>,
+    /// Values of the fixed control points (row-major `ncp × n`; free entries unused).
+    fixed: Vec<f64>,
+    t_var: Option<usize>,
+    n_vars: usize,
+    n_rows: usize,
+    box_rows: Vec<BoxRow>,
+    /// Velocity control-point coefficients for the pseudo-energy (order-1 rows of all joints).
+    energy_rows: Vec<BoxRow>,
+    energy_hess: Vec<usize>,
+    box_hess: Vec<usize>,
+    t_bounds: (f64, f64),
+    sites: Vec<Site>,
+    row_lower: Vec<f64>,
+    row_upper: Vec<f64>,
+    jac_structure: Vec<(usize, usize)>,
+    hess_structure: Vec<(usize, usize)>,
+    param_structure: Vec<(usize, usize)>,
+    x0: Vec<f64>,
+    eval: Box<dyn PointDerivatives>,
+    scratch: RefCell<Scratch>,
+    check_points: Vec<f64>,
+}
+
+impl std::fmt::Debug for SplineProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SplineProblem")
+            .field("variables", &self.n_vars)
+            .field("rows", &self.n_rows)
+            .field("check_points", &self.check_points.len())
+            .finish()
+    }
+}
+
+fn finite(what: &'static str, v: &[f64]) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(OcpError::InvalidValue {
+                what,
+                index: i,
+                value: *x,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn len(what: &'static str, v: &[f64], n: usize) -> Result<()> {
+    if v.len() != n {
+        return Err(OcpError::DimensionMismatch {
+            what,
+            expected: n,
+            got: v.len(),
+        });
+    }
+    Ok(())
+}
+
+/// Coefficients of the derivative control points of order `k` on the control points:
+/// `D^(j)_m = (p − j + 1)/(u_{m+p+1} − u_{m+j}) (D^(j−1)_{m+1} − D^(j−1)_m)` (2.2.7), as
+/// `(first index m, coefficients on P_m..=P_{m+k})`.
+pub(crate) fn derivative_coefficients(knots: &KnotVector, k: usize) -> Vec<[f64; 4]> {
+    let u = knots.knots();
+    let p = knots.degree();
+    let ncp = knots.n_control_points();
+    // Start with order 0: identity rows.
+    let mut rows: Vec<[f64; 4]> = (0..ncp).map(|_| [1.0, 0.0, 0.0, 0.0]).collect();
+    for j in 1..=k {
+        let mut next = Vec::with_capacity(ncp - j);
+        for m in 0..ncp - j {
+            let den = u[m + p + 1] - u[m + j];
+            let f = if den > 0.0 {
+                (p - j + 1) as f64 / den
+            } else {
+                0.0
+            };
+            let mut c = [0.0; 4];
+            // D^(j)_m = f (D^(j-1)_{m+1} − D^(j-1)_m); D^(j-1)_m spans P_m..P_{m+j-1}.
+            for r in 0..j {
+                c[r + 1] += f * rows[m + 1][r];
+                c[r] -= f * rows[m][r];
+            }
+            next.push(c);
+        }
+        rows = next;
+    }
+    rows
+}
+
+impl SplineProblem {
+    /// Checks the specification and builds the problem (patterns, sites, scratch).
+    ///
+    /// # Errors
+    /// Invalid grid, limits, bounds or boundary values ([`OcpError`] with the offending value).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let bad = SplineSpec { grid: SplineGrid { n_control_points: 3, ..Default::default() }, ..SplineSpec::new(model) };
+    /// assert!(matches!(SplineProblem::new(bad), Err(OcpError::InvalidSetting { .. })));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(spec: SplineSpec) -> Result<Self> {
+        let n = spec.model.dof();
+        if n == 0 || n > crate::point::MAX_DOF {
+            return Err(OcpError::UnsupportedDof {
+                dof: n,
+                max: crate::point::MAX_DOF,
+            });
+        }
+        let g = &spec.grid;
+        if g.degree < 1 || g.degree > 5 {
+            return Err(OcpError::InvalidSetting {
+                name: "degree",
+                value: g.degree as f64,
+                reason: "must be in 1..=5",
+            });
+        }
+        let p = g.degree;
+        let fixed_ends = |b: &Boundary| if matches!(b, Boundary::Rest(_)) { p } else { 0 };
+        let n_fixed = fixed_ends(&spec.start) + fixed_ends(&spec.end);
+        if g.n_control_points < p + 1 || g.n_control_points <= n_fixed {
+            return Err(OcpError::InvalidSetting {
+                name: "n_control_points",
+                value: g.n_control_points as f64,
+                reason: "must exceed the degree and the control points fixed by rest boundaries",
+            });
+        }
+        if g.n_check_points == 1 {
+            return Err(OcpError::InvalidSetting {
+                name: "n_check_points",
+                value: 1.0,
+                reason: "must be 0 or at least 2",
+            });
+        }
+        let ncp = g.n_control_points;
+        let knots = KnotVector::open_uniform(p, ncp)?;
+        // Limits.
+        let lim = &spec.limits;
+        for (what, v) in [
+            ("position_lower", &lim.position_lower),
+            ("position_upper", &lim.position_upper),
+            ("velocity", &lim.velocity),
+            ("acceleration", &lim.acceleration),
+            ("jerk", &lim.jerk),
+        ] {
+            if !v.is_empty() {
+                len(what, v, n)?;
+                for (i, x) in v.iter().enumerate() {
+                    if x.is_nan() || (what != "position_lower" && what != "position_upper" && *x <= 0.0) {
+                        return Err(OcpError::InvalidValue { what, index: i, value: *x });
+                    }
+                }
+            }
+        }
+        if !lim.position_lower.is_empty() && !lim.position_upper.is_empty() {
+            for i in 0..n {
+                if lim.position_lower[i] > lim.position_upper[i] {
+                    return Err(OcpError::InvalidValue {
+                        what: "position_lower > position_upper",
+                        index: i,
+                        value: lim.position_lower[i],
+                    });
+                }
+            }
+        }
+        let (t_initial, t_lower, t_upper, t_free) = match spec.duration {
+            Duration::Free { initial, lower, upper } => {
+                if !(lower > 0.0) || !(upper >= lower) || !(initial >= lower && initial <= upper) {
+                    return Err(OcpError::InvalidSetting {
+                        name: "duration",
+                        value: initial,
+                        reason: "need 0 < lower ≤ initial ≤ upper",
+                    });
+                }
+                (initial, lower, upper, true)
+            }
+            Duration::Fixed(t) => {
+                if !(t > 0.0) || !t.is_finite() {
+                    return Err(OcpError::InvalidSetting {
+                        name: "duration",
+                        value: t,
+                        reason: "a fixed duration must be finite and > 0",
+                    });
+                }
+                (t, t, t, false)
+            }
+        };
+        finite("parameters", &spec.parameters)?;
+        let np = spec.parameters.len();
+        for list in [&spec.path, &spec.terminal, &spec.initial] {
+            for c in list {
+                c.term.validate(&spec.model, np)?;
+                let m = c.term.num_outputs(n);
+                len("constraint lower", &c.lower, m)?;
+                len("constraint upper", &c.upper, m)?;
+                for r in 0..m {
+                    if c.lower[r].is_nan() || c.upper[r].is_nan() || c.lower[r] > c.upper[r] {
+                        return Err(OcpError::InvalidValue {
+                            what: "constraint bounds (lower > upper or NaN)",
+                            index: r,
+                            value: c.lower[r],
+                        });
+                    }
+                }
+            }
+        }
+        for (i, &t) in spec.extra_check_points.iter().enumerate() {
+            if !(0.0..=1.0).contains(&t) {
+                return Err(OcpError::InvalidValue {
+                    what: "extra_check_points (τ ∈ [0, 1])",
+                    index: i,
+                    value: t,
+                });
+            }
+        }
+
+        // Variables.
+        let mut fixed = vec![0.0; ncp * n];
+        let mut var_of = vec![None; ncp * n];
+        let mut is_fixed = vec![false; ncp];
+        if let Boundary::Rest(q0) = &spec.start {
+            len("start position", q0, n)?;
+            finite("start position", q0)?;
+            for k in 0..p {
+                is_fixed[k] = true;
+                fixed[k * n..(k + 1) * n].copy_from_slice(q0);
+            }
+        }
+        if let Boundary::Rest(qf) = &spec.end {
+            len("end position", qf, n)?;
+            finite("end position", qf)?;
+            for k in ncp - p..ncp {
+                is_fixed[k] = true;
+                fixed[k * n..(k + 1) * n].copy_from_slice(qf);
+            }
+        }
+        let mut n_vars = 0;
+        for k in 0..ncp {
+            if !is_fixed[k] {
+                for i in 0..n {
+                    var_of[k * n + i] = Some(n_vars);
+                    n_vars += 1;
+                }
+            }
+        }
+        let t_var = if t_free {
+            n_vars += 1;
+            Some(n_vars - 1)
+        } else {
+            None
+        };
+
+        // Pattern builders.
+        let mut hp = Pattern::default();
+        let mut jac_structure = Vec::new();
+        let mut row_lower = Vec::new();
+        let mut row_upper = Vec::new();
+
+        // Derivative control-point rows.
+        let mut box_rows = Vec::new();
+        let mut box_hess = Vec::new();
+        let mut n_rows = 0;
+        for order in 1..=3 {
+            let l = lim.of_order(order);
+            if l.is_empty() || order > p {
+                continue;
+            }
+            let coeff = derivative_coefficients(&knots, order);
+            for (m, c) in coeff.iter().enumerate() {
+                for i in 0..n {
+                    let jac_offset = jac_structure.len();
+                    let hess_offset = box_hess.len();
+                    for r in 0..=order {
+                        if let Some(v) = var_of[(m + r) * n + i] {
+                            jac_structure.push((n_rows, v));
+                            if let Some(t) = t_var {
+                                box_hess.push(hp.index(v, t));
+                            }
+                        }
+                    }
+                    if let Some(t) = t_var {
+                        jac_structure.push((n_rows, t));
+                        box_hess.push(hp.index(t, t));
+                    }
+                    box_rows.push(BoxRow {
+                        order,
+                        joint: i,
+                        index: m,
+                        coeff: *c,
+                        jac_offset,
+                        hess_offset,
+                    });
+                    row_lower.push(-l[i]);
+                    row_upper.push(l[i]);
+                    n_rows += 1;
+                }
+            }
+        }
+        let mut energy_rows = Vec::new();
+        let mut energy_hess = Vec::new();
+        if spec.objective.pseudo_energy != 0.0 {
+            let coeff = derivative_coefficients(&knots, 1);
+            for (m, c) in coeff.iter().enumerate() {
+                for i in 0..n {
+                    energy_rows.push(BoxRow {
+                        order: 1,
+                        joint: i,
+                        index: m,
+                        coeff: *c,
+                        jac_offset: 0,
+                        hess_offset: energy_hess.len(),
+                    });
+                    // Pairs among the (up to 2) variable control points and T, packed lower.
+                    let mut locals: Vec<usize> =
+                        (0..2).filter_map(|r| var_of[(m + r) * n + i]).collect();
+                    if let Some(t) = t_var {
+                        locals.push(t);
+                    }
+                    for a in 0..locals.len() {
+                        for b in 0..=a {
+                            energy_hess.push(hp.index(locals[a], locals[b]));
+                        }
+                    }
+                }
+            }
+        }
+
+        // Sites.
+        let mut check_points: Vec<f64> = if g.n_check_points >= 2 {
+            (0..g.n_check_points)
+                .map(|j| j as f64 / (g.n_check_points - 1) as f64)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        check_points.extend_from_slice(&spec.extra_check_points);
+        let mut scratch_basis = BasisScratch::new(p);
+        let mut make_site = |tau: f64,
+                             cons: Vec<usize>,
+                             terms: Vec<PointTerm>,
+                             rows: Vec<usize>,
+                             js: &mut Vec<(usize, usize)>,
+                             hp: &mut Pattern|
+         -> Result<Site> {
+            let span = knots.find_span(tau)?;
+            let mut ders = vec![0.0; 3 * (p + 1)];
+            knots.basis_derivatives(span, tau, 2.min(p), &mut scratch_basis, &mut ders[..(2.min(p) + 1) * (p + 1)]);
+            let first = span - p;
+            let mut local = Vec::new();
+            let mut vars = Vec::new();
+            for r in 0..=p {
+                for i in 0..n {
+                    if let Some(v) = var_of[(first + r) * n + i] {
+                        local.push((r, i));
+                        vars.push(v);
+                    }
+                }
+            }
+            if let Some(t) = t_var {
+                local.push((usize::MAX, usize::MAX));
+                vars.push(t);
+            }
+            let jac_offset = js.len();
+            for &row in &rows {
+                for &v in &vars {
+                    js.push((row, v));
+                }
+            }
+            let mut hess_index = Vec::new();
+            for a in 0..vars.len() {
+                for b in 0..=a {
+                    hess_index.push(hp.index(vars[a], vars[b]));
+                }
+            }
+            Ok(Site {
+                tau,
+                first,
+                basis: ders,
+                constraints: cons,
+                terms,
+                rows,
+                local,
+                vars,
+                jac_offset,
+                hess_index,
+            })
+        };
+        let mut sites = Vec::new();
+        // Path constraints: rows constraint-major, then check point, then output.
+        let mut path_rows: Vec<Vec<usize>> = vec![Vec::new(); check_points.len()];
+        for c in &spec.path {
+            let m = c.term.num_outputs(n);
+            for rows in path_rows.iter_mut() {
+                for r in 0..m {
+                    rows.push(n_rows + r);
+                    row_lower.push(c.lower[r]);
+                    row_upper.push(c.upper[r]);
+                }
+                n_rows += m;
+            }
+        }
+        if !spec.path.is_empty() {
+            for (j, &tau) in check_points.iter().enumerate() {
+                let rows = std::mem::take(&mut path_rows[j]);
+                let terms = spec.path.iter().map(|c| c.term.clone()).collect();
+                sites.push(make_site(
+                    tau,
+                    (0..spec.path.len()).collect(),
+                    terms,
+                    rows,
+                    &mut jac_structure,
+                    &mut hp,
+                )?);
+            }
+        }
+        for (tau, list) in [(1.0, &spec.terminal), (0.0, &spec.initial)] {
+            if list.is_empty() {
+                continue;
+            }
+            let mut rows = Vec::new();
+            for c in list.iter() {
+                for r in 0..c.term.num_outputs(n) {
+                    rows.push(n_rows);
+                    row_lower.push(c.lower[r]);
+                    row_upper.push(c.upper[r]);
+                    n_rows += 1;
+                }
+            }
+            let terms = list.iter().map(|c| c.term.clone()).collect();
+            sites.push(make_site(
+                tau,
+                (0..list.len()).collect(),
+                terms,
+                rows,
+                &mut jac_structure,
+                &mut hp,
+            )?);
+        }
+        // Minimum time has no Hessian; give T a diagonal entry for the regularization.
+        if let Some(t) = t_var {
+            hp.index(t, t);
+        }
+        let hess_structure = hp.entries;
+        // Parametric structure: ∂g/∂p = −1 on every TipPosition row with a parameter.
+        let mut param_structure = Vec::new();
+        for s in &sites {
+            let mut o = 0;
+            for term in &s.terms {
+                if let Some(k) = term.parameter() {
+                    param_structure.push((s.rows[o], k));
+                }
+                o += term.num_outputs(n);
+            }
+        }
+
+        // Initial point: linear interpolation between fixed ends, or the start repeated.
+        let mut x0 = vec![0.0; n_vars];
+        let q_start = match &spec.start {
+            Boundary::Rest(q) => q.clone(),
+            Boundary::Free => vec![0.0; n],
+        };
+        let q_end = match &spec.end {
+            Boundary::Rest(q) => q.clone(),
+            Boundary::Free => q_start.clone(),
+        };
+        let greville = knots.greville();
+        for k in 0..ncp {
+            let s = smoothstep(greville[k]);
+            for i in 0..n {
+                if let Some(v) = var_of[k * n + i] {
+                    x0[v] = q_start[i] + (q_end[i] - q_start[i]) * s;
+                }
+            }
+        }
+        if let Some(t) = t_var {
+            x0[t] = t_initial;
+        }
+        let max_out = sites
+            .iter()
+            .map(|s| s.rows.len())
+            .max()
+            .unwrap_or(0);
+        let max_local = sites.iter().map(|s| s.vars.len()).max().unwrap_or(0);
+        let nz = 3 * n + 1;
+        let eval = evaluator(&spec.model, max_out)?;
+        let scratch = RefCell::new(Scratch {
+            ctrl: fixed.clone(),
+            z: vec![0.0; nz],
+            out: vec![0.0; max_out.max(1)],
+            jac: vec![0.0; max_out.max(1) * nz],
+            hess: vec![0.0; nz * nz],
+            weights: vec![0.0; max_out.max(1)],
+            g_loc: vec![0.0; max_local * nz],
+        });
+        Ok(Self {
+            knots,
+            n,
+            ncp,
+            var_of,
+            fixed,
+            t_var,
+            n_vars,
+            n_rows,
+            box_rows,
+            energy_rows,
+            energy_hess,
+            sites,
+            row_lower,
+            row_upper,
+            jac_structure,
+            hess_structure,
+            param_structure,
+            x0,
+            eval,
+            scratch,
+            check_points,
+            box_hess,
+            t_bounds: (t_lower, t_upper),
+            spec,
+        })
+    }
+}
+
+/// Lower-triangular sparsity pattern with an index per entry.
+#[derive(Default)]
+struct Pattern {
+    map: HashMap<(usize, usize), usize>,
+    entries: Vec<(usize, usize)>,
+}
+
+impl Pattern {
+    fn index(&mut self, a: usize, b: usize) -> usize {
+        let key = if a >= b { (a, b) } else { (b, a) };
+        let entries = &mut self.entries;
+        *self.map.entry(key).or_insert_with(|| {
+            entries.push(key);
+            entries.len() - 1
+        })
+    }
+}
+
+/// `s(ξ) = 3ξ² − 2ξ³`.
+pub(crate) fn smoothstep(x: f64) -> f64 {
+    x * x * (3.0 - 2.0 * x)
+}
+
+impl SplineProblem {
+    /// The specification the problem was built from.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec::new(model))?;
+    /// assert_eq!(p.spec().grid.degree, 3);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn spec(&self) -> &SplineSpec {
+        &self.spec
+    }
+
+    /// A solver for this problem with its nominal parameters set (the solver's own default
+    /// parameters are zeros).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { parameters: vec![0.5], ..SplineSpec::new(model) })?;
+    /// let solver = p.solver(bahn_nlp::Settings::default())?;
+    /// # let _ = solver;
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn solver(&self, settings: bahn_nlp::Settings) -> Result<bahn_nlp::Solver> {
+        let mut s = bahn_nlp::Solver::new(self, settings)?;
+        s.set_parameters(&self.spec.parameters)?;
+        Ok(s)
+    }
+
+    /// The knot vector over `τ ∈ [0, 1]`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec::new(model))?;
+    /// assert_eq!(p.knots().knots().len(), 24);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn knots(&self) -> &KnotVector {
+        &self.knots
+    }
+
+    /// The check points `τ_j` of the path constraints (uniform ones, then the extra ones).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec::new(model))?;
+    /// assert_eq!(p.check_points().len(), 50);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn check_points(&self) -> &[f64] {
+        &self.check_points
+    }
+
+    /// Index of `T` among the variables (`None` for a fixed duration).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { start: Boundary::Rest(vec![0.0; 4]), ..SplineSpec::new(model) })?;
+    /// assert_eq!(p.duration_index(), Some(17 * 4));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn duration_index(&self) -> Option<usize> {
+        self.t_var
+    }
+
+    /// Variable index of control point `k` of joint `i` (`None` when fixed by a boundary).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { start: Boundary::Rest(vec![0.0; 4]), ..SplineSpec::new(model) })?;
+    /// assert_eq!(p.control_point_index(2, 0), None);
+    /// assert_eq!(p.control_point_index(3, 1), Some(1));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn control_point_index(&self, k: usize, i: usize) -> Option<usize> {
+        if k >= self.ncp || i >= self.n {
+            return None;
+        }
+        self.var_of[k * self.n + i]
+    }
+
+    /// The duration `T` at `w` (s).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { duration: Duration::Fixed(2.0), ..SplineSpec::new(model) })?;
+    /// assert_eq!(p.duration(&vec![0.0; 80]), 2.0);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn duration(&self, w: &[f64]) -> f64 {
+        match self.t_var {
+            Some(t) => w[t],
+            None => self.t_bounds.0,
+        }
+    }
+
+    /// All control points (row-major `N_CP × n`) at `w`, fixed ones included.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { start: Boundary::Rest(vec![0.1; 4]), ..SplineSpec::new(model) })?;
+    /// let mut w = vec![0.0; 69];
+    /// bahn_nlp::Problem::initial_point(&p, &mut w);
+    /// assert_eq!(p.control_points(&w)?[0], 0.1);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn control_points(&self, w: &[f64]) -> Result<Vec<f64>> {
+        len("w", w, self.n_vars)?;
+        let mut ctrl = self.fixed.clone();
+        self.fill_ctrl(w, &mut ctrl);
+        Ok(ctrl)
+    }
+
+    /// Variables from control points (row-major `N_CP × n`; the fixed ones are ignored) and
+    /// `T` — to set an initial guess or warm start.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec::new(model))?;
+    /// let w = p.variables_from(&vec![0.2; 80], 1.5)?;
+    /// assert_eq!(w.len(), 81);
+    /// assert_eq!(p.duration(&w), 1.5);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn variables_from(&self, control_points: &[f64], duration: f64) -> Result<Vec<f64>> {
+        len("control points", control_points, self.ncp * self.n)?;
+        finite("control points", control_points)?;
+        let mut w = vec![0.0; self.n_vars];
+        for (k, v) in self.var_of.iter().enumerate() {
+            if let Some(v) = v {
+                w[*v] = control_points[k];
+            }
+        }
+        if let Some(t) = self.t_var {
+            w[t] = duration;
+        }
+        Ok(w)
+    }
+
+    /// Replaces the initial point of the solver (see [`SplineProblem::variables_from`]).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let mut p = SplineProblem::new(SplineSpec::new(model))?;
+    /// assert!(p.set_initial_point(&[0.0; 3]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn set_initial_point(&mut self, w: &[f64]) -> Result<()> {
+        len("initial point", w, self.n_vars)?;
+        finite("initial point", w)?;
+        self.x0.copy_from_slice(w);
+        Ok(())
+    }
+
+    /// The trajectory of the solution `w`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec { duration: Duration::Fixed(2.0), ..SplineSpec::new(model) })?;
+    /// let t = p.trajectory(&vec![0.0; 80])?;
+    /// assert_eq!(t.duration(), 2.0);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn trajectory(&self, w: &[f64]) -> Result<Trajectory> {
+        let ctrl = self.control_points(w)?;
+        let spline = BSpline::new(self.knots.clone(), self.n, ctrl)?;
+        Trajectory::new(self.spec.model.clone(), spline, self.duration(w))
+    }
+
+    /// The rows of the problem by kind: `(name, first row, count)`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let p = SplineProblem::new(SplineSpec {
+    ///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() }, ..SplineSpec::new(model) })?;
+    /// assert_eq!(p.row_blocks()[0], ("velocity".to_string(), 0, 76));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn row_blocks(&self) -> Vec<(String, usize, usize)> {
+        let mut out = Vec::new();
+        let mut row = 0;
+        for (k, name) in [(1, "velocity"), (2, "acceleration"), (3, "jerk")] {
+            let c = self.box_rows.iter().filter(|b| b.order == k).count();
+            if c > 0 {
+                out.push((name.to_string(), row, c));
+                row += c;
+            }
+        }
+        let nch = self.check_points.len();
+        for c in &self.spec.path {
+            let m = c.term.num_outputs(self.n) * nch;
+            out.push((format!("path {:?}", c.term), row, m));
+            row += m;
+        }
+        for (name, list) in [("terminal", &self.spec.terminal), ("initial", &self.spec.initial)] {
+            let m: usize = list.iter().map(|c| c.term.num_outputs(self.n)).sum();
+            if m > 0 {
+                out.push((name.to_string(), row, m));
+                row += m;
+            }
+        }
+        out
+    }
+
+    fn fill_ctrl(&self, w: &[f64], ctrl: &mut [f64]) {
+        for (k, v) in self.var_of.iter().enumerate() {
+            if let Some(v) = v {
+                ctrl[k] = w[*v];
+            }
+        }
+    }
+
+    fn site_point(&self, site: &Site, ctrl: &[f64], t: f64, z: &mut [f64]) {
+        let (n, p1) = (self.n, self.spec.grid.degree + 1);
+        for a in 0..3 {
+            for i in 0..n {
+                let mut s = 0.0;
+                for r in 0..p1 {
+                    s += site.basis[a * p1 + r] * ctrl[(site.first + r) * n + i];
+                }
+                z[a * n + i] = s;
+            }
+        }
+        z[3 * n] = t;
+    }
+
+    fn box_value(&self, b: &BoxRow, ctrl: &[f64]) -> f64 {
+        let mut d = 0.0;
+        for r in 0..=b.order {
+            d += b.coeff[r] * ctrl[(b.index + r) * self.n + b.joint];
+        }
+        d
+    }
+}
+
+/// Writes NaN into `out` when an evaluation fails (the solver then reports the callback).
+fn poison(out: &mut [f64]) {
+    out.fill(f64::NAN);
+}
+
+impl Problem for SplineProblem {
+    fn num_variables(&self) -> usize {
+        self.n_vars
+    }
+
+    fn num_constraints(&self) -> usize {
+        self.n_rows
+    }
+
+    fn num_parameters(&self) -> usize {
+        self.spec.parameters.len()
+    }
+
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        let lim = &self.spec.limits;
+        for (k, v) in self.var_of.iter().enumerate() {
+            if let Some(v) = v {
+                let i = k % self.n;
+                wl[*v] = lim.position_lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+                wu[*v] = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+            }
+        }
+        if let Some(t) = self.t_var {
+            wl[t] = self.t_bounds.0;
+            wu[t] = self.t_bounds.1;
+        }
+        gl.copy_from_slice(&self.row_lower);
+        gu.copy_from_slice(&self.row_upper);
+    }
+
+    fn initial_point(&self, w: &mut [f64]) {
+        w.copy_from_slice(&self.x0);
+    }
+
+    fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
+        let t = self.duration(w);
+        let o = &self.spec.objective;
+        let mut f = o.time * t;
+        if o.pseudo_energy != 0.0 {
+            let mut s = self.scratch.borrow_mut();
+            self.fill_ctrl(w, &mut s.ctrl);
+            let mut e = 0.0;
+            for b in &self.energy_rows {
+                let d = self.box_value(b, &s.ctrl);
+                e += d * d;
+            }
+            f += o.pseudo_energy * e / (t * t);
+        }
+        f
+    }
+
+    fn gradient(&self, w: &[f64], _p: &[f64], grad: &mut [f64]) {
+        grad.fill(0.0);
+        let t = self.duration(w);
+        let o = &self.spec.objective;
+        if let Some(tv) = self.t_var {
+            grad[tv] += o.time;
+        }
+        if o.pseudo_energy != 0.0 {
+            let mut s = self.scratch.borrow_mut();
+            self.fill_ctrl(w, &mut s.ctrl);
+            let we = o.pseudo_energy;
+            for b in &self.energy_rows {
+                let d = self.box_value(b, &s.ctrl);
+                for r in 0..2 {
+                    if let Some(v) = self.var_of[(b.index + r) * self.n + b.joint] {
+                        grad[v] += 2.0 * we * d * b.coeff[r] / (t * t);
+                    }
+                }
+                if let Some(tv) = self.t_var {
+                    grad[tv] -= 2.0 * we * d * d / (t * t * t);
+                }
+            }
+        }
+    }
+
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        let t = self.duration(w);
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        self.fill_ctrl(w, &mut s.ctrl);
+        for (row, b) in self.box_rows.iter().enumerate() {
+            g[row] = self.box_value(b, &s.ctrl) / t.powi(b.order as i32);
+        }
+        for site in &self.sites {
+            self.site_point(site, &s.ctrl, t, &mut s.z);
+            let m = site.rows.len();
+            if self
+                .eval
+                .values(&self.spec.model, &s.z, site.tau, p, &site.terms, &mut s.out[..m])
+                .is_err()
+            {
+                poison(g);
+                return;
+            }
+            for (o, &row) in site.rows.iter().enumerate() {
+                g[row] = s.out[o];
+            }
+        }
+    }
+
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        self.jac_structure.clone()
+    }
+
+    fn jacobian_values(&self, w: &[f64], p: &[f64], values: &mut [f64]) {
+        let t = self.duration(w);
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        self.fill_ctrl(w, &mut s.ctrl);
+        let n = self.n;
+        for b in &self.box_rows {
+            let k = b.order as i32;
+            let tk = t.powi(-k);
+            let mut pos = b.jac_offset;
+            for r in 0..=b.order {
+                if self.var_of[(b.index + r) * n + b.joint].is_some() {
+                    values[pos] = b.coeff[r] * tk;
+                    pos += 1;
+                }
+            }
+            if self.t_var.is_some() {
+                values[pos] = -(k as f64) * self.box_value(b, &s.ctrl) * tk / t;
+            }
+        }
+        let nz = 3 * n + 1;
+        let p1 = self.spec.grid.degree + 1;
+        for site in &self.sites {
+            self.site_point(site, &s.ctrl, t, &mut s.z);
+            let m = site.rows.len();
+            if self
+                .eval
+                .jacobian(&self.spec.model, &s.z, site.tau, p, &site.terms, &mut s.jac[..m * nz])
+                .is_err()
+            {
+                poison(values);
+                return;
+            }
+            let nl = site.vars.len();
+            for o in 0..m {
+                let jz = &s.jac[o * nz..(o + 1) * nz];
+                let out = &mut values[site.jac_offset + o * nl..site.jac_offset + (o + 1) * nl];
+                for (u, &(r, i)) in site.local.iter().enumerate() {
+                    out[u] = if r == usize::MAX {
+                        jz[3 * n]
+                    } else {
+                        site.basis[r] * jz[i]
+                            + site.basis[p1 + r] * jz[n + i]
+                            + site.basis[2 * p1 + r] * jz[2 * n + i]
+                    };
+                }
+            }
+        }
+    }
+
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        self.hess_structure.clone()
+    }
+
+    fn hessian_values(&self, w: &[f64], p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
+        values.fill(0.0);
+        let t = self.duration(w);
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        self.fill_ctrl(w, &mut s.ctrl);
+        let n = self.n;
+        // Box rows: g = D T^-k.
+        if self.t_var.is_some() {
+            for (row, b) in self.box_rows.iter().enumerate() {
+                let l = lambda[row];
+                if l == 0.0 {
+                    continue;
+                }
+                let k = b.order as f64;
+                let tk1 = t.powi(-(b.order as i32) - 1);
+                let mut pos = b.hess_offset;
+                for r in 0..=b.order {
+                    if self.var_of[(b.index + r) * n + b.joint].is_some() {
+                        values[self.box_hess[pos]] += l * (-k * b.coeff[r] * tk1);
+                        pos += 1;
+                    }
+                }
+                let d = self.box_value(b, &s.ctrl);
+                values[self.box_hess[pos]] += l * k * (k + 1.0) * d * tk1 / t;
+            }
+        }
+        // Pseudo-energy.
+        let we = sigma * self.spec.objective.pseudo_energy;
+        if we != 0.0 {
+            for b in &self.energy_rows {
+                let d = self.box_value(b, &s.ctrl);
+                let mut coef = [0.0; 3];
+                let mut is_t = [false; 3];
+                let mut nl = 0;
+                for r in 0..2 {
+                    if self.var_of[(b.index + r) * n + b.joint].is_some() {
+                        coef[nl] = b.coeff[r];
+                        nl += 1;
+                    }
+                }
+                if self.t_var.is_some() {
+                    is_t[nl] = true;
+                    nl += 1;
+                }
+                let mut pos = b.hess_offset;
+                for a in 0..nl {
+                    for c in 0..=a {
+                        let h = match (is_t[a], is_t[c]) {
+                            (false, false) => 2.0 * coef[a] * coef[c] / (t * t),
+                            (true, false) => -4.0 * d * coef[c] / (t * t * t),
+                            (false, true) => -4.0 * d * coef[a] / (t * t * t),
+                            (true, true) => 6.0 * d * d / (t * t * t * t),
+                        };
+                        values[self.energy_hess[pos]] += we * h;
+                        pos += 1;
+                    }
+                }
+            }
+        }
+        // Sites.
+        let nz = 3 * n + 1;
+        let p1 = self.spec.grid.degree + 1;
+        for site in &self.sites {
+            let m = site.rows.len();
+            let mut any = false;
+            for (o, &row) in site.rows.iter().enumerate() {
+                s.weights[o] = lambda[row];
+                any |= lambda[row] != 0.0;
+            }
+            if !any {
+                continue;
+            }
+            self.site_point(site, &s.ctrl, t, &mut s.z);
+            if self
+                .eval
+                .hessian(
+                    &self.spec.model,
+                    &s.z,
+                    site.tau,
+                    p,
+                    &site.terms,
+                    &s.weights[..m],
+                    &mut s.hess,
+                )
+                .is_err()
+            {
+                poison(values);
+                return;
+            }
+            // G[u][c] = Σ_a b_a[r] H[(a, i), c]; H_loc[u][v] = Σ_b G[u][(b, i')] b_b[r'].
+            let nl = site.vars.len();
+            for (u, &(r, i)) in site.local.iter().enumerate() {
+                let g = &mut s.g_loc[u * nz..(u + 1) * nz];
+                if r == usize::MAX {
+                    g.copy_from_slice(&s.hess[3 * n * nz..(3 * n + 1) * nz]);
+                } else {
+                    let (b0, b1, b2) = (site.basis[r], site.basis[p1 + r], site.basis[2 * p1 + r]);
+                    for c in 0..nz {
+                        g[c] = b0 * s.hess[i * nz + c]
+                            + b1 * s.hess[(n + i) * nz + c]
+                            + b2 * s.hess[(2 * n + i) * nz + c];
+                    }
+                }
+            }
+            let mut pos = 0;
+            for u in 0..nl {
+                let g = &s.g_loc[u * nz..(u + 1) * nz];
+                for v in 0..=u {
+                    let (r, i) = site.local[v];
+                    let h = if r == usize::MAX {
+                        g[3 * n]
+                    } else {
+                        site.basis[r] * g[i]
+                            + site.basis[p1 + r] * g[n + i]
+                            + site.basis[2 * p1 + r] * g[2 * n + i]
+                    };
+                    values[site.hess_index[pos]] += h;
+                    pos += 1;
+                }
+            }
+        }
+    }
+
+    fn objective_parameter_gradient(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        out: &mut [f64],
+    ) -> std::result::Result<(), NlpError> {
+        out.fill(0.0);
+        Ok(())
+    }
+
+    fn constraint_parameter_jacobian_structure(
+        &self,
+    ) -> std::result::Result<Vec<(usize, usize)>, NlpError> {
+        Ok(self.param_structure.clone())
+    }
+
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        values: &mut [f64],
+    ) -> std::result::Result<(), NlpError> {
+        values.fill(-1.0);
+        Ok(())
+    }
+
+    fn lagrangian_mixed_hessian_structure(
+        &self,
+    ) -> std::result::Result<Vec<(usize, usize)>, NlpError> {
+        Ok(Vec::new())
+    }
+
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        _sigma: f64,
+        _lambda: &[f64],
+        _values: &mut [f64],
+    ) -> std::result::Result<(), NlpError> {
+        Ok(())
+    }
+}

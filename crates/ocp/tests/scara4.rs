@@ -1,0 +1,71 @@
+//! The SCARA4 conveyor benchmark against the independent CasADi + Ipopt implementation of the
+//! same specification (`benches/peers/casadi_scara4.py`, reference JSON in
+//! `benches/peers/reference/scara4_casadi.json`).
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::{Problem, Settings, SolveStatus};
+use bahn_ocp::scara4::{self, Variant};
+
+fn model() -> DynamicModel {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    let mut m = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
+    m.load_drive_file(format!("{dir}/scara4.drives.toml")).unwrap();
+    m
+}
+
+fn reference() -> serde_json::Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../benches/peers/reference/scara4_casadi.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn case<'a>(r: &'a serde_json::Value, dx: f64, variant: &str) -> &'a serde_json::Value {
+    r["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| (c["dx"].as_f64().unwrap() - dx).abs() < 1e-9 && c["variant"] == variant)
+        .unwrap()
+}
+
+#[test]
+fn derivatives_match_finite_differences() {
+    let p = scara4::problem(model(), 0.8, Variant::Torque).unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    // Move away from the symmetric guess so that no derivative vanishes by accident.
+    for (k, x) in w.iter_mut().enumerate() {
+        *x += 0.01 * ((k as f64) * 0.7).sin();
+    }
+    let lambda: Vec<f64> = (0..p.num_constraints()).map(|k| ((k as f64) * 0.37).cos()).collect();
+    let opts = bahn_nlp::check::CheckOptions { lambda: Some(lambda), tol: 1e-5, ..Default::default() };
+    let report = bahn_nlp::check::check_derivatives(&p, &w, &[0.8, -0.25], &opts).unwrap();
+    assert!(report.compared > 5000, "{report:?}");
+    assert!(report.passed(), "{report:?}");
+}
+
+#[test]
+fn initial_guess_matches_the_reference() {
+    let r = reference();
+    let c = case(&r, 0.8, "torque");
+    let p = scara4::problem(model(), 0.8, Variant::Torque).unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    let qf: Vec<f64> = c["q_f_guess"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let ctrl = p.control_points(&w).unwrap();
+    for i in 0..4 {
+        assert!((ctrl[19 * 4 + i] - qf[i]).abs() < 1e-7, "joint {i}: {} vs {}", ctrl[76 + i], qf[i]);
+    }
+}
+
+#[test]
+fn minimum_time_torque_matches_casadi_at_dx_080() {
+    let r = reference();
+    let c = case(&r, 0.8, "torque");
+    let p = scara4::problem(model(), 0.8, Variant::Torque).unwrap();
+    let mut solver = p.solver(Settings::default()).unwrap();
+    let res = solver.solve(&p);
+    assert_eq!(res.status, SolveStatus::Solved);
+    let t_ref = c["T"].as_f64().unwrap();
+    println!("T = {} (CasADi {t_ref}), {} iterations (CasADi {})", res.objective, res.iterations, c["iterations"]);
+    assert!((res.objective - t_ref).abs() < 1e-6 * t_ref, "T = {} vs {t_ref}", res.objective);
+}
