@@ -26,12 +26,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if variant == Variant::Torque {
             t_min = r.objective;
         }
+        let report = bahn_ocp::verify(&p, &r.w, &Default::default())?;
+        for v in &report.violations {
+            println!("    {:<60} {:+.3e} at t = {:.4} s (index {})", v.kind, v.worst, v.time, v.index);
+        }
+        let plan = bahn_ocp::solve_admissible(p.spec().clone(), Some(&r.w), &Default::default())?;
         println!(
-            "{variant:?}: status {:?}, objective {:.6}, {} iterations, {:.2} ms",
+            "  refined: admissible {}, objective {:.6}, {} rounds, {} check points, {} iterations, {:.1} ms, worst {:+.2e}",
+            plan.is_admissible(),
+            plan.result.objective,
+            plan.rounds,
+            plan.problem.check_points().len(),
+            plan.total_iterations,
+            plan.solve_time * 1e3,
+            plan.report.worst().map_or(0.0, |v| v.worst)
+        );
+        println!(
+            "{variant:?}: status {:?}, objective {:.6}, {} iterations, {:.2} ms (callbacks {:.2} ms, linear algebra {:.2} ms)",
             r.status,
             r.objective,
             r.iterations,
-            r.timings.total.as_secs_f64() * 1e3
+            r.timings.total.as_secs_f64() * 1e3,
+            r.timings.callbacks.as_secs_f64() * 1e3,
+            r.timings.linear_algebra.as_secs_f64() * 1e3
         );
     }
     Ok(())

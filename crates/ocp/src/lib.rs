@@ -38,6 +38,7 @@ pub mod point;
 pub mod scara4;
 mod spline;
 mod trajectory;
+mod verify;
 
 pub use error::{OcpError, Result};
 pub use guess::{interpolation_guess, nearest_configuration};
@@ -47,3 +48,7 @@ pub use spline::{
     SplineSpec,
 };
 pub use trajectory::{Trajectory, TrajectorySample};
+pub use verify::{
+    AdmissiblePlan, RefineSettings, VerificationReport, VerifySettings, Violation, solve_admissible,
+    verify,
+};

@@ -322,8 +322,6 @@ struct Site {
     first: usize,
     /// Basis weights `b[a][r]`, order `a = 0..3`, `r = 0..=p`, flattened `a*(p+1) + r`.
     basis: Vec<f64>,
-    /// Indices into the problem's constraint list (path, terminal or initial).
-    constraints: Vec<usize>,
     terms: Vec<PointTerm>,
     /// Global row of every output.
     rows: Vec<usize>,
@@ -729,7 +727,6 @@ impl SplineProblem {
         check_points.extend_from_slice(&spec.extra_check_points);
         let mut scratch_basis = BasisScratch::new(p);
         let mut make_site = |tau: f64,
-                             cons: Vec<usize>,
                              terms: Vec<PointTerm>,
                              rows: Vec<usize>,
                              js: &mut Vec<(usize, usize)>,
@@ -769,7 +766,6 @@ impl SplineProblem {
                 tau,
                 first,
                 basis: ders,
-                constraints: cons,
                 terms,
                 rows,
                 local,
@@ -798,7 +794,6 @@ impl SplineProblem {
                 let terms = spec.path.iter().map(|c| c.term.clone()).collect();
                 sites.push(make_site(
                     tau,
-                    (0..spec.path.len()).collect(),
                     terms,
                     rows,
                     &mut jac_structure,
@@ -822,7 +817,6 @@ impl SplineProblem {
             let terms = list.iter().map(|c| c.term.clone()).collect();
             sites.push(make_site(
                 tau,
-                (0..list.len()).collect(),
                 terms,
                 rows,
                 &mut jac_structure,
@@ -1163,6 +1157,12 @@ impl SplineProblem {
             }
         }
         out
+    }
+
+    /// Values of `terms` at the spline point `z = (q, q', q'', T)` and `tau`, with the
+    /// problem's parameters.
+    pub(crate) fn point_values(&self, z: &[f64], tau: f64, terms: &[PointTerm], out: &mut [f64]) -> Result<()> {
+        self.eval.values(&self.spec.model, z, tau, &self.spec.parameters, terms, out)
     }
 
     fn fill_ctrl(&self, w: &[f64], ctrl: &mut [f64]) {

@@ -1,0 +1,518 @@
+//! Admissibility you can trust: check every limit of a [`SplineProblem`] solution on a fine
+//! grid — between the check points too — and refine the check points until the limits hold.
+//!
+//! Torque and work-space rows are imposed at check points only; between them a limit can be
+//! exceeded by a few percent (about 2.5 % on the SCARA4 benchmark). [`verify`] samples the
+//! trajectory on `grid_points` uniform instants and reports the largest violation per
+//! constraint kind; [`solve_admissible`] adds check points where a limit is exceeded and
+//! re-solves warm until [`verify`] passes (or the round limit is reached, reported as such).
+//!
+//! Violations are relative: `(|x| − L)/L` for a symmetric limit `L`, and
+//! `excess / max(1, |bound|)` for general bounds (so work-space bounds in metres are checked
+//! to about 1 µm). Positive values are violations; the plan is admissible when every value is
+//! at most `tolerance`.
+
+use bahn_nlp::{Problem, Settings, SolveResult, SolveStatus, WarmStart};
+
+use crate::error::{OcpError, Result};
+use crate::spline::{SplineProblem, SplineSpec};
+use crate::trajectory::Trajectory;
+
+/// Grid and tolerance of the verifier.
+///
+/// ```
+/// let s = bahn_ocp::VerifySettings::default();
+/// assert_eq!((s.grid_points, s.tolerance), (1000, 1e-6));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct VerifySettings {
+    /// Uniform instants `t_k = k T/(grid_points − 1)` (default 1000, at least 2).
+    pub grid_points: usize,
+    /// Largest accepted relative violation (default 1e-6).
+    pub tolerance: f64,
+}
+
+impl Default for VerifySettings {
+    fn default() -> Self {
+        Self {
+            grid_points: 1000,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// The largest violation of one constraint kind on the grid.
+///
+/// ```
+/// let v = bahn_ocp::Violation { kind: "velocity".into(), worst: -0.1, time: 0.0, index: 0 };
+/// assert!(v.worst < 0.0); // 10 % below the limit
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Violation {
+    /// `position`, `velocity`, `acceleration`, `jerk`, `path <term>` or `terminal <term>`.
+    pub kind: String,
+    /// Largest relative violation (positive: exceeded; negative: the margin).
+    pub worst: f64,
+    /// Where it occurs (s).
+    pub time: f64,
+    /// Joint or output index.
+    pub index: usize,
+}
+
+/// The verifier's result.
+///
+/// ```
+/// let r = bahn_ocp::VerificationReport { violations: vec![], admissible: true, grid_points: 1000 };
+/// assert!(r.worst().is_none());
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct VerificationReport {
+    /// One entry per constraint kind present.
+    pub violations: Vec<Violation>,
+    /// Every violation ≤ tolerance.
+    pub admissible: bool,
+    /// Grid size used.
+    pub grid_points: usize,
+}
+
+impl VerificationReport {
+    /// The kind with the largest violation.
+    ///
+    /// ```
+    /// use bahn_ocp::{VerificationReport, Violation};
+    /// let v = |k: &str, w| Violation { kind: k.into(), worst: w, time: 0.0, index: 0 };
+    /// let r = VerificationReport { violations: vec![v("a", -0.1), v("b", 0.02)], admissible: false, grid_points: 10 };
+    /// assert_eq!(r.worst().unwrap().kind, "b");
+    /// ```
+    pub fn worst(&self) -> Option<&Violation> {
+        self.violations
+            .iter()
+            .max_by(|a, b| a.worst.total_cmp(&b.worst))
+    }
+}
+
+fn relative_excess(x: f64, lo: f64, hi: f64) -> f64 {
+    if lo == -hi && hi.is_finite() && hi > 0.0 {
+        return (x.abs() - hi) / hi;
+    }
+    let mut e = f64::NEG_INFINITY;
+    if hi.is_finite() {
+        e = e.max((x - hi) / hi.abs().max(1.0));
+    }
+    if lo.is_finite() {
+        e = e.max((lo - x) / lo.abs().max(1.0));
+    }
+    e
+}
+
+struct Tracker {
+    v: Violation,
+}
+
+impl Tracker {
+    fn new(kind: String) -> Self {
+        Self {
+            v: Violation {
+                kind,
+                worst: f64::NEG_INFINITY,
+                time: 0.0,
+                index: 0,
+            },
+        }
+    }
+    fn update(&mut self, e: f64, time: f64, index: usize) {
+        if e > self.v.worst || e.is_nan() {
+            self.v.worst = if e.is_nan() { f64::INFINITY } else { e };
+            self.v.time = time;
+            self.v.index = index;
+        }
+    }
+}
+
+/// Path-constraint violation profiles on the grid: `profile[c][k]` = the largest relative
+/// violation of path constraint `c` at grid instant `k`.
+struct Profiles {
+    taus: Vec<f64>,
+    path: Vec<Vec<f64>>,
+}
+
+fn evaluate(
+    problem: &SplineProblem,
+    w: &[f64],
+    settings: &VerifySettings,
+) -> Result<(VerificationReport, Profiles)> {
+    if settings.grid_points < 2 {
+        return Err(OcpError::InvalidSetting {
+            name: "grid_points",
+            value: settings.grid_points as f64,
+            reason: "must be at least 2",
+        });
+    }
+    if !(settings.tolerance >= 0.0) {
+        return Err(OcpError::InvalidSetting {
+            name: "tolerance",
+            value: settings.tolerance,
+            reason: "must be ≥ 0",
+        });
+    }
+    let spec = problem.spec();
+    let traj = problem.trajectory(w)?;
+    let n = spec.model.dof();
+    let t_dur = traj.duration();
+    let lim = &spec.limits;
+    let mut trackers: Vec<Tracker> = Vec::new();
+    let kin_names = ["velocity", "acceleration", "jerk"];
+    let has_pos = !lim.position_lower.is_empty() || !lim.position_upper.is_empty();
+    if has_pos {
+        trackers.push(Tracker::new("position".into()));
+    }
+    for (k, name) in kin_names.iter().enumerate() {
+        if !lim.of_order(k + 1).is_empty() {
+            trackers.push(Tracker::new((*name).into()));
+        }
+    }
+    let n_kin = trackers.len();
+    for c in &spec.path {
+        trackers.push(Tracker::new(format!("path {:?}", c.term)));
+    }
+    let mut ws = traj.spline().workspace();
+    let mut buf = vec![0.0; 4 * n];
+    let mut sample = crate::trajectory::TrajectorySample::zeros(n);
+    let mut z = vec![0.0; 3 * n + 1];
+    let m_max = spec
+        .path
+        .iter()
+        .chain(&spec.terminal)
+        .chain(&spec.initial)
+        .map(|c| c.term.num_outputs(n))
+        .max()
+        .unwrap_or(0);
+    let mut out = vec![0.0; m_max];
+    let mut profiles = Profiles {
+        taus: Vec::with_capacity(settings.grid_points),
+        path: vec![Vec::with_capacity(settings.grid_points); spec.path.len()],
+    };
+    for k in 0..settings.grid_points {
+        let tau = k as f64 / (settings.grid_points - 1) as f64;
+        let t = tau * t_dur;
+        traj.sample_into(t, &mut ws, &mut buf, &mut sample)?;
+        profiles.taus.push(tau);
+        let mut ti = 0;
+        if has_pos {
+            for i in 0..n {
+                let lo = lim.position_lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+                let hi = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+                trackers[ti].update(relative_excess(sample.position[i], lo, hi), t, i);
+            }
+            ti += 1;
+        }
+        for order in 1..=3 {
+            let l = lim.of_order(order);
+            if l.is_empty() {
+                continue;
+            }
+            let x = match order {
+                1 => &sample.velocity,
+                2 => &sample.acceleration,
+                _ => &sample.jerk,
+            };
+            for i in 0..n {
+                trackers[ti].update((x[i].abs() - l[i]) / l[i], t, i);
+            }
+            ti += 1;
+        }
+        // z = (q, q', q'', T) from the physical sample.
+        for i in 0..n {
+            z[i] = sample.position[i];
+            z[n + i] = sample.velocity[i] * t_dur;
+            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
+        }
+        z[3 * n] = t_dur;
+        for (c, con) in spec.path.iter().enumerate() {
+            let m = con.term.num_outputs(n);
+            problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
+            let mut worst = f64::NEG_INFINITY;
+            for r in 0..m {
+                let e = relative_excess(out[r], con.lower[r], con.upper[r]);
+                trackers[n_kin + c].update(e, t, r);
+                worst = worst.max(e);
+            }
+            profiles.path[c].push(worst);
+        }
+    }
+    // Boundary rows at their instants.
+    for (tau, list, name) in [(1.0, &spec.terminal, "terminal"), (0.0, &spec.initial, "initial")] {
+        if list.is_empty() {
+            continue;
+        }
+        let t = tau * t_dur;
+        traj.sample_into(t, &mut ws, &mut buf, &mut sample)?;
+        for i in 0..n {
+            z[i] = sample.position[i];
+            z[n + i] = sample.velocity[i] * t_dur;
+            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
+        }
+        z[3 * n] = t_dur;
+        for con in list.iter() {
+            let m = con.term.num_outputs(n);
+            problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
+            let mut tr = Tracker::new(format!("{name} {:?}", con.term));
+            for r in 0..m {
+                tr.update(relative_excess(out[r], con.lower[r], con.upper[r]), t, r);
+            }
+            trackers.push(tr);
+        }
+    }
+    let violations: Vec<Violation> = trackers.into_iter().map(|t| t.v).collect();
+    let admissible = violations.iter().all(|v| v.worst <= settings.tolerance);
+    Ok((
+        VerificationReport {
+            violations,
+            admissible,
+            grid_points: settings.grid_points,
+        },
+        profiles,
+    ))
+}
+
+/// Checks every limit of `problem` at the solution `w` on the fine grid.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// let spec = SplineSpec {
+///     duration: Duration::Fixed(1.0),
+///     start: Boundary::Rest(vec![0.0; 4]),
+///     end: Boundary::Rest(vec![1.0, 0.0, 0.0, 0.0]),
+///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() },
+///     ..SplineSpec::new(model)
+/// };
+/// let p = SplineProblem::new(spec)?;
+/// let mut w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+/// bahn_nlp::Problem::initial_point(&p, &mut w); // smoothstep: peak speed 1.5 rad/s
+/// let r = verify(&p, &w, &VerifySettings::default())?;
+/// assert!(!r.admissible);
+/// assert!((r.worst().unwrap().worst - 0.5).abs() < 0.05);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn verify(
+    problem: &SplineProblem,
+    w: &[f64],
+    settings: &VerifySettings,
+) -> Result<VerificationReport> {
+    Ok(evaluate(problem, w, settings)?.0)
+}
+
+/// Settings of [`solve_admissible`].
+///
+/// ```
+/// let s = bahn_ocp::RefineSettings::default();
+/// assert_eq!(s.max_rounds, 8);
+/// assert!(s.refine);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefineSettings {
+    /// The verifier's grid and tolerance.
+    pub verify: VerifySettings,
+    /// Add check points and re-solve when the verifier fails (default true). With `false`
+    /// the plan is still verified and reported as not admissible when it fails.
+    pub refine: bool,
+    /// Re-solves at most (default 8).
+    pub max_rounds: usize,
+    /// Solver settings for every solve.
+    pub solver: Settings,
+    /// Barrier parameter of the warm re-solves (default 1e-6).
+    pub warm_mu: f64,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        Self {
+            verify: VerifySettings::default(),
+            refine: true,
+            max_rounds: 8,
+            solver: Settings::default(),
+            warm_mu: 1e-6,
+        }
+    }
+}
+
+/// A solved and verified plan.
+#[derive(Debug)]
+pub struct AdmissiblePlan {
+    /// The final problem (with the refined check points).
+    pub problem: SplineProblem,
+    /// The final solve.
+    pub result: SolveResult,
+    /// The verifier's report on the final solution.
+    pub report: VerificationReport,
+    /// Refinement rounds (re-solves after the first solve).
+    pub rounds: usize,
+    /// Solver iterations summed over all solves.
+    pub total_iterations: usize,
+    /// Wall time of all solves (s).
+    pub solve_time: f64,
+}
+
+impl AdmissiblePlan {
+    /// Solved and verified: the only state in which a plan may be used as admissible.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let spec = SplineSpec { start: Boundary::Rest(vec![0.0; 4]), end: Boundary::Rest(vec![0.3; 4]),
+    ///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() }, ..SplineSpec::new(model) };
+    /// let plan = solve_admissible(spec, None, &RefineSettings::default())?;
+    /// assert!(plan.is_admissible());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn is_admissible(&self) -> bool {
+        matches!(self.result.status, SolveStatus::Solved) && self.report.admissible
+    }
+
+    /// The planned trajectory.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let spec = SplineSpec { start: Boundary::Rest(vec![0.0; 4]), end: Boundary::Rest(vec![0.3; 4]),
+    ///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() }, ..SplineSpec::new(model) };
+    /// let plan = solve_admissible(spec, None, &RefineSettings::default())?;
+    /// assert!(plan.trajectory()?.duration() >= 0.3);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn trajectory(&self) -> Result<Trajectory> {
+        self.problem.trajectory(&self.result.w)
+    }
+}
+
+/// Local maxima of a violation profile above `tol`, as `τ` values.
+fn violated_maxima(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    for k in 0..profile.len() {
+        let v = profile[k];
+        if v <= tol {
+            continue;
+        }
+        let left = if k > 0 { profile[k - 1] } else { f64::NEG_INFINITY };
+        let right = profile.get(k + 1).copied().unwrap_or(f64::NEG_INFINITY);
+        if v >= left && v >= right {
+            out.push(taus[k]);
+        }
+    }
+    out
+}
+
+/// Solves `spec` (from `initial` variables, or the problem's own initial point), verifies the
+/// solution and, while limits are exceeded between check points, adds check points at the
+/// violated local maxima and re-solves warm. The result says honestly whether the plan is
+/// admissible ([`AdmissiblePlan::is_admissible`]); a failed solve is returned as such.
+///
+/// # Errors
+/// Invalid specification or settings.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// let spec = SplineSpec { start: Boundary::Rest(vec![0.0; 4]), end: Boundary::Rest(vec![0.3; 4]),
+///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() }, ..SplineSpec::new(model) };
+/// let plan = solve_admissible(spec, None, &RefineSettings::default())?;
+/// assert_eq!(plan.rounds, 0); // convex-hull limits need no refinement
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn solve_admissible(
+    mut spec: SplineSpec,
+    initial: Option<&[f64]>,
+    settings: &RefineSettings,
+) -> Result<AdmissiblePlan> {
+    let mut problem = SplineProblem::new(spec.clone())?;
+    if let Some(w0) = initial {
+        problem.set_initial_point(w0)?;
+    }
+    let mut solver = problem.solver(settings.solver.clone())?;
+    let mut result = solver.solve(&problem);
+    let mut total_iterations = result.iterations;
+    let mut solve_time = result.timings.total.as_secs_f64();
+    let mut rounds = 0;
+    loop {
+        let solved = matches!(result.status, SolveStatus::Solved);
+        let (report, profiles) = evaluate(&problem, &result.w, &settings.verify)?;
+        let done = !solved || report.admissible || !settings.refine || rounds >= settings.max_rounds;
+        if done {
+            return Ok(AdmissiblePlan {
+                problem,
+                result,
+                report,
+                rounds,
+                total_iterations,
+                solve_time,
+            });
+        }
+        // New check points at the violated maxima of each path constraint.
+        let mut added = Vec::new();
+        for prof in &profiles.path {
+            for tau in violated_maxima(&profiles.taus, prof, settings.verify.tolerance) {
+                let known = problem
+                    .check_points()
+                    .iter()
+                    .chain(&added)
+                    .any(|&c: &f64| (c - tau).abs() < 1e-12);
+                if !known {
+                    added.push(tau);
+                }
+            }
+        }
+        if added.is_empty() {
+            // Violations not addressable by check points (e.g. terminal rows): report them.
+            return Ok(AdmissiblePlan {
+                problem,
+                result,
+                report,
+                rounds,
+                total_iterations,
+                solve_time,
+            });
+        }
+        let old_nch = problem.check_points().len();
+        spec.extra_check_points.extend_from_slice(&added);
+        let next = SplineProblem::new(spec.clone())?;
+        let lambda = map_multipliers(&problem, &next, &result.lambda, old_nch);
+        let warm = WarmStart {
+            w: result.w.clone(),
+            lambda: Some(lambda),
+            z_lower: Some(result.z_lower.clone()),
+            z_upper: Some(result.z_upper.clone()),
+            mu: Some(settings.warm_mu),
+        };
+        let mut s = next.solver(settings.solver.clone())?;
+        result = s.solve_warm(&next, &warm)?;
+        total_iterations += result.iterations;
+        solve_time += result.timings.total.as_secs_f64();
+        problem = next;
+        rounds += 1;
+    }
+}
+
+/// Multipliers of `old` carried to `new`, which has the same rows plus extra check points
+/// appended to every path constraint's block (new rows get 0).
+fn map_multipliers(old: &SplineProblem, new: &SplineProblem, lambda: &[f64], old_nch: usize) -> Vec<f64> {
+    let mut out = vec![0.0; new.num_constraints()];
+    let ob = old.row_blocks();
+    let nb = new.row_blocks();
+    let new_nch = new.check_points().len();
+    for ((name, o0, oc), (_, n0, _)) in ob.iter().zip(&nb) {
+        if name.starts_with("path ") {
+            // Block = check point major, outputs fastest; the old points come first.
+            let m = oc / old_nch.max(1);
+            let _ = new_nch;
+            out[*n0..*n0 + old_nch * m].copy_from_slice(&lambda[*o0..*o0 + old_nch * m]);
+        } else {
+            out[*n0..*n0 + oc].copy_from_slice(&lambda[*o0..*o0 + oc]);
+        }
+    }
+    out
+}
