@@ -8,6 +8,7 @@
 
 mod layers;
 mod regress;
+mod regress_ocp;
 mod regress_upper;
 
 use std::process::{Command, ExitCode};

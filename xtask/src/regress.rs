@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 /// One row of the suite.
 pub struct Row {
-    pub case: &'static str,
+    pub case: String,
     pub figure: &'static str,
     pub value: f64,
     pub reference: f64,
@@ -22,24 +22,33 @@ pub struct Row {
     pub deviation: f64,
     /// Largest admissible deviation.
     pub tolerance: f64,
+    /// Further figures of the case (iterations, solve time, verifier result, …) for the JSON.
+    pub details: serde_json::Value,
 }
 
 impl Row {
     pub fn new(
-        case: &'static str,
+        case: impl Into<String>,
         figure: &'static str,
         value: f64,
         reference: f64,
         tolerance: f64,
     ) -> Self {
         Self {
-            case,
+            case: case.into(),
             figure,
             value,
             reference,
             deviation: (value - reference).abs(),
             tolerance,
+            details: serde_json::Value::Null,
         }
+    }
+
+    /// The row with further figures for the JSON.
+    pub fn with_details(mut self, details: serde_json::Value) -> Self {
+        self.details = details;
+        self
     }
 
     pub fn pass(&self) -> bool {
@@ -77,6 +86,8 @@ const CASES: &[(&str, CaseFn)] = &[
         "dynamics/pendulum",
         crate::regress_upper::dynamics_pendulum_period,
     ),
+    ("ocp/scara4-conveyor", crate::regress_ocp::scara4_conveyor),
+    ("ocp/ur5e-point-to-point", crate::regress_ocp::ur5e_point_to_point),
 ];
 
 pub fn run() -> Result<(), String> {
@@ -139,7 +150,7 @@ fn write_json(rows: &[Row]) -> Result<(), String> {
         .iter()
         .map(|r| {
             json!({
-                "case": r.case, "figure": r.figure, "value": r.value, "reference": r.reference,
+                "case": r.case, "figure": r.figure, "value": r.value, "reference": r.reference, "details": r.details,
                 "deviation": r.deviation, "tolerance": r.tolerance, "pass": r.pass()
             })
         })

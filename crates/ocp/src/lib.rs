@@ -36,6 +36,7 @@ mod error;
 mod guess;
 pub mod point;
 pub mod scara4;
+pub mod ur5e;
 mod spline;
 mod trajectory;
 mod verify;

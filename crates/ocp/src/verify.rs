@@ -308,7 +308,7 @@ pub fn verify(
 ///
 /// ```
 /// let s = bahn_ocp::RefineSettings::default();
-/// assert_eq!(s.max_rounds, 8);
+/// assert_eq!(s.max_rounds, 12);
 /// assert!(s.refine);
 /// ```
 #[derive(Clone, Debug, PartialEq)]
@@ -318,7 +318,7 @@ pub struct RefineSettings {
     /// Add check points and re-solve when the verifier fails (default true). With `false`
     /// the plan is still verified and reported as not admissible when it fails.
     pub refine: bool,
-    /// Re-solves at most (default 8).
+    /// Re-solves at most (default 12).
     pub max_rounds: usize,
     /// Solver settings for every solve.
     pub solver: Settings,
@@ -331,7 +331,7 @@ impl Default for RefineSettings {
         Self {
             verify: VerifySettings::default(),
             refine: true,
-            max_rounds: 8,
+            max_rounds: 12,
             solver: Settings::default(),
             warm_mu: 1e-6,
         }
@@ -389,18 +389,33 @@ impl AdmissiblePlan {
     }
 }
 
-/// Local maxima of a violation profile above `tol`, as `τ` values.
-fn violated_maxima(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
+/// New check points for a violation profile: in every violated arc (consecutive grid
+/// instants above `tol`) its largest violation and, for arcs wider than one instant, both ends —
+/// a single point at the maximum lets the violation move to the arc's flanks in the re-solve.
+fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
     let mut out = Vec::new();
-    for k in 0..profile.len() {
-        let v = profile[k];
-        if v <= tol {
+    let mut k = 0;
+    while k < profile.len() {
+        if profile[k] <= tol {
+            k += 1;
             continue;
         }
-        let left = if k > 0 { profile[k - 1] } else { f64::NEG_INFINITY };
-        let right = profile.get(k + 1).copied().unwrap_or(f64::NEG_INFINITY);
-        if v >= left && v >= right {
-            out.push(taus[k]);
+        let start = k;
+        let mut best = k;
+        while k < profile.len() && profile[k] > tol {
+            if profile[k] > profile[best] {
+                best = k;
+            }
+            k += 1;
+        }
+        let end = k - 1;
+        out.push(taus[best]);
+        if end > start {
+            for e in [start, end] {
+                if e != best {
+                    out.push(taus[e]);
+                }
+            }
         }
     }
     out
@@ -455,7 +470,7 @@ pub fn solve_admissible(
         // New check points at the violated maxima of each path constraint.
         let mut added = Vec::new();
         for prof in &profiles.path {
-            for tau in violated_maxima(&profiles.taus, prof, settings.verify.tolerance) {
+            for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance) {
                 let known = problem
                     .check_points()
                     .iter()

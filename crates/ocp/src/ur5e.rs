@@ -1,0 +1,84 @@
+//! A 6-DOF point-to-point minimum-time motion of the UR5e (`robots/ur5e.urdf`), rest to rest
+//! between [`Q_A`] and [`Q_B`]: velocity and effort limits from the URDF, acceleration
+//! 10 rad/s² and jerk 100 rad/s³ on every joint (chosen for this example). With kinematic
+//! limits only, the exact time-optimal jerk-limited motion is known (Ruckig; peer script
+//! `benches/peers/ruckig_ur5e.py`), which measures how conservative the convex-hull B-spline
+//! limits are.
+
+use bahn_dynamics::DynamicModel;
+
+use crate::error::Result;
+use crate::point::PointTerm;
+use crate::spline::{
+    Boundary, Duration, JointLimits, Objective, PointConstraint, SplineGrid, SplineSpec,
+};
+
+/// Start configuration (rad).
+///
+/// ```
+/// assert_eq!(bahn_ocp::ur5e::Q_A.len(), 6);
+/// ```
+pub const Q_A: [f64; 6] = [0.0, -1.8, 1.6, -1.4, -1.57, 0.0];
+/// Goal configuration (rad).
+///
+/// ```
+/// assert_eq!(bahn_ocp::ur5e::Q_B[0], 2.0);
+/// ```
+pub const Q_B: [f64; 6] = [2.0, -1.0, 0.6, -2.2, -0.8, 1.5];
+/// Acceleration limit of every joint (rad/s²).
+///
+/// ```
+/// assert_eq!(bahn_ocp::ur5e::ACCELERATION_LIMIT, 10.0);
+/// ```
+pub const ACCELERATION_LIMIT: f64 = 10.0;
+/// Jerk limit of every joint (rad/s³).
+///
+/// ```
+/// assert_eq!(bahn_ocp::ur5e::JERK_LIMIT, 100.0);
+/// ```
+pub const JERK_LIMIT: f64 = 100.0;
+
+/// The specification with `n_control_points` per joint; `with_torque` adds the joint-torque
+/// limits `|τ| ≤ effort` of the URDF at the check points. `model` is the UR5e
+/// (`world` → `tool0`).
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
+/// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "world", "tool0")?;
+/// let spec = bahn_ocp::ur5e::spec(model, 20, false)?;
+/// let p = bahn_ocp::SplineProblem::new(spec)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&p), 6 * 14 + 1);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> Result<SplineSpec> {
+    let joints = model.kinematics().joints();
+    let velocity: Vec<f64> = joints.iter().map(|j| j.limits.velocity).collect();
+    let effort: Vec<f64> = joints.iter().map(|j| j.limits.effort).collect();
+    let lower: Vec<f64> = joints.iter().map(|j| j.limits.lower).collect();
+    let upper: Vec<f64> = joints.iter().map(|j| j.limits.upper).collect();
+    let n = model.dof();
+    let mut path = Vec::new();
+    if with_torque {
+        path.push(PointConstraint::symmetric(PointTerm::JointTorque, effort));
+    }
+    Ok(SplineSpec {
+        model,
+        grid: SplineGrid { degree: 3, n_control_points, n_check_points: 50 },
+        duration: Duration::Free { initial: 2.0, lower: 0.05, upper: 20.0 },
+        start: Boundary::Rest(Q_A.to_vec()),
+        end: Boundary::Rest(Q_B.to_vec()),
+        limits: JointLimits {
+            position_lower: lower,
+            position_upper: upper,
+            velocity,
+            acceleration: vec![ACCELERATION_LIMIT; n],
+            jerk: vec![JERK_LIMIT; n],
+        },
+        path,
+        terminal: Vec::new(),
+        initial: Vec::new(),
+        objective: Objective::minimum_time(),
+        parameters: Vec::new(),
+        extra_check_points: Vec::new(),
+    })
+}

@@ -1,0 +1,142 @@
+//! Regression cases of bahn-ocp: the SCARA4 conveyor benchmark against the independent CasADi
+//! + Ipopt implementation of the same specification, and the UR5e point-to-point motion
+//! against the exact jerk-limited optimum of Ruckig.
+
+use bahn_dynamics::DynamicModel;
+use bahn_ocp::scara4::{self, Variant};
+use bahn_ocp::{RefineSettings, solve_admissible, ur5e};
+use serde_json::json;
+
+use crate::regress::Row;
+
+fn root() -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/..").to_string()
+}
+
+fn reference(name: &str) -> Result<serde_json::Value, String> {
+    let path = format!("{}/benches/peers/reference/{name}", root());
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
+    serde_json::from_str(&text).map_err(|e| format!("{path}: {e}"))
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// Every Δx of the grid: minimum time with acceleration bounds, with motor-torque bounds, and
+/// minimum energy at CasADi's 1.5 T_min; the raw optimum against CasADi (T within 1e-4 s, the
+/// spread of local optima the specification states; J_E within 1e-6 relative), then the
+/// refined plan, which must be verified admissible (violation ≤ 1e-6 on 1000 points).
+pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
+    let reference = reference("scara4_casadi.json")?;
+    let cases = reference["cases"].as_array().ok_or("no cases")?;
+    let find = |dx: f64, variant: &str| -> Result<&serde_json::Value, String> {
+        cases
+            .iter()
+            .find(|c| c["dx"].as_f64().is_some_and(|x| (x - dx).abs() < 1e-9) && c["variant"] == variant)
+            .ok_or_else(|| format!("no reference for dx {dx} {variant}"))
+    };
+    let dir = format!("{}/robots", root());
+    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").map_err(err)?;
+    model.load_drive_file(format!("{dir}/scara4.drives.toml")).map_err(err)?;
+    let mut rows = Vec::new();
+    for dx in scara4::DX_GRID {
+        for (variant, name, key) in [
+            (Variant::Acceleration, "min_time_acc", "accel"),
+            (Variant::Torque, "min_time", "torque"),
+            (Variant::Energy { duration: 0.0 }, "min_energy", "energy"),
+        ] {
+            // The energy variant at CasADi's fixed duration (1.5 of its T_min), so that J_E
+            // compares although the nonconvex min-time problems may end ~1e-5 s apart.
+            let c = find(dx, key)?;
+            let variant = match variant {
+                Variant::Energy { .. } => Variant::Energy { duration: c["T"].as_f64().ok_or("T")? },
+                v => v,
+            };
+            let p = scara4::problem(model.clone(), dx, variant).map_err(err)?;
+            let mut solver = p.solver(Default::default()).map_err(err)?;
+            let r = solver.solve(&p);
+            let report = bahn_ocp::verify(&p, &r.w, &Default::default()).map_err(err)?;
+            let (figure, value, refv) = if key == "energy" {
+                ("J_E (rad²/s²) vs CasADi", r.objective, c["J_E"].as_f64().ok_or("J_E")?)
+            } else {
+                ("T (s) vs CasADi", r.objective, c["T"].as_f64().ok_or("T")?)
+            };
+            let ok = r.status == bahn_nlp::SolveStatus::Solved;
+            let worst = report.worst().map_or(0.0, |v| v.worst);
+            rows.push(
+                Row::new(
+                    format!("scara4_{name}_dx{dx:.2}"),
+                    figure,
+                    if ok { value } else { f64::NAN },
+                    refv,
+                    // Same start, but the problem is nonconvex: local optima ~1e-4 s apart
+                    // (spec); energies compare at the same fixed T.
+                    if key == "energy" { 1e-6 * refv.abs() } else { 1e-4 },
+                )
+                .with_details(json!({
+                    "status": format!("{:?}", r.status), "iterations": r.iterations,
+                    "solve_time_s": r.timings.total.as_secs_f64(),
+                    "casadi_iterations": c["iterations"], "casadi_solve_time_s": c["solve_time_s"],
+                    "verifier_worst_violation": worst,
+                    "verifier_worst_kind": report.worst().map(|v| v.kind.clone()),
+                })),
+            );
+            if key == "accel" {
+                continue;
+            }
+            // The refined plan: admissible on the 1000-point grid, objective barely worse.
+            let plan = solve_admissible(p.spec().clone(), Some(&r.w), &RefineSettings::default()).map_err(err)?;
+            let worst = plan.report.worst().map_or(f64::INFINITY, |v| v.worst);
+            rows.push(
+                Row::new(
+                    format!("scara4_{name}_dx{dx:.2}_admissible"),
+                    "verifier violation (rel.) of the refined plan",
+                    if plan.is_admissible() { worst.max(0.0) } else { f64::NAN },
+                    0.0,
+                    1e-6,
+                )
+                .with_details(json!({
+                    "objective": plan.result.objective, "raw_objective": r.objective,
+                    "raw_worst_violation": report.worst().map(|v| v.worst),
+                    "rounds": plan.rounds, "check_points": plan.problem.check_points().len(),
+                    "iterations": plan.total_iterations, "solve_time_s": plan.solve_time,
+                })),
+            );
+        }
+    }
+    Ok(rows)
+}
+
+/// Kinematic limits only for N_CP = 10, 20, 40 against Ruckig's exact optimum (the B-spline
+/// with convex-hull limits is conservative: T ≥ T_Ruckig, the gap shrinking with N_CP, ≤ 5 %
+/// at 20), then N_CP = 20 with the URDF's joint-torque limits added.
+pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
+    let reference = reference("ur5e_ruckig.json")?;
+    let t_ruckig = reference["duration_s"].as_f64().ok_or("duration_s")?;
+    let model = DynamicModel::from_urdf_file(format!("{}/robots/ur5e.urdf", root()), "world", "tool0").map_err(err)?;
+    let mut rows = Vec::new();
+    for (ncp, torque, tol) in [(10, false, 0.10), (20, false, 0.05), (40, false, 0.02), (20, true, 0.05)] {
+        let plan = solve_admissible(ur5e::spec(model.clone(), ncp, torque).map_err(err)?, None, &RefineSettings::default())
+            .map_err(err)?;
+        let t = plan.result.objective;
+        // The gap must be non-negative (Ruckig is exact) and within the tolerance.
+        let gap = t / t_ruckig - 1.0;
+        let value = if plan.is_admissible() && gap >= -1e-9 { gap } else { f64::NAN };
+        rows.push(
+            Row::new(
+                format!("ur5e_p2p_{}ncp{ncp}", if torque { "torque_" } else { "" }),
+                "T / T_Ruckig − 1",
+                value,
+                0.0,
+                tol,
+            )
+            .with_details(json!({
+                "T": t, "T_ruckig": t_ruckig, "iterations": plan.total_iterations,
+                "solve_time_s": plan.solve_time, "rounds": plan.rounds,
+                "verifier_worst_violation": plan.report.worst().map(|v| v.worst),
+            })),
+        );
+    }
+    Ok(rows)
+}
