@@ -87,7 +87,10 @@ const CASES: &[(&str, CaseFn)] = &[
         crate::regress_upper::dynamics_pendulum_period,
     ),
     ("ocp/scara4-conveyor", crate::regress_ocp::scara4_conveyor),
-    ("ocp/ur5e-point-to-point", crate::regress_ocp::ur5e_point_to_point),
+    (
+        "ocp/ur5e-point-to-point",
+        crate::regress_ocp::ur5e_point_to_point,
+    ),
 ];
 
 pub fn run() -> Result<(), String> {

@@ -1,6 +1,6 @@
-//! Regression cases of bahn-ocp: the SCARA4 conveyor benchmark against the independent CasADi
-//! + Ipopt implementation of the same specification, and the UR5e point-to-point motion
-//! against the exact jerk-limited optimum of Ruckig.
+//! Regression cases of bahn-ocp: the SCARA4 conveyor benchmark against the independent
+//! CasADi-and-Ipopt implementation of the same specification, and the UR5e point-to-point
+//! motion against the exact jerk-limited optimum of Ruckig.
 
 use bahn_dynamics::DynamicModel;
 use bahn_ocp::scara4::{self, Variant};
@@ -33,12 +33,17 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
     let find = |dx: f64, variant: &str| -> Result<&serde_json::Value, String> {
         cases
             .iter()
-            .find(|c| c["dx"].as_f64().is_some_and(|x| (x - dx).abs() < 1e-9) && c["variant"] == variant)
+            .find(|c| {
+                c["dx"].as_f64().is_some_and(|x| (x - dx).abs() < 1e-9) && c["variant"] == variant
+            })
             .ok_or_else(|| format!("no reference for dx {dx} {variant}"))
     };
     let dir = format!("{}/robots", root());
-    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").map_err(err)?;
-    model.load_drive_file(format!("{dir}/scara4.drives.toml")).map_err(err)?;
+    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
+        .map_err(err)?;
+    model
+        .load_drive_file(format!("{dir}/scara4.drives.toml"))
+        .map_err(err)?;
     let mut rows = Vec::new();
     for dx in scara4::DX_GRID {
         for (variant, name, key) in [
@@ -50,7 +55,9 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
             // compares although the nonconvex min-time problems may end ~1e-5 s apart.
             let c = find(dx, key)?;
             let variant = match variant {
-                Variant::Energy { .. } => Variant::Energy { duration: c["T"].as_f64().ok_or("T")? },
+                Variant::Energy { .. } => Variant::Energy {
+                    duration: c["T"].as_f64().ok_or("T")?,
+                },
                 v => v,
             };
             let p = scara4::problem(model.clone(), dx, variant).map_err(err)?;
@@ -58,7 +65,11 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
             let r = solver.solve(&p);
             let report = bahn_ocp::verify(&p, &r.w, &Default::default()).map_err(err)?;
             let (figure, value, refv) = if key == "energy" {
-                ("J_E (rad²/s²) vs CasADi", r.objective, c["J_E"].as_f64().ok_or("J_E")?)
+                (
+                    "J_E (rad²/s²) vs CasADi",
+                    r.objective,
+                    c["J_E"].as_f64().ok_or("J_E")?,
+                )
             } else {
                 ("T (s) vs CasADi", r.objective, c["T"].as_f64().ok_or("T")?)
             };
@@ -72,7 +83,11 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
                     refv,
                     // Same start, but the problem is nonconvex: local optima ~1e-4 s apart
                     // (spec); energies compare at the same fixed T.
-                    if key == "energy" { 1e-6 * refv.abs() } else { 1e-4 },
+                    if key == "energy" {
+                        1e-6 * refv.abs()
+                    } else {
+                        1e-4
+                    },
                 )
                 .with_details(json!({
                     "status": format!("{:?}", r.status), "iterations": r.iterations,
@@ -86,13 +101,18 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
                 continue;
             }
             // The refined plan: admissible on the 1000-point grid, objective barely worse.
-            let plan = solve_admissible(p.spec().clone(), Some(&r.w), &RefineSettings::default()).map_err(err)?;
+            let plan = solve_admissible(p.spec().clone(), Some(&r.w), &RefineSettings::default())
+                .map_err(err)?;
             let worst = plan.report.worst().map_or(f64::INFINITY, |v| v.worst);
             rows.push(
                 Row::new(
                     format!("scara4_{name}_dx{dx:.2}_admissible"),
                     "verifier violation (rel.) of the refined plan",
-                    if plan.is_admissible() { worst.max(0.0) } else { f64::NAN },
+                    if plan.is_admissible() {
+                        worst.max(0.0)
+                    } else {
+                        f64::NAN
+                    },
                     0.0,
                     1e-6,
                 )
@@ -114,15 +134,30 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
 pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
     let reference = reference("ur5e_ruckig.json")?;
     let t_ruckig = reference["duration_s"].as_f64().ok_or("duration_s")?;
-    let model = DynamicModel::from_urdf_file(format!("{}/robots/ur5e.urdf", root()), "world", "tool0").map_err(err)?;
-    let mut rows = Vec::new();
-    for (ncp, torque, tol) in [(10, false, 0.10), (20, false, 0.05), (40, false, 0.02), (20, true, 0.05)] {
-        let plan = solve_admissible(ur5e::spec(model.clone(), ncp, torque).map_err(err)?, None, &RefineSettings::default())
+    let model =
+        DynamicModel::from_urdf_file(format!("{}/robots/ur5e.urdf", root()), "world", "tool0")
             .map_err(err)?;
+    let mut rows = Vec::new();
+    for (ncp, torque, tol) in [
+        (10, false, 0.10),
+        (20, false, 0.05),
+        (40, false, 0.02),
+        (20, true, 0.05),
+    ] {
+        let plan = solve_admissible(
+            ur5e::spec(model.clone(), ncp, torque).map_err(err)?,
+            None,
+            &RefineSettings::default(),
+        )
+        .map_err(err)?;
         let t = plan.result.objective;
         // The gap must be non-negative (Ruckig is exact) and within the tolerance.
         let gap = t / t_ruckig - 1.0;
-        let value = if plan.is_admissible() && gap >= -1e-9 { gap } else { f64::NAN };
+        let value = if plan.is_admissible() && gap >= -1e-9 {
+            gap
+        } else {
+            f64::NAN
+        };
         rows.push(
             Row::new(
                 format!("ur5e_p2p_{}ncp{ncp}", if torque { "torque_" } else { "" }),

@@ -364,12 +364,21 @@ fn articulated_body_algorithm_agrees_with_cholesky_forward_dynamics() {
 #[test]
 fn smooth_friction_is_finite_at_high_speed() {
     use bahn_dynamics::{Friction, FrictionMode};
-    use num_dual::{Dual2_64, DualNum};
-    let f = Friction { viscous: 0.5, coulomb: 0.3, static_friction: 0.3, smoothing: 0.01, ..Default::default() };
+    use num_dual::Dual2_64;
+    let f = Friction {
+        viscous: 0.5,
+        coulomb: 0.3,
+        static_friction: 0.3,
+        smoothing: 0.01,
+        ..Default::default()
+    };
     for v in [-50.0, -7.2, 7.2, 50.0, 1e3] {
         let x = Dual2_64::from_re(v).derivative();
         let t = f.torque(x, FrictionMode::Smooth);
-        assert!(t.re.is_finite() && t.v1.is_finite() && t.v2.is_finite(), "{v}: {t:?}");
+        assert!(
+            t.re.is_finite() && t.v1.is_finite() && t.v2.is_finite(),
+            "{v}: {t:?}"
+        );
         // Far from zero: viscous slope only, Coulomb level saturated.
         assert!((t.v1 - 0.5).abs() < 1e-12 && t.v2.abs() < 1e-12);
         assert!((t.re - (0.5 * v + 0.3 * v.signum())).abs() < 1e-12);

@@ -8,19 +8,32 @@ use bahn_nlp::Settings;
 use bahn_ocp::scara4::{self, Variant};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dx: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(0.8);
+    let dx: f64 = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(0.8);
     let verbose = std::env::args().any(|a| a == "-v");
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
     let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")?;
     model.load_drive_file(format!("{dir}/scara4.drives.toml"))?;
     let mut t_min = 0.0;
-    for variant in [Variant::Acceleration, Variant::Torque, Variant::Energy { duration: 0.0 }] {
+    for variant in [
+        Variant::Acceleration,
+        Variant::Torque,
+        Variant::Energy { duration: 0.0 },
+    ] {
         let variant = match variant {
-            Variant::Energy { .. } => Variant::Energy { duration: 1.5 * t_min },
+            Variant::Energy { .. } => Variant::Energy {
+                duration: 1.5 * t_min,
+            },
             v => v,
         };
         let p = scara4::problem(model.clone(), dx, variant)?;
-        let settings = Settings { print_log: verbose, ..Settings::default() };
+        let settings = Settings {
+            print_log: verbose,
+            ..Settings::default()
+        };
         let mut solver = p.solver(settings)?;
         let r = solver.solve(&p);
         if variant == Variant::Torque {
@@ -28,7 +41,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let report = bahn_ocp::verify(&p, &r.w, &Default::default())?;
         for v in &report.violations {
-            println!("    {:<60} {:+.3e} at t = {:.4} s (index {})", v.kind, v.worst, v.time, v.index);
+            println!(
+                "    {:<60} {:+.3e} at t = {:.4} s (index {})",
+                v.kind, v.worst, v.time, v.index
+            );
         }
         let plan = bahn_ocp::solve_admissible(p.spec().clone(), Some(&r.w), &Default::default())?;
         println!(

@@ -61,7 +61,11 @@ impl Problem for NearestConfiguration<'_> {
         let mut s = self.z.borrow_mut();
         let (z, _, _) = &mut *s;
         self.point(w, z);
-        if self.eval.values(self.model, z, 1.0, p, &self.terms, g).is_err() {
+        if self
+            .eval
+            .values(self.model, z, 1.0, p, &self.terms, g)
+            .is_err()
+        {
             g.fill(f64::NAN);
         }
     }
@@ -77,7 +81,11 @@ impl Problem for NearestConfiguration<'_> {
         let mut s = self.z.borrow_mut();
         let (z, jac, _) = &mut *s;
         self.point(w, z);
-        if self.eval.jacobian(self.model, z, 1.0, p, &self.terms, jac).is_err() {
+        if self
+            .eval
+            .jacobian(self.model, z, 1.0, p, &self.terms, jac)
+            .is_err()
+        {
             v.fill(f64::NAN);
             return;
         }
@@ -95,7 +103,11 @@ impl Problem for NearestConfiguration<'_> {
         let mut s = self.z.borrow_mut();
         let (z, _, h) = &mut *s;
         self.point(w, z);
-        if self.eval.hessian(self.model, z, 1.0, p, &self.terms, lambda, h).is_err() {
+        if self
+            .eval
+            .hessian(self.model, z, 1.0, p, &self.terms, lambda, h)
+            .is_err()
+        {
             v.fill(f64::NAN);
             return;
         }
@@ -163,7 +175,11 @@ pub fn nearest_configuration(
         eval: evaluator(model, terms.len())?,
         terms,
         values,
-        z: RefCell::new((vec![0.0; nz], vec![0.0; nz * targets.len().max(1)], vec![0.0; nz * nz])),
+        z: RefCell::new((
+            vec![0.0; nz],
+            vec![0.0; nz * targets.len().max(1)],
+            vec![0.0; nz * nz],
+        )),
     };
     let mut solver = Solver::new(&problem, Settings::default())?;
     let r = solver.solve(&problem);

@@ -32,13 +32,18 @@
 //! ```
 #![deny(missing_docs)]
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
+
 mod error;
 mod guess;
 pub mod point;
 pub mod scara4;
-pub mod ur5e;
 mod spline;
 mod trajectory;
+pub mod ur5e;
 mod verify;
 
 pub use error::{OcpError, Result};
@@ -50,6 +55,6 @@ pub use spline::{
 };
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{
-    AdmissiblePlan, RefineSettings, VerificationReport, VerifySettings, Violation, solve_admissible,
-    verify,
+    AdmissiblePlan, RefineSettings, VerificationReport, VerifySettings, Violation,
+    solve_admissible, verify,
 };

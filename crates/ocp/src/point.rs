@@ -111,7 +111,10 @@ impl PointTerm {
     pub(crate) fn validate(&self, model: &DynamicModel, n_params: usize) -> Result<()> {
         match self {
             PointTerm::TipPosition {
-                axis, parameter, velocity, ..
+                axis,
+                parameter,
+                velocity,
+                ..
             } => {
                 check_axis(*axis)?;
                 if !velocity.is_finite() {
@@ -135,7 +138,8 @@ impl PointTerm {
             }
             PointTerm::MotorTorque => {
                 for (j, d) in model.drives().iter().enumerate() {
-                    if !(d.gear_ratio * d.efficiency).is_finite() || d.gear_ratio * d.efficiency == 0.0
+                    if !(d.gear_ratio * d.efficiency).is_finite()
+                        || d.gear_ratio * d.efficiency == 0.0
                     {
                         return Err(OcpError::MissingDriveLimit { joint: j });
                     }
@@ -200,7 +204,9 @@ fn eval_terms<S: RealField + Copy>(
         ctx.qdd[i] = z[2 * n + i] * inv_t2;
     }
     if terms.iter().any(PointTerm::uses_kinematics) {
-        model.kinematics().forward_kinematics(&mut ctx.kin, &ctx.q)?;
+        model
+            .kinematics()
+            .forward_kinematics(&mut ctx.kin, &ctx.q)?;
     }
     let mut o = 0;
     for term in terms {
@@ -407,6 +413,11 @@ pub(crate) fn evaluator(
         6 => Box::new(Evaluator::<19>::new(model, m)),
         7 => Box::new(Evaluator::<22>::new(model, m)),
         8 => Box::new(Evaluator::<25>::new(model, m)),
-        _ => return Err(OcpError::UnsupportedDof { dof: n, max: MAX_DOF }),
+        _ => {
+            return Err(OcpError::UnsupportedDof {
+                dof: n,
+                max: MAX_DOF,
+            });
+        }
     })
 }

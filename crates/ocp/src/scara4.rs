@@ -78,26 +78,45 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
     let motor_limits: Vec<f64> = model.drives().iter().map(|d| d.max_motor_torque).collect();
     let mut path = Vec::new();
     if !matches!(variant, Variant::Acceleration) {
-        path.push(PointConstraint::symmetric(PointTerm::MotorTorque, motor_limits));
+        path.push(PointConstraint::symmetric(
+            PointTerm::MotorTorque,
+            motor_limits,
+        ));
     }
     // Work space: x_E − Δx ≤ 0.02 and y_E − y_det ≥ 0 at the check points.
     path.push(PointConstraint::new(
-        PointTerm::TipPosition { axis: 0, parameter: Some(0), velocity: 0.0 },
+        PointTerm::TipPosition {
+            axis: 0,
+            parameter: Some(0),
+            velocity: 0.0,
+        },
         vec![f64::NEG_INFINITY],
         vec![0.02],
     ));
     path.push(PointConstraint::new(
-        PointTerm::TipPosition { axis: 1, parameter: Some(1), velocity: 0.0 },
+        PointTerm::TipPosition {
+            axis: 1,
+            parameter: Some(1),
+            velocity: 0.0,
+        },
         vec![0.0],
         vec![f64::INFINITY],
     ));
     let terminal = vec![
         PointConstraint::equal(
-            PointTerm::TipPosition { axis: 0, parameter: Some(0), velocity: 0.0 },
+            PointTerm::TipPosition {
+                axis: 0,
+                parameter: Some(0),
+                velocity: 0.0,
+            },
             vec![0.0],
         ),
         PointConstraint::equal(
-            PointTerm::TipPosition { axis: 1, parameter: Some(1), velocity: BELT_VELOCITY },
+            PointTerm::TipPosition {
+                axis: 1,
+                parameter: Some(1),
+                velocity: BELT_VELOCITY,
+            },
             vec![0.0],
         ),
         PointConstraint::equal(PointTerm::TipVelocity { axis: 0 }, vec![0.0]),
@@ -108,13 +127,21 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
     let (duration, objective) = match variant {
         Variant::Energy { duration } => (Duration::Fixed(duration), Objective::minimum_energy()),
         _ => (
-            Duration::Free { initial: 1.0, lower: 0.05, upper: 5.0 },
+            Duration::Free {
+                initial: 1.0,
+                lower: 0.05,
+                upper: 5.0,
+            },
             Objective::minimum_time(),
         ),
     };
     Ok(SplineSpec {
         model,
-        grid: SplineGrid { degree: 3, n_control_points: 20, n_check_points: 50 },
+        grid: SplineGrid {
+            degree: 3,
+            n_control_points: 20,
+            n_check_points: 50,
+        },
         duration,
         start: Boundary::Rest(Q0.to_vec()),
         end: Boundary::Free,

@@ -537,8 +537,14 @@ impl SplineProblem {
             if !v.is_empty() {
                 len(what, v, n)?;
                 for (i, x) in v.iter().enumerate() {
-                    if x.is_nan() || (what != "position_lower" && what != "position_upper" && *x <= 0.0) {
-                        return Err(OcpError::InvalidValue { what, index: i, value: *x });
+                    if x.is_nan()
+                        || (what != "position_lower" && what != "position_upper" && *x <= 0.0)
+                    {
+                        return Err(OcpError::InvalidValue {
+                            what,
+                            index: i,
+                            value: *x,
+                        });
                     }
                 }
             }
@@ -555,8 +561,12 @@ impl SplineProblem {
             }
         }
         let (t_initial, t_lower, t_upper, t_free) = match spec.duration {
-            Duration::Free { initial, lower, upper } => {
-                if !(lower > 0.0) || !(upper >= lower) || !(initial >= lower && initial <= upper) {
+            Duration::Free {
+                initial,
+                lower,
+                upper,
+            } => {
+                if !(lower > 0.0 && upper >= lower && initial >= lower && initial <= upper) {
                     return Err(OcpError::InvalidSetting {
                         name: "duration",
                         value: initial,
@@ -734,7 +744,13 @@ impl SplineProblem {
          -> Result<Site> {
             let span = knots.find_span(tau)?;
             let mut ders = vec![0.0; 3 * (p + 1)];
-            knots.basis_derivatives(span, tau, 2.min(p), &mut scratch_basis, &mut ders[..(2.min(p) + 1) * (p + 1)]);
+            knots.basis_derivatives(
+                span,
+                tau,
+                2.min(p),
+                &mut scratch_basis,
+                &mut ders[..(2.min(p) + 1) * (p + 1)],
+            );
             let first = span - p;
             let mut local = Vec::new();
             let mut vars = Vec::new();
@@ -792,13 +808,7 @@ impl SplineProblem {
             for (j, &tau) in check_points.iter().enumerate() {
                 let rows = std::mem::take(&mut path_rows[j]);
                 let terms = spec.path.iter().map(|c| c.term.clone()).collect();
-                sites.push(make_site(
-                    tau,
-                    terms,
-                    rows,
-                    &mut jac_structure,
-                    &mut hp,
-                )?);
+                sites.push(make_site(tau, terms, rows, &mut jac_structure, &mut hp)?);
             }
         }
         for (tau, list) in [(1.0, &spec.terminal), (0.0, &spec.initial)] {
@@ -815,13 +825,7 @@ impl SplineProblem {
                 }
             }
             let terms = list.iter().map(|c| c.term.clone()).collect();
-            sites.push(make_site(
-                tau,
-                terms,
-                rows,
-                &mut jac_structure,
-                &mut hp,
-            )?);
+            sites.push(make_site(tau, terms, rows, &mut jac_structure, &mut hp)?);
         }
         // Minimum time has no Hessian; give T a diagonal entry for the regularization.
         if let Some(t) = t_var {
@@ -862,11 +866,7 @@ impl SplineProblem {
         if let Some(t) = t_var {
             x0[t] = t_initial;
         }
-        let max_out = sites
-            .iter()
-            .map(|s| s.rows.len())
-            .max()
-            .unwrap_or(0);
+        let max_out = sites.iter().map(|s| s.rows.len()).max().unwrap_or(0);
         let max_local = sites.iter().map(|s| s.vars.len()).max().unwrap_or(0);
         let nz = 3 * n + 1;
         let eval = evaluator(&spec.model, max_out)?;
@@ -1149,7 +1149,10 @@ impl SplineProblem {
             out.push((format!("path {:?}", c.term), row, m));
             row += m;
         }
-        for (name, list) in [("terminal", &self.spec.terminal), ("initial", &self.spec.initial)] {
+        for (name, list) in [
+            ("terminal", &self.spec.terminal),
+            ("initial", &self.spec.initial),
+        ] {
             let m: usize = list.iter().map(|c| c.term.num_outputs(self.n)).sum();
             if m > 0 {
                 out.push((name.to_string(), row, m));
@@ -1161,8 +1164,15 @@ impl SplineProblem {
 
     /// Values of `terms` at the spline point `z = (q, q', q'', T)` and `tau`, with the
     /// problem's parameters.
-    pub(crate) fn point_values(&self, z: &[f64], tau: f64, terms: &[PointTerm], out: &mut [f64]) -> Result<()> {
-        self.eval.values(&self.spec.model, z, tau, &self.spec.parameters, terms, out)
+    pub(crate) fn point_values(
+        &self,
+        z: &[f64],
+        tau: f64,
+        terms: &[PointTerm],
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.eval
+            .values(&self.spec.model, z, tau, &self.spec.parameters, terms, out)
     }
 
     fn fill_ctrl(&self, w: &[f64], ctrl: &mut [f64]) {
@@ -1219,7 +1229,11 @@ impl Problem for SplineProblem {
         for (k, v) in self.var_of.iter().enumerate() {
             if let Some(v) = v {
                 let i = k % self.n;
-                wl[*v] = lim.position_lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+                wl[*v] = lim
+                    .position_lower
+                    .get(i)
+                    .copied()
+                    .unwrap_or(f64::NEG_INFINITY);
                 wu[*v] = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
             }
         }
@@ -1290,7 +1304,14 @@ impl Problem for SplineProblem {
             let m = site.rows.len();
             if self
                 .eval
-                .values(&self.spec.model, &s.z, site.tau, p, &site.terms, &mut s.out[..m])
+                .values(
+                    &self.spec.model,
+                    &s.z,
+                    site.tau,
+                    p,
+                    &site.terms,
+                    &mut s.out[..m],
+                )
                 .is_err()
             {
                 poison(g);
@@ -1333,7 +1354,14 @@ impl Problem for SplineProblem {
             let m = site.rows.len();
             if self
                 .eval
-                .jacobian(&self.spec.model, &s.z, site.tau, p, &site.terms, &mut s.jac[..m * nz])
+                .jacobian(
+                    &self.spec.model,
+                    &s.z,
+                    site.tau,
+                    p,
+                    &site.terms,
+                    &mut s.jac[..m * nz],
+                )
                 .is_err()
             {
                 poison(values);

@@ -207,7 +207,8 @@ impl Trajectory {
             });
         }
         let tau = (t / self.duration).min(1.0);
-        self.spline.derivatives_into(tau, 3, ws, &mut buf[..4 * n])?;
+        self.spline
+            .derivatives_into(tau, 3, ws, &mut buf[..4 * n])?;
         let inv = 1.0 / self.duration;
         for i in 0..n {
             out.position[i] = buf[i];

@@ -63,8 +63,16 @@ pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> 
     }
     Ok(SplineSpec {
         model,
-        grid: SplineGrid { degree: 3, n_control_points, n_check_points: 50 },
-        duration: Duration::Free { initial: 2.0, lower: 0.05, upper: 20.0 },
+        grid: SplineGrid {
+            degree: 3,
+            n_control_points,
+            n_check_points: 50,
+        },
+        duration: Duration::Free {
+            initial: 2.0,
+            lower: 0.05,
+            upper: 20.0,
+        },
         start: Boundary::Rest(Q_A.to_vec()),
         end: Boundary::Rest(Q_B.to_vec()),
         limits: JointLimits {

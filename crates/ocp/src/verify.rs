@@ -200,7 +200,11 @@ fn evaluate(
         let mut ti = 0;
         if has_pos {
             for i in 0..n {
-                let lo = lim.position_lower.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+                let lo = lim
+                    .position_lower
+                    .get(i)
+                    .copied()
+                    .unwrap_or(f64::NEG_INFINITY);
                 let hi = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
                 trackers[ti].update(relative_excess(sample.position[i], lo, hi), t, i);
             }
@@ -241,7 +245,10 @@ fn evaluate(
         }
     }
     // Boundary rows at their instants.
-    for (tau, list, name) in [(1.0, &spec.terminal, "terminal"), (0.0, &spec.initial, "initial")] {
+    for (tau, list, name) in [
+        (1.0, &spec.terminal, "terminal"),
+        (0.0, &spec.initial, "initial"),
+    ] {
         if list.is_empty() {
             continue;
         }
@@ -456,7 +463,8 @@ pub fn solve_admissible(
     loop {
         let solved = matches!(result.status, SolveStatus::Solved);
         let (report, profiles) = evaluate(&problem, &result.w, &settings.verify)?;
-        let done = !solved || report.admissible || !settings.refine || rounds >= settings.max_rounds;
+        let done =
+            !solved || report.admissible || !settings.refine || rounds >= settings.max_rounds;
         if done {
             return Ok(AdmissiblePlan {
                 problem,
@@ -514,7 +522,12 @@ pub fn solve_admissible(
 
 /// Multipliers of `old` carried to `new`, which has the same rows plus extra check points
 /// appended to every path constraint's block (new rows get 0).
-fn map_multipliers(old: &SplineProblem, new: &SplineProblem, lambda: &[f64], old_nch: usize) -> Vec<f64> {
+fn map_multipliers(
+    old: &SplineProblem,
+    new: &SplineProblem,
+    lambda: &[f64],
+    old_nch: usize,
+) -> Vec<f64> {
     let mut out = vec![0.0; new.num_constraints()];
     let ob = old.row_blocks();
     let nb = new.row_blocks();

@@ -8,13 +8,18 @@ use bahn_ocp::scara4::{self, Variant};
 
 fn model() -> DynamicModel {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-    let mut m = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
-    m.load_drive_file(format!("{dir}/scara4.drives.toml")).unwrap();
+    let mut m =
+        DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
+    m.load_drive_file(format!("{dir}/scara4.drives.toml"))
+        .unwrap();
     m
 }
 
 fn reference() -> serde_json::Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../benches/peers/reference/scara4_casadi.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/peers/reference/scara4_casadi.json"
+    );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
@@ -36,8 +41,16 @@ fn derivatives_match_finite_differences() {
     for (k, x) in w.iter_mut().enumerate() {
         *x += 0.01 * ((k as f64) * 0.7).sin();
     }
-    let lambda: Vec<f64> = (0..p.num_constraints()).map(|k| ((k as f64) * 0.37).cos()).collect();
-    let opts = bahn_nlp::check::CheckOptions { lambda: Some(lambda), tol: 1e-5, ..Default::default() };
+    let lambda: Vec<f64> = (0..p.num_constraints())
+        .map(|k| ((k as f64) * 0.37).cos())
+        .collect();
+    // Tolerance 1e-4 relative: central differences with step 1e-6 meet the steep smooth
+    // Coulomb sign tanh(q̇/0.01) near rest (third derivatives ~1e6); typical errors are 1e-8.
+    let opts = bahn_nlp::check::CheckOptions {
+        lambda: Some(lambda),
+        tol: 1e-4,
+        ..Default::default()
+    };
     let report = bahn_nlp::check::check_derivatives(&p, &w, &[0.8, -0.25], &opts).unwrap();
     assert!(report.compared > 5000, "{report:?}");
     assert!(report.passed(), "{report:?}");
@@ -50,10 +63,20 @@ fn initial_guess_matches_the_reference() {
     let p = scara4::problem(model(), 0.8, Variant::Torque).unwrap();
     let mut w = vec![0.0; p.num_variables()];
     p.initial_point(&mut w);
-    let qf: Vec<f64> = c["q_f_guess"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let qf: Vec<f64> = c["q_f_guess"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     let ctrl = p.control_points(&w).unwrap();
     for i in 0..4 {
-        assert!((ctrl[19 * 4 + i] - qf[i]).abs() < 1e-7, "joint {i}: {} vs {}", ctrl[76 + i], qf[i]);
+        assert!(
+            (ctrl[19 * 4 + i] - qf[i]).abs() < 1e-7,
+            "joint {i}: {} vs {}",
+            ctrl[76 + i],
+            qf[i]
+        );
     }
 }
 
@@ -66,6 +89,65 @@ fn minimum_time_torque_matches_casadi_at_dx_080() {
     let res = solver.solve(&p);
     assert_eq!(res.status, SolveStatus::Solved);
     let t_ref = c["T"].as_f64().unwrap();
-    println!("T = {} (CasADi {t_ref}), {} iterations (CasADi {})", res.objective, res.iterations, c["iterations"]);
-    assert!((res.objective - t_ref).abs() < 1e-6 * t_ref, "T = {} vs {t_ref}", res.objective);
+    println!(
+        "T = {} (CasADi {t_ref}), {} iterations (CasADi {})",
+        res.objective, res.iterations, c["iterations"]
+    );
+    assert!(
+        (res.objective - t_ref).abs() < 1e-6 * t_ref,
+        "T = {} vs {t_ref}",
+        res.objective
+    );
+
+    // The verifier's motor-torque figure against an independent evaluation along the
+    // trajectory and against CasADi's figure for the same optimum (torques exceed the limit
+    // between check points).
+    let report = bahn_ocp::verify(&p, &res.w, &Default::default()).unwrap();
+    assert!(!report.admissible);
+    let v = report
+        .violations
+        .iter()
+        .find(|v| v.kind.contains("MotorTorque"))
+        .unwrap();
+    let traj = p.trajectory(&res.w).unwrap();
+    let limits: Vec<f64> = p
+        .spec()
+        .model
+        .drives()
+        .iter()
+        .map(|d| d.max_motor_torque)
+        .collect();
+    let mut worst = f64::NEG_INFINITY;
+    for k in 0..1000 {
+        let t = traj.duration() * k as f64 / 999.0;
+        let m = traj.motor_torques(t.min(traj.duration())).unwrap();
+        for i in 0..4 {
+            worst = worst.max(m[i].abs() / limits[i] - 1.0);
+        }
+    }
+    assert!((v.worst - worst).abs() < 1e-12, "{} vs {worst}", v.worst);
+    let casadi = c["max_violation"]["mmot"].as_f64().unwrap();
+    assert!((worst - casadi).abs() < 1e-4, "{worst} vs CasADi {casadi}");
+    assert!(worst > 1e-3); // the gap the refinement closes
+}
+
+#[test]
+fn refinement_makes_the_energy_plan_admissible() {
+    let r = reference();
+    let c = case(&r, 0.8, "energy");
+    let t = c["T"].as_f64().unwrap();
+    let p = scara4::problem(model(), 0.8, Variant::Energy { duration: t }).unwrap();
+    let plan = bahn_ocp::solve_admissible(p.spec().clone(), None, &Default::default()).unwrap();
+    assert!(plan.is_admissible(), "{:?}", plan.report.worst());
+    assert!(plan.rounds >= 1 && plan.problem.check_points().len() > 50);
+    // Admissibility costs a little energy, not much.
+    let je = c["J_E"].as_f64().unwrap();
+    assert!(plan.result.objective >= je - 1e-6 && plan.result.objective < 1.01 * je);
+    // Refinement off: the same verifier reports the violation instead of hiding it.
+    let off = bahn_ocp::RefineSettings {
+        refine: false,
+        ..Default::default()
+    };
+    let raw = bahn_ocp::solve_admissible(p.spec().clone(), None, &off).unwrap();
+    assert!(!raw.is_admissible() && raw.report.worst().unwrap().worst > 1e-2);
 }
