@@ -121,9 +121,10 @@ impl<T: RealField + Copy> Workspace<T> {
     }
 
     /// Adds `diag(values)` to the stored mass matrix (reflected rotor inertias).
-    pub(crate) fn add_to_mass_diagonal(&mut self, values: &[f64]) {
-        for (i, &v) in values.iter().enumerate() {
-            self.mass[(i, i)] += c::<T>(v);
+    /// Adds the reflected rotor inertias `i² J_m` of `drives` to the mass matrix's diagonal.
+    pub(crate) fn add_reflected_inertia(&mut self, drives: &[crate::Drive]) {
+        for (i, d) in drives.iter().enumerate() {
+            self.mass[(i, i)] += c::<T>(d.gear_ratio * d.gear_ratio * d.rotor_inertia);
         }
     }
 }

@@ -533,14 +533,14 @@ impl DynamicModel {
     /// for i in 0..4 { assert!((back[i] - qdd[i]).abs() < 1e-9); }
     /// # Ok::<(), bahn_dynamics::DynamicsError>(())
     /// ```
-    pub fn forward_dynamics_with_drives(
+    pub fn forward_dynamics_with_drives<T: RealField + Copy>(
         &self,
-        ws: &mut Workspace<f64>,
-        q: &[f64],
-        qd: &[f64],
-        tau: &[f64],
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        tau: &[T],
         mode: FrictionMode,
-        qdd: &mut [f64],
+        qdd: &mut [T],
     ) -> Result<()> {
         self.check_count("tau", tau.len())?;
         self.bias_torques(ws, q, qd, qdd)?;
@@ -548,12 +548,7 @@ impl DynamicModel {
             qdd[i] = tau[i] - qdd[i] - self.friction[i].torque(qd[i], mode);
         }
         self.mass_matrix(ws, q)?;
-        let reflected: Vec<f64> = self
-            .drives
-            .iter()
-            .map(|d| d.gear_ratio * d.gear_ratio * d.rotor_inertia)
-            .collect();
-        ws.add_to_mass_diagonal(&reflected);
+        ws.add_reflected_inertia(&self.drives);
         self.solve_mass(ws, qdd)
     }
 

@@ -39,9 +39,14 @@ pub struct ReadmeDoctests;
 
 mod error;
 mod guess;
+mod pattern;
 pub mod point;
+pub mod furuta;
 pub mod scara4;
+mod shooting;
+mod single;
 mod spline;
+mod statespace;
 mod trajectory;
 pub mod ur5e;
 mod verify;
@@ -53,6 +58,9 @@ pub use spline::{
     Boundary, Duration, JointLimits, Objective, PointConstraint, SplineGrid, SplineProblem,
     SplineSpec,
 };
+pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
+pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
+pub use statespace::{RobotScratch, RobotStateSpace, StateSpace};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{
     AdmissiblePlan, RefineSettings, VerificationReport, VerifySettings, Violation,

@@ -21,13 +21,13 @@
 //! [`point`]: crate::point
 
 use std::cell::RefCell;
-use std::collections::HashMap;
 
 use bahn_bspline::{BSpline, BasisScratch, KnotVector};
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{NlpError, Problem};
 
 use crate::error::{OcpError, Result};
+use crate::pattern::Pattern;
 use crate::point::{PointDerivatives, PointTerm, evaluator};
 use crate::trajectory::Trajectory;
 
@@ -904,24 +904,6 @@ impl SplineProblem {
             box_hess,
             t_bounds: (t_lower, t_upper),
             spec,
-        })
-    }
-}
-
-/// Lower-triangular sparsity pattern with an index per entry.
-#[derive(Default)]
-struct Pattern {
-    map: HashMap<(usize, usize), usize>,
-    entries: Vec<(usize, usize)>,
-}
-
-impl Pattern {
-    fn index(&mut self, a: usize, b: usize) -> usize {
-        let key = if a >= b { (a, b) } else { (b, a) };
-        let entries = &mut self.entries;
-        *self.map.entry(key).or_insert_with(|| {
-            entries.push(key);
-            entries.len() - 1
         })
     }
 }

@@ -1,0 +1,719 @@
+//! Direct multiple shooting (thesis (2.3.4)) and direct collocation (2.3.6) for state-space
+//! models `ẋ = f(x, u)` on `N` uniform intervals of a fixed or free duration `T`.
+//!
+//! * Multiple shooting: variables `(x₀, u₀, x₁, u₁, …, x_{N−1}, u_{N−1}, x_N[, T])`, the input
+//!   piecewise constant, continuity rows `Φ(x_k, u_k; T/N) − x_{k+1} = 0` with `Φ` RK4 with a
+//!   fixed number of sub-steps; free `T` by time scaling (the step is `T/(N s)`).
+//! * Collocation (trapezoidal): variables `(x₀, u₀, …, x_N, u_N[, T])`, defect rows
+//!   `x_{k+1} − x_k − h/2 (f(x_k, u_k) + f(x_{k+1}, u_{k+1})) = 0`.
+//!
+//! Rows: the defects (interval major, state fastest), then `x₀ = x_init`, then the fixed
+//! terminal states, then the inputs forced to zero. State and input limits are variable bounds
+//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T` (rectangle rule for piecewise-constant inputs,
+//! trapezoid rule for collocation). All derivatives are exact: num-dual through the integrator
+//! and the model, on the few variables each defect block reads.
+
+use std::cell::RefCell;
+
+use bahn_nlp::Problem;
+use nalgebra::RealField;
+use num_dual::{Dual2SVec64, DualSVec64};
+
+use crate::error::{OcpError, Result};
+use crate::pattern::Pattern;
+use crate::spline::Duration;
+use crate::statespace::{Rk4, StateSpace};
+
+/// Which transcription.
+///
+/// ```
+/// let t = bahn_ocp::StateTranscription::MultipleShooting { substeps: 4 };
+/// assert!(matches!(t, bahn_ocp::StateTranscription::MultipleShooting { .. }));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StateTranscription {
+    /// Direct multiple shooting with RK4, `substeps` steps per interval.
+    MultipleShooting {
+        /// RK4 steps per interval (≥ 1).
+        substeps: usize,
+    },
+    /// Direct collocation with the trapezoidal rule.
+    Trapezoidal,
+}
+
+/// The optimal-control problem on a state-space model.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let sys = RobotStateSpace::new(model, vec![0])?;
+/// let spec = StateSpaceSpec::new(sys, StateTranscription::MultipleShooting { substeps: 4 }, 20, Duration::Fixed(2.0));
+/// assert_eq!(spec.intervals, 20);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct StateSpaceSpec<M> {
+    /// The model.
+    pub model: M,
+    /// Multiple shooting or collocation.
+    pub transcription: StateTranscription,
+    /// Number of intervals `N`.
+    pub intervals: usize,
+    /// Fixed or free duration (s).
+    pub duration: Duration,
+    /// `x(0)` (empty: free).
+    pub initial_state: Vec<f64>,
+    /// Terminal conditions `x_i(T) = value` for the listed `(i, value)`.
+    pub terminal_state: Vec<(usize, f64)>,
+    /// Lower state bounds at the nodes (empty: none).
+    pub state_lower: Vec<f64>,
+    /// Upper state bounds at the nodes (empty: none).
+    pub state_upper: Vec<f64>,
+    /// Lower input bounds (empty: none).
+    pub input_lower: Vec<f64>,
+    /// Upper input bounds (empty: none).
+    pub input_upper: Vec<f64>,
+    /// Input nodes where `u = 0` is imposed (intervals for shooting, nodes for collocation).
+    pub zero_inputs: Vec<usize>,
+    /// Weight of `∫uᵀu dt`.
+    pub input_weight: f64,
+    /// Weight of `T`.
+    pub time_weight: f64,
+}
+
+impl<M: StateSpace> StateSpaceSpec<M> {
+    /// A specification with no conditions, no bounds and the objective `∫uᵀu dt`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::Trapezoidal, 10, Duration::Fixed(1.0));
+    /// assert_eq!(spec.input_weight, 1.0);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(model: M, transcription: StateTranscription, intervals: usize, duration: Duration) -> Self {
+        Self {
+            model,
+            transcription,
+            intervals,
+            duration,
+            initial_state: Vec::new(),
+            terminal_state: Vec::new(),
+            state_lower: Vec::new(),
+            state_upper: Vec::new(),
+            input_lower: Vec::new(),
+            input_upper: Vec::new(),
+            zero_inputs: Vec::new(),
+            input_weight: 1.0,
+            time_weight: 0.0,
+        }
+    }
+}
+
+/// Object-safe exact derivatives of one defect block.
+trait DefectDerivatives<M> {
+    fn values(&self, m: &M, v: &[f64], out: &mut [f64]);
+    fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]);
+    fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
+}
+
+struct Shape {
+    transcription: StateTranscription,
+    nx: usize,
+    nu: usize,
+    intervals: usize,
+    /// `Some(T)` when fixed; free `T` is the last block input.
+    fixed_t: Option<f64>,
+}
+
+struct Ctx<M: StateSpace, S: RealField + Copy> {
+    rk: Rk4<M, S>,
+    fa: Vec<S>,
+    fb: Vec<S>,
+    out: Vec<S>,
+}
+
+impl<M: StateSpace, S: RealField + Copy> Ctx<M, S> {
+    fn new(m: &M) -> Self {
+        let nx = m.num_states();
+        Self {
+            rk: Rk4::new(m),
+            fa: vec![S::zero(); nx],
+            fb: vec![S::zero(); nx],
+            out: vec![S::zero(); nx],
+        }
+    }
+}
+
+fn defect<M: StateSpace, S: RealField + Copy>(shape: &Shape, m: &M, c: &mut Ctx<M, S>, v: &[S]) {
+    let (nx, nu) = (shape.nx, shape.nu);
+    let t: S = match shape.fixed_t {
+        Some(t) => nalgebra::convert(t),
+        None => v[v.len() - 1],
+    };
+    let h = t / nalgebra::convert::<f64, S>(shape.intervals as f64);
+    match shape.transcription {
+        StateTranscription::MultipleShooting { substeps } => {
+            c.rk.x.copy_from_slice(&v[..nx]);
+            let hs = h / nalgebra::convert::<f64, S>(substeps as f64);
+            let u = &v[nx..nx + nu];
+            for _ in 0..substeps {
+                c.rk.step(m, u, hs);
+            }
+            c.out.copy_from_slice(&c.rk.x);
+        }
+        StateTranscription::Trapezoidal => {
+            let (a, b) = (&v[..nx + nu], &v[nx + nu..2 * (nx + nu)]);
+            m.rhs(&mut c.rk.model, &a[..nx], &a[nx..], &mut c.fa);
+            m.rhs(&mut c.rk.model, &b[..nx], &b[nx..], &mut c.fb);
+            let half: S = nalgebra::convert(0.5);
+            for i in 0..nx {
+                c.out[i] = b[i] - a[i] - half * h * (c.fa[i] + c.fb[i]);
+            }
+        }
+    }
+}
+
+struct Defect<M: StateSpace, const NV: usize> {
+    shape: Shape,
+    f: RefCell<Ctx<M, f64>>,
+    d1: RefCell<Ctx<M, DualSVec64<NV>>>,
+    d2: RefCell<Ctx<M, Dual2SVec64<NV>>>,
+}
+
+impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
+    fn values(&self, m: &M, v: &[f64], out: &mut [f64]) {
+        let mut c = self.f.borrow_mut();
+        defect(&self.shape, m, &mut c, v);
+        out.copy_from_slice(&c.out);
+    }
+
+    fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
+        let mut c = self.d1.borrow_mut();
+        let vd: [DualSVec64<NV>; NV] = core::array::from_fn(|i| DualSVec64::from_re(v[i]).derivative(i));
+        defect(&self.shape, m, &mut c, &vd);
+        for (r, o) in c.out.iter().enumerate() {
+            let row = &mut jac[r * NV..(r + 1) * NV];
+            match &o.eps.0 {
+                Some(d) => row.copy_from_slice(d.as_slice()),
+                None => row.fill(0.0),
+            }
+        }
+    }
+
+    fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+        let mut c = self.d2.borrow_mut();
+        let vd: [Dual2SVec64<NV>; NV] = core::array::from_fn(|i| Dual2SVec64::from_re(v[i]).derivative(i));
+        defect(&self.shape, m, &mut c, &vd);
+        let mut acc = Dual2SVec64::<NV>::from_re(0.0);
+        for (o, &w) in c.out.iter().zip(weights) {
+            if w != 0.0 {
+                acc += *o * w;
+            }
+        }
+        match &acc.v2.0 {
+            Some(h) => {
+                for r in 0..NV {
+                    for col in 0..NV {
+                        hess[r * NV + col] = h[(r, col)];
+                    }
+                }
+            }
+            None => hess[..NV * NV].fill(0.0),
+        }
+    }
+}
+
+fn defect_evaluator<M: StateSpace + 'static>(m: &M, shape: Shape, nv: usize) -> Result<Box<dyn DefectDerivatives<M>>> {
+    macro_rules! arms {
+        ($($k:literal)*) => {
+            match nv {
+                $($k => Box::new(Defect::<M, $k> {
+                    shape,
+                    f: RefCell::new(Ctx::new(m)),
+                    d1: RefCell::new(Ctx::new(m)),
+                    d2: RefCell::new(Ctx::new(m)),
+                }) as Box<dyn DefectDerivatives<M>>,)*
+                _ => return Err(OcpError::InvalidSetting {
+                    name: "block size (states + inputs per defect)",
+                    value: nv as f64,
+                    reason: "supported up to 40",
+                }),
+            }
+        };
+    }
+    Ok(arms!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40))
+}
+
+/// A multiple-shooting or collocation problem; implements [`bahn_nlp::Problem`].
+///
+/// ```
+/// # use bahn_ocp::*;
+/// use bahn_nlp::{Problem, SolveStatus};
+/// use nalgebra::RealField;
+/// // Double integrator from rest at 0 to rest at 1 in 1 s, min ∫u²: u(t) = 6 − 12 t, J = 12.
+/// struct DoubleIntegrator;
+/// impl StateSpace for DoubleIntegrator {
+///     type Scratch<S: RealField + Copy> = ();
+///     fn num_states(&self) -> usize { 2 }
+///     fn num_inputs(&self) -> usize { 1 }
+///     fn scratch<S: RealField + Copy>(&self) {}
+///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// }
+/// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::Trapezoidal, 50, Duration::Fixed(1.0));
+/// spec.initial_state = vec![0.0, 0.0];
+/// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+/// let p = StateSpaceProblem::new(spec)?;
+/// let r = bahn_nlp::Solver::new(&p, Default::default())?.solve(&p);
+/// assert_eq!(r.status, SolveStatus::Solved);
+/// assert!((r.objective - 12.0).abs() < 0.01);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub struct StateSpaceProblem<M: StateSpace + 'static> {
+    spec: StateSpaceSpec<M>,
+    nx: usize,
+    nu: usize,
+    n_vars: usize,
+    n_rows: usize,
+    t_var: Option<usize>,
+    t_bounds: (f64, f64),
+    /// Local variables of every defect block (same layout for all blocks, shifted).
+    block_vars: Vec<Vec<usize>>,
+    nv: usize,
+    eval: Box<dyn DefectDerivatives<M>>,
+    jac_structure: Vec<(usize, usize)>,
+    hess_structure: Vec<(usize, usize)>,
+    block_hess: Vec<Vec<usize>>,
+    /// Objective: (variable index of u_k,i, quadrature weight c_k) pairs and their Hessian
+    /// entries (u,u), (u,T).
+    obj_terms: Vec<(usize, f64, usize, Option<usize>)>,
+    linear_rows: Vec<(usize, f64)>,
+    x0: Vec<f64>,
+    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+impl<M: StateSpace + 'static> std::fmt::Debug for StateSpaceProblem<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StateSpaceProblem")
+            .field("variables", &self.n_vars)
+            .field("rows", &self.n_rows)
+            .finish()
+    }
+}
+
+fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<()> {
+    if !v.is_empty() && v.len() != n {
+        return Err(OcpError::DimensionMismatch { what, expected: n, got: v.len() });
+    }
+    Ok(())
+}
+
+impl<M: StateSpace + 'static> StateSpaceProblem<M> {
+    /// Checks the specification and builds patterns and evaluators.
+    ///
+    /// # Errors
+    /// Bad sizes, bounds, indices or settings.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::Trapezoidal, 0, Duration::Fixed(1.0));
+    /// assert!(StateSpaceProblem::new(spec).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(spec: StateSpaceSpec<M>) -> Result<Self> {
+        let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
+        let n_int = spec.intervals;
+        if n_int == 0 {
+            return Err(OcpError::InvalidSetting { name: "intervals", value: 0.0, reason: "must be ≥ 1" });
+        }
+        if let StateTranscription::MultipleShooting { substeps } = spec.transcription
+            && substeps == 0
+        {
+            return Err(OcpError::InvalidSetting { name: "substeps", value: 0.0, reason: "must be ≥ 1" });
+        }
+        check_len("initial_state", &spec.initial_state, nx)?;
+        check_len("state_lower", &spec.state_lower, nx)?;
+        check_len("state_upper", &spec.state_upper, nx)?;
+        check_len("input_lower", &spec.input_lower, nu)?;
+        check_len("input_upper", &spec.input_upper, nu)?;
+        for (k, &(i, v)) in spec.terminal_state.iter().enumerate() {
+            if i >= nx || !v.is_finite() {
+                return Err(OcpError::InvalidValue { what: "terminal_state (index, value)", index: k, value: v });
+            }
+        }
+        let collocation = matches!(spec.transcription, StateTranscription::Trapezoidal);
+        let input_nodes = if collocation { n_int + 1 } else { n_int };
+        for (k, &j) in spec.zero_inputs.iter().enumerate() {
+            if j >= input_nodes {
+                return Err(OcpError::InvalidValue { what: "zero_inputs (node)", index: k, value: j as f64 });
+            }
+        }
+        let (fixed_t, t_bounds, t0) = match spec.duration {
+            Duration::Fixed(t) if t > 0.0 && t.is_finite() => (Some(t), (t, t), t),
+            Duration::Free { initial, lower, upper } if lower > 0.0 && lower <= initial && initial <= upper => {
+                (None, (lower, upper), initial)
+            }
+            _ => {
+                return Err(OcpError::InvalidSetting {
+                    name: "duration",
+                    value: f64::NAN,
+                    reason: "need a finite T > 0, or 0 < lower ≤ initial ≤ upper",
+                });
+            }
+        };
+        let stride = nx + nu;
+        let state_var = |k: usize, i: usize| k * stride + i;
+        let input_var = |k: usize, j: usize| k * stride + nx + j;
+        let mut n_vars = if collocation { (n_int + 1) * stride } else { n_int * stride + nx };
+        let t_var = if fixed_t.is_none() {
+            n_vars += 1;
+            Some(n_vars - 1)
+        } else {
+            None
+        };
+        let nv = if collocation { 2 * stride } else { stride } + usize::from(t_var.is_some());
+        let mut block_vars = Vec::with_capacity(n_int);
+        for k in 0..n_int {
+            let mut vars: Vec<usize> = (k * stride..k * stride + nv - usize::from(t_var.is_some())).collect();
+            if let Some(t) = t_var {
+                vars.push(t);
+            }
+            block_vars.push(vars);
+        }
+        let mut jac_structure = Vec::new();
+        let mut hp = Pattern::default();
+        let mut block_hess = Vec::new();
+        for (k, vars) in block_vars.iter().enumerate() {
+            for i in 0..nx {
+                let row = k * nx + i;
+                for &v in vars {
+                    jac_structure.push((row, v));
+                }
+                if !collocation {
+                    jac_structure.push((row, state_var(k + 1, i)));
+                }
+            }
+            let mut h = Vec::new();
+            for a in 0..nv {
+                for b in 0..=a {
+                    h.push(hp.index(vars[a], vars[b]));
+                }
+            }
+            block_hess.push(h);
+        }
+        let mut n_rows = n_int * nx;
+        let mut linear_rows = Vec::new();
+        for (i, &v) in spec.initial_state.iter().enumerate() {
+            jac_structure.push((n_rows, state_var(0, i)));
+            linear_rows.push((state_var(0, i), v));
+            n_rows += 1;
+        }
+        let last = if collocation { n_int } else { n_int };
+        for &(i, v) in &spec.terminal_state {
+            jac_structure.push((n_rows, state_var(last, i)));
+            linear_rows.push((state_var(last, i), v));
+            n_rows += 1;
+        }
+        for &k in &spec.zero_inputs {
+            for j in 0..nu {
+                jac_structure.push((n_rows, input_var(k, j)));
+                linear_rows.push((input_var(k, j), 0.0));
+                n_rows += 1;
+            }
+        }
+        // Objective: w_u Σ_k c_k h u_k² with c_k = 1 (shooting) or ½/1 (trapezoid).
+        let mut obj_terms = Vec::new();
+        if spec.input_weight != 0.0 {
+            for k in 0..input_nodes {
+                let c = if collocation && (k == 0 || k == n_int) { 0.5 } else { 1.0 };
+                for j in 0..nu {
+                    let v = input_var(k, j);
+                    let huu = hp.index(v, v);
+                    let hut = t_var.map(|t| hp.index(v, t));
+                    obj_terms.push((v, c, huu, hut));
+                }
+            }
+        }
+        if let Some(t) = t_var {
+            hp.index(t, t);
+        }
+        // Initial point: states linear between x_init and the terminal values, inputs 0.
+        let mut x0 = vec![0.0; n_vars];
+        for k in 0..=n_int {
+            let s = k as f64 / n_int as f64;
+            for i in 0..nx {
+                let a = spec.initial_state.get(i).copied().unwrap_or(0.0);
+                let b = spec.terminal_state.iter().find(|t| t.0 == i).map_or(a, |t| t.1);
+                x0[state_var(k, i)] = a + (b - a) * s;
+            }
+        }
+        if let Some(t) = t_var {
+            x0[t] = t0;
+        }
+        let shape = Shape { transcription: spec.transcription, nx, nu, intervals: n_int, fixed_t };
+        let eval = defect_evaluator(&spec.model, shape, nv)?;
+        Ok(Self {
+            nx,
+            nu,
+            n_vars,
+            n_rows,
+            t_var,
+            t_bounds,
+            block_vars,
+            nv,
+            eval,
+            jac_structure,
+            hess_structure: hp.entries,
+            block_hess,
+            obj_terms,
+            linear_rows,
+            x0,
+            scratch: RefCell::new((vec![0.0; nv], vec![0.0; nx], vec![0.0; nx * nv], vec![0.0; nv * nv])),
+            spec,
+        })
+    }
+
+    /// The specification.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::Trapezoidal, 5, Duration::Fixed(1.0));
+    /// assert_eq!(StateSpaceProblem::new(spec)?.spec().intervals, 5);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn spec(&self) -> &StateSpaceSpec<M> {
+        &self.spec
+    }
+
+    /// Variable index of state `i` at node `k`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::MultipleShooting { substeps: 1 }, 5, Duration::Fixed(1.0));
+    /// let p = StateSpaceProblem::new(spec)?;
+    /// assert_eq!(p.state_index(1, 0), 5);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn state_index(&self, k: usize, i: usize) -> usize {
+        k * (self.nx + self.nu) + i
+    }
+
+    /// Variable index of input `j` at input node `k`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::MultipleShooting { substeps: 1 }, 5, Duration::Fixed(1.0));
+    /// let p = StateSpaceProblem::new(spec)?;
+    /// assert_eq!(p.input_index(0, 0), 4);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn input_index(&self, k: usize, j: usize) -> usize {
+        k * (self.nx + self.nu) + self.nx + j
+    }
+
+    /// Replaces the initial point.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::Trapezoidal, 5, Duration::Fixed(1.0));
+    /// let mut p = StateSpaceProblem::new(spec)?;
+    /// assert!(p.set_initial_point(&[0.0]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn set_initial_point(&mut self, w: &[f64]) -> Result<()> {
+        if w.len() != self.n_vars {
+            return Err(OcpError::DimensionMismatch { what: "initial point", expected: self.n_vars, got: w.len() });
+        }
+        if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(OcpError::InvalidValue { what: "initial point", index: i, value: *v });
+        }
+        self.x0.copy_from_slice(w);
+        Ok(())
+    }
+
+    fn duration(&self, w: &[f64]) -> f64 {
+        self.t_var.map_or(self.t_bounds.0, |t| w[t])
+    }
+}
+
+impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
+    fn num_variables(&self) -> usize {
+        self.n_vars
+    }
+
+    fn num_constraints(&self) -> usize {
+        self.n_rows
+    }
+
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu.fill(f64::INFINITY);
+        let s = &self.spec;
+        let stride = self.nx + self.nu;
+        let nodes = self.spec.intervals + 1;
+        for k in 0..nodes {
+            for i in 0..self.nx {
+                let v = k * stride + i;
+                if v >= self.n_vars - usize::from(self.t_var.is_some()) {
+                    break;
+                }
+                if let Some(l) = s.state_lower.get(i) {
+                    wl[v] = *l;
+                }
+                if let Some(u) = s.state_upper.get(i) {
+                    wu[v] = *u;
+                }
+            }
+            for j in 0..self.nu {
+                let v = k * stride + self.nx + j;
+                if v >= self.n_vars - usize::from(self.t_var.is_some()) {
+                    break;
+                }
+                if let Some(l) = s.input_lower.get(j) {
+                    wl[v] = *l;
+                }
+                if let Some(u) = s.input_upper.get(j) {
+                    wu[v] = *u;
+                }
+            }
+        }
+        if let Some(t) = self.t_var {
+            wl[t] = self.t_bounds.0;
+            wu[t] = self.t_bounds.1;
+        }
+        let nd = self.spec.intervals * self.nx;
+        gl[..nd].fill(0.0);
+        gu[..nd].fill(0.0);
+        for (r, &(_, v)) in self.linear_rows.iter().enumerate() {
+            gl[nd + r] = v;
+            gu[nd + r] = v;
+        }
+    }
+
+    fn initial_point(&self, w: &mut [f64]) {
+        w.copy_from_slice(&self.x0);
+    }
+
+    fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
+        let t = self.duration(w);
+        let h = t / self.spec.intervals as f64;
+        let mut s = 0.0;
+        for &(v, c, _, _) in &self.obj_terms {
+            s += c * w[v] * w[v];
+        }
+        self.spec.input_weight * h * s + self.spec.time_weight * t
+    }
+
+    fn gradient(&self, w: &[f64], _p: &[f64], grad: &mut [f64]) {
+        grad.fill(0.0);
+        let t = self.duration(w);
+        let n = self.spec.intervals as f64;
+        let wu = self.spec.input_weight;
+        let mut s = 0.0;
+        for &(v, c, _, _) in &self.obj_terms {
+            grad[v] += 2.0 * wu * c * (t / n) * w[v];
+            s += c * w[v] * w[v];
+        }
+        if let Some(tv) = self.t_var {
+            grad[tv] += wu * s / n + self.spec.time_weight;
+        }
+    }
+
+    fn constraints(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        let mut guard = self.scratch.borrow_mut();
+        let (v, out, _, _) = &mut *guard;
+        let nx = self.nx;
+        for (k, vars) in self.block_vars.iter().enumerate() {
+            for (a, &i) in vars.iter().enumerate() {
+                v[a] = w[i];
+            }
+            self.eval.values(&self.spec.model, v, out);
+            for i in 0..nx {
+                g[k * nx + i] = match self.spec.transcription {
+                    StateTranscription::MultipleShooting { .. } => out[i] - w[self.state_index(k + 1, i)],
+                    StateTranscription::Trapezoidal => out[i],
+                };
+            }
+        }
+        let nd = self.spec.intervals * nx;
+        for (r, &(var, _)) in self.linear_rows.iter().enumerate() {
+            g[nd + r] = w[var];
+        }
+    }
+
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        self.jac_structure.clone()
+    }
+
+    fn jacobian_values(&self, w: &[f64], _p: &[f64], values: &mut [f64]) {
+        let mut guard = self.scratch.borrow_mut();
+        let (v, _, jac, _) = &mut *guard;
+        let (nx, nv) = (self.nx, self.nv);
+        let shooting = matches!(self.spec.transcription, StateTranscription::MultipleShooting { .. });
+        let mut pos = 0;
+        for vars in &self.block_vars {
+            for (a, &i) in vars.iter().enumerate() {
+                v[a] = w[i];
+            }
+            self.eval.jacobian(&self.spec.model, v, jac);
+            for i in 0..nx {
+                values[pos..pos + nv].copy_from_slice(&jac[i * nv..(i + 1) * nv]);
+                pos += nv;
+                if shooting {
+                    values[pos] = -1.0;
+                    pos += 1;
+                }
+            }
+        }
+        values[pos..].fill(1.0);
+    }
+
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        self.hess_structure.clone()
+    }
+
+    fn hessian_values(&self, w: &[f64], _p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
+        values.fill(0.0);
+        let mut guard = self.scratch.borrow_mut();
+        let (v, _, _, hess) = &mut *guard;
+        let (nx, nv) = (self.nx, self.nv);
+        for (k, vars) in self.block_vars.iter().enumerate() {
+            let l = &lambda[k * nx..(k + 1) * nx];
+            if l.iter().all(|x| *x == 0.0) {
+                continue;
+            }
+            for (a, &i) in vars.iter().enumerate() {
+                v[a] = w[i];
+            }
+            self.eval.hessian(&self.spec.model, v, l, hess);
+            let mut pos = 0;
+            for a in 0..nv {
+                for b in 0..=a {
+                    values[self.block_hess[k][pos]] += hess[a * nv + b];
+                    pos += 1;
+                }
+            }
+        }
+        let t = self.duration(w);
+        let n = self.spec.intervals as f64;
+        let wu = sigma * self.spec.input_weight;
+        for &(var, c, huu, hut) in &self.obj_terms {
+            values[huu] += 2.0 * wu * c * t / n;
+            if let Some(h) = hut {
+                values[h] += 2.0 * wu * c * w[var] / n;
+            }
+        }
+    }
+}

@@ -1,0 +1,513 @@
+//! Direct single shooting (thesis (2.3.3)), the simple baseline: the input is a linear
+//! combination `u_j(t) = Σ_k a_jk φ_k(t)` of fixed basis functions, the state follows by RK4
+//! from `x(0)`, and the decision variables are the coefficients `a` only. Terminal conditions
+//! are rows on `x(T)`, input limits rows at check points (linear in `a`); the objective is
+//! `Σ a²`. Exact derivatives of `x(T)` come from num-dual through all integration steps.
+
+use std::cell::RefCell;
+
+use bahn_bspline::{BasisScratch, KnotVector};
+use bahn_nlp::Problem;
+use nalgebra::RealField;
+use num_dual::{Dual2SVec64, DualSVec64};
+
+use crate::error::{OcpError, Result};
+use crate::statespace::{Rk4, StateSpace};
+
+/// The input basis `φ_k(t)` on `[0, T]`.
+///
+/// ```
+/// let b = bahn_ocp::InputBasis::CosineSeries { terms: 10 };
+/// assert_eq!(b.len(), 10);
+/// assert_eq!(b.value(0, 0.0, 2.6), 0.0); // 1 − cos 0
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum InputBasis {
+    /// `φ_k(t) = 1 − cos(2π k t/T)`, `k = 1..=terms`: zero input at both ends (thesis 4.1).
+    CosineSeries {
+        /// Number of terms.
+        terms: usize,
+    },
+    /// Clamped B-spline basis of `degree` with `control_points` functions over `t/T`.
+    BSpline {
+        /// Degree.
+        degree: usize,
+        /// Number of basis functions.
+        control_points: usize,
+    },
+}
+
+impl InputBasis {
+    /// Number of basis functions.
+    ///
+    /// ```
+    /// assert_eq!(bahn_ocp::InputBasis::BSpline { degree: 3, control_points: 6 }.len(), 6);
+    /// ```
+    pub fn len(&self) -> usize {
+        match self {
+            InputBasis::CosineSeries { terms } => *terms,
+            InputBasis::BSpline { control_points, .. } => *control_points,
+        }
+    }
+
+    /// `true` for an empty basis.
+    ///
+    /// ```
+    /// assert!(bahn_ocp::InputBasis::CosineSeries { terms: 0 }.is_empty());
+    /// ```
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// `φ_k(t)` for a duration `T` (s). B-spline values need a valid basis (see
+    /// [`SingleShootingProblem::new`]); out-of-range input gives 0.
+    ///
+    /// ```
+    /// let b = bahn_ocp::InputBasis::CosineSeries { terms: 2 };
+    /// assert!((b.value(0, 1.3, 2.6) - 2.0).abs() < 1e-15); // 1 − cos π
+    /// ```
+    pub fn value(&self, k: usize, t: f64, duration: f64) -> f64 {
+        let mut out = vec![0.0; self.len()];
+        self.values(t, duration, &mut out);
+        out.get(k).copied().unwrap_or(0.0)
+    }
+
+    fn values(&self, t: f64, duration: f64, out: &mut [f64]) {
+        out.fill(0.0);
+        match self {
+            InputBasis::CosineSeries { terms } => {
+                for k in 0..*terms {
+                    out[k] = 1.0 - (2.0 * std::f64::consts::PI * (k + 1) as f64 * t / duration).cos();
+                }
+            }
+            InputBasis::BSpline { degree, control_points } => {
+                let Ok(kv) = KnotVector::open_uniform(*degree, *control_points) else {
+                    return;
+                };
+                let tau = (t / duration).clamp(0.0, 1.0);
+                let Ok(span) = kv.find_span(tau) else {
+                    return;
+                };
+                let mut scratch = BasisScratch::new(*degree);
+                let mut b = vec![0.0; degree + 1];
+                kv.basis_derivatives(span, tau, 0, &mut scratch, &mut b);
+                for r in 0..=*degree {
+                    out[span - degree + r] = b[r];
+                }
+            }
+        }
+    }
+}
+
+/// The single-shooting problem description.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 10 }, 2.6, 1000);
+/// assert_eq!(spec.steps, 1000);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SingleShootingSpec<M> {
+    /// The model.
+    pub model: M,
+    /// Input basis (the same for every input).
+    pub basis: InputBasis,
+    /// Fixed duration `T` (s).
+    pub duration: f64,
+    /// RK4 steps over `[0, T]`.
+    pub steps: usize,
+    /// `x(0)`.
+    pub initial_state: Vec<f64>,
+    /// Terminal conditions `x_i(T) = value`.
+    pub terminal_state: Vec<(usize, f64)>,
+    /// Input limits `lower ≤ u(t_j) ≤ upper` (empty: none) at `check_points` uniform instants.
+    pub input_lower: Vec<f64>,
+    /// Upper input limits.
+    pub input_upper: Vec<f64>,
+    /// Number of input check points (including both ends).
+    pub check_points: usize,
+}
+
+impl<M: StateSpace> SingleShootingSpec<M> {
+    /// A specification without conditions or limits.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 100);
+    /// assert!(spec.terminal_state.is_empty());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(model: M, basis: InputBasis, duration: f64, steps: usize) -> Self {
+        let nx = model.num_states();
+        Self {
+            model,
+            basis,
+            duration,
+            steps,
+            initial_state: vec![0.0; nx],
+            terminal_state: Vec::new(),
+            input_lower: Vec::new(),
+            input_upper: Vec::new(),
+            check_points: 0,
+        }
+    }
+}
+
+trait TerminalDerivatives<M> {
+    fn values(&self, m: &M, a: &[f64], out: &mut [f64]);
+    fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]);
+    fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]);
+}
+
+struct Sim {
+    nx: usize,
+    nu: usize,
+    nb: usize,
+    steps: usize,
+    h: f64,
+    x0: Vec<f64>,
+    /// Basis values at the step starts and midpoints: `phi[(2 i + s) * nb + k]`.
+    phi: Vec<f64>,
+}
+
+struct SimCtx<M: StateSpace, S: RealField + Copy> {
+    rk: Rk4<M, S>,
+    u: [Vec<S>; 3],
+}
+
+fn simulate<M: StateSpace, S: RealField + Copy>(sim: &Sim, m: &M, c: &mut SimCtx<M, S>, a: &[S]) {
+    let (nu, nb) = (sim.nu, sim.nb);
+    for i in 0..sim.nx {
+        c.rk.x[i] = nalgebra::convert(sim.x0[i]);
+    }
+    let h: S = nalgebra::convert(sim.h);
+    let input = |slot: usize, out: &mut [S]| {
+        for j in 0..nu {
+            let mut v = S::zero();
+            for k in 0..nb {
+                let phi = sim.phi[slot * nb + k];
+                if phi != 0.0 {
+                    v += a[j * nb + k] * nalgebra::convert::<f64, S>(phi);
+                }
+            }
+            out[j] = v;
+        }
+    };
+    for i in 0..sim.steps {
+        let [u0, um, u1] = &mut c.u;
+        input(2 * i, u0);
+        input(2 * i + 1, um);
+        input(2 * i + 2, u1);
+        c.rk.step_varying(m, u0, um, u1, h);
+    }
+}
+
+struct Terminal<M: StateSpace, const NA: usize> {
+    sim: Sim,
+    f: RefCell<SimCtx<M, f64>>,
+    d1: RefCell<SimCtx<M, DualSVec64<NA>>>,
+    d2: RefCell<SimCtx<M, Dual2SVec64<NA>>>,
+}
+
+fn ctx<M: StateSpace, S: RealField + Copy>(m: &M) -> SimCtx<M, S> {
+    let nu = m.num_inputs();
+    SimCtx { rk: Rk4::new(m), u: [vec![S::zero(); nu], vec![S::zero(); nu], vec![S::zero(); nu]] }
+}
+
+impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> {
+    fn values(&self, m: &M, a: &[f64], out: &mut [f64]) {
+        let mut c = self.f.borrow_mut();
+        simulate(&self.sim, m, &mut c, a);
+        out.copy_from_slice(&c.rk.x);
+    }
+    fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]) {
+        let mut c = self.d1.borrow_mut();
+        let ad: [DualSVec64<NA>; NA] = core::array::from_fn(|i| DualSVec64::from_re(a[i]).derivative(i));
+        simulate(&self.sim, m, &mut c, &ad);
+        for (r, o) in c.rk.x.iter().enumerate() {
+            match &o.eps.0 {
+                Some(d) => jac[r * NA..(r + 1) * NA].copy_from_slice(d.as_slice()),
+                None => jac[r * NA..(r + 1) * NA].fill(0.0),
+            }
+        }
+    }
+    fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
+        let mut c = self.d2.borrow_mut();
+        let ad: [Dual2SVec64<NA>; NA] = core::array::from_fn(|i| Dual2SVec64::from_re(a[i]).derivative(i));
+        simulate(&self.sim, m, &mut c, &ad);
+        let mut acc = Dual2SVec64::<NA>::from_re(0.0);
+        for (o, &w) in c.rk.x.iter().zip(weights) {
+            if w != 0.0 {
+                acc += *o * w;
+            }
+        }
+        match &acc.v2.0 {
+            Some(h) => {
+                for r in 0..NA {
+                    for col in 0..NA {
+                        hess[r * NA + col] = h[(r, col)];
+                    }
+                }
+            }
+            None => hess[..NA * NA].fill(0.0),
+        }
+    }
+}
+
+/// A single-shooting problem; implements [`bahn_nlp::Problem`]. Variables: the coefficients
+/// `a_jk` (input major). Rows: terminal conditions, then the input limits at the check points
+/// (check point major, input fastest). Objective `Σ a²`.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// use nalgebra::RealField;
+/// // Double integrator, u = a₁ (1 − cos 2πt): x(1) = (a₁/2, a₁); reach position 1.
+/// struct DoubleIntegrator;
+/// impl StateSpace for DoubleIntegrator {
+///     type Scratch<S: RealField + Copy> = ();
+///     fn num_states(&self) -> usize { 2 }
+///     fn num_inputs(&self) -> usize { 1 }
+///     fn scratch<S: RealField + Copy>(&self) {}
+///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// }
+/// let mut spec = SingleShootingSpec::new(DoubleIntegrator, InputBasis::CosineSeries { terms: 1 }, 1.0, 200);
+/// spec.terminal_state = vec![(0, 1.0)];
+/// let p = SingleShootingProblem::new(spec)?;
+/// let r = bahn_nlp::Solver::new(&p, Default::default())?.solve(&p);
+/// assert!((r.w[0] - 2.0).abs() < 1e-6);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub struct SingleShootingProblem<M: StateSpace + 'static> {
+    spec: SingleShootingSpec<M>,
+    na: usize,
+    eval: Box<dyn TerminalDerivatives<M>>,
+    /// Basis values at the input check points, `check[j * nb + k]`.
+    check: Vec<f64>,
+    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    x0: Vec<f64>,
+}
+
+impl<M: StateSpace + 'static> std::fmt::Debug for SingleShootingProblem<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SingleShootingProblem").field("coefficients", &self.na).finish()
+    }
+}
+
+impl<M: StateSpace + 'static> SingleShootingProblem<M> {
+    /// Checks the specification and precomputes the basis values.
+    ///
+    /// # Errors
+    /// Bad sizes or settings.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 0);
+    /// assert!(SingleShootingProblem::new(spec).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(spec: SingleShootingSpec<M>) -> Result<Self> {
+        let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
+        let nb = spec.basis.len();
+        if spec.steps == 0 {
+            return Err(OcpError::InvalidSetting { name: "steps", value: 0.0, reason: "must be ≥ 1" });
+        }
+        if !(spec.duration > 0.0 && spec.duration.is_finite()) {
+            return Err(OcpError::InvalidSetting { name: "duration", value: spec.duration, reason: "must be finite and > 0" });
+        }
+        if let InputBasis::BSpline { degree, control_points } = spec.basis {
+            KnotVector::open_uniform(degree, control_points)?;
+        }
+        if spec.initial_state.len() != nx {
+            return Err(OcpError::DimensionMismatch { what: "initial_state", expected: nx, got: spec.initial_state.len() });
+        }
+        for (k, &(i, v)) in spec.terminal_state.iter().enumerate() {
+            if i >= nx || !v.is_finite() {
+                return Err(OcpError::InvalidValue { what: "terminal_state (index, value)", index: k, value: v });
+            }
+        }
+        let limited = !spec.input_lower.is_empty() || !spec.input_upper.is_empty();
+        if limited && (spec.input_lower.len() != nu || spec.input_upper.len() != nu || spec.check_points < 2) {
+            return Err(OcpError::InvalidSetting {
+                name: "input limits",
+                value: spec.check_points as f64,
+                reason: "need lower and upper per input and at least 2 check points",
+            });
+        }
+        let na = nu * nb;
+        let h = spec.duration / spec.steps as f64;
+        let mut phi = vec![0.0; (2 * spec.steps + 1) * nb];
+        for s in 0..=2 * spec.steps {
+            spec.basis.values(0.5 * s as f64 * h, spec.duration, &mut phi[s * nb..(s + 1) * nb]);
+        }
+        let mut check = Vec::new();
+        if limited {
+            check = vec![0.0; spec.check_points * nb];
+            for j in 0..spec.check_points {
+                let t = spec.duration * j as f64 / (spec.check_points - 1) as f64;
+                spec.basis.values(t, spec.duration, &mut check[j * nb..(j + 1) * nb]);
+            }
+        }
+        let sim = Sim { nx, nu, nb, steps: spec.steps, h, x0: spec.initial_state.clone(), phi };
+        let m = &spec.model;
+        macro_rules! arms {
+            ($($k:literal)*) => {
+                match na {
+                    $($k => Box::new(Terminal::<M, $k> { sim, f: RefCell::new(ctx(m)), d1: RefCell::new(ctx(m)), d2: RefCell::new(ctx(m)) }) as Box<dyn TerminalDerivatives<M>>,)*
+                    _ => return Err(OcpError::InvalidSetting { name: "coefficients", value: na as f64, reason: "supported 1..=24" }),
+                }
+            };
+        }
+        let eval = arms!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24);
+        Ok(Self {
+            na,
+            eval,
+            check,
+            scratch: RefCell::new((vec![0.0; nx], vec![0.0; nx * na], vec![0.0; na * na])),
+            x0: vec![0.0; na],
+            spec,
+        })
+    }
+
+    /// `x(T)` for the coefficients `a`.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 100);
+    /// let p = SingleShootingProblem::new(spec)?;
+    /// assert_eq!(p.terminal_state(&[0.0; 3]), vec![0.0; 4]); // at rest, hanging or not: stays
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn terminal_state(&self, a: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.spec.model.num_states()];
+        self.eval.values(&self.spec.model, a, &mut out);
+        out
+    }
+
+    /// Sets the initial coefficients (e.g. a warm start from another solution).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 100);
+    /// let mut p = SingleShootingProblem::new(spec)?;
+    /// assert!(p.set_initial_point(&[0.0; 2]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn set_initial_point(&mut self, a: &[f64]) -> Result<()> {
+        if a.len() != self.na {
+            return Err(OcpError::DimensionMismatch { what: "coefficients", expected: self.na, got: a.len() });
+        }
+        self.x0.copy_from_slice(a);
+        Ok(())
+    }
+}
+
+impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
+    fn num_variables(&self) -> usize {
+        self.na
+    }
+    fn num_constraints(&self) -> usize {
+        let nu = self.spec.model.num_inputs();
+        self.spec.terminal_state.len() + if self.check.is_empty() { 0 } else { self.spec.check_points * nu }
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu.fill(f64::INFINITY);
+        let nt = self.spec.terminal_state.len();
+        for (r, &(_, v)) in self.spec.terminal_state.iter().enumerate() {
+            gl[r] = v;
+            gu[r] = v;
+        }
+        let nu = self.spec.model.num_inputs();
+        for r in nt..gl.len() {
+            let j = (r - nt) % nu;
+            gl[r] = self.spec.input_lower[j];
+            gu[r] = self.spec.input_upper[j];
+        }
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w.copy_from_slice(&self.x0);
+    }
+    fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
+        w.iter().map(|a| a * a).sum()
+    }
+    fn gradient(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        for (g, a) in g.iter_mut().zip(w) {
+            *g = 2.0 * a;
+        }
+    }
+    fn constraints(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        let mut s = self.scratch.borrow_mut();
+        self.eval.values(&self.spec.model, w, &mut s.0);
+        let nt = self.spec.terminal_state.len();
+        for (r, &(i, _)) in self.spec.terminal_state.iter().enumerate() {
+            g[r] = s.0[i];
+        }
+        let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
+        for j in 0..self.check.len() / nb.max(1) {
+            for u in 0..nu {
+                g[nt + j * nu + u] = (0..nb).map(|k| w[u * nb + k] * self.check[j * nb + k]).sum();
+            }
+        }
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
+        let nt = self.spec.terminal_state.len();
+        let mut s: Vec<(usize, usize)> = (0..nt).flat_map(|r| (0..self.na).map(move |c| (r, c))).collect();
+        for j in 0..self.check.len() / nb.max(1) {
+            for u in 0..nu {
+                for k in 0..nb {
+                    s.push((nt + j * nu + u, u * nb + k));
+                }
+            }
+        }
+        s
+    }
+    fn jacobian_values(&self, w: &[f64], _p: &[f64], v: &mut [f64]) {
+        let mut s = self.scratch.borrow_mut();
+        self.eval.jacobian(&self.spec.model, w, &mut s.1);
+        let na = self.na;
+        let mut pos = 0;
+        for &(i, _) in &self.spec.terminal_state {
+            v[pos..pos + na].copy_from_slice(&s.1[i * na..(i + 1) * na]);
+            pos += na;
+        }
+        let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
+        for j in 0..self.check.len() / nb.max(1) {
+            for _ in 0..nu {
+                v[pos..pos + nb].copy_from_slice(&self.check[j * nb..(j + 1) * nb]);
+                pos += nb;
+            }
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (0..self.na).flat_map(|r| (0..=r).map(move |c| (r, c))).collect()
+    }
+    fn hessian_values(&self, w: &[f64], _p: &[f64], sigma: f64, lambda: &[f64], v: &mut [f64]) {
+        let mut s = self.scratch.borrow_mut();
+        let nx = self.spec.model.num_states();
+        let mut weights = vec![0.0; nx];
+        for (r, &(i, _)) in self.spec.terminal_state.iter().enumerate() {
+            weights[i] += lambda[r];
+        }
+        self.eval.hessian(&self.spec.model, w, &weights, &mut s.2);
+        let na = self.na;
+        let mut k = 0;
+        for r in 0..na {
+            for c in 0..=r {
+                v[k] = s.2[r * na + c] + if r == c { 2.0 * sigma } else { 0.0 };
+                k += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! State-space models `ẋ = f(x, u)` for the shooting and collocation transcriptions, written
+//! once generically over the scalar so that num-dual gives their exact derivatives.
+
+use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
+use nalgebra::RealField;
+
+use crate::error::{OcpError, Result};
+
+/// A continuous-time model `ẋ = f(x, u)` (SI units), generic over the scalar type.
+///
+/// ```
+/// use bahn_ocp::StateSpace;
+/// use nalgebra::RealField;
+/// /// A double integrator: x = (position, velocity), u = force per mass.
+/// struct DoubleIntegrator;
+/// impl StateSpace for DoubleIntegrator {
+///     type Scratch<S: RealField + Copy> = ();
+///     fn num_states(&self) -> usize { 2 }
+///     fn num_inputs(&self) -> usize { 1 }
+///     fn scratch<S: RealField + Copy>(&self) -> Self::Scratch<S> {}
+///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xdot: &mut [S]) {
+///         xdot[0] = x[1];
+///         xdot[1] = u[0];
+///     }
+/// }
+/// let mut xdot = [0.0; 2];
+/// DoubleIntegrator.rhs(&mut (), &[1.0, 2.0], &[3.0], &mut xdot);
+/// assert_eq!(xdot, [2.0, 3.0]);
+/// ```
+pub trait StateSpace {
+    /// Per-scalar-type scratch (workspaces of the lower crates).
+    type Scratch<S: RealField + Copy>;
+    /// Number of states `n_x`.
+    fn num_states(&self) -> usize;
+    /// Number of inputs `n_u`.
+    fn num_inputs(&self) -> usize;
+    /// A fresh scratch for scalar type `S`.
+    fn scratch<S: RealField + Copy>(&self) -> Self::Scratch<S>;
+    /// Writes `f(x, u)` to `xdot`. Must not allocate.
+    fn rhs<S: RealField + Copy>(&self, scratch: &mut Self::Scratch<S>, x: &[S], u: &[S], xdot: &mut [S]);
+}
+
+/// A robot as a state-space model: `x = (q, q̇)`, `u` the joint torques of the actuated joints
+/// (N m; the others are passive, torque 0), `ẋ = (q̇, q̈)` with `q̈` from
+/// [`DynamicModel::forward_dynamics_with_drives`] (smooth friction).
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let sys = bahn_ocp::RobotStateSpace::new(model, vec![0])?; // joint 1 driven, joint 2 passive
+/// use bahn_ocp::StateSpace;
+/// assert_eq!((sys.num_states(), sys.num_inputs()), (4, 1));
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct RobotStateSpace {
+    model: DynamicModel,
+    actuated: Vec<usize>,
+}
+
+impl RobotStateSpace {
+    /// `actuated` lists the driven joints in input order.
+    ///
+    /// # Errors
+    /// A joint index out of range or listed twice.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// assert!(bahn_ocp::RobotStateSpace::new(model, vec![2]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn new(model: DynamicModel, actuated: Vec<usize>) -> Result<Self> {
+        for (k, &j) in actuated.iter().enumerate() {
+            if j >= model.dof() || actuated[..k].contains(&j) {
+                return Err(OcpError::InvalidValue {
+                    what: "actuated joint (out of range or repeated)",
+                    index: k,
+                    value: j as f64,
+                });
+            }
+        }
+        Ok(Self { model, actuated })
+    }
+
+    /// The robot model.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let sys = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// assert_eq!(sys.model().dof(), 2);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn model(&self) -> &DynamicModel {
+        &self.model
+    }
+}
+
+/// Scratch of [`RobotStateSpace`].
+#[derive(Debug)]
+pub struct RobotScratch<S: RealField + Copy> {
+    ws: Workspace<S>,
+    tau: Vec<S>,
+}
+
+impl StateSpace for RobotStateSpace {
+    type Scratch<S: RealField + Copy> = RobotScratch<S>;
+
+    fn num_states(&self) -> usize {
+        2 * self.model.dof()
+    }
+
+    fn num_inputs(&self) -> usize {
+        self.actuated.len()
+    }
+
+    fn scratch<S: RealField + Copy>(&self) -> RobotScratch<S> {
+        RobotScratch {
+            ws: Workspace::new(&self.model),
+            tau: vec![S::zero(); self.model.dof()],
+        }
+    }
+
+    fn rhs<S: RealField + Copy>(&self, s: &mut RobotScratch<S>, x: &[S], u: &[S], xdot: &mut [S]) {
+        let n = self.model.dof();
+        s.tau.fill(S::zero());
+        for (k, &j) in self.actuated.iter().enumerate() {
+            s.tau[j] = u[k];
+        }
+        xdot[..n].copy_from_slice(&x[n..2 * n]);
+        let (q, qd) = x.split_at(n);
+        if self
+            .model
+            .forward_dynamics_with_drives(&mut s.ws, q, &qd[..n], &s.tau, FrictionMode::Smooth, &mut xdot[n..2 * n])
+            .is_err()
+        {
+            // Dimensions are fixed at construction; a failure means a singular mass matrix.
+            let nan: S = nalgebra::convert(f64::NAN);
+            xdot.fill(nan);
+        }
+    }
+}
+
+/// Buffers of the classic fourth-order Runge–Kutta method.
+pub(crate) struct Rk4<M: StateSpace, S: RealField + Copy> {
+    pub(crate) model: M::Scratch<S>,
+    k: [Vec<S>; 4],
+    xt: Vec<S>,
+    pub(crate) x: Vec<S>,
+}
+
+impl<M: StateSpace, S: RealField + Copy> Rk4<M, S> {
+    pub(crate) fn new(m: &M) -> Self {
+        let nx = m.num_states();
+        let z = || vec![S::zero(); nx];
+        Self {
+            model: m.scratch(),
+            k: [z(), z(), z(), z()],
+            xt: z(),
+            x: z(),
+        }
+    }
+
+    /// One RK4 step of size `h` from `self.x` with the input `u` held constant.
+    pub(crate) fn step(&mut self, m: &M, u: &[S], h: S) {
+        self.step_varying(m, u, u, u, h);
+    }
+
+    /// One RK4 step of size `h` with the input given at the step's start, middle and end.
+    pub(crate) fn step_varying(&mut self, m: &M, u0: &[S], um: &[S], u1: &[S], h: S) {
+        let half: S = nalgebra::convert(0.5);
+        let sixth: S = nalgebra::convert(1.0 / 6.0);
+        let two: S = nalgebra::convert(2.0);
+        let nx = self.x.len();
+        let [k1, k2, k3, k4] = &mut self.k;
+        m.rhs(&mut self.model, &self.x, u0, k1);
+        for i in 0..nx {
+            self.xt[i] = self.x[i] + half * h * k1[i];
+        }
+        m.rhs(&mut self.model, &self.xt, um, k2);
+        for i in 0..nx {
+            self.xt[i] = self.x[i] + half * h * k2[i];
+        }
+        m.rhs(&mut self.model, &self.xt, um, k3);
+        for i in 0..nx {
+            self.xt[i] = self.x[i] + h * k3[i];
+        }
+        m.rhs(&mut self.model, &self.xt, u1, k4);
+        for i in 0..nx {
+            self.x[i] += sixth * h * (k1[i] + two * (k2[i] + k3[i]) + k4[i]);
+        }
+    }
+}
