@@ -9,7 +9,7 @@ mod thesis;
 use std::time::{Duration, Instant};
 
 use bahn_nlp::sensitivity::{Approximation, Sensitivity, SensitivitySettings};
-use bahn_nlp::{Problem, Settings, Solver, WarmStart};
+use bahn_nlp::{Settings, Solver, WarmStart};
 
 fn mean_time<F: FnMut()>(mut f: F) -> Duration {
     f();
@@ -99,9 +99,10 @@ fn main() {
         t,
     );
     type M = fn(&mut Sensitivity, &thesis::Thesis, &[f64], &mut Approximation);
-    let methods: [(&str, M); 4] = [
+    let methods: [(&str, M); 5] = [
         ("first-order", |s, p, q, a| s.first_order(p, q, a).unwrap()),
         ("directional", |s, p, q, a| s.directional(p, q, a).unwrap()),
+        ("QP", |s, p, q, a| s.qp(p, q, a).unwrap()),
         ("iterative", |s, p, q, a| s.iterative(p, q, a).unwrap()),
         ("iterative+", |s, p, q, a| {
             s.iterative_plus(p, q, a).unwrap()
@@ -113,6 +114,4 @@ fn main() {
         let t = mean_time(|| m(&mut s, &pr, &[p_pert], &mut a));
         row(name, &a.w, &a.lambda, &a.constraint_values, a.admissible, t);
     }
-    println!("| QP           | not implemented (see the crate README) |");
-    let _ = pr.num_parameters();
 }

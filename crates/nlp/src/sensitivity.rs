@@ -109,6 +109,9 @@
 use crate::kkt::{KktBackend, KktSystem};
 use crate::{NlpError, Problem, SolveResult, SolveStatus};
 
+mod qp;
+pub use qp::QP_MAX_VARIABLES;
+
 /// Hard errors of the sensitivity layer.
 ///
 /// ```
@@ -167,6 +170,34 @@ pub enum SensitivityError {
         negative: usize,
         /// Zero eigenvalues (singular reduced Hessian).
         zero: usize,
+    },
+    /// The QP model of [`Sensitivity::qp`] is not convex: the Hessian of the
+    /// Lagrangian is not positive semidefinite on the null space of the
+    /// equality rows. `eigenvalue` is the smallest eigenvalue of
+    /// `H + ρ A_eᵀ A_e` at the largest ρ tried (it tends to the smallest
+    /// eigenvalue of the reduced Hessian).
+    #[error(
+        "the QP model is not convex: the Hessian of the Lagrangian has the eigenvalue {eigenvalue:e} on the null space of the equality constraints"
+    )]
+    QpNotConvex {
+        /// The offending (negative) eigenvalue.
+        eigenvalue: f64,
+    },
+    /// The QP convexity check is dense: refused for more than `limit` variables.
+    #[error(
+        "the QP approximation's dense convexity check is limited to {limit} variables, the problem has {n}"
+    )]
+    QpTooLarge {
+        /// Number of variables.
+        n: usize,
+        /// [`QP_MAX_VARIABLES`].
+        limit: usize,
+    },
+    /// clarabel rejected the QP data.
+    #[error("clarabel rejected the QP: {reason}")]
+    QpSetup {
+        /// clarabel's message.
+        reason: String,
     },
     /// A setting out of range.
     #[error("invalid sensitivity setting {name} = {value}: {reason}")]
@@ -354,6 +385,8 @@ pub enum Method {
     FirstOrder,
     /// Piecewise (homotopy) directional sensitivities.
     Directional,
+    /// The QP approximation (2.1.24)–(2.1.26), solved with clarabel.
+    Qp,
     /// Algorithm 1: Newton with the nominal active set.
     Iterative,
     /// Algorithm 2: Newton with active-set updates.
@@ -388,6 +421,11 @@ pub enum ApproximationStatus {
     EvaluationError,
     /// The exact fallback solve failed.
     ExactSolveFailed,
+    /// clarabel found the linearized constraints of the QP model infeasible.
+    QpInfeasible,
+    /// clarabel did not solve the QP model (iteration limit, numerical error,
+    /// dual infeasibility).
+    QpFailed,
 }
 
 /// An approximate solution at `p_pert`, with its certificate. Buffers are
@@ -567,6 +605,7 @@ pub struct Sensitivity {
     bvar: Vec<usize>,
     nnz_j: usize,
     jstruct: Vec<(usize, usize)>,
+    hstruct: Vec<(usize, usize)>,
     dgdp_struct: Vec<(usize, usize)>,
     mixed_struct: Vec<(usize, usize)>,
     kkt: KktSystem,
@@ -615,6 +654,8 @@ pub struct Sensitivity {
     wb_piv: Vec<usize>,
     wb_t: Vec<f64>,
     wb_col: Vec<f64>,
+    /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
+    qp: Option<Result<qp::QpModel, SensitivityError>>,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -745,6 +786,7 @@ impl Sensitivity {
             bvar,
             nnz_j,
             jstruct: jac_struct[..nnz_j].to_vec(),
+            hstruct: hess_struct.clone(),
             hv0: vec![0.0; nnz_h],
             hv: vec![0.0; nnz_h],
             dgdp0: vec![0.0; dgdp_struct.len()],
@@ -789,6 +831,7 @@ impl Sensitivity {
             wb_piv: vec![0; 3 * settings.max_low_rank_rows],
             wb_t: vec![0.0; 3 * settings.max_low_rank_rows],
             wb_col: vec![0.0; n + rows],
+            qp: None,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -1930,7 +1973,8 @@ impl Sensitivity {
     /// result; [`Approximation::method`] says which one produced it. A
     /// [`Method::ExactWarm`] entry solves the problem at `p_pert` with `solver`,
     /// warm-started from the nominal primal-dual solution (skipped when `solver`
-    /// is `None`). When no method succeeds, `out` holds the last attempt and
+    /// is `None`); a [`Method::Qp`] entry whose model is not convex (or too
+    /// large for the convexity check) is skipped the same way. When no method succeeds, `out` holds the last attempt and
     /// [`Approximation::is_success`] is `false`. This is the call for re-planning.
     /// The sensitivity methods do not allocate (all storage is made in
     /// [`Sensitivity::new`] and [`Sensitivity::new_approximation`]); the exact
@@ -1952,6 +1996,14 @@ impl Sensitivity {
             match method {
                 Method::FirstOrder => self.first_order(problem, p_pert, out)?,
                 Method::Directional => self.directional(problem, p_pert, out)?,
+                Method::Qp => match self.qp(problem, p_pert, out) {
+                    Ok(()) => {}
+                    // a model clarabel cannot solve: try the next method
+                    Err(
+                        SensitivityError::QpNotConvex { .. } | SensitivityError::QpTooLarge { .. },
+                    ) => continue,
+                    Err(e) => return Err(e),
+                },
                 Method::Iterative => self.iterative(problem, p_pert, out)?,
                 Method::IterativePlus => self.iterative_plus(problem, p_pert, out)?,
                 Method::ExactWarm => match solver.as_deref_mut() {

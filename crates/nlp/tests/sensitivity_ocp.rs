@@ -117,3 +117,39 @@ fn ocp_iterative_plus_across_active_set_changes() {
         }
     }
 }
+
+#[test]
+fn ocp_qp_approximation_is_second_order_accurate() {
+    // The pendulum's Lagrangian Hessian is indefinite (λ sin θ terms on a zero
+    // θθ diagonal) but positive definite on the null space of the dynamics: the
+    // QP model is convexified with ρ A_eᵀ A_e and solved. The dynamics are
+    // nonlinear, so the model's solution is second-order accurate, not exact
+    // (and in general slightly inadmissible).
+    let n = 50;
+    let bp = pendulum(n, T, U_MAX);
+    let nom = exact(&bp, &P_NOM);
+    let mut s = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    let mut errs = vec![];
+    for t in [0.05, 0.025] {
+        let pp = [P_NOM[0] + t, P_NOM[1] - 0.5 * t];
+        let e = exact(&bp, &pp);
+        s.qp(&bp, &pp, &mut a).unwrap();
+        assert_eq!(
+            a.status,
+            bahn_nlp::sensitivity::ApproximationStatus::Estimate
+        );
+        let dw =
+            a.w.iter()
+                .zip(&e.w)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        println!(
+            "t {t}: QP |w − w_exact| {dw:.2e}, violation {:.1e}, admissible {}, {} clarabel iterations",
+            a.max_violation, a.admissible, a.iterations
+        );
+        errs.push(dw);
+    }
+    assert!(s.qp_min_eigenvalue().unwrap() >= -1e-8);
+    let ratio = errs[0] / errs[1];
+    assert!(errs[0] < 5e-3 && ratio > 2.5, "errors {errs:?}");
+}

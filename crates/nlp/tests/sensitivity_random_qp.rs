@@ -1,7 +1,9 @@
 //! Randomized, seeded: strictly convex QPs min ½wᵀQw + cᵀw s.t. A w − B p ≤ b,
 //! −1 ≤ w₀ ≤ 1, with perturbed right-hand sides. iterative+ must either return an
 //! admissible point whose objective matches a fresh exact solve within 1e-6
-//! relative, or report failure — never an inadmissible success.
+//! relative, or report failure — never an inadmissible success. The QP
+//! approximation (clarabel on the quadratic model) is the problem itself here:
+//! it must match the exact solve on every instance.
 
 use bahn_nlp::sensitivity::{ApproximationStatus, Sensitivity, SensitivitySettings};
 use bahn_nlp::{NlpError, Problem, Settings, Solver};
@@ -159,7 +161,7 @@ impl Problem for Qp {
 #[test]
 fn random_convex_qps_with_perturbed_right_hand_sides() {
     let mut rng = Lcg(20261214);
-    let (mut cases, mut ok, mut changed, mut skipped) = (0, 0, 0, 0);
+    let (mut cases, mut ok, mut changed, mut skipped, mut qp_ok) = (0, 0, 0, 0, 0);
     let mut failures = vec![];
     while cases < 200 {
         let qp = Qp::random(&mut rng, 8, 12);
@@ -182,6 +184,17 @@ fn random_convex_qps_with_perturbed_right_hand_sides() {
             }
         };
         let mut a = s.new_approximation();
+        // the QP model is the problem: exact
+        s.qp(&qp, &p_pert, &mut a).unwrap();
+        let f = qp.objective(&a.w, &p_pert);
+        if a.is_success() && (f - ex.objective).abs() <= 1e-6 * (1.0 + ex.objective.abs()) {
+            qp_ok += 1;
+        } else {
+            failures.push(format!(
+                "case {cases}: QP {:?}, admissible {}, f {f} vs exact {}",
+                a.status, a.admissible, ex.objective
+            ));
+        }
         s.iterative_plus(&qp, &p_pert, &mut a).unwrap();
         if a.is_success() {
             // never an inadmissible success, and the objective of the exact solve
@@ -205,12 +218,13 @@ fn random_convex_qps_with_perturbed_right_hand_sides() {
         }
     }
     println!(
-        "iterative+ on {cases} random convex QPs ({skipped} infeasible instances skipped): {ok} admissible and optimal ({changed} with active-set changes), failures: {failures:?}"
+        "iterative+ on {cases} random convex QPs ({skipped} infeasible instances skipped): {ok} admissible and optimal ({changed} with active-set changes); QP approximation exact on {qp_ok}; failures: {failures:?}"
     );
     assert!(
         changed >= 50,
         "too few active-set changes to be a test: {changed}"
     );
+    assert_eq!(qp_ok, cases, "QP approximation: failures {failures:?}");
     assert!(
         ok >= 196,
         "success rate {ok}/{cases}; failures {failures:?}"

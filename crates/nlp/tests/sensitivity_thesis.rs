@@ -306,3 +306,247 @@ fn weakly_active_constraint_is_reported_and_handled() {
         assert_matches_exact(&a, &exact(&pr, p), 1e-7);
     }
 }
+
+#[test]
+fn qp_approximation_is_exact_across_the_active_set_change() {
+    use bahn_nlp::sensitivity::Method;
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let mut a = s.new_approximation();
+    for p in [2.5, 1.5, -2.0, 4.0] {
+        let e = exact(&pr, p);
+        s.qp(&pr, &[p], &mut a).unwrap();
+        assert_eq!(a.method, Method::Qp);
+        assert_eq!(a.status, ApproximationStatus::Estimate, "{p}: {a:?}");
+        assert!(a.is_success(), "{p}: {a:?}");
+        assert_matches_exact(&a, &e, 1e-7);
+    }
+    // H = 2 I: the convexity check's smallest eigenvalue
+    assert!((s.qp_min_eigenvalue().unwrap() - 2.0).abs() < 1e-12);
+    // the thesis' numbers at 2.5
+    s.qp(&pr, &[2.5], &mut a).unwrap();
+    assert!((a.w[0] - 2.5).abs() < 1e-7 && (a.w[1] - 1.0).abs() < 1e-7);
+    assert!((a.lambda[0] - 11.0).abs() < 1e-6 && (a.lambda[1] - 2.0).abs() < 1e-6);
+    assert!(a.admissible && a.max_violation <= 1e-8);
+    // selectable in the entry point
+    let order = [Method::FirstOrder, Method::Qp];
+    s.approximate(&pr, &[2.5], &order, None, &mut a).unwrap();
+    assert!(a.is_success() && a.method == Method::Qp);
+}
+
+/// A problem with an indefinite Hessian: min −(w0 − p)² + w1² s.t. −1 ≤ w0 ≤ 1
+/// (a two-sided constraint row). At p = 0.2 the solution is w = (−1, 0); SOSC
+/// holds there (the active row fixes w0), but the QP model is not convex.
+struct Concave;
+impl bahn_nlp::Problem for Concave {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        1
+    }
+    fn num_parameters(&self) -> usize {
+        1
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu.fill(f64::INFINITY);
+        gl[0] = -1.0;
+        gu[0] = 1.0;
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w[0] = -0.5;
+        w[1] = 0.3;
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        -(w[0] - p[0]).powi(2) + w[1] * w[1]
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        g[0] = -2.0 * (w[0] - p[0]);
+        g[1] = 2.0 * w[1];
+    }
+    fn constraints(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        g[0] = w[0];
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0)]
+    }
+    fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
+        v[0] = 1.0;
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _w: &[f64], _p: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
+        v[0] = -2.0 * s;
+        v[1] = 2.0 * s;
+    }
+    fn objective_parameter_gradient(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        o: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        o[0] = 2.0 * (w[0] - p[0]);
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![])
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        _v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![(0, 0)])
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        s: f64,
+        _l: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        v[0] = 2.0 * s;
+        Ok(())
+    }
+}
+
+#[test]
+fn nonconvex_qp_model_is_a_clear_error_with_the_eigenvalue() {
+    use bahn_nlp::sensitivity::Method;
+    let pr = Concave;
+    let mut solver = Solver::new(&pr, Settings::default()).unwrap();
+    solver.set_parameters(&[0.2]).unwrap();
+    let nom = solver.solve(&pr);
+    assert!(
+        nom.status.is_success() && (nom.w[0] + 1.0).abs() < 1e-6,
+        "{nom:?}"
+    );
+    let mut s = Sensitivity::new(&pr, &[0.2], &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    match s.qp(&pr, &[0.3], &mut a) {
+        Err(SensitivityError::QpNotConvex { eigenvalue }) => {
+            assert!((eigenvalue + 2.0).abs() < 1e-9, "{eigenvalue}")
+        }
+        other => panic!("expected QpNotConvex, got {other:?}"),
+    }
+    // the entry point skips it and iterative+ answers
+    let order = [Method::Qp, Method::IterativePlus];
+    s.approximate(&pr, &[0.3], &order, None, &mut a).unwrap();
+    assert!(a.is_success() && a.method == Method::IterativePlus, "{a:?}");
+    assert!((a.w[0] + 1.0).abs() < 1e-9);
+}
+
+/// The thesis example with the extra bound w0 ≤ 1: for p > 1 the constraint
+/// −w0 + p ≤ 0 and the bound contradict each other (the problem and its QP model
+/// are infeasible).
+struct Boxed;
+impl bahn_nlp::Problem for Boxed {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        1
+    }
+    fn num_parameters(&self) -> usize {
+        1
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu[0] = 1.0;
+        wu[1] = f64::INFINITY;
+        gl[0] = f64::NEG_INFINITY;
+        gu[0] = 0.0;
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w.fill(0.0);
+    }
+    fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
+        (w[0] + 1.0).powi(2) + (w[1] - 2.0).powi(2)
+    }
+    fn gradient(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
+        g[0] = 2.0 * (w[0] + 1.0);
+        g[1] = 2.0 * (w[1] - 2.0);
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        g[0] = -w[0] + p[0];
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0)]
+    }
+    fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
+        v[0] = -1.0;
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _w: &[f64], _p: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
+        v.fill(2.0 * s);
+    }
+    fn objective_parameter_gradient(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        o: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        o[0] = 0.0;
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![(0, 0)])
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        v[0] = 1.0;
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![])
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        _s: f64,
+        _l: &[f64],
+        _v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn infeasible_qp_model_is_reported_not_a_success() {
+    let pr = Boxed;
+    let mut solver = Solver::new(&pr, Settings::default()).unwrap();
+    solver.set_parameters(&[0.5]).unwrap();
+    let nom = solver.solve(&pr);
+    assert!(nom.status.is_success());
+    let mut s = Sensitivity::new(&pr, &[0.5], &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    // below 1 the model is feasible (and exact)
+    s.qp(&pr, &[0.9], &mut a).unwrap();
+    assert!(a.is_success() && (a.w[0] - 0.9).abs() < 1e-7, "{a:?}");
+    // p = 2: w0 ≥ 2 and w0 ≤ 1
+    s.qp(&pr, &[2.0], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::QpInfeasible, "{a:?}");
+    assert!(!a.is_success());
+}
