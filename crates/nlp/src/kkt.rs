@@ -647,6 +647,28 @@ impl KktSystem {
         }
     }
 
+    /// Solves `K x = rhs` in place with the factorization only: no iterative
+    /// refinement and no residual (the cheapest solve, for Newton-type steps whose
+    /// convergence is checked elsewhere). `false` (and `rhs` unchanged) if the last
+    /// factorization failed or the length is wrong.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(1, 0, &[(0, 0)], &[], KktBackend::Dense).unwrap();
+    /// k.assemble(&[4.0], &[], &[0.0]);
+    /// k.factor(0.0, 0.0);
+    /// let mut x = [2.0];
+    /// assert!(k.solve_unrefined(&mut x));
+    /// assert_eq!(x[0], 0.5);
+    /// ```
+    pub fn solve_unrefined(&mut self, rhs: &mut [f64]) -> bool {
+        if !self.factored_ok || rhs.len() != self.dim() {
+            return false;
+        }
+        self.solve_raw(rhs);
+        true
+    }
+
     /// Solves `K x = rhs` in place with up to `max_refinement` steps of iterative
     /// refinement; returns the final residual ∞-norm (∞ if the last factorization
     /// failed, in which case `rhs` is left unchanged).

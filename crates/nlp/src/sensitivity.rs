@@ -1031,6 +1031,15 @@ impl Sensitivity {
     /// Solves in place with the current factorization and undoes the ρ shift of
     /// the bound rows in their multipliers.
     fn solve_rhs(&mut self) -> f64 {
+        self.solve_rhs_refined(true)
+    }
+
+    /// [`Sensitivity::solve_rhs`]; `refine = false` skips iterative refinement
+    /// (also the refinement against the unshifted matrix after a primal shift):
+    /// for the Newton-type steps of the iterative schemes, whose convergence is
+    /// decided on the nonlinear residual, an inexact linear solve is only a
+    /// slightly different Newton-type matrix.
+    fn solve_rhs_refined(&mut self, refine: bool) -> f64 {
         let n = self.n;
         let m = self.m;
         // the ρ correction needs the bound rows' right-hand sides
@@ -1038,7 +1047,16 @@ impl Sensitivity {
             self.dc[m + k] = self.rhs[n + m + k];
         }
         let mut x = core::mem::take(&mut self.rhs);
-        let res = self.raw_solve(&mut x);
+        let res = if refine {
+            self.raw_solve(&mut x)
+        } else {
+            self.n_solve += 1;
+            if self.kkt.solve_unrefined(&mut x) {
+                0.0
+            } else {
+                f64::INFINITY
+            }
+        };
         if self.wb_q > 0 {
             self.woodbury_apply(&mut x);
         }
@@ -1849,8 +1867,6 @@ impl Sensitivity {
                     status = ApproximationStatus::EvaluationError;
                     break;
                 }
-            } else {
-                self.hv.copy_from_slice(&self.hv0);
             }
             let mut ok = true;
             if !exact && !factored_state && self.nominal_factored && self.state == self.state0 {
@@ -1874,18 +1890,27 @@ impl Sensitivity {
                 }
             }
             if need {
-                // the frozen matrix: nominal Jacobian (current Jacobian kept for
-                // the residual in self.jv)
+                // The frozen matrix: the nominal Hessian, and the Jacobian at the
+                // iterate (a refactorization costs the same with either, and the
+                // current Jacobian makes the Newton-type steps contract faster);
+                // with low-rank updates on, the nominal Jacobian, which the
+                // updates of the nominal factorization assume.
                 if !exact {
+                    self.hv.copy_from_slice(&self.hv0);
+                }
+                let nominal_j = !exact && self.settings.max_low_rank_rows > 0;
+                if nominal_j {
                     core::mem::swap(&mut self.jv, &mut self.jv0);
                 }
                 ok = self.factor_current();
                 if !ok && update && !self.added.is_empty() {
                     ok = self.licq_fix(&mut removed);
                 }
-                if !exact {
+                if nominal_j {
                     core::mem::swap(&mut self.jv, &mut self.jv0);
                     self.nominal_factored = ok && self.state == self.state0;
+                } else {
+                    self.nominal_factored = false;
                 }
                 factored_state = !exact;
             }
@@ -1894,7 +1919,8 @@ impl Sensitivity {
                 break;
             }
             // residual of the stationarity in rhs[..n] (∇f + Jᵀν at the iterate)
-            self.stationarity();
+            // (still in rhs[..n] from the residual above: nothing in between
+            // writes rhs)
             for v in &mut self.rhs[..n] {
                 *v = -*v;
             }
@@ -1905,7 +1931,7 @@ impl Sensitivity {
                     RowState::Inactive => 0.0,
                 };
             }
-            self.solve_rhs();
+            self.solve_rhs_refined(false);
             for i in 0..n {
                 self.w[i] += self.rhs[i];
             }

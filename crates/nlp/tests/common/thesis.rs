@@ -12,17 +12,19 @@ pub struct Thesis {
     pub dup_g2: bool,
 }
 
+type Row = (f64, f64, f64, f64);
+
 impl Thesis {
-    fn rows(&self) -> Vec<(f64, f64, f64, f64)> {
-        // (a0, a1, ap, b): a0 w1 + a1 w2 + ap p + b
-        let mut r = vec![(-1.0, 0.0, 1.0, 0.0), (2.0, 1.0, 0.0, -6.0)];
-        if self.dup_g1 {
-            r.push((-2.0, 0.0, 2.0, 0.0));
-        }
-        if self.dup_g2 {
-            r.push((4.0, 2.0, 0.0, -12.0));
-        }
-        r
+    /// The rows (a0, a1, ap, b) of a0 w1 + a1 w2 + ap p + b ≤ 0, without
+    /// allocating (the callbacks run in the timed loops of the benchmarks).
+    fn rows(&self) -> impl Iterator<Item = Row> {
+        let all: [Option<Row>; 4] = [
+            Some((-1.0, 0.0, 1.0, 0.0)),
+            Some((2.0, 1.0, 0.0, -6.0)),
+            self.dup_g1.then_some((-2.0, 0.0, 2.0, 0.0)),
+            self.dup_g2.then_some((4.0, 2.0, 0.0, -12.0)),
+        ];
+        all.into_iter().flatten()
     }
 }
 
@@ -31,7 +33,7 @@ impl Problem for Thesis {
         2
     }
     fn num_constraints(&self) -> usize {
-        self.rows().len()
+        self.rows().count()
     }
     fn num_parameters(&self) -> usize {
         1
@@ -53,7 +55,7 @@ impl Problem for Thesis {
         g[1] = 2.0 * (w[1] - 2.0);
     }
     fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        for (i, (a0, a1, ap, b)) in self.rows().into_iter().enumerate() {
+        for (i, (a0, a1, ap, b)) in self.rows().enumerate() {
             g[i] = a0 * w[0] + a1 * w[1] + ap * p[0] + b;
         }
     }
@@ -63,7 +65,7 @@ impl Problem for Thesis {
             .collect()
     }
     fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
-        for (i, (a0, a1, _, _)) in self.rows().into_iter().enumerate() {
+        for (i, (a0, a1, _, _)) in self.rows().enumerate() {
             v[2 * i] = a0;
             v[2 * i + 1] = a1;
         }
@@ -92,7 +94,7 @@ impl Problem for Thesis {
         _p: &[f64],
         values: &mut [f64],
     ) -> Result<(), NlpError> {
-        for (i, (_, _, ap, _)) in self.rows().into_iter().enumerate() {
+        for (i, (_, _, ap, _)) in self.rows().enumerate() {
             values[i] = ap;
         }
         Ok(())
