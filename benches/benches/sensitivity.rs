@@ -1,5 +1,5 @@
 //! bahn-nlp sensitivity benchmarks: time per approximation (first-order,
-//! directional, iterative, iterative+) vs a fresh exact solve at the same
+//! directional, QP, iterative, iterative+) vs a fresh exact solve at the same
 //! perturbed parameters, cold (problem start point) and warm-started (nominal
 //! primal-dual solution), in the same run. Problems: the thesis example (2.1.28)
 //! at p = 1 → 2.5 (the active set changes) and the parametric pendulum OCP for
@@ -49,10 +49,12 @@ fn warm(r: &SolveResult) -> WarmStart {
 
 type Method = fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation);
 
-fn methods() -> [(&'static str, Method); 4] {
+fn methods() -> [(&'static str, Method); 5] {
     [
         ("first-order", |s, p, q, a| s.first_order(p, q, a).unwrap()),
         ("directional", |s, p, q, a| s.directional(p, q, a).unwrap()),
+        // the QP model is checked for convexity on the first call (cached)
+        ("QP", |s, p, q, a| s.qp(p, q, a).unwrap()),
         ("iterative", |s, p, q, a| s.iterative(p, q, a).unwrap()),
         ("iterative+", |s, p, q, a| {
             s.iterative_plus(p, q, a).unwrap()
@@ -91,22 +93,23 @@ fn summary<P: Problem>(c: &Case<P>) {
         t_warm.as_secs_f64() * 1e6
     );
     println!(
-        "| method | µs | vs cold | vs warm | admissible | max violation | iterations | active-set changes |"
+        "| method | µs | vs cold | vs warm | admissible | max violation | iterations | active-set changes | factorizations |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let mut a = s.new_approximation();
     for (name, m) in methods() {
         m(&mut s, pr, &c.p_pert, &mut a);
         let t = mean_time(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)));
         println!(
-            "| {name} | {:.2} | {:.0}× | {:.0}× | {} | {:.1e} | {} | {} |",
+            "| {name} | {:.2} | {:.1}× | {:.1}× | {} | {:.1e} | {} | {} | {} |",
             t.as_secs_f64() * 1e6,
             t_cold.as_secs_f64() / t.as_secs_f64(),
             t_warm.as_secs_f64() / t.as_secs_f64(),
             a.admissible,
             a.max_violation,
             a.iterations,
-            a.active_set_changes
+            a.active_set_changes,
+            a.factorizations
         );
     }
 }

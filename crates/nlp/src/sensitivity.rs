@@ -253,6 +253,10 @@ pub struct SensitivitySettings {
     /// on the benchmarked problems that was slower than one numeric
     /// refactorization; worth it for large KKT systems with few changes).
     pub max_low_rank_rows: usize,
+    /// Second-order check of the iterative schemes with the Hessian at the
+    /// returned point (one Hessian evaluation and factorization more; default
+    /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
+    pub exact_second_order_check: bool,
 }
 
 impl Default for SensitivitySettings {
@@ -269,6 +273,7 @@ impl Default for SensitivitySettings {
             dense_threshold: 40,
             frozen_matrix: true,
             max_low_rank_rows: 0,
+            exact_second_order_check: false,
         }
     }
 }
@@ -428,6 +433,39 @@ pub enum ApproximationStatus {
     QpFailed,
 }
 
+/// The second-order check at the end of the iterative schemes: the inertia of
+/// the KKT matrix `[H Jₐᵀ; Jₐ 0]` of the final active set is `(n, rows, 0)`
+/// exactly when the reduced Hessian on the null space of the final active rows
+/// is positive definite (with LICQ). By default the matrix of the last
+/// Newton-type step is used (free: it was factored anyway; its Hessian is the
+/// nominal one, or the one at the previous iterate); with
+/// [`SensitivitySettings::exact_second_order_check`] the Hessian of the
+/// Lagrangian is evaluated at the returned point and the matrix refactored
+/// (one Hessian evaluation and one factorization more).
+///
+/// ```
+/// use bahn_nlp::sensitivity::SecondOrder;
+/// assert_ne!(SecondOrder::NotChecked, SecondOrder::PositiveDefinite { exact: true });
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SecondOrder {
+    /// Not checked: not an iterative scheme, not converged, or the last matrix
+    /// was a low-rank update (its inertia is unknown).
+    NotChecked,
+    /// The reduced Hessian is positive definite (a strict local minimum when
+    /// `exact`).
+    PositiveDefinite {
+        /// The Hessian at the returned point was used.
+        exact: bool,
+    },
+    /// The KKT matrix has the wrong inertia: the reduced Hessian is not positive
+    /// definite (or the final active rows are dependent).
+    NotPositiveDefinite {
+        /// The Hessian at the returned point was used.
+        exact: bool,
+    },
+}
+
 /// An approximate solution at `p_pert`, with its certificate. Buffers are
 /// allocated once ([`Sensitivity::new_approximation`]) and reused.
 ///
@@ -472,6 +510,8 @@ pub struct Approximation {
     pub factorizations: usize,
     /// KKT back-solves done by this call (including refinement).
     pub solves: usize,
+    /// Second-order check of the iterative schemes (see [`SecondOrder`]).
+    pub second_order: SecondOrder,
 }
 
 impl Approximation {
@@ -499,6 +539,7 @@ impl Approximation {
             licq_removed: 0,
             factorizations: 0,
             solves: 0,
+            second_order: SecondOrder::NotChecked,
         }
     }
 
@@ -656,6 +697,10 @@ pub struct Sensitivity {
     wb_col: Vec<f64>,
     /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
     qp: Option<Result<qp::QpModel, SensitivityError>>,
+    /// Stationarity and violation of the current (w, ν, c, jv, grad), when the
+    /// iterative schemes computed them already (reused by the certificate).
+    cached_stat: Option<f64>,
+    cached_viol: Option<(f64, Option<usize>, bool)>,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -832,6 +877,8 @@ impl Sensitivity {
             wb_t: vec![0.0; 3 * settings.max_low_rank_rows],
             wb_col: vec![0.0; n + rows],
             qp: None,
+            cached_stat: None,
+            cached_viol: None,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -1362,6 +1409,7 @@ impl Sensitivity {
         evaluated: bool,
     ) -> Result<(), SensitivityError> {
         let (n, m) = (self.n, self.m);
+        out.second_order = SecondOrder::NotChecked;
         out.factorizations = self.n_factor;
         out.solves = self.n_solve;
         if !evaluated {
@@ -1388,11 +1436,16 @@ impl Sensitivity {
             }
         }
         out.constraint_values.copy_from_slice(&self.c[..m]);
-        let (viol, worst, ok) = self.violation();
+        let cached = if evaluated {
+            (self.cached_viol.take(), self.cached_stat.take())
+        } else {
+            (None, None)
+        };
+        let (viol, worst, ok) = cached.0.unwrap_or_else(|| self.violation());
         out.max_violation = viol;
         out.worst_row = worst;
         out.admissible = ok;
-        out.stationarity = self.stationarity();
+        out.stationarity = cached.1.unwrap_or_else(|| self.stationarity());
         let _ = n;
         Ok(())
     }
@@ -1771,6 +1824,8 @@ impl Sensitivity {
         let mut evaluated;
         loop {
             evaluated = false;
+            self.cached_stat = None;
+            self.cached_viol = None;
             // evaluate at the iterate (c, jv, grad; hv below)
             let w = core::mem::take(&mut self.w);
             let ev = self.eval_rows(problem, &w, p_pert, true);
@@ -1828,6 +1883,7 @@ impl Sensitivity {
             }
             // residual of the current active set
             let stat = self.stationarity();
+            self.cached_stat = Some(stat);
             let mut res = stat;
             for r in 0..rows {
                 match self.state[r] {
@@ -1839,7 +1895,9 @@ impl Sensitivity {
                 }
             }
             if !changed && res <= tol {
-                let (_, _, feasible) = self.violation();
+                let viol = self.violation();
+                self.cached_viol = Some(viol);
+                let feasible = viol.2;
                 let signs_ok = (0..rows).all(|r| match self.state[r] {
                     RowState::Upper => self.nu[r] >= -self.settings.multiplier_tol,
                     RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
@@ -1943,11 +2001,40 @@ impl Sensitivity {
                 };
             }
         }
+        // second-order check of the final active set
+        let mut second = SecondOrder::NotChecked;
+        if status == ApproximationStatus::Converged {
+            if self.settings.exact_second_order_check {
+                problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
+                if self.hv.iter().all(|v| v.is_finite()) {
+                    // c, jv are those of the returned point (evaluated above)
+                    let pd = self.factor_current();
+                    second = if pd {
+                        SecondOrder::PositiveDefinite { exact: true }
+                    } else {
+                        SecondOrder::NotPositiveDefinite { exact: true }
+                    };
+                }
+            } else if self.wb_q == 0
+                && (iters > 0 || (self.nominal_factored && self.state == self.state0))
+            {
+                // the matrix of the last step (or the nominal one) belongs to
+                // the final active set: the step was taken only with the
+                // correct inertia
+                let pd = self.kkt.inertia().is_correct(n, rows);
+                second = if pd {
+                    SecondOrder::PositiveDefinite { exact: false }
+                } else {
+                    SecondOrder::NotPositiveDefinite { exact: false }
+                };
+            }
+        }
         out.status = status;
         out.iterations = iters;
         out.active_set_changes = changes;
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
+        out.second_order = second;
         if status == ApproximationStatus::Converged && !out.admissible {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }

@@ -550,3 +550,135 @@ fn infeasible_qp_model_is_reported_not_a_success() {
     assert_eq!(a.status, ApproximationStatus::QpInfeasible, "{a:?}");
     assert!(!a.is_success());
 }
+
+/// f = ½ (1 − p) w0² + ½ w1², unconstrained: w = 0 is stationary for every p,
+/// a minimum for p < 1 and a saddle for p > 1.
+struct Saddle;
+impl bahn_nlp::Problem for Saddle {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        0
+    }
+    fn num_parameters(&self) -> usize {
+        1
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], _gl: &mut [f64], _gu: &mut [f64]) {
+        wl.fill(f64::NEG_INFINITY);
+        wu.fill(f64::INFINITY);
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w.fill(0.5);
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        0.5 * (1.0 - p[0]) * w[0] * w[0] + 0.5 * w[1] * w[1]
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        g[0] = (1.0 - p[0]) * w[0];
+        g[1] = w[1];
+    }
+    fn constraints(&self, _w: &[f64], _p: &[f64], _g: &mut [f64]) {}
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![]
+    }
+    fn jacobian_values(&self, _w: &[f64], _p: &[f64], _v: &mut [f64]) {}
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _w: &[f64], p: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
+        v[0] = s * (1.0 - p[0]);
+        v[1] = s;
+    }
+    fn objective_parameter_gradient(
+        &self,
+        w: &[f64],
+        _p: &[f64],
+        o: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        o[0] = -0.5 * w[0] * w[0];
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![])
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        _v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        Ok(vec![(0, 0)])
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        w: &[f64],
+        _p: &[f64],
+        s: f64,
+        _l: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        v[0] = -s * w[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn second_order_check_of_the_iterative_schemes() {
+    use bahn_nlp::sensitivity::SecondOrder;
+    // thesis example: the final active set {g1, g2} has a positive definite
+    // reduced Hessian, checked on the matrix of the last step for free
+    let pr = Thesis::default();
+    let mut s = sens(&pr, 1.0);
+    let mut a = s.new_approximation();
+    s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(
+        a.second_order,
+        SecondOrder::PositiveDefinite { exact: false }
+    );
+    let f = a.factorizations;
+    let exact_check = SensitivitySettings {
+        exact_second_order_check: true,
+        ..Default::default()
+    };
+    let mut s = Sensitivity::new(&pr, &[1.0], &exact(&pr, 1.0), exact_check).unwrap();
+    s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(
+        a.second_order,
+        SecondOrder::PositiveDefinite { exact: true }
+    );
+    assert_eq!(a.factorizations, f + 1);
+    // estimates are not checked
+    s.first_order(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(a.second_order, SecondOrder::NotChecked);
+    // a stationary point that is a saddle at p_pert: the frozen (nominal)
+    // matrix cannot see it, the exact check does
+    let sp = Saddle;
+    let mut solver = Solver::new(&sp, Settings::default()).unwrap();
+    solver.set_parameters(&[0.0]).unwrap();
+    let nom = solver.solve(&sp);
+    assert!(nom.status.is_success());
+    for (settings, expected) in [
+        (
+            SensitivitySettings::default(),
+            SecondOrder::PositiveDefinite { exact: false },
+        ),
+        (
+            exact_check,
+            SecondOrder::NotPositiveDefinite { exact: true },
+        ),
+    ] {
+        let mut s = Sensitivity::new(&sp, &[0.0], &nom, settings).unwrap();
+        let mut a = s.new_approximation();
+        s.iterative_plus(&sp, &[2.0], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "{a:?}");
+        assert_eq!(a.second_order, expected);
+    }
+}
