@@ -116,7 +116,7 @@ fn perturbed_hock_schittkowski_problems() {
         tol: 1e-10,
         ..Default::default()
     };
-    let mut rng = Lcg(4_2026_12_14);
+    let mut rng = Lcg(420_261_214);
     let (mut problems, mut cases, mut ok, mut changed) = (0, 0, 0, 0);
     let mut skipped = vec![];
     let mut failures = vec![];
