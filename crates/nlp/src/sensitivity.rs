@@ -15,6 +15,15 @@
 //!   pattern and the path continues. It works on linearized constraints, so it is
 //!   exact for QPs with parametric right-hand sides and first-order accurate
 //!   otherwise.
+//! * [`Sensitivity::qp`] — (2.1.24)–(2.1.26): the quadratic model with the
+//!   Hessian of the Lagrangian and the linearized constraints at the nominal
+//!   solution (with the parametric terms), solved with clarabel; exact for QPs
+//!   with parametric right-hand sides whatever the active-set changes,
+//!   second-order accurate otherwise. Only for a convex model (the Hessian
+//!   positive semidefinite on the null space of the equality rows, checked once
+//!   with a dense eigenvalue computation), else
+//!   [`SensitivityError::QpNotConvex`] with the offending eigenvalue; an
+//!   infeasible model is [`ApproximationStatus::QpInfeasible`], never a success.
 //! * [`Sensitivity::iterative`] — Algorithm 1: Newton iterations on the KKT
 //!   conditions of the nominal active set at `p_pert`, re-evaluating `f`, `g` and
 //!   their derivatives; this is Newton's method on the residual ρ(w, λ, p) of
@@ -28,6 +37,10 @@
 //!   The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
+//!   Both iterative schemes end with a second-order check ([`SecondOrder`]).
+//!   Their Newton-type steps use the nominal Hessian and, after an active-set
+//!   change, one refactorization with the Jacobian at the iterate; the linear
+//!   solves are not refined (convergence is decided on the nonlinear residual).
 //! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
 //!   interval in which the active set of the first-order estimate does not change,
 //!   with the constraint or multiplier that limits each end.
