@@ -206,8 +206,9 @@ pub enum SensitivityError {
         /// [`QP_MAX_VARIABLES`].
         limit: usize,
     },
-    /// clarabel rejected the QP data.
-    #[error("clarabel rejected the QP: {reason}")]
+    /// clarabel rejected the QP data, or the eigenvalues of the convexity
+    /// check did not converge.
+    #[error("QP approximation: {reason}")]
     QpSetup {
         /// clarabel's message.
         reason: String,

@@ -682,3 +682,21 @@ fn second_order_check_of_the_iterative_schemes() {
         assert_eq!(a.second_order, expected);
     }
 }
+
+#[test]
+fn qp_without_any_rows() {
+    // Saddle has no constraints and no bounds: the QP model has no rows
+    let sp = Saddle;
+    let mut solver = Solver::new(&sp, Settings::default()).unwrap();
+    solver.set_parameters(&[0.0]).unwrap();
+    let nom = solver.solve(&sp);
+    let mut s = Sensitivity::new(&sp, &[0.0], &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    s.qp(&sp, &[0.5], &mut a).unwrap();
+    assert!(
+        a.is_success() && a.w.iter().all(|v| v.abs() < 1e-8),
+        "{a:?}"
+    );
+    // the model is built at p_nom (H = I): convex, whatever p_pert
+    assert!((s.qp_min_eigenvalue().unwrap() - 1.0).abs() < 1e-12);
+}

@@ -129,8 +129,8 @@ impl Sensitivity {
             let mat = faer::Mat::<f64>::from_fn(n, n, |i, j| h[i * n + j] + rho * aea[i * n + j]);
             let eig = mat
                 .self_adjoint_eigenvalues(faer::Side::Lower)
-                .map_err(|_| SensitivityError::QpNotConvex {
-                    eigenvalue: f64::NAN,
+                .map_err(|_| SensitivityError::QpSetup {
+                    reason: "the eigenvalues of the convexity check did not converge".into(),
                 })?;
             let lmin = eig.first().copied().unwrap_or(0.0);
             let lmax = eig.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
@@ -261,10 +261,15 @@ impl Sensitivity {
                 }
             }
         }
-        let cones = [
-            SupportedConeT::ZeroConeT(model.n_eq),
-            SupportedConeT::NonnegativeConeT(model.map.len() - model.n_eq),
-        ];
+        let mut cones = Vec::with_capacity(2);
+        if model.n_eq > 0 {
+            cones.push(SupportedConeT::ZeroConeT(model.n_eq));
+        }
+        if model.map.len() > model.n_eq {
+            cones.push(SupportedConeT::NonnegativeConeT(
+                model.map.len() - model.n_eq,
+            ));
+        }
         let settings = DefaultSettings {
             verbose: false,
             tol_gap_abs: 1e-10,
