@@ -15,6 +15,15 @@
 //!   pattern and the path continues. It works on linearized constraints, so it is
 //!   exact for QPs with parametric right-hand sides and first-order accurate
 //!   otherwise.
+//! * [`Sensitivity::qp`] — (2.1.24)–(2.1.26): the quadratic model with the
+//!   Hessian of the Lagrangian and the linearized constraints at the nominal
+//!   solution (with the parametric terms), solved with clarabel; exact for QPs
+//!   with parametric right-hand sides whatever the active-set changes,
+//!   second-order accurate otherwise. Only for a convex model (the Hessian
+//!   positive semidefinite on the null space of the equality rows, checked once
+//!   with a dense eigenvalue computation), else
+//!   [`SensitivityError::QpNotConvex`] with the offending eigenvalue; an
+//!   infeasible model is [`ApproximationStatus::QpInfeasible`], never a success.
 //! * [`Sensitivity::iterative`] — Algorithm 1: Newton iterations on the KKT
 //!   conditions of the nominal active set at `p_pert`, re-evaluating `f`, `g` and
 //!   their derivatives; this is Newton's method on the residual ρ(w, λ, p) of
@@ -28,6 +37,10 @@
 //!   The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
+//!   Both iterative schemes end with a second-order check ([`SecondOrder`]).
+//!   Their Newton-type steps use the nominal Hessian and, after an active-set
+//!   change, one refactorization with the Jacobian at the iterate; the linear
+//!   solves are not refined (convergence is decided on the nonlinear residual).
 //! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
 //!   interval in which the active set of the first-order estimate does not change,
 //!   with the constraint or multiplier that limits each end.
@@ -109,6 +122,9 @@
 use crate::kkt::{KktBackend, KktSystem};
 use crate::{NlpError, Problem, SolveResult, SolveStatus};
 
+mod qp;
+pub use qp::QP_MAX_VARIABLES;
+
 /// Hard errors of the sensitivity layer.
 ///
 /// ```
@@ -168,6 +184,35 @@ pub enum SensitivityError {
         /// Zero eigenvalues (singular reduced Hessian).
         zero: usize,
     },
+    /// The QP model of [`Sensitivity::qp`] is not convex: the Hessian of the
+    /// Lagrangian is not positive semidefinite on the null space of the
+    /// equality rows. `eigenvalue` is the smallest eigenvalue of
+    /// `H + ρ A_eᵀ A_e` at the largest ρ tried (it tends to the smallest
+    /// eigenvalue of the reduced Hessian).
+    #[error(
+        "the QP model is not convex: the Hessian of the Lagrangian has the eigenvalue {eigenvalue:e} on the null space of the equality constraints"
+    )]
+    QpNotConvex {
+        /// The offending (negative) eigenvalue.
+        eigenvalue: f64,
+    },
+    /// The QP convexity check is dense: refused for more than `limit` variables.
+    #[error(
+        "the QP approximation's dense convexity check is limited to {limit} variables, the problem has {n}"
+    )]
+    QpTooLarge {
+        /// Number of variables.
+        n: usize,
+        /// [`QP_MAX_VARIABLES`].
+        limit: usize,
+    },
+    /// clarabel rejected the QP data, or the eigenvalues of the convexity
+    /// check did not converge.
+    #[error("QP approximation: {reason}")]
+    QpSetup {
+        /// clarabel's message.
+        reason: String,
+    },
     /// A setting out of range.
     #[error("invalid sensitivity setting {name} = {value}: {reason}")]
     InvalidSetting {
@@ -222,6 +267,10 @@ pub struct SensitivitySettings {
     /// on the benchmarked problems that was slower than one numeric
     /// refactorization; worth it for large KKT systems with few changes).
     pub max_low_rank_rows: usize,
+    /// Second-order check of the iterative schemes with the Hessian at the
+    /// returned point (one Hessian evaluation and factorization more; default
+    /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
+    pub exact_second_order_check: bool,
 }
 
 impl Default for SensitivitySettings {
@@ -238,6 +287,7 @@ impl Default for SensitivitySettings {
             dense_threshold: 40,
             frozen_matrix: true,
             max_low_rank_rows: 0,
+            exact_second_order_check: false,
         }
     }
 }
@@ -354,6 +404,8 @@ pub enum Method {
     FirstOrder,
     /// Piecewise (homotopy) directional sensitivities.
     Directional,
+    /// The QP approximation (2.1.24)–(2.1.26), solved with clarabel.
+    Qp,
     /// Algorithm 1: Newton with the nominal active set.
     Iterative,
     /// Algorithm 2: Newton with active-set updates.
@@ -388,6 +440,44 @@ pub enum ApproximationStatus {
     EvaluationError,
     /// The exact fallback solve failed.
     ExactSolveFailed,
+    /// clarabel found the linearized constraints of the QP model infeasible.
+    QpInfeasible,
+    /// clarabel did not solve the QP model (iteration limit, numerical error,
+    /// dual infeasibility).
+    QpFailed,
+}
+
+/// The second-order check at the end of the iterative schemes: the inertia of
+/// the KKT matrix `[H Jₐᵀ; Jₐ 0]` of the final active set is `(n, rows, 0)`
+/// exactly when the reduced Hessian on the null space of the final active rows
+/// is positive definite (with LICQ). By default the matrix of the last
+/// Newton-type step is used (free: it was factored anyway; its Hessian is the
+/// nominal one, or the one at the previous iterate); with
+/// [`SensitivitySettings::exact_second_order_check`] the Hessian of the
+/// Lagrangian is evaluated at the returned point and the matrix refactored
+/// (one Hessian evaluation and one factorization more).
+///
+/// ```
+/// use bahn_nlp::sensitivity::SecondOrder;
+/// assert_ne!(SecondOrder::NotChecked, SecondOrder::PositiveDefinite { exact: true });
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SecondOrder {
+    /// Not checked: not an iterative scheme, not converged, or the last matrix
+    /// was a low-rank update (its inertia is unknown).
+    NotChecked,
+    /// The reduced Hessian is positive definite (a strict local minimum when
+    /// `exact`).
+    PositiveDefinite {
+        /// The Hessian at the returned point was used.
+        exact: bool,
+    },
+    /// The KKT matrix has the wrong inertia: the reduced Hessian is not positive
+    /// definite (or the final active rows are dependent).
+    NotPositiveDefinite {
+        /// The Hessian at the returned point was used.
+        exact: bool,
+    },
 }
 
 /// An approximate solution at `p_pert`, with its certificate. Buffers are
@@ -434,6 +524,8 @@ pub struct Approximation {
     pub factorizations: usize,
     /// KKT back-solves done by this call (including refinement).
     pub solves: usize,
+    /// Second-order check of the iterative schemes (see [`SecondOrder`]).
+    pub second_order: SecondOrder,
 }
 
 impl Approximation {
@@ -461,6 +553,7 @@ impl Approximation {
             licq_removed: 0,
             factorizations: 0,
             solves: 0,
+            second_order: SecondOrder::NotChecked,
         }
     }
 
@@ -567,6 +660,7 @@ pub struct Sensitivity {
     bvar: Vec<usize>,
     nnz_j: usize,
     jstruct: Vec<(usize, usize)>,
+    hstruct: Vec<(usize, usize)>,
     dgdp_struct: Vec<(usize, usize)>,
     mixed_struct: Vec<(usize, usize)>,
     kkt: KktSystem,
@@ -615,6 +709,12 @@ pub struct Sensitivity {
     wb_piv: Vec<usize>,
     wb_t: Vec<f64>,
     wb_col: Vec<f64>,
+    /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
+    qp: Option<Result<qp::QpModel, SensitivityError>>,
+    /// Stationarity and violation of the current (w, ν, c, jv, grad), when the
+    /// iterative schemes computed them already (reused by the certificate).
+    cached_stat: Option<f64>,
+    cached_viol: Option<(f64, Option<usize>, bool)>,
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -745,6 +845,7 @@ impl Sensitivity {
             bvar,
             nnz_j,
             jstruct: jac_struct[..nnz_j].to_vec(),
+            hstruct: hess_struct.clone(),
             hv0: vec![0.0; nnz_h],
             hv: vec![0.0; nnz_h],
             dgdp0: vec![0.0; dgdp_struct.len()],
@@ -789,6 +890,9 @@ impl Sensitivity {
             wb_piv: vec![0; 3 * settings.max_low_rank_rows],
             wb_t: vec![0.0; 3 * settings.max_low_rank_rows],
             wb_col: vec![0.0; n + rows],
+            qp: None,
+            cached_stat: None,
+            cached_viol: None,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -988,6 +1092,15 @@ impl Sensitivity {
     /// Solves in place with the current factorization and undoes the ρ shift of
     /// the bound rows in their multipliers.
     fn solve_rhs(&mut self) -> f64 {
+        self.solve_rhs_refined(true)
+    }
+
+    /// [`Sensitivity::solve_rhs`]; `refine = false` skips iterative refinement
+    /// (also the refinement against the unshifted matrix after a primal shift):
+    /// for the Newton-type steps of the iterative schemes, whose convergence is
+    /// decided on the nonlinear residual, an inexact linear solve is only a
+    /// slightly different Newton-type matrix.
+    fn solve_rhs_refined(&mut self, refine: bool) -> f64 {
         let n = self.n;
         let m = self.m;
         // the ρ correction needs the bound rows' right-hand sides
@@ -995,7 +1108,16 @@ impl Sensitivity {
             self.dc[m + k] = self.rhs[n + m + k];
         }
         let mut x = core::mem::take(&mut self.rhs);
-        let res = self.raw_solve(&mut x);
+        let res = if refine {
+            self.raw_solve(&mut x)
+        } else {
+            self.n_solve += 1;
+            if self.kkt.solve_unrefined(&mut x) {
+                0.0
+            } else {
+                f64::INFINITY
+            }
+        };
         if self.wb_q > 0 {
             self.woodbury_apply(&mut x);
         }
@@ -1301,6 +1423,7 @@ impl Sensitivity {
         evaluated: bool,
     ) -> Result<(), SensitivityError> {
         let (n, m) = (self.n, self.m);
+        out.second_order = SecondOrder::NotChecked;
         out.factorizations = self.n_factor;
         out.solves = self.n_solve;
         if !evaluated {
@@ -1327,11 +1450,16 @@ impl Sensitivity {
             }
         }
         out.constraint_values.copy_from_slice(&self.c[..m]);
-        let (viol, worst, ok) = self.violation();
+        let cached = if evaluated {
+            (self.cached_viol.take(), self.cached_stat.take())
+        } else {
+            (None, None)
+        };
+        let (viol, worst, ok) = cached.0.unwrap_or_else(|| self.violation());
         out.max_violation = viol;
         out.worst_row = worst;
         out.admissible = ok;
-        out.stationarity = self.stationarity();
+        out.stationarity = cached.1.unwrap_or_else(|| self.stationarity());
         let _ = n;
         Ok(())
     }
@@ -1710,6 +1838,8 @@ impl Sensitivity {
         let mut evaluated;
         loop {
             evaluated = false;
+            self.cached_stat = None;
+            self.cached_viol = None;
             // evaluate at the iterate (c, jv, grad; hv below)
             let w = core::mem::take(&mut self.w);
             let ev = self.eval_rows(problem, &w, p_pert, true);
@@ -1767,6 +1897,7 @@ impl Sensitivity {
             }
             // residual of the current active set
             let stat = self.stationarity();
+            self.cached_stat = Some(stat);
             let mut res = stat;
             for r in 0..rows {
                 match self.state[r] {
@@ -1778,7 +1909,9 @@ impl Sensitivity {
                 }
             }
             if !changed && res <= tol {
-                let (_, _, feasible) = self.violation();
+                let viol = self.violation();
+                self.cached_viol = Some(viol);
+                let feasible = viol.2;
                 let signs_ok = (0..rows).all(|r| match self.state[r] {
                     RowState::Upper => self.nu[r] >= -self.settings.multiplier_tol,
                     RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
@@ -1806,8 +1939,6 @@ impl Sensitivity {
                     status = ApproximationStatus::EvaluationError;
                     break;
                 }
-            } else {
-                self.hv.copy_from_slice(&self.hv0);
             }
             let mut ok = true;
             if !exact && !factored_state && self.nominal_factored && self.state == self.state0 {
@@ -1831,18 +1962,27 @@ impl Sensitivity {
                 }
             }
             if need {
-                // the frozen matrix: nominal Jacobian (current Jacobian kept for
-                // the residual in self.jv)
+                // The frozen matrix: the nominal Hessian, and the Jacobian at the
+                // iterate (a refactorization costs the same with either, and the
+                // current Jacobian makes the Newton-type steps contract faster);
+                // with low-rank updates on, the nominal Jacobian, which the
+                // updates of the nominal factorization assume.
                 if !exact {
+                    self.hv.copy_from_slice(&self.hv0);
+                }
+                let nominal_j = !exact && self.settings.max_low_rank_rows > 0;
+                if nominal_j {
                     core::mem::swap(&mut self.jv, &mut self.jv0);
                 }
                 ok = self.factor_current();
                 if !ok && update && !self.added.is_empty() {
                     ok = self.licq_fix(&mut removed);
                 }
-                if !exact {
+                if nominal_j {
                     core::mem::swap(&mut self.jv, &mut self.jv0);
                     self.nominal_factored = ok && self.state == self.state0;
+                } else {
+                    self.nominal_factored = false;
                 }
                 factored_state = !exact;
             }
@@ -1851,7 +1991,8 @@ impl Sensitivity {
                 break;
             }
             // residual of the stationarity in rhs[..n] (∇f + Jᵀν at the iterate)
-            self.stationarity();
+            // (still in rhs[..n] from the residual above: nothing in between
+            // writes rhs)
             for v in &mut self.rhs[..n] {
                 *v = -*v;
             }
@@ -1862,7 +2003,7 @@ impl Sensitivity {
                     RowState::Inactive => 0.0,
                 };
             }
-            self.solve_rhs();
+            self.solve_rhs_refined(false);
             for i in 0..n {
                 self.w[i] += self.rhs[i];
             }
@@ -1874,11 +2015,40 @@ impl Sensitivity {
                 };
             }
         }
+        // second-order check of the final active set
+        let mut second = SecondOrder::NotChecked;
+        if status == ApproximationStatus::Converged {
+            if self.settings.exact_second_order_check {
+                problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
+                if self.hv.iter().all(|v| v.is_finite()) {
+                    // c, jv are those of the returned point (evaluated above)
+                    let pd = self.factor_current();
+                    second = if pd {
+                        SecondOrder::PositiveDefinite { exact: true }
+                    } else {
+                        SecondOrder::NotPositiveDefinite { exact: true }
+                    };
+                }
+            } else if self.wb_q == 0
+                && (iters > 0 || (self.nominal_factored && self.state == self.state0))
+            {
+                // the matrix of the last step (or the nominal one) belongs to
+                // the final active set: the step was taken only with the
+                // correct inertia
+                let pd = self.kkt.inertia().is_correct(n, rows);
+                second = if pd {
+                    SecondOrder::PositiveDefinite { exact: false }
+                } else {
+                    SecondOrder::NotPositiveDefinite { exact: false }
+                };
+            }
+        }
         out.status = status;
         out.iterations = iters;
         out.active_set_changes = changes;
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
+        out.second_order = second;
         if status == ApproximationStatus::Converged && !out.admissible {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
@@ -1930,7 +2100,8 @@ impl Sensitivity {
     /// result; [`Approximation::method`] says which one produced it. A
     /// [`Method::ExactWarm`] entry solves the problem at `p_pert` with `solver`,
     /// warm-started from the nominal primal-dual solution (skipped when `solver`
-    /// is `None`). When no method succeeds, `out` holds the last attempt and
+    /// is `None`); a [`Method::Qp`] entry whose model is not convex (or too
+    /// large for the convexity check) is skipped the same way. When no method succeeds, `out` holds the last attempt and
     /// [`Approximation::is_success`] is `false`. This is the call for re-planning.
     /// The sensitivity methods do not allocate (all storage is made in
     /// [`Sensitivity::new`] and [`Sensitivity::new_approximation`]); the exact
@@ -1952,6 +2123,14 @@ impl Sensitivity {
             match method {
                 Method::FirstOrder => self.first_order(problem, p_pert, out)?,
                 Method::Directional => self.directional(problem, p_pert, out)?,
+                Method::Qp => match self.qp(problem, p_pert, out) {
+                    Ok(()) => {}
+                    // a model clarabel cannot solve: try the next method
+                    Err(
+                        SensitivityError::QpNotConvex { .. } | SensitivityError::QpTooLarge { .. },
+                    ) => continue,
+                    Err(e) => return Err(e),
+                },
                 Method::Iterative => self.iterative(problem, p_pert, out)?,
                 Method::IterativePlus => self.iterative_plus(problem, p_pert, out)?,
                 Method::ExactWarm => match solver.as_deref_mut() {
