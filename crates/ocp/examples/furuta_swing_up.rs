@@ -11,26 +11,44 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
     let model = DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
     let verbose = std::env::args().any(|a| a == "-v");
-    let settings = Settings { print_log: verbose, ..Settings::default() };
+    let settings = Settings {
+        print_log: verbose,
+        ..Settings::default()
+    };
 
     let p = furuta::boundary_value_problem(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
     let x = p.terminal_state(&r.w);
     println!(
         "task 1 (single shooting): {:?}, Σa² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, x(T) = {x:?}",
-        r.status, r.objective, r.iterations, r.timings.total.as_secs_f64() * 1e3, x[0]
+        r.status,
+        r.objective,
+        r.iterations,
+        r.timings.total.as_secs_f64() * 1e3,
+        x[0]
     );
-    for choice in [StateTranscriptionChoice::MultipleShooting, StateTranscriptionChoice::Collocation] {
+    for choice in [
+        StateTranscriptionChoice::MultipleShooting,
+        StateTranscriptionChoice::Collocation,
+    ] {
         let p = furuta::swing_up(model.clone(), choice)?;
         let r = Solver::new(&p, settings.clone())?.solve(&p);
-        let n = if choice == StateTranscriptionChoice::Collocation { 101 } else { 100 };
+        let n = if choice == StateTranscriptionChoice::Collocation {
+            101
+        } else {
+            100
+        };
         let u: Vec<f64> = (0..n).map(|k| r.w[p.input_index(k, 0)]).collect();
         let sys = furuta::system(model.clone())?;
         let fine = furuta::resimulate(&sys, &u[..100], 40);
         println!(
             "task 2 ({choice:?}): {:?}, ∫u² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, fine re-simulation q2(T) = {:.2e}",
-            r.status, r.objective, r.iterations, r.timings.total.as_secs_f64() * 1e3,
-            r.w[p.state_index(100, 0)], fine[1]
+            r.status,
+            r.objective,
+            r.iterations,
+            r.timings.total.as_secs_f64() * 1e3,
+            r.w[p.state_index(100, 0)],
+            fine[1]
         );
     }
     Ok(())

@@ -62,8 +62,15 @@ fn terminal_state() -> Vec<(usize, f64)> {
 /// assert_eq!(bahn_nlp::Problem::num_constraints(&p), 3 + 500);
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
-pub fn boundary_value_problem(model: DynamicModel) -> Result<SingleShootingProblem<RobotStateSpace>> {
-    let mut spec = SingleShootingSpec::new(system(model)?, InputBasis::CosineSeries { terms: 10 }, DURATION, 1000);
+pub fn boundary_value_problem(
+    model: DynamicModel,
+) -> Result<SingleShootingProblem<RobotStateSpace>> {
+    let mut spec = SingleShootingSpec::new(
+        system(model)?,
+        InputBasis::CosineSeries { terms: 10 },
+        DURATION,
+        1000,
+    );
     spec.initial_state = initial_state();
     spec.terminal_state = terminal_state();
     spec.input_lower = vec![-INPUT_LIMIT];
@@ -88,12 +95,18 @@ pub fn swing_up(
     choice: StateTranscriptionChoice,
 ) -> Result<StateSpaceProblem<RobotStateSpace>> {
     let (transcription, zero) = match choice {
-        StateTranscriptionChoice::MultipleShooting => {
-            (StateTranscription::MultipleShooting { substeps: 4 }, vec![0, 99])
-        }
+        StateTranscriptionChoice::MultipleShooting => (
+            StateTranscription::MultipleShooting { substeps: 4 },
+            vec![0, 99],
+        ),
         StateTranscriptionChoice::Collocation => (StateTranscription::Trapezoidal, vec![0, 100]),
     };
-    let mut spec = StateSpaceSpec::new(system(model)?, transcription, 100, Duration::Fixed(DURATION));
+    let mut spec = StateSpaceSpec::new(
+        system(model)?,
+        transcription,
+        100,
+        Duration::Fixed(DURATION),
+    );
     spec.initial_state = initial_state();
     spec.terminal_state = terminal_state();
     spec.state_lower = vec![-20.0, -10.0, -30.0, -40.0];

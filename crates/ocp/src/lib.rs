@@ -38,10 +38,10 @@
 pub struct ReadmeDoctests;
 
 mod error;
+pub mod furuta;
 mod guess;
 mod pattern;
 pub mod point;
-pub mod furuta;
 pub mod scara4;
 mod shooting;
 mod single;
@@ -54,12 +54,12 @@ mod verify;
 pub use error::{OcpError, Result};
 pub use guess::{interpolation_guess, nearest_configuration};
 pub use point::{MAX_DOF, PointTerm};
+pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
+pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use spline::{
     Boundary, Duration, JointLimits, Objective, PointConstraint, SplineGrid, SplineProblem,
     SplineSpec,
 };
-pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
-pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{

@@ -20,6 +20,9 @@ use nalgebra::RealField;
 use num_dual::{Dual2SVec64, DualSVec64};
 
 use crate::error::{OcpError, Result};
+
+/// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
+type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::pattern::Pattern;
 use crate::spline::Duration;
 use crate::statespace::{Rk4, StateSpace};
@@ -93,7 +96,12 @@ impl<M: StateSpace> StateSpaceSpec<M> {
     /// assert_eq!(spec.input_weight, 1.0);
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
-    pub fn new(model: M, transcription: StateTranscription, intervals: usize, duration: Duration) -> Self {
+    pub fn new(
+        model: M,
+        transcription: StateTranscription,
+        intervals: usize,
+        duration: Duration,
+    ) -> Self {
         Self {
             model,
             transcription,
@@ -192,7 +200,8 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
 
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
         let mut c = self.d1.borrow_mut();
-        let vd: [DualSVec64<NV>; NV] = core::array::from_fn(|i| DualSVec64::from_re(v[i]).derivative(i));
+        let vd: [DualSVec64<NV>; NV] =
+            core::array::from_fn(|i| DualSVec64::from_re(v[i]).derivative(i));
         defect(&self.shape, m, &mut c, &vd);
         for (r, o) in c.out.iter().enumerate() {
             let row = &mut jac[r * NV..(r + 1) * NV];
@@ -205,7 +214,8 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
 
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut c = self.d2.borrow_mut();
-        let vd: [Dual2SVec64<NV>; NV] = core::array::from_fn(|i| Dual2SVec64::from_re(v[i]).derivative(i));
+        let vd: [Dual2SVec64<NV>; NV] =
+            core::array::from_fn(|i| Dual2SVec64::from_re(v[i]).derivative(i));
         defect(&self.shape, m, &mut c, &vd);
         let mut acc = Dual2SVec64::<NV>::from_re(0.0);
         for (o, &w) in c.out.iter().zip(weights) {
@@ -226,7 +236,11 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
     }
 }
 
-fn defect_evaluator<M: StateSpace + 'static>(m: &M, shape: Shape, nv: usize) -> Result<Box<dyn DefectDerivatives<M>>> {
+fn defect_evaluator<M: StateSpace + 'static>(
+    m: &M,
+    shape: Shape,
+    nv: usize,
+) -> Result<Box<dyn DefectDerivatives<M>>> {
     macro_rules! arms {
         ($($k:literal)*) => {
             match nv {
@@ -244,7 +258,9 @@ fn defect_evaluator<M: StateSpace + 'static>(m: &M, shape: Shape, nv: usize) -> 
             }
         };
     }
-    Ok(arms!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40))
+    Ok(
+        arms!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40),
+    )
 }
 
 /// A multiple-shooting or collocation problem; implements [`bahn_nlp::Problem`].
@@ -291,7 +307,7 @@ pub struct StateSpaceProblem<M: StateSpace + 'static> {
     obj_terms: Vec<(usize, f64, usize, Option<usize>)>,
     linear_rows: Vec<(usize, f64)>,
     x0: Vec<f64>,
-    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    scratch: RefCell<Buffers>,
 }
 
 impl<M: StateSpace + 'static> std::fmt::Debug for StateSpaceProblem<M> {
@@ -305,7 +321,11 @@ impl<M: StateSpace + 'static> std::fmt::Debug for StateSpaceProblem<M> {
 
 fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<()> {
     if !v.is_empty() && v.len() != n {
-        return Err(OcpError::DimensionMismatch { what, expected: n, got: v.len() });
+        return Err(OcpError::DimensionMismatch {
+            what,
+            expected: n,
+            got: v.len(),
+        });
     }
     Ok(())
 }
@@ -328,12 +348,20 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
         let n_int = spec.intervals;
         if n_int == 0 {
-            return Err(OcpError::InvalidSetting { name: "intervals", value: 0.0, reason: "must be ≥ 1" });
+            return Err(OcpError::InvalidSetting {
+                name: "intervals",
+                value: 0.0,
+                reason: "must be ≥ 1",
+            });
         }
         if let StateTranscription::MultipleShooting { substeps } = spec.transcription
             && substeps == 0
         {
-            return Err(OcpError::InvalidSetting { name: "substeps", value: 0.0, reason: "must be ≥ 1" });
+            return Err(OcpError::InvalidSetting {
+                name: "substeps",
+                value: 0.0,
+                reason: "must be ≥ 1",
+            });
         }
         check_len("initial_state", &spec.initial_state, nx)?;
         check_len("state_lower", &spec.state_lower, nx)?;
@@ -342,19 +370,31 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         check_len("input_upper", &spec.input_upper, nu)?;
         for (k, &(i, v)) in spec.terminal_state.iter().enumerate() {
             if i >= nx || !v.is_finite() {
-                return Err(OcpError::InvalidValue { what: "terminal_state (index, value)", index: k, value: v });
+                return Err(OcpError::InvalidValue {
+                    what: "terminal_state (index, value)",
+                    index: k,
+                    value: v,
+                });
             }
         }
         let collocation = matches!(spec.transcription, StateTranscription::Trapezoidal);
         let input_nodes = if collocation { n_int + 1 } else { n_int };
         for (k, &j) in spec.zero_inputs.iter().enumerate() {
             if j >= input_nodes {
-                return Err(OcpError::InvalidValue { what: "zero_inputs (node)", index: k, value: j as f64 });
+                return Err(OcpError::InvalidValue {
+                    what: "zero_inputs (node)",
+                    index: k,
+                    value: j as f64,
+                });
             }
         }
         let (fixed_t, t_bounds, t0) = match spec.duration {
             Duration::Fixed(t) if t > 0.0 && t.is_finite() => (Some(t), (t, t), t),
-            Duration::Free { initial, lower, upper } if lower > 0.0 && lower <= initial && initial <= upper => {
+            Duration::Free {
+                initial,
+                lower,
+                upper,
+            } if lower > 0.0 && lower <= initial && initial <= upper => {
                 (None, (lower, upper), initial)
             }
             _ => {
@@ -368,7 +408,11 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         let stride = nx + nu;
         let state_var = |k: usize, i: usize| k * stride + i;
         let input_var = |k: usize, j: usize| k * stride + nx + j;
-        let mut n_vars = if collocation { (n_int + 1) * stride } else { n_int * stride + nx };
+        let mut n_vars = if collocation {
+            (n_int + 1) * stride
+        } else {
+            n_int * stride + nx
+        };
         let t_var = if fixed_t.is_none() {
             n_vars += 1;
             Some(n_vars - 1)
@@ -378,7 +422,8 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         let nv = if collocation { 2 * stride } else { stride } + usize::from(t_var.is_some());
         let mut block_vars = Vec::with_capacity(n_int);
         for k in 0..n_int {
-            let mut vars: Vec<usize> = (k * stride..k * stride + nv - usize::from(t_var.is_some())).collect();
+            let mut vars: Vec<usize> =
+                (k * stride..k * stride + nv - usize::from(t_var.is_some())).collect();
             if let Some(t) = t_var {
                 vars.push(t);
             }
@@ -412,7 +457,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
             linear_rows.push((state_var(0, i), v));
             n_rows += 1;
         }
-        let last = if collocation { n_int } else { n_int };
+        let last = n_int;
         for &(i, v) in &spec.terminal_state {
             jac_structure.push((n_rows, state_var(last, i)));
             linear_rows.push((state_var(last, i), v));
@@ -429,7 +474,11 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         let mut obj_terms = Vec::new();
         if spec.input_weight != 0.0 {
             for k in 0..input_nodes {
-                let c = if collocation && (k == 0 || k == n_int) { 0.5 } else { 1.0 };
+                let c = if collocation && (k == 0 || k == n_int) {
+                    0.5
+                } else {
+                    1.0
+                };
                 for j in 0..nu {
                     let v = input_var(k, j);
                     let huu = hp.index(v, v);
@@ -447,14 +496,24 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
             let s = k as f64 / n_int as f64;
             for i in 0..nx {
                 let a = spec.initial_state.get(i).copied().unwrap_or(0.0);
-                let b = spec.terminal_state.iter().find(|t| t.0 == i).map_or(a, |t| t.1);
+                let b = spec
+                    .terminal_state
+                    .iter()
+                    .find(|t| t.0 == i)
+                    .map_or(a, |t| t.1);
                 x0[state_var(k, i)] = a + (b - a) * s;
             }
         }
         if let Some(t) = t_var {
             x0[t] = t0;
         }
-        let shape = Shape { transcription: spec.transcription, nx, nu, intervals: n_int, fixed_t };
+        let shape = Shape {
+            transcription: spec.transcription,
+            nx,
+            nu,
+            intervals: n_int,
+            fixed_t,
+        };
         let eval = defect_evaluator(&spec.model, shape, nv)?;
         Ok(Self {
             nx,
@@ -472,7 +531,12 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
             obj_terms,
             linear_rows,
             x0,
-            scratch: RefCell::new((vec![0.0; nv], vec![0.0; nx], vec![0.0; nx * nv], vec![0.0; nv * nv])),
+            scratch: RefCell::new((
+                vec![0.0; nv],
+                vec![0.0; nx],
+                vec![0.0; nx * nv],
+                vec![0.0; nv * nv],
+            )),
             spec,
         })
     }
@@ -534,10 +598,18 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     /// ```
     pub fn set_initial_point(&mut self, w: &[f64]) -> Result<()> {
         if w.len() != self.n_vars {
-            return Err(OcpError::DimensionMismatch { what: "initial point", expected: self.n_vars, got: w.len() });
+            return Err(OcpError::DimensionMismatch {
+                what: "initial point",
+                expected: self.n_vars,
+                got: w.len(),
+            });
         }
         if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(OcpError::InvalidValue { what: "initial point", index: i, value: *v });
+            return Err(OcpError::InvalidValue {
+                what: "initial point",
+                index: i,
+                value: *v,
+            });
         }
         self.x0.copy_from_slice(w);
         Ok(())
@@ -642,7 +714,9 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
             self.eval.values(&self.spec.model, v, out);
             for i in 0..nx {
                 g[k * nx + i] = match self.spec.transcription {
-                    StateTranscription::MultipleShooting { .. } => out[i] - w[self.state_index(k + 1, i)],
+                    StateTranscription::MultipleShooting { .. } => {
+                        out[i] - w[self.state_index(k + 1, i)]
+                    }
                     StateTranscription::Trapezoidal => out[i],
                 };
             }
@@ -661,7 +735,10 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         let mut guard = self.scratch.borrow_mut();
         let (v, _, jac, _) = &mut *guard;
         let (nx, nv) = (self.nx, self.nv);
-        let shooting = matches!(self.spec.transcription, StateTranscription::MultipleShooting { .. });
+        let shooting = matches!(
+            self.spec.transcription,
+            StateTranscription::MultipleShooting { .. }
+        );
         let mut pos = 0;
         for vars in &self.block_vars {
             for (a, &i) in vars.iter().enumerate() {
@@ -684,7 +761,14 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         self.hess_structure.clone()
     }
 
-    fn hessian_values(&self, w: &[f64], _p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
+    fn hessian_values(
+        &self,
+        w: &[f64],
+        _p: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) {
         values.fill(0.0);
         let mut guard = self.scratch.borrow_mut();
         let (v, _, _, hess) = &mut *guard;

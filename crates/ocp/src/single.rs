@@ -12,6 +12,9 @@ use nalgebra::RealField;
 use num_dual::{Dual2SVec64, DualSVec64};
 
 use crate::error::{OcpError, Result};
+
+/// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
+type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::statespace::{Rk4, StateSpace};
 
 /// The input basis `φ_k(t)` on `[0, T]`.
@@ -77,10 +80,14 @@ impl InputBasis {
         match self {
             InputBasis::CosineSeries { terms } => {
                 for k in 0..*terms {
-                    out[k] = 1.0 - (2.0 * std::f64::consts::PI * (k + 1) as f64 * t / duration).cos();
+                    out[k] =
+                        1.0 - (2.0 * std::f64::consts::PI * (k + 1) as f64 * t / duration).cos();
                 }
             }
-            InputBasis::BSpline { degree, control_points } => {
+            InputBasis::BSpline {
+                degree,
+                control_points,
+            } => {
                 let Ok(kv) = KnotVector::open_uniform(*degree, *control_points) else {
                     return;
                 };
@@ -216,7 +223,14 @@ struct Terminal<M: StateSpace, const NA: usize> {
 
 fn ctx<M: StateSpace, S: RealField + Copy>(m: &M) -> SimCtx<M, S> {
     let nu = m.num_inputs();
-    SimCtx { rk: Rk4::new(m), u: [vec![S::zero(); nu], vec![S::zero(); nu], vec![S::zero(); nu]] }
+    SimCtx {
+        rk: Rk4::new(m),
+        u: [
+            vec![S::zero(); nu],
+            vec![S::zero(); nu],
+            vec![S::zero(); nu],
+        ],
+    }
 }
 
 impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> {
@@ -227,7 +241,8 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
     }
     fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]) {
         let mut c = self.d1.borrow_mut();
-        let ad: [DualSVec64<NA>; NA] = core::array::from_fn(|i| DualSVec64::from_re(a[i]).derivative(i));
+        let ad: [DualSVec64<NA>; NA] =
+            core::array::from_fn(|i| DualSVec64::from_re(a[i]).derivative(i));
         simulate(&self.sim, m, &mut c, &ad);
         for (r, o) in c.rk.x.iter().enumerate() {
             match &o.eps.0 {
@@ -238,7 +253,8 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
     }
     fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut c = self.d2.borrow_mut();
-        let ad: [Dual2SVec64<NA>; NA] = core::array::from_fn(|i| Dual2SVec64::from_re(a[i]).derivative(i));
+        let ad: [Dual2SVec64<NA>; NA] =
+            core::array::from_fn(|i| Dual2SVec64::from_re(a[i]).derivative(i));
         simulate(&self.sim, m, &mut c, &ad);
         let mut acc = Dual2SVec64::<NA>::from_re(0.0);
         for (o, &w) in c.rk.x.iter().zip(weights) {
@@ -288,13 +304,15 @@ pub struct SingleShootingProblem<M: StateSpace + 'static> {
     eval: Box<dyn TerminalDerivatives<M>>,
     /// Basis values at the input check points, `check[j * nb + k]`.
     check: Vec<f64>,
-    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    scratch: RefCell<Buffers>,
     x0: Vec<f64>,
 }
 
 impl<M: StateSpace + 'static> std::fmt::Debug for SingleShootingProblem<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SingleShootingProblem").field("coefficients", &self.na).finish()
+        f.debug_struct("SingleShootingProblem")
+            .field("coefficients", &self.na)
+            .finish()
     }
 }
 
@@ -316,24 +334,48 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
         let nb = spec.basis.len();
         if spec.steps == 0 {
-            return Err(OcpError::InvalidSetting { name: "steps", value: 0.0, reason: "must be ≥ 1" });
+            return Err(OcpError::InvalidSetting {
+                name: "steps",
+                value: 0.0,
+                reason: "must be ≥ 1",
+            });
         }
         if !(spec.duration > 0.0 && spec.duration.is_finite()) {
-            return Err(OcpError::InvalidSetting { name: "duration", value: spec.duration, reason: "must be finite and > 0" });
+            return Err(OcpError::InvalidSetting {
+                name: "duration",
+                value: spec.duration,
+                reason: "must be finite and > 0",
+            });
         }
-        if let InputBasis::BSpline { degree, control_points } = spec.basis {
+        if let InputBasis::BSpline {
+            degree,
+            control_points,
+        } = spec.basis
+        {
             KnotVector::open_uniform(degree, control_points)?;
         }
         if spec.initial_state.len() != nx {
-            return Err(OcpError::DimensionMismatch { what: "initial_state", expected: nx, got: spec.initial_state.len() });
+            return Err(OcpError::DimensionMismatch {
+                what: "initial_state",
+                expected: nx,
+                got: spec.initial_state.len(),
+            });
         }
         for (k, &(i, v)) in spec.terminal_state.iter().enumerate() {
             if i >= nx || !v.is_finite() {
-                return Err(OcpError::InvalidValue { what: "terminal_state (index, value)", index: k, value: v });
+                return Err(OcpError::InvalidValue {
+                    what: "terminal_state (index, value)",
+                    index: k,
+                    value: v,
+                });
             }
         }
         let limited = !spec.input_lower.is_empty() || !spec.input_upper.is_empty();
-        if limited && (spec.input_lower.len() != nu || spec.input_upper.len() != nu || spec.check_points < 2) {
+        if limited
+            && (spec.input_lower.len() != nu
+                || spec.input_upper.len() != nu
+                || spec.check_points < 2)
+        {
             return Err(OcpError::InvalidSetting {
                 name: "input limits",
                 value: spec.check_points as f64,
@@ -344,17 +386,30 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         let h = spec.duration / spec.steps as f64;
         let mut phi = vec![0.0; (2 * spec.steps + 1) * nb];
         for s in 0..=2 * spec.steps {
-            spec.basis.values(0.5 * s as f64 * h, spec.duration, &mut phi[s * nb..(s + 1) * nb]);
+            spec.basis.values(
+                0.5 * s as f64 * h,
+                spec.duration,
+                &mut phi[s * nb..(s + 1) * nb],
+            );
         }
         let mut check = Vec::new();
         if limited {
             check = vec![0.0; spec.check_points * nb];
             for j in 0..spec.check_points {
                 let t = spec.duration * j as f64 / (spec.check_points - 1) as f64;
-                spec.basis.values(t, spec.duration, &mut check[j * nb..(j + 1) * nb]);
+                spec.basis
+                    .values(t, spec.duration, &mut check[j * nb..(j + 1) * nb]);
             }
         }
-        let sim = Sim { nx, nu, nb, steps: spec.steps, h, x0: spec.initial_state.clone(), phi };
+        let sim = Sim {
+            nx,
+            nu,
+            nb,
+            steps: spec.steps,
+            h,
+            x0: spec.initial_state.clone(),
+            phi,
+        };
         let m = &spec.model;
         macro_rules! arms {
             ($($k:literal)*) => {
@@ -369,7 +424,12 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             na,
             eval,
             check,
-            scratch: RefCell::new((vec![0.0; nx], vec![0.0; nx * na], vec![0.0; na * na])),
+            scratch: RefCell::new((
+                vec![0.0; nx],
+                vec![0.0; nx * na],
+                vec![0.0; na * na],
+                vec![0.0; nx],
+            )),
             x0: vec![0.0; na],
             spec,
         })
@@ -405,7 +465,11 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// ```
     pub fn set_initial_point(&mut self, a: &[f64]) -> Result<()> {
         if a.len() != self.na {
-            return Err(OcpError::DimensionMismatch { what: "coefficients", expected: self.na, got: a.len() });
+            return Err(OcpError::DimensionMismatch {
+                what: "coefficients",
+                expected: self.na,
+                got: a.len(),
+            });
         }
         self.x0.copy_from_slice(a);
         Ok(())
@@ -418,7 +482,12 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
     }
     fn num_constraints(&self) -> usize {
         let nu = self.spec.model.num_inputs();
-        self.spec.terminal_state.len() + if self.check.is_empty() { 0 } else { self.spec.check_points * nu }
+        self.spec.terminal_state.len()
+            + if self.check.is_empty() {
+                0
+            } else {
+                self.spec.check_points * nu
+            }
     }
     fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
         wl.fill(f64::NEG_INFINITY);
@@ -456,14 +525,18 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
         let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
         for j in 0..self.check.len() / nb.max(1) {
             for u in 0..nu {
-                g[nt + j * nu + u] = (0..nb).map(|k| w[u * nb + k] * self.check[j * nb + k]).sum();
+                g[nt + j * nu + u] = (0..nb)
+                    .map(|k| w[u * nb + k] * self.check[j * nb + k])
+                    .sum();
             }
         }
     }
     fn jacobian_structure(&self) -> Vec<(usize, usize)> {
         let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
         let nt = self.spec.terminal_state.len();
-        let mut s: Vec<(usize, usize)> = (0..nt).flat_map(|r| (0..self.na).map(move |c| (r, c))).collect();
+        let mut s: Vec<(usize, usize)> = (0..nt)
+            .flat_map(|r| (0..self.na).map(move |c| (r, c)))
+            .collect();
         for j in 0..self.check.len() / nb.max(1) {
             for u in 0..nu {
                 for k in 0..nb {
@@ -491,16 +564,18 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
         }
     }
     fn hessian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.na).flat_map(|r| (0..=r).map(move |c| (r, c))).collect()
+        (0..self.na)
+            .flat_map(|r| (0..=r).map(move |c| (r, c)))
+            .collect()
     }
     fn hessian_values(&self, w: &[f64], _p: &[f64], sigma: f64, lambda: &[f64], v: &mut [f64]) {
-        let mut s = self.scratch.borrow_mut();
-        let nx = self.spec.model.num_states();
-        let mut weights = vec![0.0; nx];
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        s.3.fill(0.0);
         for (r, &(i, _)) in self.spec.terminal_state.iter().enumerate() {
-            weights[i] += lambda[r];
+            s.3[i] += lambda[r];
         }
-        self.eval.hessian(&self.spec.model, w, &weights, &mut s.2);
+        self.eval.hessian(&self.spec.model, w, &s.3, &mut s.2);
         let na = self.na;
         let mut k = 0;
         for r in 0..na {

@@ -37,7 +37,13 @@ pub trait StateSpace {
     /// A fresh scratch for scalar type `S`.
     fn scratch<S: RealField + Copy>(&self) -> Self::Scratch<S>;
     /// Writes `f(x, u)` to `xdot`. Must not allocate.
-    fn rhs<S: RealField + Copy>(&self, scratch: &mut Self::Scratch<S>, x: &[S], u: &[S], xdot: &mut [S]);
+    fn rhs<S: RealField + Copy>(
+        &self,
+        scratch: &mut Self::Scratch<S>,
+        x: &[S],
+        u: &[S],
+        xdot: &mut [S],
+    );
 }
 
 /// A robot as a state-space model: `x = (q, q̇)`, `u` the joint torques of the actuated joints
@@ -132,7 +138,14 @@ impl StateSpace for RobotStateSpace {
         let (q, qd) = x.split_at(n);
         if self
             .model
-            .forward_dynamics_with_drives(&mut s.ws, q, &qd[..n], &s.tau, FrictionMode::Smooth, &mut xdot[n..2 * n])
+            .forward_dynamics_with_drives(
+                &mut s.ws,
+                q,
+                &qd[..n],
+                &s.tau,
+                FrictionMode::Smooth,
+                &mut xdot[n..2 * n],
+            )
             .is_err()
         {
             // Dimensions are fixed at construction; a failure means a singular mass matrix.

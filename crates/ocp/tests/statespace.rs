@@ -1,0 +1,151 @@
+//! Shooting and collocation: exact derivatives against finite differences, closed forms on a
+//! double integrator, and the Furuta swing-up against the independent CasADi + Ipopt
+//! implementation of the same specification (`benches/peers/casadi_furuta.py`).
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::check::{CheckOptions, check_derivatives};
+use bahn_nlp::{Problem, Settings, SolveStatus, Solver};
+use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+use bahn_ocp::*;
+use nalgebra::RealField;
+
+fn furuta_model() -> DynamicModel {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap()
+}
+
+fn reference() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/peers/reference/furuta_casadi.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn lambda(m: usize) -> Vec<f64> {
+    (0..m).map(|k| ((k as f64) * 0.61).sin()).collect()
+}
+
+#[test]
+fn furuta_transcriptions_have_exact_derivatives() {
+    for choice in [
+        StateTranscriptionChoice::MultipleShooting,
+        StateTranscriptionChoice::Collocation,
+    ] {
+        let p = furuta::swing_up(furuta_model(), choice).unwrap();
+        let mut w = vec![0.0; p.num_variables()];
+        p.initial_point(&mut w);
+        for (k, x) in w.iter_mut().enumerate() {
+            *x += 0.05 * ((k as f64) * 1.3).cos();
+        }
+        let opts = CheckOptions {
+            lambda: Some(lambda(p.num_constraints())),
+            tol: 1e-5,
+            ..Default::default()
+        };
+        let r = check_derivatives(&p, &w, &[], &opts).unwrap();
+        assert!(r.passed(), "{choice:?}: {:?}", &r.worst[..3]);
+    }
+    let mut spec = SingleShootingSpec::new(
+        furuta::system(furuta_model()).unwrap(),
+        InputBasis::CosineSeries { terms: 3 },
+        1.0,
+        50,
+    );
+    spec.initial_state = vec![0.0, 3.0, 0.0, 0.0];
+    spec.terminal_state = vec![(1, 0.0), (3, 0.0)];
+    spec.input_lower = vec![-0.4];
+    spec.input_upper = vec![0.4];
+    spec.check_points = 20;
+    let p = SingleShootingProblem::new(spec).unwrap();
+    let opts = CheckOptions {
+        lambda: Some(lambda(p.num_constraints())),
+        tol: 1e-5,
+        ..Default::default()
+    };
+    let r = check_derivatives(&p, &[0.1, -0.2, 0.05], &[], &opts).unwrap();
+    assert!(r.passed(), "{:?}", &r.worst[..3]);
+}
+
+/// Double integrator from rest at 0 to rest at 1 in T: min ∫u² has u = 6/T² − 12t/T³,
+/// J = 12/T³ (closed form). Multiple shooting with piecewise-constant u converges to it at
+/// O(h²); free T with a time weight: J(T) + w T is minimal at T = (36/w)^(1/4).
+#[test]
+fn double_integrator_closed_forms() {
+    struct Di;
+    impl StateSpace for Di {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            xd[0] = x[1];
+            xd[1] = u[0];
+        }
+    }
+    let solve = |t: Duration, n: usize, wt: f64| {
+        let mut spec = StateSpaceSpec::new(
+            Di,
+            StateTranscription::MultipleShooting { substeps: 2 },
+            n,
+            t,
+        );
+        spec.initial_state = vec![0.0, 0.0];
+        spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+        spec.time_weight = wt;
+        let p = StateSpaceProblem::new(spec).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        r
+    };
+    let e50 = (solve(Duration::Fixed(2.0), 50, 0.0).objective - 1.5).abs();
+    let e100 = (solve(Duration::Fixed(2.0), 100, 0.0).objective - 1.5).abs();
+    assert!(e100 < 1e-3 && e100 < 0.3 * e50, "{e50} {e100}");
+    let r = solve(
+        Duration::Free {
+            initial: 1.0,
+            lower: 0.1,
+            upper: 10.0,
+        },
+        100,
+        2.25,
+    );
+    let t = r.w[r.w.len() - 1];
+    assert!((t - 2.0).abs() < 1e-2, "T = {t}"); // (36/2.25)^(1/4) = 2
+}
+
+#[test]
+fn furuta_swing_up_matches_casadi() {
+    let reference = reference();
+    let r2 = &reference["task2_min_torque_multiple_shooting"];
+    let p = furuta::swing_up(furuta_model(), StateTranscriptionChoice::MultipleShooting).unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let j_ref = r2["objective_int_u2"].as_f64().unwrap();
+    assert!(
+        (r.objective - j_ref).abs() < 1e-7 * j_ref,
+        "{} vs {j_ref}",
+        r.objective
+    );
+    let u_ref: Vec<f64> = r2["u"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    for k in 0..100 {
+        assert!((r.w[p.input_index(k, 0)] - u_ref[k]).abs() < 1e-5, "u[{k}]");
+    }
+    assert!(r.w[p.input_index(0, 0)] == 0.0 || r.w[p.input_index(0, 0)].abs() < 1e-9);
+    // The fine re-simulation of the open-loop input drifts from the upright (the spec warns).
+    let sys = furuta::system(furuta_model()).unwrap();
+    let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
+    let fine = furuta::resimulate(&sys, &u, 40);
+    let coarse = furuta::resimulate(&sys, &u, 4);
+    assert!(coarse[1].abs() < 1e-7, "{coarse:?}");
+    assert!(fine[1].abs() > 1e-6 && fine[1].abs() < 0.1, "{fine:?}");
+}
