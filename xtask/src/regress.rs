@@ -91,6 +91,7 @@ const CASES: &[(&str, CaseFn)] = &[
         "ocp/ur5e-point-to-point",
         crate::regress_ocp::ur5e_point_to_point,
     ),
+    ("ocp/furuta-swing-up", crate::regress_ocp::furuta_swing_up),
 ];
 
 pub fn run() -> Result<(), String> {

@@ -175,3 +175,92 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
     }
     Ok(rows)
 }
+
+/// The Furuta swing-up (thesis 4.1 and Example 4.2) against CasADi + Ipopt on the same
+/// specification: task 1 by single shooting (Σa²), task 2 by multiple shooting (∫u² dt), both
+/// within 1e-6 relative; task 2 by trapezoidal collocation on the same grid (another
+/// discretization: within 2 % of the shooting optimum).
+pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
+    use bahn_nlp::{Settings, SolveStatus, Solver};
+    use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+    let reference = reference("furuta_casadi.json")?;
+    let model = DynamicModel::from_urdf_file(
+        format!("{}/robots/furuta.urdf", root()),
+        "base_link",
+        "pendulum_tip",
+    )
+    .map_err(err)?;
+    let sys = furuta::system(model.clone()).map_err(err)?;
+    let mut rows = Vec::new();
+
+    let t1 = &reference["task1_bvp_cosine_single_shooting"];
+    let p = furuta::boundary_value_problem(model.clone()).map_err(err)?;
+    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
+    let x = p.terminal_state(&r.w);
+    let j_ref = t1["objective_sum_a2"].as_f64().ok_or("objective_sum_a2")?;
+    rows.push(
+        Row::new(
+            "furuta_bvp_single_shooting",
+            "Σa² vs CasADi",
+            if r.status == SolveStatus::Solved {
+                r.objective
+            } else {
+                f64::NAN
+            },
+            j_ref,
+            1e-6 * j_ref,
+        )
+        .with_details(json!({
+            "status": format!("{:?}", r.status), "iterations": r.iterations,
+            "solve_time_s": r.timings.total.as_secs_f64(), "q1_T": x[0],
+            "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
+            "casadi_iterations": t1["iterations"], "casadi_solve_time_s": t1["solve_time_s"],
+        })),
+    );
+
+    let t2 = &reference["task2_min_torque_multiple_shooting"];
+    let j_ref = t2["objective_int_u2"].as_f64().ok_or("objective_int_u2")?;
+    let mut j_ms = f64::NAN;
+    for (choice, name, tol) in [
+        (
+            StateTranscriptionChoice::MultipleShooting,
+            "furuta_swing_up_multiple_shooting",
+            1e-6,
+        ),
+        (
+            StateTranscriptionChoice::Collocation,
+            "furuta_swing_up_trapezoidal_collocation",
+            0.02,
+        ),
+    ] {
+        let p = furuta::swing_up(model.clone(), choice).map_err(err)?;
+        let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
+        let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
+        let fine = furuta::resimulate(&sys, &u, 40);
+        if choice == StateTranscriptionChoice::MultipleShooting {
+            j_ms = r.objective;
+        }
+        rows.push(
+            Row::new(
+                name,
+                "∫u² dt vs CasADi multiple shooting",
+                if r.status == SolveStatus::Solved {
+                    r.objective
+                } else {
+                    f64::NAN
+                },
+                j_ref,
+                tol * j_ref,
+            )
+            .with_details(json!({
+                "status": format!("{:?}", r.status), "iterations": r.iterations,
+                "solve_time_s": r.timings.total.as_secs_f64(),
+                "q1_T": r.w[p.state_index(100, 0)],
+                "fine_resimulation_q2_T": fine[1],
+                "casadi_iterations": t2["iterations"], "casadi_solve_time_s": t2["solve_time_s"],
+                "multiple_shooting_objective": j_ms,
+            })),
+        );
+    }
+    Ok(rows)
+}
