@@ -111,6 +111,111 @@ struct SparseLdlt {
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     mem: MemBuffer,
+    /// Elimination order (original index of each pivot) for mapping D to rows.
+    order: Vec<usize>,
+}
+
+impl SparseLdlt {
+    /// Ordering ([`kkt_ordering`]) and symbolic analysis on the KKT pattern.
+    fn new(
+        n: usize,
+        m: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        relaxed: bool,
+        threshold: SupernodalThreshold,
+    ) -> Result<Self, NlpError> {
+        let dim = n + m;
+        let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, col_ptr, None, row_idx);
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: threshold,
+            ..Default::default()
+        };
+        let (fwd, inv) = kkt_ordering(n, m, col_ptr, row_idx, relaxed)?;
+        let perm = PermRef::new_checked(&fwd, &inv, dim);
+        let symbolic = factorize_symbolic_cholesky(
+            pattern,
+            Side::Lower,
+            SymmetricOrdering::Custom(perm),
+            params,
+        )
+        .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
+        let req = StackReq::or(
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        );
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok(SparseLdlt {
+            symbolic,
+            l_values,
+            mem: MemBuffer::new(req),
+            order: fwd,
+        })
+    }
+
+    /// Numeric LDLᵀ of `mat` into `l_values`, the pivots (elimination order) into
+    /// `d`; `false` on a failed factorization.
+    fn factor(&mut self, mat: SparseColMatRef<'_, usize, f64>, d: &mut [f64]) -> bool {
+        let stack = MemStack::new(&mut self.mem);
+        let res = self.symbolic.factorize_numeric_ldlt(
+            &mut self.l_values,
+            mat,
+            Side::Lower,
+            LdltRegularization::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        if res.is_err() {
+            return false;
+        }
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                let cp = s.col_ptr();
+                for (j, dj) in d.iter_mut().enumerate() {
+                    *dj = self.l_values[cp[j]];
+                }
+            }
+            SymbolicCholeskyRaw::Supernodal(s) => {
+                let lr = SupernodalLdltRef::new(s, &self.l_values);
+                for k in 0..s.n_supernodes() {
+                    let sn = lr.supernode(k);
+                    let start = sn.start();
+                    let v = sn.val();
+                    for c in 0..v.ncols() {
+                        d[start + c] = v[(c, c)];
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The sparse backend: the factorization on the relaxed ordering
+/// ([`kkt_ordering`]) and, only when that ordering differs from the conservative
+/// one, the conservative factorization as a fallback for zero pivots, built on
+/// first use.
+struct SparseBackend {
+    fast: SparseLdlt,
+    /// The relaxed and the conservative orderings differ.
+    has_fallback: bool,
+    threshold: SupernodalThreshold,
+    conservative: Option<SparseLdlt>,
+    /// The conservative factorization is in use (a zero pivot of the fast ordering
+    /// was spurious once): all later factorizations use it.
+    use_conservative: bool,
+    /// The last factorization is in `conservative`.
+    last_conservative: bool,
+}
+
+impl SparseBackend {
+    fn active(&mut self) -> &mut SparseLdlt {
+        match (&mut self.conservative, self.last_conservative) {
+            (Some(c), true) => c,
+            _ => &mut self.fast,
+        }
+    }
 }
 
 struct DenseLdlt {
@@ -119,7 +224,7 @@ struct DenseLdlt {
 
 enum Backend {
     Dense(DenseLdlt),
-    Sparse(Box<SparseLdlt>),
+    Sparse(Box<SparseBackend>),
 }
 
 /// A KKT matrix with a fixed pattern and its factorization. See the
@@ -144,8 +249,6 @@ pub struct KktSystem {
     active: Vec<bool>,
     d: Vec<f64>,
     row_scale: Vec<f64>,
-    /// Elimination order (original index of each pivot) for mapping D to rows.
-    order: Vec<usize>,
     backend: Backend,
     inertia: Inertia,
     factored_ok: bool,
@@ -165,18 +268,57 @@ impl core::fmt::Debug for KktSystem {
     }
 }
 
-/// AMD on the full pattern, then every constraint row is moved to just after the
-/// last of its primal neighbours in that order. faer's sparse LDLᵀ does not pivot;
-/// with this order the pivot of a constraint row is a pivot of the Schur complement
-/// `−A_P (H_PP)⁻¹ A_Pᵀ` over the eliminated primal set P, which is non-zero when
-/// `H_PP` is definite and the rows are linearly independent (moving a row only
-/// after the *first* neighbour is not enough: two rows sharing one eliminated
-/// variable give an exactly zero pivot). Returns `(forward, inverse)`.
+/// A primal column is *dense* (AMD's criterion) when its degree in the symmetric
+/// pattern exceeds `max(16, 10 √dim)`, e.g. a free duration variable that appears
+/// in every constraint row.
+fn degrees_and_dense_columns(
+    n: usize,
+    dim: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> (Vec<usize>, Vec<bool>) {
+    let mut deg = vec![0usize; dim];
+    for j in 0..dim {
+        for &r in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if r != j {
+                deg[r] += 1;
+                deg[j] += 1;
+            }
+        }
+    }
+    let limit = 16.0_f64.max(10.0 * (dim as f64).sqrt());
+    let dense = (0..n).map(|j| deg[j] as f64 > limit).collect();
+    (deg, dense)
+}
+
+/// The elimination order: AMD on the full pattern with the constraint rows held
+/// back. faer's sparse LDLᵀ does not pivot, so a row must not be eliminated
+/// before its pivot is guaranteed non-zero.
+///
+/// *Conservative* (`relaxed == false`): every constraint row is moved to just
+/// after the last of its primal neighbours. The pivot of a constraint row is then
+/// a pivot of the Schur complement `−A_P (H_PP)⁻¹ A_Pᵀ` over the eliminated primal
+/// set P, which is non-zero when `H_PP` is definite and the rows restricted to P
+/// are linearly independent (moving a row only after the *first* neighbour is not
+/// enough: two rows sharing one eliminated variable give an exactly zero pivot).
+/// A primal column that appears in every row (a free duration) is eliminated late
+/// by AMD, so all rows follow it and the constraint block becomes one dense Schur
+/// complement.
+///
+/// *Relaxed*: the same argument with less waiting. A row with a private primal
+/// column (no other entry: the slack of an inequality row) waits only for it —
+/// the private columns make such rows independent on P whatever else P holds;
+/// other rows wait for their non-dense primal neighbours (AMD's criterion,
+/// [`degrees_and_dense_columns`]; all neighbours if they are all dense), and the
+/// dense primal columns go last. A row that is ready stays at its AMD position.
+/// The caller falls back to the conservative order when a relaxed factorization
+/// reports a zero pivot. Returns `(forward, inverse)`.
 fn kkt_ordering(
     n: usize,
     m: usize,
     col_ptr: &[usize],
     row_idx: &[usize],
+    relaxed: bool,
 ) -> Result<(Vec<usize>, Vec<usize>), NlpError> {
     let dim = n + m;
     let mut fwd = vec![0usize; dim];
@@ -191,39 +333,119 @@ fn kkt_ordering(
         amd::order_maybe_unsorted(&mut fwd, &mut inv, pattern, Default::default(), stack)
             .map_err(|e| NlpError::Factorization(format!("AMD ordering: {e:?}")))?;
     }
-    // Number of primal neighbours of each dual node (lower pattern: primal column j
-    // holds the rows n + i of the constraints it appears in).
-    let mut remaining = vec![0usize; m];
+    let (deg, dense) = degrees_and_dense_columns(n, dim, col_ptr, row_idx);
+    let is_dense = |j: usize| relaxed && dense[j];
+    // What each dual node waits for (lower pattern: primal column j holds the rows
+    // n + i of the constraints it appears in): a private column (the slack of an
+    // inequality row), else its non-dense primal neighbours, else all of them.
+    let mut sparse_nb = vec![0usize; m];
+    let mut all_nb = vec![0usize; m];
+    let mut private = vec![usize::MAX; m];
     for j in 0..n {
-        for &r in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+        let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+        for &r in col {
             if r >= n {
-                remaining[r - n] += 1;
+                all_nb[r - n] += 1;
+                if !is_dense(j) {
+                    sparse_nb[r - n] += 1;
+                }
+            }
+        }
+        if relaxed && deg[j] == 1 && col.len() == 2 && col[1] >= n {
+            let i = col[1] - n;
+            if private[i] == usize::MAX || inv[j] < inv[private[i]] {
+                private[i] = j;
             }
         }
     }
+    let waits_for_dense: Vec<bool> = (0..m)
+        .map(|i| private[i] == usize::MAX && sparse_nb[i] == 0)
+        .collect();
+    let mut remaining: Vec<usize> = (0..m)
+        .map(|i| {
+            if private[i] != usize::MAX {
+                1
+            } else if waits_for_dense[i] {
+                all_nb[i]
+            } else {
+                sparse_nb[i]
+            }
+        })
+        .collect();
+    // Rows are emitted at their AMD position or, if later, as soon as what they
+    // wait for is eliminated.
+    let mut reached = vec![!relaxed; m];
+    let mut emitted = vec![false; m];
     let mut order = Vec::with_capacity(dim);
-    for i in 0..m {
-        if remaining[i] == 0 {
-            order.push(n + i);
-        }
-    }
-    for &v in &fwd {
-        if v < n {
+    for pass_dense in [false, true] {
+        for &v in &fwd {
+            if v >= n {
+                if !pass_dense {
+                    reached[v - n] = true;
+                    if remaining[v - n] == 0 && !emitted[v - n] {
+                        emitted[v - n] = true;
+                        order.push(v);
+                    }
+                }
+                continue;
+            }
+            if is_dense(v) != pass_dense {
+                continue;
+            }
             order.push(v);
             for &r in &row_idx[col_ptr[v]..col_ptr[v + 1]] {
-                if r >= n {
-                    remaining[r - n] -= 1;
-                    if remaining[r - n] == 0 {
+                if r < n {
+                    continue;
+                }
+                let i = r - n;
+                let counts = if private[i] != usize::MAX {
+                    private[i] == v
+                } else if pass_dense {
+                    waits_for_dense[i]
+                } else {
+                    true
+                };
+                if counts {
+                    remaining[i] -= 1;
+                    if remaining[i] == 0 && (reached[i] || pass_dense) {
+                        emitted[i] = true;
                         order.push(r);
                     }
                 }
             }
         }
     }
+    debug_assert_eq!(order.len(), dim);
     for (i, &v) in order.iter().enumerate() {
         inv[v] = i;
     }
     Ok((order, inv))
+}
+
+/// A pivot is numerically zero when it is tiny relative to the largest entry of
+/// its row of K.
+const ZERO_PIVOT_REL: f64 = 1e-13;
+const ZERO_PIVOT_ABS: f64 = 1e-300;
+
+/// Inertia from the pivots `d` (elimination order; `order[k]` is the row of pivot
+/// `k`, identity when `None`); a failed factorization counts as singular.
+fn count_inertia(ok: bool, d: &[f64], order: Option<&[usize]>, row_scale: &[f64]) -> Inertia {
+    let mut inertia = Inertia::default();
+    if !ok {
+        inertia.zero = 1;
+        return inertia;
+    }
+    for (k, &dj) in d.iter().enumerate() {
+        let scale = row_scale[order.map_or(k, |o| o[k])];
+        if !dj.is_finite() || dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale) {
+            inertia.zero += 1;
+        } else if dj > 0.0 {
+            inertia.positive += 1;
+        } else {
+            inertia.negative += 1;
+        }
+    }
+    inertia
 }
 
 impl KktSystem {
@@ -276,42 +498,25 @@ impl KktSystem {
         let jac_row = jac.iter().map(|&(r, _)| r).collect();
         let diag_pos = (0..dim).map(|j| col_ptr[j]).collect();
         let nnz = row_idx.len();
-        let mut order: Vec<usize> = (0..dim).collect();
         let backend = match backend {
             KktBackend::Dense => Backend::Dense(DenseLdlt {
                 a: vec![0.0; dim * dim],
             }),
             KktBackend::Sparse | KktBackend::SparseSupernodal => {
-                let pattern =
-                    SymbolicSparseColMatRef::new_checked(dim, dim, &col_ptr, None, &row_idx);
                 let threshold = if backend == KktBackend::SparseSupernodal {
                     SupernodalThreshold::FORCE_SUPERNODAL
                 } else {
                     SupernodalThreshold::AUTO
                 };
-                let params = CholeskySymbolicParams {
-                    supernodal_flop_ratio_threshold: threshold,
-                    ..Default::default()
-                };
-                let (fwd, inv) = kkt_ordering(n, m, &col_ptr, &row_idx)?;
-                order.copy_from_slice(&fwd);
-                let perm = PermRef::new_checked(&fwd, &inv, dim);
-                let symbolic = factorize_symbolic_cholesky(
-                    pattern,
-                    Side::Lower,
-                    SymmetricOrdering::Custom(perm),
-                    params,
-                )
-                .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
-                let req = StackReq::or(
-                    symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-                    symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-                );
-                let l_values = vec![0.0; symbolic.len_val()];
-                Backend::Sparse(Box::new(SparseLdlt {
-                    symbolic,
-                    l_values,
-                    mem: MemBuffer::new(req),
+                let fast = SparseLdlt::new(n, m, &col_ptr, &row_idx, true, threshold)?;
+                let has_fallback = kkt_ordering(n, m, &col_ptr, &row_idx, false)?.0 != fast.order;
+                Backend::Sparse(Box::new(SparseBackend {
+                    fast,
+                    has_fallback,
+                    threshold,
+                    conservative: None,
+                    use_conservative: false,
+                    last_conservative: false,
                 }))
             }
         };
@@ -329,7 +534,6 @@ impl KktSystem {
             active: vec![true; m],
             d: vec![0.0; dim],
             row_scale: vec![0.0; dim],
-            order,
             backend,
             inertia: Inertia::default(),
             factored_ok: false,
@@ -469,9 +673,7 @@ impl KktSystem {
                 self.row_scale[j] = self.row_scale[j].max(v);
             }
         }
-        const ZERO_PIVOT_REL: f64 = 1e-13;
-        let ztol = 1e-300_f64;
-        let ok = match &mut self.backend {
+        let inertia = match &mut self.backend {
             Backend::Dense(dn) => {
                 let a = &mut dn.a;
                 a.fill(0.0);
@@ -483,7 +685,9 @@ impl KktSystem {
                 let mut ok = true;
                 for j in 0..dim {
                     let dj = a[j + j * dim];
-                    if dj.abs() <= ztol.max(ZERO_PIVOT_REL * self.row_scale[j]) || !dj.is_finite() {
+                    if dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * self.row_scale[j])
+                        || !dj.is_finite()
+                    {
                         ok = false;
                         break;
                     }
@@ -506,7 +710,7 @@ impl KktSystem {
                         }
                     }
                 }
-                ok
+                count_inertia(ok, &self.d, None, &self.row_scale)
             }
             Backend::Sparse(sp) => {
                 let pattern = SymbolicSparseColMatRef::new_checked(
@@ -517,58 +721,44 @@ impl KktSystem {
                     &self.row_idx,
                 );
                 let mat = SparseColMatRef::new(pattern, &self.values);
-                let stack = MemStack::new(&mut sp.mem);
-                let res = sp.symbolic.factorize_numeric_ldlt(
-                    &mut sp.l_values,
-                    mat,
-                    Side::Lower,
-                    LdltRegularization::default(),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                );
-                if res.is_err() {
-                    false
-                } else {
-                    match sp.symbolic.raw() {
-                        SymbolicCholeskyRaw::Simplicial(s) => {
-                            let cp = s.col_ptr();
-                            for j in 0..dim {
-                                self.d[j] = sp.l_values[cp[j]];
-                            }
-                        }
-                        SymbolicCholeskyRaw::Supernodal(s) => {
-                            let lr = SupernodalLdltRef::new(s, &sp.l_values);
-                            for k in 0..s.n_supernodes() {
-                                let sn = lr.supernode(k);
-                                let start = sn.start();
-                                let v = sn.val();
-                                for c in 0..v.ncols() {
-                                    self.d[start + c] = v[(c, c)];
-                                }
-                            }
-                        }
-                    }
-                    true
+                let mut inertia = Inertia {
+                    zero: 1,
+                    ..Default::default()
+                };
+                if !sp.use_conservative {
+                    let ok = sp.fast.factor(mat, &mut self.d);
+                    inertia = count_inertia(ok, &self.d, Some(&sp.fast.order), &self.row_scale);
+                    sp.last_conservative = false;
                 }
+                if inertia.zero > 0 && sp.has_fallback {
+                    // A zero pivot of the fast ordering may be an artefact of leaving
+                    // the dense columns out of the row placement: decide with the
+                    // conservative ordering (the result of the reference method).
+                    if sp.conservative.is_none() {
+                        sp.conservative = SparseLdlt::new(
+                            self.n,
+                            self.m,
+                            &self.col_ptr,
+                            &self.row_idx,
+                            false,
+                            sp.threshold,
+                        )
+                        .ok();
+                    }
+                    if let Some(c) = &mut sp.conservative {
+                        let ok = c.factor(mat, &mut self.d);
+                        let ic = count_inertia(ok, &self.d, Some(&c.order), &self.row_scale);
+                        sp.last_conservative = true;
+                        if ic.zero == 0 {
+                            sp.use_conservative = true;
+                        }
+                        inertia = ic;
+                    }
+                }
+                inertia
             }
         };
-        let mut inertia = Inertia::default();
-        if ok {
-            for (k, &dj) in self.d.iter().enumerate() {
-                let scale = self.row_scale[self.order[k]];
-                if !dj.is_finite() || dj.abs() <= ztol.max(ZERO_PIVOT_REL * scale) {
-                    inertia.zero += 1;
-                } else if dj > 0.0 {
-                    inertia.positive += 1;
-                } else {
-                    inertia.negative += 1;
-                }
-            }
-        } else {
-            inertia.zero = 1;
-        }
-        self.factored_ok = ok && inertia.zero == 0;
+        self.factored_ok = inertia.zero == 0;
         self.inertia = inertia;
         inertia
     }
@@ -613,6 +803,7 @@ impl KktSystem {
                 }
             }
             Backend::Sparse(sp) => {
+                let sp = sp.active();
                 let stack = MemStack::new(&mut sp.mem);
                 let ldlt = LdltRef::new(&sp.symbolic, &sp.l_values);
                 let rhs = MatMut::from_column_major_slice_mut(x, dim, 1);
