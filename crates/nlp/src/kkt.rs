@@ -10,8 +10,13 @@
 //! LDLᵀ and checked for the inertia `(n, m, 0)`.
 //!
 //! # Backends
-//! * **sparse** — faer's simplicial/supernodal LDLᵀ with an AMD ordering. The
-//!   symbolic analysis is done once in [`KktSystem::new`]; every
+//! * **sparse** — faer's simplicial/supernodal LDLᵀ with an AMD ordering in which
+//!   each constraint row waits until its pivot is guaranteed non-zero (see
+//!   `kkt_ordering`: an inequality row only for its slack, dense primal columns
+//!   such as a free duration last); a zero pivot is re-checked once on the
+//!   conservative ordering (every row after all its primal neighbours). The
+//!   symbolic analysis is done once in [`KktSystem::new`] (that of the
+//!   conservative ordering on its first use); every
 //!   [`KktSystem::factor`] is a numeric factorization on the same pattern into
 //!   preallocated factor values and a preallocated scratch [`MemBuffer`]. The
 //!   inertia is read from the diagonal factor `D`.
