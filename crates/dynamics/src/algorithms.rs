@@ -419,6 +419,42 @@ impl DynamicModel {
         Ok(())
     }
 
+    /// The product `M(q) v` of the mass matrix with a vector (RNEA without gravity at
+    /// `q̇ = 0`, `q̈ = v`; no mass matrix is formed). Generic over the scalar, so its
+    /// derivatives with respect to `q` follow by automatic differentiation.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// # let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// # let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::from_diagonal_element(1e-6))?;
+    /// # let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::<f64>::new(&model);
+    /// let mut out = [0.0];
+    /// model.mass_matrix_product(&mut ws, &[0.1], &[2.0], &mut out)?;
+    /// assert!((out[0] - 2.0 * (0.25 + 1e-6)).abs() < 1e-12); // 2 (m l² + I_yy)
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn mass_matrix_product<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        v: &[T],
+        out: &mut [T],
+    ) -> Result<()> {
+        check_args(
+            self,
+            ws,
+            &[("q", q.len()), ("v", v.len()), ("out", out.len())],
+        )?;
+        let mut zero = std::mem::take(&mut ws.rhs);
+        zero.fill(T::zero());
+        self.rnea_unchecked(ws, q, zero.as_slice(), v, out, false);
+        ws.rhs = zero;
+        Ok(())
+    }
+
     /// The joint-space mass matrix `M(q)` by the composite-rigid-body algorithm, stored in the
     /// workspace ([`Workspace::mass_matrix`]) and returned by reference.
     ///

@@ -295,25 +295,98 @@ pub(crate) trait PointDerivatives {
     ) -> Result<()>;
 }
 
-struct Evaluator<const NZ: usize> {
-    f64s: RefCell<(Context<f64>, Vec<f64>)>,
-    first: RefCell<(Context<DualSVec64<NZ>>, Vec<DualSVec64<NZ>>)>,
-    second: RefCell<(Context<Dual2SVec64<NZ>>, Vec<Dual2SVec64<NZ>>)>,
+/// Scratch of the structured Hessian: passes over `q` (tip positions), `(q, q̇)` (torques,
+/// tip velocities) and the first-order pass for `∂(M(q) λ)/∂q`, and the physical gradient and
+/// Hessian before the chain rule to `z`.
+struct SecondOrder<const N: usize, const N2: usize> {
+    over_q: Context<Dual2SVec64<N>>,
+    over_qqd: (Context<Dual2SVec64<N2>>, Vec<Dual2SVec64<N2>>),
+    mass: (
+        Context<DualSVec64<N>>,
+        Vec<DualSVec64<N>>,
+        Vec<DualSVec64<N>>,
+    ),
+    /// Torque weights `λ_i` (joint side).
+    lambda: Vec<f64>,
+    /// Gradient and Hessian (row-major `3n × 3n`) of the weighted sum in `x = (q, q̇, q̈)`.
+    gx: Vec<f64>,
+    hx: Vec<f64>,
 }
 
-impl<const NZ: usize> Evaluator<NZ> {
+struct Evaluator<const N: usize, const N2: usize, const NZ: usize> {
+    f64s: RefCell<(Context<f64>, Vec<f64>)>,
+    first: RefCell<(Context<DualSVec64<NZ>>, Vec<DualSVec64<NZ>>)>,
+    second: RefCell<SecondOrder<N, N2>>,
+    #[cfg(test)]
+    full: RefCell<(Context<Dual2SVec64<NZ>>, Vec<Dual2SVec64<NZ>>)>,
+}
+
+impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
     fn new(model: &DynamicModel, max_outputs: usize) -> Self {
+        debug_assert!(N2 == 2 * N && NZ == 3 * N + 1 && model.dof() == N);
         Self {
             f64s: RefCell::new((Context::new(model), vec![0.0; max_outputs])),
             first: RefCell::new((
                 Context::new(model),
                 vec![DualSVec64::from_re(0.0); max_outputs],
             )),
-            second: RefCell::new((
+            second: RefCell::new(SecondOrder {
+                over_q: Context::new(model),
+                over_qqd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
+                mass: (
+                    Context::new(model),
+                    vec![DualSVec64::from_re(0.0); N],
+                    vec![DualSVec64::from_re(0.0); N],
+                ),
+                lambda: vec![0.0; N],
+                gx: vec![0.0; 3 * N],
+                hx: vec![0.0; 9 * N * N],
+            }),
+            #[cfg(test)]
+            full: RefCell::new((
                 Context::new(model),
                 vec![Dual2SVec64::from_re(0.0); max_outputs],
             )),
         }
+    }
+
+    /// The Hessian by one pass of `Dual2SVec64<NZ>` through all terms (the reference the
+    /// structured evaluation is tested against).
+    #[cfg(test)]
+    #[allow(clippy::too_many_arguments)]
+    fn hessian_full(
+        &self,
+        model: &DynamicModel,
+        z: &[f64],
+        tau: f64,
+        p: &[f64],
+        terms: &[PointTerm],
+        weights: &[f64],
+        hess: &mut [f64],
+    ) -> Result<()> {
+        let m = total_outputs(terms, model.dof());
+        let mut guard = self.full.borrow_mut();
+        let (ctx, out) = &mut *guard;
+        let zd: [Dual2SVec64<NZ>; NZ] =
+            core::array::from_fn(|i| Dual2SVec64::from_re(z[i]).derivative(i));
+        eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
+        let mut acc = Dual2SVec64::<NZ>::from_re(0.0);
+        for (o, &w) in out[..m].iter().zip(weights) {
+            if w != 0.0 {
+                acc += *o * w;
+            }
+        }
+        match &acc.v2.0 {
+            Some(h) => {
+                for r in 0..NZ {
+                    for c in 0..NZ {
+                        hess[r * NZ + c] = h[(r, c)];
+                    }
+                }
+            }
+            None => hess[..NZ * NZ].fill(0.0),
+        }
+        Ok(())
     }
 }
 
@@ -321,7 +394,24 @@ fn total_outputs(terms: &[PointTerm], n: usize) -> usize {
     terms.iter().map(|t| t.num_outputs(n)).sum()
 }
 
-impl<const NZ: usize> PointDerivatives for Evaluator<NZ> {
+/// Adds the gradient and Hessian of a second-order dual over the first `K` coordinates of
+/// `x = (q, q̇, q̈)` (`nx = 3n` columns) to `gx` and `hx`.
+fn add_dual2<const K: usize>(d: &Dual2SVec64<K>, nx: usize, gx: &mut [f64], hx: &mut [f64]) {
+    if let Some(g) = &d.v1.0 {
+        for a in 0..K {
+            gx[a] += g[a];
+        }
+    }
+    if let Some(h) = &d.v2.0 {
+        for a in 0..K {
+            for b in 0..K {
+                hx[a * nx + b] += h[(a, b)];
+            }
+        }
+    }
+}
+
+impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Evaluator<N, N2, NZ> {
     fn values(
         &self,
         model: &DynamicModel,
@@ -361,38 +451,214 @@ impl<const NZ: usize> PointDerivatives for Evaluator<NZ> {
         Ok(())
     }
 
+    /// The Hessian of `L = Σ w_o out_o` by the structure of the terms, in the physical
+    /// variables `x = (q, q̇, q̈)`, then by the chain rule of `q̇ = q'/T`, `q̈ = q''/T²` to `z`:
+    ///
+    /// * joint positions, velocities, accelerations are linear in `x` (gradient only);
+    /// * tip positions depend on `q` only (`Dual2SVec64<n>`; the target term is linear in `T`);
+    /// * torques `τ = M(q) q̈ + h(q, q̇)` and tip velocities `J(q) q̇` have no `(q̈, q̈)` and
+    ///   no `(q̇, q̈)` block: the `(q, q̇)` blocks come from `Dual2SVec64<2n>` at fixed `q̈`,
+    ///   the `(q, q̈)` block is `∂(M(q) λ)/∂q` (first-order duals), the `q̈`-gradient
+    ///   `M(q) λ + diag(i² J_m) λ`.
     fn hessian(
         &self,
         model: &DynamicModel,
         z: &[f64],
-        tau: f64,
-        p: &[f64],
+        _tau: f64,
+        _p: &[f64],
         terms: &[PointTerm],
         weights: &[f64],
         hess: &mut [f64],
     ) -> Result<()> {
-        let m = total_outputs(terms, model.dof());
+        let n = N;
+        let nx = 3 * n;
         let mut guard = self.second.borrow_mut();
-        let (ctx, out) = &mut *guard;
-        let zd: [Dual2SVec64<NZ>; NZ] =
-            core::array::from_fn(|i| Dual2SVec64::from_re(z[i]).derivative(i));
-        eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-        let mut acc = Dual2SVec64::<NZ>::from_re(0.0);
-        for (o, &w) in out[..m].iter().zip(weights) {
-            if w != 0.0 {
-                acc += *o * w;
+        let s = &mut *guard;
+        s.gx.fill(0.0);
+        s.hx.fill(0.0);
+        s.lambda.fill(0.0);
+        let t_dur = z[3 * n];
+        let inv_t = 1.0 / t_dur;
+        let inv_t2 = inv_t * inv_t;
+        let (mut any_tip, mut any_torque, mut any_tipvel) = (false, false, false);
+        let mut o = 0;
+        for term in terms {
+            let k = term.num_outputs(n);
+            let w = &weights[o..o + k];
+            o += k;
+            if w.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            match term {
+                PointTerm::JointPosition => s.gx[..n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
+                PointTerm::JointVelocity => {
+                    s.gx[n..2 * n].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
+                }
+                PointTerm::JointAcceleration => {
+                    s.gx[2 * n..].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
+                }
+                PointTerm::JointTorque => {
+                    any_torque = true;
+                    s.lambda.iter_mut().zip(w).for_each(|(l, &x)| *l += x);
+                }
+                PointTerm::MotorTorque => {
+                    any_torque = true;
+                    for ((l, &x), d) in s.lambda.iter_mut().zip(w).zip(model.drives()) {
+                        *l += x / (d.gear_ratio * d.efficiency);
+                    }
+                }
+                PointTerm::TipPosition { .. } => any_tip = true,
+                PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
+                    any_tipvel = true
+                }
             }
         }
-        match &acc.v2.0 {
-            Some(h) => {
-                for r in 0..NZ {
-                    for c in 0..NZ {
-                        hess[r * NZ + c] = h[(r, c)];
+        // Tip positions: functions of q.
+        if any_tip {
+            let ctx = &mut s.over_q;
+            for i in 0..n {
+                ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
+            }
+            model
+                .kinematics()
+                .forward_kinematics(&mut ctx.kin, &ctx.q)?;
+            let mut acc = Dual2SVec64::<N>::from_re(0.0);
+            let mut o = 0;
+            for term in terms {
+                if let PointTerm::TipPosition { axis, .. } = term
+                    && weights[o] != 0.0
+                {
+                    acc += ctx.kin.tip_pose().position[*axis] * weights[o];
+                }
+                o += term.num_outputs(n);
+            }
+            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
+        }
+        // Torques and tip velocities: functions of (q, q̇) at fixed q̈ ...
+        if any_torque || any_tipvel {
+            let (ctx, tq) = &mut s.over_qqd;
+            for i in 0..n {
+                ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
+                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(n + i);
+                ctx.qdd[i] = Dual2SVec64::from_re(z[2 * n + i] * inv_t2);
+            }
+            let mut acc = Dual2SVec64::<N2>::from_re(0.0);
+            if any_torque {
+                model.joint_torques(
+                    &mut ctx.dynw,
+                    &ctx.q,
+                    &ctx.qd,
+                    &ctx.qdd,
+                    FrictionMode::Smooth,
+                    &mut tq[..n],
+                )?;
+                for (t, &l) in tq.iter().zip(&s.lambda) {
+                    if l != 0.0 {
+                        acc += *t * l;
                     }
                 }
             }
-            None => hess[..NZ * NZ].fill(0.0),
+            if any_tipvel {
+                model
+                    .kinematics()
+                    .forward_kinematics(&mut ctx.kin, &ctx.q)?;
+                let jac = ctx.kin.jacobian();
+                let mut o = 0;
+                for term in terms {
+                    let row = match term {
+                        PointTerm::TipVelocity { axis } => Some(3 + axis),
+                        PointTerm::TipAngularVelocity { axis } => Some(*axis),
+                        _ => None,
+                    };
+                    if let Some(row) = row
+                        && weights[o] != 0.0
+                    {
+                        let mut v = Dual2SVec64::<N2>::from_re(0.0);
+                        for i in 0..n {
+                            v += jac[(row, i)] * ctx.qd[i];
+                        }
+                        acc += v * weights[o];
+                    }
+                    o += term.num_outputs(n);
+                }
+            }
+            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
         }
+        // ... and the q̈-dependence of the torques, λᵀ (M(q) + diag(i² J_m)) q̈.
+        if any_torque {
+            let (ctx, lam, u) = &mut s.mass;
+            for i in 0..n {
+                ctx.q[i] = DualSVec64::from_re(z[i]).derivative(i);
+                lam[i] = DualSVec64::from_re(s.lambda[i]);
+            }
+            model.mass_matrix_product(&mut ctx.dynw, &ctx.q, lam, u)?;
+            for (k, (uk, d)) in u.iter().zip(model.drives()).enumerate() {
+                let a = 2 * n + k;
+                s.gx[a] += uk.re + d.gear_ratio * d.gear_ratio * d.rotor_inertia * s.lambda[k];
+                if let Some(e) = &uk.eps.0 {
+                    for j in 0..n {
+                        s.hx[j * nx + a] += e[j];
+                        s.hx[a * nx + j] += e[j];
+                    }
+                }
+            }
+        }
+        // Chain rule to z = (q, q', q'', T): x = φ(z) with scale s_a = ∂x_a/∂z_a and
+        // c_a = ∂x_a/∂T; H_z = Jφᵀ H_x Jφ + Σ_a (∂L/∂x_a) ∇²φ_a.
+        let scale = |a: usize| {
+            if a < n {
+                1.0
+            } else if a < 2 * n {
+                inv_t
+            } else {
+                inv_t2
+            }
+        };
+        let xv = |a: usize| {
+            if a < n {
+                0.0
+            } else if a < 2 * n {
+                z[a] * inv_t
+            } else {
+                z[a] * inv_t2
+            }
+        };
+        let cvec = |a: usize| {
+            if a < n {
+                0.0
+            } else if a < 2 * n {
+                -xv(a) * inv_t
+            } else {
+                -2.0 * xv(a) * inv_t
+            }
+        };
+        let mut htt = 0.0;
+        for a in 0..nx {
+            let (sa, ca) = (scale(a), cvec(a));
+            let row = &s.hx[a * nx..(a + 1) * nx];
+            let mut hc = 0.0;
+            for b in 0..nx {
+                hess[a * NZ + b] = sa * scale(b) * row[b];
+                hc += row[b] * cvec(b);
+            }
+            let extra = if a < n {
+                0.0
+            } else if a < 2 * n {
+                -s.gx[a] * inv_t2
+            } else {
+                -2.0 * s.gx[a] * inv_t2 * inv_t
+            };
+            let hat = sa * hc + extra;
+            hess[a * NZ + nx] = hat;
+            hess[nx * NZ + a] = hat;
+            htt += ca * hc;
+            if a >= 2 * n {
+                htt += 6.0 * s.gx[a] * xv(a) * inv_t2;
+            } else if a >= n {
+                htt += 2.0 * s.gx[a] * xv(a) * inv_t2;
+            }
+        }
+        hess[nx * NZ + nx] = htt;
         Ok(())
     }
 }
@@ -405,14 +671,14 @@ pub(crate) fn evaluator(
     let n = model.dof();
     let m = max_outputs.max(1);
     Ok(match n {
-        1 => Box::new(Evaluator::<4>::new(model, m)),
-        2 => Box::new(Evaluator::<7>::new(model, m)),
-        3 => Box::new(Evaluator::<10>::new(model, m)),
-        4 => Box::new(Evaluator::<13>::new(model, m)),
-        5 => Box::new(Evaluator::<16>::new(model, m)),
-        6 => Box::new(Evaluator::<19>::new(model, m)),
-        7 => Box::new(Evaluator::<22>::new(model, m)),
-        8 => Box::new(Evaluator::<25>::new(model, m)),
+        1 => Box::new(Evaluator::<1, 2, 4>::new(model, m)),
+        2 => Box::new(Evaluator::<2, 4, 7>::new(model, m)),
+        3 => Box::new(Evaluator::<3, 6, 10>::new(model, m)),
+        4 => Box::new(Evaluator::<4, 8, 13>::new(model, m)),
+        5 => Box::new(Evaluator::<5, 10, 16>::new(model, m)),
+        6 => Box::new(Evaluator::<6, 12, 19>::new(model, m)),
+        7 => Box::new(Evaluator::<7, 14, 22>::new(model, m)),
+        8 => Box::new(Evaluator::<8, 16, 25>::new(model, m)),
         _ => {
             return Err(OcpError::UnsupportedDof {
                 dof: n,
@@ -420,4 +686,126 @@ pub(crate) fn evaluator(
             });
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scara() -> DynamicModel {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+        let mut m =
+            DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
+        m.load_drive_file(format!("{dir}/scara4.drives.toml"))
+            .unwrap();
+        m
+    }
+
+    fn all_terms() -> Vec<PointTerm> {
+        vec![
+            PointTerm::JointPosition,
+            PointTerm::JointVelocity,
+            PointTerm::JointAcceleration,
+            PointTerm::JointTorque,
+            PointTerm::MotorTorque,
+            PointTerm::TipPosition {
+                axis: 0,
+                parameter: Some(0),
+                velocity: 0.0,
+            },
+            PointTerm::TipPosition {
+                axis: 1,
+                parameter: None,
+                velocity: 0.2,
+            },
+            PointTerm::TipPosition {
+                axis: 2,
+                parameter: None,
+                velocity: 0.0,
+            },
+            PointTerm::TipVelocity { axis: 0 },
+            PointTerm::TipVelocity { axis: 2 },
+            PointTerm::TipAngularVelocity { axis: 2 },
+        ]
+    }
+
+    /// The structured Hessian equals one `Dual2SVec64<3n+1>` pass and central differences of
+    /// the (independent, first-order) Jacobian, for every term alone and all together.
+    #[test]
+    fn structured_hessian_matches_full_duals_and_finite_differences() {
+        let model = scara();
+        let terms = all_terms();
+        let m = total_outputs(&terms, 4);
+        let ev = Evaluator::<4, 8, 13>::new(&model, m);
+        let z: Vec<f64> = (0..13)
+            .map(|k| 0.3 * ((k as f64) * 1.3).sin() + if k == 12 { 0.9 } else { 0.1 })
+            .collect();
+        let p = [0.8, -0.25];
+        let tau = 0.37;
+        let mut cases: Vec<Vec<PointTerm>> = terms.iter().map(|t| vec![t.clone()]).collect();
+        cases.push(terms.clone());
+        for case in &cases {
+            let mc = total_outputs(case, 4);
+            let w: Vec<f64> = (0..mc).map(|k| ((k as f64) * 0.71 + 0.2).cos()).collect();
+            let (mut h, mut href) = (vec![0.0; 169], vec![0.0; 169]);
+            ev.hessian(&model, &z, tau, &p, case, &w, &mut h).unwrap();
+            ev.hessian_full(&model, &z, tau, &p, case, &w, &mut href)
+                .unwrap();
+            let scale = href.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+            for k in 0..169 {
+                assert!(
+                    (h[k] - href[k]).abs() < 1e-10 * scale,
+                    "{case:?} entry {k}: {} vs {}",
+                    h[k],
+                    href[k]
+                );
+                assert_eq!(h[k], h[(k % 13) * 13 + k / 13], "symmetry");
+            }
+            // Central differences of ∇(wᵀ out) from the first-order duals.
+            let grad = |zz: &[f64]| {
+                let mut jac = vec![0.0; mc * 13];
+                ev.jacobian(&model, zz, tau, &p, case, &mut jac).unwrap();
+                (0..13)
+                    .map(|c| (0..mc).map(|r| w[r] * jac[r * 13 + c]).sum::<f64>())
+                    .collect::<Vec<f64>>()
+            };
+            let step = 1e-6;
+            for c in 0..13 {
+                let (mut zp, mut zm) = (z.clone(), z.clone());
+                zp[c] += step;
+                zm[c] -= step;
+                let (gp, gm) = (grad(&zp), grad(&zm));
+                for r in 0..13 {
+                    let fd = (gp[r] - gm[r]) / (2.0 * step);
+                    assert!(
+                        (fd - h[r * 13 + c]).abs() < 1e-5 * scale,
+                        "{case:?} ({r}, {c}): fd {fd} vs {}",
+                        h[r * 13 + c]
+                    );
+                }
+            }
+        }
+    }
+
+    /// Zero weights give a zero Hessian (the passes are skipped).
+    #[test]
+    fn zero_weights_give_zero_hessian() {
+        let model = scara();
+        let terms = all_terms();
+        let m = total_outputs(&terms, 4);
+        let ev = Evaluator::<4, 8, 13>::new(&model, m);
+        let z: Vec<f64> = (0..13).map(|k| 0.1 + 0.05 * k as f64).collect();
+        let mut h = vec![1.0; 169];
+        ev.hessian(
+            &model,
+            &z,
+            0.5,
+            &[0.8, -0.25],
+            &terms,
+            &vec![0.0; m],
+            &mut h,
+        )
+        .unwrap();
+        assert!(h.iter().all(|&x| x == 0.0));
+    }
 }
