@@ -6,6 +6,7 @@
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings};
+use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::scara4::{self, Variant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -39,6 +40,18 @@ fn benches(c: &mut Criterion) {
         let mut jac = vec![0.0; p.jacobian_structure().len()];
         let mut hess = vec![0.0; p.hessian_structure().len()];
         let lambda = vec![0.5; m];
+        c.bench_function(&format!("ocp/scara4 {label} hessian at one point"), |b| {
+            b.iter(|| {
+                p.hessian_values(&w, &params, 1.0, &lambda, &mut hess);
+                black_box(hess[0])
+            })
+        });
+        c.bench_function(&format!("ocp/scara4 {label} jacobian at one point"), |b| {
+            b.iter(|| {
+                p.jacobian_values(&w, &params, &mut jac);
+                black_box(jac[0])
+            })
+        });
         c.bench_function(
             &format!("ocp/scara4 {label} all derivatives at one point"),
             |b| {
@@ -55,5 +68,25 @@ fn benches(c: &mut Criterion) {
     }
 }
 
-criterion_group!(ocp, benches);
+fn furuta(c: &mut Criterion) {
+    let path = format!("{}/../robots/furuta.urdf", env!("CARGO_MANIFEST_DIR"));
+    let model = DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").expect("robot");
+    let p = furuta::swing_up(model, StateTranscriptionChoice::MultipleShooting).expect("problem");
+    let (n, m) = (p.num_variables(), p.num_constraints());
+    let mut w = vec![0.0; n];
+    p.initial_point(&mut w);
+    for (k, x) in w.iter_mut().enumerate() {
+        *x += 0.01 * ((k as f64) * 0.7).sin();
+    }
+    let mut hess = vec![0.0; p.hessian_structure().len()];
+    let lambda = vec![0.5; m];
+    c.bench_function("ocp/furuta multiple shooting hessian at one point", |b| {
+        b.iter(|| {
+            p.hessian_values(&w, &[], 1.0, &lambda, &mut hess);
+            black_box(hess[0])
+        })
+    });
+}
+
+criterion_group!(ocp, benches, furuta);
 criterion_main!(ocp);

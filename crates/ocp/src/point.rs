@@ -14,7 +14,7 @@ use std::cell::RefCell;
 
 use bahn_dynamics::{DynamicModel, FrictionMode};
 use nalgebra::RealField;
-use num_dual::{Dual2SVec64, DualSVec64};
+use num_dual::{Dual2SVec64, DualSVec64, HyperDualSVec64};
 
 use crate::error::{OcpError, Result};
 
@@ -299,7 +299,9 @@ pub(crate) trait PointDerivatives {
 /// tip velocities) and the first-order pass for `∂(M(q) λ)/∂q`, and the physical gradient and
 /// Hessian before the chain rule to `z`.
 struct SecondOrder<const N: usize, const N2: usize> {
-    over_q: Context<Dual2SVec64<N>>,
+    over_q: (Context<Dual2SVec64<N>>, Vec<Dual2SVec64<N>>),
+    over_qd: (Context<Dual2SVec64<N>>, Vec<Dual2SVec64<N>>),
+    mixed: (Context<HyperDualSVec64<N, N>>, Vec<HyperDualSVec64<N, N>>),
     over_qqd: (Context<Dual2SVec64<N2>>, Vec<Dual2SVec64<N2>>),
     mass: (
         Context<DualSVec64<N>>,
@@ -331,7 +333,9 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
                 vec![DualSVec64::from_re(0.0); max_outputs],
             )),
             second: RefCell::new(SecondOrder {
-                over_q: Context::new(model),
+                over_q: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
+                over_qd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
+                mixed: (Context::new(model), vec![HyperDualSVec64::from_re(0.0); N]),
                 over_qqd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
                 mass: (
                     Context::new(model),
@@ -513,36 +517,29 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                 }
             }
         }
-        // Tip positions: functions of q.
-        if any_tip {
-            let ctx = &mut s.over_q;
+        // Functions of q at fixed (q̇, q̈): tip positions, and the (q, q) block of the torques.
+        if any_tip || any_torque {
+            let (ctx, tq) = &mut s.over_q;
             for i in 0..n {
                 ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
-            }
-            model
-                .kinematics()
-                .forward_kinematics(&mut ctx.kin, &ctx.q)?;
-            let mut acc = Dual2SVec64::<N>::from_re(0.0);
-            let mut o = 0;
-            for term in terms {
-                if let PointTerm::TipPosition { axis, .. } = term
-                    && weights[o] != 0.0
-                {
-                    acc += ctx.kin.tip_pose().position[*axis] * weights[o];
-                }
-                o += term.num_outputs(n);
-            }
-            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
-        }
-        // Torques and tip velocities: functions of (q, q̇) at fixed q̈ ...
-        if any_torque || any_tipvel {
-            let (ctx, tq) = &mut s.over_qqd;
-            for i in 0..n {
-                ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
-                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(n + i);
+                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t);
                 ctx.qdd[i] = Dual2SVec64::from_re(z[2 * n + i] * inv_t2);
             }
-            let mut acc = Dual2SVec64::<N2>::from_re(0.0);
+            let mut acc = Dual2SVec64::<N>::from_re(0.0);
+            if any_tip {
+                model
+                    .kinematics()
+                    .forward_kinematics(&mut ctx.kin, &ctx.q)?;
+                let mut o = 0;
+                for term in terms {
+                    if let PointTerm::TipPosition { axis, .. } = term
+                        && weights[o] != 0.0
+                    {
+                        acc += ctx.kin.tip_pose().position[*axis] * weights[o];
+                    }
+                    o += term.num_outputs(n);
+                }
+            }
             if any_torque {
                 model.joint_torques(
                     &mut ctx.dynw,
@@ -558,29 +555,101 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                     }
                 }
             }
-            if any_tipvel {
-                model
-                    .kinematics()
-                    .forward_kinematics(&mut ctx.kin, &ctx.q)?;
-                let jac = ctx.kin.jacobian();
-                let mut o = 0;
-                for term in terms {
-                    let row = match term {
-                        PointTerm::TipVelocity { axis } => Some(3 + axis),
-                        PointTerm::TipAngularVelocity { axis } => Some(*axis),
-                        _ => None,
-                    };
-                    if let Some(row) = row
-                        && weights[o] != 0.0
-                    {
-                        let mut v = Dual2SVec64::<N2>::from_re(0.0);
-                        for i in 0..n {
-                            v += jac[(row, i)] * ctx.qd[i];
-                        }
-                        acc += v * weights[o];
-                    }
-                    o += term.num_outputs(n);
+            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
+        }
+        if any_torque {
+            // The (q̇, q̇) block at fixed (q, q̈) ...
+            let (ctx, tq) = &mut s.over_qd;
+            for i in 0..n {
+                ctx.q[i] = Dual2SVec64::from_re(z[i]);
+                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(i);
+                ctx.qdd[i] = Dual2SVec64::from_re(z[2 * n + i] * inv_t2);
+            }
+            model.joint_torques(
+                &mut ctx.dynw,
+                &ctx.q,
+                &ctx.qd,
+                &ctx.qdd,
+                FrictionMode::Smooth,
+                &mut tq[..n],
+            )?;
+            let mut acc = Dual2SVec64::<N>::from_re(0.0);
+            for (t, &l) in tq.iter().zip(&s.lambda) {
+                if l != 0.0 {
+                    acc += *t * l;
                 }
+            }
+            if let Some(h) = &acc.v2.0 {
+                for a in 0..n {
+                    for b in 0..n {
+                        s.hx[(n + a) * nx + n + b] += h[(a, b)];
+                    }
+                }
+            }
+            // ... and the (q, q̇) block with its q̇-gradient by hyper-dual numbers.
+            let (ctx, tq) = &mut s.mixed;
+            for i in 0..n {
+                ctx.q[i] = HyperDualSVec64::from_re(z[i]).derivative1(i);
+                ctx.qd[i] = HyperDualSVec64::from_re(z[n + i] * inv_t).derivative2(i);
+                ctx.qdd[i] = HyperDualSVec64::from_re(z[2 * n + i] * inv_t2);
+            }
+            model.joint_torques(
+                &mut ctx.dynw,
+                &ctx.q,
+                &ctx.qd,
+                &ctx.qdd,
+                FrictionMode::Smooth,
+                &mut tq[..n],
+            )?;
+            let mut acc = HyperDualSVec64::<N, N>::from_re(0.0);
+            for (t, &l) in tq.iter().zip(&s.lambda) {
+                if l != 0.0 {
+                    acc += *t * l;
+                }
+            }
+            if let Some(g) = &acc.eps2.0 {
+                for b in 0..n {
+                    s.gx[n + b] += g[b];
+                }
+            }
+            if let Some(h) = &acc.eps1eps2.0 {
+                for a in 0..n {
+                    for b in 0..n {
+                        s.hx[a * nx + n + b] += h[(a, b)];
+                        s.hx[(n + b) * nx + a] += h[(a, b)];
+                    }
+                }
+            }
+        }
+        // Tip velocities J(q) q̇: functions of (q, q̇) (terminal sites only).
+        if any_tipvel {
+            let ctx = &mut s.over_qqd.0;
+            for i in 0..n {
+                ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
+                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(n + i);
+            }
+            model
+                .kinematics()
+                .forward_kinematics(&mut ctx.kin, &ctx.q)?;
+            let jac = ctx.kin.jacobian();
+            let mut acc = Dual2SVec64::<N2>::from_re(0.0);
+            let mut o = 0;
+            for term in terms {
+                let row = match term {
+                    PointTerm::TipVelocity { axis } => Some(3 + axis),
+                    PointTerm::TipAngularVelocity { axis } => Some(*axis),
+                    _ => None,
+                };
+                if let Some(row) = row
+                    && weights[o] != 0.0
+                {
+                    let mut v = Dual2SVec64::<N2>::from_re(0.0);
+                    for i in 0..n {
+                        v += jac[(row, i)] * ctx.qd[i];
+                    }
+                    acc += v * weights[o];
+                }
+                o += term.num_outputs(n);
             }
             add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
         }
