@@ -278,13 +278,13 @@ fn defect_evaluator<M: StateSpace + 'static>(
 ///     fn scratch<S: RealField + Copy>(&self) {}
 ///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
 /// }
-/// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::Trapezoidal, 50, Duration::Fixed(1.0));
+/// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::Trapezoidal, 200, Duration::Fixed(1.0));
 /// spec.initial_state = vec![0.0, 0.0];
 /// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
 /// let p = StateSpaceProblem::new(spec)?;
 /// let r = bahn_nlp::Solver::new(&p, Default::default())?.solve(&p);
 /// assert_eq!(r.status, SolveStatus::Solved);
-/// assert!((r.objective - 12.0).abs() < 0.01);
+/// assert!((r.objective - 12.0).abs() < 0.005); // O(h²): 12.0012 at N = 200
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub struct StateSpaceProblem<M: StateSpace + 'static> {
