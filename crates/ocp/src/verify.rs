@@ -397,7 +397,7 @@ impl AdmissiblePlan {
 }
 
 /// New check points for a violation profile: in every violated arc (consecutive grid
-/// instants above `tol`) its largest violation and, for arcs wider than one instant, both ends —
+/// instants above `tol`) its largest violation, both ends and every fourth instant between —
 /// a single point at the maximum lets the violation move to the arc's flanks in the re-solve.
 fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
     let mut out = Vec::new();
@@ -417,12 +417,10 @@ fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
         }
         let end = k - 1;
         out.push(taus[best]);
-        if end > start {
-            for e in [start, end] {
-                if e != best {
-                    out.push(taus[e]);
-                }
-            }
+        for e in
+            (start..=end).filter(|&e| e != best && (e == start || e == end || (e - start) % 4 == 0))
+        {
+            out.push(taus[e]);
         }
     }
     out
@@ -515,6 +513,18 @@ pub fn solve_admissible(
         result = s.solve_warm(&next, &warm)?;
         total_iterations += result.iterations;
         solve_time += result.timings.total.as_secs_f64();
+        if result.status != SolveStatus::Solved {
+            // The warm start can stall near the old active set: retry from the same primal
+            // point with fresh multipliers and the default barrier.
+            let cold = WarmStart {
+                w: warm.w.clone(),
+                ..Default::default()
+            };
+            let mut s = next.solver(settings.solver.clone())?;
+            result = s.solve_warm(&next, &cold)?;
+            total_iterations += result.iterations;
+            solve_time += result.timings.total.as_secs_f64();
+        }
         problem = next;
         rounds += 1;
     }
