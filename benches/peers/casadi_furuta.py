@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Peer of the Furuta (rotary) pendulum swing-up benchmark
-(/work/shared/reference/furuta-swingup.md, thesis Sec. 4.1 and Ex. 4.2) in CasADi + Ipopt
+(../shared/reference/furuta-swingup.md, thesis Sec. 4.1 and Ex. 4.2) in CasADi + Ipopt
 (exact Hessian, tol 1e-8).
 
 Model (derived by hand, cross-checked against CasADi AD of the Lagrangian built from the
@@ -271,7 +271,7 @@ def main():
           f"{r2['iterations']} it, {r2['solve_time_s'] * 1e3:.1f} ms, {r2['status']}, "
           f"q1(T) = {r2['q1_T']:.6f}, fine re-sim terminal error {r2['terminal_error_fine']:.2e}, "
           f"max|u| {r2['max_abs_u']:.4f}", flush=True)
-    doc = {"spec": "/work/shared/reference/furuta-swingup.md", "producer": "benches/peers/casadi_furuta.py",
+    doc = {"spec": "../shared/reference/furuta-swingup.md", "producer": "benches/peers/casadi_furuta.py",
            "casadi": ca.__version__, "ipopt_tol": 1e-8, "energy_drift_check": drift,
            "params": {"L1": L1, "m1": M1, "L2": L2, "m2": M2, "g": G, "b1": B1, "b2": B2,
                       "u_max": U_MAX, "T": T_END},

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Peer of the SCARA4 conveyor benchmark (/work/shared/reference/scara4-conveyor.md, thesis
+"""Peer of the SCARA4 conveyor benchmark (../shared/reference/scara4-conveyor.md, thesis
 Ex. 4.3, problem (4.2.4)): the same B-spline transcription in CasADi (SX) + Ipopt, exact
 Hessian, tolerance 1e-8, cold start as prescribed. Written independently of the Rust code so
 that its optima can serve as a reference.
@@ -373,7 +373,7 @@ def main():
         path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference", "scara4_casadi.json")
         os.makedirs(os.path.dirname(path), exist_ok=True)
         doc = {
-            "spec": "/work/shared/reference/scara4-conveyor.md",
+            "spec": "../shared/reference/scara4-conveyor.md",
             "producer": "benches/peers/casadi_scara4.py --all",
             "casadi": ca.__version__, "ipopt_tol": 1e-8,
             "w_layout": "vec(P[:, 3:20]) column-major, joint fastest (68), then T (absent for energy)",
