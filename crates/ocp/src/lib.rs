@@ -37,6 +37,7 @@
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
+mod duals;
 mod error;
 pub mod furuta;
 mod guess;

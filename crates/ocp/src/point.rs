@@ -16,6 +16,9 @@ use bahn_dynamics::{DynamicModel, FrictionMode};
 use nalgebra::RealField;
 use num_dual::{Dual2SVec64, DualSVec64, HyperDualSVec64};
 
+use crate::duals::{jacobian_rows, seed1};
+#[cfg(test)]
+use crate::duals::{seed2, weighted_hessian};
 use crate::error::{OcpError, Result};
 
 /// Largest number of joints the transcriptions are compiled for.
@@ -371,25 +374,9 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
         let m = total_outputs(terms, model.dof());
         let mut guard = self.full.borrow_mut();
         let (ctx, out) = &mut *guard;
-        let zd: [Dual2SVec64<NZ>; NZ] =
-            core::array::from_fn(|i| Dual2SVec64::from_re(z[i]).derivative(i));
+        let zd: [Dual2SVec64<NZ>; NZ] = seed2(z);
         eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-        let mut acc = Dual2SVec64::<NZ>::from_re(0.0);
-        for (o, &w) in out[..m].iter().zip(weights) {
-            if w != 0.0 {
-                acc += *o * w;
-            }
-        }
-        match &acc.v2.0 {
-            Some(h) => {
-                for r in 0..NZ {
-                    for c in 0..NZ {
-                        hess[r * NZ + c] = h[(r, c)];
-                    }
-                }
-            }
-            None => hess[..NZ * NZ].fill(0.0),
-        }
+        weighted_hessian(&out[..m], weights, hess);
         Ok(())
     }
 }
@@ -442,16 +429,9 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         let m = total_outputs(terms, model.dof());
         let mut guard = self.first.borrow_mut();
         let (ctx, out) = &mut *guard;
-        let zd: [DualSVec64<NZ>; NZ] =
-            core::array::from_fn(|i| DualSVec64::from_re(z[i]).derivative(i));
+        let zd: [DualSVec64<NZ>; NZ] = seed1(z);
         eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-        for (r, o) in out[..m].iter().enumerate() {
-            let row = &mut jac[r * NZ..(r + 1) * NZ];
-            match &o.eps.0 {
-                Some(v) => row.copy_from_slice(v.as_slice()),
-                None => row.fill(0.0),
-            }
-        }
+        jacobian_rows(&out[..m], jac);
         Ok(())
     }
 

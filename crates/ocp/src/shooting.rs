@@ -19,6 +19,7 @@ use bahn_nlp::Problem;
 use nalgebra::RealField;
 use num_dual::{Dual2SVec64, DualSVec64};
 
+use crate::duals::{jacobian_rows, seed1, seed2, weighted_hessian};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -200,39 +201,16 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
 
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
         let mut c = self.d1.borrow_mut();
-        let vd: [DualSVec64<NV>; NV] =
-            core::array::from_fn(|i| DualSVec64::from_re(v[i]).derivative(i));
+        let vd: [DualSVec64<NV>; NV] = seed1(v);
         defect(&self.shape, m, &mut c, &vd);
-        for (r, o) in c.out.iter().enumerate() {
-            let row = &mut jac[r * NV..(r + 1) * NV];
-            match &o.eps.0 {
-                Some(d) => row.copy_from_slice(d.as_slice()),
-                None => row.fill(0.0),
-            }
-        }
+        jacobian_rows(&c.out, jac);
     }
 
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut c = self.d2.borrow_mut();
-        let vd: [Dual2SVec64<NV>; NV] =
-            core::array::from_fn(|i| Dual2SVec64::from_re(v[i]).derivative(i));
+        let vd: [Dual2SVec64<NV>; NV] = seed2(v);
         defect(&self.shape, m, &mut c, &vd);
-        let mut acc = Dual2SVec64::<NV>::from_re(0.0);
-        for (o, &w) in c.out.iter().zip(weights) {
-            if w != 0.0 {
-                acc += *o * w;
-            }
-        }
-        match &acc.v2.0 {
-            Some(h) => {
-                for r in 0..NV {
-                    for col in 0..NV {
-                        hess[r * NV + col] = h[(r, col)];
-                    }
-                }
-            }
-            None => hess[..NV * NV].fill(0.0),
-        }
+        weighted_hessian(&c.out, weights, hess);
     }
 }
 

@@ -11,6 +11,7 @@ use bahn_nlp::Problem;
 use nalgebra::RealField;
 use num_dual::{Dual2SVec64, DualSVec64};
 
+use crate::duals::{jacobian_rows, seed1, seed2, weighted_hessian};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -241,37 +242,15 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
     }
     fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]) {
         let mut c = self.d1.borrow_mut();
-        let ad: [DualSVec64<NA>; NA] =
-            core::array::from_fn(|i| DualSVec64::from_re(a[i]).derivative(i));
+        let ad: [DualSVec64<NA>; NA] = seed1(a);
         simulate(&self.sim, m, &mut c, &ad);
-        for (r, o) in c.rk.x.iter().enumerate() {
-            match &o.eps.0 {
-                Some(d) => jac[r * NA..(r + 1) * NA].copy_from_slice(d.as_slice()),
-                None => jac[r * NA..(r + 1) * NA].fill(0.0),
-            }
-        }
+        jacobian_rows(&c.rk.x, jac);
     }
     fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut c = self.d2.borrow_mut();
-        let ad: [Dual2SVec64<NA>; NA] =
-            core::array::from_fn(|i| Dual2SVec64::from_re(a[i]).derivative(i));
+        let ad: [Dual2SVec64<NA>; NA] = seed2(a);
         simulate(&self.sim, m, &mut c, &ad);
-        let mut acc = Dual2SVec64::<NA>::from_re(0.0);
-        for (o, &w) in c.rk.x.iter().zip(weights) {
-            if w != 0.0 {
-                acc += *o * w;
-            }
-        }
-        match &acc.v2.0 {
-            Some(h) => {
-                for r in 0..NA {
-                    for col in 0..NA {
-                        hess[r * NA + col] = h[(r, col)];
-                    }
-                }
-            }
-            None => hess[..NA * NA].fill(0.0),
-        }
+        weighted_hessian(&c.rk.x, weights, hess);
     }
 }
 
