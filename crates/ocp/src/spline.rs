@@ -193,20 +193,110 @@ impl PointConstraint {
     }
 }
 
-/// The objective `w_T T + w_E J_E`, with the pseudo-energy `J_E = Σ_i Σ_k (Q_ik/T)²` of the
-/// velocity control points `Q_ik / T` (rad/s; thesis Example 4.4). Weighted sums such as
-/// (4.2.5a) set both.
+/// A weighted least-squares cost on the outputs of a [`PointTerm`]:
+/// `Σ_o weights_o (out_o − target_o)²` (units: those of `weights` times the output squared).
+///
+/// Used by [`Objective::integral`] (integrated over time, `∫₀ᵀ … dt`) and
+/// [`Objective::terminal`] (a Mayer term at `t = T`). Cost terms may not read problem
+/// parameters (put a parametric target into a constraint instead).
+///
+/// ```
+/// use bahn_ocp::{CostTerm, PointTerm};
+/// let c = CostTerm::new(PointTerm::JointTorque, vec![1.0; 4]);
+/// assert_eq!(c.target, vec![0.0; 4]);
+/// let c = CostTerm::new(PointTerm::JointPosition, vec![10.0; 2]).with_target(vec![0.5, -0.5]);
+/// assert_eq!(c.target[1], -0.5);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct CostTerm {
+    /// The function of the state whose outputs are penalized.
+    pub term: PointTerm,
+    /// Non-negative weight per output.
+    pub weights: Vec<f64>,
+    /// Target value per output (default zero).
+    pub target: Vec<f64>,
+}
+
+impl CostTerm {
+    /// `Σ_o weights_o out_o²` (zero targets).
+    ///
+    /// ```
+    /// let c = bahn_ocp::CostTerm::new(bahn_ocp::PointTerm::JointVelocity, vec![1.0; 3]);
+    /// assert_eq!(c.weights.len(), 3);
+    /// ```
+    pub fn new(term: PointTerm, weights: Vec<f64>) -> Self {
+        let target = vec![0.0; weights.len()];
+        Self {
+            term,
+            weights,
+            target,
+        }
+    }
+
+    /// The same cost about `target` instead of zero.
+    ///
+    /// ```
+    /// use bahn_ocp::{CostTerm, PointTerm};
+    /// let c = CostTerm::new(PointTerm::JointPosition, vec![1.0]).with_target(vec![0.3]);
+    /// assert_eq!(c.target, vec![0.3]);
+    /// ```
+    pub fn with_target(mut self, target: Vec<f64>) -> Self {
+        self.target = target;
+        self
+    }
+}
+
+/// The objective
+/// `w_T T + w_E J_E + ∫₀ᵀ Σ_c cost_c(t) dt + Σ_c terminal_c(T)`:
+///
+/// * the duration `T` with weight `time` (1/s);
+/// * the pseudo-energy `J_E = Σ_i Σ_k (Q_ik/T)²` of the velocity control points `Q_ik / T`
+///   (rad/s; thesis Example 4.4) with weight `pseudo_energy` (s²/rad²);
+/// * Lagrange terms [`CostTerm`]s integrated over time, e.g. `∫ τᵀτ dt` with
+///   [`PointTerm::JointTorque`] and unit weights. The integral is `T ∫₀¹ … dτ` by
+///   Gauss–Legendre quadrature with `quadrature_nodes` nodes on every knot span (exact for
+///   polynomial integrands of degree `2·quadrature_nodes − 1`, e.g. `∫ q̈ᵀq̈ dt` of cubic
+///   splines with 2 nodes; torques are not polynomial, so it is an approximation there);
+/// * Mayer terms [`CostTerm`]s at `t = T`.
+///
+/// Weighted sums such as (4.2.5a) set several.
 ///
 /// ```
 /// let o = bahn_ocp::Objective::minimum_time();
 /// assert_eq!((o.time, o.pseudo_energy), (1.0, 0.0));
+/// let o = bahn_ocp::Objective::minimum_torque_squared(4);
+/// assert_eq!(o.integral.len(), 1);
 /// ```
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Objective {
     /// Weight of `T` (1/s).
     pub time: f64,
     /// Weight of `J_E` (s²/rad²).
     pub pseudo_energy: f64,
+    /// Integrated costs `∫₀ᵀ cost(t) dt`.
+    pub integral: Vec<CostTerm>,
+    /// Mayer costs at `t = T`.
+    pub terminal: Vec<CostTerm>,
+    /// Gauss–Legendre nodes per knot span for `integral` (1..=10, default 3).
+    pub quadrature_nodes: usize,
+}
+
+impl Default for Objective {
+    /// No cost at all (every weight zero), 3 quadrature nodes.
+    ///
+    /// ```
+    /// let o = bahn_ocp::Objective::default();
+    /// assert_eq!((o.time, o.quadrature_nodes), (0.0, 3));
+    /// ```
+    fn default() -> Self {
+        Self {
+            time: 0.0,
+            pseudo_energy: 0.0,
+            integral: Vec::new(),
+            terminal: Vec::new(),
+            quadrature_nodes: 3,
+        }
+    }
 }
 
 impl Objective {
@@ -218,7 +308,7 @@ impl Objective {
     pub fn minimum_time() -> Self {
         Self {
             time: 1.0,
-            pseudo_energy: 0.0,
+            ..Self::default()
         }
     }
 
@@ -229,8 +319,22 @@ impl Objective {
     /// ```
     pub fn minimum_energy() -> Self {
         Self {
-            time: 0.0,
             pseudo_energy: 1.0,
+            ..Self::default()
+        }
+    }
+
+    /// `min ∫₀ᵀ τᵀτ dt` (N² m² s) for a robot with `dof` joints: joint torques including
+    /// friction and reflected rotor inertia.
+    ///
+    /// ```
+    /// let o = bahn_ocp::Objective::minimum_torque_squared(2);
+    /// assert_eq!(o.integral[0].weights, vec![1.0, 1.0]);
+    /// ```
+    pub fn minimum_torque_squared(dof: usize) -> Self {
+        Self {
+            integral: vec![CostTerm::new(PointTerm::JointTorque, vec![1.0; dof])],
+            ..Self::default()
         }
     }
 }
@@ -349,8 +453,20 @@ struct BoxRow {
     hess_offset: usize,
 }
 
+/// A site of the objective: quadrature node of an integral (`quadrature = Some(c)`, the cost
+/// is `c T Σ w (out − target)²`) or the Mayer site at `τ = 1` (`None`, `Σ w (out − target)²`).
+#[derive(Clone, Debug)]
+struct CostSite {
+    site: Site,
+    weights: Vec<f64>,
+    targets: Vec<f64>,
+    quadrature: Option<f64>,
+}
+
 #[derive(Debug)]
 struct Scratch {
+    /// Gradient of one cost site in `z`.
+    gz: Vec<f64>,
     ctrl: Vec<f64>,
     z: Vec<f64>,
     out: Vec<f64>,
@@ -400,6 +516,7 @@ pub struct SplineProblem {
     box_hess: Vec<usize>,
     t_bounds: (f64, f64),
     sites: Vec<Site>,
+    cost_sites: Vec<CostSite>,
     row_lower: Vec<f64>,
     row_upper: Vec<f64>,
     jac_structure: Vec<(usize, usize)>,
@@ -615,6 +732,38 @@ impl SplineProblem {
             }
         }
 
+        let obj = &spec.objective;
+        for c in obj.integral.iter().chain(&obj.terminal) {
+            c.term.validate(&spec.model, np)?;
+            if let Some(k) = c.term.parameter() {
+                return Err(OcpError::InvalidSetting {
+                    name: "objective cost term parameter",
+                    value: k as f64,
+                    reason: "cost terms cannot read parameters; put a parametric target into a constraint",
+                });
+            }
+            let m = c.term.num_outputs(n);
+            len("cost weights", &c.weights, m)?;
+            len("cost target", &c.target, m)?;
+            finite("cost target", &c.target)?;
+            for (i, &x) in c.weights.iter().enumerate() {
+                if !(x >= 0.0) || !x.is_finite() {
+                    return Err(OcpError::InvalidValue {
+                        what: "cost weights (finite, ≥ 0)",
+                        index: i,
+                        value: x,
+                    });
+                }
+            }
+        }
+        if !obj.integral.is_empty() && !(1..=10).contains(&obj.quadrature_nodes) {
+            return Err(OcpError::InvalidSetting {
+                name: "quadrature_nodes",
+                value: obj.quadrature_nodes as f64,
+                reason: "must be in 1..=10",
+            });
+        }
+
         // Variables.
         let mut fixed = vec![0.0; ncp * n];
         let mut var_of = vec![None; ncp * n];
@@ -827,6 +976,50 @@ impl SplineProblem {
             let terms = list.iter().map(|c| c.term.clone()).collect();
             sites.push(make_site(tau, terms, rows, &mut jac_structure, &mut hp)?);
         }
+        // Objective sites: Gauss–Legendre nodes on every knot span, and the Mayer site.
+        let mut cost_sites = Vec::new();
+        let flatten = |list: &[CostTerm]| -> (Vec<PointTerm>, Vec<f64>, Vec<f64>) {
+            let terms = list.iter().map(|c| c.term.clone()).collect();
+            let weights = list
+                .iter()
+                .flat_map(|c| c.weights.iter().copied())
+                .collect();
+            let targets = list.iter().flat_map(|c| c.target.iter().copied()).collect();
+            (terms, weights, targets)
+        };
+        if !obj.integral.is_empty() {
+            let (terms, weights, targets) = flatten(&obj.integral);
+            let (nodes, node_weights) = bahn_bspline::gauss_legendre(obj.quadrature_nodes);
+            let breaks = knots.breakpoints();
+            for span in breaks.windows(2) {
+                let (mid, half) = (0.5 * (span[0] + span[1]), 0.5 * (span[1] - span[0]));
+                for (x, c) in nodes.iter().zip(&node_weights) {
+                    let site = make_site(
+                        mid + half * x,
+                        terms.clone(),
+                        Vec::new(),
+                        &mut jac_structure,
+                        &mut hp,
+                    )?;
+                    cost_sites.push(CostSite {
+                        site,
+                        weights: weights.clone(),
+                        targets: targets.clone(),
+                        quadrature: Some(half * c),
+                    });
+                }
+            }
+        }
+        if !obj.terminal.is_empty() {
+            let (terms, weights, targets) = flatten(&obj.terminal);
+            let site = make_site(1.0, terms, Vec::new(), &mut jac_structure, &mut hp)?;
+            cost_sites.push(CostSite {
+                site,
+                weights,
+                targets,
+                quadrature: None,
+            });
+        }
         // Minimum time has no Hessian; give T a diagonal entry for the regularization.
         if let Some(t) = t_var {
             hp.index(t, t);
@@ -866,11 +1059,22 @@ impl SplineProblem {
         if let Some(t) = t_var {
             x0[t] = t_initial;
         }
-        let max_out = sites.iter().map(|s| s.rows.len()).max().unwrap_or(0);
-        let max_local = sites.iter().map(|s| s.vars.len()).max().unwrap_or(0);
+        let max_out = sites
+            .iter()
+            .map(|s| s.rows.len())
+            .chain(cost_sites.iter().map(|c| c.weights.len()))
+            .max()
+            .unwrap_or(0);
+        let max_local = sites
+            .iter()
+            .chain(cost_sites.iter().map(|c| &c.site))
+            .map(|s| s.vars.len())
+            .max()
+            .unwrap_or(0);
         let nz = 3 * n + 1;
         let eval = evaluator(&spec.model, max_out)?;
         let scratch = RefCell::new(Scratch {
+            gz: vec![0.0; nz],
             ctrl: fixed.clone(),
             z: vec![0.0; nz],
             out: vec![0.0; max_out.max(1)],
@@ -892,6 +1096,7 @@ impl SplineProblem {
             energy_rows,
             energy_hess,
             sites,
+            cost_sites,
             row_lower,
             row_upper,
             jac_structure,
@@ -1186,6 +1391,180 @@ impl SplineProblem {
         }
         d
     }
+
+    /// Maps one row `∂/∂z` (length `3n + 1`) to the site's local variables (the chain rule
+    /// through the basis weights).
+    fn chain_row(&self, site: &Site, jz: &[f64], out: &mut [f64]) {
+        let (n, p1) = (self.n, self.spec.grid.degree + 1);
+        for (u, &(r, i)) in site.local.iter().enumerate() {
+            out[u] = if r == usize::MAX {
+                jz[3 * n]
+            } else {
+                site.basis[r] * jz[i]
+                    + site.basis[p1 + r] * jz[n + i]
+                    + site.basis[2 * p1 + r] * jz[2 * n + i]
+            };
+        }
+    }
+
+    /// Adds the Hessian `hz` (dense `(3n+1)²` in `z`) of one site to the global values:
+    /// `H_loc = Bᵀ hz B` with the basis weights `B`, lower pairs only.
+    fn scatter_hessian(&self, site: &Site, hz: &[f64], g_loc: &mut [f64], values: &mut [f64]) {
+        let (n, p1) = (self.n, self.spec.grid.degree + 1);
+        let nz = 3 * n + 1;
+        // G[u][c] = Σ_a b_a[r] H[(a, i), c]; H_loc[u][v] = Σ_b G[u][(b, i')] b_b[r'].
+        let nl = site.vars.len();
+        for (u, &(r, i)) in site.local.iter().enumerate() {
+            let g = &mut g_loc[u * nz..(u + 1) * nz];
+            if r == usize::MAX {
+                g.copy_from_slice(&hz[3 * n * nz..(3 * n + 1) * nz]);
+            } else {
+                let (b0, b1, b2) = (site.basis[r], site.basis[p1 + r], site.basis[2 * p1 + r]);
+                for c in 0..nz {
+                    g[c] = b0 * hz[i * nz + c]
+                        + b1 * hz[(n + i) * nz + c]
+                        + b2 * hz[(2 * n + i) * nz + c];
+                }
+            }
+        }
+        let mut pos = 0;
+        for u in 0..nl {
+            let g = &g_loc[u * nz..(u + 1) * nz];
+            for v in 0..=u {
+                let (r, i) = site.local[v];
+                let h = if r == usize::MAX {
+                    g[3 * n]
+                } else {
+                    site.basis[r] * g[i]
+                        + site.basis[p1 + r] * g[n + i]
+                        + site.basis[2 * p1 + r] * g[2 * n + i]
+                };
+                values[site.hess_index[pos]] += h;
+                pos += 1;
+            }
+        }
+    }
+
+    /// The cost of one objective site, `Σ w r²` (times `c T` at quadrature nodes), with the
+    /// residuals `r = out − target` left in `out`. `z` must hold the site's point.
+    fn cost_value(&self, c: &CostSite, z: &[f64], out: &mut [f64]) -> Result<f64> {
+        let m = c.weights.len();
+        self.eval.values(
+            &self.spec.model,
+            z,
+            c.site.tau,
+            &self.spec.parameters,
+            &c.site.terms,
+            &mut out[..m],
+        )?;
+        let mut sum = 0.0;
+        for o in 0..m {
+            out[o] -= c.targets[o];
+            sum += c.weights[o] * out[o] * out[o];
+        }
+        Ok(c.quadrature.map_or(sum, |q| q * z[3 * self.n] * sum))
+    }
+
+    /// For one objective site at the point in `s.z`: the residuals into `s.out`, their
+    /// Jacobian into `s.jac`, `∇_z S` into `s.gz`; returns `S = Σ w r²`. The site's cost is
+    /// `S`, or `c T S` at a quadrature node.
+    fn cost_gradient(&self, c: &CostSite, s: &mut Scratch) -> Result<f64> {
+        let (m, nz) = (c.weights.len(), 3 * self.n + 1);
+        self.eval.values(
+            &self.spec.model,
+            &s.z,
+            c.site.tau,
+            &self.spec.parameters,
+            &c.site.terms,
+            &mut s.out[..m],
+        )?;
+        self.eval.jacobian(
+            &self.spec.model,
+            &s.z,
+            c.site.tau,
+            &self.spec.parameters,
+            &c.site.terms,
+            &mut s.jac[..m * nz],
+        )?;
+        s.gz.fill(0.0);
+        let mut sum = 0.0;
+        for o in 0..m {
+            s.out[o] -= c.targets[o];
+            let wr = c.weights[o] * s.out[o];
+            sum += wr * s.out[o];
+            for (g, j) in s.gz.iter_mut().zip(&s.jac[o * nz..(o + 1) * nz]) {
+                *g += 2.0 * wr * j;
+            }
+        }
+        Ok(sum)
+    }
+
+    /// Adds the gradient of all objective sites to `grad`.
+    fn cost_gradients(&self, t: f64, s: &mut Scratch, grad: &mut [f64]) -> Result<()> {
+        let tn = 3 * self.n;
+        for c in &self.cost_sites {
+            self.site_point(&c.site, &s.ctrl, t, &mut s.z);
+            let sum = self.cost_gradient(c, s)?;
+            if let Some(q) = c.quadrature {
+                s.gz.iter_mut().for_each(|g| *g *= q * t);
+                s.gz[tn] += q * sum;
+            }
+            let nl = c.site.vars.len();
+            self.chain_row(&c.site, &s.gz, &mut s.g_loc[..nl]);
+            for (u, &v) in c.site.vars.iter().enumerate() {
+                grad[v] += s.g_loc[u];
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds `sigma ∇²` of all objective sites to the Hessian values:
+    /// `∇²S = Σ 2 w (J_oᵀ J_o + r_o ∇²out_o)`, and at quadrature nodes
+    /// `∇²(c T S) = c (T ∇²S + e_T ∇Sᵀ + ∇S e_Tᵀ)`.
+    fn cost_hessian(&self, t: f64, sigma: f64, s: &mut Scratch, values: &mut [f64]) -> Result<()> {
+        let (nz, tn) = (3 * self.n + 1, 3 * self.n);
+        for c in &self.cost_sites {
+            let m = c.weights.len();
+            self.site_point(&c.site, &s.ctrl, t, &mut s.z);
+            self.cost_gradient(c, s)?;
+            let scale = sigma * c.quadrature.map_or(1.0, |q| q * t);
+            for o in 0..m {
+                s.weights[o] = scale * 2.0 * c.weights[o] * s.out[o];
+            }
+            self.eval.hessian(
+                &self.spec.model,
+                &s.z,
+                c.site.tau,
+                &self.spec.parameters,
+                &c.site.terms,
+                &s.weights[..m],
+                &mut s.hess,
+            )?;
+            for o in 0..m {
+                let f = scale * 2.0 * c.weights[o];
+                if f == 0.0 {
+                    continue;
+                }
+                let j = &s.jac[o * nz..(o + 1) * nz];
+                for a in 0..nz {
+                    if j[a] != 0.0 {
+                        for b in 0..nz {
+                            s.hess[a * nz + b] += f * j[a] * j[b];
+                        }
+                    }
+                }
+            }
+            if let Some(q) = c.quadrature {
+                for a in 0..nz {
+                    let d = sigma * q * s.gz[a];
+                    s.hess[tn * nz + a] += d;
+                    s.hess[a * nz + tn] += d;
+                }
+            }
+            self.scatter_hessian(&c.site, &s.hess, &mut s.g_loc, values);
+        }
+        Ok(())
+    }
 }
 
 /// Writes NaN into `out` when an evaluation fails (the solver then reports the callback).
@@ -1245,6 +1624,18 @@ impl Problem for SplineProblem {
             }
             f += o.pseudo_energy * e / (t * t);
         }
+        if !self.cost_sites.is_empty() {
+            let mut guard = self.scratch.borrow_mut();
+            let s = &mut *guard;
+            self.fill_ctrl(w, &mut s.ctrl);
+            for c in &self.cost_sites {
+                self.site_point(&c.site, &s.ctrl, t, &mut s.z);
+                match self.cost_value(c, &s.z, &mut s.out) {
+                    Ok(v) => f += v,
+                    Err(_) => return f64::NAN,
+                }
+            }
+        }
         f
     }
 
@@ -1269,6 +1660,14 @@ impl Problem for SplineProblem {
                 if let Some(tv) = self.t_var {
                     grad[tv] -= 2.0 * we * d * d / (t * t * t);
                 }
+            }
+        }
+        if !self.cost_sites.is_empty() {
+            let mut guard = self.scratch.borrow_mut();
+            let s = &mut *guard;
+            self.fill_ctrl(w, &mut s.ctrl);
+            if self.cost_gradients(t, s, grad).is_err() {
+                poison(grad);
             }
         }
     }
@@ -1330,7 +1729,6 @@ impl Problem for SplineProblem {
             }
         }
         let nz = 3 * n + 1;
-        let p1 = self.spec.grid.degree + 1;
         for site in &self.sites {
             self.site_point(site, &s.ctrl, t, &mut s.z);
             let m = site.rows.len();
@@ -1351,17 +1749,8 @@ impl Problem for SplineProblem {
             }
             let nl = site.vars.len();
             for o in 0..m {
-                let jz = &s.jac[o * nz..(o + 1) * nz];
                 let out = &mut values[site.jac_offset + o * nl..site.jac_offset + (o + 1) * nl];
-                for (u, &(r, i)) in site.local.iter().enumerate() {
-                    out[u] = if r == usize::MAX {
-                        jz[3 * n]
-                    } else {
-                        site.basis[r] * jz[i]
-                            + site.basis[p1 + r] * jz[n + i]
-                            + site.basis[2 * p1 + r] * jz[2 * n + i]
-                    };
-                }
+                self.chain_row(site, &s.jac[o * nz..(o + 1) * nz], out);
             }
         }
     }
@@ -1431,8 +1820,6 @@ impl Problem for SplineProblem {
             }
         }
         // Sites.
-        let nz = 3 * n + 1;
-        let p1 = self.spec.grid.degree + 1;
         for site in &self.sites {
             let m = site.rows.len();
             let mut any = false;
@@ -1460,37 +1847,13 @@ impl Problem for SplineProblem {
                 poison(values);
                 return;
             }
-            // G[u][c] = Σ_a b_a[r] H[(a, i), c]; H_loc[u][v] = Σ_b G[u][(b, i')] b_b[r'].
-            let nl = site.vars.len();
-            for (u, &(r, i)) in site.local.iter().enumerate() {
-                let g = &mut s.g_loc[u * nz..(u + 1) * nz];
-                if r == usize::MAX {
-                    g.copy_from_slice(&s.hess[3 * n * nz..(3 * n + 1) * nz]);
-                } else {
-                    let (b0, b1, b2) = (site.basis[r], site.basis[p1 + r], site.basis[2 * p1 + r]);
-                    for c in 0..nz {
-                        g[c] = b0 * s.hess[i * nz + c]
-                            + b1 * s.hess[(n + i) * nz + c]
-                            + b2 * s.hess[(2 * n + i) * nz + c];
-                    }
-                }
-            }
-            let mut pos = 0;
-            for u in 0..nl {
-                let g = &s.g_loc[u * nz..(u + 1) * nz];
-                for v in 0..=u {
-                    let (r, i) = site.local[v];
-                    let h = if r == usize::MAX {
-                        g[3 * n]
-                    } else {
-                        site.basis[r] * g[i]
-                            + site.basis[p1 + r] * g[n + i]
-                            + site.basis[2 * p1 + r] * g[2 * n + i]
-                    };
-                    values[site.hess_index[pos]] += h;
-                    pos += 1;
-                }
-            }
+            self.scatter_hessian(site, &s.hess, &mut s.g_loc, values);
+        }
+        if !self.cost_sites.is_empty()
+            && sigma != 0.0
+            && self.cost_hessian(t, sigma, s, values).is_err()
+        {
+            poison(values);
         }
     }
 

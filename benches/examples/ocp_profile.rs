@@ -1,0 +1,44 @@
+//! Profiling driver for the SCARA4 derivative callbacks:
+//! `cargo run --release -p bahn-benches --example ocp_profile -- hessian 2000`
+//! (`hessian`, `jacobian` or `solve`, and a repeat count). Prints the mean time per call.
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::{Problem, Settings};
+use bahn_ocp::scara4::{self, Variant};
+use std::hint::black_box;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map_or("hessian", String::as_str).to_string();
+    let reps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let dir = format!("{}/../robots", env!("CARGO_MANIFEST_DIR"));
+    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
+        .expect("robot");
+    model
+        .load_drive_file(format!("{dir}/scara4.drives.toml"))
+        .expect("drives");
+    let p = scara4::problem(model, 0.8, Variant::Torque).expect("problem");
+    let (n, m) = (p.num_variables(), p.num_constraints());
+    let mut w = vec![0.0; n];
+    p.initial_point(&mut w);
+    let params = p.spec().parameters.clone();
+    let mut jac = vec![0.0; p.jacobian_structure().len()];
+    let mut hess = vec![0.0; p.hessian_structure().len()];
+    let lambda = vec![0.5; m];
+    let start = Instant::now();
+    for _ in 0..reps {
+        match what.as_str() {
+            "jacobian" => p.jacobian_values(&w, &params, &mut jac),
+            "solve" => {
+                let mut solver = p.solver(Settings::default()).expect("solver");
+                let s = solver.solve(&p);
+                black_box(s.objective);
+            }
+            _ => p.hessian_values(&w, &params, 1.0, &lambda, &mut hess),
+        }
+        black_box((&jac, &hess));
+    }
+    let dt = start.elapsed().as_secs_f64() / reps as f64;
+    println!("{what}: {:.3} µs per call", dt * 1e6);
+}
