@@ -20,11 +20,21 @@ use num_dual::Dual64;
 #[derive(Debug, Clone)]
 pub struct Workspace<T: RealField + Copy> {
     /// Rotation of body i+1 relative to body i (its parent).
-    rot: Vec<Matrix3<T>>,
+    pub(crate) rot: Vec<Matrix3<T>>,
     /// Origin of body i+1 in body i.
-    pos: Vec<Vector3<T>>,
-    force: Vec<Vector3<T>>,
-    torque: Vec<Vector3<T>>,
+    pub(crate) pos: Vec<Vector3<T>>,
+    pub(crate) force: Vec<Vector3<T>>,
+    pub(crate) torque: Vec<Vector3<T>>,
+    /// The last RNEA's body velocities, accelerations and linear accelerations (body frames),
+    /// the parent's angular velocity in body i's frame, and the acceleration of body i's origin
+    /// in the parent frame — kept for the adjoint pass.
+    pub(crate) omega: Vec<Vector3<T>>,
+    pub(crate) domega: Vec<Vector3<T>>,
+    pub(crate) acc: Vec<Vector3<T>>,
+    pub(crate) omega_in: Vec<Vector3<T>>,
+    pub(crate) acc_origin: Vec<Vector3<T>>,
+    /// Adjoint buffers of the adjoint RNEA.
+    pub(crate) bar: Vec<[Vector3<T>; 5]>,
     /// Composite inertias (mass, first moment, inertia about the body origin).
     comp_mass: Vec<T>,
     comp_h: Vec<Vector3<T>>,
@@ -32,10 +42,10 @@ pub struct Workspace<T: RealField + Copy> {
     /// Mass matrix (n×n) of the last CRBA.
     mass: DMatrix<T>,
     /// The model's constants converted to `T` once (re-converted when the model changes).
-    consts: Constants<T>,
+    pub(crate) consts: Constants<T>,
     /// Cholesky factor storage for forward dynamics.
     factor: DMatrix<T>,
-    rhs: DVector<T>,
+    pub(crate) rhs: DVector<T>,
 }
 
 impl<T: RealField + Copy> Workspace<T> {
@@ -57,6 +67,12 @@ impl<T: RealField + Copy> Workspace<T> {
             pos: vec![z; n],
             force: vec![z; n],
             torque: vec![z; n],
+            omega: vec![z; n],
+            domega: vec![z; n],
+            acc: vec![z; n],
+            omega_in: vec![z; n],
+            acc_origin: vec![z; n],
+            bar: vec![[z; 5]; n],
             comp_mass: vec![T::zero(); n],
             comp_h: vec![z; n],
             comp_i: vec![Matrix3::zeros(); n],
@@ -131,13 +147,13 @@ impl<T: RealField + Copy> Workspace<T> {
 
 /// Model constants in the workspace's scalar type.
 #[derive(Debug, Clone)]
-struct Constants<T: RealField + Copy> {
+pub(crate) struct Constants<T: RealField + Copy> {
     stamp: u64,
-    rotation: Vec<Matrix3<T>>,
+    pub(crate) rotation: Vec<Matrix3<T>>,
     position: Vec<Vector3<T>>,
-    mass: Vec<T>,
-    first_moment: Vec<Vector3<T>>,
-    inertia: Vec<Matrix3<T>>,
+    pub(crate) mass: Vec<T>,
+    pub(crate) first_moment: Vec<Vector3<T>>,
+    pub(crate) inertia: Vec<Matrix3<T>>,
     gravity: Vector3<T>,
 }
 
@@ -196,7 +212,7 @@ fn plus_z<T: RealField + Copy>(mut v: Vector3<T>, a: T) -> Vector3<T> {
 }
 
 /// Checks argument lengths and brings the workspace's constants up to date with the model.
-fn check_args<T: RealField + Copy>(
+pub(crate) fn check_args<T: RealField + Copy>(
     model: &DynamicModel,
     ws: &mut Workspace<T>,
     args: &[(&'static str, usize)],
@@ -294,7 +310,7 @@ impl DynamicModel {
     }
 
     /// RNEA core; `with_gravity = false` drops the gravity term.
-    fn rnea_unchecked<T: RealField + Copy>(
+    pub(crate) fn rnea_unchecked<T: RealField + Copy>(
         &self,
         ws: &mut Workspace<T>,
         q: &[T],
@@ -334,6 +350,11 @@ impl DynamicModel {
                 ws.consts.first_moment[i],
                 ws.consts.inertia[i],
             );
+            ws.omega[i] = omega;
+            ws.domega[i] = domega;
+            ws.acc[i] = acc;
+            ws.omega_in[i] = omega_in;
+            ws.acc_origin[i] = acc_origin;
             ws.force[i] = acc * m + domega.cross(&h) + omega.cross(&omega.cross(&h));
             ws.torque[i] = inertia * domega + omega.cross(&(inertia * omega)) + h.cross(&acc);
             omega_p = omega;

@@ -31,6 +31,7 @@
 #![deny(missing_docs)]
 
 mod aba;
+mod adjoint;
 mod algorithms;
 pub mod constraints;
 pub mod drives;

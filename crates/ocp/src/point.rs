@@ -14,7 +14,7 @@ use std::cell::RefCell;
 
 use bahn_dynamics::{DynamicModel, FrictionMode};
 use nalgebra::RealField;
-use num_dual::{Dual2SVec64, DualSVec64, HyperDualSVec64};
+use num_dual::{Dual2_64, Dual2SVec64, Dual64, DualSVec64};
 
 use crate::duals::{jacobian_rows, seed1};
 #[cfg(test)]
@@ -298,19 +298,45 @@ pub(crate) trait PointDerivatives {
     ) -> Result<()>;
 }
 
-/// Scratch of the structured Hessian: passes over `q` (tip positions), `(q, q̇)` (torques,
-/// tip velocities) and the first-order pass for `∂(M(q) λ)/∂q`, and the physical gradient and
+/// Buffers of the adjoint RNEA passes: `f64` gradient, then `Dual64` per direction.
+struct AdjointScratch {
+    ws: bahn_dynamics::Workspace<f64>,
+    wsd: bahn_dynamics::Workspace<Dual64>,
+    /// `(q, q̇, q̈)` and the weights `λ` as duals, and the dual gradient `(gq, gq̇, gq̈)`.
+    x: [Vec<Dual64>; 3],
+    lambda: Vec<Dual64>,
+    g: [Vec<Dual64>; 3],
+    gf: [Vec<f64>; 3],
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+impl AdjointScratch {
+    fn new(model: &DynamicModel) -> Self {
+        let n = model.dof();
+        let zd = || vec![Dual64::from(0.0); n];
+        Self {
+            ws: bahn_dynamics::Workspace::new(model),
+            wsd: bahn_dynamics::Workspace::new(model),
+            x: [zd(), zd(), zd()],
+            lambda: zd(),
+            g: [zd(), zd(), zd()],
+            gf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+        }
+    }
+}
+
+/// Scratch of the structured Hessian: second-order passes over `q` (tip positions) and
+/// `(q, q̇)` (tip velocities), the adjoint RNEA for the torques, and the physical gradient and
 /// Hessian before the chain rule to `z`.
 struct SecondOrder<const N: usize, const N2: usize> {
     over_q: (Context<Dual2SVec64<N>>, Vec<Dual2SVec64<N>>),
-    over_qd: (Context<Dual2SVec64<N>>, Vec<Dual2SVec64<N>>),
-    mixed: (Context<HyperDualSVec64<N, N>>, Vec<HyperDualSVec64<N, N>>),
     over_qqd: (Context<Dual2SVec64<N2>>, Vec<Dual2SVec64<N2>>),
-    mass: (
-        Context<DualSVec64<N>>,
-        Vec<DualSVec64<N>>,
-        Vec<DualSVec64<N>>,
-    ),
+    /// The adjoint RNEA in `f64` (gradient of `λᵀτ`) and on `Dual64` (forward over reverse:
+    /// one Hessian column per seeded direction of `(q, q̇)`).
+    adjoint: AdjointScratch,
     /// Torque weights `λ_i` (joint side).
     lambda: Vec<f64>,
     /// Gradient and Hessian (row-major `3n × 3n`) of the weighted sum in `x = (q, q̇, q̈)`.
@@ -337,14 +363,8 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
             )),
             second: RefCell::new(SecondOrder {
                 over_q: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
-                over_qd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
-                mixed: (Context::new(model), vec![HyperDualSVec64::from_re(0.0); N]),
                 over_qqd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
-                mass: (
-                    Context::new(model),
-                    vec![DualSVec64::from_re(0.0); N],
-                    vec![DualSVec64::from_re(0.0); N],
-                ),
+                adjoint: AdjointScratch::new(model),
                 lambda: vec![0.0; N],
                 gx: vec![0.0; 3 * N],
                 hx: vec![0.0; 9 * N * N],
@@ -400,6 +420,77 @@ fn add_dual2<const K: usize>(d: &Dual2SVec64<K>, nx: usize, gx: &mut [f64], hx: 
             }
         }
     }
+}
+
+/// Gradient and Hessian of `λᵀτ(q, q̇, q̈)` (joint torques with reflected rotor inertia and
+/// smooth friction) in `x = (q, q̇, q̈)`, added to `gx` and `hx` (row-major `3n × 3n`), from the
+/// spline point `z = (q, q', q'', T)`:
+///
+/// * the gradient by the adjoint RNEA in `f64`, plus `λ_i i_i² J_m,i` on `q̈_i` and
+///   `λ_i τ_f,i'(q̇_i)` on `q̇_i`;
+/// * the Hessian column of each direction of `(q, q̇)` by the adjoint RNEA on `Dual64`
+///   seeded along it (forward over reverse); the `(q̈, q̈)` block is zero (`τ` is linear in
+///   `q̈`), the `(q̈, ·)` rows follow by symmetry, and friction adds `λ_i τ_f,i''(q̇_i)` on the
+///   diagonal.
+fn torque_hessian(
+    model: &DynamicModel,
+    z: &[f64],
+    lambda: &[f64],
+    a: &mut AdjointScratch,
+    gx: &mut [f64],
+    hx: &mut [f64],
+) -> Result<()> {
+    let n = model.dof();
+    let nx = 3 * n;
+    let inv_t = 1.0 / z[3 * n];
+    for i in 0..n {
+        a.qd[i] = z[n + i] * inv_t;
+        a.qdd[i] = z[2 * n + i] * inv_t * inv_t;
+    }
+    let [gq, gqd, gqdd] = &mut a.gf;
+    model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
+    for i in 0..n {
+        let d = &model.drives()[i];
+        let f = model.friction()[i].torque(
+            Dual2_64::from_re(a.qd[i]).derivative(),
+            FrictionMode::Smooth,
+        );
+        gx[i] += gq[i];
+        gx[n + i] += gqd[i] + lambda[i] * f.v1;
+        gx[2 * n + i] += gqdd[i] + lambda[i] * d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+        hx[(n + i) * nx + n + i] += lambda[i] * f.v2;
+    }
+    for i in 0..n {
+        a.x[0][i] = Dual64::from(z[i]);
+        a.x[1][i] = Dual64::from(a.qd[i]);
+        a.x[2][i] = Dual64::from(a.qdd[i]);
+        a.lambda[i] = Dual64::from(lambda[i]);
+    }
+    for dir in 0..2 * n {
+        let (block, k) = (dir / n, dir % n);
+        a.x[block][k].eps = 1.0;
+        let [gq, gqd, gqdd] = &mut a.g;
+        model.rnea_adjoint(
+            &mut a.wsd, &a.x[0], &a.x[1], &a.x[2], &a.lambda, gq, gqd, gqdd,
+        )?;
+        a.x[block][k].eps = 0.0;
+        // Column `dir`: rows (q, q̇) averaged with their mirror when both are computed (exact
+        // symmetry of the result), rows q̈ and their mirrored columns directly.
+        for b in 0..2 * n {
+            let v = a.g[b / n][b % n].eps;
+            let w = if b == dir { 1.0 } else { 0.5 };
+            hx[b * nx + dir] += w * v;
+            if b != dir {
+                hx[dir * nx + b] += w * v;
+            }
+        }
+        for k2 in 0..n {
+            let v = a.g[2][k2].eps;
+            hx[(2 * n + k2) * nx + dir] += v;
+            hx[dir * nx + 2 * n + k2] += v;
+        }
+    }
+    Ok(())
 }
 
 impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Evaluator<N, N2, NZ> {
@@ -497,109 +588,29 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                 }
             }
         }
-        // Functions of q at fixed (q̇, q̈): tip positions, and the (q, q) block of the torques.
-        if any_tip || any_torque {
-            let (ctx, tq) = &mut s.over_q;
+        // Tip positions: functions of q.
+        if any_tip {
+            let ctx = &mut s.over_q.0;
             for i in 0..n {
                 ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
-                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t);
-                ctx.qdd[i] = Dual2SVec64::from_re(z[2 * n + i] * inv_t2);
             }
+            model
+                .kinematics()
+                .forward_kinematics(&mut ctx.kin, &ctx.q)?;
             let mut acc = Dual2SVec64::<N>::from_re(0.0);
-            if any_tip {
-                model
-                    .kinematics()
-                    .forward_kinematics(&mut ctx.kin, &ctx.q)?;
-                let mut o = 0;
-                for term in terms {
-                    if let PointTerm::TipPosition { axis, .. } = term
-                        && weights[o] != 0.0
-                    {
-                        acc += ctx.kin.tip_pose().position[*axis] * weights[o];
-                    }
-                    o += term.num_outputs(n);
+            let mut o = 0;
+            for term in terms {
+                if let PointTerm::TipPosition { axis, .. } = term
+                    && weights[o] != 0.0
+                {
+                    acc += ctx.kin.tip_pose().position[*axis] * weights[o];
                 }
-            }
-            if any_torque {
-                model.joint_torques(
-                    &mut ctx.dynw,
-                    &ctx.q,
-                    &ctx.qd,
-                    &ctx.qdd,
-                    FrictionMode::Smooth,
-                    &mut tq[..n],
-                )?;
-                for (t, &l) in tq.iter().zip(&s.lambda) {
-                    if l != 0.0 {
-                        acc += *t * l;
-                    }
-                }
+                o += term.num_outputs(n);
             }
             add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
         }
         if any_torque {
-            // The (q̇, q̇) block at fixed (q, q̈) ...
-            let (ctx, tq) = &mut s.over_qd;
-            for i in 0..n {
-                ctx.q[i] = Dual2SVec64::from_re(z[i]);
-                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(i);
-                ctx.qdd[i] = Dual2SVec64::from_re(z[2 * n + i] * inv_t2);
-            }
-            model.joint_torques(
-                &mut ctx.dynw,
-                &ctx.q,
-                &ctx.qd,
-                &ctx.qdd,
-                FrictionMode::Smooth,
-                &mut tq[..n],
-            )?;
-            let mut acc = Dual2SVec64::<N>::from_re(0.0);
-            for (t, &l) in tq.iter().zip(&s.lambda) {
-                if l != 0.0 {
-                    acc += *t * l;
-                }
-            }
-            if let Some(h) = &acc.v2.0 {
-                for a in 0..n {
-                    for b in 0..n {
-                        s.hx[(n + a) * nx + n + b] += h[(a, b)];
-                    }
-                }
-            }
-            // ... and the (q, q̇) block with its q̇-gradient by hyper-dual numbers.
-            let (ctx, tq) = &mut s.mixed;
-            for i in 0..n {
-                ctx.q[i] = HyperDualSVec64::from_re(z[i]).derivative1(i);
-                ctx.qd[i] = HyperDualSVec64::from_re(z[n + i] * inv_t).derivative2(i);
-                ctx.qdd[i] = HyperDualSVec64::from_re(z[2 * n + i] * inv_t2);
-            }
-            model.joint_torques(
-                &mut ctx.dynw,
-                &ctx.q,
-                &ctx.qd,
-                &ctx.qdd,
-                FrictionMode::Smooth,
-                &mut tq[..n],
-            )?;
-            let mut acc = HyperDualSVec64::<N, N>::from_re(0.0);
-            for (t, &l) in tq.iter().zip(&s.lambda) {
-                if l != 0.0 {
-                    acc += *t * l;
-                }
-            }
-            if let Some(g) = &acc.eps2.0 {
-                for b in 0..n {
-                    s.gx[n + b] += g[b];
-                }
-            }
-            if let Some(h) = &acc.eps1eps2.0 {
-                for a in 0..n {
-                    for b in 0..n {
-                        s.hx[a * nx + n + b] += h[(a, b)];
-                        s.hx[(n + b) * nx + a] += h[(a, b)];
-                    }
-                }
-            }
+            torque_hessian(model, z, &s.lambda, &mut s.adjoint, &mut s.gx, &mut s.hx)?;
         }
         // Tip velocities J(q) q̇: functions of (q, q̇) (terminal sites only).
         if any_tipvel {
@@ -632,25 +643,6 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                 o += term.num_outputs(n);
             }
             add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
-        }
-        // ... and the q̈-dependence of the torques, λᵀ (M(q) + diag(i² J_m)) q̈.
-        if any_torque {
-            let (ctx, lam, u) = &mut s.mass;
-            for i in 0..n {
-                ctx.q[i] = DualSVec64::from_re(z[i]).derivative(i);
-                lam[i] = DualSVec64::from_re(s.lambda[i]);
-            }
-            model.mass_matrix_product(&mut ctx.dynw, &ctx.q, lam, u)?;
-            for (k, (uk, d)) in u.iter().zip(model.drives()).enumerate() {
-                let a = 2 * n + k;
-                s.gx[a] += uk.re + d.gear_ratio * d.gear_ratio * d.rotor_inertia * s.lambda[k];
-                if let Some(e) = &uk.eps.0 {
-                    for j in 0..n {
-                        s.hx[j * nx + a] += e[j];
-                        s.hx[a * nx + j] += e[j];
-                    }
-                }
-            }
         }
         // Chain rule to z = (q, q', q'', T): x = φ(z) with scale s_a = ∂x_a/∂z_a and
         // c_a = ∂x_a/∂T; H_z = Jφᵀ H_x Jφ + Σ_a (∂L/∂x_a) ∇²φ_a.
