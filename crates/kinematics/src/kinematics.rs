@@ -191,6 +191,51 @@ impl<T: RealField + Copy> Workspace<T> {
         &self.jac[0]
     }
 
+    /// The Hessian of `wᵀ r(q)`, a weighted sum of the tip position's coordinates (base frame),
+    /// from the last evaluation's Jacobian: `∂²r/∂q_a∂q_b = J_ω,lo × J_v,hi` with
+    /// `lo = min(a, b)`, `hi = max(a, b)` — moving joint `lo` rotates everything after it, and the
+    /// angular column of a prismatic joint is zero. Written row-major `n × n` into `out`
+    /// (units: those of `w` times m per rad², m/rad or 0 per m²). No allocation.
+    ///
+    /// # Errors
+    /// [`KinematicsError::DimensionMismatch`] when `out` is not `n²` long.
+    ///
+    /// ```
+    /// // Planar 2R arm with unit links: r_x = cos q1 + cos(q1 + q2), so ∂²r_x/∂q1² = −r_x.
+    /// let m = bahn_kinematics::ChainBuilder::new("r")
+    ///     .revolute_dh("j1", 1.0, 0.0, 0.0, 0.0)
+    ///     .revolute_dh("j2", 1.0, 0.0, 0.0, 0.0)
+    ///     .build()?;
+    /// let mut ws = bahn_kinematics::Workspace::<f64>::new(&m);
+    /// m.forward_kinematics(&mut ws, &[0.3, 0.4])?;
+    /// let mut h = [0.0; 4];
+    /// ws.tip_position_hessian(&nalgebra::Vector3::x(), &mut h)?;
+    /// assert!((h[0] + (0.3f64.cos() + 0.7f64.cos())).abs() < 1e-12);
+    /// assert!((h[3] + 0.7f64.cos()).abs() < 1e-12 && h[1] == h[2]);
+    /// # Ok::<(), bahn_kinematics::KinematicsError>(())
+    /// ```
+    pub fn tip_position_hessian(&self, w: &Vector3<T>, out: &mut [T]) -> Result<()> {
+        let j = &self.jac[0];
+        let n = j.ncols();
+        if out.len() != n * n {
+            return Err(KinematicsError::DimensionMismatch {
+                what: "tip position Hessian",
+                expected: n * n,
+                got: out.len(),
+            });
+        }
+        for hi in 0..n {
+            let v = Vector3::new(j[(3, hi)], j[(4, hi)], j[(5, hi)]);
+            for lo in 0..=hi {
+                let om = Vector3::new(j[(0, lo)], j[(1, lo)], j[(2, lo)]);
+                let h = w.dot(&om.cross(&v));
+                out[lo * n + hi] = h;
+                out[hi * n + lo] = h;
+            }
+        }
+        Ok(())
+    }
+
     /// k-th time derivative of the Jacobian, `k = 0..=3`, available up to the order of the last
     /// [`KinematicModel::motion`] call (which needs `q⁽ᵏ⁾`).
     ///

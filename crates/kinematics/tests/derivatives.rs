@@ -279,3 +279,51 @@ fn jacobian_derivative_runs_on_dual_numbers() {
         }
     }
 }
+
+/// The tip-position Hessian `J_ω,lo × J_v,hi` against central differences of the Jacobian's
+/// linear rows (independent of the formula), on robots with revolute and prismatic joints.
+#[test]
+fn tip_position_hessian_matches_central_differences_of_the_jacobian() {
+    let mut rng = Rng(23);
+    let h = 1e-6;
+    for (name, m) in robots() {
+        let n = m.dof();
+        let mut ws = Workspace::new(&m);
+        let mut wsp = Workspace::new(&m);
+        let mut hess = vec![0.0; n * n];
+        for _ in 0..10 {
+            let q: Vec<f64> = (0..n).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let w = Vector3::new(
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+            );
+            m.forward_kinematics(&mut ws, &q).unwrap();
+            ws.tip_position_hessian(&w, &mut hess).unwrap();
+            for b in 0..n {
+                let mut qp = q.clone();
+                qp[b] += h;
+                m.forward_kinematics(&mut wsp, &qp).unwrap();
+                let jp = wsp.jacobian().clone();
+                qp[b] -= 2.0 * h;
+                m.forward_kinematics(&mut wsp, &qp).unwrap();
+                let jm = wsp.jacobian().clone();
+                for a in 0..n {
+                    let fd: f64 = (0..3)
+                        .map(|k| w[k] * (jp[(3 + k, a)] - jm[(3 + k, a)]) / (2.0 * h))
+                        .sum();
+                    assert!(
+                        (fd - hess[a * n + b]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{name}: H[{a}][{b}] {} vs fd {fd}",
+                        hess[a * n + b]
+                    );
+                }
+            }
+        }
+        assert!(
+            ws.tip_position_hessian(&Vector3::x(), &mut vec![0.0; n])
+                .is_err()
+                || n == 1
+        );
+    }
+}

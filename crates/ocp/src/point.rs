@@ -102,6 +102,13 @@ impl PointTerm {
         }
     }
 
+    fn uses_velocity_kinematics(&self) -> bool {
+        matches!(
+            self,
+            PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. }
+        )
+    }
+
     fn uses_kinematics(&self) -> bool {
         matches!(
             self,
@@ -332,7 +339,8 @@ impl AdjointScratch {
 /// `(q, q̇)` (tip velocities), the adjoint RNEA for the torques, and the physical gradient and
 /// Hessian before the chain rule to `z`.
 struct SecondOrder<const N: usize, const N2: usize> {
-    over_q: (Context<Dual2SVec64<N>>, Vec<Dual2SVec64<N>>),
+    /// Forward kinematics in `f64` and the `n × n` tip-position Hessian.
+    tip: (bahn_kinematics::Workspace<f64>, Vec<f64>),
     over_qqd: (Context<Dual2SVec64<N2>>, Vec<Dual2SVec64<N2>>),
     /// The adjoint RNEA in `f64` (gradient of `λᵀτ`) and on `Dual64` (forward over reverse:
     /// one Hessian column per seeded direction of `(q, q̇)`).
@@ -362,7 +370,10 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
                 vec![DualSVec64::from_re(0.0); max_outputs],
             )),
             second: RefCell::new(SecondOrder {
-                over_q: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
+                tip: (
+                    bahn_kinematics::Workspace::new(model.kinematics()),
+                    vec![0.0; N * N],
+                ),
                 over_qqd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
                 adjoint: AdjointScratch::new(model),
                 lambda: vec![0.0; N],
@@ -420,6 +431,97 @@ fn add_dual2<const K: usize>(d: &Dual2SVec64<K>, nx: usize, gx: &mut [f64], hx: 
             }
         }
     }
+}
+
+/// The Jacobian `∂out/∂z` (row-major `m × (3n+1)`) of terms without tip velocities, by their
+/// structure: joint values are linear in `x = (q, q̇, q̈)`; every torque row is one adjoint RNEA
+/// pass (`λ = e_i`, scaled by `1/(i η)` for motor torques) plus the drive terms; tip positions
+/// take the Jacobian's linear rows (and `−τ v` on `T` from the moving target). Then the chain
+/// rule of `q̇ = q'/T`, `q̈ = q''/T²`.
+#[allow(clippy::too_many_arguments)]
+fn structured_jacobian(
+    model: &DynamicModel,
+    z: &[f64],
+    tau: f64,
+    terms: &[PointTerm],
+    a: &mut AdjointScratch,
+    kin: &mut bahn_kinematics::Workspace<f64>,
+    lambda: &mut [f64],
+    jac: &mut [f64],
+) -> Result<()> {
+    let n = model.dof();
+    let nz = 3 * n + 1;
+    let inv_t = 1.0 / z[3 * n];
+    let inv_t2 = inv_t * inv_t;
+    for i in 0..n {
+        a.qd[i] = z[n + i] * inv_t;
+        a.qdd[i] = z[2 * n + i] * inv_t2;
+    }
+    jac.fill(0.0);
+    if terms.iter().any(PointTerm::uses_kinematics) {
+        model.kinematics().forward_kinematics(kin, &z[..n])?;
+    }
+    let mut o = 0;
+    for term in terms {
+        match term {
+            PointTerm::JointPosition => {
+                for i in 0..n {
+                    jac[(o + i) * nz + i] = 1.0;
+                }
+            }
+            PointTerm::JointVelocity => {
+                for i in 0..n {
+                    jac[(o + i) * nz + n + i] = inv_t;
+                    jac[(o + i) * nz + 3 * n] = -a.qd[i] * inv_t;
+                }
+            }
+            PointTerm::JointAcceleration => {
+                for i in 0..n {
+                    jac[(o + i) * nz + 2 * n + i] = inv_t2;
+                    jac[(o + i) * nz + 3 * n] = -2.0 * a.qdd[i] * inv_t;
+                }
+            }
+            PointTerm::JointTorque | PointTerm::MotorTorque => {
+                for i in 0..n {
+                    let d = &model.drives()[i];
+                    let scale = if matches!(term, PointTerm::MotorTorque) {
+                        1.0 / (d.gear_ratio * d.efficiency)
+                    } else {
+                        1.0
+                    };
+                    lambda.fill(0.0);
+                    lambda[i] = scale;
+                    let [gq, gqd, gqdd] = &mut a.gf;
+                    model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
+                    let f = model.friction()[i]
+                        .torque(Dual64::from(a.qd[i]).derivative(), FrictionMode::Smooth);
+                    gqd[i] += scale * f.eps;
+                    gqdd[i] += scale * d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+                    let row = &mut jac[(o + i) * nz..(o + i + 1) * nz];
+                    let mut dt = 0.0;
+                    for k in 0..n {
+                        row[k] = gq[k];
+                        row[n + k] = gqd[k] * inv_t;
+                        row[2 * n + k] = gqdd[k] * inv_t2;
+                        dt += gqd[k] * a.qd[k] + 2.0 * gqdd[k] * a.qdd[k];
+                    }
+                    row[3 * n] = -dt * inv_t;
+                }
+            }
+            PointTerm::TipPosition { axis, velocity, .. } => {
+                let j = kin.jacobian();
+                for k in 0..n {
+                    jac[o * nz + k] = j[(3 + axis, k)];
+                }
+                jac[o * nz + 3 * n] = -tau * velocity;
+            }
+            PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
+                unreachable!("tip velocities take the dual-number path")
+            }
+        }
+        o += term.num_outputs(n);
+    }
+    Ok(())
 }
 
 /// Gradient and Hessian of `λᵀτ(q, q̇, q̈)` (joint torques with reflected rotor inertia and
@@ -518,12 +620,18 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         jac: &mut [f64],
     ) -> Result<()> {
         let m = total_outputs(terms, model.dof());
-        let mut guard = self.first.borrow_mut();
-        let (ctx, out) = &mut *guard;
-        let zd: [DualSVec64<NZ>; NZ] = seed1(z);
-        eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-        jacobian_rows(&out[..m], jac);
-        Ok(())
+        if terms.iter().any(PointTerm::uses_velocity_kinematics) {
+            // Tip velocities J(q) q̇ (terminal sites only): one first-order dual pass.
+            let mut guard = self.first.borrow_mut();
+            let (ctx, out) = &mut *guard;
+            let zd: [DualSVec64<NZ>; NZ] = seed1(z);
+            eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
+            jacobian_rows(&out[..m], jac);
+            return Ok(());
+        }
+        let mut guard = self.second.borrow_mut();
+        let s = &mut *guard;
+        structured_jacobian(model, z, tau, terms, &mut s.adjoint, &mut s.tip.0, &mut s.lambda, &mut jac[..m * NZ])
     }
 
     /// The Hessian of `L = Σ w_o out_o` by the structure of the terms, in the physical
@@ -588,26 +696,27 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                 }
             }
         }
-        // Tip positions: functions of q.
+        // Tip positions: functions of q, with the Jacobian's linear rows as gradient and the
+        // analytic kinematic Hessian (the moving target's term is linear in T).
         if any_tip {
-            let ctx = &mut s.over_q.0;
-            for i in 0..n {
-                ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
-            }
-            model
-                .kinematics()
-                .forward_kinematics(&mut ctx.kin, &ctx.q)?;
-            let mut acc = Dual2SVec64::<N>::from_re(0.0);
+            let (kin, hq) = &mut s.tip;
+            model.kinematics().forward_kinematics(kin, &z[..n])?;
+            let mut wv = nalgebra::Vector3::zeros();
             let mut o = 0;
             for term in terms {
-                if let PointTerm::TipPosition { axis, .. } = term
-                    && weights[o] != 0.0
-                {
-                    acc += ctx.kin.tip_pose().position[*axis] * weights[o];
+                if let PointTerm::TipPosition { axis, .. } = term {
+                    wv[*axis] += weights[o];
                 }
                 o += term.num_outputs(n);
             }
-            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
+            kin.tip_position_hessian(&wv, hq)?;
+            let jac = kin.jacobian();
+            for a in 0..n {
+                s.gx[a] += wv.x * jac[(3, a)] + wv.y * jac[(4, a)] + wv.z * jac[(5, a)];
+                for b in 0..n {
+                    s.hx[a * nx + b] += hq[a * n + b];
+                }
+            }
         }
         if any_torque {
             torque_hessian(model, z, &s.lambda, &mut s.adjoint, &mut s.gx, &mut s.hx)?;
@@ -802,7 +911,27 @@ mod tests {
                 );
                 assert_eq!(h[k], h[(k % 13) * 13 + k / 13], "symmetry");
             }
-            // Central differences of ∇(wᵀ out) from the first-order duals.
+            // The structured Jacobian against one first-order dual pass through all terms.
+            let mut jac = vec![0.0; mc * 13];
+            ev.jacobian(&model, &z, tau, &p, case, &mut jac).unwrap();
+            let jref = {
+                let mut guard = ev.first.borrow_mut();
+                let (ctx, out) = &mut *guard;
+                let zd: [DualSVec64<13>; 13] = seed1(&z);
+                eval_terms(&model, ctx, &zd, tau, &p, case, &mut out[..mc]).unwrap();
+                let mut j = vec![0.0; mc * 13];
+                jacobian_rows(&out[..mc], &mut j);
+                j
+            };
+            for k in 0..mc * 13 {
+                assert!(
+                    (jac[k] - jref[k]).abs() < 1e-11 * (1.0 + jref[k].abs()),
+                    "{case:?} Jacobian entry {k}: {} vs {}",
+                    jac[k],
+                    jref[k]
+                );
+            }
+            // Central differences of ∇(wᵀ out) from the Jacobian.
             let grad = |zz: &[f64]| {
                 let mut jac = vec![0.0; mc * 13];
                 ev.jacobian(&model, zz, tau, &p, case, &mut jac).unwrap();
