@@ -33,6 +33,9 @@ fn main() {
             "solve" => {
                 let mut solver = p.solver(Settings::default()).expect("solver");
                 let s = solver.solve(&p);
+                if reps == 1 {
+                    println!("{:?} after {} iterations, T = {}", s.status, s.iterations, s.objective);
+                }
                 black_box(s.objective);
             }
             _ => p.hessian_values(&w, &params, 1.0, &lambda, &mut hess),

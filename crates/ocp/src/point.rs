@@ -316,6 +316,8 @@ struct AdjointScratch {
     gf: [Vec<f64>; 3],
     qd: Vec<f64>,
     qdd: Vec<f64>,
+    unit: Vec<f64>,
+    zeros: Vec<f64>,
 }
 
 impl AdjointScratch {
@@ -331,6 +333,8 @@ impl AdjointScratch {
             gf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             qd: vec![0.0; n],
             qdd: vec![0.0; n],
+            unit: vec![0.0; n],
+            zeros: vec![0.0; n],
         }
     }
 }
@@ -530,10 +534,11 @@ fn structured_jacobian(
 ///
 /// * the gradient by the adjoint RNEA in `f64`, plus `λ_i i_i² J_m,i` on `q̈_i` and
 ///   `λ_i τ_f,i'(q̇_i)` on `q̇_i`;
-/// * the Hessian column of each direction of `(q, q̇)` by the adjoint RNEA on `Dual64`
-///   seeded along it (forward over reverse); the `(q̈, q̈)` block is zero (`τ` is linear in
-///   `q̈`), the `(q̈, ·)` rows follow by symmetry, and friction adds `λ_i τ_f,i''(q̇_i)` on the
-///   diagonal.
+/// * the Hessian column of each direction of `q` by the adjoint RNEA on `Dual64` seeded
+///   along it (forward over reverse), mirrored for the `(q, q̇)` and `(q, q̈)` blocks;
+/// * the `(q̇, q̇)` block from `n` plain adjoint passes at `q̇ = e_k` (it does not depend on
+///   `q̇`); the `(q̈, q̈)` and `(q̇, q̈)` blocks are zero (`τ` is linear in `q̈` with no `q̇ q̈`
+///   products), and friction adds `λ_i τ_f,i''(q̇_i)` on the diagonal.
 fn torque_hessian(
     model: &DynamicModel,
     z: &[f64],
@@ -568,28 +573,47 @@ fn torque_hessian(
         a.x[2][i] = Dual64::from(a.qdd[i]);
         a.lambda[i] = Dual64::from(lambda[i]);
     }
-    for dir in 0..2 * n {
-        let (block, k) = (dir / n, dir % n);
-        a.x[block][k].eps = 1.0;
+    // Columns of the q directions: (q, q) averaged with the mirror pass, (q̇, q) and (q̈, q)
+    // with their mirrors directly.
+    for dir in 0..n {
+        a.x[0][dir].eps = 1.0;
         let [gq, gqd, gqdd] = &mut a.g;
         model.rnea_adjoint(
             &mut a.wsd, &a.x[0], &a.x[1], &a.x[2], &a.lambda, gq, gqd, gqdd,
         )?;
-        a.x[block][k].eps = 0.0;
-        // Column `dir`: rows (q, q̇) averaged with their mirror when both are computed (exact
-        // symmetry of the result), rows q̈ and their mirrored columns directly.
-        for b in 0..2 * n {
-            let v = a.g[b / n][b % n].eps;
+        a.x[0][dir].eps = 0.0;
+        for b in 0..n {
+            let v = a.g[0][b].eps;
             let w = if b == dir { 1.0 } else { 0.5 };
             hx[b * nx + dir] += w * v;
             if b != dir {
                 hx[dir * nx + b] += w * v;
             }
         }
-        for k2 in 0..n {
-            let v = a.g[2][k2].eps;
-            hx[(2 * n + k2) * nx + dir] += v;
-            hx[dir * nx + 2 * n + k2] += v;
+        for blk in 1..3 {
+            for b in 0..n {
+                let v = a.g[blk][b].eps;
+                hx[(blk * n + b) * nx + dir] += v;
+                hx[dir * nx + blk * n + b] += v;
+            }
+        }
+    }
+    // The (q̇, q̇) block of the rigid bodies is constant in q̇: ∂(λᵀτ)/∂q̇ = A(q) q̇ exactly
+    // (τ = M q̈ + C(q, q̇) q̇ + g with C q̇ homogeneous quadratic in q̇), so column k is the q̇-part
+    // of the f64 adjoint at q̇ = e_k, q̈ = 0.
+    a.zeros.fill(0.0);
+    for k in 0..n {
+        a.unit.fill(0.0);
+        a.unit[k] = 1.0;
+        let [gq, gqd, gqdd] = &mut a.gf;
+        model.rnea_adjoint(&mut a.ws, &z[..n], &a.unit, &a.zeros, lambda, gq, gqd, gqdd)?;
+        for b in 0..n {
+            let v = a.gf[1][b];
+            let w = if b == k { 1.0 } else { 0.5 };
+            hx[(n + b) * nx + n + k] += w * v;
+            if b != k {
+                hx[(n + k) * nx + n + b] += w * v;
+            }
         }
     }
     Ok(())
