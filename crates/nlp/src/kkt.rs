@@ -147,7 +147,7 @@ impl SparseLdlt {
         .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
         let req = StackReq::or(
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            symbolic.solve_in_place_scratch::<f64>(SOLVE_BLOCK, Par::Seq),
         );
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(SparseLdlt {
@@ -427,10 +427,39 @@ fn kkt_ordering(
     Ok((order, inv))
 }
 
+/// Right-hand sides per triangular sweep in [`KktSystem::solve_unrefined_columns`]
+/// (faer's simplicial solves process four columns per pass over the factor).
+const SOLVE_BLOCK: usize = 4;
+
 /// A pivot is numerically zero when it is tiny relative to the largest entry of
 /// its row of K.
 const ZERO_PIVOT_REL: f64 = 1e-13;
 const ZERO_PIVOT_ABS: f64 = 1e-300;
+
+/// x ← (L D Lᵀ)⁻¹ x with the dense unit lower factor `a` (column-major) and pivots `d`.
+fn dense_solve(a: &[f64], d: &[f64], x: &mut [f64]) {
+    let dim = x.len();
+    for j in 0..dim {
+        let xj = x[j];
+        if xj != 0.0 {
+            let col = &a[j * dim..j * dim + dim];
+            for i in j + 1..dim {
+                x[i] -= col[i] * xj;
+            }
+        }
+    }
+    for j in 0..dim {
+        x[j] /= d[j];
+    }
+    for j in (0..dim).rev() {
+        let col = &a[j * dim..j * dim + dim];
+        let mut s = x[j];
+        for i in j + 1..dim {
+            s -= col[i] * x[i];
+        }
+        x[j] = s;
+    }
+}
 
 /// Inertia from the pivots `d` (elimination order; `order[k]` is the row of pivot
 /// `k`, identity when `None`); a failed factorization counts as singular.
@@ -783,35 +812,22 @@ impl KktSystem {
 
     fn solve_raw(&mut self, x: &mut [f64]) {
         let dim = self.n + self.m;
+        self.solve_raw_columns(x, dim, 1);
+    }
+
+    /// x ← K⁻¹ x for `ncols ≤ SOLVE_BLOCK` columns of length `dim` (column-major).
+    fn solve_raw_columns(&mut self, x: &mut [f64], dim: usize, ncols: usize) {
         match &mut self.backend {
             Backend::Dense(dn) => {
-                let a = &dn.a;
-                for j in 0..dim {
-                    let xj = x[j];
-                    if xj != 0.0 {
-                        let col = &a[j * dim..j * dim + dim];
-                        for i in j + 1..dim {
-                            x[i] -= col[i] * xj;
-                        }
-                    }
-                }
-                for j in 0..dim {
-                    x[j] /= self.d[j];
-                }
-                for j in (0..dim).rev() {
-                    let col = &a[j * dim..j * dim + dim];
-                    let mut s = x[j];
-                    for i in j + 1..dim {
-                        s -= col[i] * x[i];
-                    }
-                    x[j] = s;
+                for c in 0..ncols {
+                    dense_solve(&dn.a, &self.d, &mut x[c * dim..(c + 1) * dim]);
                 }
             }
             Backend::Sparse(sp) => {
                 let sp = sp.active();
                 let stack = MemStack::new(&mut sp.mem);
                 let ldlt = LdltRef::new(&sp.symbolic, &sp.l_values);
-                let rhs = MatMut::from_column_major_slice_mut(x, dim, 1);
+                let rhs = MatMut::from_column_major_slice_mut(x, dim, ncols);
                 ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
             }
         }
@@ -862,6 +878,33 @@ impl KktSystem {
             return false;
         }
         self.solve_raw(rhs);
+        true
+    }
+
+    /// [`KktSystem::solve_unrefined`] for `ncols` right-hand sides at once,
+    /// stored column after column in `rhs` (`rhs.len() == ncols · dim`); the
+    /// sparse factor is traversed once per four columns, which is cheaper than
+    /// `ncols` single solves. `false` (and `rhs` unchanged) if the last
+    /// factorization failed or the length is wrong.
+    ///
+    /// ```
+    /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
+    /// let mut k = KktSystem::new(2, 0, &[(0, 0), (1, 1)], &[], KktBackend::Sparse).unwrap();
+    /// k.assemble(&[2.0, 4.0], &[], &[0.0, 0.0]);
+    /// k.factor(0.0, 0.0);
+    /// let mut x = [2.0, 4.0, 1.0, 1.0]; // two columns
+    /// assert!(k.solve_unrefined_columns(&mut x, 2));
+    /// assert_eq!(x, [1.0, 1.0, 0.5, 0.25]);
+    /// ```
+    pub fn solve_unrefined_columns(&mut self, rhs: &mut [f64], ncols: usize) -> bool {
+        let dim = self.dim();
+        if !self.factored_ok || rhs.len() != ncols * dim {
+            return false;
+        }
+        for chunk in rhs.chunks_mut(SOLVE_BLOCK * dim.max(1)) {
+            let k = if dim == 0 { 0 } else { chunk.len() / dim };
+            self.solve_raw_columns(chunk, dim, k);
+        }
         true
     }
 

@@ -38,8 +38,11 @@
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
 //!   Both iterative schemes end with a second-order check ([`SecondOrder`]).
-//!   Their Newton-type steps use the nominal Hessian and, after an active-set
-//!   change, one refactorization with the Jacobian at the iterate; the linear
+//!   Their Newton-type steps use the nominal Hessian and the nominal
+//!   factorization (kept from [`Sensitivity::new`]); an active-set change of a
+//!   few rows borders a held factorization (a Schur complement: one back-solve
+//!   per changed row, see [`SensitivitySettings::max_low_rank_rows`]), a larger
+//!   one costs one refactorization with the Jacobian at the iterate; the linear
 //!   solves are not refined (convergence is decided on the nonlinear residual).
 //! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
 //!   interval in which the active set of the first-order estimate does not change,
@@ -256,16 +259,22 @@ pub struct SensitivitySettings {
     /// Dense KKT backend up to this dimension `n + rows`, sparse above (default 40).
     pub dense_threshold: usize,
     /// Iterative schemes: Newton-type steps on the KKT matrix at the nominal
-    /// solution (refactorized only on active-set changes, no Hessian
-    /// evaluations), switching to exact Newton when the residual does not halve
-    /// (default `true`); `false`: exact Newton from the start.
+    /// solution (no Hessian evaluations; active-set changes bordered or
+    /// refactorized, see `max_low_rank_rows`), switching to exact Newton when
+    /// the residual does not halve (default `true`); `false`: exact Newton from
+    /// the start.
     pub frozen_matrix: bool,
-    /// Active-set changes of the frozen-matrix iteration handled by a low-rank
-    /// (Woodbury) update of the nominal factorization instead of a numeric
-    /// refactorization, up to this many changed rows (default 0: off — each
-    /// changed row costs two or three extra refined back-solves to set up, and
-    /// on the benchmarked problems that was slower than one numeric
-    /// refactorization; worth it for large KKT systems with few changes).
+    /// Active-set changes of the frozen-matrix iteration handled by bordering
+    /// a held factorization (the nominal one, or the working one of the same
+    /// call) instead of a numeric refactorization, up to this many border
+    /// columns (one per changed row, two for a dropped bound row; default 8;
+    /// 0: always refactorize). The bordered matrix is exact (a Schur
+    /// complement, with its inertia checked from the small dense border
+    /// block); it costs one back-solve per column, all new columns and the
+    /// step's right-hand side in one multi-column solve, where a
+    /// refactorization costs several back-solves on the benchmarked problems.
+    /// Bordering the nominal factorization keeps the nominal Jacobian in the
+    /// unchanged rows, which may cost a Newton-type step more.
     pub max_low_rank_rows: usize,
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
@@ -286,7 +295,7 @@ impl Default for SensitivitySettings {
             max_refinement: 2,
             dense_threshold: 40,
             frozen_matrix: true,
-            max_low_rank_rows: 0,
+            max_low_rank_rows: 8,
             exact_second_order_check: false,
         }
     }
@@ -451,8 +460,9 @@ pub enum ApproximationStatus {
 /// the KKT matrix `[H Jₐᵀ; Jₐ 0]` of the final active set is `(n, rows, 0)`
 /// exactly when the reduced Hessian on the null space of the final active rows
 /// is positive definite (with LICQ). By default the matrix of the last
-/// Newton-type step is used (free: it was factored anyway; its Hessian is the
-/// nominal one, or the one at the previous iterate); with
+/// Newton-type step is used (free: it was factored, or bordered with the
+/// inertia of its border checked, anyway; its Hessian is the nominal one, or
+/// the one at the previous iterate); with
 /// [`SensitivitySettings::exact_second_order_check`] the Hessian of the
 /// Lagrangian is evaluated at the returned point and the matrix refactored
 /// (one Hessian evaluation and one factorization more).
@@ -463,8 +473,7 @@ pub enum ApproximationStatus {
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SecondOrder {
-    /// Not checked: not an iterative scheme, not converged, or the last matrix
-    /// was a low-rank update (its inertia is unknown).
+    /// Not checked: not an iterative scheme, or not converged.
     NotChecked,
     /// The reduced Hessian is positive definite (a strict local minimum when
     /// `exact`).
@@ -663,7 +672,15 @@ pub struct Sensitivity {
     hstruct: Vec<(usize, usize)>,
     dgdp_struct: Vec<(usize, usize)>,
     mixed_struct: Vec<(usize, usize)>,
-    kkt: KktSystem,
+    /// Jacobian entries by constraint row: `jrow_ent[jrow_ptr[r]..jrow_ptr[r + 1]]`.
+    jrow_ptr: Vec<usize>,
+    jrow_ent: Vec<usize>,
+    /// The nominal factorization ([`NOMINAL`], kept) and the working one ([`WORK`]).
+    fac: [Factor; 2],
+    /// The factorization the solves use.
+    cur: usize,
+    /// Active-set changes relative to `fac[border.base]` (iterative schemes).
+    border: Border,
     // nominal data
     p0: Vec<f64>,
     w0: Vec<f64>,
@@ -687,7 +704,6 @@ pub struct Sensitivity {
     pdiag: Vec<f64>,
     rhs: Vec<f64>,
     state: Vec<RowState>,
-    active: Vec<bool>,
     added: Vec<usize>,
     dp: Vec<f64>,
     dc: Vec<f64>,
@@ -695,26 +711,242 @@ pub struct Sensitivity {
     kx: Vec<f64>,
     corr: Vec<f64>,
     rho: f64,
-    delta_w: f64,
-    /// The factorization held by `kkt` is the nominal matrix with `state0`.
-    nominal_factored: bool,
     n_factor: usize,
     n_solve: usize,
-    state_tmp: Vec<RowState>,
-    // low-rank (Woodbury) update of the nominal factorization: K = K0 + U C Uᵀ
-    wb_q: usize,
-    wb_u: Vec<f64>,
-    wb_z: Vec<f64>,
-    wb_s: Vec<f64>,
-    wb_piv: Vec<usize>,
-    wb_t: Vec<f64>,
-    wb_col: Vec<f64>,
     /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
     qp: Option<Result<qp::QpModel, SensitivityError>>,
     /// Stationarity and violation of the current (w, ν, c, jv, grad), when the
     /// iterative schemes computed them already (reused by the certificate).
     cached_stat: Option<f64>,
     cached_viol: Option<(f64, Option<usize>, bool)>,
+}
+
+/// Index of the nominal factorization in `Sensitivity::fac` (made in
+/// [`Sensitivity::new`], never overwritten).
+const NOMINAL: usize = 0;
+/// Index of the working factorization (other active sets, exact Newton).
+const WORK: usize = 1;
+
+/// A factored KKT matrix `[H + D_ρ Jₐᵀ; Jₐ −I_inactive]` of one active pattern.
+#[derive(Debug)]
+struct Factor {
+    kkt: KktSystem,
+    /// Primal shift of the factorization (static pivoting), 0 when none.
+    delta_w: f64,
+    /// Rows active in the factored matrix.
+    active: Vec<bool>,
+    /// The factorization has the correct inertia and may be used: always for
+    /// the nominal one; for the working one only within the call that made it
+    /// with the frozen (nominal) Hessian.
+    valid: bool,
+}
+
+/// What a border column of [`Border`] does to the base matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum BorderKind {
+    /// An inactive row of the base becomes active: the column is the row's
+    /// gradient, its unknown the row's multiplier step.
+    Add,
+    /// An active row of the base becomes inactive: the column `e_{n+r}` fixes
+    /// the row's multiplier step to 0, its unknown absorbs the row's equation.
+    Drop,
+    /// A dropped bound row's primal diagonal ρ is removed: column `e_j`,
+    /// diagonal `1/ρ`.
+    Rho,
+}
+
+/// Active-set changes applied to a held factorization by bordering (a Schur
+/// complement) instead of a refactorization. The Newton-type matrix of the
+/// changed active set `K` is the Schur complement of the bordered matrix
+/// `M = [K_b V; Vᵀ C]` (`K_b` the factored base, one column of `V` per
+/// change): `K x = b` is solved by `x₀ = K_b⁻¹ b`, `G t = Vᵀ x₀ − β`,
+/// `x = x₀ − Z t` with `Z = K_b⁻¹ V` (one multi-column solve per change) and
+/// `G = Vᵀ Z − C` (q × q, factored densely). The inertia of `K` follows from
+/// Haynsworth's additivity, `In(M) = In(K_b) + In(−G)`: `K` has the correct
+/// inertia exactly when `G` has one positive eigenvalue per added row and one
+/// negative per dropped row (and ρ column), which the dense LDLᵀ of `G`
+/// (additions first) checks.
+#[derive(Debug)]
+struct Border {
+    /// The factorization bordered.
+    base: usize,
+    /// Columns in use (0: no border).
+    q: usize,
+    /// Capacity in columns ([`SensitivitySettings::max_low_rank_rows`]).
+    cap: usize,
+    /// Capacity of one column of `V` (largest row gradient).
+    vcap: usize,
+    rows: Vec<usize>,
+    kinds: Vec<BorderKind>,
+    vlen: Vec<usize>,
+    vidx: Vec<usize>,
+    vval: Vec<f64>,
+    /// `Z = K_b⁻¹ V`, column after column (length of a column: n + rows).
+    z: Vec<f64>,
+    /// `G` and, in place, its LDLᵀ in the order `order` (q × q, column-major).
+    g: Vec<f64>,
+    ldl: Vec<f64>,
+    order: Vec<usize>,
+    /// Right-hand side of each column's row (`β`), the border unknowns `t` and
+    /// scratch.
+    beta: Vec<f64>,
+    t: Vec<f64>,
+    tmp: Vec<f64>,
+    /// Column `q` of `z` holds `K_b⁻¹ b` of the next step's right-hand side,
+    /// solved together with the new columns by [`Sensitivity::border_setup`].
+    presolved: bool,
+}
+
+impl Border {
+    fn new(cap: usize, vcap: usize, dim: usize) -> Self {
+        Border {
+            base: NOMINAL,
+            q: 0,
+            cap,
+            vcap,
+            rows: vec![0; cap],
+            kinds: vec![BorderKind::Add; cap],
+            vlen: vec![0; cap],
+            vidx: vec![0; cap * vcap],
+            vval: vec![0.0; cap * vcap],
+            // one column more: the step's right-hand side rides along
+            z: vec![0.0; (cap + 1) * dim],
+            g: vec![0.0; cap * cap],
+            ldl: vec![0.0; cap * cap],
+            order: vec![0; cap],
+            beta: vec![0.0; cap],
+            t: vec![0.0; cap],
+            tmp: vec![0.0; cap],
+            presolved: false,
+        }
+    }
+
+    /// Vᵀ x for column `c`.
+    fn vdot(&self, c: usize, x: &[f64]) -> f64 {
+        let o = c * self.vcap;
+        (0..self.vlen[c])
+            .map(|k| self.vval[o + k] * x[self.vidx[o + k]])
+            .sum()
+    }
+
+    /// Moves column `from` to `to` (dropping the one at `to`).
+    fn move_column(&mut self, from: usize, to: usize, dim: usize) {
+        self.rows[to] = self.rows[from];
+        self.kinds[to] = self.kinds[from];
+        self.vlen[to] = self.vlen[from];
+        let (vc, o_to, o_from) = (self.vcap, to * self.vcap, from * self.vcap);
+        self.vidx.copy_within(o_from..o_from + vc, o_to);
+        self.vval.copy_within(o_from..o_from + vc, o_to);
+        self.z.copy_within(from * dim..(from + 1) * dim, to * dim);
+    }
+
+    /// G = Vᵀ Z − C and its LDLᵀ without pivoting, additions first; `false` when
+    /// a pivot is (numerically) zero or has the sign that gives `K` the wrong
+    /// inertia.
+    fn factor_g(&mut self, rho: f64, dim: usize) -> bool {
+        let q = self.q;
+        for j in 0..q {
+            for i in 0..=j {
+                let mut v = self.vdot(i, &self.z[j * dim..(j + 1) * dim]);
+                if i == j && self.kinds[i] == BorderKind::Rho {
+                    v -= 1.0 / rho;
+                }
+                self.g[i + j * q] = v;
+                self.g[j + i * q] = v;
+            }
+        }
+        let mut k = 0;
+        for c in 0..q {
+            if self.kinds[c] == BorderKind::Add {
+                self.order[k] = c;
+                k += 1;
+            }
+        }
+        for c in 0..q {
+            if self.kinds[c] != BorderKind::Add {
+                self.order[k] = c;
+                k += 1;
+            }
+        }
+        let gmax = (0..q).fold(0.0_f64, |a, i| a.max(self.g[i + i * q].abs()));
+        for j in 0..q {
+            for i in 0..q {
+                self.ldl[i + j * q] = self.g[self.order[i] + self.order[j] * q];
+            }
+        }
+        for j in 0..q {
+            let d = self.ldl[j + j * q];
+            let positive = self.kinds[self.order[j]] == BorderKind::Add;
+            if !d.is_finite() || d.abs() <= 1e-10 * gmax || (d > 0.0) != positive {
+                return false;
+            }
+            for i in j + 1..q {
+                self.ldl[i + j * q] /= d;
+            }
+            for c in j + 1..q {
+                let f = self.ldl[c + j * q] * d;
+                for i in c..q {
+                    self.ldl[i + c * q] -= self.ldl[i + j * q] * f;
+                }
+            }
+        }
+        true
+    }
+
+    /// t ← G⁻¹ t with the LDLᵀ of [`Border::factor_g`].
+    fn solve_g(&mut self) {
+        let q = self.q;
+        for k in 0..q {
+            self.tmp[k] = self.t[self.order[k]];
+        }
+        for j in 0..q {
+            let v = self.tmp[j];
+            for i in j + 1..q {
+                self.tmp[i] -= self.ldl[i + j * q] * v;
+            }
+        }
+        for j in 0..q {
+            self.tmp[j] /= self.ldl[j + j * q];
+        }
+        for j in (0..q).rev() {
+            let mut v = self.tmp[j];
+            for i in j + 1..q {
+                v -= self.ldl[i + j * q] * self.tmp[i];
+            }
+            self.tmp[j] = v;
+        }
+        for k in 0..q {
+            self.t[self.order[k]] = self.tmp[k];
+        }
+    }
+
+    /// Moves the right-hand sides of the border rows out of `x` into `beta`
+    /// (the base matrix sees 0 there).
+    fn take_rows(&mut self, x: &mut [f64], n: usize) {
+        for c in 0..self.q {
+            let r = self.rows[c];
+            self.beta[c] = match self.kinds[c] {
+                BorderKind::Add => x[n + r],
+                BorderKind::Drop | BorderKind::Rho => 0.0,
+            };
+            if self.kinds[c] != BorderKind::Rho {
+                x[n + r] = 0.0;
+            }
+        }
+    }
+}
+
+/// `max(start, maxᵢ |vᵢ|)`, ignoring NaN like `f64::max` (a branch on `>`
+/// instead of `f64::max`'s NaN handling, which serializes the loop).
+fn max_abs(start: f64, v: &[f64]) -> f64 {
+    let mut m = start;
+    for &x in v {
+        let a = x.abs();
+        if a > m {
+            m = a;
+        }
+    }
+    m
 }
 
 fn slack_tol(tol: f64, b: f64) -> f64 {
@@ -831,7 +1063,36 @@ impl Sensitivity {
         } else {
             KktBackend::Sparse
         };
-        let kkt = KktSystem::new(n, rows, &hess_struct, &jac_struct, backend)?;
+        let new_factor = || -> Result<Factor, SensitivityError> {
+            Ok(Factor {
+                kkt: KktSystem::new(n, rows, &hess_struct, &jac_struct, backend)?,
+                delta_w: 0.0,
+                active: vec![false; rows],
+                valid: false,
+            })
+        };
+        let fac = [new_factor()?, new_factor()?];
+        let mut jrow_ptr = vec![0usize; m + 1];
+        for &(r, _) in &jac_struct[..nnz_j] {
+            jrow_ptr[r + 1] += 1;
+        }
+        for r in 0..m {
+            jrow_ptr[r + 1] += jrow_ptr[r];
+        }
+        let mut jrow_ent = vec![0usize; nnz_j];
+        {
+            let mut next = jrow_ptr.clone();
+            for (k, &(r, _)) in jac_struct[..nnz_j].iter().enumerate() {
+                jrow_ent[next[r]] = k;
+                next[r] += 1;
+            }
+        }
+        let vcap = (0..m)
+            .map(|r| jrow_ptr[r + 1] - jrow_ptr[r])
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let border = Border::new(settings.max_low_rank_rows, vcap, n + rows);
         let nnz_h = hess_struct.len();
         let mut jv = vec![0.0; nnz_j + nb];
         jv[nnz_j..].fill(1.0);
@@ -852,7 +1113,11 @@ impl Sensitivity {
             dgdp_struct,
             mixed0: vec![0.0; mixed_struct.len()],
             mixed_struct,
-            kkt,
+            jrow_ptr,
+            jrow_ent,
+            fac,
+            cur: NOMINAL,
+            border,
             p0: p_nom.to_vec(),
             w0: nominal.w.clone(),
             nu0: vec![0.0; rows],
@@ -870,7 +1135,6 @@ impl Sensitivity {
             pdiag: vec![0.0; n],
             rhs: vec![0.0; n + rows],
             state: vec![RowState::Inactive; rows],
-            active: vec![false; rows],
             added: Vec::with_capacity(rows),
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
@@ -878,18 +1142,8 @@ impl Sensitivity {
             kx: vec![0.0; n + rows],
             corr: vec![0.0; n + rows],
             rho: 1.0,
-            delta_w: 0.0,
-            nominal_factored: false,
             n_factor: 0,
             n_solve: 0,
-            state_tmp: vec![RowState::Inactive; rows],
-            wb_q: 0,
-            wb_u: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
-            wb_z: vec![0.0; (n + rows) * 3 * settings.max_low_rank_rows],
-            wb_s: vec![0.0; 9 * settings.max_low_rank_rows * settings.max_low_rank_rows],
-            wb_piv: vec![0; 3 * settings.max_low_rank_rows],
-            wb_t: vec![0.0; 3 * settings.max_low_rank_rows],
-            wb_col: vec![0.0; n + rows],
             qp: None,
             cached_stat: None,
             cached_viol: None,
@@ -996,71 +1250,78 @@ impl Sensitivity {
         Ok(())
     }
 
-    /// Sets `active` from `state`, the primal diagonal ρ at active bound rows.
-    fn set_pattern(&mut self) {
+    /// Sets the pattern of factorization `i` from `state`, the primal diagonal ρ
+    /// at active bound rows.
+    fn set_pattern(&mut self, i: usize) {
         self.pdiag.fill(0.0);
-        for r in 0..self.rows() {
-            self.active[r] = self.state[r].is_active();
-            if r >= self.m && self.active[r] {
+        let f = &mut self.fac[i];
+        for r in 0..self.lo.len() {
+            f.active[r] = self.state[r].is_active();
+            if r >= self.m && f.active[r] {
                 self.pdiag[self.bvar[r - self.m]] = self.rho;
             }
         }
         // Length always matches.
-        let _ = self.kkt.set_active_rows(&self.active);
+        let _ = f.kkt.set_active_rows(&f.active);
     }
 
-    /// Factors the assembled matrix: first unshifted; a zero pivot (the LDLᵀ does
-    /// not pivot, so e.g. a variable with a zero Hessian diagonal eliminated
-    /// before its constraint rows) is retried with a tiny primal shift δ, whose
-    /// effect [`Sensitivity::solve_rhs`] removes by iterative refinement against
-    /// the unshifted matrix. `true` when the inertia is `(n, rows, 0)`.
-    fn factor_assembled(&mut self) -> bool {
+    /// Factors the assembled matrix `i`: first unshifted; a zero pivot (the LDLᵀ
+    /// does not pivot, so e.g. a variable with a zero Hessian diagonal
+    /// eliminated before its constraint rows) is retried with a tiny primal
+    /// shift δ, whose effect [`Sensitivity::solve_rhs`] removes by iterative
+    /// refinement against the unshifted matrix. `true` when the inertia is
+    /// `(n, rows, 0)`. The solves use `i` afterwards, without a border.
+    fn factor_assembled(&mut self, i: usize) -> bool {
         let (n, rows) = (self.n, self.rows());
-        self.nominal_factored = false;
-        self.wb_q = 0;
+        self.border.q = 0;
+        self.cur = i;
         self.n_factor += 1;
-        if self.delta_w > 0.0 {
+        let d = 1e-8 * self.rho;
+        let f = &mut self.fac[i];
+        f.valid = false;
+        if f.delta_w > 0.0 {
             // the last matrix needed the shift: try it first (same pattern)
-            if self.kkt.factor(self.delta_w, 0.0).is_correct(n, rows) {
+            if f.kkt.factor(f.delta_w, 0.0).is_correct(n, rows) {
                 return true;
             }
         }
-        self.delta_w = 0.0;
-        let i = self.kkt.factor(0.0, 0.0);
-        if i.is_correct(n, rows) {
+        f.delta_w = 0.0;
+        let inertia = f.kkt.factor(0.0, 0.0);
+        if inertia.is_correct(n, rows) {
             return true;
         }
-        if i.zero > 0 {
-            let d = 1e-8 * self.rho;
-            if self.kkt.factor(d, 0.0).is_correct(n, rows) {
-                self.delta_w = d;
+        if inertia.zero > 0 {
+            if f.kkt.factor(d, 0.0).is_correct(n, rows) {
+                f.delta_w = d;
                 return true;
             }
             // restore the unshifted inertia for the diagnosis
-            self.kkt.factor(0.0, 0.0);
+            f.kkt.factor(0.0, 0.0);
         }
         false
     }
 
-    /// Assembles and factors the KKT matrix at the nominal point with `state`;
-    /// `true` when the inertia is correct.
-    fn factor_at_nominal(&mut self) -> bool {
-        self.set_pattern();
-        self.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
-        let ok = self.factor_assembled();
-        self.nominal_factored = ok && self.state == self.state0;
-        ok
+    /// Assembles and factors the KKT matrix `i` at the nominal point with
+    /// `state`; `true` when the inertia is correct.
+    fn factor_at_nominal(&mut self, i: usize) -> bool {
+        self.set_pattern(i);
+        self.fac[i].kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
+        self.factor_assembled(i)
     }
 
     fn factor_nominal(&mut self) -> Result<(), SensitivityError> {
-        if self.factor_at_nominal() {
+        if self.factor_at_nominal(NOMINAL) {
+            self.fac[NOMINAL].valid = true;
+            // the working matrices share the pattern: start from the same shift
+            self.fac[WORK].delta_w = self.fac[NOMINAL].delta_w;
             return Ok(());
         }
-        let inertia = self.kkt.inertia();
+        let kkt = &mut self.fac[NOMINAL].kkt;
+        let inertia = kkt.inertia();
         // Tell LICQ from SOSC: with a large primal shift H + δI is definite, so the
         // matrix is singular only if the active Jacobian is rank deficient.
         let hnorm = self.rho * (1.0 + self.n as f64);
-        let big = self.kkt.factor(hnorm, 0.0);
+        let big = kkt.factor(hnorm, 0.0);
         if !big.is_correct(self.n, self.rows()) {
             let rows = (0..self.rows())
                 .filter(|&r| self.state[r].is_active())
@@ -1099,7 +1360,8 @@ impl Sensitivity {
     /// (also the refinement against the unshifted matrix after a primal shift):
     /// for the Newton-type steps of the iterative schemes, whose convergence is
     /// decided on the nonlinear residual, an inexact linear solve is only a
-    /// slightly different Newton-type matrix.
+    /// slightly different Newton-type matrix. With a border (iterative schemes
+    /// only) the solve is the bordered one, unrefined.
     fn solve_rhs_refined(&mut self, refine: bool) -> f64 {
         let n = self.n;
         let m = self.m;
@@ -1108,52 +1370,54 @@ impl Sensitivity {
             self.dc[m + k] = self.rhs[n + m + k];
         }
         let mut x = core::mem::take(&mut self.rhs);
-        let res = if refine {
+        let res = if self.border.q > 0 {
+            self.border_solve(&mut x)
+        } else if refine {
             self.raw_solve(&mut x)
         } else {
             self.n_solve += 1;
-            if self.kkt.solve_unrefined(&mut x) {
+            if self.fac[self.cur].kkt.solve_unrefined(&mut x) {
                 0.0
             } else {
                 f64::INFINITY
             }
         };
-        if self.wb_q > 0 {
-            self.woodbury_apply(&mut x);
-        }
         self.rhs = x;
+        let active = &self.fac[self.cur].active;
         for k in 0..self.bvar.len() {
-            if self.active[m + k] {
+            if active[m + k] {
                 self.rhs[n + m + k] += self.rho * self.dc[m + k];
             }
         }
         res
     }
 
-    /// x ← K⁻¹ x with the factored matrix (no ρ correction); with a primal shift,
-    /// refined against the unshifted matrix.
+    /// x ← K⁻¹ x with the current factorization (no ρ correction); with a
+    /// primal shift, refined against the unshifted matrix.
     fn raw_solve(&mut self, x: &mut [f64]) -> f64 {
         let n = self.n;
         self.n_solve += 1;
-        if self.delta_w > 0.0 {
+        let f = &mut self.fac[self.cur];
+        let delta_w = f.delta_w;
+        if delta_w > 0.0 {
             self.r0.copy_from_slice(x);
         }
         // with the shift, the refinement below (against the unshifted matrix)
         // replaces the refinement against the shifted one
-        let inner = if self.delta_w > 0.0 {
+        let inner = if delta_w > 0.0 {
             0
         } else {
             self.settings.max_refinement
         };
-        let mut res = self.kkt.solve(x, inner);
-        if self.delta_w > 0.0 {
+        let mut res = f.kkt.solve(x, inner);
+        if delta_w > 0.0 {
             // refinement against the unshifted matrix K = K_δ − δ [I 0; 0 0]
             let bnorm = self.r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut prev = f64::INFINITY;
             for _ in 0..30 {
-                self.kkt.multiply(x, &mut self.kx);
+                f.kkt.multiply(x, &mut self.kx);
                 for i in 0..n {
-                    self.kx[i] -= self.delta_w * x[i];
+                    self.kx[i] -= delta_w * x[i];
                 }
                 res = 0.0;
                 for i in 0..self.kx.len() {
@@ -1166,7 +1430,7 @@ impl Sensitivity {
                 }
                 prev = res;
                 self.n_solve += 1;
-                self.kkt.solve(&mut self.corr, 0);
+                f.kkt.solve(&mut self.corr, 0);
                 for i in 0..self.kx.len() {
                     x[i] += self.corr[i];
                 }
@@ -1175,169 +1439,164 @@ impl Sensitivity {
         res
     }
 
-    /// Sets up K = K0 + U C Uᵀ for the rows whose state differs from the
-    /// factored pattern (`active`): an added row couples its nominal gradient and
-    /// zeroes its dual diagonal; a dropped row decouples (and a dropped bound row
-    /// loses its ρ). `false` when too many rows changed or the capacitance matrix
-    /// is singular (the caller refactorizes).
-    fn woodbury_setup(&mut self) -> bool {
+    /// Number of border columns that give the active set `state` from the
+    /// pattern of factorization `i` (`usize::MAX` beyond the capacity).
+    fn border_columns(&self, i: usize) -> usize {
+        let active = &self.fac[i].active;
+        let mut q = 0;
+        for r in 0..self.lo.len() {
+            let now = self.state[r].is_active();
+            if now != active[r] {
+                q += if !now && r >= self.m { 2 } else { 1 };
+                if q > self.border.cap {
+                    return usize::MAX;
+                }
+            }
+        }
+        q
+    }
+
+    /// Borders factorization `base` to the active set `state` (see [`Border`]):
+    /// keeps the columns of an existing border of the same base that still
+    /// apply, solves for the new ones in one multi-column solve and factors `G`.
+    /// Added rows get the gradient at the current iterate (`jv`). `false` when
+    /// too many rows differ or the bordered matrix has the wrong inertia (the
+    /// caller refactorizes); the solves use the border afterwards when `true`.
+    fn border_setup(&mut self, base: usize) -> bool {
         let (n, m, rows) = (self.n, self.m, self.rows());
         let dim = n + rows;
-        self.wb_q = 0;
-        let changed: usize = (0..rows)
-            .filter(|&r| self.state[r].is_active() != self.active[r])
-            .count();
-        if changed == 0 {
-            return true;
+        let b = &mut self.border;
+        if b.base != base {
+            b.q = 0;
+            b.base = base;
         }
-        if changed > self.settings.max_low_rank_rows {
-            return false;
+        let active = &self.fac[base].active;
+        // keep the columns that still apply
+        let mut k = 0;
+        for c in 0..b.q {
+            let r = b.rows[c];
+            if self.state[r].is_active() != active[r] {
+                if k != c {
+                    b.move_column(c, k, dim);
+                }
+                k += 1;
+            }
         }
-        let qmax = 3 * self.settings.max_low_rank_rows;
-        // columns of U and the blocks of C⁻¹ (stored into wb_s afterwards)
-        let mut q = 0;
-        // block kinds: 1 = added pair, 2 = dropped pair, 3 = ρ column
-        let mut kinds = [0u8; 3 * 64];
-        let use_kinds = qmax <= kinds.len();
-        if !use_kinds {
-            return false;
-        }
+        b.q = k;
+        let kept = k;
+        // new columns
         for r in 0..rows {
             let now = self.state[r].is_active();
-            if now == self.active[r] {
+            if now == active[r] || b.rows[..kept].contains(&r) {
                 continue;
             }
-            let ua = &mut self.wb_u[q * dim..(q + 1) * dim];
-            ua.fill(0.0);
-            if r < m {
-                for k in 0..self.nnz_j {
-                    if self.jstruct[k].0 == r {
-                        ua[self.jstruct[k].1] += self.jv0[k];
+            let kinds: &[BorderKind] = if now {
+                &[BorderKind::Add]
+            } else if r >= m {
+                &[BorderKind::Drop, BorderKind::Rho]
+            } else {
+                &[BorderKind::Drop]
+            };
+            for &kind in kinds {
+                if b.q == b.cap {
+                    b.q = 0;
+                    return false;
+                }
+                let c = b.q;
+                b.rows[c] = r;
+                b.kinds[c] = kind;
+                let o = c * b.vcap;
+                match kind {
+                    BorderKind::Add if r < m => {
+                        let ents = &self.jrow_ent[self.jrow_ptr[r]..self.jrow_ptr[r + 1]];
+                        for (l, &e) in ents.iter().enumerate() {
+                            b.vidx[o + l] = self.jstruct[e].1;
+                            b.vval[o + l] = self.jv[e];
+                        }
+                        b.vlen[c] = ents.len();
+                    }
+                    BorderKind::Add | BorderKind::Rho => {
+                        b.vidx[o] = self.bvar[r - m];
+                        b.vval[o] = 1.0;
+                        b.vlen[c] = 1;
+                    }
+                    BorderKind::Drop => {
+                        b.vidx[o] = n + r;
+                        b.vval[o] = 1.0;
+                        b.vlen[c] = 1;
                     }
                 }
-            } else {
-                ua[self.bvar[r - m]] = 1.0;
-            }
-            let ue = &mut self.wb_u[(q + 1) * dim..(q + 2) * dim];
-            ue.fill(0.0);
-            ue[n + r] = 1.0;
-            kinds[q] = if now { 1 } else { 2 };
-            kinds[q + 1] = kinds[q];
-            q += 2;
-            if !now && r >= m {
-                let ur = &mut self.wb_u[q * dim..(q + 1) * dim];
-                ur.fill(0.0);
-                ur[self.bvar[r - m]] = 1.0;
-                kinds[q] = 3;
-                q += 1;
+                let zc = &mut b.z[c * dim..(c + 1) * dim];
+                zc.fill(0.0);
+                for l in 0..b.vlen[c] {
+                    zc[b.vidx[o + l]] += b.vval[o + l];
+                }
+                b.q += 1;
             }
         }
-        // Z = K0⁻¹ U
-        for c in 0..q {
-            let mut col = core::mem::take(&mut self.wb_col);
-            col.copy_from_slice(&self.wb_u[c * dim..(c + 1) * dim]);
-            self.raw_solve(&mut col);
-            self.wb_z[c * dim..(c + 1) * dim].copy_from_slice(&col);
-            self.wb_col = col;
+        // the step's right-hand side rides along with the new columns
+        let q = b.q;
+        let mut z = core::mem::take(&mut b.z);
+        let col = &mut z[q * dim..(q + 1) * dim];
+        col.copy_from_slice(&self.rhs);
+        b.take_rows(col, n);
+        b.z = z;
+        let f = &mut self.fac[base];
+        if !f
+            .kkt
+            .solve_unrefined_columns(&mut b.z[kept * dim..(q + 1) * dim], q + 1 - kept)
+        {
+            b.q = 0;
+            return false;
         }
-        // S = C⁻¹ + Uᵀ Z (q × q, column-major)
-        for j in 0..q {
-            for i in 0..q {
-                let u = &self.wb_u[i * dim..(i + 1) * dim];
-                let z = &self.wb_z[j * dim..(j + 1) * dim];
-                let mut v = 0.0;
-                for k in 0..dim {
-                    v += u[k] * z[k];
-                }
-                self.wb_s[i + j * q] = v;
-            }
+        self.n_solve += q + 1 - kept;
+        if !b.factor_g(self.rho, dim) {
+            b.q = 0;
+            return false;
         }
-        let mut i = 0;
-        while i < q {
-            match kinds[i] {
-                // [[0, 1], [1, 1]]⁻¹ = [[−1, 1], [1, 0]]
-                1 => {
-                    self.wb_s[i + i * q] -= 1.0;
-                    self.wb_s[i + (i + 1) * q] += 1.0;
-                    self.wb_s[i + 1 + i * q] += 1.0;
-                    i += 2;
-                }
-                // [[0, −1], [−1, −1]]⁻¹ = [[1, −1], [−1, 0]]
-                2 => {
-                    self.wb_s[i + i * q] += 1.0;
-                    self.wb_s[i + (i + 1) * q] -= 1.0;
-                    self.wb_s[i + 1 + i * q] -= 1.0;
-                    i += 2;
-                }
-                _ => {
-                    self.wb_s[i + i * q] -= 1.0 / self.rho;
-                    i += 1;
-                }
-            }
-        }
-        // LU with partial pivoting in place
-        let smax = self.wb_s[..q * q]
-            .iter()
-            .fold(0.0_f64, |a, v| a.max(v.abs()));
-        for k in 0..q {
-            let mut p = k;
-            for r in k + 1..q {
-                if self.wb_s[r + k * q].abs() > self.wb_s[p + k * q].abs() {
-                    p = r;
-                }
-            }
-            if self.wb_s[p + k * q].abs() <= 1e-12 * (1.0 + smax) {
-                return false; // singular: LICQ fails for the new active set
-            }
-            self.wb_piv[k] = p;
-            if p != k {
-                for c in 0..q {
-                    self.wb_s.swap(k + c * q, p + c * q);
-                }
-            }
-            let d = self.wb_s[k + k * q];
-            for r in k + 1..q {
-                let l = self.wb_s[r + k * q] / d;
-                self.wb_s[r + k * q] = l;
-                for c in k + 1..q {
-                    self.wb_s[r + c * q] -= l * self.wb_s[k + c * q];
-                }
-            }
-        }
-        self.wb_q = q;
+        b.presolved = true;
+        self.cur = base;
         true
     }
 
-    /// x ← x − Z S⁻¹ Uᵀ x (x = K0⁻¹ b on entry gives K⁻¹ b).
-    fn woodbury_apply(&mut self, x: &mut [f64]) {
+    /// The bordered solve of [`Border`] in place (unrefined); x holds the
+    /// right-hand side of the changed active set (0 at inactive rows). The
+    /// base solve was done by [`Sensitivity::border_setup`] when `presolved`
+    /// (x is then the same right-hand side).
+    fn border_solve(&mut self, x: &mut [f64]) -> f64 {
+        let n = self.n;
         let dim = x.len();
-        let q = self.wb_q;
-        for i in 0..q {
-            let u = &self.wb_u[i * dim..(i + 1) * dim];
-            self.wb_t[i] = u.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-        }
-        for k in 0..q {
-            self.wb_t.swap(k, self.wb_piv[k]);
-        }
-        for k in 0..q {
-            for r in k + 1..q {
-                self.wb_t[r] -= self.wb_s[r + k * q] * self.wb_t[k];
+        let b = &mut self.border;
+        b.take_rows(x, n);
+        if b.presolved {
+            b.presolved = false;
+            x.copy_from_slice(&b.z[b.q * dim..(b.q + 1) * dim]);
+        } else {
+            self.n_solve += 1;
+            if !self.fac[b.base].kkt.solve_unrefined(x) {
+                return f64::INFINITY;
             }
         }
-        for k in (0..q).rev() {
-            let mut v = self.wb_t[k];
-            for c in k + 1..q {
-                v -= self.wb_s[k + c * q] * self.wb_t[c];
-            }
-            self.wb_t[k] = v / self.wb_s[k + k * q];
+        for c in 0..b.q {
+            b.t[c] = b.vdot(c, x) - b.beta[c];
         }
-        for i in 0..q {
-            let t = self.wb_t[i];
-            let z = &self.wb_z[i * dim..(i + 1) * dim];
-            for k in 0..dim {
-                x[k] -= z[k] * t;
+        b.solve_g();
+        for c in 0..b.q {
+            let t = b.t[c];
+            let z = &b.z[c * dim..(c + 1) * dim];
+            for (xi, zi) in x.iter_mut().zip(z) {
+                *xi -= zi * t;
             }
         }
+        for c in 0..b.q {
+            let r = b.rows[c];
+            match b.kinds[c] {
+                BorderKind::Add => x[n + r] = b.t[c],
+                BorderKind::Drop => x[n + r] = 0.0,
+                BorderKind::Rho => {}
+            }
+        }
+        0.0
     }
 
     /// The active-set report of the nominal solution.
@@ -1497,7 +1756,7 @@ impl Sensitivity {
         for (k, &j) in self.bvar.iter().enumerate() {
             self.rhs[j] += self.nu[m + k];
         }
-        self.rhs[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+        max_abs(0.0, &self.rhs[..n])
     }
 }
 
@@ -1664,7 +1923,15 @@ impl Sensitivity {
                 break;
             }
             pieces += 1;
-            if !self.factor_at_nominal() {
+            let ok = if self.state == self.state0 {
+                // the nominal factorization, kept from `new`
+                self.cur = NOMINAL;
+                self.border.q = 0;
+                true
+            } else {
+                self.factor_at_nominal(WORK)
+            };
+            if !ok {
                 out.status = ApproximationStatus::SingularKkt;
                 break;
             }
@@ -1797,11 +2064,52 @@ impl Sensitivity {
         self.newton(problem, p_pert, out, true)
     }
 
-    /// Assembles and factors at the current iterate (hv, jv current) with `state`.
+    /// Assembles and factors the working matrix at the current iterate (hv, jv
+    /// current) with `state`.
     fn factor_current(&mut self) -> bool {
-        self.set_pattern();
-        self.kkt.assemble(&self.hv, &self.jv, &self.pdiag);
-        self.factor_assembled()
+        self.set_pattern(WORK);
+        self.fac[WORK].kkt.assemble(&self.hv, &self.jv, &self.pdiag);
+        self.factor_assembled(WORK)
+    }
+
+    /// The Newton-type matrix of the frozen iteration for `state`: the nominal
+    /// factorization when `state` is the nominal active set; the working one
+    /// when it was factored for `state` in this call; else the nominal or
+    /// working factorization bordered with the changed rows (whichever needs
+    /// fewer columns, at most [`SensitivitySettings::max_low_rank_rows`]); else
+    /// a refactorization of the working matrix with the nominal Hessian and the
+    /// Jacobian at the iterate (with the LICQ handling of iterative+). `false`
+    /// when no matrix with the correct inertia was found.
+    fn frozen_matrix(&mut self, update: bool, removed: &mut usize) -> bool {
+        let rows = self.rows();
+        let same = |f: &Factor, st: &[RowState]| (0..rows).all(|r| f.active[r] == st[r].is_active());
+        for i in [WORK, NOMINAL] {
+            if self.fac[i].valid && same(&self.fac[i], &self.state) {
+                self.cur = i;
+                self.border.q = 0;
+                return true;
+            }
+        }
+        if self.border.cap > 0 {
+            let q0 = self.border_columns(NOMINAL);
+            let qw = if self.fac[WORK].valid {
+                self.border_columns(WORK)
+            } else {
+                usize::MAX
+            };
+            // prefer the working matrix (its Jacobian is closer) on a tie
+            let base = if qw <= q0 { WORK } else { NOMINAL };
+            if q0.min(qw) != usize::MAX && self.border_setup(base) {
+                return true;
+            }
+        }
+        self.hv.copy_from_slice(&self.hv0);
+        let mut ok = self.factor_current();
+        if !ok && update && !self.added.is_empty() {
+            ok = self.licq_fix(removed);
+        }
+        self.fac[WORK].valid = ok;
+        ok
     }
 
     fn newton<P: Problem + ?Sized>(
@@ -1828,13 +2136,16 @@ impl Sensitivity {
         let mut status = ApproximationStatus::MaxIterations;
         let mut iters = 0;
         // Newton-type iteration on the factorization at the nominal point (no
-        // Hessian evaluations, refactorized only when the active set changes);
-        // switches to exact Newton (re-evaluated Hessian and Jacobian) when the
-        // residual does not contract by half.
+        // Hessian evaluations; active-set changes bordered or refactorized, see
+        // `frozen_matrix`); switches to exact Newton (re-evaluated Hessian and
+        // Jacobian) when the residual does not contract by half.
         let mut exact = !self.settings.frozen_matrix;
-        self.wb_q = 0;
+        // nothing of an earlier call is reused but the nominal factorization
+        self.border.q = 0;
+        self.fac[WORK].valid = false;
+        self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
-        let mut factored_state = false; // kkt holds the nominal matrix for `state`
+        let mut have_matrix = false; // a matrix for `state` is set up
         let mut evaluated;
         loop {
             evaluated = false;
@@ -1858,7 +2169,7 @@ impl Sensitivity {
             let mut changed = false;
             self.added.clear();
             if update {
-                let numax = self.nu.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                let numax = max_abs(0.0, &self.nu);
                 let mtol = self.settings.multiplier_tol * (1.0 + numax);
                 for r in 0..rows {
                     match self.state[r] {
@@ -1900,12 +2211,13 @@ impl Sensitivity {
             self.cached_stat = Some(stat);
             let mut res = stat;
             for r in 0..rows {
-                match self.state[r] {
-                    RowState::Upper => res = res.max((self.c[r] - self.up[r]).abs()),
-                    RowState::Lower | RowState::Equality => {
-                        res = res.max((self.c[r] - self.lo[r]).abs())
-                    }
-                    RowState::Inactive => {}
+                let a = match self.state[r] {
+                    RowState::Upper => (self.c[r] - self.up[r]).abs(),
+                    RowState::Lower | RowState::Equality => (self.c[r] - self.lo[r]).abs(),
+                    RowState::Inactive => 0.0,
+                };
+                if a > res {
+                    res = a;
                 }
             }
             if !changed && res <= tol {
@@ -1940,68 +2252,32 @@ impl Sensitivity {
                     break;
                 }
             }
+            // right-hand side −[∇f + Jᵀν; cₐ − bₐ] (the stationarity is still in
+            // rhs[..n] from the residual above), before the matrix: a border
+            // solves it along with its new columns
+            for v in &mut self.rhs[..n] {
+                *v = -*v;
+            }
+            self.step_rows_rhs();
+            let removed_before = removed;
             let mut ok = true;
-            if !exact && !factored_state && self.nominal_factored && self.state == self.state0 {
-                factored_state = true; // reuse the factorization of `new`
-            }
-            let mut need = exact || changed || !factored_state;
-            if need && !exact && self.settings.max_low_rank_rows > 0 {
-                let diff = (0..rows)
-                    .filter(|&r| self.state[r].is_active() != self.state0[r].is_active())
-                    .count();
-                if !self.nominal_factored && diff <= self.settings.max_low_rank_rows {
-                    // restore the nominal factorization (kept for later calls)
-                    self.state_tmp.copy_from_slice(&self.state);
-                    self.state.copy_from_slice(&self.state0);
-                    self.factor_at_nominal();
-                    self.state.copy_from_slice(&self.state_tmp);
-                }
-                if self.nominal_factored && self.woodbury_setup() {
-                    need = false;
-                    factored_state = true;
-                }
-            }
-            if need {
-                // The frozen matrix: the nominal Hessian, and the Jacobian at the
-                // iterate (a refactorization costs the same with either, and the
-                // current Jacobian makes the Newton-type steps contract faster);
-                // with low-rank updates on, the nominal Jacobian, which the
-                // updates of the nominal factorization assume.
-                if !exact {
-                    self.hv.copy_from_slice(&self.hv0);
-                }
-                let nominal_j = !exact && self.settings.max_low_rank_rows > 0;
-                if nominal_j {
-                    core::mem::swap(&mut self.jv, &mut self.jv0);
-                }
+            if exact {
                 ok = self.factor_current();
                 if !ok && update && !self.added.is_empty() {
                     ok = self.licq_fix(&mut removed);
                 }
-                if nominal_j {
-                    core::mem::swap(&mut self.jv, &mut self.jv0);
-                    self.nominal_factored = ok && self.state == self.state0;
-                } else {
-                    self.nominal_factored = false;
-                }
-                factored_state = !exact;
+                have_matrix = false;
+            } else if changed || !have_matrix {
+                ok = self.frozen_matrix(update, &mut removed);
+                have_matrix = ok;
             }
             if !ok {
                 status = ApproximationStatus::SingularKkt;
                 break;
             }
-            // residual of the stationarity in rhs[..n] (∇f + Jᵀν at the iterate)
-            // (still in rhs[..n] from the residual above: nothing in between
-            // writes rhs)
-            for v in &mut self.rhs[..n] {
-                *v = -*v;
-            }
-            for r in 0..rows {
-                self.rhs[n + r] = match self.state[r] {
-                    RowState::Upper => self.up[r] - self.c[r],
-                    RowState::Lower | RowState::Equality => self.lo[r] - self.c[r],
-                    RowState::Inactive => 0.0,
-                };
+            if removed != removed_before {
+                // the LICQ handling took rows out again
+                self.step_rows_rhs();
             }
             self.solve_rhs_refined(false);
             for i in 0..n {
@@ -2029,18 +2305,11 @@ impl Sensitivity {
                         SecondOrder::NotPositiveDefinite { exact: true }
                     };
                 }
-            } else if self.wb_q == 0
-                && (iters > 0 || (self.nominal_factored && self.state == self.state0))
-            {
+            } else {
                 // the matrix of the last step (or the nominal one) belongs to
-                // the final active set: the step was taken only with the
-                // correct inertia
-                let pd = self.kkt.inertia().is_correct(n, rows);
-                second = if pd {
-                    SecondOrder::PositiveDefinite { exact: false }
-                } else {
-                    SecondOrder::NotPositiveDefinite { exact: false }
-                };
+                // the final active set: steps are taken only with the correct
+                // inertia (a factorization's, or a border's from its `G`)
+                second = SecondOrder::PositiveDefinite { exact: false };
             }
         }
         out.status = status;
@@ -2053,6 +2322,18 @@ impl Sensitivity {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())
+    }
+
+    /// rhs[n..] ← the row residuals `bₐ − cₐ` of the active rows (0 elsewhere).
+    fn step_rows_rhs(&mut self) {
+        let n = self.n;
+        for r in 0..self.lo.len() {
+            self.rhs[n + r] = match self.state[r] {
+                RowState::Upper => self.up[r] - self.c[r],
+                RowState::Lower | RowState::Equality => self.lo[r] - self.c[r],
+                RowState::Inactive => 0.0,
+            };
+        }
     }
 
     /// LICQ handling after a failed factorization with newly added rows: re-adds
