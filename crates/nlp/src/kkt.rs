@@ -902,7 +902,7 @@ impl KktSystem {
             return false;
         }
         for chunk in rhs.chunks_mut(SOLVE_BLOCK * dim.max(1)) {
-            let k = if dim == 0 { 0 } else { chunk.len() / dim };
+            let k = chunk.len().checked_div(dim).unwrap_or(0);
             self.solve_raw_columns(chunk, dim, k);
         }
         true

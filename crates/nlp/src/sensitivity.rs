@@ -1749,9 +1749,8 @@ impl Sensitivity {
         let n = self.n;
         let m = self.m;
         self.rhs[..n].copy_from_slice(&self.grad);
-        for k in 0..self.nnz_j {
-            let (r, c) = self.jstruct[k];
-            self.rhs[c] += self.jv[k] * self.nu[r];
+        for (&(r, c), &v) in self.jstruct.iter().zip(&self.jv[..self.nnz_j]) {
+            self.rhs[c] += v * self.nu[r];
         }
         for (k, &j) in self.bvar.iter().enumerate() {
             self.rhs[j] += self.nu[m + k];
@@ -2082,7 +2081,8 @@ impl Sensitivity {
     /// when no matrix with the correct inertia was found.
     fn frozen_matrix(&mut self, update: bool, removed: &mut usize) -> bool {
         let rows = self.rows();
-        let same = |f: &Factor, st: &[RowState]| (0..rows).all(|r| f.active[r] == st[r].is_active());
+        let same =
+            |f: &Factor, st: &[RowState]| (0..rows).all(|r| f.active[r] == st[r].is_active());
         for i in [WORK, NOMINAL] {
             if self.fac[i].valid && same(&self.fac[i], &self.state) {
                 self.cur = i;
