@@ -1,6 +1,8 @@
 //! Profiling driver for the SCARA4 derivative callbacks:
 //! `cargo run --release -p bahn-benches --example ocp_profile -- hessian 2000`
-//! (`hessian`, `jacobian` or `solve`, and a repeat count). Prints the mean time per call.
+//! (`hessian`, `jacobian` or `solve` of SCARA4, `furuta-hessian`, `furuta-jacobian` or
+//! `furuta-solve` of the multiple-shooting swing-up, and a repeat count). Prints the mean time
+//! per call.
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings};
@@ -18,6 +20,10 @@ fn main() {
     model
         .load_drive_file(format!("{dir}/scara4.drives.toml"))
         .expect("drives");
+    if what.starts_with("furuta") {
+        furuta(&what, reps, &dir);
+        return;
+    }
     let p = scara4::problem(model, 0.8, Variant::Torque).expect("problem");
     let (n, m) = (p.num_variables(), p.num_constraints());
     let mut w = vec![0.0; n];
@@ -34,11 +40,51 @@ fn main() {
                 let mut solver = p.solver(Settings::default()).expect("solver");
                 let s = solver.solve(&p);
                 if reps == 1 {
-                    println!("{:?} after {} iterations, T = {}", s.status, s.iterations, s.objective);
+                    println!(
+                        "{:?} after {} iterations, T = {}",
+                        s.status, s.iterations, s.objective
+                    );
                 }
                 black_box(s.objective);
             }
             _ => p.hessian_values(&w, &params, 1.0, &lambda, &mut hess),
+        }
+        black_box((&jac, &hess));
+    }
+    let dt = start.elapsed().as_secs_f64() / reps as f64;
+    println!("{what}: {:.3} µs per call", dt * 1e6);
+}
+
+fn furuta(what: &str, reps: usize, dir: &str) {
+    use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+    let model =
+        DynamicModel::from_urdf_file(format!("{dir}/furuta.urdf"), "base_link", "pendulum_tip")
+            .expect("robot");
+    let p = furuta::swing_up(model, StateTranscriptionChoice::MultipleShooting).expect("problem");
+    let (n, m) = (p.num_variables(), p.num_constraints());
+    let mut w = vec![0.0; n];
+    p.initial_point(&mut w);
+    for (k, x) in w.iter_mut().enumerate() {
+        *x += 0.01 * ((k as f64) * 0.7).sin();
+    }
+    let mut jac = vec![0.0; p.jacobian_structure().len()];
+    let mut hess = vec![0.0; p.hessian_structure().len()];
+    let lambda = vec![0.5; m];
+    let start = Instant::now();
+    for _ in 0..reps {
+        match what {
+            "furuta-jacobian" => p.jacobian_values(&w, &[], &mut jac),
+            "furuta-solve" => {
+                let mut solver = bahn_nlp::Solver::new(&p, Settings::default()).expect("solver");
+                let s = solver.solve(&p);
+                if reps == 1 {
+                    println!(
+                        "{:?} after {} iterations, J = {}",
+                        s.status, s.iterations, s.objective
+                    );
+                }
+            }
+            _ => p.hessian_values(&w, &[], 1.0, &lambda, &mut hess),
         }
         black_box((&jac, &hess));
     }

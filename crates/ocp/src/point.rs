@@ -655,7 +655,16 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         }
         let mut guard = self.second.borrow_mut();
         let s = &mut *guard;
-        structured_jacobian(model, z, tau, terms, &mut s.adjoint, &mut s.tip.0, &mut s.lambda, &mut jac[..m * NZ])
+        structured_jacobian(
+            model,
+            z,
+            tau,
+            terms,
+            &mut s.adjoint,
+            &mut s.tip.0,
+            &mut s.lambda,
+            &mut jac[..m * NZ],
+        )
     }
 
     /// The Hessian of `L = Σ w_o out_o` by the structure of the terms, in the physical

@@ -17,9 +17,9 @@ use std::cell::RefCell;
 
 use bahn_nlp::Problem;
 use nalgebra::RealField;
-use num_dual::{Dual2SVec64, DualSVec64};
+use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{jacobian_rows, seed1, seed2, weighted_hessian};
+use crate::duals::{hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -188,8 +188,8 @@ fn defect<M: StateSpace, S: RealField + Copy>(shape: &Shape, m: &M, c: &mut Ctx<
 struct Defect<M: StateSpace, const NV: usize> {
     shape: Shape,
     f: RefCell<Ctx<M, f64>>,
-    d1: RefCell<Ctx<M, DualSVec64<NV>>>,
-    d2: RefCell<Ctx<M, Dual2SVec64<NV>>>,
+    d1: RefCell<(Ctx<M, Dual64>, [Dual64; NV], Vec<Dual64>)>,
+    d2: RefCell<(Ctx<M, HyperDual64>, [HyperDual64; NV], Vec<HyperDual64>)>,
 }
 
 impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
@@ -199,18 +199,30 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
         out.copy_from_slice(&c.out);
     }
 
+    /// `NV` passes of `Dual64` through the integrator (cheaper than one vector-dual pass).
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
-        let mut c = self.d1.borrow_mut();
-        let vd: [DualSVec64<NV>; NV] = seed1(v);
-        defect(&self.shape, m, &mut c, &vd);
-        jacobian_rows(&c.out, jac);
+        let mut guard = self.d1.borrow_mut();
+        let (c, vd, out) = &mut *guard;
+        for (d, &x) in vd.iter_mut().zip(v) {
+            *d = Dual64::from(x);
+        }
+        jacobian_by_columns(vd, out, jac, |x, o| {
+            defect(&self.shape, m, c, x);
+            o.copy_from_slice(&c.out);
+        });
     }
 
+    /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number.
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
-        let mut c = self.d2.borrow_mut();
-        let vd: [Dual2SVec64<NV>; NV] = seed2(v);
-        defect(&self.shape, m, &mut c, &vd);
-        weighted_hessian(&c.out, weights, hess);
+        let mut guard = self.d2.borrow_mut();
+        let (c, vd, out) = &mut *guard;
+        for (d, &x) in vd.iter_mut().zip(v) {
+            *d = HyperDual64::from(x);
+        }
+        hessian_by_pairs(vd, out, weights, hess, |x, o| {
+            defect(&self.shape, m, c, x);
+            o.copy_from_slice(&c.out);
+        });
     }
 }
 
@@ -219,14 +231,15 @@ fn defect_evaluator<M: StateSpace + 'static>(
     shape: Shape,
     nv: usize,
 ) -> Result<Box<dyn DefectDerivatives<M>>> {
+    let nx = shape.nx;
     macro_rules! arms {
         ($($k:literal)*) => {
             match nv {
                 $($k => Box::new(Defect::<M, $k> {
                     shape,
                     f: RefCell::new(Ctx::new(m)),
-                    d1: RefCell::new(Ctx::new(m)),
-                    d2: RefCell::new(Ctx::new(m)),
+                    d1: RefCell::new((Ctx::new(m), [Dual64::from(0.0); $k], vec![Dual64::from(0.0); nx])),
+                    d2: RefCell::new((Ctx::new(m), [HyperDual64::from(0.0); $k], vec![HyperDual64::from(0.0); nx])),
                 }) as Box<dyn DefectDerivatives<M>>,)*
                 _ => return Err(OcpError::InvalidSetting {
                     name: "block size (states + inputs per defect)",

@@ -9,9 +9,9 @@ use std::cell::RefCell;
 use bahn_bspline::{BasisScratch, KnotVector};
 use bahn_nlp::Problem;
 use nalgebra::RealField;
-use num_dual::{Dual2SVec64, DualSVec64};
+use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{jacobian_rows, seed1, seed2, weighted_hessian};
+use crate::duals::{hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -218,8 +218,8 @@ fn simulate<M: StateSpace, S: RealField + Copy>(sim: &Sim, m: &M, c: &mut SimCtx
 struct Terminal<M: StateSpace, const NA: usize> {
     sim: Sim,
     f: RefCell<SimCtx<M, f64>>,
-    d1: RefCell<SimCtx<M, DualSVec64<NA>>>,
-    d2: RefCell<SimCtx<M, Dual2SVec64<NA>>>,
+    d1: RefCell<(SimCtx<M, Dual64>, [Dual64; NA], Vec<Dual64>)>,
+    d2: RefCell<(SimCtx<M, HyperDual64>, [HyperDual64; NA], Vec<HyperDual64>)>,
 }
 
 fn ctx<M: StateSpace, S: RealField + Copy>(m: &M) -> SimCtx<M, S> {
@@ -240,17 +240,29 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
         simulate(&self.sim, m, &mut c, a);
         out.copy_from_slice(&c.rk.x);
     }
+    /// `NA` passes of `Dual64` through the simulation.
     fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]) {
-        let mut c = self.d1.borrow_mut();
-        let ad: [DualSVec64<NA>; NA] = seed1(a);
-        simulate(&self.sim, m, &mut c, &ad);
-        jacobian_rows(&c.rk.x, jac);
+        let mut guard = self.d1.borrow_mut();
+        let (c, ad, out) = &mut *guard;
+        for (d, &x) in ad.iter_mut().zip(a) {
+            *d = Dual64::from(x);
+        }
+        jacobian_by_columns(ad, out, jac, |x, o| {
+            simulate(&self.sim, m, c, x);
+            o.copy_from_slice(&c.rk.x);
+        });
     }
+    /// `NA (NA + 1) / 2` passes of the scalar hyper-dual number through the simulation.
     fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
-        let mut c = self.d2.borrow_mut();
-        let ad: [Dual2SVec64<NA>; NA] = seed2(a);
-        simulate(&self.sim, m, &mut c, &ad);
-        weighted_hessian(&c.rk.x, weights, hess);
+        let mut guard = self.d2.borrow_mut();
+        let (c, ad, out) = &mut *guard;
+        for (d, &x) in ad.iter_mut().zip(a) {
+            *d = HyperDual64::from(x);
+        }
+        hessian_by_pairs(ad, out, weights, hess, |x, o| {
+            simulate(&self.sim, m, c, x);
+            o.copy_from_slice(&c.rk.x);
+        });
     }
 }
 
@@ -390,10 +402,11 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             phi,
         };
         let m = &spec.model;
+        let nx = m.num_states();
         macro_rules! arms {
             ($($k:literal)*) => {
                 match na {
-                    $($k => Box::new(Terminal::<M, $k> { sim, f: RefCell::new(ctx(m)), d1: RefCell::new(ctx(m)), d2: RefCell::new(ctx(m)) }) as Box<dyn TerminalDerivatives<M>>,)*
+                    $($k => Box::new(Terminal::<M, $k> { sim, f: RefCell::new(ctx(m)), d1: RefCell::new((ctx(m), [Dual64::from(0.0); $k], vec![Dual64::from(0.0); nx])), d2: RefCell::new((ctx(m), [HyperDual64::from(0.0); $k], vec![HyperDual64::from(0.0); nx])) }) as Box<dyn TerminalDerivatives<M>>,)*
                     _ => return Err(OcpError::InvalidSetting { name: "coefficients", value: na as f64, reason: "supported 1..=24" }),
                 }
             };
