@@ -53,6 +53,9 @@ pub(crate) fn weighted_hessian<const N: usize>(
     }
 }
 
+/// Scratch of scalar-dual passes: the evaluation context, the seeded inputs and the outputs.
+pub(crate) type ScalarPasses<C, S, const K: usize> = std::cell::RefCell<(C, [S; K], Vec<S>)>;
+
 /// The dense Jacobian (row-major `m × n`) of `eval: x ↦ out` by `n` passes of the scalar dual
 /// number `Dual64` (plain `Copy` values: much cheaper per pass than a vector dual through long
 /// computations such as integrators). `x` is the seeded buffer, restored on return; `eval`

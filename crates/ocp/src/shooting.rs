@@ -19,7 +19,7 @@ use bahn_nlp::Problem;
 use nalgebra::RealField;
 use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{hessian_by_pairs, jacobian_by_columns};
+use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -188,8 +188,8 @@ fn defect<M: StateSpace, S: RealField + Copy>(shape: &Shape, m: &M, c: &mut Ctx<
 struct Defect<M: StateSpace, const NV: usize> {
     shape: Shape,
     f: RefCell<Ctx<M, f64>>,
-    d1: RefCell<(Ctx<M, Dual64>, [Dual64; NV], Vec<Dual64>)>,
-    d2: RefCell<(Ctx<M, HyperDual64>, [HyperDual64; NV], Vec<HyperDual64>)>,
+    d1: ScalarPasses<Ctx<M, Dual64>, Dual64, NV>,
+    d2: ScalarPasses<Ctx<M, HyperDual64>, HyperDual64, NV>,
 }
 
 impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {

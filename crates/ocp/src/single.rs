@@ -11,7 +11,7 @@ use bahn_nlp::Problem;
 use nalgebra::RealField;
 use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{hessian_by_pairs, jacobian_by_columns};
+use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
@@ -218,8 +218,8 @@ fn simulate<M: StateSpace, S: RealField + Copy>(sim: &Sim, m: &M, c: &mut SimCtx
 struct Terminal<M: StateSpace, const NA: usize> {
     sim: Sim,
     f: RefCell<SimCtx<M, f64>>,
-    d1: RefCell<(SimCtx<M, Dual64>, [Dual64; NA], Vec<Dual64>)>,
-    d2: RefCell<(SimCtx<M, HyperDual64>, [HyperDual64; NA], Vec<HyperDual64>)>,
+    d1: ScalarPasses<SimCtx<M, Dual64>, Dual64, NA>,
+    d2: ScalarPasses<SimCtx<M, HyperDual64>, HyperDual64, NA>,
 }
 
 fn ctx<M: StateSpace, S: RealField + Copy>(m: &M) -> SimCtx<M, S> {
