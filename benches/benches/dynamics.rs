@@ -65,6 +65,30 @@ fn bench(c: &mut Criterion) {
                 black_box(&tau);
             })
         });
+        // The gradient of λᵀτ in (q, q̇, q̈) by the adjoint sweep (compare with "rnea" and with
+        // the forward-mode "rnea + d_d(q, qd, qdd) (num-dual)" of all 3n directions).
+        let lambda = vec![0.7; n];
+        let (mut gq, mut gqd, mut gqdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        c.bench_function(
+            &format!("dynamics/{label} rnea adjoint (gradient of λᵀτ)"),
+            |b| {
+                b.iter(|| {
+                    model
+                        .rnea_adjoint(
+                            &mut ws,
+                            black_box(&q),
+                            &qd,
+                            &qdd,
+                            &lambda,
+                            &mut gq,
+                            &mut gqd,
+                            &mut gqdd,
+                        )
+                        .expect("sizes match");
+                    black_box((&gq, &gqd, &gqdd));
+                })
+            },
+        );
         c.bench_function(&format!("dynamics/{label} crba"), |b| {
             b.iter(|| {
                 black_box(
