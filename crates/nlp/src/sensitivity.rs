@@ -2151,19 +2151,18 @@ impl Sensitivity {
             evaluated = false;
             self.cached_stat = None;
             self.cached_viol = None;
-            // evaluate at the iterate (c, jv, grad; hv below)
+            // evaluate at the iterate (c, jv, grad; hv below); jv and grad are
+            // checked through the stationarity below (a non-finite entry makes
+            // it non-finite), not by passes of their own
             let w = core::mem::take(&mut self.w);
-            let ev = self.eval_rows(problem, &w, p_pert, true);
+            let ev = self.eval_rows(problem, &w, p_pert, false);
             self.w = w;
             if ev.is_err() {
                 status = ApproximationStatus::EvaluationError;
                 break;
             }
+            problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
             problem.gradient(&self.w, p_pert, &mut self.grad);
-            if self.grad.iter().any(|v| !v.is_finite()) {
-                status = ApproximationStatus::EvaluationError;
-                break;
-            }
             evaluated = true;
             // active-set update (iterative+)
             let mut changed = false;
@@ -2208,6 +2207,18 @@ impl Sensitivity {
             }
             // residual of the current active set
             let stat = self.stationarity();
+            // a non-finite jv or grad entry makes an entry of ∇f + Jᵀν, hence
+            // the sum, non-finite (`max_abs` ignores NaN)
+            let sum: f64 = self.rhs[..n].iter().sum();
+            if !sum.is_finite()
+                && (self.jv.iter().any(|v| !v.is_finite())
+                    || self.grad.iter().any(|v| !v.is_finite()))
+            {
+                // as a failed evaluation before: the certificate re-evaluates
+                status = ApproximationStatus::EvaluationError;
+                evaluated = false;
+                break;
+            }
             self.cached_stat = Some(stat);
             let mut res = stat;
             for r in 0..rows {
