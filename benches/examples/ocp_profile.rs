@@ -1,6 +1,7 @@
 //! Profiling driver for the SCARA4 derivative callbacks:
 //! `cargo run --release -p bahn-benches --example ocp_profile -- hessian 2000`
-//! (`hessian`, `jacobian` or `solve` of SCARA4, `furuta-hessian`, `furuta-jacobian` or
+//! (`hessian`, `jacobian` or `solve` of SCARA4 — a third argument `acc` or `energy` picks
+//! that variant instead of the torque one — `furuta-hessian`, `furuta-jacobian` or
 //! `furuta-solve` of the multiple-shooting swing-up, and a repeat count). Prints the mean time
 //! per call.
 
@@ -24,7 +25,12 @@ fn main() {
         furuta(&what, reps, &dir);
         return;
     }
-    let p = scara4::problem(model, 0.8, Variant::Torque).expect("problem");
+    let variant = match args.get(3).map(String::as_str) {
+        Some("acc") => Variant::Acceleration,
+        Some("energy") => Variant::Energy { duration: 0.43 },
+        _ => Variant::Torque,
+    };
+    let p = scara4::problem(model, 0.8, variant).expect("problem");
     let (n, m) = (p.num_variables(), p.num_constraints());
     let mut w = vec![0.0; n];
     p.initial_point(&mut w);
