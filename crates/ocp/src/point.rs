@@ -913,50 +913,66 @@ mod tests {
     }
 
     /// The structured Hessian equals one `Dual2SVec64<3n+1>` pass and central differences of
-    /// the (independent, first-order) Jacobian, for every term alone and all together.
+    /// the (independent, first-order) Jacobian, for every term alone and all together, on the
+    /// SCARA4 (with its drives; R-R-P-R) and the UR5e (6R, default drives).
     #[test]
     fn structured_hessian_matches_full_duals_and_finite_differences() {
-        let model = scara();
+        check_structured::<4, 8, 13>(&scara());
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
+        let ur5e = DynamicModel::from_urdf_file(path, "world", "tool0").unwrap();
+        check_structured::<6, 12, 19>(&ur5e);
+    }
+
+    fn check_structured<const N: usize, const N2: usize, const NZ: usize>(model: &DynamicModel) {
+        let model = model.clone();
         let terms = all_terms();
-        let m = total_outputs(&terms, 4);
-        let ev = Evaluator::<4, 8, 13>::new(&model, m);
-        let z: Vec<f64> = (0..13)
-            .map(|k| 0.3 * ((k as f64) * 1.3).sin() + if k == 12 { 0.9 } else { 0.1 })
+        let m = total_outputs(&terms, N);
+        let ev = Evaluator::<N, N2, NZ>::new(&model, m);
+        let z: Vec<f64> = (0..NZ)
+            .map(|k| 0.3 * ((k as f64) * 1.3).sin() + if k == NZ - 1 { 0.9 } else { 0.1 })
             .collect();
         let p = [0.8, -0.25];
         let tau = 0.37;
         let mut cases: Vec<Vec<PointTerm>> = terms.iter().map(|t| vec![t.clone()]).collect();
         cases.push(terms.clone());
+        // All terms but the tip velocities: the structured Jacobian over several terms.
+        cases.push(
+            terms
+                .iter()
+                .filter(|t| !t.uses_velocity_kinematics())
+                .cloned()
+                .collect(),
+        );
         for case in &cases {
-            let mc = total_outputs(case, 4);
+            let mc = total_outputs(case, N);
             let w: Vec<f64> = (0..mc).map(|k| ((k as f64) * 0.71 + 0.2).cos()).collect();
-            let (mut h, mut href) = (vec![0.0; 169], vec![0.0; 169]);
+            let (mut h, mut href) = (vec![0.0; NZ * NZ], vec![0.0; NZ * NZ]);
             ev.hessian(&model, &z, tau, &p, case, &w, &mut h).unwrap();
             ev.hessian_full(&model, &z, tau, &p, case, &w, &mut href)
                 .unwrap();
             let scale = href.iter().fold(1.0f64, |a, b| a.max(b.abs()));
-            for k in 0..169 {
+            for k in 0..NZ * NZ {
                 assert!(
                     (h[k] - href[k]).abs() < 1e-10 * scale,
                     "{case:?} entry {k}: {} vs {}",
                     h[k],
                     href[k]
                 );
-                assert_eq!(h[k], h[(k % 13) * 13 + k / 13], "symmetry");
+                assert_eq!(h[k], h[(k % NZ) * NZ + k / NZ], "symmetry");
             }
             // The structured Jacobian against one first-order dual pass through all terms.
-            let mut jac = vec![0.0; mc * 13];
+            let mut jac = vec![0.0; mc * NZ];
             ev.jacobian(&model, &z, tau, &p, case, &mut jac).unwrap();
             let jref = {
                 let mut guard = ev.first.borrow_mut();
                 let (ctx, out) = &mut *guard;
-                let zd: [DualSVec64<13>; 13] = seed1(&z);
+                let zd: [DualSVec64<NZ>; NZ] = seed1(&z);
                 eval_terms(&model, ctx, &zd, tau, &p, case, &mut out[..mc]).unwrap();
-                let mut j = vec![0.0; mc * 13];
+                let mut j = vec![0.0; mc * NZ];
                 jacobian_rows(&out[..mc], &mut j);
                 j
             };
-            for k in 0..mc * 13 {
+            for k in 0..mc * NZ {
                 assert!(
                     (jac[k] - jref[k]).abs() < 1e-11 * (1.0 + jref[k].abs()),
                     "{case:?} Jacobian entry {k}: {} vs {}",
@@ -966,24 +982,24 @@ mod tests {
             }
             // Central differences of ∇(wᵀ out) from the Jacobian.
             let grad = |zz: &[f64]| {
-                let mut jac = vec![0.0; mc * 13];
+                let mut jac = vec![0.0; mc * NZ];
                 ev.jacobian(&model, zz, tau, &p, case, &mut jac).unwrap();
-                (0..13)
-                    .map(|c| (0..mc).map(|r| w[r] * jac[r * 13 + c]).sum::<f64>())
+                (0..NZ)
+                    .map(|c| (0..mc).map(|r| w[r] * jac[r * NZ + c]).sum::<f64>())
                     .collect::<Vec<f64>>()
             };
             let step = 1e-6;
-            for c in 0..13 {
+            for c in 0..NZ {
                 let (mut zp, mut zm) = (z.clone(), z.clone());
                 zp[c] += step;
                 zm[c] -= step;
                 let (gp, gm) = (grad(&zp), grad(&zm));
-                for r in 0..13 {
+                for r in 0..NZ {
                     let fd = (gp[r] - gm[r]) / (2.0 * step);
                     assert!(
-                        (fd - h[r * 13 + c]).abs() < 1e-5 * scale,
+                        (fd - h[r * NZ + c]).abs() < 1e-5 * scale,
                         "{case:?} ({r}, {c}): fd {fd} vs {}",
-                        h[r * 13 + c]
+                        h[r * NZ + c]
                     );
                 }
             }
