@@ -43,7 +43,7 @@ fn main() {
         match what.as_str() {
             "jacobian" => p.jacobian_values(&w, &params, &mut jac),
             "solve" => {
-                let mut solver = p.solver(Settings::default()).expect("solver");
+                let mut solver = p.solver(settings()).expect("solver");
                 let s = solver.solve(&p);
                 if reps == 1 {
                     println!(
@@ -81,7 +81,7 @@ fn furuta(what: &str, reps: usize, dir: &str) {
         match what {
             "furuta-jacobian" => p.jacobian_values(&w, &[], &mut jac),
             "furuta-solve" => {
-                let mut solver = bahn_nlp::Solver::new(&p, Settings::default()).expect("solver");
+                let mut solver = bahn_nlp::Solver::new(&p, settings()).expect("solver");
                 let s = solver.solve(&p);
                 if reps == 1 {
                     println!(
@@ -96,4 +96,17 @@ fn furuta(what: &str, reps: usize, dir: &str) {
     }
     let dt = start.elapsed().as_secs_f64() / reps as f64;
     println!("{what}: {:.3} µs per call", dt * 1e6);
+}
+
+/// Default settings; `BAHN_LINEAR_SOLVER=condensed` (or `sparse`) picks the KKT backend.
+fn settings() -> Settings {
+    let linear_solver = match std::env::var("BAHN_LINEAR_SOLVER").as_deref() {
+        Ok("condensed") => bahn_nlp::LinearSolver::Condensed,
+        Ok("sparse") => bahn_nlp::LinearSolver::Sparse,
+        _ => bahn_nlp::LinearSolver::Auto,
+    };
+    Settings {
+        linear_solver,
+        ..Settings::default()
+    }
 }

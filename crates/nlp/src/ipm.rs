@@ -352,6 +352,7 @@ impl Solver {
         let backend = match settings.linear_solver {
             LinearSolver::Dense => KktBackend::Dense,
             LinearSolver::Sparse => KktBackend::Sparse,
+            LinearSolver::Condensed => KktBackend::Condensed,
             LinearSolver::Auto => {
                 if nt + m <= settings.dense_threshold {
                     KktBackend::Dense

@@ -20,9 +20,13 @@
 //!   [`KktSystem::factor`] is a numeric factorization on the same pattern into
 //!   preallocated factor values and a preallocated scratch [`MemBuffer`]. The
 //!   inertia is read from the diagonal factor `D`.
-//! * **dense** — for small systems (`dim ≤ dense_threshold`) an in-place dense
+//! * **dense** — for small systems (`dim ≤ dense_threshold`) faer's blocked dense
 //!   LDLᵀ without pivoting of the same matrix (same inertia semantics), which avoids
 //!   the fixed cost of the sparse machinery.
+//! * **condensed** (opt-in, [`KktBackend::Condensed`]) — inequality rows with private
+//!   slacks eliminated together with their slacks; the reduced system over the other
+//!   unknowns is factorized by one of the backends above and the inertia of the full
+//!   matrix follows from the eliminated pivots' known signs.
 //!
 //! Neither backend pivots across the primal/dual blocks, so a zero pivot is
 //! reported as a singular matrix (a zero eigenvalue in [`Inertia`]); the caller
@@ -81,6 +85,19 @@ pub enum KktBackend {
     Sparse,
     /// faer sparse LDLᵀ, supernodal factorization forced (large, denser systems).
     SparseSupernodal,
+    /// Slack condensation: every constraint row with a private slack column (a primal
+    /// variable with no Hessian coupling whose only Jacobian entry is in that row) is
+    /// eliminated together with its slack, leaving
+    /// `H + D + Σ_r a_rᵀ a_r / (c_r²/d_r − e_r)` over the other primal variables and the
+    /// remaining rows, factorized dense (up to 150 unknowns) or sparse. Same matrix, same
+    /// inertia (the eliminated pivots are `d_r > 0` and `e_r − c_r²/d_r < 0`), far smaller
+    /// factorizations for problems with few variables and many inequality rows.
+    ///
+    /// Opt-in, not a default: near an interior-point solution the active rows carry weights
+    /// of the order of their barrier terms `Σ_s`, so the reduced matrix becomes
+    /// ill-conditioned. On the SCARA4 conveyor grid it gives the same optima and a 15 %
+    /// faster motor-torque solve, but one case (Δx = 0.65) took 882 iterations instead of 66.
+    Condensed,
 }
 
 /// Inertia of the last factorized matrix: numbers of positive, negative and zero
@@ -225,11 +242,314 @@ impl SparseBackend {
 
 struct DenseLdlt {
     a: Vec<f64>,
+    /// Scratch of faer's blocked dense LDLᵀ.
+    mem: MemBuffer,
+}
+
+impl DenseLdlt {
+    fn new(dim: usize) -> Self {
+        let req = faer::linalg::cholesky::ldlt::factor::cholesky_in_place_scratch::<f64>(
+            dim,
+            Par::Seq,
+            Default::default(),
+        );
+        DenseLdlt {
+            a: vec![0.0; dim * dim],
+            mem: MemBuffer::new(req),
+        }
+    }
 }
 
 enum Backend {
     Dense(DenseLdlt),
     Sparse(Box<SparseBackend>),
+    Condensed(Box<Condensed>),
+}
+
+/// One eliminated row: its slack column and the positions (in the full value array) of its
+/// slack coefficient, its diagonal, and its entries on kept primal columns.
+#[derive(Debug)]
+struct CondensedRow {
+    row: usize,
+    slack: usize,
+    slack_pos: usize,
+    /// `(kept primal index in the reduced system, full value position)`.
+    entries: Vec<(usize, usize)>,
+}
+
+/// The slack-condensed system (see [`KktBackend::Condensed`]).
+#[derive(Debug)]
+struct Condensed {
+    /// Full index of each reduced unknown: kept primal variables, then kept rows.
+    keep: Vec<usize>,
+    rows: Vec<CondensedRow>,
+    inner: KktSystem,
+    /// Reduced Hessian values (one per entry of the reduced pattern): direct copies
+    /// `(full position, inner index)` ...
+    hess_copy: Vec<(usize, usize)>,
+    /// ... plus the products of every eliminated row's entries `a ≥ b`, in row order, at
+    /// these inner indices.
+    prod_index: Vec<u32>,
+    /// Values of one row's entries.
+    row_values: Vec<f64>,
+    /// Reduced Jacobian values `(full position, inner index)`.
+    jac_copy: Vec<(usize, usize)>,
+    hv: Vec<f64>,
+    jv: Vec<f64>,
+    zeros: Vec<f64>,
+    /// Per eliminated row: slack pivot `d`, coefficient `c`, condensed pivot `e' = e − c²/d`.
+    d: Vec<f64>,
+    c: Vec<f64>,
+    e: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Condensed {
+    /// Builds the condensation from the full pattern; `None` when no row can be eliminated.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n: usize,
+        m: usize,
+        hess: &[(usize, usize)],
+        jac: &[(usize, usize)],
+        find: &dyn Fn(usize, usize) -> usize,
+    ) -> Result<Option<Self>, NlpError> {
+        let mut hess_off = vec![0usize; n];
+        for &(r, c) in hess {
+            if r != c {
+                hess_off[r] += 1;
+                hess_off[c] += 1;
+            }
+        }
+        let mut jac_sorted: Vec<(usize, usize)> = jac.to_vec();
+        jac_sorted.sort_unstable();
+        jac_sorted.dedup();
+        let mut col_count = vec![0usize; n];
+        for &(_, c) in &jac_sorted {
+            col_count[c] += 1;
+        }
+        // A row's private slack: a column without Hessian coupling and with one entry.
+        let mut slack_of_row = vec![usize::MAX; m];
+        let mut private = vec![0usize; m];
+        for &(r, c) in &jac_sorted {
+            if hess_off[c] == 0 && col_count[c] == 1 {
+                private[r] += 1;
+                slack_of_row[r] = c;
+            }
+        }
+        let mut is_slack = vec![false; n];
+        let mut condensed_row = vec![false; m];
+        for r in 0..m {
+            if private[r] == 1 {
+                condensed_row[r] = true;
+                is_slack[slack_of_row[r]] = true;
+            }
+        }
+        if !condensed_row.iter().any(|&b| b) {
+            return Ok(None);
+        }
+        let mut reduced = vec![usize::MAX; n + m];
+        let mut keep = Vec::new();
+        for j in 0..n {
+            if !is_slack[j] {
+                reduced[j] = keep.len();
+                keep.push(j);
+            }
+        }
+        let nr = keep.len();
+        for r in 0..m {
+            if !condensed_row[r] {
+                reduced[n + r] = keep.len();
+                keep.push(n + r);
+            }
+        }
+        let mr = keep.len() - nr;
+        // Reduced structure: the kept Hessian pattern (diagonal always) and the pattern of
+        // the eliminated rows' products, merged into one entry per pair.
+        let mut rows: Vec<CondensedRow> = Vec::new();
+        let mut row_index = vec![usize::MAX; m];
+        for r in 0..m {
+            if condensed_row[r] {
+                row_index[r] = rows.len();
+                rows.push(CondensedRow {
+                    row: r,
+                    slack: slack_of_row[r],
+                    slack_pos: find(n + r, slack_of_row[r]),
+                    entries: Vec::new(),
+                });
+            }
+        }
+        let mut ijac = Vec::new();
+        let mut jac_copy = Vec::new();
+        for &(r, c) in &jac_sorted {
+            if condensed_row[r] {
+                if c != slack_of_row[r] {
+                    rows[row_index[r]]
+                        .entries
+                        .push((reduced[c], find(n + r, c)));
+                }
+            } else {
+                jac_copy.push((find(n + r, c), ijac.len()));
+                ijac.push((reduced[n + r] - nr, reduced[c]));
+            }
+        }
+        let lower = |a: usize, b: usize| if a >= b { (a, b) } else { (b, a) };
+        let mut ihess: Vec<(usize, usize)> = (0..nr).map(|j| (j, j)).collect();
+        for &(r, c) in hess {
+            if r != c && !is_slack[r] && !is_slack[c] {
+                ihess.push(lower(reduced[r], reduced[c]));
+            }
+        }
+        for row in &rows {
+            for a in 0..row.entries.len() {
+                for b in 0..=a {
+                    ihess.push(lower(row.entries[a].0, row.entries[b].0));
+                }
+            }
+        }
+        ihess.sort_unstable();
+        ihess.dedup();
+        let index_of = |pair: (usize, usize)| -> usize {
+            ihess
+                .binary_search(&pair)
+                .expect("pair in the reduced pattern")
+        };
+        let mut hess_copy = Vec::new();
+        for j in 0..nr {
+            hess_copy.push((find(keep[j], keep[j]), index_of((j, j))));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for &(r, c) in hess {
+            if r != c && !is_slack[r] && !is_slack[c] {
+                let (a, b) = lower(r, c);
+                if seen.insert((a, b)) {
+                    hess_copy.push((find(a, b), index_of(lower(reduced[a], reduced[b]))));
+                }
+            }
+        }
+        let mut prod_index = Vec::new();
+        let mut longest = 0;
+        for row in &rows {
+            longest = longest.max(row.entries.len());
+            for a in 0..row.entries.len() {
+                for b in 0..=a {
+                    let i = index_of(lower(row.entries[a].0, row.entries[b].0));
+                    prod_index.push(u32::try_from(i).map_err(|_| NlpError::InvalidSetting {
+                        name: "linear_solver (condensed KKT pattern entries)",
+                        value: i as f64,
+                        reason: "at most 2³² reduced entries",
+                    })?);
+                }
+            }
+        }
+        let backend = if nr + mr <= 150 {
+            KktBackend::Dense
+        } else {
+            KktBackend::Sparse
+        };
+        let inner = KktSystem::new(nr, mr, &ihess, &ijac, backend)?;
+        let nrows = rows.len();
+        Ok(Some(Condensed {
+            hv: vec![0.0; ihess.len()],
+            jv: vec![0.0; ijac.len()],
+            zeros: vec![0.0; nr],
+            keep,
+            rows,
+            inner,
+            hess_copy,
+            prod_index,
+            row_values: vec![0.0; longest],
+            jac_copy,
+            d: vec![0.0; nrows],
+            c: vec![0.0; nrows],
+            e: vec![0.0; nrows],
+            x: vec![0.0; nr + mr],
+        }))
+    }
+
+    /// Eliminates and factorizes; `values` and `diag_pos` are those of the full matrix with
+    /// its regularized diagonal.
+    fn factor(&mut self, n: usize, values: &[f64], diag_pos: &[usize], delta_c: f64) -> Inertia {
+        let failed = Inertia {
+            zero: 1,
+            ..Default::default()
+        };
+        for (k, row) in self.rows.iter().enumerate() {
+            let d = values[diag_pos[row.slack]];
+            let c = values[row.slack_pos];
+            let e = values[diag_pos[n + row.row]] - c * c / d;
+            if !(d > 0.0) || !(e < 0.0) || !e.is_finite() {
+                return failed;
+            }
+            self.d[k] = d;
+            self.c[k] = c;
+            self.e[k] = e;
+        }
+        self.hv.fill(0.0);
+        for &(p, i) in &self.hess_copy {
+            self.hv[i] = values[p];
+        }
+        let mut q = 0;
+        for (k, row) in self.rows.iter().enumerate() {
+            let len = row.entries.len();
+            let v = &mut self.row_values[..len];
+            for (x, &(_, pos)) in v.iter_mut().zip(&row.entries) {
+                *x = values[pos];
+            }
+            let t = -1.0 / self.e[k];
+            for a in 0..len {
+                let ta = t * v[a];
+                for b in 0..=a {
+                    self.hv[self.prod_index[q] as usize] += ta * v[b];
+                    q += 1;
+                }
+            }
+        }
+        for &(p, i) in &self.jac_copy {
+            self.jv[i] = values[p];
+        }
+        self.inner.assemble(&self.hv, &self.jv, &self.zeros);
+        let inner = self.inner.factor(0.0, delta_c);
+        if inner.zero > 0 {
+            return inner;
+        }
+        Inertia {
+            positive: inner.positive + self.rows.len(),
+            negative: inner.negative + self.rows.len(),
+            zero: 0,
+        }
+    }
+
+    /// `x ← K⁻¹ x` for one full-length column.
+    fn solve(&mut self, n: usize, values: &[f64], x: &mut [f64]) {
+        let nr = self.inner.n;
+        // b'_r = b_r − c b_s / d, and the reduced right-hand side.
+        for (k, &full) in self.keep.iter().enumerate() {
+            self.x[k] = x[full];
+        }
+        for (k, row) in self.rows.iter().enumerate() {
+            let b = x[n + row.row] - self.c[k] * x[row.slack] / self.d[k];
+            x[n + row.row] = b;
+            let t = b / self.e[k];
+            for &(p, pos) in &row.entries {
+                self.x[p] -= values[pos] * t;
+            }
+        }
+        self.inner.solve_raw(&mut self.x);
+        for (k, &full) in self.keep.iter().enumerate() {
+            x[full] = self.x[k];
+        }
+        for (k, row) in self.rows.iter().enumerate() {
+            let mut aw = 0.0;
+            for &(p, pos) in &row.entries {
+                aw += values[pos] * self.x[p];
+            }
+            let lam = (x[n + row.row] - aw) / self.e[k];
+            x[n + row.row] = lam;
+            x[row.slack] = (x[row.slack] - self.c[k] * lam) / self.d[k];
+        }
+        let _ = nr;
+    }
 }
 
 /// A KKT matrix with a fixed pattern and its factorization. See the
@@ -532,11 +852,18 @@ impl KktSystem {
         let jac_row = jac.iter().map(|&(r, _)| r).collect();
         let diag_pos = (0..dim).map(|j| col_ptr[j]).collect();
         let nnz = row_idx.len();
+        let condensed = if backend == KktBackend::Condensed {
+            Condensed::new(n, m, hess, jac, &find)?
+        } else {
+            None
+        };
         let backend = match backend {
-            KktBackend::Dense => Backend::Dense(DenseLdlt {
-                a: vec![0.0; dim * dim],
-            }),
-            KktBackend::Sparse | KktBackend::SparseSupernodal => {
+            KktBackend::Condensed if condensed.is_some() => {
+                Backend::Condensed(Box::new(condensed.expect("checked")))
+            }
+            KktBackend::Dense => Backend::Dense(DenseLdlt::new(dim)),
+            KktBackend::Sparse | KktBackend::SparseSupernodal | KktBackend::Condensed => {
+                // (A condensed backend without any eliminable row is the sparse one.)
                 let threshold = if backend == KktBackend::SparseSupernodal {
                     SupernodalThreshold::FORCE_SUPERNODAL
                 } else {
@@ -708,6 +1035,7 @@ impl KktSystem {
             }
         }
         let inertia = match &mut self.backend {
+            Backend::Condensed(cd) => cd.factor(n, &self.values, &self.diag_pos, delta_c),
             Backend::Dense(dn) => {
                 let a = &mut dn.a;
                 a.fill(0.0);
@@ -716,33 +1044,19 @@ impl KktSystem {
                         a[self.row_idx[k] + j * dim] = self.values[k];
                     }
                 }
-                let mut ok = true;
+                // faer's blocked LDLᵀ without pivoting (the same elimination as the sparse
+                // path, so the same inertia semantics); L below the diagonal, D on it.
+                let stack = MemStack::new(&mut dn.mem);
+                let ok = faer::linalg::cholesky::ldlt::factor::cholesky_in_place(
+                    MatMut::from_column_major_slice_mut(a, dim, dim),
+                    LdltRegularization::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .is_ok();
                 for j in 0..dim {
-                    let dj = a[j + j * dim];
-                    if dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * self.row_scale[j])
-                        || !dj.is_finite()
-                    {
-                        ok = false;
-                        break;
-                    }
-                    self.d[j] = dj;
-                    let inv = 1.0 / dj;
-                    for i in j + 1..dim {
-                        a[i + j * dim] *= inv;
-                    }
-                    for c in j + 1..dim {
-                        let lcj = a[c + j * dim];
-                        if lcj == 0.0 {
-                            continue;
-                        }
-                        let f = lcj * dj;
-                        let (left, right) = a.split_at_mut(c * dim);
-                        let colj = &left[j * dim..j * dim + dim];
-                        let colc = &mut right[..dim];
-                        for r in c..dim {
-                            colc[r] -= colj[r] * f;
-                        }
-                    }
+                    self.d[j] = a[j + j * dim];
                 }
                 count_inertia(ok, &self.d, None, &self.row_scale)
             }
@@ -818,6 +1132,11 @@ impl KktSystem {
     /// x ← K⁻¹ x for `ncols ≤ SOLVE_BLOCK` columns of length `dim` (column-major).
     fn solve_raw_columns(&mut self, x: &mut [f64], dim: usize, ncols: usize) {
         match &mut self.backend {
+            Backend::Condensed(cd) => {
+                for c in 0..ncols {
+                    cd.solve(self.n, &self.values, &mut x[c * dim..(c + 1) * dim]);
+                }
+            }
             Backend::Dense(dn) => {
                 for c in 0..ncols {
                     dense_solve(&dn.a, &self.d, &mut x[c * dim..(c + 1) * dim]);
@@ -1023,6 +1342,93 @@ mod tests {
     }
 
     /// Random indefinite systems: all backends report the same inertia (Sylvester).
+    /// Interior-point structure (primal variables, one slack per inequality row with `−1`,
+    /// equality rows without): the condensed backend has the dense one's inertia, also for
+    /// indefinite Hessians, and the same solutions.
+    #[test]
+    fn condensed_backend_matches_dense_on_slack_systems() {
+        let mut seed = 11_u64;
+        for &(n0, mi, me) in &[(3, 4, 1), (8, 30, 3), (20, 120, 0), (6, 10, 4)] {
+            let (n, m) = (n0 + mi, mi + me);
+            let mut hess = vec![];
+            for i in 0..n0 {
+                for j in 0..=i {
+                    hess.push((i, j));
+                }
+            }
+            let mut jac = vec![];
+            for r in 0..m {
+                for c in 0..n0 {
+                    if (r + 2 * c) % 3 != 0 || c == r % n0 {
+                        jac.push((r, c));
+                    }
+                }
+                if r < mi {
+                    jac.push((r, n0 + r));
+                }
+            }
+            for indefinite in [false, true] {
+                let hv: Vec<f64> = hess
+                    .iter()
+                    .map(|&(i, j)| {
+                        if i == j {
+                            if indefinite && i == 0 {
+                                -30.0
+                            } else {
+                                3.0 + lcg(&mut seed).abs()
+                            }
+                        } else {
+                            0.3 * lcg(&mut seed)
+                        }
+                    })
+                    .collect();
+                let jv: Vec<f64> = jac
+                    .iter()
+                    .map(|&(_, c)| if c >= n0 { -1.0 } else { lcg(&mut seed) })
+                    .collect();
+                let diag: Vec<f64> = (0..n)
+                    .map(|j| {
+                        if j >= n0 {
+                            0.1 + lcg(&mut seed).abs()
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                let rhs: Vec<f64> = (0..n + m).map(|_| lcg(&mut seed)).collect();
+                for (dw, dc) in [(0.0, 0.0), (1e-3, 1e-8), (50.0, 0.0)] {
+                    let mut out = vec![];
+                    for be in [KktBackend::Dense, KktBackend::Condensed] {
+                        let mut k = KktSystem::new(n, m, &hess, &jac, be).unwrap();
+                        assert_eq!(
+                            matches!(k.backend, Backend::Condensed(_)),
+                            be == KktBackend::Condensed
+                        );
+                        k.assemble(&hv, &jv, &diag);
+                        let inertia = k.factor(dw, dc);
+                        let mut x = rhs.clone();
+                        let r = k.solve(&mut x, 3);
+                        out.push((inertia, x, r));
+                    }
+                    let (a, b) = (&out[0], &out[1]);
+                    assert_eq!(
+                        a.0, b.0,
+                        "inertia n0 {n0} mi {mi} me {me} indefinite {indefinite} δ {dw}"
+                    );
+                    if a.0.zero == 0 {
+                        assert!(b.2 < 1e-10, "residual {}", b.2);
+                        for i in 0..n + m {
+                            assert!(
+                                (a.1[i] - b.1[i]).abs() < 1e-8 * (1.0 + a.1[i].abs()),
+                                "entry {i}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn backends_agree_on_inertia_of_indefinite_systems() {
         let mut seed = 11_u64;

@@ -24,6 +24,12 @@ pub enum LinearSolver {
     Dense,
     /// Always the sparse faer LDLᵀ.
     Sparse,
+    /// Slack condensation ([`crate::kkt::KktBackend::Condensed`]): inequality rows and
+    /// their slacks eliminated, the reduced system factorized; for problems with few
+    /// variables and many inequality rows (e.g. B-spline trajectory problems). Opt-in: the
+    /// reduced matrix is ill-conditioned near solutions with many active rows (see the
+    /// backend's documentation).
+    Condensed,
 }
 
 /// Solver settings. Build with [`Settings::default`] and change fields; the solver

@@ -96,7 +96,7 @@ fn hock_schittkowski_set_reaches_published_optima() {
     );
 }
 
-/// Both linear-solver paths give the same answers on the set.
+/// All linear-solver paths (dense, sparse, slack-condensed) give the same answers on the set.
 #[test]
 fn hock_schittkowski_dense_and_sparse_paths_agree() {
     for fx in hs_set::fixtures()
@@ -119,9 +119,26 @@ fn hock_schittkowski_dense_and_sparse_paths_agree() {
             },
         )
         .unwrap();
+        let mut condensed = Solver::new(
+            &fx.problem,
+            Settings {
+                linear_solver: bahn_nlp::LinearSolver::Condensed,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let a = dense.solve(&fx.problem);
         let b = sparse.solve(&fx.problem);
+        let c = condensed.solve(&fx.problem);
         assert_eq!(b.status, SolveStatus::Solved, "{} sparse", fx.name);
+        assert_eq!(c.status, SolveStatus::Solved, "{} condensed", fx.name);
+        assert!(
+            matches_published(a.objective, c.objective),
+            "{}: dense {} condensed {}",
+            fx.name,
+            a.objective,
+            c.objective
+        );
         assert!(
             matches_published(a.objective, b.objective),
             "{}: dense {} sparse {}",

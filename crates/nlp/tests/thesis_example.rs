@@ -53,6 +53,7 @@ fn check(p: f64, w: [f64; 2], lambda: [f64; 2]) {
     for ls in [
         bahn_nlp::LinearSolver::Dense,
         bahn_nlp::LinearSolver::Sparse,
+        bahn_nlp::LinearSolver::Condensed,
     ] {
         let settings = Settings {
             linear_solver: ls,
