@@ -306,7 +306,6 @@ struct Condensed {
 
 impl Condensed {
     /// Builds the condensation from the full pattern; `None` when no row can be eliminated.
-    #[allow(clippy::too_many_arguments)]
     fn new(
         n: usize,
         m: usize,
@@ -522,7 +521,6 @@ impl Condensed {
 
     /// `x ← K⁻¹ x` for one full-length column.
     fn solve(&mut self, n: usize, values: &[f64], x: &mut [f64]) {
-        let nr = self.inner.n;
         // b'_r = b_r − c b_s / d, and the reduced right-hand side.
         for (k, &full) in self.keep.iter().enumerate() {
             self.x[k] = x[full];
@@ -548,7 +546,6 @@ impl Condensed {
             x[n + row.row] = lam;
             x[row.slack] = (x[row.slack] - self.c[k] * lam) / self.d[k];
         }
-        let _ = nr;
     }
 }
 
