@@ -68,10 +68,105 @@ impl DynamicModel {
                 ("gqdd", gqdd.len()),
             ],
         )?;
+        self.rnea_forward(ws, q, qd, qdd);
+        self.adjoint_sweep(ws, qd, lambda, gq, gqd, gqdd);
+        Ok(())
+    }
+
+    /// [`rnea_adjoint`](Self::rnea_adjoint) for `k = weights.len() / n` weight vectors at one
+    /// state: row `r` of the row-major `k × n` outputs is the gradient of `weights_rᵀ τ`.
+    /// The RNEA runs once and the adjoint sweep `k` times (e.g. `k = n` unit vectors give
+    /// the Jacobian `∂τ/∂(q, q̇, q̈)` row by row). No allocation.
+    ///
+    /// # Errors
+    /// A state slice whose length differs from the number of joints, or weights and outputs
+    /// that are not the same multiple of it.
+    ///
+    /// ```
+    /// use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
+    /// use bahn_kinematics::ChainBuilder;
+    /// use nalgebra::{Isometry3, Matrix3, Vector3};
+    /// let kin = ChainBuilder::new("p").revolute("j", Isometry3::identity(), Vector3::y()).build()?;
+    /// let bob = RigidInertia::new(1.0, Vector3::new(0.5, 0.0, 0.0), Matrix3::zeros())?;
+    /// let model = DynamicModel::with_inertias(kin, &[bob])?;
+    /// let mut ws = Workspace::<f64>::new(&model);
+    /// let (mut gq, mut gqd, mut gqdd) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    /// model.rnea_adjoint_rows(&mut ws, &[0.3], &[1.0], &[2.0], &[1.0, 2.0], &mut gq, &mut gqd, &mut gqdd)?;
+    /// assert!((gqdd[1] - 2.0 * gqdd[0]).abs() < 1e-12); // linear in the weights
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    pub fn rnea_adjoint_rows<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+        weights: &[T],
+        gq: &mut [T],
+        gqd: &mut [T],
+        gqdd: &mut [T],
+    ) -> Result<()> {
+        check_args(
+            self,
+            ws,
+            &[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len())],
+        )?;
         let n = self.dof();
+        let k = weights.len().checked_div(n).unwrap_or(0);
+        for (what, len) in [
+            ("weights", weights.len()),
+            ("gq", gq.len()),
+            ("gqd", gqd.len()),
+            ("gqdd", gqdd.len()),
+        ] {
+            if len != k * n {
+                return Err(crate::error::DynamicsError::DimensionMismatch {
+                    what,
+                    expected: k * n,
+                    got: len,
+                });
+            }
+        }
+        self.rnea_forward(ws, q, qd, qdd);
+        for r in 0..k {
+            let rows = r * n..(r + 1) * n;
+            self.adjoint_sweep(
+                ws,
+                qd,
+                &weights[rows.clone()],
+                &mut gq[rows.clone()],
+                &mut gqd[rows.clone()],
+                &mut gqdd[rows],
+            );
+        }
+        Ok(())
+    }
+
+    /// The RNEA at the state, keeping what the adjoint sweep reads in the workspace.
+    fn rnea_forward<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        qdd: &[T],
+    ) {
         let mut tau = std::mem::take(&mut ws.rhs);
         self.rnea_unchecked(ws, q, qd, qdd, tau.as_mut_slice(), true);
         ws.rhs = tau;
+    }
+
+    /// The adjoint sweep for weights `lambda` after [`Self::rnea_forward`] at the same state.
+    fn adjoint_sweep<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        qd: &[T],
+        lambda: &[T],
+        gq: &mut [T],
+        gqd: &mut [T],
+        gqdd: &mut [T],
+    ) {
+        let n = self.dof();
         let zero = Vector3::<T>::zeros();
         let z = Vector3::<T>::z();
         let two: T = nalgebra::convert(2.0);
@@ -175,6 +270,5 @@ impl DynamicModel {
                 parent[4] += aob;
             }
         }
-        Ok(())
     }
 }

@@ -257,3 +257,55 @@ fn adjoint_rejects_wrong_lengths() {
         .unwrap_err();
     assert!(e.to_string().contains("gqdd"), "{e}");
 }
+
+/// One forward pass and several sweeps equal one `rnea_adjoint` call per weight vector.
+#[test]
+fn adjoint_rows_equal_single_calls() {
+    for (name, model) in models() {
+        let n = model.dof();
+        let [q, qd, qdd, _] = state(n, 0.7);
+        let weights: Vec<f64> = (0..n * n).map(|k| ((k as f64) * 0.37).sin()).collect();
+        let mut ws = Workspace::new(&model);
+        let mut rows = vec![vec![0.0; n * n]; 3];
+        let [gq, gqd, gqdd] = &mut rows[..] else {
+            unreachable!()
+        };
+        model
+            .rnea_adjoint_rows(&mut ws, &q, &qd, &qdd, &weights, gq, gqd, gqdd)
+            .unwrap();
+        for r in 0..n {
+            let mut g = vec![vec![0.0; n]; 3];
+            let [a, b, c] = &mut g[..] else {
+                unreachable!()
+            };
+            model
+                .rnea_adjoint(
+                    &mut ws,
+                    &q,
+                    &qd,
+                    &qdd,
+                    &weights[r * n..(r + 1) * n],
+                    a,
+                    b,
+                    c,
+                )
+                .unwrap();
+            for blk in 0..3 {
+                for k in 0..n {
+                    assert_eq!(
+                        rows[blk][r * n + k],
+                        g[blk][k],
+                        "{name}: row {r} block {blk}"
+                    );
+                }
+            }
+        }
+        let [gq, gqd, gqdd] = &mut rows[..] else {
+            unreachable!()
+        };
+        let e = model
+            .rnea_adjoint_rows(&mut ws, &q, &qd, &qdd, &weights[..n + 1], gq, gqd, gqdd)
+            .unwrap_err();
+        assert!(e.to_string().contains("weights"), "{e}");
+    }
+}

@@ -318,9 +318,31 @@ struct AdjointScratch {
     qdd: Vec<f64>,
     unit: Vec<f64>,
     zeros: Vec<f64>,
+    /// Torque-row weights and gradients (`n × n`, row-major) for the Jacobian.
+    rows_w: Vec<f64>,
+    rows_g: [Vec<f64>; 3],
+}
+
+/// `τ_f,i(q̇)` of joint `i` with its first and second derivative (smooth friction), and the
+/// reflected rotor inertia `i² J_m` (N m s²/rad).
+fn drive_terms(model: &DynamicModel, i: usize, qd: f64) -> (Dual2_64, f64) {
+    let d = &model.drives()[i];
+    let f = model.friction()[i].torque(Dual2_64::from_re(qd).derivative(), FrictionMode::Smooth);
+    (f, d.gear_ratio * d.gear_ratio * d.rotor_inertia)
 }
 
 impl AdjointScratch {
+    /// Sets `q̇ = q'/T`, `q̈ = q''/T²` from the spline point; returns `1/T`.
+    fn set_rates(&mut self, z: &[f64]) -> f64 {
+        let n = self.qd.len();
+        let inv_t = 1.0 / z[3 * n];
+        for i in 0..n {
+            self.qd[i] = z[n + i] * inv_t;
+            self.qdd[i] = z[2 * n + i] * inv_t * inv_t;
+        }
+        inv_t
+    }
+
     fn new(model: &DynamicModel) -> Self {
         let n = model.dof();
         let zd = || vec![Dual64::from(0.0); n];
@@ -335,6 +357,8 @@ impl AdjointScratch {
             qdd: vec![0.0; n],
             unit: vec![0.0; n],
             zeros: vec![0.0; n],
+            rows_w: vec![0.0; n * n],
+            rows_g: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
         }
     }
 }
@@ -450,17 +474,12 @@ fn structured_jacobian(
     terms: &[PointTerm],
     a: &mut AdjointScratch,
     kin: &mut bahn_kinematics::Workspace<f64>,
-    lambda: &mut [f64],
     jac: &mut [f64],
 ) -> Result<()> {
     let n = model.dof();
     let nz = 3 * n + 1;
-    let inv_t = 1.0 / z[3 * n];
+    let inv_t = a.set_rates(z);
     let inv_t2 = inv_t * inv_t;
-    for i in 0..n {
-        a.qd[i] = z[n + i] * inv_t;
-        a.qdd[i] = z[2 * n + i] * inv_t2;
-    }
     jac.fill(0.0);
     if terms.iter().any(PointTerm::uses_kinematics) {
         model.kinematics().forward_kinematics(kin, &z[..n])?;
@@ -486,21 +505,40 @@ fn structured_jacobian(
                 }
             }
             PointTerm::JointTorque | PointTerm::MotorTorque => {
-                for i in 0..n {
+                // One RNEA, one adjoint sweep per row (weights e_i, or e_i / (i η)).
+                let scale = |i: usize| {
                     let d = &model.drives()[i];
-                    let scale = if matches!(term, PointTerm::MotorTorque) {
+                    if matches!(term, PointTerm::MotorTorque) {
                         1.0 / (d.gear_ratio * d.efficiency)
                     } else {
                         1.0
-                    };
-                    lambda.fill(0.0);
-                    lambda[i] = scale;
-                    let [gq, gqd, gqdd] = &mut a.gf;
-                    model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
-                    let f = model.friction()[i]
-                        .torque(Dual64::from(a.qd[i]).derivative(), FrictionMode::Smooth);
-                    gqd[i] += scale * f.eps;
-                    gqdd[i] += scale * d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+                    }
+                };
+                a.rows_w.fill(0.0);
+                for i in 0..n {
+                    a.rows_w[i * n + i] = scale(i);
+                }
+                let [gq_all, gqd_all, gqdd_all] = &mut a.rows_g;
+                model.rnea_adjoint_rows(
+                    &mut a.ws,
+                    &z[..n],
+                    &a.qd,
+                    &a.qdd,
+                    &a.rows_w,
+                    gq_all,
+                    gqd_all,
+                    gqdd_all,
+                )?;
+                for i in 0..n {
+                    let (f, reflected) = drive_terms(model, i, a.qd[i]);
+                    let rows = i * n..(i + 1) * n;
+                    let (gq, gqd, gqdd) = (
+                        &gq_all[rows.clone()],
+                        &mut gqd_all[rows.clone()],
+                        &mut gqdd_all[rows],
+                    );
+                    gqd[i] += scale(i) * f.v1;
+                    gqdd[i] += scale(i) * reflected;
                     let row = &mut jac[(o + i) * nz..(o + i + 1) * nz];
                     let mut dt = 0.0;
                     for k in 0..n {
@@ -549,22 +587,14 @@ fn torque_hessian(
 ) -> Result<()> {
     let n = model.dof();
     let nx = 3 * n;
-    let inv_t = 1.0 / z[3 * n];
-    for i in 0..n {
-        a.qd[i] = z[n + i] * inv_t;
-        a.qdd[i] = z[2 * n + i] * inv_t * inv_t;
-    }
+    a.set_rates(z);
     let [gq, gqd, gqdd] = &mut a.gf;
     model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
     for i in 0..n {
-        let d = &model.drives()[i];
-        let f = model.friction()[i].torque(
-            Dual2_64::from_re(a.qd[i]).derivative(),
-            FrictionMode::Smooth,
-        );
+        let (f, reflected) = drive_terms(model, i, a.qd[i]);
         gx[i] += gq[i];
         gx[n + i] += gqd[i] + lambda[i] * f.v1;
-        gx[2 * n + i] += gqdd[i] + lambda[i] * d.gear_ratio * d.gear_ratio * d.rotor_inertia;
+        gx[2 * n + i] += gqdd[i] + lambda[i] * reflected;
         hx[(n + i) * nx + n + i] += lambda[i] * f.v2;
     }
     for i in 0..n {
@@ -662,7 +692,6 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
             terms,
             &mut s.adjoint,
             &mut s.tip.0,
-            &mut s.lambda,
             &mut jac[..m * NZ],
         )
     }
