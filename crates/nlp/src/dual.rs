@@ -3,8 +3,8 @@
 //! from many such blocks over variable index sets.
 //!
 //! A [`DenseBlock<N>`] maps `N` inputs (and the parameters) to `num_outputs()`
-//! outputs. [`BlockDerivatives`] evaluates it in `f64`, with `DualSVec64<N>` (one
-//! pass gives the full dense Jacobian) and with `Dual2SVec64<N>` applied to the
+//! outputs. [`BlockDerivatives`] evaluates it in `f64`, with `N` passes of the scalar
+//! `Dual64` (one Jacobian column each; see [`jacobian_by_columns`]) and with `Dual2SVec64<N>` applied to the
 //! weighted sum `Σ wᵢ outᵢ` (one pass gives the Hessian of the Lagrangian block).
 //! The dual numbers of fixed size `N` are `Copy` and live on the stack; the output
 //! scratch is allocated once, so evaluation does not allocate.
@@ -37,7 +37,7 @@ use std::cell::RefCell;
 /// `DualNum` always matches).
 pub use num_dual;
 
-use num_dual::{Dual2SVec64, DualNum, DualSVec64};
+use num_dual::{Dual2SVec64, Dual64, DualNum, HyperDual64};
 
 use crate::{NlpError, Problem};
 
@@ -73,7 +73,7 @@ pub trait DenseBlock<const N: usize> {
 #[derive(Debug)]
 pub struct BlockDerivatives<const N: usize> {
     m: usize,
-    d1: Vec<DualSVec64<N>>,
+    d1: Vec<Dual64>,
     d2: Vec<Dual2SVec64<N>>,
 }
 
@@ -87,7 +87,7 @@ impl<const N: usize> BlockDerivatives<N> {
     pub fn new(m: usize) -> Self {
         BlockDerivatives {
             m,
-            d1: vec![DualSVec64::from_re(0.0); m],
+            d1: vec![Dual64::from_re(0.0); m],
             d2: vec![Dual2SVec64::from_re(0.0); m],
         }
     }
@@ -124,19 +124,8 @@ impl<const N: usize> BlockDerivatives<N> {
         p: &[f64],
         jac: &mut [f64],
     ) {
-        let xd: [DualSVec64<N>; N] =
-            core::array::from_fn(|i| DualSVec64::from_re(x[i]).derivative(i));
-        f.eval(&xd, p, &mut self.d1);
-        for (r, o) in self.d1.iter().enumerate() {
-            match &o.eps.0 {
-                Some(v) => {
-                    for c in 0..N {
-                        jac[r * N + c] = v[c];
-                    }
-                }
-                None => jac[r * N..r * N + N].fill(0.0),
-            }
-        }
+        let mut xd: [Dual64; N] = core::array::from_fn(|i| Dual64::from_re(x[i]));
+        jacobian_by_columns(&mut xd, &mut self.d1, jac, |x, o| f.eval(x, p, o));
     }
 
     /// Packed lower-triangular Hessian (row-major: `(0,0), (1,0), (1,1), (2,0), …`,
@@ -184,6 +173,85 @@ impl<const N: usize> BlockDerivatives<N> {
                 }
             }
             None => hess[..N * (N + 1) / 2].fill(0.0),
+        }
+    }
+}
+
+/// The dense Jacobian (row-major `m × n`) of `eval: x ↦ out` by `n` passes of the scalar
+/// dual number `Dual64`, one per input. Scalar duals are plain `Copy` pairs: through long
+/// computations (integrators, rigid-body recursions) this is much cheaper than one pass of a
+/// vector dual, whose derivative parts are copied with every operation. `x` holds the
+/// inputs (derivative parts zero; restored on return), `eval` writes the `m = out.len()`
+/// outputs.
+///
+/// ```
+/// use bahn_nlp::dual::jacobian_by_columns;
+/// use bahn_nlp::dual::num_dual::{Dual64, DualNum};
+/// let mut x = [Dual64::from_re(2.0), Dual64::from_re(3.0)];
+/// let mut out = [Dual64::from_re(0.0); 2];
+/// let mut jac = [0.0; 4];
+/// jacobian_by_columns(&mut x, &mut out, &mut jac, |x, o| {
+///     o[0] = x[0] * x[1];
+///     o[1] = x[0].sin();
+/// });
+/// assert_eq!(jac, [3.0, 2.0, 2.0_f64.cos(), 0.0]);
+/// ```
+pub fn jacobian_by_columns<X, E>(x: &mut X, out: &mut [Dual64], jac: &mut [f64], mut eval: E)
+where
+    X: AsMut<[Dual64]> + ?Sized,
+    E: FnMut(&X, &mut [Dual64]),
+{
+    let (n, m) = (x.as_mut().len(), out.len());
+    for a in 0..n {
+        x.as_mut()[a].eps = 1.0;
+        eval(x, out);
+        for r in 0..m {
+            jac[r * n + a] = out[r].eps;
+        }
+        x.as_mut()[a].eps = 0.0;
+    }
+}
+
+/// The dense Hessian (row-major `n × n`) of `Σ weights_o out_o` by `n (n + 1) / 2` passes of
+/// the scalar hyper-dual number (`∂²/∂x_a∂x_b` from the seeds `ε₁ = e_a`, `ε₂ = e_b`). `x`
+/// holds the inputs (derivative parts zero; restored on return), `eval` writes as many
+/// outputs as there are `weights`.
+///
+/// ```
+/// use bahn_nlp::dual::hessian_by_pairs;
+/// use bahn_nlp::dual::num_dual::{DualNum, HyperDual64};
+/// let mut x = [HyperDual64::from_re(2.0), HyperDual64::from_re(3.0)];
+/// let mut out = [HyperDual64::from_re(0.0)];
+/// let mut hess = [0.0; 4];
+/// hessian_by_pairs(&mut x, &mut out, &[2.0], &mut hess, |x, o| o[0] = x[0] * x[0] * x[1]);
+/// assert_eq!(hess, [12.0, 8.0, 8.0, 0.0]); // 2 · [2x₁, 2x₀; 2x₀, 0]
+/// ```
+pub fn hessian_by_pairs<X, E>(
+    x: &mut X,
+    out: &mut [HyperDual64],
+    weights: &[f64],
+    hess: &mut [f64],
+    mut eval: E,
+) where
+    X: AsMut<[HyperDual64]> + ?Sized,
+    E: FnMut(&X, &mut [HyperDual64]),
+{
+    let n = x.as_mut().len();
+    for a in 0..n {
+        for b in a..n {
+            x.as_mut()[a].eps1 = 1.0;
+            x.as_mut()[b].eps2 = 1.0;
+            eval(x, out);
+            let h: f64 = out
+                .iter()
+                .zip(weights)
+                .filter(|(_, w)| **w != 0.0)
+                .map(|(o, w)| o.eps1eps2 * w)
+                .sum();
+            hess[a * n + b] = h;
+            hess[b * n + a] = h;
+            x.as_mut()[a].eps1 = 0.0;
+            x.as_mut()[b].eps2 = 0.0;
         }
     }
 }
@@ -239,25 +307,24 @@ struct PlacedParam<F, const N: usize, const NP: usize, const NT: usize> {
     vars: [usize; N],
     params: [usize; NP],
     m: usize,
-    d1: RefCell<Vec<DualSVec64<NT>>>,
+    d1: RefCell<Vec<Dual64>>,
     d2: RefCell<Vec<Dual2SVec64<NT>>>,
 }
 
 impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize>
     PlacedParam<F, N, NP, NT>
 {
-    fn eval_d1(&self, w: &[f64], p: &[f64]) {
-        let z: [DualSVec64<NT>; NT] = core::array::from_fn(|i| {
-            let v = if i < N {
-                w[self.vars[i]]
-            } else {
-                p[self.params[i - N]]
-            };
-            DualSVec64::from_re(v).derivative(i)
-        });
-        let x: [DualSVec64<NT>; N] = core::array::from_fn(|i| z[i]);
-        let q: [DualSVec64<NT>; NP] = core::array::from_fn(|i| z[N + i]);
-        self.f.eval(&x, &q, &mut self.d1.borrow_mut());
+    /// ∂out/∂w (`wrt_params` false, row-major `m × N`) or ∂out/∂p (row-major `m × NP`)
+    /// by scalar dual passes, one per input.
+    fn jacobian_d1(&self, w: &[f64], p: &[f64], wrt_params: bool, out: &mut [f64]) {
+        let mut x: [Dual64; N] = core::array::from_fn(|i| Dual64::from_re(w[self.vars[i]]));
+        let mut q: [Dual64; NP] = core::array::from_fn(|i| Dual64::from_re(p[self.params[i]]));
+        let mut d1 = self.d1.borrow_mut();
+        if wrt_params {
+            jacobian_by_columns(&mut q, &mut d1, out, |q, o| self.f.eval(&x, q, o));
+        } else {
+            jacobian_by_columns(&mut x, &mut d1, out, |x, o| self.f.eval(x, &q, o));
+        }
     }
     fn eval_d2(&self, w: &[f64], p: &[f64], weights: &[f64]) -> Dual2SVec64<NT> {
         let z: [Dual2SVec64<NT>; NT] = core::array::from_fn(|i| {
@@ -303,20 +370,10 @@ impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize
         self.f.eval(&x, &q, out);
     }
     fn jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
-        self.eval_d1(w, p);
-        for (r, o) in self.d1.borrow().iter().enumerate() {
-            for c in 0..N {
-                out[r * N + c] = o.eps.0.as_ref().map_or(0.0, |v| v[c]);
-            }
-        }
+        self.jacobian_d1(w, p, false, out);
     }
     fn param_jacobian(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
-        self.eval_d1(w, p);
-        for (r, o) in self.d1.borrow().iter().enumerate() {
-            for k in 0..NP {
-                out[r * NP + k] = o.eps.0.as_ref().map_or(0.0, |v| v[N + k]);
-            }
-        }
+        self.jacobian_d1(w, p, true, out);
     }
     fn hessian(&self, w: &[f64], p: &[f64], weights: &[f64], out: &mut [f64]) {
         let acc = self.eval_d2(w, p, weights);
@@ -662,7 +719,7 @@ impl BlockProblem {
             vars,
             params,
             m,
-            d1: RefCell::new(vec![DualSVec64::from_re(0.0); m]),
+            d1: RefCell::new(vec![Dual64::from_re(0.0); m]),
             d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
         }));
         Ok(())
@@ -722,7 +779,7 @@ impl BlockProblem {
                 vars,
                 params,
                 m,
-                d1: RefCell::new(vec![DualSVec64::from_re(0.0); m]),
+                d1: RefCell::new(vec![Dual64::from_re(0.0); m]),
                 d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
             }),
         ));

@@ -16,7 +16,10 @@
 //!   such as a free duration last); a zero pivot is re-checked once on the
 //!   conservative ordering (every row after all its primal neighbours). The
 //!   symbolic analysis is done once in [`KktSystem::new`] (that of the
-//!   conservative ordering on its first use); every
+//!   conservative ordering on its first use), on the matrix already in
+//!   elimination order: every factorization scatters the values through a map
+//!   fixed at construction into the triangle faer's numeric factorization reads,
+//!   so faer neither permutes nor transposes the matrix each time; every
 //!   [`KktSystem::factor`] is a numeric factorization on the same pattern into
 //!   preallocated factor values and a preallocated scratch [`MemBuffer`]. The
 //!   inertia is read from the diagonal factor `D`.
@@ -58,14 +61,13 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
-use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky, supernodal::SupernodalLdltRef,
 };
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::NlpError;
@@ -135,6 +137,69 @@ struct SparseLdlt {
     mem: MemBuffer,
     /// Elimination order (original index of each pivot) for mapping D to rows.
     order: Vec<usize>,
+    /// The matrix in elimination order, in the triangle faer's numeric
+    /// factorization reads (upper for simplicial, lower for supernodal), so that
+    /// faer neither permutes nor transposes it on every factorization: its
+    /// pattern and, per entry of the KKT pattern, the position it is scattered to.
+    pattern: SymbolicSparseColMat<usize>,
+    values: Vec<f64>,
+    scatter: Vec<usize>,
+    /// Triangle of the stored matrix.
+    side: Side,
+    /// Right-hand sides in elimination order (`SOLVE_BLOCK` columns).
+    permuted: Vec<f64>,
+}
+
+/// The pattern of the symmetric matrix with lower-triangle CSC pattern
+/// `(col_ptr, row_idx)` after the symmetric permutation `inv` (new index of each
+/// old one), stored as the `side` triangle with sorted rows, and the position in
+/// it of every original entry.
+fn permuted_triangle(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    inv: &[usize],
+    side: Side,
+) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let dim = col_ptr.len() - 1;
+    let nnz = row_idx.len();
+    // (new column, new row) of each original entry
+    let place = |k: usize, j: usize| {
+        let (a, b) = (inv[row_idx[k]], inv[j]);
+        let (lo, hi) = (a.min(b), a.max(b));
+        match side {
+            Side::Upper => (hi, lo),
+            Side::Lower => (lo, hi),
+        }
+    };
+    let mut counts = vec![0usize; dim + 1];
+    for j in 0..dim {
+        for k in col_ptr[j]..col_ptr[j + 1] {
+            counts[place(k, j).0 + 1] += 1;
+        }
+    }
+    for j in 0..dim {
+        counts[j + 1] += counts[j];
+    }
+    let new_ptr = counts.clone();
+    let mut entries: Vec<(usize, usize)> = vec![(0, 0); nnz]; // (row, original k)
+    for j in 0..dim {
+        for k in col_ptr[j]..col_ptr[j + 1] {
+            let (c, r) = place(k, j);
+            entries[counts[c]] = (r, k);
+            counts[c] += 1;
+        }
+    }
+    let mut new_row = vec![0; nnz];
+    let mut scatter = vec![0; nnz];
+    for c in 0..dim {
+        let col = &mut entries[new_ptr[c]..new_ptr[c + 1]];
+        col.sort_unstable();
+        for (off, &(r, k)) in col.iter().enumerate() {
+            new_row[new_ptr[c] + off] = r;
+            scatter[k] = new_ptr[c] + off;
+        }
+    }
+    (new_ptr, new_row, scatter)
 }
 
 impl SparseLdlt {
@@ -148,41 +213,57 @@ impl SparseLdlt {
         threshold: SupernodalThreshold,
     ) -> Result<Self, NlpError> {
         let dim = n + m;
-        let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, col_ptr, None, row_idx);
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: threshold,
             ..Default::default()
         };
         let (fwd, inv) = kkt_ordering(n, m, col_ptr, row_idx, relaxed)?;
-        let perm = PermRef::new_checked(&fwd, &inv, dim);
-        let symbolic = factorize_symbolic_cholesky(
-            pattern,
-            Side::Lower,
-            SymmetricOrdering::Custom(perm),
-            params,
-        )
-        .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
+        // symbolic analysis of the permuted upper triangle (identity ordering:
+        // the matrix is handed over already in elimination order)
+        let (up_ptr, up_row, up_scatter) = permuted_triangle(col_ptr, row_idx, &inv, Side::Upper);
+        let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, &up_ptr, None, &up_row);
+        let symbolic =
+            factorize_symbolic_cholesky(pattern, Side::Upper, SymmetricOrdering::Identity, params)
+                .map_err(|e| NlpError::Factorization(format!("symbolic analysis: {e:?}")))?;
+        let (side, col_ptr, row_idx, scatter) = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(_) => (Side::Upper, up_ptr, up_row, up_scatter),
+            SymbolicCholeskyRaw::Supernodal(_) => {
+                let (p, r, s) = permuted_triangle(col_ptr, row_idx, &inv, Side::Lower);
+                (Side::Lower, p, r, s)
+            }
+        };
         let req = StackReq::or(
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(SOLVE_BLOCK, Par::Seq),
         );
         let l_values = vec![0.0; symbolic.len_val()];
+        let nnz = row_idx.len();
         Ok(SparseLdlt {
             symbolic,
             l_values,
             mem: MemBuffer::new(req),
             order: fwd,
+            pattern: SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx),
+            values: vec![0.0; nnz],
+            scatter,
+            side,
+            permuted: vec![0.0; SOLVE_BLOCK * dim],
         })
     }
 
-    /// Numeric LDLᵀ of `mat` into `l_values`, the pivots (elimination order) into
-    /// `d`; `false` on a failed factorization.
-    fn factor(&mut self, mat: SparseColMatRef<'_, usize, f64>, d: &mut [f64]) -> bool {
+    /// Numeric LDLᵀ of the KKT matrix with values `values` (on the KKT pattern)
+    /// into `l_values`, the pivots (elimination order) into `d`; `false` on a
+    /// failed factorization.
+    fn factor(&mut self, values: &[f64], d: &mut [f64]) -> bool {
+        for (&v, &k) in values.iter().zip(&self.scatter) {
+            self.values[k] = v;
+        }
+        let mat = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         let stack = MemStack::new(&mut self.mem);
         let res = self.symbolic.factorize_numeric_ldlt(
             &mut self.l_values,
             mat,
-            Side::Lower,
+            self.side,
             LdltRegularization::default(),
             Par::Seq,
             stack,
@@ -211,6 +292,28 @@ impl SparseLdlt {
             }
         }
         true
+    }
+
+    /// x ← K⁻¹ x for `ncols ≤ SOLVE_BLOCK` columns of length `dim`
+    /// (column-major), permuted into and out of elimination order here.
+    fn solve_columns(&mut self, x: &mut [f64], dim: usize, ncols: usize) {
+        let p = &mut self.permuted[..dim * ncols];
+        for c in 0..ncols {
+            let (xc, pc) = (&x[c * dim..(c + 1) * dim], &mut p[c * dim..(c + 1) * dim]);
+            for (pi, &o) in pc.iter_mut().zip(&self.order) {
+                *pi = xc[o];
+            }
+        }
+        let stack = MemStack::new(&mut self.mem);
+        let ldlt = LdltRef::new(&self.symbolic, &self.l_values);
+        let rhs = MatMut::from_column_major_slice_mut(p, dim, ncols);
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+        for c in 0..ncols {
+            let (xc, pc) = (&mut x[c * dim..(c + 1) * dim], &p[c * dim..(c + 1) * dim]);
+            for (&pi, &o) in pc.iter().zip(&self.order) {
+                xc[o] = pi;
+            }
+        }
     }
 }
 
@@ -570,7 +673,10 @@ pub struct KktSystem {
     base_diag: Vec<f64>,
     active: Vec<bool>,
     d: Vec<f64>,
-    row_scale: Vec<f64>,
+    /// The lower pattern transposed: positions of the entries of each row
+    /// (for [`RowScale`]).
+    row_ptr: Vec<usize>,
+    row_pos: Vec<usize>,
     backend: Backend,
     inertia: Inertia,
     factored_ok: bool,
@@ -780,15 +886,43 @@ fn dense_solve(a: &[f64], d: &[f64], x: &mut [f64]) {
 
 /// Inertia from the pivots `d` (elimination order; `order[k]` is the row of pivot
 /// `k`, identity when `None`); a failed factorization counts as singular.
-fn count_inertia(ok: bool, d: &[f64], order: Option<&[usize]>, row_scale: &[f64]) -> Inertia {
+/// The scale of a row of `K` for the zero-pivot test: the largest magnitude in
+/// the row. Computed only for the rare pivots that are small against the largest
+/// entry of the whole matrix (`max_abs`, a bound of every row's scale), from the
+/// row's entries in its own column and in earlier columns (`row_ptr`/`row_pos`,
+/// the transposed lower pattern).
+struct RowScale<'a> {
+    values: &'a [f64],
+    col_ptr: &'a [usize],
+    row_ptr: &'a [usize],
+    row_pos: &'a [usize],
+    max_abs: f64,
+}
+
+impl RowScale<'_> {
+    fn of(&self, i: usize) -> f64 {
+        let col = &self.values[self.col_ptr[i]..self.col_ptr[i + 1]];
+        let row = &self.row_pos[self.row_ptr[i]..self.row_ptr[i + 1]];
+        col.iter()
+            .map(|v| v.abs())
+            .chain(row.iter().map(|&k| self.values[k].abs()))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn count_inertia(ok: bool, d: &[f64], order: Option<&[usize]>, scale: &RowScale<'_>) -> Inertia {
     let mut inertia = Inertia::default();
     if !ok {
         inertia.zero = 1;
         return inertia;
     }
+    let small = ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale.max_abs);
     for (k, &dj) in d.iter().enumerate() {
-        let scale = row_scale[order.map_or(k, |o| o[k])];
-        if !dj.is_finite() || dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale) {
+        let zero = !dj.is_finite()
+            || (dj.abs() <= small
+                && dj.abs()
+                    <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale.of(order.map_or(k, |o| o[k]))));
+        if zero {
             inertia.zero += 1;
         } else if dj > 0.0 {
             inertia.positive += 1;
@@ -878,6 +1012,19 @@ impl KktSystem {
                 }))
             }
         };
+        let mut row_ptr = vec![0usize; dim + 1];
+        for &i in &row_idx {
+            row_ptr[i + 1] += 1;
+        }
+        for i in 0..dim {
+            row_ptr[i + 1] += row_ptr[i];
+        }
+        let mut fill = row_ptr.clone();
+        let mut row_pos = vec![0usize; row_idx.len()];
+        for (k, &i) in row_idx.iter().enumerate() {
+            row_pos[fill[i]] = k;
+            fill[i] += 1;
+        }
         Ok(KktSystem {
             n,
             m,
@@ -891,7 +1038,8 @@ impl KktSystem {
             base_diag: vec![0.0; dim],
             active: vec![true; m],
             d: vec![0.0; dim],
-            row_scale: vec![0.0; dim],
+            row_ptr,
+            row_pos,
             backend,
             inertia: Inertia::default(),
             factored_ok: false,
@@ -1020,17 +1168,22 @@ impl KktSystem {
             self.values[self.diag_pos[j]] = v;
         }
         let dim = self.dim();
-        // Per-row scale: a pivot is numerically zero when it is tiny relative to the
-        // largest entry of its row of K (cancellation, e.g. dependent constraints).
-        self.row_scale.fill(0.0);
-        for j in 0..dim {
-            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let v = self.values[k].abs();
-                let i = self.row_idx[k];
-                self.row_scale[i] = self.row_scale[i].max(v);
-                self.row_scale[j] = self.row_scale[j].max(v);
+        // A pivot is numerically zero when it is tiny relative to the largest entry
+        // of its row of K (cancellation, e.g. dependent constraints); see `RowScale`.
+        let mut max_abs = 0.0_f64;
+        for v in &self.values {
+            let a = v.abs();
+            if a > max_abs {
+                max_abs = a;
             }
         }
+        let scale = RowScale {
+            values: &self.values,
+            col_ptr: &self.col_ptr,
+            row_ptr: &self.row_ptr,
+            row_pos: &self.row_pos,
+            max_abs,
+        };
         let inertia = match &mut self.backend {
             Backend::Condensed(cd) => cd.factor(n, &self.values, &self.diag_pos, delta_c),
             Backend::Dense(dn) => {
@@ -1055,24 +1208,16 @@ impl KktSystem {
                 for j in 0..dim {
                     self.d[j] = a[j + j * dim];
                 }
-                count_inertia(ok, &self.d, None, &self.row_scale)
+                count_inertia(ok, &self.d, None, &scale)
             }
             Backend::Sparse(sp) => {
-                let pattern = SymbolicSparseColMatRef::new_checked(
-                    dim,
-                    dim,
-                    &self.col_ptr,
-                    None,
-                    &self.row_idx,
-                );
-                let mat = SparseColMatRef::new(pattern, &self.values);
                 let mut inertia = Inertia {
                     zero: 1,
                     ..Default::default()
                 };
                 if !sp.use_conservative {
-                    let ok = sp.fast.factor(mat, &mut self.d);
-                    inertia = count_inertia(ok, &self.d, Some(&sp.fast.order), &self.row_scale);
+                    let ok = sp.fast.factor(&self.values, &mut self.d);
+                    inertia = count_inertia(ok, &self.d, Some(&sp.fast.order), &scale);
                     sp.last_conservative = false;
                 }
                 if inertia.zero > 0 && sp.has_fallback {
@@ -1091,8 +1236,8 @@ impl KktSystem {
                         .ok();
                     }
                     if let Some(c) = &mut sp.conservative {
-                        let ok = c.factor(mat, &mut self.d);
-                        let ic = count_inertia(ok, &self.d, Some(&c.order), &self.row_scale);
+                        let ok = c.factor(&self.values, &mut self.d);
+                        let ic = count_inertia(ok, &self.d, Some(&c.order), &scale);
                         sp.last_conservative = true;
                         if ic.zero == 0 {
                             sp.use_conservative = true;
@@ -1140,11 +1285,7 @@ impl KktSystem {
                 }
             }
             Backend::Sparse(sp) => {
-                let sp = sp.active();
-                let stack = MemStack::new(&mut sp.mem);
-                let ldlt = LdltRef::new(&sp.symbolic, &sp.l_values);
-                let rhs = MatMut::from_column_major_slice_mut(x, dim, ncols);
-                ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+                sp.active().solve_columns(x, dim, ncols);
             }
         }
     }
