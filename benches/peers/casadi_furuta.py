@@ -195,6 +195,81 @@ def task1():
     }
 
 
+# ---------------------------------------------------- task 1 with a B-spline input
+DEG, NCP = 3, 6
+NB = NCP - 2  # u(0) = u(T) = 0: the end control points are 0
+
+
+def bspline_inner(tau):
+    """Inner cubic B-spline basis functions (open-uniform knots on [0, 1], NCP functions,
+    the first and last dropped) at tau, by the Cox-de Boor recursion."""
+    inner = NCP - DEG - 1
+    knots = [0.0] * (DEG + 1) + [(i + 1) / (inner + 1) for i in range(inner)] + [1.0] * (DEG + 1)
+    tau = min(max(tau, 0.0), 1.0)
+    # degree 0 (the last non-empty span is closed at tau = 1)
+    nb = [1.0 if (knots[i] <= tau < knots[i + 1]) or (tau == 1.0 and knots[i] < knots[i + 1] == 1.0)
+          else 0.0 for i in range(len(knots) - 1)]
+    for d in range(1, DEG + 1):
+        nxt = []
+        for i in range(len(knots) - 1 - d):
+            v = 0.0
+            if knots[i + d] > knots[i]:
+                v += (tau - knots[i]) / (knots[i + d] - knots[i]) * nb[i]
+            if knots[i + d + 1] > knots[i + 1]:
+                v += (knots[i + d + 1] - tau) / (knots[i + d + 1] - knots[i + 1]) * nb[i + 1]
+            nxt.append(v)
+        nb = nxt
+    return nb[1:NCP - 1]
+
+
+def simulate_bspline(nsteps):
+    """Function a -> x(T) for the inner B-spline coefficients, RK4 with nsteps steps, u at
+    each step's start, middle and end."""
+    h = T_END / nsteps
+    x, a = ca.SX.sym("x", 4), ca.SX.sym("a", NB)
+    ph = ca.SX.sym("phi", 3 * NB)
+    u0, um, u1 = (ca.dot(ph[i * NB:(i + 1) * NB], a) for i in range(3))
+    step = ca.Function("step", [x, ph, a], [rk4_u(x, h, u0, um, u1)])
+    phis = np.array([[*bspline_inner(k / nsteps), *bspline_inner((k + 0.5) / nsteps),
+                      *bspline_inner((k + 1) / nsteps)] for k in range(nsteps)]).T
+    run = step.fold(nsteps)
+    am = ca.MX.sym("a", NB)
+    return ca.Function("sim", [am], [run(ca.DM(X0), ca.DM(phis), ca.repmat(am, 1, nsteps))])
+
+
+def task1_bspline():
+    sim = simulate_bspline(1000)
+    a = ca.MX.sym("a", NB)
+    xT = sim(a)
+    tj = np.arange(500) / 499
+    Umat = np.array([bspline_inner(t) for t in tj])
+    g = ca.vertcat(xT[1], xT[2], xT[3], ca.mtimes(ca.DM(Umat), a))
+    lbg = [0, 0, 0] + [-U_MAX] * 500
+    ubg = [0, 0, 0] + [U_MAX] * 500
+    solver = ca.nlpsol("furuta_bvp_bspline", "ipopt", {"x": a, "f": ca.sumsqr(a), "g": g}, OPTS)
+    x0 = [U_MAX * (-1) ** k for k in range(NB)]  # alternating signs at the input limit
+    best = math.inf
+    for _ in range(3):
+        r = solver(x0=x0, lbg=lbg, ubg=ubg)
+        st = solver.stats()
+        best = min(best, st["t_wall_total"])
+    av = np.array(r["x"]).ravel()
+    x_c = np.array(sim(av)).ravel()
+    x_f = np.array(simulate_bspline(10000)(av)).ravel()
+    tv = np.linspace(0, 1, 5001)
+    uv = np.array([bspline_inner(t) for t in tv]) @ av
+    return {
+        "basis": f"cubic B-spline, {NCP} control points (open uniform), the end ones 0",
+        "initial_guess": x0,
+        "objective_sum_c2": float(r["f"]), "iterations": int(st["iter_count"]),
+        "status": st["return_status"], "success": bool(st["success"]), "solve_time_s": best,
+        "c": av.tolist(), "x_T_rk4_1000": x_c.tolist(), "q1_T": float(x_c[0]),
+        "x_T_rk4_10000": x_f.tolist(),
+        "terminal_error_fine": float(np.linalg.norm(x_f[1:] - [0, 0, 0])),
+        "max_abs_u_5001pts": float(np.max(np.abs(uv))),
+    }
+
+
 # ---------------------------------------------------------------- task 2
 N_MS, N_SUB = 100, 4
 
@@ -266,6 +341,11 @@ def main():
           f"{r1['iterations']} it, {r1['solve_time_s'] * 1e3:.1f} ms, {r1['status']}, "
           f"q1(T) = {r1['q1_T']:.6f}, fine re-sim terminal error {r1['terminal_error_fine']:.2e}, "
           f"max|u| {r1['max_abs_u_5001pts']:.4f}", flush=True)
+    r1b = task1_bspline()
+    print(f"casadi+ipopt furuta bvp (B-spline, {NCP} control points): sum c^2 = "
+          f"{r1b['objective_sum_c2']:.10f}, {r1b['iterations']} it, {r1b['solve_time_s'] * 1e3:.1f} ms, "
+          f"{r1b['status']}, q1(T) = {r1b['q1_T']:.6f}, fine re-sim terminal error "
+          f"{r1b['terminal_error_fine']:.2e}, max|u| {r1b['max_abs_u_5001pts']:.4f}", flush=True)
     r2 = task2()
     print(f"casadi+ipopt furuta min-torque (MS N=100): int u^2 = {r2['objective_int_u2']:.10f}, "
           f"{r2['iterations']} it, {r2['solve_time_s'] * 1e3:.1f} ms, {r2['status']}, "
@@ -275,7 +355,8 @@ def main():
            "casadi": ca.__version__, "ipopt_tol": 1e-8, "energy_drift_check": drift,
            "params": {"L1": L1, "m1": M1, "L2": L2, "m2": M2, "g": G, "b1": B1, "b2": B2,
                       "u_max": U_MAX, "T": T_END},
-           "task1_bvp_cosine_single_shooting": r1, "task2_min_torque_multiple_shooting": r2}
+           "task1_bvp_cosine_single_shooting": r1, "task1_bvp_bspline6_single_shooting": r1b,
+           "task2_min_torque_multiple_shooting": r2}
     if "--write" in sys.argv:
         path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference", "furuta_casadi.json")
         os.makedirs(os.path.dirname(path), exist_ok=True)

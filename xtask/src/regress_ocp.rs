@@ -177,9 +177,13 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
 }
 
 /// The Furuta swing-up (thesis 4.1 and Example 4.2) against CasADi + Ipopt on the same
-/// specification: task 1 by single shooting (Σa²), task 2 by multiple shooting (∫u² dt), both
-/// within 1e-6 relative; task 2 by trapezoidal collocation on the same grid (another
-/// discretization: within 2 % of the shooting optimum).
+/// specification: task 1 by single shooting with the cosine series (Σa²) and with the 6-point
+/// B-spline (Σc², from the same alternating-sign start), task 2 by multiple shooting
+/// (∫u² dt), all within 1e-6 relative; task 2 by trapezoidal and Hermite–Simpson collocation
+/// on the same grid (other discretizations: within 2 % and 1 % of the shooting optimum); and
+/// Hermite–Simpson at N = 400, whose input re-simulated with a 40× finer RK4 must end within
+/// 0.05 rad of the upright (fourth-order convergence; trapezoidal collocation does not get
+/// there, see the details of its row).
 pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     use bahn_nlp::{Settings, SolveStatus, Solver};
     use bahn_ocp::furuta::{self, StateTranscriptionChoice};
@@ -218,6 +222,32 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         })),
     );
 
+    let t1b = &reference["task1_bvp_bspline6_single_shooting"];
+    let p = furuta::boundary_value_problem_bspline(model.clone()).map_err(err)?;
+    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
+    let x = p.terminal_state(&r.w);
+    let j_ref = t1b["objective_sum_c2"].as_f64().ok_or("objective_sum_c2")?;
+    rows.push(
+        Row::new(
+            "furuta_bvp_bspline6_single_shooting",
+            "Σc² vs CasADi",
+            if r.status == SolveStatus::Solved {
+                r.objective
+            } else {
+                f64::NAN
+            },
+            j_ref,
+            1e-6 * j_ref,
+        )
+        .with_details(json!({
+            "status": format!("{:?}", r.status), "iterations": r.iterations,
+            "solve_time_s": r.timings.total.as_secs_f64(), "q1_T": x[0],
+            "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
+            "coefficients": r.w,
+            "casadi_iterations": t1b["iterations"], "casadi_solve_time_s": t1b["solve_time_s"],
+        })),
+    );
+
     let t2 = &reference["task2_min_torque_multiple_shooting"];
     let j_ref = t2["objective_int_u2"].as_f64().ok_or("objective_int_u2")?;
     let mut j_ms = f64::NAN;
@@ -232,11 +262,21 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             "furuta_swing_up_trapezoidal_collocation",
             0.02,
         ),
+        (
+            StateTranscriptionChoice::HermiteSimpson,
+            "furuta_swing_up_hermite_simpson_collocation",
+            0.01,
+        ),
     ] {
         let p = furuta::swing_up(model.clone(), choice).map_err(err)?;
         let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-        let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
-        let fine = furuta::resimulate(&sys, &u, 40);
+        let fine = if choice == StateTranscriptionChoice::MultipleShooting {
+            let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
+            furuta::resimulate(&sys, &u, 40)
+        } else {
+            let u: Vec<f64> = (0..=100).map(|k| r.w[p.input_index(k, 0)]).collect();
+            furuta::resimulate_linear(&sys, &u, 40)
+        };
         if choice == StateTranscriptionChoice::MultipleShooting {
             j_ms = r.objective;
         }
@@ -262,5 +302,31 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             })),
         );
     }
+
+    // Hermite–Simpson on a finer grid: the re-simulated input reaches the upright.
+    let n = 400;
+    let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, n)
+        .map_err(err)?;
+    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
+    let u: Vec<f64> = (0..=n).map(|k| r.w[p.input_index(k, 0)]).collect();
+    let fine = furuta::resimulate_linear(&sys, &u, 40);
+    rows.push(
+        Row::new(
+            "furuta_swing_up_hermite_simpson_n400_resimulated",
+            "|q2(T)| of the input re-simulated with 40× finer RK4 (rad)",
+            if r.status == SolveStatus::Solved {
+                fine[1].abs()
+            } else {
+                f64::NAN
+            },
+            0.0,
+            0.05,
+        )
+        .with_details(json!({
+            "status": format!("{:?}", r.status), "iterations": r.iterations,
+            "solve_time_s": r.timings.total.as_secs_f64(), "objective_int_u2": r.objective,
+            "fine_resimulation_x_T": fine,
+        })),
+    );
     Ok(rows)
 }

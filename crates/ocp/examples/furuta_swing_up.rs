@@ -1,5 +1,6 @@
 //! Furuta pendulum swing-up (thesis 4.1, Example 4.2): the boundary value problem by single
-//! shooting and the minimum-∫u² swing-up by multiple shooting and by collocation.
+//! shooting (cosine series and 6-point B-spline input) and the minimum-∫u² swing-up by
+//! multiple shooting and by trapezoidal and Hermite–Simpson collocation.
 //!
 //! `cargo run --release -p bahn-ocp --example furuta_swing_up`
 
@@ -27,20 +28,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.timings.total.as_secs_f64() * 1e3,
         x[0]
     );
+    let p = furuta::boundary_value_problem_bspline(model.clone())?;
+    let r = Solver::new(&p, settings.clone())?.solve(&p);
+    let x = p.terminal_state(&r.w);
+    println!(
+        "task 1 (single shooting, 6-point B-spline from {:?}): {:?}, Σc² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, c = {:?}",
+        furuta::bspline_start(4),
+        r.status,
+        r.objective,
+        r.iterations,
+        r.timings.total.as_secs_f64() * 1e3,
+        x[0],
+        r.w
+    );
+    let sys = furuta::system(model.clone())?;
     for choice in [
         StateTranscriptionChoice::MultipleShooting,
         StateTranscriptionChoice::Collocation,
+        StateTranscriptionChoice::HermiteSimpson,
     ] {
         let p = furuta::swing_up(model.clone(), choice)?;
         let r = Solver::new(&p, settings.clone())?.solve(&p);
-        let n = if choice == StateTranscriptionChoice::Collocation {
-            101
+        let fine = if choice == StateTranscriptionChoice::MultipleShooting {
+            let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
+            furuta::resimulate(&sys, &u, 40)
         } else {
-            100
+            // collocation: the input at the 101 nodes, linear between them
+            let u: Vec<f64> = (0..=100).map(|k| r.w[p.input_index(k, 0)]).collect();
+            furuta::resimulate_linear(&sys, &u, 40)
         };
-        let u: Vec<f64> = (0..n).map(|k| r.w[p.input_index(k, 0)]).collect();
-        let sys = furuta::system(model.clone())?;
-        let fine = furuta::resimulate(&sys, &u[..100], 40);
         println!(
             "task 2 ({choice:?}): {:?}, ∫u² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, fine re-simulation q2(T) = {:.2e}",
             r.status,

@@ -6,8 +6,12 @@
 //!
 //! * [`boundary_value_problem`] — task 1, single shooting with the 10-term cosine series,
 //!   `min Σ a²`, RK4 with 1000 steps, `|u| ≤ 0.4` at 500 instants.
+//! * [`boundary_value_problem_bspline`] — task 1 with the thesis' alternative input, a cubic
+//!   B-spline with 6 control points, `u(0) = u(T) = 0` exactly (the 4 inner coefficients are
+//!   the variables), started from [`bspline_start`].
 //! * [`swing_up`] — task 2, `min ∫u² dt` by multiple shooting, `N = 100`, RK4 with 4
-//!   sub-steps, `u = 0` on the first and the last interval.
+//!   sub-steps, `u = 0` on the first and the last interval; or by trapezoidal or
+//!   Hermite–Simpson collocation on the same grid.
 
 use bahn_dynamics::DynamicModel;
 
@@ -15,7 +19,7 @@ use crate::error::Result;
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 use crate::spline::Duration;
-use crate::statespace::{Rk4, RobotStateSpace, StateSpace};
+use crate::statespace::{Rk4, RobotStateSpace};
 
 /// The swing-up duration (s).
 ///
@@ -79,6 +83,61 @@ pub fn boundary_value_problem(
     SingleShootingProblem::new(spec)
 }
 
+/// Task 1 with a B-spline input (thesis 4.1, "Discussion"): a clamped cubic B-spline with 6
+/// control points over `t/T`, the end ones fixed at 0 (so `u(0) = u(T) = 0` exactly),
+/// `min Σ c²` over the 4 inner coefficients, RK4 with 1000 steps, `|u| ≤ 0.4` at 500 instants.
+/// From `c = 0` the solver does not find a swing-up with so few coefficients (nor from a
+/// least-squares fit of the cosine-series solution); it starts from [`bspline_start`].
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let p = bahn_ocp::furuta::boundary_value_problem_bspline(model)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&p), 4);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn boundary_value_problem_bspline(
+    model: DynamicModel,
+) -> Result<SingleShootingProblem<RobotStateSpace>> {
+    let mut spec = SingleShootingSpec::new(
+        system(model)?,
+        InputBasis::BSpline {
+            degree: 3,
+            control_points: 6,
+            zero_at_ends: true,
+        },
+        DURATION,
+        1000,
+    );
+    spec.initial_state = initial_state();
+    spec.terminal_state = terminal_state();
+    spec.input_lower = vec![-INPUT_LIMIT];
+    spec.input_upper = vec![INPUT_LIMIT];
+    spec.check_points = 500;
+    let mut p = SingleShootingProblem::new(spec)?;
+    p.set_initial_point(&bspline_start(4))?;
+    Ok(p)
+}
+
+/// The start of [`boundary_value_problem_bspline`]: `n` coefficients of alternating sign at
+/// the input limit, `(0.4, −0.4, 0.4, …)` — a pumping input that pushes the arm one way and
+/// then the other.
+///
+/// ```
+/// assert_eq!(bahn_ocp::furuta::bspline_start(3), vec![0.4, -0.4, 0.4]);
+/// ```
+pub fn bspline_start(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| {
+            if k % 2 == 0 {
+                INPUT_LIMIT
+            } else {
+                -INPUT_LIMIT
+            }
+        })
+        .collect()
+}
+
 /// Task 2: minimum `∫u² dt` by multiple shooting with the specification's initial guess
 /// (`q₂` linear from π to 0, all else 0).
 ///
@@ -94,19 +153,37 @@ pub fn swing_up(
     model: DynamicModel,
     choice: StateTranscriptionChoice,
 ) -> Result<StateSpaceProblem<RobotStateSpace>> {
+    swing_up_on_grid(model, choice, 100)
+}
+
+/// [`swing_up`] on `intervals` intervals instead of the specification's 100 (the zero inputs
+/// at the first and the last interval or node), e.g. to watch a collocation converge.
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// use bahn_ocp::furuta::{swing_up_on_grid, StateTranscriptionChoice};
+/// let p = swing_up_on_grid(model, StateTranscriptionChoice::HermiteSimpson, 40)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&p), 41 * 5);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn swing_up_on_grid(
+    model: DynamicModel,
+    choice: StateTranscriptionChoice,
+    intervals: usize,
+) -> Result<StateSpaceProblem<RobotStateSpace>> {
+    let n = intervals;
     let (transcription, zero) = match choice {
         StateTranscriptionChoice::MultipleShooting => (
             StateTranscription::MultipleShooting { substeps: 4 },
-            vec![0, 99],
+            vec![0, n.saturating_sub(1)],
         ),
-        StateTranscriptionChoice::Collocation => (StateTranscription::Trapezoidal, vec![0, 100]),
+        StateTranscriptionChoice::Collocation => (StateTranscription::Trapezoidal, vec![0, n]),
+        StateTranscriptionChoice::HermiteSimpson => {
+            (StateTranscription::HermiteSimpson, vec![0, n])
+        }
     };
-    let mut spec = StateSpaceSpec::new(
-        system(model)?,
-        transcription,
-        100,
-        Duration::Fixed(DURATION),
-    );
+    let mut spec = StateSpaceSpec::new(system(model)?, transcription, n, Duration::Fixed(DURATION));
     spec.initial_state = initial_state();
     spec.terminal_state = terminal_state();
     spec.state_lower = vec![-20.0, -10.0, -30.0, -40.0];
@@ -129,6 +206,9 @@ pub enum StateTranscriptionChoice {
     MultipleShooting,
     /// Trapezoidal collocation on the same grid (input at the nodes, zero at both ends).
     Collocation,
+    /// Hermite–Simpson collocation on the same grid (input at the nodes, linear between them,
+    /// zero at both ends).
+    HermiteSimpson,
 }
 
 /// Re-simulates piecewise-constant inputs `u[k]` on `N` equal intervals over `T` with RK4 and
@@ -143,14 +223,44 @@ pub enum StateTranscriptionChoice {
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn resimulate(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> Vec<f64> {
+    resimulate_with(sys, u.len(), substeps, |k, _| u[k])
+}
+
+/// Re-simulates the input of a collocation solution: values `u[k]` at the `N + 1` nodes,
+/// linear between them, RK4 with `substeps` steps per interval (the input at each step's
+/// start, middle and end), from the specification's start; returns `x(T)`.
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let sys = bahn_ocp::furuta::system(model)?;
+/// let x = bahn_ocp::furuta::resimulate_linear(&sys, &[0.0; 11], 40);
+/// assert!((x[1] - std::f64::consts::PI).abs() < 1e-12);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn resimulate_linear(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> Vec<f64> {
+    let n = u.len().saturating_sub(1);
+    resimulate_with(sys, n, substeps, |k, s| u[k] + (u[k + 1] - u[k]) * s)
+}
+
+/// RK4 over `intervals` equal intervals of `T` with `substeps` steps each; `input(k, s)` is the
+/// input in interval `k` at the fraction `s ∈ [0, 1]` of it.
+fn resimulate_with<F: Fn(usize, f64) -> f64>(
+    sys: &RobotStateSpace,
+    intervals: usize,
+    substeps: usize,
+    input: F,
+) -> Vec<f64> {
     let mut rk = Rk4::<RobotStateSpace, f64>::new(sys);
     rk.x.copy_from_slice(&initial_state());
-    let h = DURATION / (u.len() * substeps.max(1)) as f64;
-    for &uk in u {
-        for _ in 0..substeps.max(1) {
-            rk.step(sys, &[uk], h);
+    let ns = substeps.max(1);
+    let h = DURATION / (intervals.max(1) * ns) as f64;
+    for k in 0..intervals {
+        for i in 0..ns {
+            let s = |d: f64| (i as f64 + d) / ns as f64;
+            let (u0, um, u1) = (input(k, s(0.0)), input(k, s(0.5)), input(k, s(1.0)));
+            rk.step_varying(sys, &[u0], &[um], &[u1], h);
         }
     }
-    let _ = sys.num_states();
     rk.x.clone()
 }

@@ -4,13 +4,18 @@
 //! * Multiple shooting: variables `(x₀, u₀, x₁, u₁, …, x_{N−1}, u_{N−1}, x_N[, T])`, the input
 //!   piecewise constant, continuity rows `Φ(x_k, u_k; T/N) − x_{k+1} = 0` with `Φ` RK4 with a
 //!   fixed number of sub-steps; free `T` by time scaling (the step is `T/(N s)`).
-//! * Collocation (trapezoidal): variables `(x₀, u₀, …, x_N, u_N[, T])`, defect rows
-//!   `x_{k+1} − x_k − h/2 (f(x_k, u_k) + f(x_{k+1}, u_{k+1})) = 0`.
+//! * Collocation: variables `(x₀, u₀, …, x_N, u_N[, T])`, the input linear between nodes.
+//!   Trapezoidal defect rows `x_{k+1} − x_k − h/2 (f_k + f_{k+1}) = 0`; Hermite–Simpson
+//!   (compressed form, fourth order) `x_{k+1} − x_k − h/6 (f_k + 4 f_c + f_{k+1}) = 0` with
+//!   `f_c = f(x_c, u_c)` at the midpoint of the cubic Hermite interpolant,
+//!   `x_c = (x_k + x_{k+1})/2 + h/8 (f_k − f_{k+1})`, `u_c = (u_k + u_{k+1})/2`.
 //!
 //! Rows: the defects (interval major, state fastest), then `x₀ = x_init`, then the fixed
 //! terminal states, then the inputs forced to zero. State and input limits are variable bounds
-//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T` (rectangle rule for piecewise-constant inputs,
-//! trapezoid rule for collocation). All derivatives are exact: num-dual through the integrator
+//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T`: exact for the input of the transcription
+//! (piecewise constant for shooting; for Hermite–Simpson the piecewise-linear input,
+//! `h/3 (u_k² + u_k u_{k+1} + u_{k+1}²)` per interval), the trapezoid rule for trapezoidal
+//! collocation. All derivatives are exact: num-dual through the integrator
 //! and the model, on the few variables each defect block reads.
 
 use std::cell::RefCell;
@@ -41,8 +46,23 @@ pub enum StateTranscription {
         /// RK4 steps per interval (≥ 1).
         substeps: usize,
     },
-    /// Direct collocation with the trapezoidal rule.
+    /// Direct collocation with the trapezoidal rule (second order).
     Trapezoidal,
+    /// Direct collocation with the compressed Hermite–Simpson rule (fourth order; one more
+    /// evaluation of `f` per interval, at the midpoint; same variables as trapezoidal).
+    HermiteSimpson,
+}
+
+impl StateTranscription {
+    /// `true` for the collocation transcriptions (states and inputs at all `N + 1` nodes).
+    ///
+    /// ```
+    /// assert!(bahn_ocp::StateTranscription::HermiteSimpson.is_collocation());
+    /// assert!(!bahn_ocp::StateTranscription::MultipleShooting { substeps: 1 }.is_collocation());
+    /// ```
+    pub fn is_collocation(&self) -> bool {
+        matches!(self, Self::Trapezoidal | Self::HermiteSimpson)
+    }
 }
 
 /// The optimal-control problem on a state-space model.
@@ -141,16 +161,23 @@ struct Ctx<M: StateSpace, S: RealField + Copy> {
     rk: Rk4<M, S>,
     fa: Vec<S>,
     fb: Vec<S>,
+    /// Hermite–Simpson midpoint state, input and rate.
+    xc: Vec<S>,
+    uc: Vec<S>,
+    fc: Vec<S>,
     out: Vec<S>,
 }
 
 impl<M: StateSpace, S: RealField + Copy> Ctx<M, S> {
     fn new(m: &M) -> Self {
-        let nx = m.num_states();
+        let (nx, nu) = (m.num_states(), m.num_inputs());
         Self {
             rk: Rk4::new(m),
             fa: vec![S::zero(); nx],
             fb: vec![S::zero(); nx],
+            xc: vec![S::zero(); nx],
+            uc: vec![S::zero(); nu],
+            fc: vec![S::zero(); nx],
             out: vec![S::zero(); nx],
         }
     }
@@ -180,6 +207,25 @@ fn defect<M: StateSpace, S: RealField + Copy>(shape: &Shape, m: &M, c: &mut Ctx<
             let half: S = nalgebra::convert(0.5);
             for i in 0..nx {
                 c.out[i] = b[i] - a[i] - half * h * (c.fa[i] + c.fb[i]);
+            }
+        }
+        StateTranscription::HermiteSimpson => {
+            let (a, b) = (&v[..nx + nu], &v[nx + nu..2 * (nx + nu)]);
+            m.rhs(&mut c.rk.model, &a[..nx], &a[nx..], &mut c.fa);
+            m.rhs(&mut c.rk.model, &b[..nx], &b[nx..], &mut c.fb);
+            let half: S = nalgebra::convert(0.5);
+            let eighth: S = nalgebra::convert(0.125);
+            let sixth: S = nalgebra::convert(1.0 / 6.0);
+            let four: S = nalgebra::convert(4.0);
+            for i in 0..nx {
+                c.xc[i] = half * (a[i] + b[i]) + eighth * h * (c.fa[i] - c.fb[i]);
+            }
+            for j in 0..nu {
+                c.uc[j] = half * (a[nx + j] + b[nx + j]);
+            }
+            m.rhs(&mut c.rk.model, &c.xc, &c.uc, &mut c.fc);
+            for i in 0..nx {
+                c.out[i] = b[i] - a[i] - sixth * h * (c.fa[i] + four * c.fc[i] + c.fb[i]);
             }
         }
     }
@@ -254,6 +300,19 @@ fn defect_evaluator<M: StateSpace + 'static>(
     )
 }
 
+/// One product `c · u_a · u_b` of the input objective `w_u h Σ c u_a u_b` (`a = b` for a
+/// square) and the positions of its Hessian entries: (a, b), and (a, T), (b, T) for a free
+/// duration.
+#[derive(Clone, Copy, Debug)]
+struct ObjectiveTerm {
+    a: usize,
+    b: usize,
+    c: f64,
+    h_ab: usize,
+    h_at: Option<usize>,
+    h_bt: Option<usize>,
+}
+
 /// A multiple-shooting or collocation problem; implements [`bahn_nlp::Problem`].
 ///
 /// ```
@@ -293,9 +352,8 @@ pub struct StateSpaceProblem<M: StateSpace + 'static> {
     jac_structure: Vec<(usize, usize)>,
     hess_structure: Vec<(usize, usize)>,
     block_hess: Vec<Vec<usize>>,
-    /// Objective: (variable index of u_k,i, quadrature weight c_k) pairs and their Hessian
-    /// entries (u,u), (u,T).
-    obj_terms: Vec<(usize, f64, usize, Option<usize>)>,
+    /// Objective `w_u h Σ c u_a u_b` over these products (see [`ObjectiveTerm`]).
+    obj_terms: Vec<ObjectiveTerm>,
     linear_rows: Vec<(usize, f64)>,
     x0: Vec<f64>,
     scratch: RefCell<Buffers>,
@@ -368,7 +426,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 });
             }
         }
-        let collocation = matches!(spec.transcription, StateTranscription::Trapezoidal);
+        let collocation = spec.transcription.is_collocation();
         let input_nodes = if collocation { n_int + 1 } else { n_int };
         for (k, &j) in spec.zero_inputs.iter().enumerate() {
             if j >= input_nodes {
@@ -461,20 +519,38 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 n_rows += 1;
             }
         }
-        // Objective: w_u Σ_k c_k h u_k² with c_k = 1 (shooting) or ½/1 (trapezoid).
+        // Objective: w_u h Σ c u_a u_b — shooting: c = 1 on every u_k²; trapezoid: ½ at the end
+        // nodes, 1 inside; Hermite–Simpson (exact for the linear input): ⅓ u_k² + ⅓ u_k u_{k+1}
+        // + ⅓ u_{k+1}² per interval.
         let mut obj_terms = Vec::new();
         if spec.input_weight != 0.0 {
+            let mut term = |a: usize, b: usize, c: f64| {
+                let (lo, hi) = (a.min(b), a.max(b));
+                obj_terms.push(ObjectiveTerm {
+                    a,
+                    b,
+                    c,
+                    h_ab: hp.index(hi, lo),
+                    h_at: t_var.map(|t| hp.index(a, t)),
+                    h_bt: t_var.map(|t| hp.index(b, t)),
+                });
+            };
             for k in 0..input_nodes {
-                let c = if collocation && (k == 0 || k == n_int) {
-                    0.5
-                } else {
-                    1.0
-                };
                 for j in 0..nu {
                     let v = input_var(k, j);
-                    let huu = hp.index(v, v);
-                    let hut = t_var.map(|t| hp.index(v, t));
-                    obj_terms.push((v, c, huu, hut));
+                    match spec.transcription {
+                        StateTranscription::MultipleShooting { .. } => term(v, v, 1.0),
+                        StateTranscription::Trapezoidal => {
+                            term(v, v, if k == 0 || k == n_int { 0.5 } else { 1.0 })
+                        }
+                        StateTranscription::HermiteSimpson => {
+                            let ends = if k == 0 || k == n_int { 1.0 } else { 2.0 };
+                            term(v, v, ends / 3.0);
+                            if k < n_int {
+                                term(v, input_var(k + 1, j), 1.0 / 3.0);
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -672,10 +748,7 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
     fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
         let t = self.duration(w);
         let h = t / self.spec.intervals as f64;
-        let mut s = 0.0;
-        for &(v, c, _, _) in &self.obj_terms {
-            s += c * w[v] * w[v];
-        }
+        let s: f64 = self.obj_terms.iter().map(|o| o.c * w[o.a] * w[o.b]).sum();
         self.spec.input_weight * h * s + self.spec.time_weight * t
     }
 
@@ -685,9 +758,10 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         let n = self.spec.intervals as f64;
         let wu = self.spec.input_weight;
         let mut s = 0.0;
-        for &(v, c, _, _) in &self.obj_terms {
-            grad[v] += 2.0 * wu * c * (t / n) * w[v];
-            s += c * w[v] * w[v];
+        for o in &self.obj_terms {
+            grad[o.a] += wu * o.c * (t / n) * w[o.b];
+            grad[o.b] += wu * o.c * (t / n) * w[o.a];
+            s += o.c * w[o.a] * w[o.b];
         }
         if let Some(tv) = self.t_var {
             grad[tv] += wu * s / n + self.spec.time_weight;
@@ -708,7 +782,7 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
                     StateTranscription::MultipleShooting { .. } => {
                         out[i] - w[self.state_index(k + 1, i)]
                     }
-                    StateTranscription::Trapezoidal => out[i],
+                    StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => out[i],
                 };
             }
         }
@@ -784,10 +858,13 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         let t = self.duration(w);
         let n = self.spec.intervals as f64;
         let wu = sigma * self.spec.input_weight;
-        for &(var, c, huu, hut) in &self.obj_terms {
-            values[huu] += 2.0 * wu * c * t / n;
-            if let Some(h) = hut {
-                values[h] += 2.0 * wu * c * w[var] / n;
+        for o in &self.obj_terms {
+            // ∂²/∂u_a∂u_b of c u_a u_b: 2c on a square, c on a product (one lower entry)
+            let square = if o.a == o.b { 2.0 } else { 1.0 };
+            values[o.h_ab] += square * wu * o.c * t / n;
+            if let (Some(ha), Some(hb)) = (o.h_at, o.h_bt) {
+                values[ha] += wu * o.c * w[o.b] / n;
+                values[hb] += wu * o.c * w[o.a] / n;
             }
         }
     }

@@ -38,19 +38,29 @@ pub enum InputBasis {
         degree: usize,
         /// Number of basis functions.
         control_points: usize,
+        /// `u(0) = u(T) = 0` exactly (the torque continuity of thesis 4.1): the first and
+        /// the last control point, which alone give the clamped spline's end values, are
+        /// fixed at 0, so the basis consists of the `control_points − 2` inner functions.
+        zero_at_ends: bool,
     },
 }
 
 impl InputBasis {
-    /// Number of basis functions.
+    /// Number of basis functions (coefficients per input).
     ///
     /// ```
-    /// assert_eq!(bahn_ocp::InputBasis::BSpline { degree: 3, control_points: 6 }.len(), 6);
+    /// use bahn_ocp::InputBasis;
+    /// assert_eq!(InputBasis::BSpline { degree: 3, control_points: 6, zero_at_ends: false }.len(), 6);
+    /// assert_eq!(InputBasis::BSpline { degree: 3, control_points: 6, zero_at_ends: true }.len(), 4);
     /// ```
     pub fn len(&self) -> usize {
         match self {
             InputBasis::CosineSeries { terms } => *terms,
-            InputBasis::BSpline { control_points, .. } => *control_points,
+            InputBasis::BSpline {
+                control_points,
+                zero_at_ends,
+                ..
+            } => control_points.saturating_sub(if *zero_at_ends { 2 } else { 0 }),
         }
     }
 
@@ -88,10 +98,12 @@ impl InputBasis {
             InputBasis::BSpline {
                 degree,
                 control_points,
+                zero_at_ends,
             } => {
                 let Ok(kv) = KnotVector::open_uniform(*degree, *control_points) else {
                     return;
                 };
+                let skip = usize::from(*zero_at_ends);
                 let tau = (t / duration).clamp(0.0, 1.0);
                 let Ok(span) = kv.find_span(tau) else {
                     return;
@@ -100,7 +112,10 @@ impl InputBasis {
                 let mut b = vec![0.0; degree + 1];
                 kv.basis_derivatives(span, tau, 0, &mut scratch, &mut b);
                 for r in 0..=*degree {
-                    out[span - degree + r] = b[r];
+                    let k = span - degree + r;
+                    if k >= skip && k - skip < out.len() {
+                        out[k - skip] = b[r];
+                    }
                 }
             }
         }
@@ -341,6 +356,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         if let InputBasis::BSpline {
             degree,
             control_points,
+            ..
         } = spec.basis
         {
             KnotVector::open_uniform(degree, control_points)?;

@@ -31,6 +31,7 @@ fn furuta_transcriptions_have_exact_derivatives() {
     for choice in [
         StateTranscriptionChoice::MultipleShooting,
         StateTranscriptionChoice::Collocation,
+        StateTranscriptionChoice::HermiteSimpson,
     ] {
         let p = furuta::swing_up(furuta_model(), choice).unwrap();
         let mut w = vec![0.0; p.num_variables()];
@@ -148,4 +149,173 @@ fn furuta_swing_up_matches_casadi() {
     let coarse = furuta::resimulate(&sys, &u, 4);
     assert!(coarse[1].abs() < 1e-7, "{coarse:?}");
     assert!(fine[1].abs() > 1e-6 && fine[1].abs() < 0.1, "{fine:?}");
+}
+
+/// The double integrator `ẍ = u`.
+struct DoubleIntegrator;
+impl StateSpace for DoubleIntegrator {
+    type Scratch<S: RealField + Copy> = ();
+    fn num_states(&self) -> usize {
+        2
+    }
+    fn num_inputs(&self) -> usize {
+        1
+    }
+    fn scratch<S: RealField + Copy>(&self) {}
+    fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+        xd[0] = x[1];
+        xd[1] = u[0];
+    }
+}
+
+/// Rest at 0 to rest at 1 in T = 2, min ∫u²: the optimum u = 6/T² − 12t/T³ is linear and the
+/// state cubic, so Hermite–Simpson collocation with its linear input and exact ∫u² reproduces
+/// J = 12/T³ = 1.5 on any grid, while the trapezoidal rule (second order) does not on a coarse
+/// one. With a free duration and a time weight the exact optimum T = (36/w)^(1/4) follows
+/// too, and the derivatives of the free-T problem (objective–T coupling included) pass a
+/// finite-difference check.
+#[test]
+fn hermite_simpson_is_exact_on_the_double_integrator() {
+    let problem = |tr: StateTranscription, n: usize, t: Duration, wt: f64| {
+        let mut spec = StateSpaceSpec::new(DoubleIntegrator, tr, n, t);
+        spec.initial_state = vec![0.0, 0.0];
+        spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+        spec.time_weight = wt;
+        StateSpaceProblem::new(spec).unwrap()
+    };
+    let solve = |p: &StateSpaceProblem<DoubleIntegrator>| {
+        let r = Solver::new(p, Settings::default()).unwrap().solve(p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        r
+    };
+    for n in [1, 3, 8] {
+        let p = problem(
+            StateTranscription::HermiteSimpson,
+            n,
+            Duration::Fixed(2.0),
+            0.0,
+        );
+        let r = solve(&p);
+        assert!((r.objective - 1.5).abs() < 1e-9, "N = {n}: {}", r.objective);
+        for k in 0..=n {
+            let t = 2.0 * k as f64 / n as f64;
+            let u = 6.0 / 4.0 - 12.0 * t / 8.0;
+            assert!((r.w[p.input_index(k, 0)] - u).abs() < 1e-7, "u({t})");
+        }
+    }
+    let trap = solve(&problem(
+        StateTranscription::Trapezoidal,
+        3,
+        Duration::Fixed(2.0),
+        0.0,
+    ));
+    assert!((trap.objective - 1.5).abs() > 1e-3, "{}", trap.objective);
+    let free = Duration::Free {
+        initial: 1.0,
+        lower: 0.1,
+        upper: 10.0,
+    };
+    let p = problem(StateTranscription::HermiteSimpson, 4, free, 2.25);
+    let r = solve(&p);
+    let t = r.w[r.w.len() - 1];
+    assert!((t - 2.0).abs() < 1e-7, "T = {t}"); // (36/2.25)^(1/4) = 2
+    let w: Vec<f64> = (0..p.num_variables())
+        .map(|k| 0.3 + 0.2 * ((k as f64) * 0.7).sin())
+        .collect();
+    let opts = CheckOptions {
+        lambda: Some(lambda(p.num_constraints())),
+        tol: 1e-6,
+        ..Default::default()
+    };
+    let c = check_derivatives(&p, &w, &[], &opts).unwrap();
+    assert!(c.passed(), "{:?}", &c.worst[..3]);
+}
+
+/// Hermite–Simpson on the Furuta swing-up grid (N = 100): its ∫u² (of the piecewise-linear
+/// input) is within 1 % of the multiple-shooting optimum of CasADi + Ipopt (piecewise-constant
+/// input), and its input re-simulated with a 40 times finer RK4 ends closer to the upright than
+/// the trapezoidal one. Neither ends at the upright at N = 100: the open-loop swing-up
+/// amplifies the discretization error; the regress rows show Hermite–Simpson converging with
+/// N (fourth order) where trapezoidal collocation does not.
+#[test]
+fn furuta_hermite_simpson_beats_trapezoidal_on_resimulation() {
+    let j_ref = reference()["task2_min_torque_multiple_shooting"]["objective_int_u2"]
+        .as_f64()
+        .unwrap();
+    let sys = furuta::system(furuta_model()).unwrap();
+    let mut end = Vec::new();
+    for choice in [
+        StateTranscriptionChoice::HermiteSimpson,
+        StateTranscriptionChoice::Collocation,
+    ] {
+        let p = furuta::swing_up(furuta_model(), choice).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved, "{choice:?}");
+        let u: Vec<f64> = (0..=100).map(|k| r.w[p.input_index(k, 0)]).collect();
+        let fine = furuta::resimulate_linear(&sys, &u, 40);
+        if choice == StateTranscriptionChoice::HermiteSimpson {
+            assert!(
+                (r.objective - j_ref).abs() < 0.01 * j_ref,
+                "{} vs {j_ref}",
+                r.objective
+            );
+        }
+        end.push(fine[1].abs());
+    }
+    assert!(
+        end[1] > 2.0 * end[0],
+        "trapezoidal {} vs {}",
+        end[1],
+        end[0]
+    );
+}
+
+/// Task 1 with the 6-point B-spline input: the same optimum as the independent CasADi + Ipopt
+/// implementation (its own Cox–de Boor basis and hand-derived model) from the same start, with
+/// `u(0) = u(T) = 0` exactly, and exact derivatives.
+#[test]
+fn furuta_bspline_bvp_matches_casadi() {
+    let r1 = &reference()["task1_bvp_bspline6_single_shooting"];
+    let p = furuta::boundary_value_problem_bspline(furuta_model()).unwrap();
+    let mut w = vec![0.0; 4];
+    p.initial_point(&mut w);
+    let start: Vec<f64> = r1["initial_guess"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(w, start);
+    let opts = CheckOptions {
+        lambda: Some(lambda(p.num_constraints())),
+        tol: 1e-5,
+        ..Default::default()
+    };
+    let c = check_derivatives(&p, &w, &[], &opts).unwrap();
+    assert!(c.passed(), "{:?}", &c.worst[..3]);
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let j_ref = r1["objective_sum_c2"].as_f64().unwrap();
+    assert!(
+        (r.objective - j_ref).abs() < 1e-7 * j_ref,
+        "{} vs {j_ref}",
+        r.objective
+    );
+    for (k, c) in r1["c"].as_array().unwrap().iter().enumerate() {
+        assert!((r.w[k] - c.as_f64().unwrap()).abs() < 1e-5, "c[{k}]");
+    }
+    let x = p.terminal_state(&r.w);
+    assert!(x[1].abs().max(x[2].abs()).max(x[3].abs()) < 1e-8, "{x:?}");
+    let basis = InputBasis::BSpline {
+        degree: 3,
+        control_points: 6,
+        zero_at_ends: true,
+    };
+    let u = |t: f64| (0..4).map(|k| r.w[k] * basis.value(k, t, 2.6)).sum::<f64>();
+    assert_eq!(u(0.0), 0.0);
+    assert_eq!(u(2.6), 0.0);
+    let umax = (0..=5000)
+        .map(|i| u(2.6 * i as f64 / 5000.0).abs())
+        .fold(0.0, f64::max);
+    assert!(umax <= 0.4 + 1e-6, "{umax}");
 }
