@@ -12,7 +12,8 @@
 //!
 //! Rows: the defects (interval major, state fastest), then `x₀ = x_init`, then the fixed
 //! terminal states, then the inputs forced to zero. State and input limits are variable bounds
-//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T`: exact for the input of the transcription
+//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T + Σ w_i (x_i(T) − target_i)²` (Mayer terms
+//! on the terminal state): exact for the input of the transcription
 //! (piecewise constant for shooting; for Hermite–Simpson the piecewise-linear input,
 //! `h/3 (u_k² + u_k u_{k+1} + u_{k+1}²)` per interval), the trapezoid rule for trapezoidal
 //! collocation. All derivatives are exact: num-dual through the integrator
@@ -104,6 +105,9 @@ pub struct StateSpaceSpec<M> {
     pub input_weight: f64,
     /// Weight of `T`.
     pub time_weight: f64,
+    /// Mayer terms `Σ w (x_i(T) − target)²` on the terminal state, as `(i, w, target)` with
+    /// `w ≥ 0` (soft terminal conditions; empty: none).
+    pub terminal_cost: Vec<(usize, f64, f64)>,
 }
 
 impl<M: StateSpace> StateSpaceSpec<M> {
@@ -135,6 +139,7 @@ impl<M: StateSpace> StateSpaceSpec<M> {
             input_lower: Vec::new(),
             input_upper: Vec::new(),
             zero_inputs: Vec::new(),
+            terminal_cost: Vec::new(),
             input_weight: 1.0,
             time_weight: 0.0,
         }
@@ -313,6 +318,15 @@ struct ObjectiveTerm {
     h_bt: Option<usize>,
 }
 
+/// One Mayer term `w (x − target)²` on a terminal-state variable and its Hessian entry.
+#[derive(Clone, Copy, Debug)]
+struct MayerTerm {
+    var: usize,
+    weight: f64,
+    target: f64,
+    h: usize,
+}
+
 /// A multiple-shooting or collocation problem; implements [`bahn_nlp::Problem`].
 ///
 /// ```
@@ -354,6 +368,8 @@ pub struct StateSpaceProblem<M: StateSpace + 'static> {
     block_hess: Vec<Vec<usize>>,
     /// Objective `w_u h Σ c u_a u_b` over these products (see [`ObjectiveTerm`]).
     obj_terms: Vec<ObjectiveTerm>,
+    /// Mayer terms on the terminal state.
+    mayer: Vec<MayerTerm>,
     linear_rows: Vec<(usize, f64)>,
     x0: Vec<f64>,
     scratch: RefCell<Buffers>,
@@ -423,6 +439,21 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                     what: "terminal_state (index, value)",
                     index: k,
                     value: v,
+                });
+            }
+        }
+        for (k, &(i, w, target)) in spec.terminal_cost.iter().enumerate() {
+            if i >= nx || !(w >= 0.0 && w.is_finite()) || !target.is_finite() {
+                return Err(OcpError::InvalidValue {
+                    what: "terminal_cost (index < states, weight ≥ 0, finite target)",
+                    index: k,
+                    value: if i >= nx {
+                        i as f64
+                    } else if w.is_finite() && w >= 0.0 {
+                        target
+                    } else {
+                        w
+                    },
                 });
             }
         }
@@ -554,6 +585,19 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 }
             }
         }
+        let mayer: Vec<MayerTerm> = spec
+            .terminal_cost
+            .iter()
+            .map(|&(i, weight, target)| {
+                let var = state_var(n_int, i);
+                MayerTerm {
+                    var,
+                    weight,
+                    target,
+                    h: hp.index(var, var),
+                }
+            })
+            .collect();
         if let Some(t) = t_var {
             hp.index(t, t);
         }
@@ -596,6 +640,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
             hess_structure: hp.entries,
             block_hess,
             obj_terms,
+            mayer,
             linear_rows,
             x0,
             scratch: RefCell::new((
@@ -749,7 +794,12 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         let t = self.duration(w);
         let h = t / self.spec.intervals as f64;
         let s: f64 = self.obj_terms.iter().map(|o| o.c * w[o.a] * w[o.b]).sum();
-        self.spec.input_weight * h * s + self.spec.time_weight * t
+        let mayer: f64 = self
+            .mayer
+            .iter()
+            .map(|m| m.weight * (w[m.var] - m.target).powi(2))
+            .sum();
+        self.spec.input_weight * h * s + self.spec.time_weight * t + mayer
     }
 
     fn gradient(&self, w: &[f64], _p: &[f64], grad: &mut [f64]) {
@@ -765,6 +815,9 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         }
         if let Some(tv) = self.t_var {
             grad[tv] += wu * s / n + self.spec.time_weight;
+        }
+        for m in &self.mayer {
+            grad[m.var] += 2.0 * m.weight * (w[m.var] - m.target);
         }
     }
 
@@ -866,6 +919,9 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
                 values[ha] += wu * o.c * w[o.b] / n;
                 values[hb] += wu * o.c * w[o.a] / n;
             }
+        }
+        for m in &self.mayer {
+            values[m.h] += 2.0 * sigma * m.weight;
         }
     }
 }

@@ -319,3 +319,51 @@ fn furuta_bspline_bvp_matches_casadi() {
         .fold(0.0, f64::max);
     assert!(umax <= 0.4 + 1e-6, "{umax}");
 }
+
+/// A Mayer term: from rest at 0, minimize ∫u² dt + w (x(T) − g)² with the end free. The optimum
+/// u = a (T − t) is linear, x(T) = g wT³/(3 + wT³) and J = w g² · 3/(3 + wT³) (closed form);
+/// Hermite–Simpson reproduces it on any grid, multiple shooting (piecewise-constant u)
+/// converges to it. Derivatives against finite differences; a bad term is rejected.
+#[test]
+fn terminal_cost_matches_the_closed_form() {
+    let (t, w, g) = (1.5, 4.0, 0.8);
+    let problem = |tr: StateTranscription, n: usize, cost: Vec<(usize, f64, f64)>| {
+        let mut spec = StateSpaceSpec::new(DoubleIntegrator, tr, n, Duration::Fixed(t));
+        spec.initial_state = vec![0.0, 0.0];
+        spec.terminal_cost = cost;
+        StateSpaceProblem::new(spec)
+    };
+    let x_end = g * w * t.powi(3) / (3.0 + w * t.powi(3));
+    let j = w * g * g * 3.0 / (3.0 + w * t.powi(3));
+    // (tolerances: the solver's 1e-8 for the exact transcription, O(h) for shooting)
+    for (tr, n, tol) in [
+        (StateTranscription::HermiteSimpson, 3, 1e-8),
+        (StateTranscription::MultipleShooting { substeps: 2 }, 200, 1e-3),
+    ] {
+        let p = problem(tr, n, vec![(0, w, g)]).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        assert!((r.objective - j).abs() < tol * j, "{tr:?}: {} vs {j}", r.objective);
+        let x = r.w[p.state_index(n, 0)];
+        assert!((x - x_end).abs() < tol, "{tr:?}: x(T) = {x} vs {x_end}");
+        let wp: Vec<f64> = (0..p.num_variables())
+            .map(|k| 0.2 + 0.3 * ((k as f64) * 0.9).cos())
+            .collect();
+        let opts = CheckOptions {
+            lambda: Some(lambda(p.num_constraints())),
+            tol: 1e-6,
+            ..Default::default()
+        };
+        let c = check_derivatives(&p, &wp, &[], &opts).unwrap();
+        assert!(c.passed(), "{tr:?}: {:?}", &c.worst[..3]);
+    }
+    for bad in [(2, 1.0, 0.0), (0, -1.0, 0.0), (0, 1.0, f64::NAN)] {
+        assert!(
+            matches!(
+                problem(StateTranscription::Trapezoidal, 4, vec![bad]),
+                Err(OcpError::InvalidValue { .. })
+            ),
+            "{bad:?}"
+        );
+    }
+}
