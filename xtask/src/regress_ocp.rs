@@ -197,56 +197,50 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     let sys = furuta::system(model.clone()).map_err(err)?;
     let mut rows = Vec::new();
 
-    let t1 = &reference["task1_bvp_cosine_single_shooting"];
-    let p = furuta::boundary_value_problem(model.clone()).map_err(err)?;
-    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-    let x = p.terminal_state(&r.w);
-    let j_ref = t1["objective_sum_a2"].as_f64().ok_or("objective_sum_a2")?;
-    rows.push(
-        Row::new(
+    // Task 1, cosine series and 6-point B-spline input, each against CasADi from the same start.
+    for (problem, key, name, what, objective_key) in [
+        (
+            furuta::boundary_value_problem(model.clone()).map_err(err)?,
+            "task1_bvp_cosine_single_shooting",
             "furuta_bvp_single_shooting",
             "Σa² vs CasADi",
-            if r.status == SolveStatus::Solved {
-                r.objective
-            } else {
-                f64::NAN
-            },
-            j_ref,
-            1e-6 * j_ref,
-        )
-        .with_details(json!({
-            "status": format!("{:?}", r.status), "iterations": r.iterations,
-            "solve_time_s": r.timings.total.as_secs_f64(), "q1_T": x[0],
-            "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
-            "casadi_iterations": t1["iterations"], "casadi_solve_time_s": t1["solve_time_s"],
-        })),
-    );
-
-    let t1b = &reference["task1_bvp_bspline6_single_shooting"];
-    let p = furuta::boundary_value_problem_bspline(model.clone()).map_err(err)?;
-    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-    let x = p.terminal_state(&r.w);
-    let j_ref = t1b["objective_sum_c2"].as_f64().ok_or("objective_sum_c2")?;
-    rows.push(
-        Row::new(
+            "objective_sum_a2",
+        ),
+        (
+            furuta::boundary_value_problem_bspline(model.clone()).map_err(err)?,
+            "task1_bvp_bspline6_single_shooting",
             "furuta_bvp_bspline6_single_shooting",
             "Σc² vs CasADi",
-            if r.status == SolveStatus::Solved {
-                r.objective
-            } else {
-                f64::NAN
-            },
-            j_ref,
-            1e-6 * j_ref,
-        )
-        .with_details(json!({
-            "status": format!("{:?}", r.status), "iterations": r.iterations,
-            "solve_time_s": r.timings.total.as_secs_f64(), "q1_T": x[0],
-            "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
-            "coefficients": r.w,
-            "casadi_iterations": t1b["iterations"], "casadi_solve_time_s": t1b["solve_time_s"],
-        })),
-    );
+            "objective_sum_c2",
+        ),
+    ] {
+        let t1 = &reference[key];
+        let r = Solver::new(&problem, Settings::default())
+            .map_err(err)?
+            .solve(&problem);
+        let x = problem.terminal_state(&r.w);
+        let j_ref = t1[objective_key].as_f64().ok_or(objective_key)?;
+        rows.push(
+            Row::new(
+                name,
+                what,
+                if r.status == SolveStatus::Solved {
+                    r.objective
+                } else {
+                    f64::NAN
+                },
+                j_ref,
+                1e-6 * j_ref,
+            )
+            .with_details(json!({
+                "status": format!("{:?}", r.status), "iterations": r.iterations,
+                "solve_time_s": r.timings.total.as_secs_f64(), "q1_T": x[0],
+                "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
+                "coefficients": r.w,
+                "casadi_iterations": t1["iterations"], "casadi_solve_time_s": t1["solve_time_s"],
+            })),
+        );
+    }
 
     let t2 = &reference["task2_min_torque_multiple_shooting"];
     let j_ref = t2["objective_int_u2"].as_f64().ok_or("objective_int_u2")?;
@@ -270,13 +264,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     ] {
         let p = furuta::swing_up(model.clone(), choice).map_err(err)?;
         let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-        let fine = if choice == StateTranscriptionChoice::MultipleShooting {
-            let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
-            furuta::resimulate(&sys, &u, 40)
-        } else {
-            let u: Vec<f64> = (0..=100).map(|k| r.w[p.input_index(k, 0)]).collect();
-            furuta::resimulate_linear(&sys, &u, 40)
-        };
+        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
         if choice == StateTranscriptionChoice::MultipleShooting {
             j_ms = r.objective;
         }
@@ -308,8 +296,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, n)
         .map_err(err)?;
     let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-    let u: Vec<f64> = (0..=n).map(|k| r.w[p.input_index(k, 0)]).collect();
-    let fine = furuta::resimulate_linear(&sys, &u, 40);
+    let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
     rows.push(
         Row::new(
             "furuta_swing_up_hermite_simpson_n400_resimulated",

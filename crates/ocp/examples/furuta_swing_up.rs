@@ -49,14 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ] {
         let p = furuta::swing_up(model.clone(), choice)?;
         let r = Solver::new(&p, settings.clone())?.solve(&p);
-        let fine = if choice == StateTranscriptionChoice::MultipleShooting {
-            let u: Vec<f64> = (0..100).map(|k| r.w[p.input_index(k, 0)]).collect();
-            furuta::resimulate(&sys, &u, 40)
-        } else {
-            // collocation: the input at the 101 nodes, linear between them
-            let u: Vec<f64> = (0..=100).map(|k| r.w[p.input_index(k, 0)]).collect();
-            furuta::resimulate_linear(&sys, &u, 40)
-        };
+        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
         println!(
             "task 2 ({choice:?}): {:?}, ∫u² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, fine re-simulation q2(T) = {:.2e}",
             r.status,

@@ -69,12 +69,15 @@ fn terminal_state() -> Vec<(usize, f64)> {
 pub fn boundary_value_problem(
     model: DynamicModel,
 ) -> Result<SingleShootingProblem<RobotStateSpace>> {
-    let mut spec = SingleShootingSpec::new(
-        system(model)?,
-        InputBasis::CosineSeries { terms: 10 },
-        DURATION,
-        1000,
-    );
+    bvp_with_basis(model, InputBasis::CosineSeries { terms: 10 })
+}
+
+/// The boundary value problem of task 1 with the input `basis`.
+fn bvp_with_basis(
+    model: DynamicModel,
+    basis: InputBasis,
+) -> Result<SingleShootingProblem<RobotStateSpace>> {
+    let mut spec = SingleShootingSpec::new(system(model)?, basis, DURATION, 1000);
     spec.initial_state = initial_state();
     spec.terminal_state = terminal_state();
     spec.input_lower = vec![-INPUT_LIMIT];
@@ -99,22 +102,12 @@ pub fn boundary_value_problem(
 pub fn boundary_value_problem_bspline(
     model: DynamicModel,
 ) -> Result<SingleShootingProblem<RobotStateSpace>> {
-    let mut spec = SingleShootingSpec::new(
-        system(model)?,
-        InputBasis::BSpline {
-            degree: 3,
-            control_points: 6,
-            zero_at_ends: true,
-        },
-        DURATION,
-        1000,
-    );
-    spec.initial_state = initial_state();
-    spec.terminal_state = terminal_state();
-    spec.input_lower = vec![-INPUT_LIMIT];
-    spec.input_upper = vec![INPUT_LIMIT];
-    spec.check_points = 500;
-    let mut p = SingleShootingProblem::new(spec)?;
+    let basis = InputBasis::BSpline {
+        degree: 3,
+        control_points: 6,
+        zero_at_ends: true,
+    };
+    let mut p = bvp_with_basis(model, basis)?;
     p.set_initial_point(&bspline_start(4))?;
     Ok(p)
 }
@@ -241,6 +234,37 @@ pub fn resimulate(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> Vec<f64>
 pub fn resimulate_linear(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> Vec<f64> {
     let n = u.len().saturating_sub(1);
     resimulate_with(sys, n, substeps, |k, s| u[k] + (u[k + 1] - u[k]) * s)
+}
+
+/// Re-simulates the input of a solution `w` of [`swing_up`] or [`swing_up_on_grid`] as the
+/// transcription defines it (piecewise constant for multiple shooting, linear between the
+/// nodes for collocation) with `substeps` RK4 steps per interval; returns `x(T)`.
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+/// let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, 10)?;
+/// let w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+/// let x = furuta::resimulate_solution(&furuta::system(model)?, &p, &w, 4);
+/// assert!((x[1] - std::f64::consts::PI).abs() < 1e-12); // zero input: hangs at rest
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn resimulate_solution(
+    sys: &RobotStateSpace,
+    problem: &StateSpaceProblem<RobotStateSpace>,
+    w: &[f64],
+    substeps: usize,
+) -> Vec<f64> {
+    let spec = problem.spec();
+    let n = spec.intervals;
+    if spec.transcription.is_collocation() {
+        let u: Vec<f64> = (0..=n).map(|k| w[problem.input_index(k, 0)]).collect();
+        resimulate_linear(sys, &u, substeps)
+    } else {
+        let u: Vec<f64> = (0..n).map(|k| w[problem.input_index(k, 0)]).collect();
+        resimulate(sys, &u, substeps)
+    }
 }
 
 /// RK4 over `intervals` equal intervals of `T` with `substeps` steps each; `input(k, s)` is the

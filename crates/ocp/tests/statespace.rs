@@ -73,24 +73,9 @@ fn furuta_transcriptions_have_exact_derivatives() {
 /// O(h²); free T with a time weight: J(T) + w T is minimal at T = (36/w)^(1/4).
 #[test]
 fn double_integrator_closed_forms() {
-    struct Di;
-    impl StateSpace for Di {
-        type Scratch<S: RealField + Copy> = ();
-        fn num_states(&self) -> usize {
-            2
-        }
-        fn num_inputs(&self) -> usize {
-            1
-        }
-        fn scratch<S: RealField + Copy>(&self) {}
-        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
-            xd[0] = x[1];
-            xd[1] = u[0];
-        }
-    }
     let solve = |t: Duration, n: usize, wt: f64| {
         let mut spec = StateSpaceSpec::new(
-            Di,
+            DoubleIntegrator,
             StateTranscription::MultipleShooting { substeps: 2 },
             n,
             t,
@@ -338,12 +323,20 @@ fn terminal_cost_matches_the_closed_form() {
     // (tolerances: the solver's 1e-8 for the exact transcription, O(h) for shooting)
     for (tr, n, tol) in [
         (StateTranscription::HermiteSimpson, 3, 1e-8),
-        (StateTranscription::MultipleShooting { substeps: 2 }, 200, 1e-3),
+        (
+            StateTranscription::MultipleShooting { substeps: 2 },
+            200,
+            1e-3,
+        ),
     ] {
         let p = problem(tr, n, vec![(0, w, g)]).unwrap();
         let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
         assert_eq!(r.status, SolveStatus::Solved);
-        assert!((r.objective - j).abs() < tol * j, "{tr:?}: {} vs {j}", r.objective);
+        assert!(
+            (r.objective - j).abs() < tol * j,
+            "{tr:?}: {} vs {j}",
+            r.objective
+        );
         let x = r.w[p.state_index(n, 0)];
         assert!((x - x_end).abs() < tol, "{tr:?}: x(T) = {x} vs {x_end}");
         let wp: Vec<f64> = (0..p.num_variables())
