@@ -1,7 +1,8 @@
 //! bahn-ocp benchmarks: the SCARA4 conveyor minimum-time solve (Δx = 0.80, motor-torque
 //! variant, cold start from the specification's initial guess) and the evaluation of all
 //! derivatives of that problem at one point (f, ∇f, g, the sparse Jacobian and the Hessian of
-//! the Lagrangian). Peer: `benches/peers/casadi_scara4.py` (CasADi + Ipopt on the identical
+//! the Lagrangian); the solve also with the published inertia correction as a baseline in the
+//! same run. Peer: `benches/peers/casadi_scara4.py` (CasADi + Ipopt on the identical
 //! formulation).
 
 use bahn_dynamics::DynamicModel;
@@ -31,6 +32,21 @@ fn benches(c: &mut Criterion) {
                 black_box(solver.solve(&p).objective)
             })
         });
+        // Baseline in the same run: the published inertia correction (δ_w = 0 tried first in
+        // every iteration).
+        let published = Settings {
+            skip_unperturbed_trial: false,
+            ..Settings::default()
+        };
+        group.bench_function(
+            format!("scara4 min-time {label} dx=0.80 solve, published inertia correction"),
+            |b| {
+                b.iter(|| {
+                    let mut solver = p.solver(published.clone()).expect("solver");
+                    black_box(solver.solve(&p).objective)
+                })
+            },
+        );
         group.finish();
         let (n, m) = (p.num_variables(), p.num_constraints());
         let mut w = vec![0.0; n];

@@ -47,8 +47,11 @@ fn main() {
                 let s = solver.solve(&p);
                 if reps == 1 {
                     println!(
-                        "{:?} after {} iterations, T = {}",
-                        s.status, s.iterations, s.objective
+                        "{:?} after {} iterations, T = {}, linear algebra {:.1} ms",
+                        s.status,
+                        s.iterations,
+                        s.objective,
+                        s.timings.linear_algebra.as_secs_f64() * 1e3
                     );
                 }
                 black_box(s.objective);
@@ -107,6 +110,7 @@ fn settings() -> Settings {
     };
     Settings {
         linear_solver,
+        skip_unperturbed_trial: std::env::var("BAHN_SKIP_UNPERTURBED").as_deref() != Ok("0"),
         ..Settings::default()
     }
 }

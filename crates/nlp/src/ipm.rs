@@ -19,6 +19,9 @@ const KAPPA_SOC: f64 = 0.99;
 const DELTA_W0: f64 = 1e-4;
 const DELTA_W_MIN: f64 = 1e-20;
 const DELTA_W_MAX: f64 = 1e40;
+/// Smallest first trial δ_w for which the unperturbed factorization is skipped
+/// ([`Settings::skip_unperturbed_trial`]).
+const DELTA_W_SKIP_MIN: f64 = 1e-8;
 const KAPPA_W_MINUS: f64 = 1.0 / 3.0;
 const KAPPA_W_PLUS: f64 = 8.0;
 const KAPPA_W_PLUS_BAR: f64 = 100.0;
@@ -127,6 +130,8 @@ pub struct SolveResult {
     pub mu: f64,
     /// Time split.
     pub timings: Timings,
+    /// Numeric KKT factorizations, the trials of the inertia correction included.
+    pub factorizations: usize,
     /// Set when the status is [`SolveStatus::EvaluationError`] (names the callback).
     pub failure: Option<NlpError>,
 }
@@ -246,6 +251,8 @@ pub struct Solver {
     filter: Vec<(f64, f64)>,
     t_cb: Duration,
     t_la: Duration,
+    /// KKT factorizations of the current solve.
+    n_factor: usize,
 }
 
 impl core::fmt::Debug for Solver {
@@ -416,6 +423,7 @@ impl Solver {
             filter: Vec::with_capacity(256),
             t_cb: Duration::ZERO,
             t_la: Duration::ZERO,
+            n_factor: 0,
         })
     }
 
@@ -766,19 +774,37 @@ impl Solver {
 
     /// Factorizes with inertia correction (Wächter–Biegler Algorithm IC).
     /// Returns the δ_w used, or `None` when the correction failed.
-    fn factor_with_correction(&mut self, mu: f64, delta_w_last: &mut f64) -> Option<f64> {
+    /// One numeric factorization of the KKT matrix with the regularization (δ_w, δ_c), counted.
+    fn factor_kkt(&mut self, delta_w: f64, delta_c: f64) -> crate::kkt::Inertia {
+        self.n_factor += 1;
+        self.kkt.factor(delta_w, delta_c)
+    }
+
+    fn factor_with_correction(
+        &mut self,
+        mu: f64,
+        delta_w_last: &mut f64,
+        skip_unperturbed: bool,
+    ) -> Option<f64> {
         let (nt, m) = (self.nt, self.m);
-        let inertia = self.kkt.factor(0.0, 0.0);
-        if inertia.is_correct(nt, m) {
-            return Some(0.0);
-        }
         let mut delta_c = 0.0;
-        if inertia.zero > 0 {
-            delta_c = DELTA_C_BAR * mu.powf(KAPPA_C);
-            // Singular but possibly only rank-deficient constraints: try δ_c alone.
-            let i2 = self.kkt.factor(0.0, delta_c);
-            if i2.is_correct(nt, m) {
+        // After iterations that needed δ_w, `skip_unperturbed` goes straight to the loop's
+        // first trial κ⁻ δ_w^last (the matrix without δ_w has at most as many positive
+        // eigenvalues, so it would most likely be rejected), as long as that trial is at
+        // least `DELTA_W_SKIP_MIN`; below, the unperturbed matrix is tried first again.
+        let skip = skip_unperturbed && KAPPA_W_MINUS * *delta_w_last >= DELTA_W_SKIP_MIN;
+        if !skip {
+            let inertia = self.factor_kkt(0.0, 0.0);
+            if inertia.is_correct(nt, m) {
                 return Some(0.0);
+            }
+            if inertia.zero > 0 {
+                delta_c = DELTA_C_BAR * mu.powf(KAPPA_C);
+                // Singular but possibly only rank-deficient constraints: try δ_c alone.
+                let i2 = self.factor_kkt(0.0, delta_c);
+                if i2.is_correct(nt, m) {
+                    return Some(0.0);
+                }
             }
         }
         let mut dw = if *delta_w_last == 0.0 {
@@ -787,7 +813,7 @@ impl Solver {
             DELTA_W_MIN.max(KAPPA_W_MINUS * *delta_w_last)
         };
         loop {
-            let i = self.kkt.factor(dw, delta_c);
+            let i = self.factor_kkt(dw, delta_c);
             if i.is_correct(nt, m) {
                 *delta_w_last = dw;
                 return Some(dw);
@@ -977,6 +1003,7 @@ impl Solver {
                 callbacks: self.t_cb,
                 linear_algebra: self.t_la,
             },
+            factorizations: self.n_factor,
             failure,
         }
     }
@@ -1062,11 +1089,13 @@ impl Solver {
                     total: start.elapsed(),
                     ..Default::default()
                 },
+                factorizations: 0,
                 failure: Some(e),
             };
         }
         self.t_cb = Duration::ZERO;
         self.t_la = Duration::ZERO;
+        self.n_factor = 0;
         self.log.clear();
         self.filter.clear();
         let st = self.settings.clone();
@@ -1256,7 +1285,7 @@ impl Solver {
             let zeros = vec![0.0; self.nnz_h];
             let ones = vec![1.0; nt];
             self.kkt.assemble(&zeros, &self.jac, &ones);
-            let inertia = self.kkt.factor(0.0, 0.0);
+            let inertia = self.factor_kkt(0.0, 0.0);
             if inertia.is_correct(nt, m) {
                 for i in 0..nt {
                     self.rhs[i] = -(self.grad[i] - self.zl[i] + self.zu[i]);
@@ -1401,7 +1430,7 @@ impl Solver {
             }
             let t = Instant::now();
             self.assemble_newton();
-            let dw = self.factor_with_correction(mu, &mut delta_w_last);
+            let dw = self.factor_with_correction(mu, &mut delta_w_last, st.skip_unperturbed_trial);
             let Some(dw) = dw else {
                 self.t_la += t.elapsed();
                 return self.finish(p, SolveStatus::NumericalError, iter, mu, e0, start, None);
@@ -1695,7 +1724,7 @@ impl Solver {
         let zeros = vec![0.0; self.nnz_h];
         let ones = vec![1.0; nt];
         self.kkt.assemble(&zeros, &self.jac, &ones);
-        if self.kkt.factor(0.0, 0.0).is_correct(nt, m) {
+        if self.factor_kkt(0.0, 0.0).is_correct(nt, m) {
             let mut rhs = core::mem::take(&mut self.rhs);
             for i in 0..nt {
                 rhs[i] = -(self.grad[i] - self.zl[i] + self.zu[i]);
@@ -1786,7 +1815,7 @@ impl Solver {
             }
             let t = Instant::now();
             self.kkt.assemble(&zeros, &self.jac, &self.sigma);
-            let inertia = self.kkt.factor(0.0, 1.0);
+            let inertia = self.factor_kkt(0.0, 1.0);
             if !inertia.is_correct(nt, m) {
                 self.t_la += t.elapsed();
                 return RestOutcome::Failed;

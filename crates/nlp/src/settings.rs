@@ -85,6 +85,12 @@ pub struct Settings {
     pub max_soc: usize,
     /// Iterative refinement steps on each KKT solve (default up to 10).
     pub max_refinement_steps: usize,
+    /// Inertia correction: after an iteration that needed a primal regularization δ_w > 0,
+    /// start the next one at `max(δ_min, δ_w/3)` instead of first factorizing without any
+    /// (default `true`). On problems whose Hessian stays indefinite far from the solution
+    /// this saves one factorization per iteration; `false` is the published Algorithm IC
+    /// (every iteration tries δ_w = 0 first).
+    pub skip_unperturbed_trial: bool,
     /// Linear solver path.
     pub linear_solver: LinearSolver,
     /// KKT dimension up to which the `Auto` linear solver uses the dense path (default 60).
@@ -122,6 +128,7 @@ impl Default for Settings {
             obj_scaling_factor: 1.0,
             max_soc: 4,
             max_refinement_steps: 10,
+            skip_unperturbed_trial: true,
             linear_solver: LinearSolver::Auto,
             dense_threshold: 60,
             print_log: false,

@@ -328,3 +328,40 @@ fn perturbed_start_points_never_report_false_success() {
     println!("perturbed starts: {solved}/{runs} solved");
     assert!(solved * 10 >= runs * 8, "only {solved}/{runs} solved");
 }
+
+/// Skipping the unperturbed trial factorization after iterations that needed a primal
+/// regularization (`Settings::skip_unperturbed_trial`, the default) against the published
+/// Algorithm IC (every iteration tries δ_w = 0 first): the same optima on the whole set and
+/// never more factorizations in total (counted in `SolveResult::factorizations`, at least
+/// one per iteration).
+#[test]
+fn skipping_the_unperturbed_trial_keeps_the_optima() {
+    let (mut with_skip, mut without) = (0, 0);
+    for fx in hs_set::fixtures() {
+        let solve = |skip: bool| {
+            let settings = Settings {
+                skip_unperturbed_trial: skip,
+                ..Default::default()
+            };
+            Solver::new(&fx.problem, settings)
+                .unwrap()
+                .solve(&fx.problem)
+        };
+        let (a, b) = (solve(true), solve(false));
+        assert_eq!(a.status, b.status, "{}", fx.name);
+        assert!(a.factorizations >= a.iterations, "{}", fx.name);
+        if a.status == SolveStatus::Solved {
+            assert!(
+                matches_published(a.objective, b.objective),
+                "{}: {} vs {}",
+                fx.name,
+                a.objective,
+                b.objective
+            );
+        }
+        with_skip += a.factorizations;
+        without += b.factorizations;
+    }
+    assert!(with_skip <= without, "{with_skip} > {without}");
+    eprintln!("factorizations on the HS set: {with_skip} with the skip, {without} without");
+}
