@@ -47,9 +47,10 @@ fn main() {
                 let s = solver.solve(&p);
                 if reps == 1 {
                     println!(
-                        "{:?} after {} iterations, T = {}, linear algebra {:.1} ms",
+                        "{:?} after {} iterations ({} factorizations), T = {}, linear algebra {:.1} ms",
                         s.status,
                         s.iterations,
+                        s.factorizations,
                         s.objective,
                         s.timings.linear_algebra.as_secs_f64() * 1e3
                     );
