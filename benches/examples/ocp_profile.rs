@@ -3,7 +3,9 @@
 //! (`hessian`, `jacobian` or `solve` of SCARA4 — a third argument `acc` or `energy` picks
 //! that variant instead of the torque one — `furuta-hessian`, `furuta-jacobian` or
 //! `furuta-solve` of the multiple-shooting swing-up, and a repeat count). Prints the mean time
-//! per call.
+//! per call. Environment: `BAHN_LINEAR_SOLVER=condensed|sparse` picks the KKT path,
+//! `BAHN_SKIP_UNPERTURBED=0` the published inertia correction (δ_w = 0 tried first in every
+//! iteration).
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings};
