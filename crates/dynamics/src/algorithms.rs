@@ -502,8 +502,14 @@ impl DynamicModel {
     }
 
     fn crba_unchecked<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
-        let n = self.dof();
         self.place(ws, q);
+        self.crba_placed(ws);
+    }
+
+    /// The CRBA on the joint placements already in `ws` (from an RNEA pass at the same `q`,
+    /// which saves the second evaluation of the joint rotations in the forward dynamics).
+    pub(crate) fn crba_placed<T: RealField + Copy>(&self, ws: &mut Workspace<T>) {
+        let n = self.dof();
         ws.comp_mass.copy_from_slice(&ws.consts.mass);
         ws.comp_h.copy_from_slice(&ws.consts.first_moment);
         ws.comp_i.copy_from_slice(&ws.consts.inertia);
@@ -601,7 +607,8 @@ impl DynamicModel {
         for i in 0..qdd.len() {
             qdd[i] = tau[i] - qdd[i];
         }
-        self.crba_unchecked(ws, q);
+        // the RNEA of the bias torques placed the joints at q
+        self.crba_placed(ws);
         self.solve_mass(ws, qdd)
     }
 

@@ -139,6 +139,10 @@ impl Friction {
     /// ```
     pub fn torque<T: RealField + Copy>(&self, qd: T, mode: FrictionMode) -> T {
         let c = |x: f64| -> T { nalgebra::convert(x) };
+        if self.coulomb == 0.0 && self.static_friction == 0.0 {
+            // viscous only: the same value without evaluating the sign and the Stribeck term
+            return qd * c(self.viscous);
+        }
         let sigma = match mode {
             FrictionMode::Smooth => {
                 // tanh saturates to ±1 within 1 ulp beyond |x| = 20 (its slope there is
@@ -547,7 +551,8 @@ impl DynamicModel {
         for i in 0..self.dof() {
             qdd[i] = tau[i] - qdd[i] - self.friction[i].torque(qd[i], mode);
         }
-        self.mass_matrix(ws, q)?;
+        // the RNEA of the bias torques placed the joints at q
+        self.crba_placed(ws);
         ws.add_reflected_inertia(&self.drives);
         self.solve_mass(ws, qdd)
     }
