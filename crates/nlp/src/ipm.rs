@@ -130,7 +130,8 @@ pub struct SolveResult {
     pub mu: f64,
     /// Time split.
     pub timings: Timings,
-    /// Numeric KKT factorizations, the trials of the inertia correction included.
+    /// KKT factorizations (calls of the linear solver), the trials of the inertia correction
+    /// included; a sparse zero-pivot re-check on the conservative ordering counts as one.
     pub factorizations: usize,
     /// Set when the status is [`SolveStatus::EvaluationError`] (names the callback).
     pub failure: Option<NlpError>,
@@ -772,14 +773,15 @@ impl Solver {
         self.filter.iter().all(|&(ft, fp)| theta < ft || phi < fp)
     }
 
-    /// Factorizes with inertia correction (Wächter–Biegler Algorithm IC).
-    /// Returns the δ_w used, or `None` when the correction failed.
     /// One numeric factorization of the KKT matrix with the regularization (δ_w, δ_c), counted.
     fn factor_kkt(&mut self, delta_w: f64, delta_c: f64) -> crate::kkt::Inertia {
         self.n_factor += 1;
         self.kkt.factor(delta_w, delta_c)
     }
 
+    /// Factorizes with inertia correction (Wächter–Biegler Algorithm IC, with the skip of
+    /// [`Settings::skip_unperturbed_trial`]). Returns the δ_w used, or `None` when the
+    /// correction failed.
     fn factor_with_correction(
         &mut self,
         mu: f64,
@@ -819,7 +821,11 @@ impl Solver {
                 return Some(dw);
             }
             if i.zero > 0 && delta_c == 0.0 {
+                // singular: retry the same δ_w with δ_c (a rank-deficient Jacobian would
+                // otherwise push δ_w up by κ⁺ in every iteration that skips the unperturbed
+                // trial, which is where δ_c is found on the published path)
                 delta_c = DELTA_C_BAR * mu.powf(KAPPA_C);
+                continue;
             }
             dw *= if *delta_w_last == 0.0 {
                 KAPPA_W_PLUS_BAR

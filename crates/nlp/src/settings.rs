@@ -86,10 +86,11 @@ pub struct Settings {
     /// Iterative refinement steps on each KKT solve (default up to 10).
     pub max_refinement_steps: usize,
     /// Inertia correction: after an iteration that needed a primal regularization δ_w > 0,
-    /// start the next one at `max(δ_min, δ_w/3)` instead of first factorizing without any
-    /// (default `true`). On problems whose Hessian stays indefinite far from the solution
-    /// this saves one factorization per iteration; `false` is the published Algorithm IC
-    /// (every iteration tries δ_w = 0 first).
+    /// start the next one at `δ_w/3` instead of first factorizing without any, for as long as
+    /// that first trial is at least 1e-8 (so the regularization decays by 3 per iteration
+    /// before δ_w = 0 is tried again; default `true`). On problems whose Hessian stays
+    /// indefinite far from the solution this saves one factorization per iteration; `false`
+    /// is the published Algorithm IC (every iteration tries δ_w = 0 first).
     pub skip_unperturbed_trial: bool,
     /// Linear solver path.
     pub linear_solver: LinearSolver,

@@ -365,3 +365,72 @@ fn skipping_the_unperturbed_trial_keeps_the_optima() {
     assert!(with_skip <= without, "{with_skip} > {without}");
     eprintln!("factorizations on the HS set: {with_skip} with the skip, {without} without");
 }
+
+/// A rank-deficient constraint Jacobian (the same row twice) with an indefinite Hessian:
+/// min x0⁴ − 2x0² + x1² + x2² s.t. x1 + x2 = 1 (twice), from x0 = 0.1. Every factorization
+/// is singular without δ_c, and δ_w > 0 is needed while x0 is near the concave middle: with
+/// and without the skip of the unperturbed trial the solver reaches f = −0.5 (x0 = ±1,
+/// x1 = x2 = ½). (The skip once let δ_w grow by 8/3 per iteration here until the solve
+/// failed.)
+#[test]
+fn rank_deficient_jacobian_with_indefinite_hessian() {
+    use bahn_nlp::Problem;
+    struct Twice;
+    impl Problem for Twice {
+        fn num_variables(&self) -> usize {
+            3
+        }
+        fn num_constraints(&self) -> usize {
+            2
+        }
+        fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+            wl.fill(f64::NEG_INFINITY);
+            wu.fill(f64::INFINITY);
+            gl.fill(1.0);
+            gu.fill(1.0);
+        }
+        fn initial_point(&self, w: &mut [f64]) {
+            w.copy_from_slice(&[0.1, 0.0, 0.0]);
+        }
+        fn objective(&self, w: &[f64], _: &[f64]) -> f64 {
+            w[0].powi(4) - 2.0 * w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+        }
+        fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) {
+            g[0] = 4.0 * w[0].powi(3) - 4.0 * w[0];
+            g[1] = 2.0 * w[1];
+            g[2] = 2.0 * w[2];
+        }
+        fn constraints(&self, w: &[f64], _: &[f64], g: &mut [f64]) {
+            g[0] = w[1] + w[2];
+            g[1] = w[1] + w[2];
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 1), (0, 2), (1, 1), (1, 2)]
+        }
+        fn jacobian_values(&self, _: &[f64], _: &[f64], v: &mut [f64]) {
+            v.fill(1.0);
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0), (1, 1), (2, 2)]
+        }
+        fn hessian_values(&self, w: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) {
+            v[0] = s * (12.0 * w[0] * w[0] - 4.0);
+            v[1] = 2.0 * s;
+            v[2] = 2.0 * s;
+        }
+    }
+    for skip in [true, false] {
+        let settings = Settings {
+            skip_unperturbed_trial: skip,
+            ..Default::default()
+        };
+        let r = Solver::new(&Twice, settings).unwrap().solve(&Twice);
+        assert_eq!(r.status, SolveStatus::Solved, "skip {skip}");
+        assert!(
+            (r.objective + 0.5).abs() < 1e-7,
+            "skip {skip}: {}",
+            r.objective
+        );
+        assert!((r.w[0].abs() - 1.0).abs() < 1e-6, "skip {skip}: {:?}", r.w);
+    }
+}

@@ -356,10 +356,17 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         if let InputBasis::BSpline {
             degree,
             control_points,
-            ..
+            zero_at_ends,
         } = spec.basis
         {
             KnotVector::open_uniform(degree, control_points)?;
+            if zero_at_ends && control_points < 3 {
+                return Err(OcpError::InvalidSetting {
+                    name: "control_points (with zero_at_ends)",
+                    value: control_points as f64,
+                    reason: "must be ≥ 3: the two end control points are fixed at 0",
+                });
+            }
         }
         if spec.initial_state.len() != nx {
             return Err(OcpError::DimensionMismatch {
