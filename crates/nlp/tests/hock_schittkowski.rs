@@ -337,6 +337,7 @@ fn perturbed_start_points_never_report_false_success() {
 #[test]
 fn skipping_the_unperturbed_trial_keeps_the_optima() {
     let (mut with_skip, mut without) = (0, 0);
+    let (mut it_skip, mut it_without) = (0, 0);
     for fx in hs_set::fixtures() {
         let solve = |skip: bool| {
             let settings = Settings {
@@ -361,9 +362,14 @@ fn skipping_the_unperturbed_trial_keeps_the_optima() {
         }
         with_skip += a.factorizations;
         without += b.factorizations;
+        it_skip += a.iterations;
+        it_without += b.iterations;
     }
     assert!(with_skip <= without, "{with_skip} > {without}");
-    eprintln!("factorizations on the HS set: {with_skip} with the skip, {without} without");
+    eprintln!(
+        "HS set: {with_skip} factorizations in {it_skip} iterations with the skip, \
+         {without} in {it_without} without"
+    );
 }
 
 /// A rank-deficient constraint Jacobian (the same row twice) with an indefinite Hessian:
