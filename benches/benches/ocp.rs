@@ -13,12 +13,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 fn model() -> DynamicModel {
-    let dir = format!("{}/../robots", env!("CARGO_MANIFEST_DIR"));
-    let mut m = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
-        .expect("robot");
-    m.load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .expect("drives");
-    m
+    scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots")).expect("SCARA4 model")
 }
 
 fn benches(c: &mut Criterion) {

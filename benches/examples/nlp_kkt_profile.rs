@@ -16,12 +16,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 fn model() -> DynamicModel {
-    let dir = format!("{}/../robots", env!("CARGO_MANIFEST_DIR"));
-    let mut m = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
-        .expect("robot");
-    m.load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .expect("drives");
-    m
+    scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots")).expect("SCARA4 model")
 }
 
 /// The KKT system the solver builds for `p`, assembled at the initial point with a unit

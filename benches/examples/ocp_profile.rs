@@ -18,11 +18,7 @@ fn main() {
     let what = args.get(1).map_or("hessian", String::as_str).to_string();
     let reps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let dir = format!("{}/../robots", env!("CARGO_MANIFEST_DIR"));
-    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
-        .expect("robot");
-    model
-        .load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .expect("drives");
+    let model = scara4::model(&dir).expect("SCARA4 model");
     if what.starts_with("furuta") {
         furuta(&what, reps, &dir);
         return;

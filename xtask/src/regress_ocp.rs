@@ -39,11 +39,7 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
             .ok_or_else(|| format!("no reference for dx {dx} {variant}"))
     };
     let dir = format!("{}/robots", root());
-    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")
-        .map_err(err)?;
-    model
-        .load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .map_err(err)?;
+    let model = scara4::model(&dir).map_err(err)?;
     let mut rows = Vec::new();
     for dx in scara4::DX_GRID {
         for (variant, name, key) in [

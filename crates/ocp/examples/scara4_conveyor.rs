@@ -3,7 +3,6 @@
 //!
 //! `cargo run --release -p bahn-ocp --example scara4_conveyor -- 0.8`
 
-use bahn_dynamics::DynamicModel;
 use bahn_nlp::Settings;
 use bahn_ocp::scara4::{self, Variant};
 
@@ -15,8 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(0.8);
     let verbose = std::env::args().any(|a| a == "-v");
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-    let mut model = DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee")?;
-    model.load_drive_file(format!("{dir}/scara4.drives.toml"))?;
+    let model = scara4::model(dir)?;
     let mut t_min = 0.0;
     for variant in [
         Variant::Acceleration,

@@ -905,12 +905,7 @@ mod tests {
     use super::*;
 
     fn scara() -> DynamicModel {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-        let mut m =
-            DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
-        m.load_drive_file(format!("{dir}/scara4.drives.toml"))
-            .unwrap();
-        m
+        crate::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")).unwrap()
     }
 
     fn all_terms() -> Vec<PointTerm> {

@@ -61,13 +61,28 @@ pub enum Variant {
     },
 }
 
-/// The benchmark's specification for `Δx` (m) and `variant`; `model` must be the SCARA4 with
-/// its drive data.
+/// The SCARA4 of the benchmark with its drive data: `scara4.urdf` (from `base_link` to `ee`)
+/// and `scara4.drives.toml` in `robots_dir` (the repository's `robots/`).
 ///
 /// ```
-/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-/// let mut model = bahn_dynamics::DynamicModel::from_urdf_file(format!("{path}/scara4.urdf"), "base_link", "ee")?;
-/// model.load_drive_file(format!("{path}/scara4.drives.toml"))?;
+/// let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+/// let model = bahn_ocp::scara4::model(robots)?;
+/// assert_eq!(model.dof(), 4);
+/// assert!(bahn_ocp::scara4::model("/nonexistent").is_err());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn model(robots_dir: impl AsRef<std::path::Path>) -> Result<DynamicModel> {
+    let dir = robots_dir.as_ref();
+    let mut m = DynamicModel::from_urdf_file(dir.join("scara4.urdf"), "base_link", "ee")?;
+    m.load_drive_file(dir.join("scara4.drives.toml"))?;
+    Ok(m)
+}
+
+/// The benchmark's specification for `Δx` (m) and `variant`; `model` must be the SCARA4 with
+/// its drive data ([`model`]).
+///
+/// ```
+/// let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let spec = bahn_ocp::scara4::spec(model, 0.8, bahn_ocp::scara4::Variant::Torque)?;
 /// let p = bahn_ocp::SplineProblem::new(spec)?;
 /// assert_eq!(bahn_nlp::Problem::num_variables(&p), 69);
@@ -166,9 +181,7 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
 /// the Greville abscissae, `T = T₀`.
 ///
 /// ```
-/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-/// # let mut model = bahn_dynamics::DynamicModel::from_urdf_file(format!("{path}/scara4.urdf"), "base_link", "ee")?;
-/// # model.load_drive_file(format!("{path}/scara4.drives.toml"))?;
+/// # let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let p = bahn_ocp::SplineProblem::new(bahn_ocp::scara4::spec(model, 0.8, bahn_ocp::scara4::Variant::Torque)?)?;
 /// let w = bahn_ocp::scara4::initial_guess(&p)?;
 /// assert_eq!(p.duration(&w), 1.0);
@@ -195,9 +208,7 @@ pub fn initial_guess(problem: &SplineProblem) -> Result<Vec<f64>> {
 /// [`spec`] + [`SplineProblem::new`] + [`initial_guess`] as the problem's initial point.
 ///
 /// ```
-/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-/// # let mut model = bahn_dynamics::DynamicModel::from_urdf_file(format!("{path}/scara4.urdf"), "base_link", "ee")?;
-/// # model.load_drive_file(format!("{path}/scara4.drives.toml"))?;
+/// # let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let p = bahn_ocp::scara4::problem(model, 0.8, bahn_ocp::scara4::Variant::Acceleration)?;
 /// assert_eq!(bahn_nlp::Problem::num_constraints(&p), 257);
 /// # Ok::<(), bahn_ocp::OcpError>(())

@@ -8,12 +8,7 @@ use bahn_ocp::scara4::{self, Variant};
 use bahn_ocp::*;
 
 fn scara() -> DynamicModel {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-    let mut m =
-        DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
-    m.load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .unwrap();
-    m
+    scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")).unwrap()
 }
 
 /// A rest-to-rest SCARA4 task with the conveyor specification's joint and motor-torque limits

@@ -7,12 +7,7 @@ use bahn_nlp::{Problem, Settings, SolveStatus};
 use bahn_ocp::scara4::{self, Variant};
 
 fn model() -> DynamicModel {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
-    let mut m =
-        DynamicModel::from_urdf_file(format!("{dir}/scara4.urdf"), "base_link", "ee").unwrap();
-    m.load_drive_file(format!("{dir}/scara4.drives.toml"))
-        .unwrap();
-    m
+    scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")).unwrap()
 }
 
 fn reference() -> serde_json::Value {
