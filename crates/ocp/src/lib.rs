@@ -58,8 +58,8 @@ pub use point::{MAX_DOF, PointTerm};
 pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use spline::{
-    Boundary, CostTerm, Duration, JointLimits, Objective, PointConstraint, SplineGrid,
-    SplineProblem, SplineSpec,
+    Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,
+    Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace};
 pub use trajectory::{Trajectory, TrajectorySample};

@@ -21,9 +21,12 @@
 //! [`point`]: crate::point
 
 use std::cell::RefCell;
+use std::sync::Arc;
 
 use bahn_bspline::{BSpline, BasisScratch, KnotVector};
 use bahn_dynamics::DynamicModel;
+use bahn_nlp::dual::num_dual::{Dual64, DualNum, HyperDual64};
+use bahn_nlp::dual::{hessian_by_pairs, jacobian_by_columns};
 use bahn_nlp::{NlpError, Problem};
 
 use crate::error::{OcpError, Result};
@@ -246,6 +249,134 @@ impl CostTerm {
     }
 }
 
+/// The largest number of inputs of a [`CostFunction`] (the summed outputs of its terms).
+///
+/// ```
+/// assert!(bahn_ocp::MAX_COST_INPUTS >= 3 * bahn_ocp::MAX_DOF);
+/// ```
+pub const MAX_COST_INPUTS: usize = 32;
+
+/// A user-written cost `φ(y)` of the stacked outputs `y` of some [`PointTerm`]s, written once
+/// generically over the scalar type: the transcription evaluates it with `f64` for values and
+/// with num-dual's (hyper-)dual numbers for its exact gradient and Hessian (`|y|` + `|y|(|y|+1)/2`
+/// passes, `|y| ≤` [`MAX_COST_INPUTS`]). Used through [`CustomCost`] as a Lagrange
+/// ([`Objective::custom_integral`]) or Mayer ([`Objective::custom_terminal`]) term. `φ` should be
+/// twice continuously differentiable; its units are those of the objective (per second when
+/// integrated).
+///
+/// ```
+/// use bahn_ocp::CostFunction;
+/// use bahn_nlp::dual::num_dual::DualNum;
+/// /// `Σ log(cosh(y))`: quadratic near zero, linear for large |y| (a smooth ℓ1 penalty).
+/// #[derive(Debug)]
+/// struct LogCosh;
+/// impl CostFunction for LogCosh {
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+///         y.iter().fold(T::zero(), |s, &v| s + v.cosh().ln())
+///     }
+/// }
+/// assert!((LogCosh.eval(&[0.5_f64]) - 0.5_f64.cosh().ln()).abs() < 1e-15);
+/// ```
+pub trait CostFunction: core::fmt::Debug + Send + Sync + 'static {
+    /// `φ(y)` for the stacked outputs `y` of the cost's terms, in their order.
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T;
+}
+
+/// Object-safe form of a [`CostFunction`]: value, and value with gradient and Hessian
+/// (row-major `|y| × |y|`).
+trait ErasedCost: core::fmt::Debug + Send + Sync {
+    fn value(&self, y: &[f64]) -> f64;
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64;
+}
+
+impl<C: CostFunction> ErasedCost for C {
+    fn value(&self, y: &[f64]) -> f64 {
+        self.eval(y)
+    }
+
+    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+        let m = y.len().min(MAX_COST_INPUTS);
+        let mut xd = [Dual64::from_re(0.0); MAX_COST_INPUTS];
+        let mut xh = [HyperDual64::from_re(0.0); MAX_COST_INPUTS];
+        for k in 0..m {
+            xd[k] = Dual64::from_re(y[k]);
+            xh[k] = HyperDual64::from_re(y[k]);
+        }
+        let mut od = [Dual64::from_re(0.0)];
+        jacobian_by_columns(&mut xd[..m], &mut od, &mut grad[..m], |x, o| {
+            o[0] = self.eval(x)
+        });
+        let mut oh = [HyperDual64::from_re(0.0)];
+        hessian_by_pairs(&mut xh[..m], &mut oh, &[1.0], &mut hess[..m * m], |x, o| {
+            o[0] = self.eval(x)
+        });
+        self.eval(&y[..m])
+    }
+}
+
+/// A [`CostFunction`] applied to the stacked outputs of `terms` (see [`Objective`]). Cost terms
+/// may not read problem parameters, as for [`CostTerm`].
+///
+/// ```
+/// use bahn_ocp::{CostFunction, CustomCost, PointTerm};
+/// use bahn_nlp::dual::num_dual::DualNum;
+/// #[derive(Debug)]
+/// struct Quartic;
+/// impl CostFunction for Quartic {
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+///         y.iter().fold(T::zero(), |s, &v| s + v.powi(4))
+///     }
+/// }
+/// let c = CustomCost::new(vec![PointTerm::JointAcceleration], Quartic);
+/// assert_eq!(c.terms.len(), 1);
+/// assert_eq!(c.value(&[1.0, 2.0]), 17.0);
+/// ```
+#[derive(Clone, Debug)]
+pub struct CustomCost {
+    /// The functions of the state whose stacked outputs are the cost's inputs.
+    pub terms: Vec<PointTerm>,
+    function: Arc<dyn ErasedCost>,
+}
+
+impl CustomCost {
+    /// `function` of the stacked outputs of `terms`.
+    ///
+    /// ```
+    /// # use bahn_ocp::{CostFunction, CustomCost, PointTerm};
+    /// # use bahn_nlp::dual::num_dual::DualNum;
+    /// # #[derive(Debug)] struct Sq;
+    /// # impl CostFunction for Sq { fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T { y[0] * y[0] } }
+    /// let c = CustomCost::new(vec![PointTerm::JointPosition], Sq);
+    /// assert_eq!(c.value(&[3.0]), 9.0);
+    /// ```
+    pub fn new<C: CostFunction>(terms: Vec<PointTerm>, function: C) -> Self {
+        Self {
+            terms,
+            function: Arc::new(function),
+        }
+    }
+
+    /// `φ(y)` at the stacked term outputs `y`.
+    ///
+    /// ```
+    /// # use bahn_ocp::{CostFunction, CustomCost, PointTerm};
+    /// # use bahn_nlp::dual::num_dual::DualNum;
+    /// # #[derive(Debug)] struct Sum;
+    /// # impl CostFunction for Sum { fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T { y[0] + y[1] } }
+    /// assert_eq!(CustomCost::new(vec![], Sum).value(&[1.0, 2.0]), 3.0);
+    /// ```
+    pub fn value(&self, y: &[f64]) -> f64 {
+        self.function.value(y)
+    }
+}
+
+impl PartialEq for CustomCost {
+    /// The same terms and the same function object.
+    fn eq(&self, other: &Self) -> bool {
+        self.terms == other.terms && Arc::ptr_eq(&self.function, &other.function)
+    }
+}
+
 /// The objective
 /// `w_T T + w_E J_E + ∫₀ᵀ Σ_c cost_c(t) dt + Σ_c terminal_c(T)`:
 ///
@@ -257,7 +388,9 @@ impl CostTerm {
 ///   Gauss–Legendre quadrature with `quadrature_nodes` nodes on every knot span (exact for
 ///   polynomial integrands of degree `2·quadrature_nodes − 1`, e.g. `∫ q̈ᵀq̈ dt` of cubic
 ///   splines with 2 nodes; torques are not polynomial, so it is an approximation there);
-/// * Mayer terms [`CostTerm`]s at `t = T`.
+/// * Mayer terms [`CostTerm`]s at `t = T`;
+/// * user-written Lagrange and Mayer terms [`CustomCost`]s (`custom_integral`,
+///   `custom_terminal`), integrated and evaluated the same way.
 ///
 /// Weighted sums such as (4.2.5a) set several.
 ///
@@ -277,7 +410,12 @@ pub struct Objective {
     pub integral: Vec<CostTerm>,
     /// Mayer costs at `t = T`.
     pub terminal: Vec<CostTerm>,
-    /// Gauss–Legendre nodes per knot span for `integral` (1..=10, default 3).
+    /// Integrated user-written costs `∫₀ᵀ φ(y(t)) dt`.
+    pub custom_integral: Vec<CustomCost>,
+    /// User-written Mayer costs `φ(y(T))`.
+    pub custom_terminal: Vec<CustomCost>,
+    /// Gauss–Legendre nodes per knot span for `integral` and `custom_integral` (1..=10,
+    /// default 3).
     pub quadrature_nodes: usize,
 }
 
@@ -294,6 +432,8 @@ impl Default for Objective {
             pseudo_energy: 0.0,
             integral: Vec::new(),
             terminal: Vec::new(),
+            custom_integral: Vec::new(),
+            custom_terminal: Vec::new(),
             quadrature_nodes: 3,
         }
     }
@@ -455,12 +595,15 @@ struct BoxRow {
 
 /// A site of the objective: quadrature node of an integral (`quadrature = Some(c)`, the cost
 /// is `c T Σ w (out − target)²`) or the Mayer site at `τ = 1` (`None`, `Σ w (out − target)²`).
+/// A user-written site (`function = Some`) has the cost `φ(out)` instead (its `weights` and
+/// `targets` are zero and only give the number of outputs).
 #[derive(Clone, Debug)]
 struct CostSite {
     site: Site,
     weights: Vec<f64>,
     targets: Vec<f64>,
     quadrature: Option<f64>,
+    function: Option<Arc<dyn ErasedCost>>,
 }
 
 #[derive(Debug)]
@@ -474,6 +617,9 @@ struct Scratch {
     hess: Vec<f64>,
     weights: Vec<f64>,
     g_loc: Vec<f64>,
+    /// Gradient and Hessian of a user-written cost in its inputs.
+    phi_grad: Vec<f64>,
+    phi_hess: Vec<f64>,
 }
 
 /// A B-spline collocation problem: implements [`bahn_nlp::Problem`] (with the parametric
@@ -756,7 +902,29 @@ impl SplineProblem {
                 }
             }
         }
-        if !obj.integral.is_empty() && !(1..=10).contains(&obj.quadrature_nodes) {
+        for c in obj.custom_integral.iter().chain(&obj.custom_terminal) {
+            let mut m = 0;
+            for t in &c.terms {
+                t.validate(&spec.model, np)?;
+                if let Some(k) = t.parameter() {
+                    return Err(OcpError::InvalidSetting {
+                        name: "objective custom cost term parameter",
+                        value: k as f64,
+                        reason: "cost terms cannot read parameters; put a parametric target into a constraint",
+                    });
+                }
+                m += t.num_outputs(n);
+            }
+            if m == 0 || m > MAX_COST_INPUTS {
+                return Err(OcpError::InvalidSetting {
+                    name: "custom cost inputs (summed outputs of its terms)",
+                    value: m as f64,
+                    reason: "must be in 1..=MAX_COST_INPUTS (32)",
+                });
+            }
+        }
+        let integrated = !obj.integral.is_empty() || !obj.custom_integral.is_empty();
+        if integrated && !(1..=10).contains(&obj.quadrature_nodes) {
             return Err(OcpError::InvalidSetting {
                 name: "quadrature_nodes",
                 value: obj.quadrature_nodes as f64,
@@ -1006,9 +1174,48 @@ impl SplineProblem {
                         weights: weights.clone(),
                         targets: targets.clone(),
                         quadrature: Some(half * c),
+                        function: None,
                     });
                 }
             }
+        }
+        // User-written costs: one site per cost and node (their own terms and function).
+        let mut custom_site = |c: &CustomCost,
+                               tau: f64,
+                               quadrature: Option<f64>,
+                               jac_structure: &mut Vec<(usize, usize)>,
+                               hp: &mut Pattern|
+         -> Result<CostSite> {
+            let m: usize = c.terms.iter().map(|t| t.num_outputs(n)).sum();
+            let site = make_site(tau, c.terms.clone(), Vec::new(), jac_structure, hp)?;
+            Ok(CostSite {
+                site,
+                weights: vec![0.0; m],
+                targets: vec![0.0; m],
+                quadrature,
+                function: Some(c.function.clone()),
+            })
+        };
+        if !obj.custom_integral.is_empty() {
+            let (nodes, node_weights) = bahn_bspline::gauss_legendre(obj.quadrature_nodes);
+            let breaks = knots.breakpoints();
+            for c in &obj.custom_integral {
+                for span in breaks.windows(2) {
+                    let (mid, half) = (0.5 * (span[0] + span[1]), 0.5 * (span[1] - span[0]));
+                    for (x, w) in nodes.iter().zip(&node_weights) {
+                        cost_sites.push(custom_site(
+                            c,
+                            mid + half * x,
+                            Some(half * w),
+                            &mut jac_structure,
+                            &mut hp,
+                        )?);
+                    }
+                }
+            }
+        }
+        for c in &obj.custom_terminal {
+            cost_sites.push(custom_site(c, 1.0, None, &mut jac_structure, &mut hp)?);
         }
         if !obj.terminal.is_empty() {
             let (terms, weights, targets) = flatten(&obj.terminal);
@@ -1018,6 +1225,7 @@ impl SplineProblem {
                 weights,
                 targets,
                 quadrature: None,
+                function: None,
             });
         }
         // Minimum time has no Hessian; give T a diagonal entry for the regularization.
@@ -1082,6 +1290,8 @@ impl SplineProblem {
             hess: vec![0.0; nz * nz],
             weights: vec![0.0; max_out.max(1)],
             g_loc: vec![0.0; max_local * nz],
+            phi_grad: vec![0.0; MAX_COST_INPUTS],
+            phi_hess: vec![0.0; MAX_COST_INPUTS * MAX_COST_INPUTS],
         });
         Ok(Self {
             knots,
@@ -1457,11 +1667,17 @@ impl SplineProblem {
             &c.site.terms,
             &mut out[..m],
         )?;
-        let mut sum = 0.0;
-        for o in 0..m {
-            out[o] -= c.targets[o];
-            sum += c.weights[o] * out[o] * out[o];
-        }
+        let sum = match &c.function {
+            Some(f) => f.value(&out[..m]),
+            None => {
+                let mut sum = 0.0;
+                for o in 0..m {
+                    out[o] -= c.targets[o];
+                    sum += c.weights[o] * out[o] * out[o];
+                }
+                sum
+            }
+        };
         Ok(c.quadrature.map_or(sum, |q| q * z[3 * self.n] * sum))
     }
 
@@ -1487,6 +1703,17 @@ impl SplineProblem {
             &mut s.jac[..m * nz],
         )?;
         s.gz.fill(0.0);
+        if let Some(f) = &c.function {
+            // φ, ∂φ/∂y and ∂²φ/∂y² (the latter for `cost_hessian`)
+            let phi = f.derivatives(&s.out[..m], &mut s.phi_grad, &mut s.phi_hess);
+            for o in 0..m {
+                let d = s.phi_grad[o];
+                for (g, j) in s.gz.iter_mut().zip(&s.jac[o * nz..(o + 1) * nz]) {
+                    *g += d * j;
+                }
+            }
+            return Ok(phi);
+        }
         let mut sum = 0.0;
         for o in 0..m {
             s.out[o] -= c.targets[o];
@@ -1519,7 +1746,8 @@ impl SplineProblem {
     }
 
     /// Adds `sigma ∇²` of all objective sites to the Hessian values:
-    /// `∇²S = Σ 2 w (J_oᵀ J_o + r_o ∇²out_o)`, and at quadrature nodes
+    /// `∇²S = Σ 2 w (J_oᵀ J_o + r_o ∇²out_o)` (a user-written `S = φ(out)`:
+    /// `Σ_{o,o'} ∂²φ/∂y_o∂y_o' J_oᵀ J_o' + Σ_o ∂φ/∂y_o ∇²out_o`), and at quadrature nodes
     /// `∇²(c T S) = c (T ∇²S + e_T ∇Sᵀ + ∇S e_Tᵀ)`.
     fn cost_hessian(&self, t: f64, sigma: f64, s: &mut Scratch, values: &mut [f64]) -> Result<()> {
         let (nz, tn) = (3 * self.n + 1, 3 * self.n);
@@ -1529,7 +1757,10 @@ impl SplineProblem {
             self.cost_gradient(c, s)?;
             let scale = sigma * c.quadrature.map_or(1.0, |q| q * t);
             for o in 0..m {
-                s.weights[o] = scale * 2.0 * c.weights[o] * s.out[o];
+                s.weights[o] = match c.function {
+                    Some(_) => scale * s.phi_grad[o],
+                    None => scale * 2.0 * c.weights[o] * s.out[o],
+                };
             }
             self.eval.hessian(
                 &self.spec.model,
@@ -1540,6 +1771,25 @@ impl SplineProblem {
                 &s.weights[..m],
                 &mut s.hess,
             )?;
+            if c.function.is_some() {
+                for o in 0..m {
+                    for o2 in 0..m {
+                        let f = scale * s.phi_hess[o * m + o2];
+                        if f == 0.0 {
+                            continue;
+                        }
+                        let (j, j2) =
+                            (&s.jac[o * nz..(o + 1) * nz], &s.jac[o2 * nz..(o2 + 1) * nz]);
+                        for a in 0..nz {
+                            if j[a] != 0.0 {
+                                for b in 0..nz {
+                                    s.hess[a * nz + b] += f * j[a] * j2[b];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
             for o in 0..m {
                 let f = scale * 2.0 * c.weights[o];
                 if f == 0.0 {

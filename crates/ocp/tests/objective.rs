@@ -3,6 +3,7 @@
 //! Simpson rule on the sampled trajectory, a closed-form optimum, and bad input.
 
 use bahn_dynamics::DynamicModel;
+use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::{Problem, Settings, SolveStatus};
 use bahn_ocp::scara4::{self, Variant};
 use bahn_ocp::*;
@@ -83,6 +84,7 @@ fn mixed_objective() -> Objective {
             .with_target(vec![0.4]),
         ],
         quadrature_nodes: 3,
+        ..Objective::default()
     }
 }
 
@@ -306,4 +308,277 @@ fn bad_cost_terms_are_rejected_with_the_value() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("cost target"), "{e}");
+}
+
+/// `Σ w (y − target)²` written as a user cost: must reproduce the built-in least squares.
+#[derive(Debug)]
+struct WeightedSquares {
+    weights: Vec<f64>,
+    target: Vec<f64>,
+}
+
+impl CostFunction for WeightedSquares {
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+        y.iter()
+            .zip(self.weights.iter().zip(&self.target))
+            .fold(T::zero(), |s, (&v, (&w, &t))| s + (v - t) * (v - t) * w)
+    }
+}
+
+/// A non-quadratic cost: `Σ a_o log cosh(y_o)` plus a coupling `b y₀² y₁`.
+#[derive(Debug)]
+struct LogCoshCoupled {
+    scale: Vec<f64>,
+    coupling: f64,
+}
+
+impl CostFunction for LogCoshCoupled {
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+        let s = y
+            .iter()
+            .zip(&self.scale)
+            .fold(T::zero(), |s, (&v, &a)| s + v.cosh().ln() * a);
+        s + y[0] * y[0] * y[1] * self.coupling
+    }
+}
+
+/// The custom form of a list of least-squares cost terms (stacked outputs of their terms).
+fn as_custom(list: &[CostTerm]) -> CustomCost {
+    CustomCost::new(
+        list.iter().map(|c| c.term.clone()).collect(),
+        WeightedSquares {
+            weights: list.iter().flat_map(|c| c.weights.clone()).collect(),
+            target: list.iter().flat_map(|c| c.target.clone()).collect(),
+        },
+    )
+}
+
+/// The dense lower Hessian of `p` at `w` (duplicates summed).
+fn dense_hessian(p: &SplineProblem, w: &[f64], sigma: f64, lambda: &[f64]) -> Vec<f64> {
+    let n = p.num_variables();
+    let s = p.hessian_structure();
+    let mut v = vec![0.0; s.len()];
+    p.hessian_values(w, &[], sigma, lambda, &mut v);
+    let mut h = vec![0.0; n * n];
+    for (&(r, c), &x) in s.iter().zip(&v) {
+        let (r, c) = if r >= c { (r, c) } else { (c, r) };
+        h[r * n + c] += x;
+    }
+    h
+}
+
+fn free_task(objective: Objective) -> SplineProblem {
+    let base = task(
+        objective,
+        Duration::Free {
+            initial: 0.6,
+            lower: 0.1,
+            upper: 5.0,
+        },
+    );
+    SplineProblem::new(SplineSpec {
+        end: Boundary::Free,
+        ..base.spec().clone()
+    })
+    .unwrap()
+}
+
+fn perturbed_start(p: &SplineProblem) -> Vec<f64> {
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    for (k, x) in w.iter_mut().enumerate() {
+        *x += 0.05 * ((k as f64) * 0.61).sin();
+    }
+    w
+}
+
+#[test]
+fn custom_least_squares_reproduce_the_built_in_cost_terms() {
+    let builtin = mixed_objective();
+    let custom = Objective {
+        integral: Vec::new(),
+        terminal: Vec::new(),
+        custom_integral: vec![as_custom(&builtin.integral)],
+        custom_terminal: vec![as_custom(&builtin.terminal)],
+        ..builtin.clone()
+    };
+    let (a, b) = (free_task(builtin), free_task(custom));
+    assert_eq!(a.num_variables(), b.num_variables());
+    let w = perturbed_start(&a);
+    let (fa, fb) = (a.objective(&w, &[]), b.objective(&w, &[]));
+    assert!(fa > 1e-3 && (fa - fb).abs() <= 1e-12 * fa, "{fa} vs {fb}");
+    let n = a.num_variables();
+    let (mut ga, mut gb) = (vec![0.0; n], vec![0.0; n]);
+    a.gradient(&w, &[], &mut ga);
+    b.gradient(&w, &[], &mut gb);
+    let gmax = ga.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    for k in 0..n {
+        assert!(
+            (ga[k] - gb[k]).abs() <= 1e-11 * gmax,
+            "∂/∂w{k}: {} vs {}",
+            ga[k],
+            gb[k]
+        );
+    }
+    let lambda = vec![0.3; a.num_constraints()];
+    let (ha, hb) = (
+        dense_hessian(&a, &w, 0.7, &lambda),
+        dense_hessian(&b, &w, 0.7, &lambda),
+    );
+    let hmax = ha.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    for k in 0..n * n {
+        assert!(
+            (ha[k] - hb[k]).abs() <= 1e-10 * hmax,
+            "entry {k}: {} vs {}",
+            ha[k],
+            hb[k]
+        );
+    }
+}
+
+fn non_quadratic_objective() -> Objective {
+    Objective {
+        time: 0.2,
+        custom_integral: vec![CustomCost::new(
+            vec![PointTerm::JointTorque],
+            LogCoshCoupled {
+                scale: vec![0.5, 1.0, 2.0, 0.3],
+                coupling: 0.1,
+            },
+        )],
+        custom_terminal: vec![CustomCost::new(
+            vec![
+                PointTerm::TipPosition {
+                    axis: 0,
+                    parameter: None,
+                    velocity: 0.0,
+                },
+                PointTerm::JointVelocity,
+            ],
+            LogCoshCoupled {
+                scale: vec![3.0, 0.2, 0.2, 0.2, 0.2],
+                coupling: -0.5,
+            },
+        )],
+        ..Objective::default()
+    }
+}
+
+#[test]
+fn custom_cost_derivatives_match_finite_differences() {
+    let p = free_task(non_quadratic_objective());
+    let w = perturbed_start(&p);
+    for (sigma, lambda) in [(1.0, 0.0), (0.7, 0.3)] {
+        let opts = bahn_nlp::check::CheckOptions {
+            lambda: Some(vec![lambda; p.num_constraints()]),
+            sigma,
+            tol: 1e-5,
+            ..Default::default()
+        };
+        let report = bahn_nlp::check::check_derivatives(&p, &w, &[], &opts).unwrap();
+        assert!(report.compared > 3000, "{report:?}");
+        assert!(report.passed(), "σ = {sigma}: {report:?}");
+    }
+}
+
+/// A solve with a user-written Lagrange term `∫ Σ log cosh(τ_i) dt`: it converges, and its
+/// objective equals an independent fine Simpson rule of the integrand on the trajectory, and
+/// its plan is no worse on that cost than the `∫τᵀτ` plan.
+#[test]
+fn custom_integral_solve_matches_a_fine_simpson_rule() {
+    let scale = vec![1.0, 2.0, 4.0, 8.0];
+    let objective = Objective {
+        custom_integral: vec![CustomCost::new(
+            vec![PointTerm::JointTorque],
+            LogCoshCoupled {
+                scale: scale.clone(),
+                coupling: 0.0,
+            },
+        )],
+        // 6 nodes per span: with the default 3 the quadrature of this optimum is 2.6e-5 off
+        // the fine Simpson rule (a torque is not a polynomial in time)
+        quadrature_nodes: 6,
+        ..Objective::default()
+    };
+    let p = task_with(scara_viscous_only(), objective, Duration::Fixed(0.9));
+    let mut solver = p.solver(Settings::default()).unwrap();
+    let r = solver.solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let traj = p.trajectory(&r.w).unwrap();
+    let (k, t_end) = (20_000, traj.duration());
+    let h = t_end / k as f64;
+    let f = |t: f64| {
+        traj.joint_torques(t)
+            .unwrap()
+            .iter()
+            .zip(&scale)
+            .map(|(x, a)| a * x.cosh().ln())
+            .sum::<f64>()
+    };
+    let mut s = f(0.0) + f(t_end);
+    for j in 1..k {
+        s += if j % 2 == 1 { 4.0 } else { 2.0 } * f(j as f64 * h);
+    }
+    let reference = s * h / 3.0;
+    assert!(reference > 1e-3, "{reference}");
+    assert!(
+        (r.objective - reference).abs() < 1e-6 * reference,
+        "{} vs {reference}",
+        r.objective
+    );
+    // the optimum of the custom cost is no worse on it than the ∫τᵀτ plan
+    let q = task_with(
+        scara_viscous_only(),
+        Objective::minimum_torque_squared(4),
+        Duration::Fixed(0.9),
+    );
+    let rq = q.solver(Settings::default()).unwrap().solve(&q);
+    assert_eq!(rq.status, SolveStatus::Solved);
+    assert!(
+        r.objective <= p.objective(&rq.w, &[]) + 1e-9,
+        "{} vs {}",
+        r.objective,
+        p.objective(&rq.w, &[])
+    );
+}
+
+#[test]
+fn bad_custom_costs_are_rejected() {
+    let with = |c: CustomCost| {
+        SplineProblem::new(SplineSpec {
+            objective: Objective {
+                custom_terminal: vec![c],
+                ..Objective::default()
+            },
+            parameters: vec![0.0],
+            ..SplineSpec::new(scara())
+        })
+    };
+    let sq = || WeightedSquares {
+        weights: vec![1.0],
+        target: vec![0.0],
+    };
+    let e = with(CustomCost::new(
+        vec![PointTerm::TipPosition {
+            axis: 0,
+            parameter: Some(0),
+            velocity: 0.0,
+        }],
+        sq(),
+    ))
+    .unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidSetting { name, .. } if name.contains("custom cost term parameter")),
+        "{e}"
+    );
+    let e = with(CustomCost::new(vec![], sq())).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidSetting { value, .. } if value == 0.0),
+        "{e}"
+    );
+    let e = with(CustomCost::new(vec![PointTerm::JointTorque; 9], sq())).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidSetting { value, .. } if value == 36.0),
+        "{e}"
+    );
 }
