@@ -36,22 +36,21 @@ fn task_with(model: DynamicModel, objective: Objective, duration: Duration) -> S
     SplineProblem::new(spec).unwrap()
 }
 
-/// `∫₀ᵀ Σ τ_i² dt` of a trajectory by composite Simpson on 20 000 intervals.
-fn torque_squared_simpson(traj: &Trajectory) -> f64 {
+/// `∫₀ᵀ g(τ(t)) dt` of a trajectory's joint torques by composite Simpson on 20 000 intervals.
+fn torque_integral_simpson(traj: &Trajectory, g: impl Fn(&[f64]) -> f64) -> f64 {
     let (k, t_end) = (20_000, traj.duration());
     let h = t_end / k as f64;
-    let f = |t: f64| {
-        traj.joint_torques(t)
-            .unwrap()
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-    };
+    let f = |t: f64| g(&traj.joint_torques(t).unwrap());
     let mut s = f(0.0) + f(t_end);
     for j in 1..k {
         s += if j % 2 == 1 { 4.0 } else { 2.0 } * f(j as f64 * h);
     }
     s * h / 3.0
+}
+
+/// `∫₀ᵀ Σ τ_i² dt` of a trajectory (fine Simpson rule).
+fn torque_squared_simpson(traj: &Trajectory) -> f64 {
+    torque_integral_simpson(traj, |tau| tau.iter().map(|x| x * x).sum())
 }
 
 fn mixed_objective() -> Objective {
@@ -88,27 +87,36 @@ fn mixed_objective() -> Objective {
     }
 }
 
-#[test]
-fn cost_term_derivatives_match_finite_differences() {
-    // Free end (so that the Mayer terms are not constant), free T, path constraints as well.
+/// The task with a free end (so that the Mayer terms are not constant) and a free `T`.
+fn free_task(objective: Objective) -> SplineProblem {
     let base = task(
-        mixed_objective(),
+        objective,
         Duration::Free {
             initial: 0.6,
             lower: 0.1,
             upper: 5.0,
         },
     );
-    let spec = SplineSpec {
+    SplineProblem::new(SplineSpec {
         end: Boundary::Free,
         ..base.spec().clone()
-    };
-    let p = SplineProblem::new(spec).unwrap();
+    })
+    .unwrap()
+}
+
+/// The initial point of `p`, perturbed so that no term is at a special value.
+fn perturbed_start(p: &SplineProblem) -> Vec<f64> {
     let mut w = vec![0.0; p.num_variables()];
     p.initial_point(&mut w);
     for (k, x) in w.iter_mut().enumerate() {
         *x += 0.05 * ((k as f64) * 0.61).sin();
     }
+    w
+}
+
+/// Gradient, Jacobian and Hessian of `p` at `w` against central differences, with and
+/// without constraint multipliers.
+fn assert_derivatives_match_finite_differences(p: &SplineProblem, w: &[f64]) {
     for (sigma, lambda) in [(1.0, 0.0), (0.7, 0.3)] {
         let opts = bahn_nlp::check::CheckOptions {
             lambda: Some(vec![lambda; p.num_constraints()]),
@@ -116,10 +124,17 @@ fn cost_term_derivatives_match_finite_differences() {
             tol: 1e-5,
             ..Default::default()
         };
-        let report = bahn_nlp::check::check_derivatives(&p, &w, &[], &opts).unwrap();
+        let report = bahn_nlp::check::check_derivatives(p, w, &[], &opts).unwrap();
         assert!(report.compared > 3000, "{report:?}");
         assert!(report.passed(), "σ = {sigma}: {report:?}");
     }
+}
+
+#[test]
+fn cost_term_derivatives_match_finite_differences() {
+    // path constraints as well
+    let p = free_task(mixed_objective());
+    assert_derivatives_match_finite_differences(&p, &perturbed_start(&p));
 }
 
 /// The SCARA4 without Coulomb friction: its smooth sign `tanh(q̇/ε)` with `ε = 0.01 rad/s`
@@ -367,31 +382,6 @@ fn dense_hessian(p: &SplineProblem, w: &[f64], sigma: f64, lambda: &[f64]) -> Ve
     h
 }
 
-fn free_task(objective: Objective) -> SplineProblem {
-    let base = task(
-        objective,
-        Duration::Free {
-            initial: 0.6,
-            lower: 0.1,
-            upper: 5.0,
-        },
-    );
-    SplineProblem::new(SplineSpec {
-        end: Boundary::Free,
-        ..base.spec().clone()
-    })
-    .unwrap()
-}
-
-fn perturbed_start(p: &SplineProblem) -> Vec<f64> {
-    let mut w = vec![0.0; p.num_variables()];
-    p.initial_point(&mut w);
-    for (k, x) in w.iter_mut().enumerate() {
-        *x += 0.05 * ((k as f64) * 0.61).sin();
-    }
-    w
-}
-
 #[test]
 fn custom_least_squares_reproduce_the_built_in_cost_terms() {
     let builtin = mixed_objective();
@@ -467,18 +457,7 @@ fn non_quadratic_objective() -> Objective {
 #[test]
 fn custom_cost_derivatives_match_finite_differences() {
     let p = free_task(non_quadratic_objective());
-    let w = perturbed_start(&p);
-    for (sigma, lambda) in [(1.0, 0.0), (0.7, 0.3)] {
-        let opts = bahn_nlp::check::CheckOptions {
-            lambda: Some(vec![lambda; p.num_constraints()]),
-            sigma,
-            tol: 1e-5,
-            ..Default::default()
-        };
-        let report = bahn_nlp::check::check_derivatives(&p, &w, &[], &opts).unwrap();
-        assert!(report.compared > 3000, "{report:?}");
-        assert!(report.passed(), "σ = {sigma}: {report:?}");
-    }
+    assert_derivatives_match_finite_differences(&p, &perturbed_start(&p));
 }
 
 /// A solve with a user-written Lagrange term `∫ Σ log cosh(τ_i) dt`: it converges, and its
@@ -505,21 +484,9 @@ fn custom_integral_solve_matches_a_fine_simpson_rule() {
     let r = solver.solve(&p);
     assert_eq!(r.status, SolveStatus::Solved);
     let traj = p.trajectory(&r.w).unwrap();
-    let (k, t_end) = (20_000, traj.duration());
-    let h = t_end / k as f64;
-    let f = |t: f64| {
-        traj.joint_torques(t)
-            .unwrap()
-            .iter()
-            .zip(&scale)
-            .map(|(x, a)| a * x.cosh().ln())
-            .sum::<f64>()
-    };
-    let mut s = f(0.0) + f(t_end);
-    for j in 1..k {
-        s += if j % 2 == 1 { 4.0 } else { 2.0 } * f(j as f64 * h);
-    }
-    let reference = s * h / 3.0;
+    let reference = torque_integral_simpson(&traj, |tau| {
+        tau.iter().zip(&scale).map(|(x, a)| a * x.cosh().ln()).sum()
+    });
     assert!(reference > 1e-3, "{reference}");
     assert!(
         (r.objective - reference).abs() < 1e-6 * reference,
