@@ -282,11 +282,13 @@ pub trait CostFunction: core::fmt::Debug + Send + Sync + 'static {
     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T;
 }
 
-/// Object-safe form of a [`CostFunction`]: value, and value with gradient and Hessian
-/// (row-major `|y| × |y|`).
+/// Object-safe form of a [`CostFunction`] (`|y| ≤ MAX_COST_INPUTS`, checked by
+/// [`SplineProblem::new`]): the value; the value with the gradient (`|y|` dual passes); the
+/// Hessian (row-major `|y| × |y|`, `|y|(|y|+1)/2` hyper-dual passes).
 trait ErasedCost: core::fmt::Debug + Send + Sync {
     fn value(&self, y: &[f64]) -> f64;
-    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64;
+    fn gradient(&self, y: &[f64], grad: &mut [f64]) -> f64;
+    fn hessian(&self, y: &[f64], hess: &mut [f64]);
 }
 
 impl<C: CostFunction> ErasedCost for C {
@@ -294,23 +296,31 @@ impl<C: CostFunction> ErasedCost for C {
         self.eval(y)
     }
 
-    fn derivatives(&self, y: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+    fn gradient(&self, y: &[f64], grad: &mut [f64]) -> f64 {
+        debug_assert!(y.len() <= MAX_COST_INPUTS);
         let m = y.len().min(MAX_COST_INPUTS);
-        let mut xd = [Dual64::from_re(0.0); MAX_COST_INPUTS];
-        let mut xh = [HyperDual64::from_re(0.0); MAX_COST_INPUTS];
+        let mut x = [Dual64::from_re(0.0); MAX_COST_INPUTS];
         for k in 0..m {
-            xd[k] = Dual64::from_re(y[k]);
-            xh[k] = HyperDual64::from_re(y[k]);
+            x[k] = Dual64::from_re(y[k]);
         }
-        let mut od = [Dual64::from_re(0.0)];
-        jacobian_by_columns(&mut xd[..m], &mut od, &mut grad[..m], |x, o| {
+        let mut out = [Dual64::from_re(0.0)];
+        jacobian_by_columns(&mut x[..m], &mut out, &mut grad[..m], |x, o| {
             o[0] = self.eval(x)
         });
-        let mut oh = [HyperDual64::from_re(0.0)];
-        hessian_by_pairs(&mut xh[..m], &mut oh, &[1.0], &mut hess[..m * m], |x, o| {
+        out[0].re
+    }
+
+    fn hessian(&self, y: &[f64], hess: &mut [f64]) {
+        debug_assert!(y.len() <= MAX_COST_INPUTS);
+        let m = y.len().min(MAX_COST_INPUTS);
+        let mut x = [HyperDual64::from_re(0.0); MAX_COST_INPUTS];
+        for k in 0..m {
+            x[k] = HyperDual64::from_re(y[k]);
+        }
+        let mut out = [HyperDual64::from_re(0.0)];
+        hessian_by_pairs(&mut x[..m], &mut out, &[1.0], &mut hess[..m * m], |x, o| {
             o[0] = self.eval(x)
         });
-        self.eval(&y[..m])
     }
 }
 
@@ -1655,8 +1665,9 @@ impl SplineProblem {
         }
     }
 
-    /// The cost of one objective site, `Σ w r²` (times `c T` at quadrature nodes), with the
-    /// residuals `r = out − target` left in `out`. `z` must hold the site's point.
+    /// The cost of one objective site, `Σ w r²` or a user-written `φ(out)` (times `c T` at
+    /// quadrature nodes), with the residuals `r = out − target` (user-written: the outputs)
+    /// left in `out`. `z` must hold the site's point.
     fn cost_value(&self, c: &CostSite, z: &[f64], out: &mut [f64]) -> Result<f64> {
         let m = c.weights.len();
         self.eval.values(
@@ -1681,9 +1692,10 @@ impl SplineProblem {
         Ok(c.quadrature.map_or(sum, |q| q * z[3 * self.n] * sum))
     }
 
-    /// For one objective site at the point in `s.z`: the residuals into `s.out`, their
-    /// Jacobian into `s.jac`, `∇_z S` into `s.gz`; returns `S = Σ w r²`. The site's cost is
-    /// `S`, or `c T S` at a quadrature node.
+    /// For one objective site at the point in `s.z`: the residuals (user-written cost: the
+    /// outputs, with `∂φ/∂y` in `s.phi_grad`) into `s.out`, their Jacobian into `s.jac`,
+    /// `∇_z S` into `s.gz`; returns `S = Σ w r²` or `φ(out)`. The site's cost is `S`, or
+    /// `c T S` at a quadrature node.
     fn cost_gradient(&self, c: &CostSite, s: &mut Scratch) -> Result<f64> {
         let (m, nz) = (c.weights.len(), 3 * self.n + 1);
         self.eval.values(
@@ -1704,8 +1716,7 @@ impl SplineProblem {
         )?;
         s.gz.fill(0.0);
         if let Some(f) = &c.function {
-            // φ, ∂φ/∂y and ∂²φ/∂y² (the latter for `cost_hessian`)
-            let phi = f.derivatives(&s.out[..m], &mut s.phi_grad, &mut s.phi_hess);
+            let phi = f.gradient(&s.out[..m], &mut s.phi_grad);
             for o in 0..m {
                 let d = s.phi_grad[o];
                 for (g, j) in s.gz.iter_mut().zip(&s.jac[o * nz..(o + 1) * nz]) {
@@ -1755,6 +1766,9 @@ impl SplineProblem {
             let m = c.weights.len();
             self.site_point(&c.site, &s.ctrl, t, &mut s.z);
             self.cost_gradient(c, s)?;
+            if let Some(f) = &c.function {
+                f.hessian(&s.out[..m], &mut s.phi_hess);
+            }
             let scale = sigma * c.quadrature.map_or(1.0, |q| q * t);
             for o in 0..m {
                 s.weights[o] = match c.function {

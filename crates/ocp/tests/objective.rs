@@ -426,9 +426,12 @@ fn custom_least_squares_reproduce_the_built_in_cost_terms() {
     }
 }
 
+/// Custom Lagrange and Mayer terms next to built-in ones.
 fn non_quadratic_objective() -> Objective {
     Objective {
         time: 0.2,
+        integral: vec![CostTerm::new(PointTerm::JointVelocity, vec![0.1; 4])],
+        terminal: vec![CostTerm::new(PointTerm::JointPosition, vec![0.5; 4])],
         custom_integral: vec![CustomCost::new(
             vec![PointTerm::JointTorque],
             LogCoshCoupled {
@@ -543,6 +546,8 @@ fn bad_custom_costs_are_rejected() {
         matches!(e, OcpError::InvalidSetting { value, .. } if value == 0.0),
         "{e}"
     );
+    // 8 × 4 torques = MAX_COST_INPUTS inputs are accepted, 9 × 4 are not
+    assert!(with(CustomCost::new(vec![PointTerm::JointTorque; 8], sq())).is_ok());
     let e = with(CustomCost::new(vec![PointTerm::JointTorque; 9], sq())).unwrap_err();
     assert!(
         matches!(e, OcpError::InvalidSetting { value, .. } if value == 36.0),
