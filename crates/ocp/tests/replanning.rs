@@ -1,0 +1,152 @@
+//! Re-planning the SCARA4 conveyor pick with parametric sensitivities (thesis Section 2.1.3,
+//! applied as in its Table 4.3): the object's position Δx on the belt moves from its nominal
+//! 0.80 m, and iterative+ (Algorithm 2) starts from the nominal plan instead of a new solve.
+//! Its answer must be admissible and equal the optimum of a fresh solve at the perturbed Δx,
+//! or be reported as a failure; the re-planning entry point then falls back to a warm exact
+//! solve.
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::sensitivity::{
+    ApproximationStatus, DEFAULT_ORDER, Method, Sensitivity, SensitivityError, SensitivitySettings,
+};
+use bahn_nlp::{Problem, Settings, SolveStatus};
+use bahn_ocp::SplineProblem;
+use bahn_ocp::scara4::{self, Variant};
+
+fn model() -> DynamicModel {
+    scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")).unwrap()
+}
+
+const PERTURBED: [f64; 8] = [0.76, 0.78, 0.79, 0.795, 0.805, 0.81, 0.82, 0.84];
+
+/// The optimal objective of a fresh cold solve of the problem built at `dx`.
+fn fresh_optimum(dx: f64, variant: Variant) -> f64 {
+    let fresh = scara4::problem(model(), dx, variant).unwrap();
+    let r = fresh.solver(Settings::default()).unwrap().solve(&fresh);
+    assert_eq!(r.status, SolveStatus::Solved, "reference at Δx = {dx}");
+    r.objective
+}
+
+/// The nominal problem (Δx = 0.80), its solve with `tol` and the sensitivities at it.
+fn nominal(variant: Variant, tol: f64) -> (SplineProblem, Vec<f64>, bahn_nlp::Solver) {
+    let p = scara4::problem(model(), 0.80, variant).unwrap();
+    let p_nom = p.spec().parameters.clone();
+    let settings = Settings {
+        tol,
+        ..Settings::default()
+    };
+    let solver = p.solver(settings).unwrap();
+    (p, p_nom, solver)
+}
+
+/// iterative+ at every perturbed Δx: the number that succeed and match the fresh optimum
+/// (1e-6 relative), the number reported as failures, and a log line per case. A success
+/// that is inadmissible or another optimum fails the test.
+fn replan(variant: Variant, tol: f64) -> (usize, usize, Vec<String>) {
+    let (p, p_nom, mut solver) = nominal(variant, tol);
+    let nom = solver.solve(&p);
+    assert_eq!(nom.status, SolveStatus::Solved);
+    let mut s = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    let (mut ok, mut failed, mut log) = (0, 0, Vec::new());
+    for dx in PERTURBED {
+        let p_pert = [dx, p_nom[1]];
+        s.iterative_plus(&p, &p_pert, &mut a).unwrap();
+        if a.is_success() {
+            assert!(a.admissible && a.status == ApproximationStatus::Converged);
+            let (j, j_ref) = (p.objective(&a.w, &p_pert), fresh_optimum(dx, variant));
+            assert!(
+                (j - j_ref).abs() <= 1e-6 * j_ref.abs(),
+                "Δx {dx}: J {j} vs a fresh solve {j_ref}"
+            );
+            ok += 1;
+            log.push(format!(
+                "Δx {dx}: J {j:.9} vs fresh {j_ref:.9} ({:.1e} relative), {} iterations, {} active-set changes, {} factorizations",
+                (j - j_ref).abs() / j_ref.abs(),
+                a.iterations,
+                a.active_set_changes,
+                a.factorizations
+            ));
+        } else {
+            failed += 1;
+            log.push(format!(
+                "Δx {dx}: reported {:?} after {} iterations",
+                a.status, a.iterations
+            ));
+        }
+    }
+    println!("{variant:?}:\n{}", log.join("\n"));
+    (ok, failed, log)
+}
+
+#[test]
+fn iterative_plus_replans_the_minimum_energy_plan() {
+    // measured: all 8 perturbations (Δx 0.76 … 0.84) succeed, within 3e-9 relative of a
+    // fresh solve, in 3 to 11 iterations with 0 to 2 active-set changes
+    let (ok, _, log) = replan(Variant::Energy { duration: 0.5 }, Settings::default().tol);
+    assert!(ok >= 7, "{ok}/8:\n{}", log.join("\n"));
+}
+
+#[test]
+fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
+    // With the default tolerance the nominal interior-point solution leaves dozens of rows
+    // with slack × multiplier ≈ μ (no clear active set): the sensitivities do not exist and
+    // this is reported, not guessed.
+    let (p, p_nom, mut solver) = nominal(Variant::Acceleration, Settings::default().tol);
+    let nom = solver.solve(&p);
+    assert_eq!(nom.status, SolveStatus::Solved);
+    let e = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SensitivityError::SoscViolated { .. } | SensitivityError::LicqViolated { .. }
+        ),
+        "{e}"
+    );
+    // A tight nominal solve identifies the active set; small perturbations re-plan, the
+    // others are reported as failures (a linear objective: dropping a row leaves a direction
+    // without curvature, the Newton-type matrix becomes singular).
+    let (ok, failed, log) = replan(Variant::Acceleration, 1e-10);
+    assert!(
+        ok >= 1 && ok + failed == PERTURBED.len(),
+        "{}",
+        log.join("\n")
+    );
+    // The re-planning entry point answers every case: iterative+ where it succeeds, else a
+    // warm-started exact solve. Admissibility at 1e-7 relative: the interior-point solution
+    // may exceed its relaxed bounds by its primal residual (at Δx = 0.76 by 1.1e-6 on an
+    // 80 rad/s² row, 1.4e-8 relative), which the default 1e-8 reports as inadmissible.
+    let (p, p_nom, mut solver) = nominal(Variant::Acceleration, 1e-10);
+    let nom = solver.solve(&p);
+    let settings = SensitivitySettings {
+        feasibility_tol: 1e-7,
+        ..SensitivitySettings::default()
+    };
+    let mut s = Sensitivity::new(&p, &p_nom, &nom, settings).unwrap();
+    let mut a = s.new_approximation();
+    let mut methods = Vec::new();
+    for dx in PERTURBED {
+        let p_pert = [dx, p_nom[1]];
+        s.approximate(&p, &p_pert, &DEFAULT_ORDER, Some(&mut solver), &mut a)
+            .unwrap();
+        assert!(
+            a.is_success() && a.admissible,
+            "Δx {dx}: {:?} {:?}, violation {:e} at row {:?}",
+            a.method,
+            a.status,
+            a.max_violation,
+            a.worst_row
+        );
+        let (j, j_ref) = (
+            p.objective(&a.w, &p_pert),
+            fresh_optimum(dx, Variant::Acceleration),
+        );
+        assert!(
+            (j - j_ref).abs() <= 1e-6 * j_ref,
+            "Δx {dx}: T {j} vs {j_ref}"
+        );
+        methods.push(a.method);
+    }
+    assert!(methods.contains(&Method::IterativePlus), "{methods:?}");
+    assert!(methods.contains(&Method::ExactWarm), "{methods:?}");
+}
