@@ -4,8 +4,9 @@
 //! primal-dual solution), in the same run. Problems: the thesis example (2.1.28)
 //! at p = 1 → 2.5 (the active set changes) and the parametric pendulum OCP for
 //! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
-//! active set). A summary table with the ratios is printed before the criterion
-//! runs.
+//! active set), and the SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s)
+//! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes). A summary table
+//! with the ratios is printed before the criterion runs.
 
 #[path = "../../crates/nlp/tests/common/param_ocp.rs"]
 mod param_ocp;
@@ -132,6 +133,25 @@ fn bench_case<P: Problem>(cr: &mut Criterion, c: &Case<P>) {
     g.finish();
 }
 
+fn scara4_energy() -> Case<bahn_ocp::SplineProblem> {
+    let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"))
+        .expect("SCARA4 model");
+    let problem = bahn_ocp::scara4::problem(
+        model,
+        0.80,
+        bahn_ocp::scara4::Variant::Energy { duration: 0.5 },
+    )
+    .expect("SCARA4 problem");
+    let p_nom = problem.spec().parameters.clone();
+    let p_pert = vec![0.78, p_nom[1]];
+    Case {
+        name: "scara4_energy_dx0.80_to_0.78".into(),
+        problem,
+        p_nom,
+        p_pert,
+    }
+}
+
 fn benches(cr: &mut Criterion) {
     let th = Case {
         name: "thesis_2.1.28".into(),
@@ -148,14 +168,17 @@ fn benches(cr: &mut Criterion) {
             p_pert: vec![1.05, 1.0],
         })
         .collect();
+    let scara = scara4_energy();
     summary(&th);
     for c in &ocps {
         summary(c);
     }
+    summary(&scara);
     bench_case(cr, &th);
     for c in &ocps {
         bench_case(cr, c);
     }
+    bench_case(cr, &scara);
 }
 
 criterion_group! {

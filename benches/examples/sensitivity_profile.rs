@@ -1,9 +1,10 @@
-//! A loop of one sensitivity method on the parametric pendulum OCP, for profiling
-//! (`perf record`): the nominal solve and `Sensitivity::new` once, then the method
-//! `reps` times at p = (1, 1) → (1.05, 1), with the mean time per call and the
-//! certified result of the last call (stationarity, largest violation, counters).
+//! A loop of one sensitivity method for profiling (`perf record`): the nominal solve and
+//! `Sensitivity::new` once, then the method `reps` times, with the mean time per call and the
+//! certified result of the last call (stationarity, largest violation, counters). Problems:
+//! the parametric pendulum OCP with N stages at p = (1, 1) → (1.05, 1), or (`scara`) the
+//! SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s) at Δx = 0.80 → 0.78 m.
 //!
-//! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N] [reps] [method]`
+//! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N|scara] [reps] [method]`
 //! (method: `iterative+` (default), `iterative`, `first-order`, `exact-warm`; the
 //! environment variable `BAHN_KKT_TOL` overrides `SensitivitySettings::kkt_tol`).
 
@@ -11,34 +12,62 @@
 mod param_ocp;
 
 use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
-use bahn_nlp::{Settings, Solver};
+use bahn_nlp::{Problem, Settings, Solver};
 use std::hint::black_box;
 use std::time::Instant;
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let n: usize = args.next().map_or(200, |s| s.parse().expect("N"));
+    let which = args.next().unwrap_or_else(|| "200".into());
     let reps: usize = args.next().map_or(10_000, |s| s.parse().expect("reps"));
     let method = args.next().unwrap_or_else(|| "iterative+".into());
+    if which == "scara" {
+        let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"))
+            .expect("SCARA4 model");
+        let variant = bahn_ocp::scara4::Variant::Energy { duration: 0.5 };
+        let problem = bahn_ocp::scara4::problem(model, 0.80, variant).expect("problem");
+        let p_nom = problem.spec().parameters.clone();
+        let p_pert = [0.78, p_nom[1]];
+        run(&problem, &p_nom, &p_pert, &which, reps, &method);
+    } else {
+        let n: usize = which.parse().expect("N or scara");
+        let problem = param_ocp::pendulum(n, 2.0, 1.0);
+        run(
+            &problem,
+            &param_ocp::P_NOM,
+            &[1.05, 1.0],
+            &which,
+            reps,
+            &method,
+        );
+    }
+}
+
+fn run<P: Problem>(
+    problem: &P,
+    p_nom: &[f64],
+    p_pert: &[f64],
+    which: &str,
+    reps: usize,
+    method: &str,
+) {
     let mut settings = SensitivitySettings::default();
     if let Ok(tol) = std::env::var("BAHN_KKT_TOL") {
         settings.kkt_tol = tol.parse().expect("BAHN_KKT_TOL");
     }
-    let problem = param_ocp::pendulum(n, 2.0, 1.0);
-    let mut solver = Solver::new(&problem, Settings::default()).expect("solver");
-    solver.set_parameters(&param_ocp::P_NOM).expect("p_nom");
-    let nom = solver.solve(&problem);
+    let mut solver = Solver::new(problem, Settings::default()).expect("solver");
+    solver.set_parameters(p_nom).expect("p_nom");
+    let nom = solver.solve(problem);
     assert!(nom.status.is_success(), "nominal solve: {:?}", nom.status);
-    let mut s = Sensitivity::new(&problem, &param_ocp::P_NOM, &nom, settings).expect("sensitivity");
-    let p_pert = [1.05, 1.0];
+    let mut s = Sensitivity::new(problem, p_nom, &nom, settings).expect("sensitivity");
     let mut a = s.new_approximation();
     let t = Instant::now();
     for _ in 0..reps {
-        match method.as_str() {
-            "iterative+" => s.iterative_plus(&problem, &p_pert, &mut a),
-            "iterative" => s.iterative(&problem, &p_pert, &mut a),
-            "first-order" => s.first_order(&problem, &p_pert, &mut a),
-            "exact-warm" => s.exact_warm(&problem, &p_pert, &mut solver, &mut a),
+        match method {
+            "iterative+" => s.iterative_plus(problem, p_pert, &mut a),
+            "iterative" => s.iterative(problem, p_pert, &mut a),
+            "first-order" => s.first_order(problem, p_pert, &mut a),
+            "exact-warm" => s.exact_warm(problem, p_pert, &mut solver, &mut a),
             other => panic!("unknown method {other}"),
         }
         .expect("approximation");
@@ -46,7 +75,7 @@ fn main() {
     }
     let per = t.elapsed().as_secs_f64() / reps as f64;
     println!(
-        "{method} N={n}: {:.2} µs per call; {:?}, admissible {}, stationarity {:.1e}, max violation {:.1e}, iterations {}, active-set changes {}, factorizations {}, solves {}",
+        "{method} {which}: {:.2} µs per call; {:?}, admissible {}, stationarity {:.1e}, max violation {:.1e}, iterations {}, active-set changes {}, factorizations {}, solves {}",
         per * 1e6,
         a.status,
         a.admissible,
