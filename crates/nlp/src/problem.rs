@@ -70,6 +70,36 @@ pub trait Problem {
     /// Values of `σ ∇²f + Σ λᵢ ∇²gᵢ` in the order of [`Problem::hessian_structure`].
     fn hessian_values(&self, w: &[f64], p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]);
 
+    /// `out ← J(w, p)ᵀ v` (length n) for row weights `v` (length m, e.g. multipliers), when
+    /// the problem forms it more cheaply than its Jacobian (an adjoint pass); returns `true`
+    /// then. Optional: the default returns `false` and leaves `out` alone, and callers use
+    /// [`Problem::jacobian_values`] (the sensitivity iterations evaluate the Jacobian only
+    /// where they need its entries when this is provided).
+    ///
+    /// ```
+    /// # use bahn_nlp::Problem;
+    /// # struct P;
+    /// # impl Problem for P {
+    /// #  fn num_variables(&self) -> usize { 1 } fn num_constraints(&self) -> usize { 0 }
+    /// #  fn bounds(&self, _: &mut [f64], _: &mut [f64], _: &mut [f64], _: &mut [f64]) {}
+    /// #  fn initial_point(&self, w: &mut [f64]) { w[0] = 0.0 }
+    /// #  fn objective(&self, w: &[f64], _: &[f64]) -> f64 { w[0] * w[0] }
+    /// #  fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) { g[0] = 2.0 * w[0] }
+    /// #  fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn jacobian_structure(&self) -> Vec<(usize, usize)> { vec![] }
+    /// #  fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn hessian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0)] }
+    /// #  fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) { v[0] = 2.0 * s }
+    /// # }
+    /// let mut out = [7.0];
+    /// assert!(!P.jacobian_transpose_product(&[0.0], &[], &[], &mut out));
+    /// assert_eq!(out, [7.0]);
+    /// ```
+    fn jacobian_transpose_product(&self, w: &[f64], p: &[f64], v: &[f64], out: &mut [f64]) -> bool {
+        let _ = (w, p, v, out);
+        false
+    }
+
     /// ∂f/∂p (length np). Optional; the default reports [`NlpError::MissingDerivative`].
     ///
     /// ```

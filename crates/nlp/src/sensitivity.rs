@@ -719,6 +719,10 @@ pub struct Sensitivity {
     /// iterative schemes computed them already (reused by the certificate).
     cached_stat: Option<f64>,
     cached_viol: Option<(f64, Option<usize>, bool)>,
+    /// The problem forms `Jᵀν` without its Jacobian
+    /// ([`Problem::jacobian_transpose_product`]): the iterative schemes then evaluate the
+    /// Jacobian only for the steps that need its entries.
+    transpose_product: bool,
 }
 
 /// Index of the nominal factorization in `Sensitivity::fac` (made in
@@ -1147,6 +1151,7 @@ impl Sensitivity {
             qp: None,
             cached_stat: None,
             cached_viol: None,
+            transpose_product: false,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -1208,6 +1213,9 @@ impl Sensitivity {
             weakly_active: weak,
             licq_and_sosc: false,
         };
+        // Is Jᵀν available without the Jacobian? (probed at the nominal point)
+        s.transpose_product =
+            problem.jacobian_transpose_product(&w0, p_nom, &s.nu0[..m], &mut s.corr[..n]);
         // Factor the nominal active KKT matrix and check the inertia.
         s.state.copy_from_slice(&s.state0);
         s.factor_nominal()?;
@@ -1744,6 +1752,20 @@ impl Sensitivity {
         (viol, worst, ok)
     }
 
+    /// [`Sensitivity::stationarity`] with `Jᵀν` from
+    /// [`Problem::jacobian_transpose_product`] (into `corr[..n]`) instead of jv.
+    fn stationarity_by_product<P: Problem + ?Sized>(&mut self, problem: &P, p: &[f64]) -> f64 {
+        let (n, m) = (self.n, self.m);
+        problem.jacobian_transpose_product(&self.w, p, &self.nu[..m], &mut self.corr[..n]);
+        for j in 0..n {
+            self.rhs[j] = self.grad[j] + self.corr[j];
+        }
+        for (k, &j) in self.bvar.iter().enumerate() {
+            self.rhs[j] += self.nu[m + k];
+        }
+        max_abs(0.0, &self.rhs[..n])
+    }
+
     /// ‖∇f + Jᵀν‖∞ with the current grad, jv, nu (rhs[..n] as scratch).
     fn stationarity(&mut self) -> f64 {
         let n = self.n;
@@ -2146,6 +2168,7 @@ impl Sensitivity {
         self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
         let mut have_matrix = false; // a matrix for `state` is set up
+        let mut jv_current = false; // jv holds the Jacobian at the iterate
         let mut evaluated;
         loop {
             evaluated = false;
@@ -2161,7 +2184,6 @@ impl Sensitivity {
                 status = ApproximationStatus::EvaluationError;
                 break;
             }
-            problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
             problem.gradient(&self.w, p_pert, &mut self.grad);
             evaluated = true;
             // active-set update (iterative+)
@@ -2205,15 +2227,25 @@ impl Sensitivity {
                     }
                 }
             }
-            // residual of the current active set
-            let stat = self.stationarity();
-            // a non-finite jv or grad entry makes an entry of ∇f + Jᵀν, hence
+            // residual of the current active set: ∇f + Jᵀν from the Jacobian's entries
+            // when this step needs them (a new matrix), else from Jᵀν directly
+            let stat = if self.transpose_product && !(exact || changed || !have_matrix) {
+                jv_current = false;
+                self.stationarity_by_product(problem, p_pert)
+            } else {
+                problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
+                jv_current = true;
+                self.stationarity()
+            };
+            // a non-finite jv (Jᵀν) or grad entry makes an entry of ∇f + Jᵀν, hence
             // the sum, non-finite (`max_abs` ignores NaN)
             let sum: f64 = self.rhs[..n].iter().sum();
-            if !sum.is_finite()
-                && (self.jv.iter().any(|v| !v.is_finite())
-                    || self.grad.iter().any(|v| !v.is_finite()))
-            {
+            let jac_finite = if jv_current {
+                self.jv.iter().all(|v| v.is_finite())
+            } else {
+                self.corr[..n].iter().all(|v| v.is_finite())
+            };
+            if !sum.is_finite() && (!jac_finite || self.grad.iter().any(|v| !v.is_finite())) {
                 // as a failed evaluation before: the certificate re-evaluates
                 status = ApproximationStatus::EvaluationError;
                 evaluated = false;
@@ -2272,6 +2304,11 @@ impl Sensitivity {
             self.step_rows_rhs();
             let removed_before = removed;
             let mut ok = true;
+            if (exact || changed || !have_matrix) && !jv_current {
+                // exact Newton from this step on: the matrix needs the Jacobian
+                problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
+                jv_current = true;
+            }
             if exact {
                 ok = self.factor_current();
                 if !ok && update && !self.added.is_empty() {
@@ -2306,6 +2343,9 @@ impl Sensitivity {
         let mut second = SecondOrder::NotChecked;
         if status == ApproximationStatus::Converged {
             if self.settings.exact_second_order_check {
+                if !jv_current {
+                    problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
+                }
                 problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
                 if self.hv.iter().all(|v| v.is_finite()) {
                     // c, jv are those of the returned point (evaluated above)

@@ -153,3 +153,140 @@ fn ocp_qp_approximation_is_second_order_accurate() {
     let ratio = errs[0] / errs[1];
     assert!(errs[0] < 5e-3 && ratio > 2.5, "errors {errs:?}");
 }
+
+/// The pendulum OCP with `Jᵀv` provided (here from its own Jacobian) and its direct Jacobian
+/// evaluations counted.
+struct WithTransposeProduct<'a> {
+    inner: &'a bahn_nlp::dual::BlockProblem,
+    structure: Vec<(usize, usize)>,
+    jacobian_calls: std::cell::Cell<usize>,
+}
+
+impl Problem for WithTransposeProduct<'_> {
+    fn num_variables(&self) -> usize {
+        self.inner.num_variables()
+    }
+    fn num_constraints(&self) -> usize {
+        self.inner.num_constraints()
+    }
+    fn num_parameters(&self) -> usize {
+        self.inner.num_parameters()
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        self.inner.bounds(wl, wu, gl, gu)
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        self.inner.initial_point(w)
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        self.inner.objective(w, p)
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        self.inner.gradient(w, p, g)
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        self.inner.constraints(w, p, g)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        self.inner.jacobian_structure()
+    }
+    fn jacobian_values(&self, w: &[f64], p: &[f64], v: &mut [f64]) {
+        self.jacobian_calls.set(self.jacobian_calls.get() + 1);
+        self.inner.jacobian_values(w, p, v)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        self.inner.hessian_structure()
+    }
+    fn hessian_values(&self, w: &[f64], p: &[f64], s: f64, l: &[f64], v: &mut [f64]) {
+        self.inner.hessian_values(w, p, s, l, v)
+    }
+    fn jacobian_transpose_product(&self, w: &[f64], p: &[f64], v: &[f64], out: &mut [f64]) -> bool {
+        let mut vals = vec![0.0; self.structure.len()];
+        self.inner.jacobian_values(w, p, &mut vals);
+        out.fill(0.0);
+        for (&(r, c), &x) in self.structure.iter().zip(&vals) {
+            out[c] += x * v[r];
+        }
+        true
+    }
+    fn objective_parameter_gradient(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        o: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        self.inner.objective_parameter_gradient(w, p, o)
+    }
+    fn constraint_parameter_jacobian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        self.inner.constraint_parameter_jacobian_structure()
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        self.inner.constraint_parameter_jacobian_values(w, p, v)
+    }
+    fn lagrangian_mixed_hessian_structure(
+        &self,
+    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
+        self.inner.lagrangian_mixed_hessian_structure()
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        s: f64,
+        l: &[f64],
+        v: &mut [f64],
+    ) -> Result<(), bahn_nlp::NlpError> {
+        self.inner.lagrangian_mixed_hessian_values(w, p, s, l, v)
+    }
+}
+
+/// With `Jᵀv` provided, iterative+ evaluates the Jacobian only for the steps that build a
+/// matrix, and returns the same approximation.
+#[test]
+fn iterative_plus_uses_the_transpose_product_where_it_can() {
+    let bp = pendulum(50, T, U_MAX);
+    let nom = exact(&bp, &P_NOM);
+    let wrapped = WithTransposeProduct {
+        inner: &bp,
+        structure: bp.jacobian_structure(),
+        jacobian_calls: std::cell::Cell::new(0),
+    };
+    let mut plain = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+    let mut with =
+        Sensitivity::new(&wrapped, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+    let (mut a, mut b) = (plain.new_approximation(), with.new_approximation());
+    for pp in [[1.05, 1.0], [1.0, 1.1], [0.9, 1.05]] {
+        plain.iterative_plus(&bp, &pp, &mut a).unwrap();
+        wrapped.jacobian_calls.set(0);
+        with.iterative_plus(&wrapped, &pp, &mut b).unwrap();
+        assert!(
+            a.is_success() && b.is_success(),
+            "{pp:?}: {:?} / {:?}",
+            a.status,
+            b.status
+        );
+        assert_eq!(a.iterations, b.iterations, "{pp:?}");
+        assert_eq!(a.active_set_changes, b.active_set_changes, "{pp:?}");
+        let dw =
+            a.w.iter()
+                .zip(&b.w)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(dw <= 1e-12, "{pp:?}: |Δw| = {dw:e}");
+        // one Jacobian per step that changed the active set (or set up a matrix), not one
+        // per iterate
+        let calls = wrapped.jacobian_calls.get();
+        assert!(
+            calls <= a.active_set_changes + 1 && calls < a.iterations + 1,
+            "{pp:?}: {calls} Jacobian evaluations for {} iterations, {} changes",
+            a.iterations,
+            a.active_set_changes
+        );
+    }
+}

@@ -292,6 +292,19 @@ pub(crate) trait PointDerivatives {
         terms: &[PointTerm],
         jac: &mut [f64],
     ) -> Result<()>;
+    /// Gradient of `Σ weights_o out_o` w.r.t. `z` (length `3n + 1`): the product of the
+    /// Jacobian's transpose with `weights`, with one adjoint pass for all torque rows.
+    #[allow(clippy::too_many_arguments)]
+    fn weighted_gradient(
+        &self,
+        model: &DynamicModel,
+        z: &[f64],
+        tau: f64,
+        p: &[f64],
+        terms: &[PointTerm],
+        weights: &[f64],
+        grad: &mut [f64],
+    ) -> Result<()>;
     /// Dense symmetric Hessian of `Σ weights_o out_o` w.r.t. `z`, row-major `(3n+1)²`.
     fn hessian(
         &self,
@@ -694,6 +707,118 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
             &mut s.tip.0,
             &mut jac[..m * NZ],
         )
+    }
+
+    /// `Σ w_o ∇_z out_o` in the physical variables `x = (q, q̇, q̈)` by the structure of the
+    /// terms (as in [`Evaluator::hessian`]: torques by one adjoint RNEA with the weights as
+    /// `λ`, tip positions by the Jacobian's rows), then by the chain rule to `z`; with tip
+    /// velocities (terminal sites only) the weighted rows of the dual-number Jacobian.
+    fn weighted_gradient(
+        &self,
+        model: &DynamicModel,
+        z: &[f64],
+        tau: f64,
+        p: &[f64],
+        terms: &[PointTerm],
+        weights: &[f64],
+        grad: &mut [f64],
+    ) -> Result<()> {
+        let n = N;
+        let m = total_outputs(terms, n);
+        grad[..NZ].fill(0.0);
+        if terms.iter().any(PointTerm::uses_velocity_kinematics) {
+            let mut guard = self.first.borrow_mut();
+            let (ctx, out) = &mut *guard;
+            let zd: [DualSVec64<NZ>; NZ] = seed1(z);
+            eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
+            for (o, &w) in out[..m].iter().zip(weights) {
+                if let (Some(d), true) = (&o.eps.0, w != 0.0) {
+                    for (g, &x) in grad.iter_mut().zip(d.iter()) {
+                        *g += w * x;
+                    }
+                }
+            }
+            return Ok(());
+        }
+        let mut guard = self.second.borrow_mut();
+        let s = &mut *guard;
+        s.gx.fill(0.0);
+        s.lambda.fill(0.0);
+        let inv_t = 1.0 / z[3 * n];
+        let mut dt = 0.0;
+        let (mut any_tip, mut any_torque) = (false, false);
+        let mut o = 0;
+        for term in terms {
+            let k = term.num_outputs(n);
+            let w = &weights[o..o + k];
+            o += k;
+            if w.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            match term {
+                PointTerm::JointPosition => s.gx[..n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
+                PointTerm::JointVelocity => {
+                    s.gx[n..2 * n].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
+                }
+                PointTerm::JointAcceleration => {
+                    s.gx[2 * n..].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
+                }
+                PointTerm::JointTorque => {
+                    any_torque = true;
+                    s.lambda.iter_mut().zip(w).for_each(|(l, &x)| *l += x);
+                }
+                PointTerm::MotorTorque => {
+                    any_torque = true;
+                    for ((l, &x), d) in s.lambda.iter_mut().zip(w).zip(model.drives()) {
+                        *l += x / (d.gear_ratio * d.efficiency);
+                    }
+                }
+                PointTerm::TipPosition { velocity, .. } => {
+                    any_tip = true;
+                    dt -= w[0] * tau * velocity;
+                }
+                PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
+                    unreachable!("tip velocities take the dual-number path")
+                }
+            }
+        }
+        if any_tip {
+            let kin = &mut s.tip.0;
+            model.kinematics().forward_kinematics(kin, &z[..n])?;
+            let jac = kin.jacobian();
+            let mut o = 0;
+            for term in terms {
+                if let PointTerm::TipPosition { axis, .. } = term {
+                    for a in 0..n {
+                        s.gx[a] += weights[o] * jac[(3 + axis, a)];
+                    }
+                }
+                o += term.num_outputs(n);
+            }
+        }
+        if any_torque {
+            let a = &mut s.adjoint;
+            a.set_rates(z);
+            let [gq, gqd, gqdd] = &mut a.gf;
+            model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, &s.lambda, gq, gqd, gqdd)?;
+            for i in 0..n {
+                let (f, reflected) = drive_terms(model, i, a.qd[i]);
+                s.gx[i] += gq[i];
+                s.gx[n + i] += gqd[i] + s.lambda[i] * f.v1;
+                s.gx[2 * n + i] += gqdd[i] + s.lambda[i] * reflected;
+            }
+        }
+        // chain rule: q̇ = q'/T, q̈ = q''/T²
+        let inv_t2 = inv_t * inv_t;
+        for i in 0..n {
+            let (qd, qdd) = (z[n + i] * inv_t, z[2 * n + i] * inv_t2);
+            grad[i] = s.gx[i];
+            grad[n + i] = s.gx[n + i] * inv_t;
+            grad[2 * n + i] = s.gx[2 * n + i] * inv_t2;
+            dt -= (s.gx[n + i] * qd + 2.0 * s.gx[2 * n + i] * qdd) * inv_t;
+        }
+        grad[3 * n] = dt;
+        Ok(())
     }
 
     /// The Hessian of `L = Σ w_o out_o` by the structure of the terms, in the physical

@@ -2019,6 +2019,66 @@ impl Problem for SplineProblem {
         }
     }
 
+    /// `Jᵀ v` without the Jacobian: the box rows from their coefficients, each site by
+    /// [`PointDerivatives::weighted_gradient`] (one adjoint RNEA for all torque rows of a
+    /// check point instead of one per row) and the chain rule to the control points.
+    fn jacobian_transpose_product(&self, w: &[f64], p: &[f64], v: &[f64], out: &mut [f64]) -> bool {
+        out.fill(0.0);
+        let t = self.duration(w);
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        self.fill_ctrl(w, &mut s.ctrl);
+        let n = self.n;
+        for (row, b) in self.box_rows.iter().enumerate() {
+            let lam = v[row];
+            if lam == 0.0 {
+                continue;
+            }
+            let k = b.order as i32;
+            let tk = t.powi(-k);
+            for r in 0..=b.order {
+                if let Some(var) = self.var_of[(b.index + r) * n + b.joint] {
+                    out[var] += lam * b.coeff[r] * tk;
+                }
+            }
+            if let Some(tv) = self.t_var {
+                out[tv] -= lam * (k as f64) * self.box_value(b, &s.ctrl) * tk / t;
+            }
+        }
+        for site in &self.sites {
+            let m = site.rows.len();
+            for (o, &r) in site.rows.iter().enumerate() {
+                s.weights[o] = v[r];
+            }
+            if s.weights[..m].iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            self.site_point(site, &s.ctrl, t, &mut s.z);
+            if self
+                .eval
+                .weighted_gradient(
+                    &self.spec.model,
+                    &s.z,
+                    site.tau,
+                    p,
+                    &site.terms,
+                    &s.weights[..m],
+                    &mut s.gz,
+                )
+                .is_err()
+            {
+                poison(out);
+                return true;
+            }
+            let nl = site.vars.len();
+            self.chain_row(site, &s.gz, &mut s.g_loc[..nl]);
+            for (u, &var) in site.vars.iter().enumerate() {
+                out[var] += s.g_loc[u];
+            }
+        }
+        true
+    }
+
     fn hessian_structure(&self) -> Vec<(usize, usize)> {
         self.hess_structure.clone()
     }

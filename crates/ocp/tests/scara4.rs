@@ -146,3 +146,58 @@ fn refinement_makes_the_energy_plan_admissible() {
     let raw = bahn_ocp::solve_admissible(p.spec().clone(), None, &off).unwrap();
     assert!(!raw.is_admissible() && raw.report.worst().unwrap().worst > 1e-2);
 }
+
+/// `Jᵀ v` formed from the Jacobian's entries.
+fn jacobian_transpose_from_entries(
+    p: &impl Problem,
+    w: &[f64],
+    params: &[f64],
+    v: &[f64],
+) -> Vec<f64> {
+    let s = p.jacobian_structure();
+    let mut vals = vec![0.0; s.len()];
+    p.jacobian_values(w, params, &mut vals);
+    let mut out = vec![0.0; p.num_variables()];
+    for (&(r, c), &x) in s.iter().zip(&vals) {
+        out[c] += x * v[r];
+    }
+    out
+}
+
+#[test]
+fn jacobian_transpose_product_equals_the_jacobian_entries() {
+    // Torque and motor-torque rows (adjoint path), tip positions with the conveyor parameter,
+    // terminal tip velocities (dual path), box rows, free T; and the UR5e with torque limits.
+    let ur5e = {
+        let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+        let m =
+            DynamicModel::from_urdf_file(format!("{robots}/ur5e.urdf"), "world", "tool0").unwrap();
+        bahn_ocp::SplineProblem::new(bahn_ocp::ur5e::spec(m, 20, true).unwrap()).unwrap()
+    };
+    let cases = [
+        scara4::problem(model(), 0.8, Variant::Torque).unwrap(),
+        scara4::problem(model(), 0.8, Variant::Energy { duration: 0.5 }).unwrap(),
+        ur5e,
+    ];
+    for p in &cases {
+        let params = p.spec().parameters.clone();
+        let mut w = vec![0.0; p.num_variables()];
+        p.initial_point(&mut w);
+        for (k, x) in w.iter_mut().enumerate() {
+            *x += 0.01 * ((k as f64) * 0.7).sin();
+        }
+        let v: Vec<f64> = (0..p.num_constraints())
+            .map(|k| ((k as f64) * 0.37).cos())
+            .collect();
+        let reference = jacobian_transpose_from_entries(p, &w, &params, &v);
+        let mut out = vec![f64::NAN; p.num_variables()];
+        assert!(p.jacobian_transpose_product(&w, &params, &v, &mut out));
+        let scale = reference.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+        for (k, (a, b)) in out.iter().zip(&reference).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-12 * scale,
+                "variable {k}: {a} vs {b} (scale {scale})"
+            );
+        }
+    }
+}
