@@ -1695,7 +1695,8 @@ impl Sensitivity {
         out.solves = self.n_solve;
         if !evaluated {
             let w = core::mem::take(&mut self.w);
-            let r = self.eval_rows(problem, &w, p, true);
+            // the Jacobian only when Jᵀν is not available without it
+            let r = self.eval_rows(problem, &w, p, !self.transpose_product);
             self.w = w;
             if r.is_err() {
                 out.status = ApproximationStatus::EvaluationError;
@@ -1726,8 +1727,20 @@ impl Sensitivity {
         out.max_violation = viol;
         out.worst_row = worst;
         out.admissible = ok;
-        out.stationarity = cached.1.unwrap_or_else(|| self.stationarity());
-        let _ = n;
+        out.stationarity = match cached.1 {
+            Some(v) => v,
+            None if self.transpose_product => {
+                let v = self.stationarity_by_product(problem, p);
+                if self.corr[..n].iter().any(|x| !x.is_finite()) {
+                    // as a non-finite Jacobian entry: a failed evaluation
+                    out.status = ApproximationStatus::EvaluationError;
+                    out.admissible = false;
+                    return Ok(());
+                }
+                v
+            }
+            None => self.stationarity(),
+        };
         Ok(())
     }
 
