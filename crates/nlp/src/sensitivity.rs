@@ -743,6 +743,83 @@ struct Factor {
     /// the nominal one; for the working one only within the call that made it
     /// with the frozen (nominal) Hessian.
     valid: bool,
+    /// `Some`: the matrix holds only the rows active in `active` (the nominal
+    /// factorization: its active set never changes), the inactive ones are solved
+    /// outside it (multiplier step minus the right-hand side). `None`: every row,
+    /// a pattern for any active set.
+    compact: Option<Compact>,
+}
+
+/// The rows of a [`Factor`] that holds only its active rows.
+#[derive(Debug)]
+struct Compact {
+    /// Row (of all rows) of each row of the factored matrix.
+    rows: Vec<usize>,
+    /// Index in the Jacobian values (bound rows included) of each Jacobian entry of
+    /// the factored matrix, and those values.
+    entries: Vec<usize>,
+    jv: Vec<f64>,
+    /// Columns of the factored dimension (the border's capacity plus one).
+    x: Vec<f64>,
+}
+
+impl Compact {
+    /// Column `slot` of `x` ← the factored rows of the full-length `full`.
+    fn gather(&mut self, full: &[f64], n: usize, slot: usize) {
+        let dc = n + self.rows.len();
+        let xc = &mut self.x[slot * dc..(slot + 1) * dc];
+        xc[..n].copy_from_slice(&full[..n]);
+        for (k, &r) in self.rows.iter().enumerate() {
+            xc[n + k] = full[n + r];
+        }
+    }
+
+    /// The full-length `full` ← column `slot` of `x`, the other rows inactive
+    /// (`−1` on the diagonal: minus their right-hand side).
+    fn scatter(&self, full: &mut [f64], n: usize, slot: usize) {
+        let dc = n + self.rows.len();
+        let xc = &self.x[slot * dc..(slot + 1) * dc];
+        for v in &mut full[n..] {
+            *v = -*v;
+        }
+        full[..n].copy_from_slice(&xc[..n]);
+        for (k, &r) in self.rows.iter().enumerate() {
+            full[n + r] = xc[n + k];
+        }
+    }
+}
+
+impl Factor {
+    /// Rows of the factored matrix (all `rows`, or the compact ones).
+    fn factored_rows(&self, rows: usize) -> usize {
+        self.compact.as_ref().map_or(rows, |c| c.rows.len())
+    }
+
+    /// Full-length `x` ← K⁻¹ x, unrefined; `false` without a usable factorization.
+    fn solve_unrefined(&mut self, x: &mut [f64], n: usize) -> bool {
+        self.solve_unrefined_columns(x, n, 1)
+    }
+
+    /// [`Factor::solve_unrefined`] for `ncols` full-length columns of `x`.
+    fn solve_unrefined_columns(&mut self, x: &mut [f64], n: usize, ncols: usize) -> bool {
+        let Factor { kkt, compact, .. } = self;
+        match compact {
+            None => kkt.solve_unrefined_columns(x, ncols),
+            Some(c) => {
+                let (dim, dc) = (x.len() / ncols.max(1), n + c.rows.len());
+                for k in 0..ncols {
+                    c.gather(&x[k * dim..(k + 1) * dim], n, k);
+                }
+                if !kkt.solve_unrefined_columns(&mut c.x[..ncols * dc], ncols) {
+                    return false;
+                }
+                for k in 0..ncols {
+                    c.scatter(&mut x[k * dim..(k + 1) * dim], n, k);
+                }
+                true
+            }
+        }
+    }
 }
 
 /// What a border column of [`Border`] does to the base matrix.
@@ -1067,15 +1144,25 @@ impl Sensitivity {
         } else {
             KktBackend::Sparse
         };
-        let new_factor = || -> Result<Factor, SensitivityError> {
+        let new_factor_with = |n: usize,
+                               rows: usize,
+                               hess: &[(usize, usize)],
+                               jac: &[(usize, usize)],
+                               backend: KktBackend|
+         -> Result<Factor, SensitivityError> {
             Ok(Factor {
-                kkt: KktSystem::new(n, rows, &hess_struct, &jac_struct, backend)?,
+                kkt: KktSystem::new(n, rows, hess, jac, backend)?,
                 delta_w: 0.0,
                 active: vec![false; rows],
                 valid: false,
+                compact: None,
             })
         };
-        let fac = [new_factor()?, new_factor()?];
+        let new_factor = || new_factor_with(n, rows, &hess_struct, &jac_struct, backend);
+        // the nominal factorization's matrix is made below, once its active rows are known
+        let mut nominal_placeholder = new_factor_with(0, 0, &[], &[], KktBackend::Dense)?;
+        nominal_placeholder.active = vec![false; rows];
+        let fac = [nominal_placeholder, new_factor()?];
         let mut jrow_ptr = vec![0usize; m + 1];
         for &(r, _) in &jac_struct[..nnz_j] {
             jrow_ptr[r + 1] += 1;
@@ -1216,6 +1303,37 @@ impl Sensitivity {
         // Is Jᵀν available without the Jacobian? (probed at the nominal point)
         s.transpose_product =
             problem.jacobian_transpose_product(&w0, p_nom, &s.nu0[..m], &mut s.corr[..n]);
+        // The nominal factorization holds only the nominal active rows (the
+        // iterative schemes border changes onto it; other active sets use WORK).
+        {
+            let act: Vec<usize> = (0..rows).filter(|&r| s.state0[r].is_active()).collect();
+            let mut index = vec![usize::MAX; rows];
+            for (k, &r) in act.iter().enumerate() {
+                index[r] = k;
+            }
+            let mut cjac = Vec::new();
+            let mut entries = Vec::new();
+            for (e, &(r, c)) in jac_struct.iter().enumerate() {
+                if index[r] != usize::MAX {
+                    cjac.push((index[r], c));
+                    entries.push(e);
+                }
+            }
+            let backend = if n + act.len() <= settings.dense_threshold {
+                KktBackend::Dense
+            } else {
+                KktBackend::Sparse
+            };
+            let f = &mut s.fac[NOMINAL];
+            f.kkt = KktSystem::new(n, act.len(), &hess_struct, &cjac, backend)?;
+            let dc = n + act.len();
+            f.compact = Some(Compact {
+                rows: act,
+                jv: vec![0.0; entries.len()],
+                entries,
+                x: vec![0.0; (settings.max_low_rank_rows + 1) * dc],
+            });
+        }
         // Factor the nominal active KKT matrix and check the inertia.
         s.state.copy_from_slice(&s.state0);
         s.factor_nominal()?;
@@ -1269,8 +1387,10 @@ impl Sensitivity {
                 self.pdiag[self.bvar[r - self.m]] = self.rho;
             }
         }
-        // Length always matches.
-        let _ = f.kkt.set_active_rows(&f.active);
+        if f.compact.is_none() {
+            // Length always matches.
+            let _ = f.kkt.set_active_rows(&f.active);
+        }
     }
 
     /// Factors the assembled matrix `i`: first unshifted; a zero pivot (the LDLᵀ
@@ -1280,7 +1400,7 @@ impl Sensitivity {
     /// refinement against the unshifted matrix. `true` when the inertia is
     /// `(n, rows, 0)`. The solves use `i` afterwards, without a border.
     fn factor_assembled(&mut self, i: usize) -> bool {
-        let (n, rows) = (self.n, self.rows());
+        let (n, rows) = (self.n, self.fac[i].factored_rows(self.rows()));
         self.border.q = 0;
         self.cur = i;
         self.n_factor += 1;
@@ -1313,7 +1433,16 @@ impl Sensitivity {
     /// `state`; `true` when the inertia is correct.
     fn factor_at_nominal(&mut self, i: usize) -> bool {
         self.set_pattern(i);
-        self.fac[i].kkt.assemble(&self.hv0, &self.jv0, &self.pdiag);
+        let f = &mut self.fac[i];
+        match &mut f.compact {
+            None => f.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag),
+            Some(c) => {
+                for (v, &e) in c.jv.iter_mut().zip(&c.entries) {
+                    *v = self.jv0[e];
+                }
+                f.kkt.assemble(&self.hv0, &c.jv, &self.pdiag);
+            }
+        }
         self.factor_assembled(i)
     }
 
@@ -1324,20 +1453,21 @@ impl Sensitivity {
             self.fac[WORK].delta_w = self.fac[NOMINAL].delta_w;
             return Ok(());
         }
+        let frows = self.fac[NOMINAL].factored_rows(self.rows());
         let kkt = &mut self.fac[NOMINAL].kkt;
         let inertia = kkt.inertia();
         // Tell LICQ from SOSC: with a large primal shift H + δI is definite, so the
         // matrix is singular only if the active Jacobian is rank deficient.
         let hnorm = self.rho * (1.0 + self.n as f64);
         let big = kkt.factor(hnorm, 0.0);
-        if !big.is_correct(self.n, self.rows()) {
+        if !big.is_correct(self.n, frows) {
             let rows = (0..self.rows())
                 .filter(|&r| self.state[r].is_active())
                 .collect();
             return Err(SensitivityError::LicqViolated { rows });
         }
         let zero = inertia.zero;
-        let negative = (inertia.negative + zero).saturating_sub(self.rows());
+        let negative = (inertia.negative + zero).saturating_sub(frows);
         Err(SensitivityError::SoscViolated {
             negative: if zero > 0 { 0 } else { negative },
             zero,
@@ -1384,7 +1514,7 @@ impl Sensitivity {
             self.raw_solve(&mut x)
         } else {
             self.n_solve += 1;
-            if self.fac[self.cur].kkt.solve_unrefined(&mut x) {
+            if self.fac[self.cur].solve_unrefined(&mut x, n) {
                 0.0
             } else {
                 f64::INFINITY
@@ -1402,13 +1532,28 @@ impl Sensitivity {
 
     /// x ← K⁻¹ x with the current factorization (no ρ correction); with a
     /// primal shift, refined against the unshifted matrix.
-    fn raw_solve(&mut self, x: &mut [f64]) -> f64 {
+    fn raw_solve(&mut self, x_full: &mut [f64]) -> f64 {
         let n = self.n;
         self.n_solve += 1;
         let f = &mut self.fac[self.cur];
         let delta_w = f.delta_w;
+        let Factor { kkt, compact, .. } = f;
+        let x: &mut [f64] = match compact {
+            Some(c) => {
+                c.gather(x_full, n, 0);
+                let dc = n + c.rows.len();
+                &mut c.x[..dc]
+            }
+            None => &mut *x_full,
+        };
+        let dim = x.len();
+        let (r0, kx, corr) = (
+            &mut self.r0[..dim],
+            &mut self.kx[..dim],
+            &mut self.corr[..dim],
+        );
         if delta_w > 0.0 {
-            self.r0.copy_from_slice(x);
+            r0.copy_from_slice(x);
         }
         // with the shift, the refinement below (against the unshifted matrix)
         // replaces the refinement against the shifted one
@@ -1417,20 +1562,20 @@ impl Sensitivity {
         } else {
             self.settings.max_refinement
         };
-        let mut res = f.kkt.solve(x, inner);
+        let mut res = kkt.solve(x, inner);
         if delta_w > 0.0 {
             // refinement against the unshifted matrix K = K_δ − δ [I 0; 0 0]
-            let bnorm = self.r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let bnorm = r0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut prev = f64::INFINITY;
             for _ in 0..30 {
-                f.kkt.multiply(x, &mut self.kx);
+                kkt.multiply(x, kx);
                 for i in 0..n {
-                    self.kx[i] -= delta_w * x[i];
+                    kx[i] -= delta_w * x[i];
                 }
                 res = 0.0;
-                for i in 0..self.kx.len() {
-                    self.corr[i] = self.r0[i] - self.kx[i];
-                    res = res.max(self.corr[i].abs());
+                for i in 0..dim {
+                    corr[i] = r0[i] - kx[i];
+                    res = res.max(corr[i].abs());
                 }
                 // converged, or stalled at the rounding level
                 if res <= 1e-14 * (1.0 + bnorm) || res > 0.5 * prev {
@@ -1438,11 +1583,16 @@ impl Sensitivity {
                 }
                 prev = res;
                 self.n_solve += 1;
-                f.kkt.solve(&mut self.corr, 0);
-                for i in 0..self.kx.len() {
-                    x[i] += self.corr[i];
+                kkt.solve(corr, 0);
+                for i in 0..dim {
+                    x[i] += corr[i];
                 }
             }
+        }
+        if let Some(c) = compact
+            && res.is_finite()
+        {
+            c.scatter(x_full, n, 0);
         }
         res
     }
@@ -1550,10 +1700,7 @@ impl Sensitivity {
         b.take_rows(col, n);
         b.z = z;
         let f = &mut self.fac[base];
-        if !f
-            .kkt
-            .solve_unrefined_columns(&mut b.z[kept * dim..(q + 1) * dim], q + 1 - kept)
-        {
+        if !f.solve_unrefined_columns(&mut b.z[kept * dim..(q + 1) * dim], n, q + 1 - kept) {
             b.q = 0;
             return false;
         }
@@ -1581,7 +1728,7 @@ impl Sensitivity {
             x.copy_from_slice(&b.z[b.q * dim..(b.q + 1) * dim]);
         } else {
             self.n_solve += 1;
-            if !self.fac[b.base].kkt.solve_unrefined(x) {
+            if !self.fac[b.base].solve_unrefined(x, n) {
                 return f64::INFINITY;
             }
         }
