@@ -60,6 +60,13 @@ fn run<P: Problem>(
     let nom = solver.solve(problem);
     assert!(nom.status.is_success(), "nominal solve: {:?}", nom.status);
     let mut s = Sensitivity::new(problem, p_nom, &nom, settings).expect("sensitivity");
+    let report = s.active_set();
+    println!(
+        "{which}: {} variables, {} rows (constraints and bounds), {} active at the nominal solution",
+        problem.num_variables(),
+        report.rows.len(),
+        report.rows.iter().filter(|r| r.is_active()).count()
+    );
     let mut a = s.new_approximation();
     let t = Instant::now();
     for _ in 0..reps {
