@@ -318,6 +318,54 @@ pub(crate) trait PointDerivatives {
     ) -> Result<()>;
 }
 
+/// The weights of `Σ w_o out_o` sorted by how the terms depend on `x = (q, q̇, q̈)`: joint
+/// values (linear) added to `gx` (length `3n`, zeroed first), torque rows as the RNEA's `λ`
+/// (motor torques divided by `i η`; zeroed first); returns whether tip positions, torques
+/// and tip velocities carry weight.
+fn linear_weights(
+    model: &DynamicModel,
+    terms: &[PointTerm],
+    weights: &[f64],
+    gx: &mut [f64],
+    lambda: &mut [f64],
+) -> (bool, bool, bool) {
+    let n = model.dof();
+    gx.fill(0.0);
+    lambda.fill(0.0);
+    let (mut any_tip, mut any_torque, mut any_tipvel) = (false, false, false);
+    let mut o = 0;
+    for term in terms {
+        let k = term.num_outputs(n);
+        let w = &weights[o..o + k];
+        o += k;
+        if w.iter().all(|&x| x == 0.0) {
+            continue;
+        }
+        match term {
+            PointTerm::JointPosition => gx[..n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
+            PointTerm::JointVelocity => gx[n..2 * n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
+            PointTerm::JointAcceleration => {
+                gx[2 * n..].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
+            }
+            PointTerm::JointTorque => {
+                any_torque = true;
+                lambda.iter_mut().zip(w).for_each(|(l, &x)| *l += x);
+            }
+            PointTerm::MotorTorque => {
+                any_torque = true;
+                for ((l, &x), d) in lambda.iter_mut().zip(w).zip(model.drives()) {
+                    *l += x / (d.gear_ratio * d.efficiency);
+                }
+            }
+            PointTerm::TipPosition { .. } => any_tip = true,
+            PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
+                any_tipvel = true
+            }
+        }
+    }
+    (any_tip, any_torque, any_tipvel)
+}
+
 /// Buffers of the adjoint RNEA passes: `f64` gradient, then `Dual64` per direction.
 struct AdjointScratch {
     ws: bahn_dynamics::Workspace<f64>,
@@ -427,6 +475,26 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
                 vec![Dual2SVec64::from_re(0.0); max_outputs],
             )),
         }
+    }
+
+    /// One first-order dual pass (`DualSVec64<NZ>`) through `terms` at `z`, its outputs
+    /// handed to `read` (the path of the tip velocities, whose structure is not exploited).
+    fn first_order_outputs(
+        &self,
+        model: &DynamicModel,
+        z: &[f64],
+        tau: f64,
+        p: &[f64],
+        terms: &[PointTerm],
+        read: impl FnOnce(&[DualSVec64<NZ>]),
+    ) -> Result<()> {
+        let m = total_outputs(terms, model.dof());
+        let mut guard = self.first.borrow_mut();
+        let (ctx, out) = &mut *guard;
+        let zd: [DualSVec64<NZ>; NZ] = seed1(z);
+        eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
+        read(&out[..m]);
+        Ok(())
     }
 
     /// The Hessian by one pass of `Dual2SVec64<NZ>` through all terms (the reference the
@@ -689,12 +757,8 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         let m = total_outputs(terms, model.dof());
         if terms.iter().any(PointTerm::uses_velocity_kinematics) {
             // Tip velocities J(q) q̇ (terminal sites only): one first-order dual pass.
-            let mut guard = self.first.borrow_mut();
-            let (ctx, out) = &mut *guard;
-            let zd: [DualSVec64<NZ>; NZ] = seed1(z);
-            eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-            jacobian_rows(&out[..m], jac);
-            return Ok(());
+            return self
+                .first_order_outputs(model, z, tau, p, terms, |out| jacobian_rows(out, jac));
         }
         let mut guard = self.second.borrow_mut();
         let s = &mut *guard;
@@ -724,74 +788,36 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         grad: &mut [f64],
     ) -> Result<()> {
         let n = N;
-        let m = total_outputs(terms, n);
         grad[..NZ].fill(0.0);
         if terms.iter().any(PointTerm::uses_velocity_kinematics) {
-            let mut guard = self.first.borrow_mut();
-            let (ctx, out) = &mut *guard;
-            let zd: [DualSVec64<NZ>; NZ] = seed1(z);
-            eval_terms(model, ctx, &zd, tau, p, terms, &mut out[..m])?;
-            for (o, &w) in out[..m].iter().zip(weights) {
-                if let (Some(d), true) = (&o.eps.0, w != 0.0) {
-                    for (g, &x) in grad.iter_mut().zip(d.iter()) {
-                        *g += w * x;
+            return self.first_order_outputs(model, z, tau, p, terms, |out| {
+                for (o, &w) in out.iter().zip(weights) {
+                    if let (Some(d), true) = (&o.eps.0, w != 0.0) {
+                        for (g, &x) in grad.iter_mut().zip(d.iter()) {
+                            *g += w * x;
+                        }
                     }
                 }
-            }
-            return Ok(());
+            });
         }
         let mut guard = self.second.borrow_mut();
         let s = &mut *guard;
-        s.gx.fill(0.0);
-        s.lambda.fill(0.0);
         let inv_t = 1.0 / z[3 * n];
         let mut dt = 0.0;
-        let (mut any_tip, mut any_torque) = (false, false);
-        let mut o = 0;
-        for term in terms {
-            let k = term.num_outputs(n);
-            let w = &weights[o..o + k];
-            o += k;
-            if w.iter().all(|&x| x == 0.0) {
-                continue;
-            }
-            match term {
-                PointTerm::JointPosition => s.gx[..n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
-                PointTerm::JointVelocity => {
-                    s.gx[n..2 * n].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
-                }
-                PointTerm::JointAcceleration => {
-                    s.gx[2 * n..].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
-                }
-                PointTerm::JointTorque => {
-                    any_torque = true;
-                    s.lambda.iter_mut().zip(w).for_each(|(l, &x)| *l += x);
-                }
-                PointTerm::MotorTorque => {
-                    any_torque = true;
-                    for ((l, &x), d) in s.lambda.iter_mut().zip(w).zip(model.drives()) {
-                        *l += x / (d.gear_ratio * d.efficiency);
-                    }
-                }
-                PointTerm::TipPosition { velocity, .. } => {
-                    any_tip = true;
-                    dt -= w[0] * tau * velocity;
-                }
-                PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
-                    unreachable!("tip velocities take the dual-number path")
-                }
-            }
-        }
+        let (any_tip, any_torque, _) =
+            linear_weights(model, terms, weights, &mut s.gx, &mut s.lambda);
         if any_tip {
+            // r(q) − target(T): the Jacobian's linear rows, the target's term in T
             let kin = &mut s.tip.0;
             model.kinematics().forward_kinematics(kin, &z[..n])?;
             let jac = kin.jacobian();
             let mut o = 0;
             for term in terms {
-                if let PointTerm::TipPosition { axis, .. } = term {
+                if let PointTerm::TipPosition { axis, velocity, .. } = term {
                     for a in 0..n {
                         s.gx[a] += weights[o] * jac[(3 + axis, a)];
                     }
+                    dt -= weights[o] * tau * velocity;
                 }
                 o += term.num_outputs(n);
             }
@@ -844,45 +870,12 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
         let nx = 3 * n;
         let mut guard = self.second.borrow_mut();
         let s = &mut *guard;
-        s.gx.fill(0.0);
         s.hx.fill(0.0);
-        s.lambda.fill(0.0);
         let t_dur = z[3 * n];
         let inv_t = 1.0 / t_dur;
         let inv_t2 = inv_t * inv_t;
-        let (mut any_tip, mut any_torque, mut any_tipvel) = (false, false, false);
-        let mut o = 0;
-        for term in terms {
-            let k = term.num_outputs(n);
-            let w = &weights[o..o + k];
-            o += k;
-            if w.iter().all(|&x| x == 0.0) {
-                continue;
-            }
-            match term {
-                PointTerm::JointPosition => s.gx[..n].iter_mut().zip(w).for_each(|(g, &x)| *g += x),
-                PointTerm::JointVelocity => {
-                    s.gx[n..2 * n].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
-                }
-                PointTerm::JointAcceleration => {
-                    s.gx[2 * n..].iter_mut().zip(w).for_each(|(g, &x)| *g += x)
-                }
-                PointTerm::JointTorque => {
-                    any_torque = true;
-                    s.lambda.iter_mut().zip(w).for_each(|(l, &x)| *l += x);
-                }
-                PointTerm::MotorTorque => {
-                    any_torque = true;
-                    for ((l, &x), d) in s.lambda.iter_mut().zip(w).zip(model.drives()) {
-                        *l += x / (d.gear_ratio * d.efficiency);
-                    }
-                }
-                PointTerm::TipPosition { .. } => any_tip = true,
-                PointTerm::TipVelocity { .. } | PointTerm::TipAngularVelocity { .. } => {
-                    any_tipvel = true
-                }
-            }
-        }
+        let (any_tip, any_torque, any_tipvel) =
+            linear_weights(model, terms, weights, &mut s.gx, &mut s.lambda);
         // Tip positions: functions of q, with the Jacobian's linear rows as gradient and the
         // analytic kinematic Hessian (the moving target's term is linear in T).
         if any_tip {
