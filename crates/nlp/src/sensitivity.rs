@@ -1449,7 +1449,7 @@ impl Sensitivity {
     fn factor_nominal(&mut self) -> Result<(), SensitivityError> {
         if self.factor_at_nominal(NOMINAL) {
             self.fac[NOMINAL].valid = true;
-            // the working matrices share the pattern: start from the same shift
+            // a starting guess for the working matrix's shift
             self.fac[WORK].delta_w = self.fac[NOMINAL].delta_w;
             return Ok(());
         }
@@ -1589,8 +1589,10 @@ impl Sensitivity {
                 }
             }
         }
+        // (a failed factorization returns ∞ and leaves the right-hand side, as the full
+        // matrix does; a NaN solution is passed on)
         if let Some(c) = compact
-            && res.is_finite()
+            && res != f64::INFINITY
         {
             c.scatter(x_full, n, 0);
         }
@@ -1877,7 +1879,17 @@ impl Sensitivity {
         out.stationarity = match cached.1 {
             Some(v) => v,
             None if self.transpose_product => {
-                let v = self.stationarity_by_product(problem, p);
+                let Some(v) = self.stationarity_by_product(problem, p) else {
+                    // the product was available at the nominal point but not now
+                    problem.jacobian_values(&self.w, p, &mut self.jv[..self.nnz_j]);
+                    if self.jv.iter().any(|x| !x.is_finite()) {
+                        out.status = ApproximationStatus::EvaluationError;
+                        out.admissible = false;
+                        return Ok(());
+                    }
+                    out.stationarity = self.stationarity();
+                    return Ok(());
+                };
                 if self.corr[..n].iter().any(|x| !x.is_finite()) {
                     // as a non-finite Jacobian entry: a failed evaluation
                     out.status = ApproximationStatus::EvaluationError;
@@ -1913,17 +1925,24 @@ impl Sensitivity {
     }
 
     /// [`Sensitivity::stationarity`] with `Jᵀν` from
-    /// [`Problem::jacobian_transpose_product`] (into `corr[..n]`) instead of jv.
-    fn stationarity_by_product<P: Problem + ?Sized>(&mut self, problem: &P, p: &[f64]) -> f64 {
+    /// [`Problem::jacobian_transpose_product`] (into `corr[..n]`) instead of jv; `None`
+    /// when the problem does not provide the product (the caller uses the Jacobian).
+    fn stationarity_by_product<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p: &[f64],
+    ) -> Option<f64> {
         let (n, m) = (self.n, self.m);
-        problem.jacobian_transpose_product(&self.w, p, &self.nu[..m], &mut self.corr[..n]);
+        if !problem.jacobian_transpose_product(&self.w, p, &self.nu[..m], &mut self.corr[..n]) {
+            return None;
+        }
         for j in 0..n {
             self.rhs[j] = self.grad[j] + self.corr[j];
         }
         for (k, &j) in self.bvar.iter().enumerate() {
             self.rhs[j] += self.nu[m + k];
         }
-        max_abs(0.0, &self.rhs[..n])
+        Some(max_abs(0.0, &self.rhs[..n]))
     }
 
     /// ‖∇f + Jᵀν‖∞ with the current grad, jv, nu (rhs[..n] as scratch).
@@ -2383,19 +2402,29 @@ impl Sensitivity {
                     changes += 1;
                     if changes > self.settings.max_active_set_changes {
                         status = ApproximationStatus::ActiveSetLimit;
+                        // the residual is not computed yet: the certificate evaluates
+                        evaluated = false;
                         break;
                     }
                 }
             }
             // residual of the current active set: ∇f + Jᵀν from the Jacobian's entries
             // when this step needs them (a new matrix), else from Jᵀν directly
-            let stat = if self.transpose_product && !(exact || changed || !have_matrix) {
-                jv_current = false;
+            let by_product = if self.transpose_product && !(exact || changed || !have_matrix) {
                 self.stationarity_by_product(problem, p_pert)
             } else {
-                problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
-                jv_current = true;
-                self.stationarity()
+                None
+            };
+            let stat = match by_product {
+                Some(v) => {
+                    jv_current = false;
+                    v
+                }
+                None => {
+                    problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
+                    jv_current = true;
+                    self.stationarity()
+                }
             };
             // a non-finite jv (Jᵀν) or grad entry makes an entry of ∇f + Jᵀν, hence
             // the sum, non-finite (`max_abs` ignores NaN)
@@ -2468,6 +2497,11 @@ impl Sensitivity {
                 // exact Newton from this step on: the matrix needs the Jacobian
                 problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                 jv_current = true;
+                if self.jv.iter().any(|v| !v.is_finite()) {
+                    status = ApproximationStatus::EvaluationError;
+                    evaluated = false;
+                    break;
+                }
             }
             if exact {
                 ok = self.factor_current();
@@ -2507,7 +2541,7 @@ impl Sensitivity {
                     problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                 }
                 problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..m], &mut self.hv);
-                if self.hv.iter().all(|v| v.is_finite()) {
+                if self.hv.iter().chain(&self.jv).all(|v| v.is_finite()) {
                     // c, jv are those of the returned point (evaluated above)
                     let pd = self.factor_current();
                     second = if pd {

@@ -290,3 +290,43 @@ fn iterative_plus_uses_the_transpose_product_where_it_can() {
         );
     }
 }
+
+/// A call that stops at the active-set limit before its residual is computed still reports
+/// the stationarity of the point it returns (the certificate re-evaluates the Jacobian).
+#[test]
+fn active_set_limit_reports_the_residual_of_the_returned_point() {
+    let bp = pendulum(50, T, U_MAX);
+    let nom = exact(&bp, &P_NOM);
+    let settings = SensitivitySettings {
+        max_active_set_changes: 1,
+        ..Default::default()
+    };
+    let mut s = Sensitivity::new(&bp, &P_NOM, &nom, settings).unwrap();
+    let mut a = s.new_approximation();
+    let pp = [1.05, 1.0];
+    s.iterative_plus(&bp, &pp, &mut a).unwrap();
+    assert_eq!(
+        a.status,
+        bahn_nlp::sensitivity::ApproximationStatus::ActiveSetLimit
+    );
+    assert!(!a.is_success());
+    // ∇f + Jᵀλ − z_l + z_u at the returned point, from the problem's functions
+    let (n, structure) = (bp.num_variables(), bp.jacobian_structure());
+    let mut g = vec![0.0; n];
+    bp.gradient(&a.w, &pp, &mut g);
+    let mut vals = vec![0.0; structure.len()];
+    bp.jacobian_values(&a.w, &pp, &mut vals);
+    for (&(r, c), &x) in structure.iter().zip(&vals) {
+        g[c] += x * a.lambda[r];
+    }
+    let reference = g
+        .iter()
+        .enumerate()
+        .map(|(j, v)| (v - a.z_lower[j] + a.z_upper[j]).abs())
+        .fold(0.0_f64, f64::max);
+    assert!(
+        (a.stationarity - reference).abs() <= 1e-12 * (1.0 + reference),
+        "{} vs {reference}",
+        a.stationarity
+    );
+}
