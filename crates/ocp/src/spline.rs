@@ -1831,6 +1831,17 @@ impl SplineProblem {
     }
 }
 
+/// `weights[o] ← v[row o of the site]` (multipliers or product weights of the site's rows);
+/// `false` when they are all zero (the site contributes nothing).
+fn site_weights(site: &Site, v: &[f64], weights: &mut [f64]) -> bool {
+    let mut any = false;
+    for (o, &row) in site.rows.iter().enumerate() {
+        weights[o] = v[row];
+        any |= v[row] != 0.0;
+    }
+    any
+}
+
 /// Writes NaN into `out` when an evaluation fails (the solver then reports the callback).
 fn poison(out: &mut [f64]) {
     out.fill(f64::NAN);
@@ -2047,10 +2058,7 @@ impl Problem for SplineProblem {
         }
         for site in &self.sites {
             let m = site.rows.len();
-            for (o, &r) in site.rows.iter().enumerate() {
-                s.weights[o] = v[r];
-            }
-            if s.weights[..m].iter().all(|&x| x == 0.0) {
+            if !site_weights(site, v, &mut s.weights) {
                 continue;
             }
             self.site_point(site, &s.ctrl, t, &mut s.z);
@@ -2146,12 +2154,7 @@ impl Problem for SplineProblem {
         // Sites.
         for site in &self.sites {
             let m = site.rows.len();
-            let mut any = false;
-            for (o, &row) in site.rows.iter().enumerate() {
-                s.weights[o] = lambda[row];
-                any |= lambda[row] != 0.0;
-            }
-            if !any {
+            if !site_weights(site, lambda, &mut s.weights) {
                 continue;
             }
             self.site_point(site, &s.ctrl, t, &mut s.z);
