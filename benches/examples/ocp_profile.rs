@@ -5,7 +5,7 @@
 //! `furuta-solve` of the multiple-shooting swing-up, and a repeat count). Prints the mean time
 //! per call. Environment: `BAHN_LINEAR_SOLVER=condensed|sparse` picks the KKT path,
 //! `BAHN_SKIP_UNPERTURBED=0` the published inertia correction (δ_w = 0 tried first in every
-//! iteration).
+//! iteration), `BAHN_BARRIER=adaptive` the adaptive barrier strategy.
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings};
@@ -107,8 +107,13 @@ fn settings() -> Settings {
         Ok("sparse") => bahn_nlp::LinearSolver::Sparse,
         _ => bahn_nlp::LinearSolver::Auto,
     };
+    let barrier = match std::env::var("BAHN_BARRIER").as_deref() {
+        Ok("adaptive") => bahn_nlp::BarrierStrategy::Adaptive,
+        _ => bahn_nlp::BarrierStrategy::Monotone,
+    };
     Settings {
         linear_solver,
+        barrier,
         skip_unperturbed_trial: std::env::var("BAHN_SKIP_UNPERTURBED").as_deref() != Ok("0"),
         ..Settings::default()
     }

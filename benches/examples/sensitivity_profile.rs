@@ -6,7 +6,8 @@
 //!
 //! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N|scara] [reps] [method]`
 //! (method: `iterative+` (default), `iterative`, `first-order`, `exact-warm`; the
-//! environment variable `BAHN_KKT_TOL` overrides `SensitivitySettings::kkt_tol`).
+//! environment variables `BAHN_KKT_TOL` and `BAHN_LOW_RANK` override
+//! `SensitivitySettings::kkt_tol` and `max_low_rank_rows`).
 
 #[path = "../../crates/nlp/tests/common/param_ocp.rs"]
 mod param_ocp;
@@ -54,6 +55,9 @@ fn run<P: Problem>(
     let mut settings = SensitivitySettings::default();
     if let Ok(tol) = std::env::var("BAHN_KKT_TOL") {
         settings.kkt_tol = tol.parse().expect("BAHN_KKT_TOL");
+    }
+    if let Ok(k) = std::env::var("BAHN_LOW_RANK") {
+        settings.max_low_rank_rows = k.parse().expect("BAHN_LOW_RANK");
     }
     let mut solver = Solver::new(problem, Settings::default()).expect("solver");
     solver.set_parameters(p_nom).expect("p_nom");

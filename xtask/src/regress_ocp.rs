@@ -4,7 +4,7 @@
 
 use bahn_dynamics::DynamicModel;
 use bahn_ocp::scara4::{self, Variant};
-use bahn_ocp::{RefineSettings, solve_admissible, ur5e};
+use bahn_ocp::{RefineSettings, refine_admissible, solve_admissible, ur5e};
 use serde_json::json;
 
 use crate::regress::Row;
@@ -97,8 +97,9 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
                 continue;
             }
             // The refined plan: admissible on the 1000-point grid, objective barely worse.
-            let plan = solve_admissible(p.spec().clone(), Some(&r.w), &RefineSettings::default())
-                .map_err(err)?;
+            let raw_objective = r.objective;
+            let (raw_iterations, raw_time) = (r.iterations, r.timings.total.as_secs_f64());
+            let plan = refine_admissible(p, r, &RefineSettings::default()).map_err(err)?;
             let worst = plan.report.worst().map_or(f64::INFINITY, |v| v.worst);
             rows.push(
                 Row::new(
@@ -113,10 +114,11 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
                     1e-6,
                 )
                 .with_details(json!({
-                    "objective": plan.result.objective, "raw_objective": r.objective,
+                    "objective": plan.result.objective, "raw_objective": raw_objective,
                     "raw_worst_violation": report.worst().map(|v| v.worst),
                     "rounds": plan.rounds, "check_points": plan.problem.check_points().len(),
-                    "iterations": plan.total_iterations, "solve_time_s": plan.solve_time,
+                    "refine_iterations": plan.total_iterations - raw_iterations,
+                    "refine_solve_time_s": plan.solve_time - raw_time,
                 })),
             );
         }

@@ -37,24 +37,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if variant == Variant::Torque {
             t_min = r.objective;
         }
-        let report = bahn_ocp::verify(&p, &r.w, &Default::default())?;
-        for v in &report.violations {
-            println!(
-                "    {:<60} {:+.3e} at t = {:.4} s (index {})",
-                v.kind, v.worst, v.time, v.index
-            );
-        }
-        let plan = bahn_ocp::solve_admissible(p.spec().clone(), Some(&r.w), &Default::default())?;
-        println!(
-            "  refined: admissible {}, objective {:.6}, {} rounds, {} check points, {} iterations, {:.1} ms, worst {:+.2e}",
-            plan.is_admissible(),
-            plan.result.objective,
-            plan.rounds,
-            plan.problem.check_points().len(),
-            plan.total_iterations,
-            plan.solve_time * 1e3,
-            plan.report.worst().map_or(0.0, |v| v.worst)
-        );
         println!(
             "{variant:?}: status {:?}, objective {:.6}, {} iterations, {:.2} ms (callbacks {:.2} ms, linear algebra {:.2} ms)",
             r.status,
@@ -64,6 +46,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.timings.callbacks.as_secs_f64() * 1e3,
             r.timings.linear_algebra.as_secs_f64() * 1e3
         );
+        let report = bahn_ocp::verify(&p, &r.w, &Default::default())?;
+        for v in &report.violations {
+            println!(
+                "    {:<60} {:+.3e} at t = {:.4} s (index {})",
+                v.kind, v.worst, v.time, v.index
+            );
+        }
+        // Refine the solved plan until it verifies (no new solve from the default barrier).
+        let (raw_iterations, raw_time) = (r.iterations, r.timings.total.as_secs_f64());
+        let plan = bahn_ocp::refine_admissible(p, r, &Default::default())?;
+        println!(
+            "  refined: admissible {}, objective {:.6}, {} rounds, {} check points, {} more iterations, {:.1} ms more, worst {:+.2e}",
+            plan.is_admissible(),
+            plan.result.objective,
+            plan.rounds,
+            plan.problem.check_points().len(),
+            plan.total_iterations - raw_iterations,
+            (plan.solve_time - raw_time) * 1e3,
+            plan.report.worst().map_or(0.0, |v| v.worst)
+        );
+        for (k, round) in plan.history.iter().enumerate() {
+            println!(
+                "    round {}: worst {} {:+.2e}, {} check points added, {} iterations, {:?}, objective {:.6}",
+                k + 1,
+                round.worst.kind,
+                round.worst.worst,
+                round.added_check_points,
+                round.iterations,
+                round.status,
+                round.objective
+            );
+        }
     }
     Ok(())
 }

@@ -8,8 +8,9 @@
 //!   motor torques, work space, boundary conditions) at check points, minimum time and
 //!   pseudo-energy objectives, parameters for re-planning.
 //! * [`Trajectory`] — the result, sampled at any `t`, with torques.
-//! * [`verify`] — checks every limit on a fine grid, between check points too, and
-//!   [`solve_admissible`] refines check points until the plan is admissible.
+//! * [`verify`] — checks every limit on a fine grid, between check points too;
+//!   [`refine_admissible`] refines a solved plan's check points until it is admissible, and
+//!   [`solve_admissible`] solves and refines.
 //!
 //! ```
 //! use bahn_ocp::*;
@@ -64,6 +65,6 @@ pub use spline::{
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{
-    AdmissiblePlan, RefineSettings, VerificationReport, VerifySettings, Violation,
-    solve_admissible, verify,
+    AdmissiblePlan, RefineRound, RefineSettings, VerificationReport, VerifySettings, Violation,
+    refine_admissible, solve_admissible, verify,
 };

@@ -311,7 +311,7 @@ pub fn verify(
     Ok(evaluate(problem, w, settings)?.0)
 }
 
-/// Settings of [`solve_admissible`].
+/// Settings of [`solve_admissible`] and [`refine_admissible`].
 ///
 /// ```
 /// let s = bahn_ocp::RefineSettings::default();
@@ -345,6 +345,50 @@ impl Default for RefineSettings {
     }
 }
 
+impl RefineSettings {
+    fn validate(&self) -> Result<()> {
+        let bad = |name, value, reason| {
+            Err(OcpError::InvalidSetting {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(self.warm_mu > 0.0 && self.warm_mu.is_finite()) {
+            return bad("warm_mu", self.warm_mu, "must be positive and finite");
+        }
+        Ok(())
+    }
+}
+
+/// One refinement round of [`refine_admissible`]: what started it and what its re-solve did.
+///
+/// ```
+/// use bahn_ocp::{RefineRound, Violation};
+/// let r = RefineRound {
+///     worst: Violation { kind: "path MotorTorque".into(), worst: 0.02, time: 0.1, index: 1 },
+///     added_check_points: 12, iterations: 30, status: bahn_nlp::SolveStatus::Solved,
+///     objective: 0.29, cold_retry: false,
+/// };
+/// assert!(r.worst.worst > 0.0); // a round starts from a violated plan
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefineRound {
+    /// The largest violation of the plan before the round.
+    pub worst: Violation,
+    /// Check points added in this round.
+    pub added_check_points: usize,
+    /// Solver iterations of the round (both attempts when it retried).
+    pub iterations: usize,
+    /// Status of the round's final solve.
+    pub status: SolveStatus,
+    /// Objective after the round.
+    pub objective: f64,
+    /// The warm re-solve failed and the round retried from the same primal point with fresh
+    /// multipliers and the default barrier.
+    pub cold_retry: bool,
+}
+
 /// A solved and verified plan.
 #[derive(Debug)]
 pub struct AdmissiblePlan {
@@ -356,9 +400,11 @@ pub struct AdmissiblePlan {
     pub report: VerificationReport,
     /// Refinement rounds (re-solves after the first solve).
     pub rounds: usize,
-    /// Solver iterations summed over all solves.
+    /// One entry per refinement round, in order.
+    pub history: Vec<RefineRound>,
+    /// Solver iterations summed over all solves, the first one included.
     pub total_iterations: usize,
-    /// Wall time of all solves (s).
+    /// Wall time of all solves (s), the first one included.
     pub solve_time: f64,
 }
 
@@ -398,7 +444,7 @@ impl AdmissiblePlan {
 
 /// New check points for a violation profile: in every violated arc (consecutive grid
 /// instants above `tol`) its largest violation, both ends and every fourth instant between —
-/// a single point at the maximum lets the violation move to the arc's flanks in the re-solve.
+/// a plan moved to satisfy one point tends to bulge at its neighbours.
 fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
     let mut out = Vec::new();
     let mut k = 0;
@@ -426,10 +472,10 @@ fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
     out
 }
 
-/// Solves `spec` (from `initial` variables, or the problem's own initial point), verifies the
-/// solution and, while limits are exceeded between check points, adds check points at the
-/// violated local maxima and re-solves warm. The result says honestly whether the plan is
-/// admissible ([`AdmissiblePlan::is_admissible`]); a failed solve is returned as such.
+/// Solves `spec` (from `initial` variables, or the problem's own initial point), then
+/// [`refine_admissible`]: verifies the solution and, while limits are exceeded between check
+/// points, adds check points and re-solves warm. The result says honestly whether the plan
+/// is admissible ([`AdmissiblePlan::is_admissible`]); a failed solve is returned as such.
 ///
 /// # Errors
 /// Invalid specification or settings.
@@ -445,62 +491,99 @@ fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn solve_admissible(
-    mut spec: SplineSpec,
+    spec: SplineSpec,
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan> {
-    let mut problem = SplineProblem::new(spec.clone())?;
+    settings.validate()?;
+    let mut problem = SplineProblem::new(spec)?;
     if let Some(w0) = initial {
         problem.set_initial_point(w0)?;
     }
     let mut solver = problem.solver(settings.solver.clone())?;
-    let mut result = solver.solve(&problem);
+    let result = solver.solve(&problem);
+    refine_admissible(problem, result, settings)
+}
+
+/// Verifies a solution of `problem` and refines it until it is admissible on the verifier's
+/// grid: while a path limit is exceeded between check points, adds check points at the
+/// violated arcs' maxima, ends and every fourth grid instant between, and re-solves warm
+/// from the previous primal-dual solution (barrier [`RefineSettings::warm_mu`]), its
+/// multipliers carried to the old rows (new rows start at 0). Use it on a plan you have
+/// already solved: handing its variables to [`solve_admissible`] as a start would solve it
+/// again from the default barrier, which costs a full solve and may end at another local
+/// optimum. A `result` that is not [`SolveStatus::Solved`] is verified and returned
+/// unrefined. Stops when the plan verifies,
+/// a re-solve fails, violations remain that check points cannot address (terminal rows), or
+/// after [`RefineSettings::max_rounds`]; [`AdmissiblePlan::is_admissible`] tells which, and
+/// [`AdmissiblePlan::history`] what each round did.
+///
+/// # Errors
+/// Invalid settings, or a refined problem that cannot be built.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// let spec = SplineSpec { start: Boundary::Rest(vec![0.0; 4]), end: Boundary::Rest(vec![0.3; 4]),
+///     limits: JointLimits { velocity: vec![1.0; 4], ..Default::default() }, ..SplineSpec::new(model) };
+/// let problem = SplineProblem::new(spec)?;
+/// let result = problem.solver(Default::default())?.solve(&problem);
+/// let plan = refine_admissible(problem, result, &RefineSettings::default())?;
+/// assert!(plan.is_admissible() && plan.history.is_empty());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn refine_admissible(
+    mut problem: SplineProblem,
+    mut result: SolveResult,
+    settings: &RefineSettings,
+) -> Result<AdmissiblePlan> {
+    settings.validate()?;
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
-    let mut rounds = 0;
+    let mut history = Vec::new();
     loop {
         let solved = matches!(result.status, SolveStatus::Solved);
         let (report, profiles) = evaluate(&problem, &result.w, &settings.verify)?;
-        let done =
-            !solved || report.admissible || !settings.refine || rounds >= settings.max_rounds;
-        if done {
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds,
-                total_iterations,
-                solve_time,
-            });
-        }
-        // New check points at the violated maxima of each path constraint.
+        let done = !solved
+            || report.admissible
+            || !settings.refine
+            || history.len() >= settings.max_rounds;
         let mut added = Vec::new();
-        for prof in &profiles.path {
-            for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance) {
-                let known = problem
-                    .check_points()
-                    .iter()
-                    .chain(&added)
-                    .any(|&c: &f64| (c - tau).abs() < 1e-12);
-                if !known {
-                    added.push(tau);
+        if !done {
+            for prof in &profiles.path {
+                for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance) {
+                    let known = problem
+                        .check_points()
+                        .iter()
+                        .chain(&added)
+                        .any(|&c: &f64| (c - tau).abs() < 1e-12);
+                    if !known {
+                        added.push(tau);
+                    }
                 }
             }
         }
+        // Done, or violations not addressable by check points (e.g. terminal rows).
         if added.is_empty() {
-            // Violations not addressable by check points (e.g. terminal rows): report them.
             return Ok(AdmissiblePlan {
                 problem,
                 result,
                 report,
-                rounds,
+                rounds: history.len(),
+                history,
                 total_iterations,
                 solve_time,
             });
         }
+        let worst = report
+            .worst()
+            .cloned()
+            .expect("a violated plan has a worst kind");
+        let mut spec = problem.spec().clone();
         let old_nch = problem.check_points().len();
         spec.extra_check_points.extend_from_slice(&added);
-        let next = SplineProblem::new(spec.clone())?;
+        let next = SplineProblem::new(spec)?;
         let lambda = map_multipliers(&problem, &next, &result.lambda, old_nch);
         let warm = WarmStart {
             w: result.w.clone(),
@@ -511,9 +594,10 @@ pub fn solve_admissible(
         };
         let mut s = next.solver(settings.solver.clone())?;
         result = s.solve_warm(&next, &warm)?;
-        total_iterations += result.iterations;
+        let mut iterations = result.iterations;
         solve_time += result.timings.total.as_secs_f64();
-        if result.status != SolveStatus::Solved {
+        let cold_retry = result.status != SolveStatus::Solved;
+        if cold_retry {
             // The warm start can stall near the old active set: retry from the same primal
             // point with fresh multipliers and the default barrier.
             let cold = WarmStart {
@@ -522,11 +606,19 @@ pub fn solve_admissible(
             };
             let mut s = next.solver(settings.solver.clone())?;
             result = s.solve_warm(&next, &cold)?;
-            total_iterations += result.iterations;
+            iterations += result.iterations;
             solve_time += result.timings.total.as_secs_f64();
         }
+        total_iterations += iterations;
+        history.push(RefineRound {
+            worst,
+            added_check_points: added.len(),
+            iterations,
+            status: result.status,
+            objective: result.objective,
+            cold_retry,
+        });
         problem = next;
-        rounds += 1;
     }
 }
 

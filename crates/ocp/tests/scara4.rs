@@ -147,6 +147,45 @@ fn refinement_makes_the_energy_plan_admissible() {
     assert!(!raw.is_admissible() && raw.report.worst().unwrap().worst > 1e-2);
 }
 
+#[test]
+fn refine_admissible_continues_from_the_solved_plan() {
+    let r = reference();
+    let t = case(&r, 0.8, "energy")["T"].as_f64().unwrap();
+    let p = scara4::problem(model(), 0.8, Variant::Energy { duration: t }).unwrap();
+    let solved = p.solver(Settings::default()).unwrap().solve(&p);
+    assert_eq!(solved.status, SolveStatus::Solved);
+    let raw = bahn_ocp::verify(&p, &solved.w, &Default::default()).unwrap();
+    let (nch, raw_iterations) = (p.check_points().len(), solved.iterations);
+    let settings = bahn_ocp::RefineSettings::default();
+    let plan = bahn_ocp::refine_admissible(p, solved, &settings).unwrap();
+    assert!(plan.is_admissible(), "{:?}", plan.report.worst());
+    // The history accounts for every round, check point and iteration.
+    let h = &plan.history;
+    assert!(!h.is_empty() && h.len() == plan.rounds);
+    assert_eq!(h[0].worst, raw.worst().unwrap().clone()); // the first round starts from the raw plan
+    assert!(
+        h.iter()
+            .all(|r| r.worst.worst > settings.verify.tolerance && !r.cold_retry)
+    );
+    let added: usize = h.iter().map(|r| r.added_check_points).sum();
+    assert_eq!(plan.problem.check_points().len(), nch + added);
+    let its: usize = h.iter().map(|r| r.iterations).sum();
+    assert_eq!(plan.total_iterations, raw_iterations + its);
+    assert_eq!(h.last().unwrap().objective, plan.result.objective);
+    // An admissible plan is returned as it is: nothing is solved again.
+    let again_iterations = plan.result.iterations;
+    let again = bahn_ocp::refine_admissible(plan.problem, plan.result, &settings).unwrap();
+    assert!(again.is_admissible() && again.history.is_empty());
+    assert_eq!(again.total_iterations, again_iterations);
+    // Bad settings are an error naming the field.
+    let bad = bahn_ocp::RefineSettings {
+        warm_mu: 0.0,
+        ..Default::default()
+    };
+    let e = bahn_ocp::refine_admissible(again.problem, again.result, &bad).unwrap_err();
+    assert!(e.to_string().contains("warm_mu"), "{e}");
+}
+
 /// `Jᵀ v` formed from the Jacobian's entries.
 fn jacobian_transpose_from_entries(
     p: &impl Problem,
