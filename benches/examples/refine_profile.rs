@@ -15,7 +15,11 @@ fn main() {
         let r = solver.solve(&p);
         let raw = (r.iterations, r.objective);
         let t = std::time::Instant::now();
-        let plan = refine_admissible(p, r, &RefineSettings::default()).expect("plan");
+        let mut rs = RefineSettings::default();
+        if let Some(mu) = std::env::var("BAHN_RMU").ok().and_then(|v| v.parse().ok()) {
+            rs.warm_mu = mu;
+        }
+        let plan = refine_admissible(p, r, &rs).expect("plan");
         let dt = t.elapsed().as_secs_f64();
         println!(
             "dx {dx}: raw {} it T = {:.9}; refined: rounds {} it {} T = {:.9} (+{:.2e}) admissible {} worst {:.2e} in {:.2} s",
@@ -28,6 +32,15 @@ fn main() {
             plan.is_admissible(),
             plan.report.worst().unwrap().worst,
             dt
+        );
+        let tm = &plan.result.timings;
+        println!(
+            "  final solve: {} it, total {:.1} ms, callbacks {:.1} ms, linear algebra {:.1} ms, {} check points",
+            plan.result.iterations,
+            tm.total.as_secs_f64() * 1e3,
+            tm.callbacks.as_secs_f64() * 1e3,
+            tm.linear_algebra.as_secs_f64() * 1e3,
+            plan.problem.check_points().len()
         );
         rounds += plan.rounds;
         its += plan.total_iterations - raw.0;

@@ -1195,16 +1195,23 @@ impl Solver {
                 f64::INFINITY
             };
         }
-        // push the start point into the interior
+        // push the start point into the interior; a primal-dual warm start (multipliers
+        // given) keeps its active bounds close with the smaller warm-start push
+        let warm = ws.lambda.is_some() || ws.z_lower.is_some() || ws.z_upper.is_some();
+        let (kpush, kfrac) = if warm {
+            (st.warm_start_bound_push, st.warm_start_bound_push)
+        } else {
+            (st.bound_push, st.bound_frac)
+        };
         let push = |x: f64, l: f64, u: f64, hl: bool, hu: bool| -> f64 {
             match (hl, hu) {
                 (true, true) => {
-                    let pl = (st.bound_push * l.abs().max(1.0)).min(st.bound_frac * (u - l));
-                    let pu = (st.bound_push * u.abs().max(1.0)).min(st.bound_frac * (u - l));
+                    let pl = (kpush * l.abs().max(1.0)).min(kfrac * (u - l));
+                    let pu = (kpush * u.abs().max(1.0)).min(kfrac * (u - l));
                     x.max(l + pl).min(u - pu)
                 }
-                (true, false) => x.max(l + st.bound_push * l.abs().max(1.0)),
-                (false, true) => x.min(u - st.bound_push * u.abs().max(1.0)),
+                (true, false) => x.max(l + kpush * l.abs().max(1.0)),
+                (false, true) => x.min(u - kpush * u.abs().max(1.0)),
                 (false, false) => x,
             }
         };
@@ -1257,25 +1264,30 @@ impl Solver {
         if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
             return self.fail_evaluation(p, cb, idx, 0, mu, f64::INFINITY, start);
         }
-        // bound multipliers
+        // bound multipliers. Cold: `bound_mult_init`. Warm: the given ones (a slack's
+        // from its row's λ = z_u − z_l), and μ/gap — on the central path — for a bound
+        // without one (inactive, or a row new to the problem).
         for i in 0..nt {
-            let zli = ws
-                .z_lower
-                .as_ref()
-                .and_then(|z| z.get(i))
-                .map(|v| v * self.df);
-            let zui = ws
-                .z_upper
-                .as_ref()
-                .and_then(|z| z.get(i))
-                .map(|v| v * self.df);
+            let (zli, zui) = if i < n {
+                let get = |z: &Option<Vec<f64>>| z.as_ref().and_then(|z| z.get(i)).copied();
+                (get(&ws.z_lower), get(&ws.z_upper))
+            } else {
+                let row = self.slack_con[i - n];
+                let lam = ws.lambda.as_ref().map(|l| l[row]);
+                (lam.map(|v| (-v).max(0.0)), lam.map(|v| v.max(0.0)))
+            };
+            let init = |z: Option<f64>, gap: f64| match z.map(|v| v * self.df) {
+                Some(v) if v > 0.0 => v,
+                _ if warm => mu / gap.max(f64::MIN_POSITIVE),
+                _ => st.bound_mult_init,
+            };
             self.zl[i] = if self.has_l[i] {
-                zli.filter(|v| *v > 0.0).unwrap_or(st.bound_mult_init)
+                init(zli, self.y[i] - self.yl[i])
             } else {
                 0.0
             };
             self.zu[i] = if self.has_u[i] {
-                zui.filter(|v| *v > 0.0).unwrap_or(st.bound_mult_init)
+                init(zui, self.yu[i] - self.y[i])
             } else {
                 0.0
             };

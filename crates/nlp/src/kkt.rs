@@ -148,6 +148,9 @@ struct SparseLdlt {
     side: Side,
     /// Right-hand sides in elimination order (`SOLVE_BLOCK` columns).
     permuted: Vec<f64>,
+    /// Per constraint row, the private column (an inequality row's slack) it is
+    /// eliminated after, if the ordering placed it so ([`kkt_ordering`]).
+    private: Vec<usize>,
 }
 
 /// The pattern of the symmetric matrix with lower-triangle CSC pattern
@@ -217,7 +220,11 @@ impl SparseLdlt {
             supernodal_flop_ratio_threshold: threshold,
             ..Default::default()
         };
-        let (fwd, inv) = kkt_ordering(n, m, col_ptr, row_idx, relaxed)?;
+        let KktOrdering {
+            forward: fwd,
+            inverse: inv,
+            private,
+        } = kkt_ordering(n, m, col_ptr, row_idx, relaxed)?;
         // symbolic analysis of the permuted upper triangle (identity ordering:
         // the matrix is handed over already in elimination order)
         let (up_ptr, up_row, up_scatter) = permuted_triangle(col_ptr, row_idx, &inv, Side::Upper);
@@ -248,6 +255,7 @@ impl SparseLdlt {
             scatter,
             side,
             permuted: vec![0.0; SOLVE_BLOCK * dim],
+            private,
         })
     }
 
@@ -719,6 +727,17 @@ fn degrees_and_dense_columns(
     (deg, dense)
 }
 
+/// An elimination order of [`kkt_ordering`].
+struct KktOrdering {
+    /// Original index of each pivot.
+    forward: Vec<usize>,
+    /// Pivot position of each original index.
+    inverse: Vec<usize>,
+    /// Per constraint row, the private column it waits for (`usize::MAX`: none,
+    /// and always in the conservative order).
+    private: Vec<usize>,
+}
+
 /// The elimination order: AMD on the full pattern with the constraint rows held
 /// back. faer's sparse LDLᵀ does not pivot, so a row must not be eliminated
 /// before its pivot is guaranteed non-zero.
@@ -740,14 +759,14 @@ fn degrees_and_dense_columns(
 /// [`degrees_and_dense_columns`]; all neighbours if they are all dense), and the
 /// dense primal columns go last. A row that is ready stays at its AMD position.
 /// The caller falls back to the conservative order when a relaxed factorization
-/// reports a zero pivot. Returns `(forward, inverse)`.
+/// reports a zero pivot.
 fn kkt_ordering(
     n: usize,
     m: usize,
     col_ptr: &[usize],
     row_idx: &[usize],
     relaxed: bool,
-) -> Result<(Vec<usize>, Vec<usize>), NlpError> {
+) -> Result<KktOrdering, NlpError> {
     let dim = n + m;
     let mut fwd = vec![0usize; dim];
     let mut inv = vec![0usize; dim];
@@ -847,7 +866,11 @@ fn kkt_ordering(
     for (i, &v) in order.iter().enumerate() {
         inv[v] = i;
     }
-    Ok((order, inv))
+    Ok(KktOrdering {
+        forward: order,
+        inverse: inv,
+        private,
+    })
 }
 
 /// Right-hand sides per triangular sweep in [`KktSystem::solve_unrefined_columns`]
@@ -891,22 +914,49 @@ fn dense_solve(a: &[f64], d: &[f64], x: &mut [f64]) {
 /// entry of the whole matrix (`max_abs`, a bound of every row's scale), from the
 /// row's entries in its own column and in earlier columns (`row_ptr`/`row_pos`,
 /// the transposed lower pattern).
+///
+/// A constraint row eliminated right after its private slack `j` (the relaxed
+/// ordering, `private`) has the pivot `−1/K_jj` plus contributions of the same sign
+/// when the eliminated primal block is positive definite: it cannot vanish, and it
+/// is small only because `K_jj = Σ_j` is large (a strongly active inequality near
+/// the solution). Its scale is therefore at most `1/|K_jj|`, so that such a pivot is
+/// not mistaken for a zero one.
 struct RowScale<'a> {
     values: &'a [f64],
     col_ptr: &'a [usize],
     row_ptr: &'a [usize],
     row_pos: &'a [usize],
     max_abs: f64,
+    /// Primal dimension (rows are the nodes from `n` on).
+    n: usize,
+    diag_pos: &'a [usize],
+    /// Private column of each row (empty: none).
+    private: &'a [usize],
 }
 
 impl RowScale<'_> {
     fn of(&self, i: usize) -> f64 {
         let col = &self.values[self.col_ptr[i]..self.col_ptr[i + 1]];
         let row = &self.row_pos[self.row_ptr[i]..self.row_ptr[i + 1]];
-        col.iter()
+        let s = col
+            .iter()
             .map(|v| v.abs())
             .chain(row.iter().map(|&k| self.values[k].abs()))
-            .fold(0.0, f64::max)
+            .fold(0.0, f64::max);
+        match self.private.get(i.wrapping_sub(self.n)) {
+            Some(&j) if i >= self.n && j != usize::MAX => {
+                s.min(1.0 / self.values[self.diag_pos[j]].abs())
+            }
+            _ => s,
+        }
+    }
+
+    /// The same scale without private columns (another ordering's test).
+    fn without_private(&self) -> Self {
+        RowScale {
+            private: &[],
+            ..*self
+        }
     }
 }
 
@@ -1001,7 +1051,8 @@ impl KktSystem {
                     SupernodalThreshold::AUTO
                 };
                 let fast = SparseLdlt::new(n, m, &col_ptr, &row_idx, true, threshold)?;
-                let has_fallback = kkt_ordering(n, m, &col_ptr, &row_idx, false)?.0 != fast.order;
+                let has_fallback =
+                    kkt_ordering(n, m, &col_ptr, &row_idx, false)?.forward != fast.order;
                 Backend::Sparse(Box::new(SparseBackend {
                     fast,
                     has_fallback,
@@ -1177,12 +1228,20 @@ impl KktSystem {
                 max_abs = a;
             }
         }
+        // (moved out for the factorization's borrow of the backend, put back below)
+        let private = match &mut self.backend {
+            Backend::Sparse(sp) => core::mem::take(&mut sp.fast.private),
+            _ => Vec::new(),
+        };
         let scale = RowScale {
             values: &self.values,
             col_ptr: &self.col_ptr,
             row_ptr: &self.row_ptr,
             row_pos: &self.row_pos,
             max_abs,
+            n,
+            diag_pos: &self.diag_pos,
+            private: &private,
         };
         let inertia = match &mut self.backend {
             Backend::Condensed(cd) => cd.factor(n, &self.values, &self.diag_pos, delta_c),
@@ -1237,7 +1296,8 @@ impl KktSystem {
                     }
                     if let Some(c) = &mut sp.conservative {
                         let ok = c.factor(&self.values, &mut self.d);
-                        let ic = count_inertia(ok, &self.d, Some(&c.order), &scale);
+                        let ic =
+                            count_inertia(ok, &self.d, Some(&c.order), &scale.without_private());
                         sp.last_conservative = true;
                         if ic.zero == 0 {
                             sp.use_conservative = true;
@@ -1248,6 +1308,9 @@ impl KktSystem {
                 inertia
             }
         };
+        if let Backend::Sparse(sp) = &mut self.backend {
+            sp.fast.private = private;
+        }
         self.factored_ok = inertia.zero == 0;
         self.inertia = inertia;
         inertia
@@ -1621,6 +1684,89 @@ mod tests {
             let i = k.factor(0.0, 0.0);
             assert_eq!((i.positive, i.negative, i.zero), (1, 2, 0), "{be:?}");
             assert!(k.factor(2.0, 0.0).is_correct(2, 1));
+        }
+    }
+
+    /// Strongly active inequality rows (slack diagonal Σ = z/s ≈ 1e12 near a solution with
+    /// a small barrier) give the relaxed ordering row pivots ≈ −1/Σ: tiny against the row's
+    /// Jacobian entries, but not zero. They must not be taken for zero pivots, which would
+    /// switch the factorization to the conservative ordering (a dense Schur complement
+    /// behind the duration column) for the rest of the solve.
+    #[test]
+    fn strongly_active_inequality_rows_are_not_zero_pivots() {
+        let mut seed = 5_u64;
+        // 5 variables, a duration appearing in every row, 400 inequality rows with slacks
+        let (n0, mi) = (6, 400);
+        let (n, m) = (n0 + mi, mi);
+        let hess: Vec<(usize, usize)> = (0..n0).map(|i| (i, i)).collect();
+        let hv: Vec<f64> = (0..n0).map(|i| 1.0 + i as f64).collect();
+        let mut jac = vec![];
+        let mut jv = vec![];
+        for r in 0..m {
+            for c in [r % 5, (r + 2) % 5, 5] {
+                jac.push((r, c));
+                jv.push(50.0 * lcg(&mut seed));
+            }
+            jac.push((r, n0 + r));
+            jv.push(-1.0);
+        }
+        // five strongly active rows (fewer than the variables), the others inactive
+        // (Σ = z/s small)
+        let diag: Vec<f64> = (0..n)
+            .map(|j| match j {
+                j if j < n0 => 0.0,
+                j if j < n0 + 5 => 1e12,
+                _ => 1e-6,
+            })
+            .collect();
+        let rhs: Vec<f64> = (0..n + m).map(|_| lcg(&mut seed)).collect();
+        // H ≻ 0 and Σ ≻ 0 with the slacks' −I: the inertia is (n, m, 0) (Sylvester).
+        let mut k = KktSystem::new(n, m, &hess, &jac, KktBackend::Sparse).unwrap();
+        k.assemble(&hv, &jv, &diag);
+        let inertia = k.factor(0.0, 0.0);
+        assert!(inertia.is_correct(n, m), "{inertia:?}");
+        let Backend::Sparse(sp) = &k.backend else {
+            panic!("sparse backend expected");
+        };
+        assert!(
+            sp.has_fallback,
+            "the orderings must differ for this test to mean anything"
+        );
+        assert!(!sp.last_conservative && !sp.use_conservative);
+        let mut x = rhs.clone();
+        k.solve(&mut x, 3);
+        // the same solution as the conservative ordering's (rows after all their
+        // primal neighbours), refined the same way
+        let mut c = SparseLdlt::new(
+            n,
+            m,
+            &k.col_ptr,
+            &k.row_idx,
+            false,
+            SupernodalThreshold::AUTO,
+        )
+        .unwrap();
+        let mut d = vec![0.0; n + m];
+        assert!(c.factor(&k.values, &mut d));
+        let mut xc = rhs.clone();
+        c.solve_columns(&mut xc, n + m, 1);
+        for _ in 0..3 {
+            let mut kx = vec![0.0; n + m];
+            k.multiply(&xc, &mut kx);
+            let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, a)| b - a).collect();
+            c.solve_columns(&mut r, n + m, 1);
+            for (x, dx) in xc.iter_mut().zip(&r) {
+                *x += dx;
+            }
+        }
+        let xmax = xc.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        for i in 0..n + m {
+            assert!(
+                (x[i] - xc[i]).abs() <= 1e-9 * xmax,
+                "entry {i}: {} vs {}",
+                x[i],
+                xc[i]
+            );
         }
     }
 

@@ -280,6 +280,10 @@ pub struct SensitivitySettings {
     /// returned point (one Hessian evaluation and factorization more; default
     /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
     pub exact_second_order_check: bool,
+    /// Initial barrier parameter of [`Sensitivity::exact_warm`] (default 1e-4: 9–10
+    /// iterations on the benchmarked re-plans, against 12–15 from the cold `mu_init` 0.1
+    /// and 8–12 at 1e-5 … 1e-6).
+    pub exact_warm_mu: f64,
 }
 
 impl Default for SensitivitySettings {
@@ -297,6 +301,7 @@ impl Default for SensitivitySettings {
             frozen_matrix: true,
             max_low_rank_rows: 8,
             exact_second_order_check: false,
+            exact_warm_mu: 1e-4,
         }
     }
 }
@@ -307,6 +312,8 @@ impl SensitivitySettings {
     /// ```
     /// let s = bahn_nlp::sensitivity::SensitivitySettings { kkt_tol: -1.0, ..Default::default() };
     /// assert!(s.validate().unwrap_err().to_string().contains("kkt_tol"));
+    /// let s = bahn_nlp::sensitivity::SensitivitySettings { exact_warm_mu: 0.0, ..Default::default() };
+    /// assert!(s.validate().unwrap_err().to_string().contains("exact_warm_mu"));
     /// ```
     pub fn validate(&self) -> Result<(), SensitivityError> {
         for (name, v) in [
@@ -314,6 +321,7 @@ impl SensitivitySettings {
             ("multiplier_tol", self.multiplier_tol),
             ("feasibility_tol", self.feasibility_tol),
             ("kkt_tol", self.kkt_tol),
+            ("exact_warm_mu", self.exact_warm_mu),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(SensitivityError::InvalidSetting {
@@ -2702,7 +2710,7 @@ impl Sensitivity {
             lambda: Some(self.nu0[..m].to_vec()),
             z_lower: Some(zl),
             z_upper: Some(zu),
-            mu: None,
+            mu: Some(self.settings.exact_warm_mu),
         };
         let r = solver.solve_warm(problem, &start)?;
         self.w.copy_from_slice(&r.w);

@@ -73,8 +73,13 @@ pub struct Settings {
     pub bound_push: f64,
     /// κ₂ bound fraction (default 0.01).
     pub bound_frac: f64,
-    /// Initial bound multipliers (default 1).
+    /// Initial bound multipliers of a cold start (default 1).
     pub bound_mult_init: f64,
+    /// Bound push κ₁ and fraction κ₂ of a primal-dual warm start (multipliers given to
+    /// [`crate::Solver::solve_warm`]; default 1e-3, as Ipopt's `warm_start_bound_push`):
+    /// used instead of `bound_push` and `bound_frac`. The multipliers of such a start are
+    /// the given ones (a slack's from its row's λ), and μ/gap for a bound without one.
+    pub warm_start_bound_push: f64,
     /// Skip the least-squares multiplier estimate above this size (default 1000).
     pub constr_mult_init_max: f64,
     /// Gradient-based scaling: scale f and gᵢ so that the start gradients have ∞-norm ≤ this (default 100; 0 disables).
@@ -124,6 +129,7 @@ impl Default for Settings {
             bound_push: 0.01,
             bound_frac: 0.01,
             bound_mult_init: 1.0,
+            warm_start_bound_push: 1e-3,
             constr_mult_init_max: 1e3,
             nlp_scaling_max_gradient: 100.0,
             obj_scaling_factor: 1.0,
@@ -145,6 +151,8 @@ impl Settings {
     /// ```
     /// let s = bahn_nlp::Settings { mu_init: 0.0, ..Default::default() };
     /// assert!(s.validate().unwrap_err().to_string().contains("mu_init"));
+    /// let s = bahn_nlp::Settings { warm_start_bound_push: 0.0, ..Default::default() };
+    /// assert!(s.validate().unwrap_err().to_string().contains("warm_start_bound_push"));
     /// ```
     pub fn validate(&self) -> Result<(), NlpError> {
         let pos = |name: &'static str, v: f64| {
@@ -194,6 +202,13 @@ impl Settings {
             });
         }
         pos("bound_mult_init", self.bound_mult_init)?;
+        if !(self.warm_start_bound_push > 0.0 && self.warm_start_bound_push <= 0.5) {
+            return Err(NlpError::InvalidSetting {
+                name: "warm_start_bound_push",
+                value: self.warm_start_bound_push,
+                reason: "must be in (0, 0.5]",
+            });
+        }
         pos("constr_mult_init_max", self.constr_mult_init_max)?;
         pos("obj_scaling_factor", self.obj_scaling_factor)?;
         pos("diverging_iterates_tol", self.diverging_iterates_tol)?;

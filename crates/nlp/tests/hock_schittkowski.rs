@@ -440,3 +440,29 @@ fn rank_deficient_jacobian_with_indefinite_hessian() {
         assert!((r.w[0].abs() - 1.0).abs() < 1e-6, "skip {skip}: {:?}", r.w);
     }
 }
+
+/// A primal-dual warm start keeps its active bounds (`warm_start_bound_push`) and takes the
+/// slack multipliers from λ: restarted at HS071's solution (two active variable bounds,
+/// one active inequality) with a small barrier it stops within two iterations.
+#[test]
+fn primal_dual_warm_start_at_the_solution_stops_at_once() {
+    let fx = hs_set::hs071();
+    let run = || {
+        let mut solver = Solver::new(&fx.problem, Settings::default()).unwrap();
+        let first = solver.solve(&fx.problem);
+        assert_eq!(first.status, SolveStatus::Solved);
+        let ws = bahn_nlp::WarmStart {
+            w: first.w.clone(),
+            lambda: Some(first.lambda.clone()),
+            z_lower: Some(first.z_lower.clone()),
+            z_upper: Some(first.z_upper.clone()),
+            mu: Some(1e-9),
+        };
+        let again = solver.solve_warm(&fx.problem, &ws).unwrap();
+        assert_eq!(again.status, SolveStatus::Solved);
+        assert!(matches_published(again.objective, fx.f_star));
+        again.iterations
+    };
+    let iterations = run();
+    assert!(iterations <= 2, "{iterations} iterations");
+}

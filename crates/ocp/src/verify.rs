@@ -329,7 +329,8 @@ pub struct RefineSettings {
     pub max_rounds: usize,
     /// Solver settings for every solve.
     pub solver: Settings,
-    /// Barrier parameter of the warm re-solves (default 1e-6).
+    /// Barrier parameter of the warm re-solves (default 1e-8: 659 refinement iterations on
+    /// the SCARA4 minimum-time grid, against 825 at 1e-7, 1146 at 1e-6 and 1381 at 1e-5).
     pub warm_mu: f64,
 }
 
@@ -340,7 +341,7 @@ impl Default for RefineSettings {
             refine: true,
             max_rounds: 12,
             solver: Settings::default(),
-            warm_mu: 1e-6,
+            warm_mu: 1e-8,
         }
     }
 }
