@@ -38,13 +38,14 @@ struct Case<P: Problem> {
     p_pert: Vec<f64>,
 }
 
+/// The primal-dual warm start of `Sensitivity::exact_warm` (its barrier included).
 fn warm(r: &SolveResult) -> WarmStart {
     WarmStart {
         w: r.w.clone(),
         lambda: Some(r.lambda.clone()),
         z_lower: Some(r.z_lower.clone()),
         z_upper: Some(r.z_upper.clone()),
-        mu: None,
+        mu: Some(SensitivitySettings::default().exact_warm_mu),
     }
 }
 
