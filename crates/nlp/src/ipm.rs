@@ -518,8 +518,13 @@ impl Solver {
         self.run(problem, &ws)
     }
 
-    /// Solves from a given primal-dual point (re-planning). Dimension errors are
-    /// returned before any iteration.
+    /// Solves from a given primal-dual point (re-planning). With multipliers given
+    /// (a primal-dual warm start) the point is kept within
+    /// [`Settings::warm_start_bound_push`] of its bounds, a slack's multipliers come from
+    /// its row's λ (λ = z_u − z_l) and bounds without a multiplier start at μ/gap; with
+    /// `w` alone it is pushed inside like a cold start. Start `mu` small (e.g. 1e-4 …
+    /// 1e-8) to stay near a previous solution. Dimension errors and non-finite
+    /// multipliers are returned before any iteration.
     ///
     /// ```
     /// # use bahn_nlp::{Problem, Solver, Settings, WarmStart};
@@ -575,6 +580,19 @@ impl Solver {
                 value: mu,
                 reason: "must be > 0",
             });
+        }
+        for (name, v) in [
+            ("warm start lambda", &start.lambda),
+            ("warm start z_lower", &start.z_lower),
+            ("warm start z_upper", &start.z_upper),
+        ] {
+            if let Some(&bad) = v.iter().flatten().find(|x| !x.is_finite()) {
+                return Err(NlpError::InvalidSetting {
+                    name,
+                    value: bad,
+                    reason: "multipliers must be finite",
+                });
+            }
         }
         Ok(self.run(problem, start))
     }

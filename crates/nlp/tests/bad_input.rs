@@ -187,6 +187,29 @@ fn structure_out_of_range_is_an_error() {
 }
 
 #[test]
+fn non_finite_warm_start_multipliers_are_errors() {
+    let q = Quad::free();
+    let mut s = Solver::new(&q, Settings::default()).unwrap();
+    let e = s
+        .solve_warm(
+            &q,
+            &WarmStart {
+                w: vec![0.0; 2],
+                z_upper: Some(vec![0.0, f64::NAN]),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+    match e {
+        NlpError::InvalidSetting { name, value, .. } => {
+            assert_eq!(name, "warm start z_upper");
+            assert!(value.is_nan());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn dimension_mismatches_are_errors() {
     let q = Quad::free();
     let mut s = Solver::new(&q, Settings::default()).unwrap();
