@@ -151,6 +151,9 @@ trait DefectDerivatives<M> {
     fn values(&self, m: &M, v: &[f64], out: &mut [f64]);
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]);
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
+    /// The Hessian by hyper-dual pairs through the whole defect (tests: the reference).
+    #[cfg(test)]
+    fn hessian_reference(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
 }
 
 struct Shape {
@@ -241,6 +244,204 @@ struct Defect<M: StateSpace, const NV: usize> {
     f: RefCell<Ctx<M, f64>>,
     d1: ScalarPasses<Ctx<M, Dual64>, Dual64, NV>,
     d2: ScalarPasses<Ctx<M, HyperDual64>, HyperDual64, NV>,
+    /// Collocation with a fixed duration: the Hessian from derivatives of `f` at the nodes
+    /// and the midpoint (see [`NodeScratch::collocation_hessian`]).
+    nodes: Option<RefCell<NodeScratch<M>>>,
+}
+
+/// Scratch of the structured collocation Hessian: `f` and its first and second derivatives
+/// at single points `z = (x, u)`.
+struct NodeScratch<M: StateSpace> {
+    nx: usize,
+    nz: usize,
+    model: M::Scratch<f64>,
+    model1: M::Scratch<Dual64>,
+    model2: M::Scratch<HyperDual64>,
+    z1: Vec<Dual64>,
+    out1: Vec<Dual64>,
+    z2: Vec<HyperDual64>,
+    out2: Vec<HyperDual64>,
+    /// `f` at a, b; the midpoint `z_c`.
+    fa: Vec<f64>,
+    fb: Vec<f64>,
+    zc: Vec<f64>,
+    /// Jacobians `∂f/∂z` (row-major `nx × nz`) at a, b, z_c.
+    ja: Vec<f64>,
+    jb: Vec<f64>,
+    jc: Vec<f64>,
+    /// `∂z_c/∂v` (row-major `nz × 2 nz`).
+    jz: Vec<f64>,
+    /// Weights and weighted Hessians (`nz × nz`).
+    weights: Vec<f64>,
+    hz: Vec<f64>,
+    /// `H_c J_z` (`nz × 2 nz`).
+    hj: Vec<f64>,
+}
+
+impl<M: StateSpace> NodeScratch<M> {
+    fn new(m: &M) -> Self {
+        let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+        Self {
+            nx,
+            nz,
+            model: m.scratch(),
+            model1: m.scratch(),
+            model2: m.scratch(),
+            z1: vec![Dual64::from(0.0); nz],
+            out1: vec![Dual64::from(0.0); nx],
+            z2: vec![HyperDual64::from(0.0); nz],
+            out2: vec![HyperDual64::from(0.0); nx],
+            fa: vec![0.0; nx],
+            fb: vec![0.0; nx],
+            zc: vec![0.0; nz],
+            ja: vec![0.0; nx * nz],
+            jb: vec![0.0; nx * nz],
+            jc: vec![0.0; nx * nz],
+            jz: vec![0.0; nz * 2 * nz],
+            weights: vec![0.0; nx],
+            hz: vec![0.0; nz * nz],
+            hj: vec![0.0; nz * 2 * nz],
+        }
+    }
+
+    /// `∂f/∂z` at `z` into `jac` (`nz` scalar dual passes).
+    fn jacobian_at(&mut self, m: &M, z: &[f64], which: usize) {
+        let (nx, nz) = (self.nx, self.nz);
+        for (d, &v) in self.z1.iter_mut().zip(z) {
+            *d = Dual64::from(v);
+        }
+        let jac = match which {
+            0 => &mut self.ja,
+            1 => &mut self.jb,
+            _ => &mut self.jc,
+        };
+        let model = &mut self.model1;
+        jacobian_by_columns(&mut self.z1[..], &mut self.out1, jac, |z, o| {
+            m.rhs(model, &z[..nx], &z[nx..nz], o);
+        });
+    }
+
+    /// `∇²(weightsᵀ f)` at `z` into `hz` (`nz (nz + 1) / 2` hyper-dual passes).
+    fn hessian_at(&mut self, m: &M, z: &[f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        for (d, &v) in self.z2.iter_mut().zip(z) {
+            *d = HyperDual64::from(v);
+        }
+        let model = &mut self.model2;
+        hessian_by_pairs(
+            &mut self.z2[..],
+            &mut self.out2,
+            &self.weights,
+            &mut self.hz,
+            |z, o| m.rhs(model, &z[..nx], &z[nx..nz], o),
+        );
+    }
+
+    /// Adds `scale · hz` to the `(block, block)` diagonal block of the `2nz × 2nz` `hess`.
+    fn add_block(&self, hess: &mut [f64], block: usize, scale: f64) {
+        let (nz, nv) = (self.nz, 2 * self.nz);
+        for r in 0..nz {
+            for c in 0..nz {
+                hess[(block * nz + r) * nv + block * nz + c] += scale * self.hz[r * nz + c];
+            }
+        }
+    }
+
+    /// The Hessian (row-major `2nz × 2nz`) of `wᵀ d(v)` for a trapezoidal or Hermite–Simpson
+    /// defect `d` with the fixed step `h`, `v = (x_a, u_a, x_b, u_b)`, from derivatives of `f`
+    /// at the nodes and the midpoint instead of hyper-dual pairs through the whole defect:
+    ///
+    /// * trapezoidal, `d = x_b − x_a − h/2 (f_a + f_b)`: `−h/2 (∇²(wᵀf)(a) ⊕ ∇²(wᵀf)(b))`;
+    /// * Hermite–Simpson, `d = x_b − x_a − h/6 (f_a + 4 f(z_c) + f_b)` with
+    ///   `z_c = ((x_a + x_b)/2 + h/8 (f_a − f_b), (u_a + u_b)/2)`: with `g = ∇_x(wᵀf)(z_c)`,
+    ///   `∇²(ω_aᵀf)(a) ⊕ ∇²(ω_bᵀf)(b) − 2h/3 J_zᵀ ∇²(wᵀf)(z_c) J_z`,
+    ///   `ω_{a,b} = −h/6 w ∓ h²/12 g` (the curvature of `x_c` through `f_a`, `f_b`) and
+    ///   `J_z = ∂z_c/∂v`.
+    fn collocation_hessian(
+        &mut self,
+        m: &M,
+        hermite_simpson: bool,
+        h: f64,
+        v: &[f64],
+        w: &[f64],
+        hess: &mut [f64],
+    ) {
+        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
+        hess[..nv * nv].fill(0.0);
+        let (a, b) = (&v[..nz], &v[nz..nv]);
+        if !hermite_simpson {
+            for (o, &wi) in self.weights.iter_mut().zip(w) {
+                *o = -0.5 * h * wi;
+            }
+            self.hessian_at(m, a);
+            self.add_block(hess, 0, 1.0);
+            self.hessian_at(m, b);
+            self.add_block(hess, 1, 1.0);
+            return;
+        }
+        // the midpoint
+        m.rhs(&mut self.model, &a[..nx], &a[nx..], &mut self.fa);
+        m.rhs(&mut self.model, &b[..nx], &b[nx..], &mut self.fb);
+        for i in 0..nx {
+            self.zc[i] = 0.5 * (a[i] + b[i]) + 0.125 * h * (self.fa[i] - self.fb[i]);
+        }
+        for j in nx..nz {
+            self.zc[j] = 0.5 * (a[j] + b[j]);
+        }
+        // first derivatives of f at a, b, z_c; J_z = ∂z_c/∂v
+        self.jacobian_at(m, a, 0);
+        self.jacobian_at(m, b, 1);
+        let zc = core::mem::take(&mut self.zc);
+        self.jacobian_at(m, &zc, 2);
+        self.jz.fill(0.0);
+        for i in 0..nz {
+            let row = &mut self.jz[i * nv..(i + 1) * nv];
+            row[i] = 0.5;
+            row[nz + i] = 0.5;
+            if i < nx {
+                for c in 0..nz {
+                    row[c] += 0.125 * h * self.ja[i * nz + c];
+                    row[nz + c] -= 0.125 * h * self.jb[i * nz + c];
+                }
+            }
+        }
+        // −2h/3 J_zᵀ H_c J_z
+        self.weights.copy_from_slice(w);
+        self.hessian_at(m, &zc);
+        for r in 0..nz {
+            for c in 0..nv {
+                let mut acc = 0.0;
+                for k in 0..nz {
+                    acc += self.hz[r * nz + k] * self.jz[k * nv + c];
+                }
+                self.hj[r * nv + c] = acc;
+            }
+        }
+        for r in 0..nv {
+            for c in 0..nv {
+                let mut acc = 0.0;
+                for k in 0..nz {
+                    acc += self.jz[k * nv + r] * self.hj[k * nv + c];
+                }
+                hess[r * nv + c] += -2.0 / 3.0 * h * acc;
+            }
+        }
+        // g = ∇_x(wᵀ f)(z_c) = (J_cᵀ w)_x, then the node terms with ω_a, ω_b
+        let mut g = [0.0; 64];
+        let g = &mut g[..nx];
+        for (k, gk) in g.iter_mut().enumerate() {
+            *gk = (0..nx).map(|i| w[i] * self.jc[i * nz + k]).sum();
+        }
+        for sign in [-1.0, 1.0] {
+            for i in 0..nx {
+                self.weights[i] = -h / 6.0 * w[i] + sign * h * h / 12.0 * g[i];
+            }
+            let (block, z) = if sign < 0.0 { (0, a) } else { (1, b) };
+            self.hessian_at(m, z);
+            self.add_block(hess, block, 1.0);
+        }
+        self.zc = zc;
+    }
 }
 
 impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
@@ -263,8 +464,31 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
         });
     }
 
-    /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number.
+    /// Collocation with a fixed duration: from derivatives of `f` at the nodes and the
+    /// midpoint ([`NodeScratch::collocation_hessian`]); otherwise `NV (NV + 1) / 2` passes
+    /// of the scalar hyper-dual number through the whole defect.
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+        if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
+            let h = t / self.shape.intervals as f64;
+            let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
+            nodes
+                .borrow_mut()
+                .collocation_hessian(m, hs, h, v, weights, hess);
+            return;
+        }
+        self.hessian_by_pairs(m, v, weights, hess);
+    }
+
+    #[cfg(test)]
+    fn hessian_reference(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+        self.hessian_by_pairs(m, v, weights, hess);
+    }
+}
+
+impl<M: StateSpace, const NV: usize> Defect<M, NV> {
+    /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number through the whole defect
+    /// (any transcription; the reference of the structured collocation Hessian).
+    fn hessian_by_pairs(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut guard = self.d2.borrow_mut();
         let (c, vd, out) = &mut *guard;
         for (d, &x) in vd.iter_mut().zip(v) {
@@ -287,6 +511,9 @@ fn defect_evaluator<M: StateSpace + 'static>(
         ($($k:literal)*) => {
             match nv {
                 $($k => Box::new(Defect::<M, $k> {
+                    nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some()
+                        && m.num_states() <= 64)
+                        .then(|| RefCell::new(NodeScratch::new(m))),
                     shape,
                     f: RefCell::new(Ctx::new(m)),
                     d1: RefCell::new((Ctx::new(m), [Dual64::from(0.0); $k], vec![Dual64::from(0.0); nx])),
@@ -923,5 +1150,86 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         for m in &self.mayer {
             values[m.h] += 2.0 * sigma * m.weight;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A nonlinear two-state, one-input model with curvature in every argument.
+    struct Wobbly;
+    impl StateSpace for Wobbly {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            let c = |v: f64| -> S { nalgebra::convert(v) };
+            xd[0] = x[1] + c(0.3) * x[0] * u[0];
+            xd[1] = -x[0].sin() + u[0] * x[0].cos() - c(0.1) * x[1] * x[1] * x[1] + u[0] * u[0];
+        }
+    }
+
+    fn check<M: StateSpace + 'static>(m: &M, seed: &mut u64) {
+        let (nx, nu) = (m.num_states(), m.num_inputs());
+        let nv = 2 * (nx + nu);
+        let mut rnd = || {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for transcription in [
+            StateTranscription::Trapezoidal,
+            StateTranscription::HermiteSimpson,
+        ] {
+            let shape = || Shape {
+                transcription,
+                nx,
+                nu,
+                intervals: 7,
+                fixed_t: Some(2.1),
+            };
+            let d = defect_evaluator(m, shape(), nv).unwrap();
+            // the same defect through hyper-dual pairs (a free-duration shape is never
+            // structured; here the duration is fixed, so compare with the pairs directly)
+            for _ in 0..5 {
+                let v: Vec<f64> = (0..nv).map(|_| rnd()).collect();
+                let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
+                let mut structured = vec![0.0; nv * nv];
+                d.hessian(m, &v, &w, &mut structured);
+                let mut pairs = vec![0.0; nv * nv];
+                d.hessian_reference(m, &v, &w, &mut pairs);
+                let scale = pairs.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
+                for k in 0..nv * nv {
+                    assert!(
+                        (structured[k] - pairs[k]).abs() <= 1e-12 * scale,
+                        "{transcription:?} entry ({}, {}): {} vs {}",
+                        k / nv,
+                        k % nv,
+                        structured[k],
+                        pairs[k]
+                    );
+                }
+            }
+        }
+    }
+
+    /// The structured collocation Hessian equals the hyper-dual pairs through the whole
+    /// defect, on a nonlinear toy model and on the Furuta pendulum's robot dynamics.
+    #[test]
+    fn structured_collocation_hessian_equals_the_pairs() {
+        let mut seed = 3_u64;
+        check(&Wobbly, &mut seed);
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+        let model =
+            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+        let furuta = crate::furuta::system(model).unwrap();
+        check(&furuta, &mut seed);
     }
 }
