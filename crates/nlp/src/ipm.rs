@@ -1291,7 +1291,8 @@ impl Solver {
                 (get(&ws.z_lower), get(&ws.z_upper))
             } else {
                 let row = self.slack_con[i - n];
-                let lam = ws.lambda.as_ref().map(|l| l[row]);
+                // λ in the slack's scale (the internal λ is l·df/dc; `init` applies df)
+                let lam = ws.lambda.as_ref().map(|l| l[row] / self.dc[row]);
                 (lam.map(|v| (-v).max(0.0)), lam.map(|v| v.max(0.0)))
             };
             let init = |z: Option<f64>, gap: f64| match z.map(|v| v * self.df) {

@@ -4,7 +4,7 @@
 #[path = "common/hs_set.rs"]
 mod hs_set;
 
-use bahn_nlp::{Settings, SolveStatus, Solver};
+use bahn_nlp::{Problem, Settings, SolveStatus, Solver};
 
 fn matches_published(f: f64, f_star: f64) -> bool {
     (f - f_star).abs() <= 1e-6 * f_star.abs().max(1.0)
@@ -441,15 +441,70 @@ fn rank_deficient_jacobian_with_indefinite_hessian() {
     }
 }
 
+/// HS071 with its constraint rows multiplied by `factor` (so that the solver's gradient
+/// scaling divides them again).
+struct ScaledRows<'a> {
+    inner: &'a bahn_nlp::dual::BlockProblem,
+    factor: f64,
+}
+
+impl Problem for ScaledRows<'_> {
+    fn num_variables(&self) -> usize {
+        self.inner.num_variables()
+    }
+    fn num_constraints(&self) -> usize {
+        self.inner.num_constraints()
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        self.inner.bounds(wl, wu, gl, gu);
+        for v in gl.iter_mut().chain(gu.iter_mut()) {
+            *v *= self.factor;
+        }
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        self.inner.initial_point(w)
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        self.inner.objective(w, p)
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        self.inner.gradient(w, p, g)
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        self.inner.constraints(w, p, g);
+        g.iter_mut().for_each(|v| *v *= self.factor);
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        self.inner.jacobian_structure()
+    }
+    fn jacobian_values(&self, w: &[f64], p: &[f64], v: &mut [f64]) {
+        self.inner.jacobian_values(w, p, v);
+        v.iter_mut().for_each(|x| *x *= self.factor);
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        self.inner.hessian_structure()
+    }
+    fn hessian_values(&self, w: &[f64], p: &[f64], sigma: f64, lambda: &[f64], v: &mut [f64]) {
+        let scaled: Vec<f64> = lambda.iter().map(|l| l * self.factor).collect();
+        self.inner.hessian_values(w, p, sigma, &scaled, v)
+    }
+}
+
 /// A primal-dual warm start keeps its active bounds (`warm_start_bound_push`) and takes the
 /// slack multipliers from λ: restarted at HS071's solution (two active variable bounds,
-/// one active inequality) with a small barrier it stops within two iterations.
+/// one active inequality) with a small barrier it stops within two iterations — also with
+/// rows scaled by 1e3, which the solver's gradient scaling divides again (the slack
+/// multipliers must follow that scale).
 #[test]
 fn primal_dual_warm_start_at_the_solution_stops_at_once() {
     let fx = hs_set::hs071();
-    let run = || {
-        let mut solver = Solver::new(&fx.problem, Settings::default()).unwrap();
-        let first = solver.solve(&fx.problem);
+    let run = |factor: f64| {
+        let problem = ScaledRows {
+            inner: &fx.problem,
+            factor,
+        };
+        let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+        let first = solver.solve(&problem);
         assert_eq!(first.status, SolveStatus::Solved);
         let ws = bahn_nlp::WarmStart {
             w: first.w.clone(),
@@ -458,11 +513,13 @@ fn primal_dual_warm_start_at_the_solution_stops_at_once() {
             z_upper: Some(first.z_upper.clone()),
             mu: Some(1e-9),
         };
-        let again = solver.solve_warm(&fx.problem, &ws).unwrap();
+        let again = solver.solve_warm(&problem, &ws).unwrap();
         assert_eq!(again.status, SolveStatus::Solved);
         assert!(matches_published(again.objective, fx.f_star));
         again.iterations
     };
-    let iterations = run();
-    assert!(iterations <= 2, "{iterations} iterations");
+    for factor in [1.0, 1e3] {
+        let iterations = run(factor);
+        assert!(iterations <= 2, "rows × {factor}: {iterations} iterations");
+    }
 }
