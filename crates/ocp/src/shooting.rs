@@ -151,7 +151,10 @@ trait DefectDerivatives<M> {
     fn values(&self, m: &M, v: &[f64], out: &mut [f64]);
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]);
     fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
-    /// The Hessian by hyper-dual pairs through the whole defect (tests: the reference).
+    /// The Jacobian and Hessian by dual passes through the whole defect (tests: the
+    /// reference of the structured collocation derivatives).
+    #[cfg(test)]
+    fn jacobian_reference(&self, m: &M, v: &[f64], jac: &mut [f64]);
     #[cfg(test)]
     fn hessian_reference(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
 }
@@ -337,6 +340,79 @@ impl<M: StateSpace> NodeScratch<M> {
         );
     }
 
+    /// The Hermite–Simpson midpoint `z_c` of `v = (a, b)` with the step `h`, the Jacobians
+    /// of `f` at a, b and z_c, and `J_z = ∂z_c/∂v`.
+    fn midpoint_derivatives(&mut self, m: &M, h: f64, a: &[f64], b: &[f64]) {
+        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
+        m.rhs(&mut self.model, &a[..nx], &a[nx..], &mut self.fa);
+        m.rhs(&mut self.model, &b[..nx], &b[nx..], &mut self.fb);
+        for i in 0..nx {
+            self.zc[i] = 0.5 * (a[i] + b[i]) + 0.125 * h * (self.fa[i] - self.fb[i]);
+        }
+        for j in nx..nz {
+            self.zc[j] = 0.5 * (a[j] + b[j]);
+        }
+        self.jacobian_at(m, a, 0);
+        self.jacobian_at(m, b, 1);
+        let zc = core::mem::take(&mut self.zc);
+        self.jacobian_at(m, &zc, 2);
+        self.zc = zc;
+        self.jz.fill(0.0);
+        for i in 0..nz {
+            let row = &mut self.jz[i * nv..(i + 1) * nv];
+            row[i] = 0.5;
+            row[nz + i] = 0.5;
+            if i < nx {
+                for c in 0..nz {
+                    row[c] += 0.125 * h * self.ja[i * nz + c];
+                    row[nz + c] -= 0.125 * h * self.jb[i * nz + c];
+                }
+            }
+        }
+    }
+
+    /// The Jacobian (row-major `nx × 2nz`) of a trapezoidal or Hermite–Simpson defect with
+    /// the fixed step `h` from `f`'s Jacobians at the nodes (and the midpoint):
+    /// `∂d/∂a = −[I 0] − h/2 J_a`, `∂d/∂b = [I 0] − h/2 J_b` (trapezoidal);
+    /// `∂d/∂v = [−I 0 I 0] − h/6 (J_a ⊕ J_b + 4 J_c J_z)` (Hermite–Simpson).
+    fn collocation_jacobian(
+        &mut self,
+        m: &M,
+        hermite_simpson: bool,
+        h: f64,
+        v: &[f64],
+        jac: &mut [f64],
+    ) {
+        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
+        let (a, b) = (&v[..nz], &v[nz..nv]);
+        let wnode = if hermite_simpson {
+            self.midpoint_derivatives(m, h, a, b);
+            -h / 6.0
+        } else {
+            self.jacobian_at(m, a, 0);
+            self.jacobian_at(m, b, 1);
+            -0.5 * h
+        };
+        for i in 0..nx {
+            let row = &mut jac[i * nv..(i + 1) * nv];
+            for c in 0..nz {
+                row[c] = wnode * self.ja[i * nz + c];
+                row[nz + c] = wnode * self.jb[i * nz + c];
+            }
+            row[i] -= 1.0;
+            row[nz + i] += 1.0;
+            if hermite_simpson {
+                for c in 0..nv {
+                    let mut acc = 0.0;
+                    for k in 0..nz {
+                        acc += self.jc[i * nz + k] * self.jz[k * nv + c];
+                    }
+                    row[c] += -2.0 / 3.0 * h * acc;
+                }
+            }
+        }
+    }
+
     /// Adds `scale · hz` to the `(block, block)` diagonal block of the `2nz × 2nz` `hess`.
     fn add_block(&self, hess: &mut [f64], block: usize, scale: f64) {
         let (nz, nv) = (self.nz, 2 * self.nz);
@@ -379,32 +455,8 @@ impl<M: StateSpace> NodeScratch<M> {
             self.add_block(hess, 1, 1.0);
             return;
         }
-        // the midpoint
-        m.rhs(&mut self.model, &a[..nx], &a[nx..], &mut self.fa);
-        m.rhs(&mut self.model, &b[..nx], &b[nx..], &mut self.fb);
-        for i in 0..nx {
-            self.zc[i] = 0.5 * (a[i] + b[i]) + 0.125 * h * (self.fa[i] - self.fb[i]);
-        }
-        for j in nx..nz {
-            self.zc[j] = 0.5 * (a[j] + b[j]);
-        }
-        // first derivatives of f at a, b, z_c; J_z = ∂z_c/∂v
-        self.jacobian_at(m, a, 0);
-        self.jacobian_at(m, b, 1);
+        self.midpoint_derivatives(m, h, a, b);
         let zc = core::mem::take(&mut self.zc);
-        self.jacobian_at(m, &zc, 2);
-        self.jz.fill(0.0);
-        for i in 0..nz {
-            let row = &mut self.jz[i * nv..(i + 1) * nv];
-            row[i] = 0.5;
-            row[nz + i] = 0.5;
-            if i < nx {
-                for c in 0..nz {
-                    row[c] += 0.125 * h * self.ja[i * nz + c];
-                    row[nz + c] -= 0.125 * h * self.jb[i * nz + c];
-                }
-            }
-        }
         // −2h/3 J_zᵀ H_c J_z
         self.weights.copy_from_slice(w);
         self.hessian_at(m, &zc);
@@ -451,17 +503,17 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
         out.copy_from_slice(&c.out);
     }
 
-    /// `NV` passes of `Dual64` through the integrator (cheaper than one vector-dual pass).
+    /// Collocation with a fixed duration: from `f`'s Jacobians at the nodes and the
+    /// midpoint ([`NodeScratch::collocation_jacobian`]); otherwise `NV` passes of `Dual64`
+    /// through the integrator (cheaper than one vector-dual pass).
     fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
-        let mut guard = self.d1.borrow_mut();
-        let (c, vd, out) = &mut *guard;
-        for (d, &x) in vd.iter_mut().zip(v) {
-            *d = Dual64::from(x);
+        if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
+            let h = t / self.shape.intervals as f64;
+            let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
+            nodes.borrow_mut().collocation_jacobian(m, hs, h, v, jac);
+            return;
         }
-        jacobian_by_columns(vd, out, jac, |x, o| {
-            defect(&self.shape, m, c, x);
-            o.copy_from_slice(&c.out);
-        });
+        self.jacobian_by_columns(m, v, jac);
     }
 
     /// Collocation with a fixed duration: from derivatives of `f` at the nodes and the
@@ -480,12 +532,30 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
     }
 
     #[cfg(test)]
+    fn jacobian_reference(&self, m: &M, v: &[f64], jac: &mut [f64]) {
+        self.jacobian_by_columns(m, v, jac);
+    }
+
+    #[cfg(test)]
     fn hessian_reference(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
         self.hessian_by_pairs(m, v, weights, hess);
     }
 }
 
 impl<M: StateSpace, const NV: usize> Defect<M, NV> {
+    /// `NV` passes of `Dual64` through the whole defect.
+    fn jacobian_by_columns(&self, m: &M, v: &[f64], jac: &mut [f64]) {
+        let mut guard = self.d1.borrow_mut();
+        let (c, vd, out) = &mut *guard;
+        for (d, &x) in vd.iter_mut().zip(v) {
+            *d = Dual64::from(x);
+        }
+        jacobian_by_columns(vd, out, jac, |x, o| {
+            defect(&self.shape, m, c, x);
+            o.copy_from_slice(&c.out);
+        });
+    }
+
     /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number through the whole defect
     /// (any transcription; the reference of the structured collocation Hessian).
     fn hessian_by_pairs(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
@@ -1201,6 +1271,21 @@ mod tests {
             for _ in 0..5 {
                 let v: Vec<f64> = (0..nv).map(|_| rnd()).collect();
                 let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
+                let mut jac = vec![0.0; nx * nv];
+                d.jacobian(m, &v, &mut jac);
+                let mut jac_ref = vec![0.0; nx * nv];
+                d.jacobian_reference(m, &v, &mut jac_ref);
+                let jscale = jac_ref.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
+                for k in 0..nx * nv {
+                    assert!(
+                        (jac[k] - jac_ref[k]).abs() <= 1e-13 * jscale,
+                        "{transcription:?} Jacobian entry ({}, {}): {} vs {}",
+                        k / nv,
+                        k % nv,
+                        jac[k],
+                        jac_ref[k]
+                    );
+                }
                 let mut structured = vec![0.0; nv * nv];
                 d.hessian(m, &v, &w, &mut structured);
                 let mut pairs = vec![0.0; nv * nv];
@@ -1220,10 +1305,10 @@ mod tests {
         }
     }
 
-    /// The structured collocation Hessian equals the hyper-dual pairs through the whole
-    /// defect, on a nonlinear toy model and on the Furuta pendulum's robot dynamics.
+    /// The structured collocation Jacobian and Hessian equal the dual passes through the
+    /// whole defect, on a nonlinear toy model and on the Furuta pendulum's robot dynamics.
     #[test]
-    fn structured_collocation_hessian_equals_the_pairs() {
+    fn structured_collocation_derivatives_equal_the_dual_passes() {
         let mut seed = 3_u64;
         check(&Wobbly, &mut seed);
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
