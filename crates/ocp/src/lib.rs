@@ -56,7 +56,7 @@ mod verify;
 pub use error::{OcpError, Result};
 pub use guess::{interpolation_guess, nearest_configuration};
 pub use point::{MAX_DOF, PointTerm};
-pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
+pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription, TerminalFunction};
 pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use spline::{
     Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,

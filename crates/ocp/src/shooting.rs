@@ -12,8 +12,8 @@
 //!
 //! Rows: the defects (interval major, state fastest), then `x₀ = x_init`, then the fixed
 //! terminal states, then the inputs forced to zero. State and input limits are variable bounds
-//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T + Σ w_i (x_i(T) − target_i)²` (Mayer terms
-//! on the terminal state): exact for the input of the transcription
+//! at the nodes. Objective `w_u ∫uᵀu dt + w_T T + Σ w_i (x_i(T) − target_i)² + φ(x(T), T)`
+//! (Mayer terms on the terminal state, `φ` a user-written [`TerminalFunction`]): exact for the input of the transcription
 //! (piecewise constant for shooting; for Hermite–Simpson the piecewise-linear input,
 //! `h/3 (u_k² + u_k u_{k+1} + u_{k+1}²)` per interval), the trapezoid rule for trapezoidal
 //! collocation. All derivatives are exact: num-dual through the integrator
@@ -27,6 +27,7 @@ use num_dual::{Dual64, HyperDual64};
 
 use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
+use crate::spline::{CostFunction, ErasedCost, MAX_COST_INPUTS};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
@@ -108,6 +109,82 @@ pub struct StateSpaceSpec<M> {
     /// Mayer terms `Σ w (x_i(T) − target)²` on the terminal state, as `(i, w, target)` with
     /// `w ≥ 0` (soft terminal conditions; empty: none).
     pub terminal_cost: Vec<(usize, f64, f64)>,
+    /// A user-written Mayer term `φ(x(T), T)` (`None`: none), added to the objective.
+    pub terminal_function: Option<TerminalFunction>,
+}
+
+/// A user-written Mayer term `φ(y)` of a [`StateSpaceProblem`] on `y = (x(T), T)` (the
+/// terminal state, then the duration in s), written once over the scalar type
+/// ([`CostFunction`]); exact gradient and Hessian from `|y|` dual and `|y|(|y|+1)/2`
+/// hyper-dual passes. `|y| = n_x + 1 ≤` [`crate::MAX_COST_INPUTS`].
+///
+/// ```
+/// use bahn_ocp::{CostFunction, TerminalFunction};
+/// use bahn_nlp::dual::num_dual::DualNum;
+/// #[derive(Debug)]
+/// struct Upright; // 1 − cos q₂(T) of a state (q₁, q₂, q̇₁, q̇₂)
+/// impl CostFunction for Upright {
+///     fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+///         T::one() - y[1].cos()
+///     }
+/// }
+/// let phi = TerminalFunction::new(Upright);
+/// assert_eq!(phi.value(&[0.0, 0.0, 0.0, 0.0, 2.0]), 0.0);
+/// ```
+#[derive(Clone, Debug)]
+pub struct TerminalFunction {
+    function: std::sync::Arc<dyn ErasedCost>,
+}
+
+impl TerminalFunction {
+    /// `function` of `(x(T), T)`.
+    ///
+    /// ```
+    /// # use bahn_ocp::{CostFunction, TerminalFunction};
+    /// # use bahn_nlp::dual::num_dual::DualNum;
+    /// # #[derive(Debug)] struct Tt;
+    /// # impl CostFunction for Tt { fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T { y[y.len() - 1] } }
+    /// let phi = TerminalFunction::new(Tt); // φ = T
+    /// assert_eq!(phi.value(&[1.0, 3.0]), 3.0);
+    /// ```
+    pub fn new<C: CostFunction>(function: C) -> Self {
+        Self {
+            function: std::sync::Arc::new(function),
+        }
+    }
+
+    /// `φ(y)`.
+    ///
+    /// ```
+    /// # use bahn_ocp::{CostFunction, TerminalFunction};
+    /// # use bahn_nlp::dual::num_dual::DualNum;
+    /// # #[derive(Debug)] struct Sq;
+    /// # impl CostFunction for Sq { fn eval<T: DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T { y[0] * y[0] } }
+    /// assert_eq!(TerminalFunction::new(Sq).value(&[3.0, 1.0]), 9.0);
+    /// ```
+    pub fn value(&self, y: &[f64]) -> f64 {
+        self.function.value(y)
+    }
+}
+
+/// A [`TerminalFunction`] placed: the variables of `y` (`None`: the fixed duration) and the
+/// Hessian positions of its lower triangle (row-major over `a ≥ b`, `None` where a fixed
+/// duration is involved).
+struct PlacedTerminal {
+    function: std::sync::Arc<dyn ErasedCost>,
+    vars: Vec<Option<usize>>,
+    hess: Vec<Option<usize>>,
+    /// `y`, `∇φ`, `∇²φ` (row-major).
+    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+impl PlacedTerminal {
+    /// `y = (x_N, T)` from the variables `w` and the duration `t`.
+    fn gather(&self, w: &[f64], t: f64, y: &mut [f64]) {
+        for (yk, v) in y.iter_mut().zip(&self.vars) {
+            *yk = v.map_or(t, |i| w[i]);
+        }
+    }
 }
 
 impl<M: StateSpace> StateSpaceSpec<M> {
@@ -140,6 +217,7 @@ impl<M: StateSpace> StateSpaceSpec<M> {
             input_upper: Vec::new(),
             zero_inputs: Vec::new(),
             terminal_cost: Vec::new(),
+            terminal_function: None,
             input_weight: 1.0,
             time_weight: 0.0,
         }
@@ -667,6 +745,8 @@ pub struct StateSpaceProblem<M: StateSpace + 'static> {
     obj_terms: Vec<ObjectiveTerm>,
     /// Mayer terms on the terminal state.
     mayer: Vec<MayerTerm>,
+    /// The user-written Mayer term.
+    terminal_fn: Option<PlacedTerminal>,
     linear_rows: Vec<(usize, f64)>,
     x0: Vec<f64>,
     scratch: RefCell<Buffers>,
@@ -753,6 +833,13 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                     },
                 });
             }
+        }
+        if spec.terminal_function.is_some() && nx + 1 > MAX_COST_INPUTS {
+            return Err(OcpError::InvalidSetting {
+                name: "terminal_function inputs (states + 1)",
+                value: (nx + 1) as f64,
+                reason: "at most MAX_COST_INPUTS (32)",
+            });
         }
         let collocation = spec.transcription.is_collocation();
         let input_nodes = if collocation { n_int + 1 } else { n_int };
@@ -898,6 +985,28 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         if let Some(t) = t_var {
             hp.index(t, t);
         }
+        let terminal_fn = spec.terminal_function.as_ref().map(|f| {
+            let vars: Vec<Option<usize>> = (0..nx)
+                .map(|i| Some(state_var(n_int, i)))
+                .chain([t_var])
+                .collect();
+            let ny = vars.len();
+            let mut hess = Vec::with_capacity(ny * (ny + 1) / 2);
+            for a in 0..ny {
+                for b in 0..=a {
+                    hess.push(match (vars[a], vars[b]) {
+                        (Some(i), Some(j)) => Some(hp.index(i, j)),
+                        _ => None,
+                    });
+                }
+            }
+            PlacedTerminal {
+                function: f.function.clone(),
+                vars,
+                hess,
+                scratch: RefCell::new((vec![0.0; ny], vec![0.0; ny], vec![0.0; ny * ny])),
+            }
+        });
         // Initial point: states linear between x_init and the terminal values, inputs 0.
         let mut x0 = vec![0.0; n_vars];
         for k in 0..=n_int {
@@ -938,6 +1047,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
             block_hess,
             obj_terms,
             mayer,
+            terminal_fn,
             linear_rows,
             x0,
             scratch: RefCell::new((
@@ -1096,7 +1206,12 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
             .iter()
             .map(|m| m.weight * (w[m.var] - m.target).powi(2))
             .sum();
-        self.spec.input_weight * h * s + self.spec.time_weight * t + mayer
+        let phi = self.terminal_fn.as_ref().map_or(0.0, |f| {
+            let mut guard = f.scratch.borrow_mut();
+            f.gather(w, t, &mut guard.0);
+            f.function.value(&guard.0)
+        });
+        self.spec.input_weight * h * s + self.spec.time_weight * t + mayer + phi
     }
 
     fn gradient(&self, w: &[f64], _p: &[f64], grad: &mut [f64]) {
@@ -1115,6 +1230,17 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         }
         for m in &self.mayer {
             grad[m.var] += 2.0 * m.weight * (w[m.var] - m.target);
+        }
+        if let Some(f) = &self.terminal_fn {
+            let mut guard = f.scratch.borrow_mut();
+            let (y, g, _) = &mut *guard;
+            f.gather(w, t, y);
+            f.function.gradient(y, g);
+            for (gk, v) in g.iter().zip(&f.vars) {
+                if let Some(i) = v {
+                    grad[*i] += gk;
+                }
+            }
         }
     }
 
@@ -1219,6 +1345,24 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
         }
         for m in &self.mayer {
             values[m.h] += 2.0 * sigma * m.weight;
+        }
+        if let Some(f) = &self.terminal_fn
+            && sigma != 0.0
+        {
+            let mut guard = f.scratch.borrow_mut();
+            let (y, _, hy) = &mut *guard;
+            f.gather(w, t, y);
+            f.function.hessian(y, hy);
+            let ny = y.len();
+            let mut pos = 0;
+            for a in 0..ny {
+                for b in 0..=a {
+                    if let Some(h) = f.hess[pos] {
+                        values[h] += sigma * hy[a * ny + b];
+                    }
+                    pos += 1;
+                }
+            }
         }
     }
 }

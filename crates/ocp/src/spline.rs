@@ -285,7 +285,7 @@ pub trait CostFunction: core::fmt::Debug + Send + Sync + 'static {
 /// Object-safe form of a [`CostFunction`] (`|y| ≤ MAX_COST_INPUTS`, checked by
 /// [`SplineProblem::new`]): the value; the value with the gradient (`|y|` dual passes); the
 /// Hessian (row-major `|y| × |y|`, `|y|(|y|+1)/2` hyper-dual passes).
-trait ErasedCost: core::fmt::Debug + Send + Sync {
+pub(crate) trait ErasedCost: core::fmt::Debug + Send + Sync {
     fn value(&self, y: &[f64]) -> f64;
     fn gradient(&self, y: &[f64], grad: &mut [f64]) -> f64;
     fn hessian(&self, y: &[f64], hess: &mut [f64]);

@@ -360,3 +360,151 @@ fn terminal_cost_matches_the_closed_form() {
         );
     }
 }
+
+#[derive(Debug)]
+struct LeastSquares {
+    w: f64,
+    g: f64,
+}
+impl CostFunction for LeastSquares {
+    fn eval<T: bahn_nlp::dual::num_dual::DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+        (y[0] - self.g) * (y[0] - self.g) * self.w
+    }
+}
+
+#[derive(Debug)]
+struct LogCosh {
+    w: f64,
+    g: f64,
+}
+impl CostFunction for LogCosh {
+    fn eval<T: bahn_nlp::dual::num_dual::DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+        (y[0] - self.g).cosh().ln() * self.w
+    }
+}
+
+/// Reads the duration and both states: `cos(x₁) T + x₀² x₁ + T²`.
+#[derive(Debug)]
+struct Mixed;
+impl CostFunction for Mixed {
+    fn eval<T: bahn_nlp::dual::num_dual::DualNum<Primitive = f64> + Copy>(&self, y: &[T]) -> T {
+        y[1].cos() * y[2] + y[0] * y[0] * y[1] + y[2] * y[2]
+    }
+}
+
+/// Dense lower Hessian of `σ f + λᵀ g` from the problem's structure and values.
+fn dense_hessian(p: &impl Problem, w: &[f64], lambda: &[f64]) -> Vec<f64> {
+    let n = p.num_variables();
+    let s = p.hessian_structure();
+    let mut v = vec![0.0; s.len()];
+    p.hessian_values(w, &[], 1.0, lambda, &mut v);
+    let mut h = vec![0.0; n * n];
+    for (&(r, c), &x) in s.iter().zip(&v) {
+        let (r, c) = (r.max(c), r.min(c));
+        h[r * n + c] += x;
+    }
+    h
+}
+
+/// A user-written Mayer term φ(x(T), T): a least-squares φ reproduces the built-in
+/// `terminal_cost` (value, gradient, Hessian); `w log cosh(x(T) − g)` with `∫u² dt` from rest
+/// has x(T) = X with `6X/T³ + w tanh(X − g) = 0` (the least effort to reach X with a free end
+/// velocity is 3X²/T³), which Hermite–Simpson reproduces exactly; a φ that reads T and both
+/// states has exact derivatives with a free duration; too many inputs are rejected.
+#[test]
+fn terminal_function_matches_its_closed_form() {
+    let (t, w, g): (f64, f64, f64) = (1.5, 4.0, 0.8);
+    let spec = |tr: StateTranscription, n: usize, duration: Duration| {
+        let mut spec = StateSpaceSpec::new(DoubleIntegrator, tr, n, duration);
+        spec.initial_state = vec![0.0, 0.0];
+        spec
+    };
+    // least squares: the same problem as the built-in term
+    let tr = StateTranscription::HermiteSimpson;
+    let free = Duration::Free {
+        initial: 1.2,
+        lower: 0.5,
+        upper: 3.0,
+    };
+    let mut a = spec(tr, 5, free.clone());
+    a.terminal_cost = vec![(0, w, g)];
+    a.time_weight = 0.3;
+    let mut b = spec(tr, 5, free.clone());
+    b.time_weight = 0.3;
+    b.terminal_function = Some(TerminalFunction::new(LeastSquares { w, g }));
+    let (a, b) = (
+        StateSpaceProblem::new(a).unwrap(),
+        StateSpaceProblem::new(b).unwrap(),
+    );
+    let wp: Vec<f64> = (0..a.num_variables())
+        .map(|k| 0.7 + 0.3 * ((k as f64) * 0.9).cos())
+        .collect();
+    assert!((a.objective(&wp, &[]) - b.objective(&wp, &[])).abs() < 1e-12);
+    let (mut ga, mut gb) = (vec![0.0; wp.len()], vec![0.0; wp.len()]);
+    a.gradient(&wp, &[], &mut ga);
+    b.gradient(&wp, &[], &mut gb);
+    assert!(ga.iter().zip(&gb).all(|(x, y)| (x - y).abs() < 1e-12));
+    let l = lambda(a.num_constraints());
+    let (ha, hb) = (dense_hessian(&a, &wp, &l), dense_hessian(&b, &wp, &l));
+    assert!(ha.iter().zip(&hb).all(|(x, y)| (x - y).abs() < 1e-12));
+    // log cosh: the closed form, by bisection on 6X/T³ + w tanh(X − g)
+    let dj = |x: f64| 6.0 * x / t.powi(3) + w * (x - g).tanh();
+    let (mut lo, mut hi) = (0.0, g);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if dj(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    let x_end = 0.5 * (lo + hi);
+    let j = 3.0 * x_end * x_end / t.powi(3) + w * (x_end - g).cosh().ln();
+    let mut s = spec(tr, 3, Duration::Fixed(t));
+    s.terminal_function = Some(TerminalFunction::new(LogCosh { w, g }));
+    let p = StateSpaceProblem::new(s).unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let x = r.w[p.state_index(3, 0)];
+    assert!((x - x_end).abs() < 1e-7, "x(T) = {x} vs {x_end}");
+    assert!((r.objective - j).abs() < 1e-8 * j, "{} vs {j}", r.objective);
+    // a φ of both states and T: exact derivatives, shooting and collocation, free T
+    for tr in [
+        StateTranscription::MultipleShooting { substeps: 2 },
+        StateTranscription::Trapezoidal,
+    ] {
+        let mut s = spec(tr, 6, free.clone());
+        s.terminal_function = Some(TerminalFunction::new(Mixed));
+        let p = StateSpaceProblem::new(s).unwrap();
+        let opts = CheckOptions {
+            lambda: Some(lambda(p.num_constraints())),
+            tol: 1e-6,
+            ..Default::default()
+        };
+        let wq: Vec<f64> = (0..p.num_variables())
+            .map(|k| 0.7 + 0.3 * ((k as f64) * 0.9).cos())
+            .collect();
+        let c = check_derivatives(&p, &wq, &[], &opts).unwrap();
+        assert!(c.passed(), "{tr:?}: {:?}", &c.worst[..3]);
+    }
+    // 32 states + T are 33 inputs: too many
+    #[derive(Debug)]
+    struct Many;
+    impl StateSpace for Many {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            32
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            for i in 0..32 {
+                xd[i] = x[(i + 1) % 32] + u[0];
+            }
+        }
+    }
+    let mut s = StateSpaceSpec::new(Many, tr, 2, Duration::Fixed(1.0));
+    s.terminal_function = Some(TerminalFunction::new(Mixed));
+    assert!(matches!(
+        StateSpaceProblem::new(s),
+        Err(OcpError::InvalidSetting { .. })
+    ));
+}
