@@ -920,7 +920,11 @@ fn dense_solve(a: &[f64], d: &[f64], x: &mut [f64]) {
 /// when the eliminated primal block is positive definite: it cannot vanish, and it
 /// is small only because `K_jj = Σ_j` is large (a strongly active inequality near
 /// the solution). Its scale is therefore at most `1/|K_jj|`, so that such a pivot is
-/// not mistaken for a zero one.
+/// not mistaken for a zero one (see `count_inertia` for when the cap applies). Known
+/// limit: nearly dependent rows that are all strongly active (Σ ≳ 1e14) are then
+/// eliminated in this condensed-like order and their primal pivots lose accuracy, as in
+/// the normal equations; before the cap they fell back to the conservative order and
+/// were regularized by the inertia correction.
 struct RowScale<'a> {
     values: &'a [f64],
     col_ptr: &'a [usize],
@@ -938,16 +942,19 @@ impl RowScale<'_> {
     fn of(&self, i: usize) -> f64 {
         let col = &self.values[self.col_ptr[i]..self.col_ptr[i + 1]];
         let row = &self.row_pos[self.row_ptr[i]..self.row_ptr[i + 1]];
-        let s = col
-            .iter()
+        col.iter()
             .map(|v| v.abs())
             .chain(row.iter().map(|&k| self.values[k].abs()))
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max)
+    }
+
+    /// `1/|K_jj|` for a row with the private column `j`, else `None`.
+    fn private_floor(&self, i: usize) -> Option<f64> {
         match self.private.get(i.wrapping_sub(self.n)) {
             Some(&j) if i >= self.n && j != usize::MAX => {
-                s.min(1.0 / self.values[self.diag_pos[j]].abs())
+                Some(1.0 / self.values[self.diag_pos[j]].abs())
             }
-            _ => s,
+            _ => None,
         }
     }
 
@@ -967,17 +974,34 @@ fn count_inertia(ok: bool, d: &[f64], order: Option<&[usize]>, scale: &RowScale<
         return inertia;
     }
     let small = ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale.max_abs);
+    // The cap of a private-slack row's scale (see `RowScale`) rests on `|d| ≥ 1/K_jj`,
+    // which holds when every earlier pivot has its expected sign (primal positive, rows
+    // negative: nothing can cancel): used only then, and only for a negative pivot of at
+    // least half that size (less means cancellation, e.g. a duplicated row).
+    let mut expected_signs = true;
     for (k, &dj) in d.iter().enumerate() {
+        let node = order.map_or(k, |o| o[k]);
         let zero = !dj.is_finite()
-            || (dj.abs() <= small
-                && dj.abs()
-                    <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * scale.of(order.map_or(k, |o| o[k]))));
+            || (dj.abs() <= small && {
+                let mut s = scale.of(node);
+                if expected_signs
+                    && dj < 0.0
+                    && let Some(floor) = scale.private_floor(node)
+                    && dj.abs() >= 0.5 * floor
+                {
+                    s = s.min(floor);
+                }
+                dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * s)
+            });
         if zero {
             inertia.zero += 1;
+            expected_signs = false;
         } else if dj > 0.0 {
             inertia.positive += 1;
+            expected_signs &= node < scale.n;
         } else {
             inertia.negative += 1;
+            expected_signs &= node >= scale.n;
         }
     }
     inertia
@@ -1767,6 +1791,31 @@ mod tests {
                 x[i],
                 xc[i]
             );
+        }
+    }
+
+    /// The cap must not hide a singular K: an indefinite H with H + Σ aaᵀ singular makes
+    /// the private-slack row's pivot rounding noise (a counterexample found in review).
+    #[test]
+    fn zero_pivot_cap_does_not_hide_a_singular_kkt() {
+        for &sigma in &[1e8, 1e10, 1e12, 1e14] {
+            for &h1 in &[3.0, 0.7, 1.3, 5.0, 7.0, 11.0, 0.3] {
+                let h2 = -sigma * h1 / (h1 + sigma);
+                let mut k = KktSystem::new(
+                    3,
+                    1,
+                    &[(0, 0), (1, 1)],
+                    &[(0, 0), (0, 1), (0, 2)],
+                    KktBackend::Sparse,
+                )
+                .unwrap();
+                k.assemble(&[h1, h2], &[1.0, 1.0, -1.0], &[0.0, 0.0, sigma]);
+                let inertia = k.factor(0.0, 0.0);
+                assert!(
+                    !inertia.is_correct(3, 1),
+                    "Σ {sigma:e}, h1 {h1}: {inertia:?}"
+                );
+            }
         }
     }
 

@@ -329,8 +329,9 @@ pub struct RefineSettings {
     pub max_rounds: usize,
     /// Solver settings for every solve.
     pub solver: Settings,
-    /// Barrier parameter of the warm re-solves (default 1e-8: 659 refinement iterations on
-    /// the SCARA4 minimum-time grid, against 825 at 1e-7, 1146 at 1e-6 and 1381 at 1e-5).
+    /// Barrier parameter of the warm re-solves (default 1e-8; on the SCARA4 minimum-time grid,
+    /// before the zero-pivot fix of the same session, 659 refinement iterations against 825
+    /// at 1e-7, 1146 at 1e-6 and 1381 at 1e-5; 663 with it).
     pub warm_mu: f64,
 }
 
