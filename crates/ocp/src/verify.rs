@@ -566,22 +566,22 @@ pub fn refine_admissible(
                 }
             }
         }
-        // Done, or violations not addressable by check points (e.g. terminal rows).
-        if added.is_empty() {
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds: history.len(),
-                history,
-                total_iterations,
-                solve_time,
-            });
-        }
-        let worst = report
-            .worst()
-            .cloned()
-            .expect("a violated plan has a worst kind");
+        // Done, or violations not addressable by check points (e.g. terminal rows). (A
+        // violated path profile always has a worst kind; `None` could not refine either.)
+        let worst = match report.worst() {
+            Some(v) if !added.is_empty() => v.clone(),
+            _ => {
+                return Ok(AdmissiblePlan {
+                    problem,
+                    result,
+                    report,
+                    rounds: history.len(),
+                    history,
+                    total_iterations,
+                    solve_time,
+                });
+            }
+        };
         let mut spec = problem.spec().clone();
         let old_nch = problem.check_points().len();
         spec.extra_check_points.extend_from_slice(&added);
