@@ -2679,8 +2679,8 @@ impl Sensitivity {
         Ok(())
     }
 
-    /// A warm-started exact solve at `p_pert` from the nominal solution, certified
-    /// like the other methods.
+    /// A warm-started exact solve at `p_pert` from the nominal primal-dual solution
+    /// (barrier [`SensitivitySettings::exact_warm_mu`]), certified like the other methods.
     ///
     /// ```
     /// // see tests/sensitivity_thesis.rs
