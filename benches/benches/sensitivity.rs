@@ -40,13 +40,7 @@ struct Case<P: Problem> {
 
 /// The primal-dual warm start of `Sensitivity::exact_warm` (its barrier included).
 fn warm(r: &SolveResult) -> WarmStart {
-    WarmStart {
-        w: r.w.clone(),
-        lambda: Some(r.lambda.clone()),
-        z_lower: Some(r.z_lower.clone()),
-        z_upper: Some(r.z_upper.clone()),
-        mu: Some(SensitivitySettings::default().exact_warm_mu),
-    }
+    WarmStart::from_result(r, Some(SensitivitySettings::default().exact_warm_mu))
 }
 
 type Method = fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation);

@@ -84,6 +84,42 @@ pub struct WarmStart {
     pub mu: Option<f64>,
 }
 
+impl WarmStart {
+    /// The primal-dual point of a solve (variables, constraint and bound multipliers) with
+    /// the initial barrier `mu` (`None`: the settings' `mu_init`), e.g. to re-solve after
+    /// [`Solver::set_parameters`].
+    ///
+    /// ```
+    /// # use bahn_nlp::{Problem, Solver, Settings, WarmStart};
+    /// # struct P;
+    /// # impl Problem for P {
+    /// #  fn num_variables(&self) -> usize { 1 } fn num_constraints(&self) -> usize { 0 }
+    /// #  fn bounds(&self, wl: &mut [f64], wu: &mut [f64], _: &mut [f64], _: &mut [f64]) { wl[0] = 1.0; wu[0] = f64::INFINITY }
+    /// #  fn initial_point(&self, w: &mut [f64]) { w[0] = 3.0 }
+    /// #  fn objective(&self, w: &[f64], _: &[f64]) -> f64 { w[0] * w[0] }
+    /// #  fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) { g[0] = 2.0 * w[0] }
+    /// #  fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn jacobian_structure(&self) -> Vec<(usize, usize)> { vec![] }
+    /// #  fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    /// #  fn hessian_structure(&self) -> Vec<(usize, usize)> { vec![(0, 0)] }
+    /// #  fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) { v[0] = 2.0 * s }
+    /// # }
+    /// let mut s = Solver::new(&P, Settings::default()).unwrap();
+    /// let first = s.solve(&P);
+    /// let again = s.solve_warm(&P, &WarmStart::from_result(&first, Some(1e-9))).unwrap();
+    /// assert!(again.iterations <= 2 && (again.w[0] - 1.0).abs() < 1e-7);
+    /// ```
+    pub fn from_result(result: &SolveResult, mu: Option<f64>) -> Self {
+        WarmStart {
+            w: result.w.clone(),
+            lambda: Some(result.lambda.clone()),
+            z_lower: Some(result.z_lower.clone()),
+            z_upper: Some(result.z_upper.clone()),
+            mu,
+        }
+    }
+}
+
 /// The outcome of a solve: status, best iterate and its residuals, statistics.
 /// Multipliers follow the convention `L = f + λᵀg − z_lᵀ(w − w_l) − z_uᵀ(w_u − w)`.
 ///

@@ -454,16 +454,7 @@ fn warm_start_from_the_solution_is_fast() {
     };
     let mut s2 = Solver::new(&fx.problem, warm_settings).unwrap();
     let warm = s2
-        .solve_warm(
-            &fx.problem,
-            &WarmStart {
-                w: cold.w.clone(),
-                lambda: Some(cold.lambda.clone()),
-                z_lower: Some(cold.z_lower.clone()),
-                z_upper: Some(cold.z_upper.clone()),
-                mu: Some(1e-9),
-            },
-        )
+        .solve_warm(&fx.problem, &WarmStart::from_result(&cold, Some(1e-9)))
         .unwrap();
     assert_eq!(warm.status, SolveStatus::Solved);
     assert!(

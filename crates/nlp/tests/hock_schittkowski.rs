@@ -506,13 +506,7 @@ fn primal_dual_warm_start_at_the_solution_stops_at_once() {
         let mut solver = Solver::new(&problem, Settings::default()).unwrap();
         let first = solver.solve(&problem);
         assert_eq!(first.status, SolveStatus::Solved);
-        let ws = bahn_nlp::WarmStart {
-            w: first.w.clone(),
-            lambda: Some(first.lambda.clone()),
-            z_lower: Some(first.z_lower.clone()),
-            z_upper: Some(first.z_upper.clone()),
-            mu: Some(1e-9),
-        };
+        let ws = bahn_nlp::WarmStart::from_result(&first, Some(1e-9));
         let again = solver.solve_warm(&problem, &ws).unwrap();
         assert_eq!(again.status, SolveStatus::Solved);
         assert!(matches_published(again.objective, fx.f_star));

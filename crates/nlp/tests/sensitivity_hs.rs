@@ -153,13 +153,7 @@ fn perturbed_hock_schittkowski_problems() {
             }
         };
         problems += 1;
-        let ws = WarmStart {
-            w: nom.w.clone(),
-            lambda: Some(nom.lambda.clone()),
-            z_lower: Some(nom.z_lower.clone()),
-            z_upper: Some(nom.z_upper.clone()),
-            mu: None,
-        };
+        let ws = WarmStart::from_result(&nom, None);
         let mut a = s.new_approximation();
         for mag in [1e-3, 1e-2, 1e-1] {
             for _ in 0..3 {

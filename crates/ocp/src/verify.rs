@@ -588,11 +588,8 @@ pub fn refine_admissible(
         let next = SplineProblem::new(spec)?;
         let lambda = map_multipliers(&problem, &next, &result.lambda, old_nch);
         let warm = WarmStart {
-            w: result.w.clone(),
             lambda: Some(lambda),
-            z_lower: Some(result.z_lower.clone()),
-            z_upper: Some(result.z_upper.clone()),
-            mu: Some(settings.warm_mu),
+            ..WarmStart::from_result(&result, Some(settings.warm_mu))
         };
         let mut s = next.solver(settings.solver.clone())?;
         result = s.solve_warm(&next, &warm)?;
