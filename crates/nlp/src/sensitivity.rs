@@ -1778,7 +1778,11 @@ impl Sensitivity {
     /// dw*/dp_j (length n).
     ///
     /// ```
-    /// // see the module documentation: dw/dp = (1, 0) for the thesis example
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (_, _, s) = nominal(); // the thesis example (2.1.28) at p = 1
+    /// assert!((s.dw_dp(0)[0] - 1.0).abs() < 1e-9 && s.dw_dp(0)[1].abs() < 1e-9); // (1, 0)
+    /// # }
     /// ```
     pub fn dw_dp(&self, j: usize) -> &[f64] {
         &self.dw[j * self.n..(j + 1) * self.n]
@@ -1787,7 +1791,11 @@ impl Sensitivity {
     /// dλ*/dp_j for the constraint rows (length m; zero for inactive rows).
     ///
     /// ```
-    /// // see the module documentation: dλ/dp = (2, 0) for the thesis example
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (_, _, s) = nominal(); // the thesis example (2.1.28) at p = 1
+    /// assert!((s.dlambda_dp(0)[0] - 2.0).abs() < 1e-9 && s.dlambda_dp(0)[1].abs() < 1e-9);
+    /// # }
     /// ```
     pub fn dlambda_dp(&self, j: usize) -> &[f64] {
         let rows = self.rows();
@@ -1797,7 +1805,12 @@ impl Sensitivity {
     /// A buffer for the approximation methods (allocated once).
     ///
     /// ```
-    /// // see the module documentation
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (_, _, s) = nominal();
+    /// let a = s.new_approximation();
+    /// assert_eq!((a.w.len(), a.lambda.len()), (2, 2));
+    /// # }
     /// ```
     pub fn new_approximation(&self) -> Approximation {
         Approximation::new(self.n, self.m)
@@ -1974,7 +1987,14 @@ impl Sensitivity {
     /// the estimate to report [`Approximation::admissible`] and the violation.
     ///
     /// ```
-    /// // see the module documentation: (2.5, 2) at p = 2.5 violates g2 by 1
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.first_order(&t, &[2.5], &mut a).unwrap();
+    /// assert!((a.w[0] - 2.5).abs() < 1e-6 && (a.w[1] - 2.0).abs() < 1e-6);
+    /// assert!(!a.admissible && (a.max_violation - 1.0).abs() < 1e-6); // g2 = 1 > 0
+    /// # }
     /// ```
     pub fn first_order<P: Problem + ?Sized>(
         &mut self,
@@ -2017,8 +2037,12 @@ impl Sensitivity {
     /// sign), and the row that limits each end.
     ///
     /// ```
-    /// // see the module documentation; for the thesis example at p = 1 the range
-    /// // is [−1, 2]: λ1 reaches 0 below, g2 becomes active above.
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (_, _, mut s) = nominal();
+    /// let r = &s.admissible_ranges()[0]; // λ1 reaches 0 below, g2 becomes active above
+    /// assert!((r.lower + 1.0).abs() < 1e-6 && (r.upper - 2.0).abs() < 1e-6);
+    /// # }
     /// ```
     pub fn admissible_ranges(&mut self) -> Vec<AdmissibleRange> {
         let (n, rows) = (self.n, self.rows());
@@ -2102,7 +2126,14 @@ impl Sensitivity {
     /// `max_pieces` pieces ([`ApproximationStatus::ActiveSetLimit`] beyond).
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs: exact (2.5, 1), λ = (11, 2) for (2.1.28)
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.directional(&t, &[2.5], &mut a).unwrap(); // g2 joins the active set at p = 2
+    /// assert!(a.admissible && (a.w[0] - 2.5).abs() < 1e-6 && (a.w[1] - 1.0).abs() < 1e-6);
+    /// assert!((a.lambda[0] - 11.0).abs() < 1e-5 && (a.lambda[1] - 2.0).abs() < 1e-5);
+    /// # }
     /// ```
     pub fn directional<P: Problem + ?Sized>(
         &mut self,
@@ -2241,8 +2272,13 @@ impl Sensitivity {
     /// multiplier has the wrong sign).
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs: at p = 2.5 Algorithm 1 keeps g2 inactive
-    /// // and ends at the inadmissible (2.5, 2).
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.iterative(&t, &[2.5], &mut a).unwrap(); // keeps g2 inactive: (2.5, 2) violates it
+    /// assert!(!a.is_success() && !a.admissible && (a.w[1] - 2.0).abs() < 1e-8);
+    /// # }
     /// ```
     pub fn iterative<P: Problem + ?Sized>(
         &mut self,
@@ -2261,7 +2297,14 @@ impl Sensitivity {
     /// [module documentation](self).
     ///
     /// ```
-    /// // see the module documentation: exact (2.5, 1), λ = (11, 2) for (2.1.28)
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.iterative_plus(&t, &[2.5], &mut a).unwrap(); // adds g2 on the way
+    /// assert!(a.is_success() && (a.w[0] - 2.5).abs() < 1e-9 && (a.w[1] - 1.0).abs() < 1e-9);
+    /// assert!(a.active_set_changes >= 1);
+    /// # }
     /// ```
     pub fn iterative_plus<P: Problem + ?Sized>(
         &mut self,
@@ -2642,8 +2685,15 @@ impl Sensitivity {
     /// fallback allocates its warm start and result like any solve.
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs: at p = 2.5 the first-order estimate is
-    /// // inadmissible and iterative+ produces the answer.
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// use bahn_nlp::sensitivity::{Method, DEFAULT_ORDER};
+    /// let (t, mut solver, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.approximate(&t, &[2.5], &DEFAULT_ORDER, Some(&mut solver), &mut a).unwrap();
+    /// // the first-order estimate is inadmissible there; iterative+ answers
+    /// assert!(a.is_success() && a.method == Method::IterativePlus);
+    /// # }
     /// ```
     pub fn approximate<P: Problem + ?Sized>(
         &mut self,
@@ -2683,7 +2733,13 @@ impl Sensitivity {
     /// (barrier [`SensitivitySettings::exact_warm_mu`]), certified like the other methods.
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, mut solver, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.exact_warm(&t, &[2.5], &mut solver, &mut a).unwrap();
+    /// assert!(a.is_success() && (a.w[0] - 2.5).abs() < 1e-7 && (a.w[1] - 1.0).abs() < 1e-7);
+    /// # }
     /// ```
     pub fn exact_warm<P: Problem + ?Sized>(
         &mut self,

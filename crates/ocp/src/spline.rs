@@ -2031,7 +2031,7 @@ impl Problem for SplineProblem {
     }
 
     /// `Jᵀ v` without the Jacobian: the box rows from their coefficients, each site by
-    /// [`PointDerivatives::weighted_gradient`] (one adjoint RNEA for all torque rows of a
+    /// `PointDerivatives::weighted_gradient` (one adjoint RNEA for all torque rows of a
     /// check point instead of one per row) and the chain rule to the control points.
     fn jacobian_transpose_product(&self, w: &[f64], p: &[f64], v: &[f64], out: &mut [f64]) -> bool {
         out.fill(0.0);

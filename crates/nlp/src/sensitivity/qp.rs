@@ -216,8 +216,13 @@ impl Sensitivity {
     /// method allocates (clarabel builds its own workspace per solve).
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs: for (2.1.28) at p = 2.5 the QP gives
-    /// // w = (2.5, 1), λ = (11, 2), admissible.
+    /// # include!("doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal(); // the thesis example (2.1.28) at p = 1
+    /// let mut a = s.new_approximation();
+    /// s.qp(&t, &[2.5], &mut a).unwrap();
+    /// assert!(a.admissible && (a.w[0] - 2.5).abs() < 1e-6 && (a.w[1] - 1.0).abs() < 1e-6);
+    /// # }
     /// ```
     pub fn qp<P: Problem + ?Sized>(
         &mut self,
@@ -321,7 +326,14 @@ impl Sensitivity {
     /// or when the model could not be built.
     ///
     /// ```
-    /// // see tests/sensitivity_thesis.rs: 2 for (2.1.28) (H = 2 I)
+    /// # include!("doc_thesis.rs");
+    /// # fn main() {
+    /// let (t, _, mut s) = nominal();
+    /// assert!(s.qp_min_eigenvalue().is_none()); // before the first QP call
+    /// let mut a = s.new_approximation();
+    /// s.qp(&t, &[2.5], &mut a).unwrap();
+    /// assert!((s.qp_min_eigenvalue().unwrap() - 2.0).abs() < 1e-9); // H = 2 I
+    /// # }
     /// ```
     pub fn qp_min_eigenvalue(&self) -> Option<f64> {
         match &self.qp {
