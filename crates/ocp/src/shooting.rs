@@ -352,7 +352,8 @@ struct NodeScratch<M: StateSpace> {
     jc: Vec<f64>,
     /// `∂z_c/∂v` (row-major `nz × 2 nz`).
     jz: Vec<f64>,
-    /// Weights and weighted Hessians (`nz × nz`).
+    /// `∇_x(wᵀf)(z_c)`, the weights and the weighted Hessians (`nz × nz`).
+    g: Vec<f64>,
     weights: Vec<f64>,
     hz: Vec<f64>,
     /// `H_c J_z` (`nz × 2 nz`).
@@ -379,6 +380,7 @@ impl<M: StateSpace> NodeScratch<M> {
             jb: vec![0.0; nx * nz],
             jc: vec![0.0; nx * nz],
             jz: vec![0.0; nz * 2 * nz],
+            g: vec![0.0; nx],
             weights: vec![0.0; nx],
             hz: vec![0.0; nz * nz],
             hj: vec![0.0; nz * 2 * nz],
@@ -557,14 +559,12 @@ impl<M: StateSpace> NodeScratch<M> {
             }
         }
         // g = ∇_x(wᵀ f)(z_c) = (J_cᵀ w)_x, then the node terms with ω_a, ω_b
-        let mut g = [0.0; 64];
-        let g = &mut g[..nx];
-        for (k, gk) in g.iter_mut().enumerate() {
-            *gk = (0..nx).map(|i| w[i] * self.jc[i * nz + k]).sum();
+        for k in 0..nx {
+            self.g[k] = (0..nx).map(|i| w[i] * self.jc[i * nz + k]).sum();
         }
         for sign in [-1.0, 1.0] {
             for i in 0..nx {
-                self.weights[i] = -h / 6.0 * w[i] + sign * h * h / 12.0 * g[i];
+                self.weights[i] = -h / 6.0 * w[i] + sign * h * h / 12.0 * self.g[i];
             }
             let (block, z) = if sign < 0.0 { (0, a) } else { (1, b) };
             self.hessian_at(m, z);
@@ -659,8 +659,7 @@ fn defect_evaluator<M: StateSpace + 'static>(
         ($($k:literal)*) => {
             match nv {
                 $($k => Box::new(Defect::<M, $k> {
-                    nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some()
-                        && m.num_states() <= 64)
+                    nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some())
                         .then(|| RefCell::new(NodeScratch::new(m))),
                     shape,
                     f: RefCell::new(Ctx::new(m)),
