@@ -591,7 +591,7 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
             nodes.borrow_mut().collocation_jacobian(m, hs, h, v, jac);
             return;
         }
-        self.jacobian_by_columns(m, v, jac);
+        self.jacobian_through_defect(m, v, jac);
     }
 
     /// Collocation with a fixed duration: from derivatives of `f` at the nodes and the
@@ -606,23 +606,23 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
                 .collocation_hessian(m, hs, h, v, weights, hess);
             return;
         }
-        self.hessian_by_pairs(m, v, weights, hess);
+        self.hessian_through_defect(m, v, weights, hess);
     }
 
     #[cfg(test)]
     fn jacobian_reference(&self, m: &M, v: &[f64], jac: &mut [f64]) {
-        self.jacobian_by_columns(m, v, jac);
+        self.jacobian_through_defect(m, v, jac);
     }
 
     #[cfg(test)]
     fn hessian_reference(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
-        self.hessian_by_pairs(m, v, weights, hess);
+        self.hessian_through_defect(m, v, weights, hess);
     }
 }
 
 impl<M: StateSpace, const NV: usize> Defect<M, NV> {
     /// `NV` passes of `Dual64` through the whole defect.
-    fn jacobian_by_columns(&self, m: &M, v: &[f64], jac: &mut [f64]) {
+    fn jacobian_through_defect(&self, m: &M, v: &[f64], jac: &mut [f64]) {
         let mut guard = self.d1.borrow_mut();
         let (c, vd, out) = &mut *guard;
         for (d, &x) in vd.iter_mut().zip(v) {
@@ -636,7 +636,7 @@ impl<M: StateSpace, const NV: usize> Defect<M, NV> {
 
     /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number through the whole defect
     /// (any transcription; the reference of the structured collocation Hessian).
-    fn hessian_by_pairs(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+    fn hessian_through_defect(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut guard = self.d2.borrow_mut();
         let (c, vd, out) = &mut *guard;
         for (d, &x) in vd.iter_mut().zip(v) {
