@@ -6,8 +6,9 @@
 //!
 //! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N|scara] [reps] [method]`
 //! (method: `iterative+` (default), `iterative`, `first-order`, `exact-warm`; the
-//! environment variables `BAHN_KKT_TOL` and `BAHN_LOW_RANK` override
-//! `SensitivitySettings::kkt_tol` and `max_low_rank_rows`).
+//! environment variables `BAHN_KKT_TOL`, `BAHN_LOW_RANK` and `BAHN_BROYDEN` override
+//! `SensitivitySettings::kkt_tol`, `max_low_rank_rows` and `broyden_memory`, and `BAHN_DX`
+//! the SCARA4 re-plan's Δx (default 0.78 m)).
 
 #[path = "../../crates/nlp/tests/common/param_ocp.rs"]
 mod param_ocp;
@@ -28,7 +29,10 @@ fn main() {
         let variant = bahn_ocp::scara4::Variant::Energy { duration: 0.5 };
         let problem = bahn_ocp::scara4::problem(model, 0.80, variant).expect("problem");
         let p_nom = problem.spec().parameters.clone();
-        let p_pert = [0.78, p_nom[1]];
+        let p_pert = [
+            std::env::var("BAHN_DX").map_or(0.78, |s| s.parse().unwrap()),
+            p_nom[1],
+        ];
         run(&problem, &p_nom, &p_pert, &which, reps, &method);
     } else {
         let n: usize = which.parse().expect("N or scara");
@@ -58,6 +62,9 @@ fn run<P: Problem>(
     }
     if let Ok(k) = std::env::var("BAHN_LOW_RANK") {
         settings.max_low_rank_rows = k.parse().expect("BAHN_LOW_RANK");
+    }
+    if let Ok(k) = std::env::var("BAHN_BROYDEN") {
+        settings.broyden_memory = k.parse().expect("BAHN_BROYDEN");
     }
     let mut solver = Solver::new(problem, Settings::default()).expect("solver");
     solver.set_parameters(p_nom).expect("p_nom");

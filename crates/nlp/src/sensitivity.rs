@@ -44,6 +44,8 @@
 //!   per changed row, see [`SensitivitySettings::max_low_rank_rows`]), a larger
 //!   one costs one refactorization with the Jacobian at the iterate; the linear
 //!   solves are not refined (convergence is decided on the nonlinear residual).
+//!   Steps between two changes of that matrix are good-Broyden corrections of
+//!   it (see [`SensitivitySettings::broyden_memory`]).
 //! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
 //!   interval in which the active set of the first-order estimate does not change,
 //!   with the constraint or multiplier that limits each end.
@@ -276,6 +278,14 @@ pub struct SensitivitySettings {
     /// Bordering the nominal factorization keeps the nominal Jacobian in the
     /// unchanged rows, which may cost a Newton-type step more.
     pub max_low_rank_rows: usize,
+    /// Frozen-matrix steps of the iterative schemes between two changes of the
+    /// Newton-type matrix are corrected by good-Broyden (secant) updates of its
+    /// inverse, up to this many stored steps (default 8; 0: plain frozen-matrix
+    /// steps). The frozen matrix holds the nominal Hessian, so plain steps
+    /// converge linearly; the secant updates make the convergence superlinear
+    /// (Dennis–Moré) at one dot product and one update of a vector of length
+    /// `n + rows` per stored step, without Hessian evaluations.
+    pub broyden_memory: usize,
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
     /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
@@ -300,6 +310,7 @@ impl Default for SensitivitySettings {
             dense_threshold: 40,
             frozen_matrix: true,
             max_low_rank_rows: 8,
+            broyden_memory: 8,
             exact_second_order_check: false,
             exact_warm_mu: 1e-4,
         }
@@ -719,6 +730,12 @@ pub struct Sensitivity {
     kx: Vec<f64>,
     corr: Vec<f64>,
     rho: f64,
+    /// Good-Broyden memory of the iterative schemes: the steps `s_0 … s_{k−1}` taken
+    /// with the current Newton-type matrix (column after column, length `n + rows`),
+    /// their squared norms, and `k`.
+    secant_steps: Vec<f64>,
+    secant_norm2: Vec<f64>,
+    secant_k: usize,
     n_factor: usize,
     n_solve: usize,
     /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
@@ -1241,6 +1258,9 @@ impl Sensitivity {
             kx: vec![0.0; n + rows],
             corr: vec![0.0; n + rows],
             rho: 1.0,
+            secant_steps: vec![0.0; settings.broyden_memory * (n + rows)],
+            secant_norm2: vec![0.0; settings.broyden_memory],
+            secant_k: 0,
             n_factor: 0,
             n_solve: 0,
             qp: None,
@@ -2394,6 +2414,7 @@ impl Sensitivity {
         let mut exact = !self.settings.frozen_matrix;
         // nothing of an earlier call is reused but the nominal factorization
         self.border.q = 0;
+        self.secant_k = 0;
         self.fac[WORK].valid = false;
         self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
@@ -2544,6 +2565,8 @@ impl Sensitivity {
             self.step_rows_rhs();
             let removed_before = removed;
             let mut ok = true;
+            // this step's matrix is the previous step's (the secant memory holds)
+            let same_matrix = !exact && !changed && have_matrix;
             if (exact || changed || !have_matrix) && !jv_current {
                 // exact Newton from this step on: the matrix needs the Jacobian
                 problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
@@ -2573,6 +2596,9 @@ impl Sensitivity {
                 self.step_rows_rhs();
             }
             self.solve_rhs_refined(false);
+            if !exact {
+                self.secant_step(same_matrix);
+            }
             for i in 0..n {
                 self.w[i] += self.rhs[i];
             }
@@ -2618,6 +2644,72 @@ impl Sensitivity {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())
+    }
+
+    /// Turns the frozen-matrix step `z = −M⁻¹ F` in `rhs` into the good-Broyden step
+    /// of the secant memory (Kelley's limited-memory form, with `M` as the initial
+    /// inverse): `z ← z + s_{j+1} (s_jᵀ z)/‖s_j‖²` for the stored steps, then
+    /// `s_k = z / (1 − s_{k−1}ᵀ z/‖s_{k−1}‖²)`; stores the step taken. The memory
+    /// restarts with this step when the matrix is new (`same_matrix = false`), the
+    /// memory is full, or the update is ill-conditioned (the denominator below
+    /// 0.1 in magnitude).
+    fn secant_step(&mut self, same_matrix: bool) {
+        let cap = self.settings.broyden_memory;
+        if cap == 0 {
+            return;
+        }
+        let (n, rows) = (self.n, self.lo.len());
+        let dim = n + rows;
+        // the multipliers of inactive rows are not unknowns of the step
+        for r in 0..rows {
+            if !self.state[r].is_active() {
+                self.rhs[n + r] = 0.0;
+            }
+        }
+        let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
+        let k = if same_matrix && self.secant_k < cap {
+            self.secant_k
+        } else {
+            0
+        };
+        let z = &mut self.rhs[..dim];
+        let (mem, norm2) = (&mut self.secant_steps, &self.secant_norm2);
+        let (stored, slot) = mem.split_at_mut(k * dim);
+        let slot = &mut slot[..dim];
+        slot.copy_from_slice(z);
+        let mut restart = k == 0;
+        if k > 0 {
+            for j in 0..k - 1 {
+                let c = dot(&stored[j * dim..(j + 1) * dim], slot) / norm2[j];
+                let next = &stored[(j + 1) * dim..(j + 2) * dim];
+                for (v, &s) in slot.iter_mut().zip(next) {
+                    *v += c * s;
+                }
+            }
+            let d = 1.0 - dot(&stored[(k - 1) * dim..k * dim], slot) / norm2[k - 1];
+            if d.is_finite() && d.abs() >= 0.1 {
+                for v in slot.iter_mut() {
+                    *v /= d;
+                }
+                z.copy_from_slice(slot);
+            } else {
+                restart = true;
+            }
+        }
+        let (first, _) = mem.split_at_mut(dim);
+        let s = if restart {
+            first.copy_from_slice(z);
+            0
+        } else {
+            k
+        };
+        let norm = dot(z, z);
+        if norm > 0.0 && norm.is_finite() {
+            self.secant_norm2[s] = norm;
+            self.secant_k = s + 1;
+        } else {
+            self.secant_k = 0;
+        }
     }
 
     /// rhs[n..] ← the row residuals `bₐ − cₐ` of the active rows (0 elsewhere).

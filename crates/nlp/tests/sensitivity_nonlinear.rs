@@ -189,3 +189,97 @@ fn large_perturbations_change_the_active_set() {
         }
     }
 }
+
+/// `f = ½(2 + p) w₀² + ½(1 + 2p) w₁² + ½ p w₀ w₁ − w₀ − 2 w₁`: a quadratic whose
+/// Hessian depends on p, so the KKT residual at p_pert is linear in w with a
+/// matrix other than the frozen (nominal) one.
+struct ParamQuadratic;
+impl ParametricBlock<2, 1> for ParamQuadratic {
+    fn num_outputs(&self) -> usize {
+        1
+    }
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, w: &[T; 2], p: &[T; 1], o: &mut [T]) {
+        let half = 0.5;
+        o[0] = (p[0] + 2.0) * w[0] * w[0] * half
+            + (p[0] * 2.0 + 1.0) * w[1] * w[1] * half
+            + p[0] * w[0] * w[1] * half
+            - w[0]
+            - w[1] * 2.0;
+    }
+}
+
+#[test]
+fn secant_updates_end_a_linear_residual_in_two_n_steps() {
+    // On a linear residual F(x) = A x − b, Broyden's method from any initial
+    // matrix ends at the solution in at most 2n steps (Gay 1979), n = 2 here;
+    // the plain frozen-matrix iteration contracts by ρ(I − M⁻¹A) ≈ 0.1 per step.
+    let mut bp = BlockProblem::new(2, 1);
+    bp.add_parametric_objective::<_, 2, 1, 3>(ParamQuadratic, [0, 1], [0])
+        .unwrap();
+    let nominal = exact(&bp, &[1.0]);
+    let p = 1.3;
+    // closed form: H(p) w = (1, 2)
+    let (a, b, c) = (p + 2.0, 2.0 * p + 1.0, 0.5 * p);
+    let det = a * b - c * c;
+    let w_exact = [(b - 2.0 * c) / det, (2.0 * a - c) / det];
+    let mut iterations = vec![];
+    for memory in [0, 8] {
+        let settings = SensitivitySettings {
+            broyden_memory: memory,
+            kkt_tol: 1e-12,
+            ..Default::default()
+        };
+        let mut s = Sensitivity::new(&bp, &[1.0], &nominal, settings).unwrap();
+        let mut a = s.new_approximation();
+        s.iterative(&bp, &[p], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "memory {memory}");
+        for i in 0..2 {
+            assert!(
+                (a.w[i] - w_exact[i]).abs() < 1e-11,
+                "{:?} vs {w_exact:?}",
+                a.w
+            );
+        }
+        iterations.push(a.iterations);
+    }
+    println!("iterations without / with secant updates: {iterations:?}");
+    assert!(iterations[0] >= 8, "{iterations:?}");
+    assert!(iterations[1] <= 4, "{iterations:?}");
+}
+
+#[test]
+fn secant_updates_speed_up_the_frozen_iteration() {
+    // The frozen matrix holds the nominal Hessian and Jacobian, so the plain
+    // Newton-type iteration converges linearly; the good-Broyden updates
+    // (`broyden_memory`) must reach the same exact point in fewer iterations.
+    let bp = problem();
+    let nominal = exact(&bp, &P_NOM);
+    let mut iterations = vec![];
+    for memory in [0, 8] {
+        let settings = SensitivitySettings {
+            broyden_memory: memory,
+            kkt_tol: 1e-11,
+            ..Default::default()
+        };
+        let mut s = Sensitivity::new(&bp, &P_NOM, &nominal, settings).unwrap();
+        let mut a = s.new_approximation();
+        let mut total = 0;
+        for t in [0.1, 0.2, 0.3] {
+            let pp = [P_NOM[0] + t, P_NOM[1] - 0.5 * t];
+            let e = exact(&bp, &pp);
+            s.iterative(&bp, &pp, &mut a).unwrap();
+            assert_eq!(
+                a.status,
+                ApproximationStatus::Converged,
+                "memory {memory}, t {t}"
+            );
+            for i in 0..3 {
+                assert!((a.w[i] - e.w[i]).abs() < 1e-8, "{:?} vs {:?}", a.w, e.w);
+            }
+            total += a.iterations;
+        }
+        iterations.push(total);
+    }
+    println!("iterations without / with secant updates: {iterations:?}");
+    assert!(iterations[1] < iterations[0], "{iterations:?}");
+}
