@@ -6,7 +6,9 @@
 //! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
 //! active set), and the SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s)
 //! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes). A summary table
-//! with the ratios is printed before the criterion runs.
+//! with the ratios is printed before the criterion runs, with each result's distance
+//! `|w − w_ref|∞` to a tight exact solve (tol 1e-11) at p_pert, so that the methods
+//! compare at their accuracy, not only their time.
 
 #[path = "../../crates/nlp/tests/common/param_ocp.rs"]
 mod param_ocp;
@@ -68,8 +70,21 @@ fn setup<P: Problem>(c: &Case<P>) -> (Solver, SolveResult, Sensitivity) {
     (solver, nom, s)
 }
 
+/// `maxᵢ |aᵢ − bᵢ|`.
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
 fn summary<P: Problem>(c: &Case<P>) {
     let (mut solver, nom, mut s) = setup(c);
+    let tight = Settings {
+        tol: 1e-11,
+        max_iter: 500,
+        ..Default::default()
+    };
+    let mut reference = Solver::new(&c.problem, tight).unwrap();
+    reference.set_parameters(&c.p_pert).unwrap();
+    let w_ref = reference.solve(&c.problem).w;
     let ws = warm(&nom);
     let pr: &dyn Problem = &c.problem;
     let cold = solver.solve(pr);
@@ -82,27 +97,30 @@ fn summary<P: Problem>(c: &Case<P>) {
     });
     println!("\n== {} ==", c.name);
     println!(
-        "exact cold: {} it, {:.2} µs; exact warm: {} it, {:.2} µs",
+        "exact cold: {} it, {:.2} µs, |w − w_ref| {:.1e}; exact warm: {} it, {:.2} µs, |w − w_ref| {:.1e}",
         cold.iterations,
         t_cold.as_secs_f64() * 1e6,
+        max_diff(&cold.w, &w_ref),
         wr.iterations,
-        t_warm.as_secs_f64() * 1e6
+        t_warm.as_secs_f64() * 1e6,
+        max_diff(&wr.w, &w_ref)
     );
     println!(
-        "| method | µs | vs cold | vs warm | admissible | max violation | iterations | active-set changes | factorizations |"
+        "| method | µs | vs cold | vs warm | admissible | max violation | |w − w_ref| | iterations | active-set changes | factorizations |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut a = s.new_approximation();
     for (name, m) in methods() {
         m(&mut s, pr, &c.p_pert, &mut a);
         let t = mean_time(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)));
         println!(
-            "| {name} | {:.2} | {:.1}× | {:.1}× | {} | {:.1e} | {} | {} | {} |",
+            "| {name} | {:.2} | {:.1}× | {:.1}× | {} | {:.1e} | {:.1e} | {} | {} | {} |",
             t.as_secs_f64() * 1e6,
             t_cold.as_secs_f64() / t.as_secs_f64(),
             t_warm.as_secs_f64() / t.as_secs_f64(),
             a.admissible,
             a.max_violation,
+            max_diff(&a.w, &w_ref),
             a.iterations,
             a.active_set_changes,
             a.factorizations

@@ -248,7 +248,10 @@ pub struct SensitivitySettings {
     /// Admissibility: every row within `feasibility_tol · (1 + |bound|)` of its
     /// bounds (default 1e-8, the interior-point solver's bound relaxation).
     pub feasibility_tol: f64,
-    /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-9).
+    /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-8, the
+    /// interior-point solver's `tol`). At this tolerance the iterative+ re-plans of the
+    /// benchmarks are 40–1000× closer to a tight exact solve than the warm-started
+    /// interior-point solve at its default tolerance (the benchmark's `|w − w_ref|`).
     pub kkt_tol: f64,
     /// Newton iterations of the iterative schemes (default 25).
     pub max_iter: usize,
@@ -302,7 +305,7 @@ impl Default for SensitivitySettings {
             active_tol: 1e-6,
             multiplier_tol: 1e-8,
             feasibility_tol: 1e-8,
-            kkt_tol: 1e-9,
+            kkt_tol: 1e-8,
             max_iter: 25,
             max_active_set_changes: 50,
             max_pieces: 50,

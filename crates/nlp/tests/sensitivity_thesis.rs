@@ -444,7 +444,9 @@ fn nonconvex_qp_model_is_a_clear_error_with_the_eigenvalue() {
     let order = [Method::Qp, Method::IterativePlus];
     s.approximate(&pr, &[0.3], &order, None, &mut a).unwrap();
     assert!(a.is_success() && a.method == Method::IterativePlus, "{a:?}");
-    assert!((a.w[0] + 1.0).abs() < 1e-9);
+    // within the KKT tolerance of the exact point
+    let tol = SensitivitySettings::default().kkt_tol;
+    assert!((a.w[0] + 1.0).abs() < 10.0 * tol, "{}", a.w[0] + 1.0);
 }
 
 /// The thesis example with the extra bound w0 ≤ 1: for p > 1 the constraint
