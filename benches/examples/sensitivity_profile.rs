@@ -40,7 +40,10 @@ fn main() {
         run(
             &problem,
             &param_ocp::P_NOM,
-            &[std::env::var("BAHN_P").map_or(1.05, |s| s.parse().unwrap()), 1.0],
+            &[
+                std::env::var("BAHN_P").map_or(1.05, |s| s.parse().unwrap()),
+                1.0,
+            ],
             &which,
             reps,
             &method,

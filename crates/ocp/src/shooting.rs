@@ -33,7 +33,7 @@ use crate::spline::{CostFunction, ErasedCost, MAX_COST_INPUTS};
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::pattern::Pattern;
 use crate::spline::Duration;
-use crate::statespace::{Rk4, StateSpace};
+use crate::statespace::{PointDerivatives, Rk4, StateSpace};
 
 /// Which transcription.
 ///
@@ -336,12 +336,9 @@ struct NodeScratch<M: StateSpace> {
     nx: usize,
     nz: usize,
     model: M::Scratch<f64>,
-    model1: M::Scratch<Dual64>,
-    model2: M::Scratch<HyperDual64>,
-    z1: Vec<Dual64>,
-    out1: Vec<Dual64>,
-    z2: Vec<HyperDual64>,
-    out2: Vec<HyperDual64>,
+    point: PointDerivatives<M>,
+    /// `f` at the point of the last Jacobian (unused).
+    fz: Vec<f64>,
     /// `f` at a, b; the midpoint `z_c`.
     fa: Vec<f64>,
     fb: Vec<f64>,
@@ -367,12 +364,8 @@ impl<M: StateSpace> NodeScratch<M> {
             nx,
             nz,
             model: m.scratch(),
-            model1: m.scratch(),
-            model2: m.scratch(),
-            z1: vec![Dual64::from(0.0); nz],
-            out1: vec![Dual64::from(0.0); nx],
-            z2: vec![HyperDual64::from(0.0); nz],
-            out2: vec![HyperDual64::from(0.0); nx],
+            point: PointDerivatives::new(m),
+            fz: vec![0.0; nx],
             fa: vec![0.0; nx],
             fb: vec![0.0; nx],
             zc: vec![0.0; nz],
@@ -387,37 +380,19 @@ impl<M: StateSpace> NodeScratch<M> {
         }
     }
 
-    /// `∂f/∂z` at `z` into `jac` (`nz` scalar dual passes).
+    /// `∂f/∂z` at `z` into `ja`, `jb` or `jc` (`which` 0, 1, 2).
     fn jacobian_at(&mut self, m: &M, z: &[f64], which: usize) {
-        let (nx, nz) = (self.nx, self.nz);
-        for (d, &v) in self.z1.iter_mut().zip(z) {
-            *d = Dual64::from(v);
-        }
         let jac = match which {
             0 => &mut self.ja,
             1 => &mut self.jb,
             _ => &mut self.jc,
         };
-        let model = &mut self.model1;
-        jacobian_by_columns(&mut self.z1[..], &mut self.out1, jac, |z, o| {
-            m.rhs(model, &z[..nx], &z[nx..nz], o);
-        });
+        self.point.jacobian(m, z, &mut self.fz, jac);
     }
 
-    /// `∇²(weightsᵀ f)` at `z` into `hz` (`nz (nz + 1) / 2` hyper-dual passes).
+    /// `∇²(weightsᵀ f)` at `z` into `hz`.
     fn hessian_at(&mut self, m: &M, z: &[f64]) {
-        let (nx, nz) = (self.nx, self.nz);
-        for (d, &v) in self.z2.iter_mut().zip(z) {
-            *d = HyperDual64::from(v);
-        }
-        let model = &mut self.model2;
-        hessian_by_pairs(
-            &mut self.z2[..],
-            &mut self.out2,
-            &self.weights,
-            &mut self.hz,
-            |z, o| m.rhs(model, &z[..nx], &z[nx..nz], o),
-        );
+        self.point.hessian(m, z, &self.weights, &mut self.hz);
     }
 
     /// The Hermite–Simpson midpoint `z_c` of `v = (a, b)` with the step `h`, the Jacobians

@@ -2,7 +2,10 @@
 //! combination `u_j(t) = Σ_k a_jk φ_k(t)` of fixed basis functions, the state follows by RK4
 //! from `x(0)`, and the decision variables are the coefficients `a` only. Terminal conditions
 //! are rows on `x(T)`, input limits rows at check points (linear in `a`); the objective is
-//! `Σ a²`. Exact derivatives of `x(T)` come from num-dual through all integration steps.
+//! `Σ a²`. Exact derivatives of `x(T)` come from num-dual: stage-wise (forward sensitivities
+//! and an adjoint pass through the RK4 stages, with `f`'s derivatives at each stage point;
+//! see `StageScratch`) when there are more coefficients than stage arguments, else by dual
+//! passes through all integration steps.
 
 use std::cell::RefCell;
 
@@ -16,7 +19,7 @@ use crate::error::{OcpError, Result};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
-use crate::statespace::{Rk4, StateSpace};
+use crate::statespace::{PointDerivatives, Rk4, StateSpace};
 
 /// The input basis `φ_k(t)` on `[0, T]`.
 ///
@@ -185,6 +188,237 @@ trait TerminalDerivatives<M> {
     fn values(&self, m: &M, a: &[f64], out: &mut [f64]);
     fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]);
     fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]);
+    /// The Jacobian and Hessian by dual passes through the whole simulation (tests: the
+    /// reference of the stage-wise derivatives).
+    #[cfg(test)]
+    fn jacobian_reference(&self, m: &M, a: &[f64], jac: &mut [f64]);
+    #[cfg(test)]
+    fn hessian_reference(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]);
+    /// Which derivatives are stage-wise (Jacobian, Hessian).
+    #[cfg(test)]
+    fn stage_wise(&self) -> (bool, bool);
+}
+
+/// The RK4 stage `r` (0..4) of a step: the basis slot of its input (step start, middle,
+/// end) and the factor of the previous stage's rate in its state (`x + c k_{r−1}`).
+fn stage_layout(r: usize, h: f64) -> (usize, f64) {
+    match r {
+        0 => (0, 0.0),
+        1 => (1, 0.5 * h),
+        2 => (1, 0.5 * h),
+        _ => (2, h),
+    }
+}
+
+/// Stage-wise exact derivatives of `x(T)`, cheaper than dual passes through the whole
+/// simulation when there are more coefficients than stage arguments:
+///
+/// * Jacobian: a forward pass carrying `X = ∂x/∂a` through every RK4 stage with `f`'s
+///   Jacobian `J_s` at the stage point `z_s = (x + c k_{r−1}, u)`: `K_s = J_s S_s` with
+///   `S_s = ∂z_s/∂a = [X + c K_{r−1}; Φ_slot]` (the basis values on the input's
+///   coefficients), `X⁺ = X + h/6 (K₁ + 2K₂ + 2K₃ + K₄)` — `nx + nu` dual passes per stage
+///   instead of one per coefficient.
+/// * Hessian of `wᵀx(T)`: after the forward pass, an adjoint pass gives each stage's
+///   output weight `λ_s = ∂(wᵀx(T))/∂k_s`, and `∇² = Σ_s S_sᵀ ∇²(λ_sᵀf)(z_s) S_s` (every
+///   other operation of RK4 is linear with constant coefficients, so only `f` has
+///   curvature) — `nz (nz + 1)/2` hyper-dual passes of `f` per stage instead of
+///   `na (na + 1)/2` passes through the simulation.
+struct StageScratch<M: StateSpace> {
+    nx: usize,
+    nz: usize,
+    na: usize,
+    point: PointDerivatives<M>,
+    /// Per stage `s = 4i + r`: `z_s` (`nz`), `J_s` (row-major `nx × nz`), `S_s` (row-major
+    /// `nz × na`).
+    z: Vec<f64>,
+    jac: Vec<f64>,
+    sz: Vec<f64>,
+    /// The state and `∂x/∂a` (row-major `nx × na`) of the forward pass; the stage rates
+    /// `k_r` and `K_r = ∂k_r/∂a` of the current step.
+    x: Vec<f64>,
+    xs: Vec<f64>,
+    k: Vec<f64>,
+    ks: Vec<f64>,
+    /// Adjoints `x̄`, `k̄_r`, `z̄`; `∇²(λᵀf)(z_s)` and its product with `S_s`.
+    xbar: Vec<f64>,
+    kbar: Vec<f64>,
+    zbar: Vec<f64>,
+    hz: Vec<f64>,
+    hs: Vec<f64>,
+    /// The coefficients of the last forward pass (`None`: none yet): the solver asks for the
+    /// Jacobian and the Hessian at the same point, the second reuses the pass.
+    last: Option<Vec<f64>>,
+}
+
+impl<M: StateSpace> StageScratch<M> {
+    fn new(m: &M, sim: &Sim) -> Self {
+        let (nx, nz) = (sim.nx, sim.nx + sim.nu);
+        let na = sim.nu * sim.nb;
+        let stages = 4 * sim.steps;
+        Self {
+            nx,
+            nz,
+            na,
+            point: PointDerivatives::new(m),
+            z: vec![0.0; stages * nz],
+            jac: vec![0.0; stages * nx * nz],
+            sz: vec![0.0; stages * nz * na],
+            x: vec![0.0; nx],
+            xs: vec![0.0; nx * na],
+            k: vec![0.0; 4 * nx],
+            ks: vec![0.0; 4 * nx * na],
+            xbar: vec![0.0; nx],
+            kbar: vec![0.0; 4 * nx],
+            zbar: vec![0.0; nz],
+            hz: vec![0.0; nz * nz],
+            hs: vec![0.0; nz * na],
+            last: None,
+        }
+    }
+
+    /// The forward pass: every stage's `z_s`, `J_s`, `S_s`, and `∂x(T)/∂a` in `xs`.
+    fn forward(&mut self, sim: &Sim, m: &M, a: &[f64]) {
+        if self.last.as_deref() == Some(a) {
+            return;
+        }
+        // (stays `None` if an evaluation panics half-way)
+        let mut last = self.last.take().unwrap_or_default();
+        self.forward_pass(sim, m, a);
+        last.clear();
+        last.extend_from_slice(a);
+        self.last = Some(last);
+    }
+
+    fn forward_pass(&mut self, sim: &Sim, m: &M, a: &[f64]) {
+        let (nx, nz, na, nb) = (self.nx, self.nz, self.na, sim.nb);
+        self.x.copy_from_slice(&sim.x0);
+        self.xs.fill(0.0);
+        let h = sim.h;
+        for i in 0..sim.steps {
+            for r in 0..4 {
+                let s = 4 * i + r;
+                let (slot, c) = stage_layout(r, h);
+                let slot = 2 * i + slot;
+                let phi = &sim.phi[slot * nb..(slot + 1) * nb];
+                let z = &mut self.z[s * nz..(s + 1) * nz];
+                let sz = &mut self.sz[s * nz * na..(s + 1) * nz * na];
+                for q in 0..nx {
+                    z[q] = self.x[q];
+                    let row = &mut sz[q * na..(q + 1) * na];
+                    row.copy_from_slice(&self.xs[q * na..(q + 1) * na]);
+                    if r > 0 {
+                        z[q] += c * self.k[(r - 1) * nx + q];
+                        let prev = &self.ks[((r - 1) * nx + q) * na..((r - 1) * nx + q + 1) * na];
+                        for (v, &p) in row.iter_mut().zip(prev) {
+                            *v += c * p;
+                        }
+                    }
+                }
+                for j in 0..nz - nx {
+                    let coef = &a[j * nb..(j + 1) * nb];
+                    z[nx + j] = phi.iter().zip(coef).map(|(p, a)| p * a).sum();
+                    let row = &mut sz[(nx + j) * na..(nx + j + 1) * na];
+                    row.fill(0.0);
+                    row[j * nb..(j + 1) * nb].copy_from_slice(phi);
+                }
+                let jac = &mut self.jac[s * nx * nz..(s + 1) * nx * nz];
+                self.point
+                    .jacobian(m, z, &mut self.k[r * nx..(r + 1) * nx], jac);
+                // K_r = J_s S_s
+                let kr = &mut self.ks[r * nx * na..(r + 1) * nx * na];
+                kr.fill(0.0);
+                for q in 0..nx {
+                    let out = &mut kr[q * na..(q + 1) * na];
+                    for l in 0..nz {
+                        let jql = jac[q * nz + l];
+                        if jql != 0.0 {
+                            for (o, &v) in out.iter_mut().zip(&sz[l * na..(l + 1) * na]) {
+                                *o += jql * v;
+                            }
+                        }
+                    }
+                }
+            }
+            let w = [h / 6.0, h / 3.0, h / 3.0, h / 6.0];
+            for q in 0..nx {
+                for r in 0..4 {
+                    self.x[q] += w[r] * self.k[r * nx + q];
+                    let kr = &self.ks[(r * nx + q) * na..(r * nx + q + 1) * na];
+                    for (v, &d) in self.xs[q * na..(q + 1) * na].iter_mut().zip(kr) {
+                        *v += w[r] * d;
+                    }
+                }
+            }
+        }
+    }
+
+    /// `∂x(T)/∂a` (row-major `nx × na`).
+    fn jacobian(&mut self, sim: &Sim, m: &M, a: &[f64], jac: &mut [f64]) {
+        self.forward(sim, m, a);
+        jac[..self.nx * self.na].copy_from_slice(&self.xs);
+    }
+
+    /// `∇²(wᵀx(T))` (row-major `na × na`): the forward pass, then the adjoint pass with the
+    /// stage Hessians.
+    fn hessian(&mut self, sim: &Sim, m: &M, a: &[f64], w: &[f64], hess: &mut [f64]) {
+        self.forward(sim, m, a);
+        let (nx, nz, na) = (self.nx, self.nz, self.na);
+        let h = sim.h;
+        hess[..na * na].fill(0.0);
+        self.xbar.copy_from_slice(w);
+        let weights = [h / 6.0, h / 3.0, h / 3.0, h / 6.0];
+        for i in (0..sim.steps).rev() {
+            for r in 0..4 {
+                for q in 0..nx {
+                    self.kbar[r * nx + q] = weights[r] * self.xbar[q];
+                }
+            }
+            for r in (0..4).rev() {
+                let s = 4 * i + r;
+                let (_, c) = stage_layout(r, h);
+                let jac = &self.jac[s * nx * nz..(s + 1) * nx * nz];
+                let lam = &self.kbar[r * nx..(r + 1) * nx];
+                // z̄ = J_sᵀ λ_s
+                for l in 0..nz {
+                    self.zbar[l] = (0..nx).map(|q| jac[q * nz + l] * lam[q]).sum();
+                }
+                let z = &self.z[s * nz..(s + 1) * nz];
+                self.point.hessian(m, z, lam, &mut self.hz);
+                for q in 0..nx {
+                    self.xbar[q] += self.zbar[q];
+                    if r > 0 {
+                        self.kbar[(r - 1) * nx + q] += c * self.zbar[q];
+                    }
+                }
+                // hess += S_sᵀ H_s S_s
+                let sz = &self.sz[s * nz * na..(s + 1) * nz * na];
+                for l in 0..nz {
+                    let out = &mut self.hs[l * na..(l + 1) * na];
+                    out.fill(0.0);
+                    for p in 0..nz {
+                        let hlp = self.hz[l * nz + p];
+                        if hlp != 0.0 {
+                            for (o, &v) in out.iter_mut().zip(&sz[p * na..(p + 1) * na]) {
+                                *o += hlp * v;
+                            }
+                        }
+                    }
+                }
+                for l in 0..nz {
+                    let srow = &sz[l * na..(l + 1) * na];
+                    let hrow = &self.hs[l * na..(l + 1) * na];
+                    for (e, &sv) in srow.iter().enumerate() {
+                        if sv != 0.0 {
+                            let out = &mut hess[e * na..(e + 1) * na];
+                            for (o, &hv) in out.iter_mut().zip(hrow) {
+                                *o += sv * hv;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 struct Sim {
@@ -235,6 +469,13 @@ struct Terminal<M: StateSpace, const NA: usize> {
     f: RefCell<SimCtx<M, f64>>,
     d1: ScalarPasses<SimCtx<M, Dual64>, Dual64, NA>,
     d2: ScalarPasses<SimCtx<M, HyperDual64>, HyperDual64, NA>,
+    /// Stage-wise derivatives ([`StageScratch`]), and whether the Jacobian and the Hessian
+    /// use them: where they need fewer dual passes of `f` (Jacobian: more coefficients than
+    /// stage arguments `nz`; Hessian: `na (na + 1)/2 > nz (nz + 1)/2 + nz`, the stage
+    /// Hessians plus the forward pass).
+    stages: Option<RefCell<StageScratch<M>>>,
+    stage_jacobian: bool,
+    stage_hessian: bool,
 }
 
 fn ctx<M: StateSpace, S: RealField + Copy>(m: &M) -> SimCtx<M, S> {
@@ -255,8 +496,40 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
         simulate(&self.sim, m, &mut c, a);
         out.copy_from_slice(&c.rk.x);
     }
-    /// `NA` passes of `Dual64` through the simulation.
+    /// Stage-wise ([`StageScratch`]) or `NA` passes of `Dual64` through the simulation.
     fn jacobian(&self, m: &M, a: &[f64], jac: &mut [f64]) {
+        if let (true, Some(st)) = (self.stage_jacobian, &self.stages) {
+            st.borrow_mut().jacobian(&self.sim, m, a, jac);
+            return;
+        }
+        self.jacobian_by_passes(m, a, jac);
+    }
+    /// Stage-wise ([`StageScratch`]) or `NA (NA + 1) / 2` passes of the scalar hyper-dual
+    /// number through the simulation.
+    fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
+        if let (true, Some(st)) = (self.stage_hessian, &self.stages) {
+            st.borrow_mut().hessian(&self.sim, m, a, weights, hess);
+            return;
+        }
+        self.hessian_by_passes(m, a, weights, hess);
+    }
+    #[cfg(test)]
+    fn jacobian_reference(&self, m: &M, a: &[f64], jac: &mut [f64]) {
+        self.jacobian_by_passes(m, a, jac);
+    }
+    #[cfg(test)]
+    fn hessian_reference(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
+        self.hessian_by_passes(m, a, weights, hess);
+    }
+    #[cfg(test)]
+    fn stage_wise(&self) -> (bool, bool) {
+        (self.stage_jacobian, self.stage_hessian)
+    }
+}
+
+impl<M: StateSpace, const NA: usize> Terminal<M, NA> {
+    /// `NA` passes of `Dual64` through the simulation.
+    fn jacobian_by_passes(&self, m: &M, a: &[f64], jac: &mut [f64]) {
         let mut guard = self.d1.borrow_mut();
         let (c, ad, out) = &mut *guard;
         for (d, &x) in ad.iter_mut().zip(a) {
@@ -268,7 +541,7 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
         });
     }
     /// `NA (NA + 1) / 2` passes of the scalar hyper-dual number through the simulation.
-    fn hessian(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
+    fn hessian_by_passes(&self, m: &M, a: &[f64], weights: &[f64], hess: &mut [f64]) {
         let mut guard = self.d2.borrow_mut();
         let (c, ad, out) = &mut *guard;
         for (d, &x) in ad.iter_mut().zip(a) {
@@ -279,6 +552,14 @@ impl<M: StateSpace, const NA: usize> TerminalDerivatives<M> for Terminal<M, NA> 
             o.copy_from_slice(&c.rk.x);
         });
     }
+}
+
+/// Whether the stage-wise Jacobian and Hessian ([`StageScratch`]) need fewer dual passes of
+/// `f` per RK4 stage than passes through the simulation: `na` coefficients against `nz`
+/// stage arguments for the Jacobian, `na (na + 1)/2` hyper-dual passes against the
+/// `nz (nz + 1)/2` of a stage Hessian plus the `nz` of the forward pass for the Hessian.
+fn stage_choice(na: usize, nz: usize) -> (bool, bool) {
+    (na > nz, na * (na + 1) / 2 > nz * (nz + 1) / 2 + nz)
 }
 
 /// A single-shooting problem; implements [`bahn_nlp::Problem`]. Variables: the coefficients
@@ -426,10 +707,20 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         };
         let m = &spec.model;
         let nx = m.num_states();
+        let nz = nx + nu;
+        let (stage_jacobian, stage_hessian) = stage_choice(na, nz);
         macro_rules! arms {
             ($($k:literal)*) => {
                 match na {
-                    $($k => Box::new(Terminal::<M, $k> { sim, f: RefCell::new(ctx(m)), d1: RefCell::new((ctx(m), [Dual64::from(0.0); $k], vec![Dual64::from(0.0); nx])), d2: RefCell::new((ctx(m), [HyperDual64::from(0.0); $k], vec![HyperDual64::from(0.0); nx])) }) as Box<dyn TerminalDerivatives<M>>,)*
+                    $($k => Box::new(Terminal::<M, $k> {
+                        stages: (stage_jacobian || stage_hessian).then(|| RefCell::new(StageScratch::new(m, &sim))),
+                        stage_jacobian,
+                        stage_hessian,
+                        sim,
+                        f: RefCell::new(ctx(m)),
+                        d1: RefCell::new((ctx(m), [Dual64::from(0.0); $k], vec![Dual64::from(0.0); nx])),
+                        d2: RefCell::new((ctx(m), [HyperDual64::from(0.0); $k], vec![HyperDual64::from(0.0); nx])),
+                    }) as Box<dyn TerminalDerivatives<M>>,)*
                     _ => return Err(OcpError::InvalidSetting { name: "coefficients", value: na as f64, reason: "supported 1..=24" }),
                 }
             };
@@ -599,5 +890,106 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
                 k += 1;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A nonlinear two-state, one-input model with curvature in every argument.
+    struct Wobbly;
+    impl StateSpace for Wobbly {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            let c = |v: f64| -> S { nalgebra::convert(v) };
+            xd[0] = x[1] + c(0.3) * x[0] * u[0];
+            xd[1] = -x[0].sin() + u[0] * x[0].cos() - c(0.1) * x[1] * x[1] * x[1] + u[0] * u[0];
+        }
+    }
+
+    fn check<M: StateSpace + 'static>(spec: SingleShootingSpec<M>, scale_a: f64, seed: &mut u64) {
+        let mut rnd = || {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let nx = spec.model.num_states();
+        let p = SingleShootingProblem::new(spec).unwrap();
+        let (na, m) = (p.na, &p.spec.model);
+        assert_eq!(p.eval.stage_wise(), (true, true));
+        for _ in 0..3 {
+            let a: Vec<f64> = (0..na).map(|_| scale_a * rnd()).collect();
+            let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
+            let (mut jac, mut jac_ref) = (vec![0.0; nx * na], vec![0.0; nx * na]);
+            p.eval.jacobian(m, &a, &mut jac);
+            p.eval.jacobian_reference(m, &a, &mut jac_ref);
+            let js = jac_ref.iter().fold(1e-300_f64, |s, v| s.max(v.abs()));
+            for k in 0..nx * na {
+                assert!(
+                    (jac[k] - jac_ref[k]).abs() <= 1e-12 * js,
+                    "Jacobian ({}, {}): {} vs {}",
+                    k / na,
+                    k % na,
+                    jac[k],
+                    jac_ref[k]
+                );
+            }
+            let (mut hess, mut hess_ref) = (vec![0.0; na * na], vec![0.0; na * na]);
+            p.eval.hessian(m, &a, &w, &mut hess);
+            p.eval.hessian_reference(m, &a, &w, &mut hess_ref);
+            let hs = hess_ref.iter().fold(1e-300_f64, |s, v| s.max(v.abs()));
+            for k in 0..na * na {
+                assert!(
+                    (hess[k] - hess_ref[k]).abs() <= 1e-11 * hs,
+                    "Hessian ({}, {}): {} vs {}",
+                    k / na,
+                    k % na,
+                    hess[k],
+                    hess_ref[k]
+                );
+            }
+        }
+    }
+
+    /// The stage-wise Jacobian and Hessian of `x(T)` (forward sensitivities through the RK4
+    /// stages, adjoint weights and stage Hessians) equal the dual passes through the whole
+    /// simulation, on a nonlinear toy model with a cosine basis and on the Furuta pendulum
+    /// with the B-spline basis (both chosen stage-wise: more coefficients than stage
+    /// arguments).
+    #[test]
+    fn stage_wise_derivatives_equal_the_dual_passes() {
+        let mut seed = 11_u64;
+        let spec = SingleShootingSpec::new(Wobbly, InputBasis::CosineSeries { terms: 5 }, 1.7, 60);
+        check(spec, 0.5, &mut seed);
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+        let model =
+            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+        let furuta = crate::furuta::system(model).unwrap();
+        let basis = InputBasis::BSpline {
+            degree: 3,
+            control_points: 12,
+            zero_at_ends: true,
+        };
+        let mut spec = SingleShootingSpec::new(furuta, basis, 2.6, 200);
+        spec.initial_state = vec![0.0, std::f64::consts::PI, 0.0, 0.0];
+        check(spec, 0.3, &mut seed);
+    }
+
+    #[test]
+    fn stage_wise_only_where_it_needs_fewer_passes() {
+        // Furuta: nz = 5 stage arguments
+        assert_eq!(stage_choice(10, 5), (true, true)); // the BVP's cosine series
+        assert_eq!(stage_choice(4, 5), (false, false)); // the 6-point B-spline
+        assert_eq!(stage_choice(6, 5), (true, true));
+        assert_eq!(stage_choice(5, 5), (false, false));
     }
 }

@@ -3,7 +3,9 @@
 
 use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
 use nalgebra::RealField;
+use num_dual::{Dual64, HyperDual64};
 
+use crate::duals::{hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 
 /// A continuous-time model `ẋ = f(x, u)` (SI units), generic over the scalar type.
@@ -152,6 +154,65 @@ impl StateSpace for RobotStateSpace {
             let nan: S = nalgebra::convert(f64::NAN);
             xdot.fill(nan);
         }
+    }
+}
+
+/// Exact derivatives of `f` at single points `z = (x, u)`: the Jacobian `∂f/∂z` by `nz`
+/// passes of `Dual64` and the Hessian of a weighted sum `∇²(wᵀf)` by `nz (nz + 1) / 2` passes
+/// of `HyperDual64` (`nz = nx + nu`). The building block of the structured derivatives of
+/// the transcriptions (collocation nodes, single-shooting RK4 stages), which combine such
+/// point derivatives by the chain rule instead of passing duals through a whole block.
+pub(crate) struct PointDerivatives<M: StateSpace> {
+    nx: usize,
+    nz: usize,
+    model1: M::Scratch<Dual64>,
+    model2: M::Scratch<HyperDual64>,
+    z1: Vec<Dual64>,
+    out1: Vec<Dual64>,
+    z2: Vec<HyperDual64>,
+    out2: Vec<HyperDual64>,
+}
+
+impl<M: StateSpace> PointDerivatives<M> {
+    pub(crate) fn new(m: &M) -> Self {
+        let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+        Self {
+            nx,
+            nz,
+            model1: m.scratch(),
+            model2: m.scratch(),
+            z1: vec![Dual64::from(0.0); nz],
+            out1: vec![Dual64::from(0.0); nx],
+            z2: vec![HyperDual64::from(0.0); nz],
+            out2: vec![HyperDual64::from(0.0); nx],
+        }
+    }
+
+    /// `∂f/∂z` at `z` into `jac` (row-major `nx × nz`) and `f(z)` into `value`.
+    pub(crate) fn jacobian(&mut self, m: &M, z: &[f64], value: &mut [f64], jac: &mut [f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        for (d, &v) in self.z1.iter_mut().zip(z) {
+            *d = Dual64::from(v);
+        }
+        let model = &mut self.model1;
+        jacobian_by_columns(&mut self.z1[..], &mut self.out1, jac, |z, o| {
+            m.rhs(model, &z[..nx], &z[nx..nz], o);
+        });
+        for (v, o) in value.iter_mut().zip(&self.out1) {
+            *v = o.re;
+        }
+    }
+
+    /// `∇²(weightsᵀ f)` at `z` into `hess` (row-major `nz × nz`).
+    pub(crate) fn hessian(&mut self, m: &M, z: &[f64], weights: &[f64], hess: &mut [f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        for (d, &v) in self.z2.iter_mut().zip(z) {
+            *d = HyperDual64::from(v);
+        }
+        let model = &mut self.model2;
+        hessian_by_pairs(&mut self.z2[..], &mut self.out2, weights, hess, |z, o| {
+            m.rhs(model, &z[..nx], &z[nx..nz], o)
+        });
     }
 }
 
