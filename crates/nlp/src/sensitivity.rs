@@ -289,6 +289,14 @@ pub struct SensitivitySettings {
     /// (Dennis–Moré) at one dot product and one update of a vector of length
     /// `n + rows` per stored step, without Hessian evaluations.
     pub broyden_memory: usize,
+    /// Numeric factorizations one call of an iterative scheme may make (default 8): past
+    /// it the call stops with [`ApproximationStatus::FactorizationLimit`], so that a
+    /// failing re-plan hands over to the next method of [`Sensitivity::approximate`]
+    /// early. The benchmarked successful re-plans need 0–2; degenerate minimum-time
+    /// plans, where dropped rows leave directions without curvature and the LICQ
+    /// handling re-adds rows one factorization at a time, took up to 45 (81 ms on the
+    /// SCARA4 plan) before failing anyway.
+    pub max_factorizations: usize,
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
     /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
@@ -314,6 +322,7 @@ impl Default for SensitivitySettings {
             frozen_matrix: true,
             max_low_rank_rows: 8,
             broyden_memory: 8,
+            max_factorizations: 8,
             exact_second_order_check: false,
             exact_warm_mu: 1e-4,
         }
@@ -349,6 +358,7 @@ impl SensitivitySettings {
             ("max_iter", self.max_iter),
             ("max_active_set_changes", self.max_active_set_changes),
             ("max_pieces", self.max_pieces),
+            ("max_factorizations", self.max_factorizations),
         ] {
             if v == 0 {
                 return Err(SensitivityError::InvalidSetting {
@@ -467,6 +477,9 @@ pub enum ApproximationStatus {
     ActiveSetLimit,
     /// The KKT matrix of the current active set is singular or has the wrong inertia.
     SingularKkt,
+    /// An iterative scheme needed more numeric factorizations than
+    /// [`SensitivitySettings::max_factorizations`].
+    FactorizationLimit,
     /// A callback returned non-finite values.
     EvaluationError,
     /// The exact fallback solve failed.
@@ -739,6 +752,10 @@ pub struct Sensitivity {
     secant_steps: Vec<f64>,
     secant_norm2: Vec<f64>,
     secant_k: usize,
+    /// Factorizations allowed in the running call (`usize::MAX` outside the iterative
+    /// schemes), and whether a factorization was refused for it.
+    factor_budget: usize,
+    budget_hit: bool,
     n_factor: usize,
     n_solve: usize,
     /// The QP model (built and checked on the first [`Sensitivity::qp`] call).
@@ -1264,6 +1281,8 @@ impl Sensitivity {
             secant_steps: vec![0.0; settings.broyden_memory * (n + rows)],
             secant_norm2: vec![0.0; settings.broyden_memory],
             secant_k: 0,
+            factor_budget: usize::MAX,
+            budget_hit: false,
             n_factor: 0,
             n_solve: 0,
             qp: None,
@@ -1434,6 +1453,11 @@ impl Sensitivity {
         let (n, rows) = (self.n, self.fac[i].factored_rows(self.rows()));
         self.border.q = 0;
         self.cur = i;
+        if self.n_factor >= self.factor_budget {
+            self.budget_hit = true;
+            self.fac[i].valid = false;
+            return false;
+        }
         self.n_factor += 1;
         let d = 1e-8 * self.rho;
         let f = &mut self.fac[i];
@@ -2418,6 +2442,8 @@ impl Sensitivity {
         // nothing of an earlier call is reused but the nominal factorization
         self.border.q = 0;
         self.secant_k = 0;
+        self.factor_budget = self.settings.max_factorizations;
+        self.budget_hit = false;
         self.fac[WORK].valid = false;
         self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
@@ -2612,6 +2638,10 @@ impl Sensitivity {
                     0.0
                 };
             }
+        }
+        self.factor_budget = usize::MAX;
+        if self.budget_hit && status != ApproximationStatus::Converged {
+            status = ApproximationStatus::FactorizationLimit;
         }
         // second-order check of the final active set
         let mut second = SecondOrder::NotChecked;

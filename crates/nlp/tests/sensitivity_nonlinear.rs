@@ -283,3 +283,32 @@ fn secant_updates_speed_up_the_frozen_iteration() {
     println!("iterations without / with secant updates: {iterations:?}");
     assert!(iterations[1] < iterations[0], "{iterations:?}");
 }
+
+#[test]
+fn factorization_limit_stops_a_call_and_is_a_failure() {
+    // The large perturbations change the active set and need refactorizations; with a
+    // budget of one the calls that need more stop early, reported as failures.
+    let bp = problem();
+    let nominal = exact(&bp, &P_NOM);
+    let settings = SensitivitySettings {
+        max_factorizations: 1,
+        ..Default::default()
+    };
+    let mut s = Sensitivity::new(&bp, &P_NOM, &nominal, settings).unwrap();
+    let mut a = s.new_approximation();
+    let mut limited = 0;
+    for pp in [[0.2, 0.5], [1.0, -1.0], [3.0, 2.0], [-1.0, 0.0]] {
+        s.iterative_plus(&bp, &pp, &mut a).unwrap();
+        assert!(a.factorizations <= 1, "{pp:?}: {a:?}");
+        if a.status == ApproximationStatus::FactorizationLimit {
+            assert!(!a.is_success(), "{pp:?}: {a:?}");
+            limited += 1;
+        }
+    }
+    assert!(limited >= 1);
+    let bad = SensitivitySettings {
+        max_factorizations: 0,
+        ..Default::default()
+    };
+    assert!(bad.validate().is_err());
+}

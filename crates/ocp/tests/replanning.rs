@@ -52,6 +52,9 @@ fn replan(variant: Variant, tol: f64) -> (usize, usize, Vec<String>) {
     for dx in PERTURBED {
         let p_pert = [dx, p_nom[1]];
         s.iterative_plus(&p, &p_pert, &mut a).unwrap();
+        // a failing call stops within its factorization budget (degenerate minimum-time
+        // plans took up to 45 factorizations before the budget)
+        assert!(a.factorizations <= SensitivitySettings::default().max_factorizations);
         if a.is_success() {
             assert!(a.admissible && a.status == ApproximationStatus::Converged);
             let (j, j_ref) = (p.objective(&a.w, &p_pert), fresh_optimum(dx, variant));
