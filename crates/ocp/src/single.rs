@@ -896,32 +896,10 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A nonlinear two-state, one-input model with curvature in every argument.
-    struct Wobbly;
-    impl StateSpace for Wobbly {
-        type Scratch<S: RealField + Copy> = ();
-        fn num_states(&self) -> usize {
-            2
-        }
-        fn num_inputs(&self) -> usize {
-            1
-        }
-        fn scratch<S: RealField + Copy>(&self) {}
-        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
-            let c = |v: f64| -> S { nalgebra::convert(v) };
-            xd[0] = x[1] + c(0.3) * x[0] * u[0];
-            xd[1] = -x[0].sin() + u[0] * x[0].cos() - c(0.1) * x[1] * x[1] * x[1] + u[0] * u[0];
-        }
-    }
+    use crate::statespace::test_models::{Wobbly, uniform};
 
     fn check<M: StateSpace + 'static>(spec: SingleShootingSpec<M>, scale_a: f64, seed: &mut u64) {
-        let mut rnd = || {
-            *seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = || uniform(seed);
         let nx = spec.model.num_states();
         let p = SingleShootingProblem::new(spec).unwrap();
         let (na, m) = (p.na, &p.spec.model);

@@ -266,3 +266,36 @@ impl<M: StateSpace, S: RealField + Copy> Rk4<M, S> {
         }
     }
 }
+
+/// Models and random numbers shared by the unit tests of the transcriptions.
+#[cfg(test)]
+pub(crate) mod test_models {
+    use super::StateSpace;
+    use nalgebra::RealField;
+
+    /// A nonlinear two-state, one-input model with curvature in every argument.
+    pub(crate) struct Wobbly;
+    impl StateSpace for Wobbly {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            let c = |v: f64| -> S { nalgebra::convert(v) };
+            xd[0] = x[1] + c(0.3) * x[0] * u[0];
+            xd[1] = -x[0].sin() + u[0] * x[0].cos() - c(0.1) * x[1] * x[1] * x[1] + u[0] * u[0];
+        }
+    }
+
+    /// A uniform number in [−1, 1) from a linear congruential `seed` (advanced).
+    pub(crate) fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
