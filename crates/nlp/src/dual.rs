@@ -256,6 +256,48 @@ pub fn hessian_by_pairs<X, E>(
     }
 }
 
+/// The dense Hessian of every output (`out.len()` row-major `n × n` blocks, output after
+/// output, into `hess`) by the `n (n + 1) / 2` passes of [`hessian_by_pairs`]; any weighted
+/// sum of them is then a sum of blocks, without further passes.
+///
+/// ```
+/// use bahn_nlp::dual::output_hessians_by_pairs;
+/// use bahn_nlp::dual::num_dual::{DualNum, HyperDual64};
+/// let mut x = [HyperDual64::from_re(2.0), HyperDual64::from_re(3.0)];
+/// let mut out = [HyperDual64::from_re(0.0); 2];
+/// let mut hess = [0.0; 8];
+/// output_hessians_by_pairs(&mut x, &mut out, &mut hess, |x, o| {
+///     o[0] = x[0] * x[0] * x[1];
+///     o[1] = x[1] * x[1];
+/// });
+/// assert_eq!(hess, [6.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
+/// ```
+pub fn output_hessians_by_pairs<X, E>(
+    x: &mut X,
+    out: &mut [HyperDual64],
+    hess: &mut [f64],
+    mut eval: E,
+) where
+    X: AsMut<[HyperDual64]> + ?Sized,
+    E: FnMut(&X, &mut [HyperDual64]),
+{
+    let n = x.as_mut().len();
+    let nn = n * n;
+    for a in 0..n {
+        for b in a..n {
+            x.as_mut()[a].eps1 = 1.0;
+            x.as_mut()[b].eps2 = 1.0;
+            eval(x, out);
+            for (o, v) in out.iter().enumerate() {
+                hess[o * nn + a * n + b] = v.eps1eps2;
+                hess[o * nn + b * n + a] = v.eps1eps2;
+            }
+            x.as_mut()[a].eps1 = 0.0;
+            x.as_mut()[b].eps2 = 0.0;
+        }
+    }
+}
+
 /// Object-safe view of a block placed in a [`BlockProblem`].
 trait PlacedBlock {
     fn n_in(&self) -> usize;

@@ -33,7 +33,7 @@ use crate::spline::{CostFunction, ErasedCost, MAX_COST_INPUTS};
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::pattern::Pattern;
 use crate::spline::Duration;
-use crate::statespace::{PointDerivatives, Rk4, StateSpace};
+use crate::statespace::{CachedPoints, Rk4, StateSpace};
 
 /// Which transcription.
 ///
@@ -336,7 +336,9 @@ struct NodeScratch<M: StateSpace> {
     nx: usize,
     nz: usize,
     model: M::Scratch<f64>,
-    point: PointDerivatives<M>,
+    /// Derivatives of `f` at the nodes and midpoints, the last three points cached (the
+    /// next interval's first node is this one's last).
+    points: CachedPoints<M>,
     /// `f` at the point of the last Jacobian (unused).
     fz: Vec<f64>,
     /// `f` at a, b; the midpoint `z_c`.
@@ -364,7 +366,7 @@ impl<M: StateSpace> NodeScratch<M> {
             nx,
             nz,
             model: m.scratch(),
-            point: PointDerivatives::new(m),
+            points: CachedPoints::new(m, 3),
             fz: vec![0.0; nx],
             fa: vec![0.0; nx],
             fb: vec![0.0; nx],
@@ -387,12 +389,12 @@ impl<M: StateSpace> NodeScratch<M> {
             1 => &mut self.jb,
             _ => &mut self.jc,
         };
-        self.point.jacobian(m, z, &mut self.fz, jac);
+        self.points.jacobian(m, z, &mut self.fz, jac);
     }
 
     /// `∇²(weightsᵀ f)` at `z` into `hz`.
     fn hessian_at(&mut self, m: &M, z: &[f64]) {
-        self.point.hessian(m, z, &self.weights, &mut self.hz);
+        self.points.hessian(m, z, &self.weights, &mut self.hz);
     }
 
     /// The Hermite–Simpson midpoint `z_c` of `v = (a, b)` with the step `h`, the Jacobians
@@ -1363,9 +1365,17 @@ mod tests {
             };
             let d = defect_evaluator(m, shape(), nv).unwrap();
             // the same defect through hyper-dual pairs (a free-duration shape is never
-            // structured; here the duration is fixed, so compare with the pairs directly)
-            for _ in 0..5 {
-                let v: Vec<f64> = (0..nv).map(|_| rnd()).collect();
+            // structured; here the duration is fixed, so compare with the pairs directly);
+            // first random intervals, then a chain of intervals sharing their nodes (the
+            // node derivatives of the previous interval are reused from the cache)
+            let nz = nx + nu;
+            let nodes: Vec<f64> = (0..6 * nz).map(|_| rnd()).collect();
+            for k in 0..10 {
+                let v: Vec<f64> = if k < 5 {
+                    (0..nv).map(|_| rnd()).collect()
+                } else {
+                    nodes[(k - 5) * nz..(k - 3) * nz].to_vec()
+                };
                 let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
                 let mut jac = vec![0.0; nx * nv];
                 d.jacobian(m, &v, &mut jac);

@@ -5,7 +5,7 @@ use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
 use nalgebra::RealField;
 use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{hessian_by_pairs, jacobian_by_columns};
+use crate::duals::{hessian_by_pairs, jacobian_by_columns, output_hessians_by_pairs};
 use crate::error::{OcpError, Result};
 
 /// A continuous-time model `ẋ = f(x, u)` (SI units), generic over the scalar type.
@@ -213,6 +213,115 @@ impl<M: StateSpace> PointDerivatives<M> {
         hessian_by_pairs(&mut self.z2[..], &mut self.out2, weights, hess, |z, o| {
             m.rhs(model, &z[..nx], &z[nx..nz], o)
         });
+    }
+}
+
+impl<M: StateSpace> PointDerivatives<M> {
+    /// The Hessian of every output of `f` at `z` (`nx` row-major `nz × nz` blocks) by the
+    /// same `nz (nz + 1) / 2` hyper-dual passes as [`PointDerivatives::hessian`].
+    pub(crate) fn output_hessians(&mut self, m: &M, z: &[f64], hess: &mut [f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        for (d, &v) in self.z2.iter_mut().zip(z) {
+            *d = HyperDual64::from(v);
+        }
+        let model = &mut self.model2;
+        output_hessians_by_pairs(&mut self.z2[..], &mut self.out2, hess, |z, o| {
+            m.rhs(model, &z[..nx], &z[nx..nz], o)
+        });
+    }
+}
+
+/// One cached point of [`CachedPoints`]: `z`, and `f(z)` with its Jacobian and output
+/// Hessians once computed (the buffers are allocated once).
+struct CachedPoint {
+    z: Vec<f64>,
+    f: Vec<f64>,
+    jac: Vec<f64>,
+    has_jac: bool,
+    hess: Vec<f64>,
+    has_hess: bool,
+}
+
+/// [`PointDerivatives`] with a cache of the last few points (exact equality of `z`):
+/// collocation evaluates `f`'s derivatives at each node for the interval on either side,
+/// and with the cache a node shared by two consecutive intervals costs one set of dual
+/// passes. Hessians are cached per output, so that the two intervals' different weights
+/// combine the same blocks.
+pub(crate) struct CachedPoints<M: StateSpace> {
+    nx: usize,
+    nz: usize,
+    point: PointDerivatives<M>,
+    slots: Vec<CachedPoint>,
+    next: usize,
+}
+
+impl<M: StateSpace> CachedPoints<M> {
+    /// A cache of `slots` (at least one) points.
+    pub(crate) fn new(m: &M, slots: usize) -> Self {
+        let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+        Self {
+            nx,
+            nz,
+            point: PointDerivatives::new(m),
+            slots: (0..slots.max(1))
+                .map(|_| CachedPoint {
+                    z: Vec::with_capacity(nz),
+                    f: vec![0.0; nx],
+                    jac: vec![0.0; nx * nz],
+                    has_jac: false,
+                    hess: vec![0.0; nx * nz * nz],
+                    has_hess: false,
+                })
+                .collect(),
+            next: 0,
+        }
+    }
+
+    /// The slot of `z`: a cached one, else the oldest, emptied and keyed to `z`.
+    fn slot(&mut self, z: &[f64]) -> usize {
+        if let Some(i) = self.slots.iter().position(|s| s.z == z) {
+            return i;
+        }
+        let i = self.next;
+        self.next = (self.next + 1) % self.slots.len();
+        let s = &mut self.slots[i];
+        s.z.clear();
+        s.z.extend_from_slice(z);
+        s.has_jac = false;
+        s.has_hess = false;
+        i
+    }
+
+    /// `f(z)` into `value` and `∂f/∂z` (row-major `nx × nz`) into `jac`.
+    pub(crate) fn jacobian(&mut self, m: &M, z: &[f64], value: &mut [f64], jac: &mut [f64]) {
+        let i = self.slot(z);
+        let s = &mut self.slots[i];
+        if !s.has_jac {
+            self.point.jacobian(m, z, &mut s.f, &mut s.jac);
+            s.has_jac = true;
+        }
+        value.copy_from_slice(&s.f);
+        jac[..s.jac.len()].copy_from_slice(&s.jac);
+    }
+
+    /// `∇²(weightsᵀ f)` at `z` into `hess` (row-major `nz × nz`) from the cached output
+    /// Hessians.
+    pub(crate) fn hessian(&mut self, m: &M, z: &[f64], weights: &[f64], hess: &mut [f64]) {
+        let i = self.slot(z);
+        let (nx, nn) = (self.nx, self.nz * self.nz);
+        let s = &mut self.slots[i];
+        if !s.has_hess {
+            self.point.output_hessians(m, z, &mut s.hess);
+            s.has_hess = true;
+        }
+        hess[..nn].fill(0.0);
+        for (o, &w) in weights.iter().enumerate().take(nx) {
+            if w != 0.0 {
+                for (v, &b) in hess[..nn].iter_mut().zip(&s.hess[o * nn..(o + 1) * nn]) {
+                    *v += w * b;
+                }
+            }
+        }
     }
 }
 
