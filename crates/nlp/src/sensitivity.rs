@@ -289,13 +289,14 @@ pub struct SensitivitySettings {
     /// (Dennis–Moré) at one dot product and one update of a vector of length
     /// `n + rows` per stored step, without Hessian evaluations.
     pub broyden_memory: usize,
-    /// Numeric factorizations one call of an iterative scheme may make (default 8): past
-    /// it the call stops with [`ApproximationStatus::FactorizationLimit`], so that a
-    /// failing re-plan hands over to the next method of [`Sensitivity::approximate`]
-    /// early. The benchmarked successful re-plans need 0–2; degenerate minimum-time
-    /// plans, where dropped rows leave directions without curvature and the LICQ
-    /// handling re-adds rows one factorization at a time, took up to 45 (81 ms on the
-    /// SCARA4 plan) before failing anyway.
+    /// Numeric factorizations one call of an iterative scheme may make (default 8; the
+    /// retries with a primal shift count): past it the call stops with
+    /// [`ApproximationStatus::FactorizationLimit`], so that a failing re-plan hands over
+    /// to the next method of [`Sensitivity::approximate`] early. The benchmarked
+    /// successful re-plans need 0–2; on degenerate minimum-time plans, where dropped rows
+    /// leave directions without curvature and the LICQ handling re-adds rows one
+    /// factorization at a time, failing calls took up to 45 factorize steps (81 ms on the
+    /// SCARA4 plan), now 4–8 (4–14 ms).
     pub max_factorizations: usize,
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
@@ -1453,35 +1454,55 @@ impl Sensitivity {
         let (n, rows) = (self.n, self.fac[i].factored_rows(self.rows()));
         self.border.q = 0;
         self.cur = i;
-        if self.n_factor >= self.factor_budget {
-            self.budget_hit = true;
-            self.fac[i].valid = false;
-            return false;
-        }
-        self.n_factor += 1;
         let d = 1e-8 * self.rho;
-        let f = &mut self.fac[i];
-        f.valid = false;
-        if f.delta_w > 0.0 {
+        // inside an iterative scheme (a budget is set) nobody reads the inertia of a
+        // failed factorization: no refactorization to restore it
+        let diagnose = self.factor_budget == usize::MAX;
+        self.fac[i].valid = false;
+        let prev = self.fac[i].delta_w;
+        if prev > 0.0 {
             // the last matrix needed the shift: try it first (same pattern)
-            if f.kkt.factor(f.delta_w, 0.0).is_correct(n, rows) {
+            if !self.count_factorization() {
+                return false;
+            }
+            if self.fac[i].kkt.factor(prev, 0.0).is_correct(n, rows) {
                 return true;
             }
         }
-        f.delta_w = 0.0;
-        let inertia = f.kkt.factor(0.0, 0.0);
+        self.fac[i].delta_w = 0.0;
+        if !self.count_factorization() {
+            return false;
+        }
+        let inertia = self.fac[i].kkt.factor(0.0, 0.0);
         if inertia.is_correct(n, rows) {
             return true;
         }
         if inertia.zero > 0 {
+            if !self.count_factorization() {
+                return false;
+            }
+            let f = &mut self.fac[i];
             if f.kkt.factor(d, 0.0).is_correct(n, rows) {
                 f.delta_w = d;
                 return true;
             }
-            // restore the unshifted inertia for the diagnosis
-            f.kkt.factor(0.0, 0.0);
+            if diagnose {
+                // restore the unshifted inertia for the diagnosis
+                f.kkt.factor(0.0, 0.0);
+            }
         }
         false
+    }
+
+    /// Counts one numeric factorization; `false` (and `budget_hit`) when the budget of the
+    /// running iterative call is spent.
+    fn count_factorization(&mut self) -> bool {
+        if self.n_factor >= self.factor_budget {
+            self.budget_hit = true;
+            return false;
+        }
+        self.n_factor += 1;
+        true
     }
 
     /// Assembles and factors the KKT matrix `i` at the nominal point with
