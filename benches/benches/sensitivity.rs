@@ -6,7 +6,9 @@
 //! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
 //! active set), and the SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s)
 //! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes). A summary table
-//! with the ratios is printed before the criterion runs, with each result's distance
+//! with the ratios is printed before the criterion runs (paired timing: rounds of
+//! alternating batches of the cold solve, the warm solve and the method, the fastest batch
+//! of each and the median per-round ratio), with each result's distance
 //! `|w − w_ref|∞` to a tight exact solve (tol 1e-11) at p_pert, so that the methods
 //! compare at their accuracy, not only their time.
 
@@ -22,15 +24,51 @@ use bahn_nlp::sensitivity::{Approximation, Sensitivity, SensitivitySettings};
 use bahn_nlp::{Problem, Settings, SolveResult, Solver, WarmStart};
 use criterion::{Criterion, criterion_group, criterion_main};
 
-fn mean_time<F: FnMut()>(mut f: F) -> Duration {
-    f();
+/// Mean time per call of `f` over a batch of at least `budget` (and 2 calls).
+fn batch_time<F: FnMut()>(f: &mut F, budget: Duration) -> Duration {
     let mut reps = 0u32;
     let t = Instant::now();
-    while t.elapsed() < Duration::from_millis(300) || reps < 3 {
+    while t.elapsed() < budget || reps < 2 {
         f();
         reps += 1;
     }
     t.elapsed() / reps
+}
+
+/// Rounds of the paired timing.
+const ROUNDS: usize = 9;
+
+/// `ROUNDS` rounds of one batch each of the cold solve, the warm solve and `method`, in
+/// turn, so that all three see the same machine load: the fastest batch of each (µs per
+/// call) and the medians of the per-round ratios cold/method and warm/method. On the
+/// shared machine the load changes within seconds; timing the three one after the other
+/// gave ratios off by 2× in both directions between runs.
+fn paired<A: FnMut(), B: FnMut(), C: FnMut()>(
+    mut cold: A,
+    mut warm: B,
+    mut method: C,
+) -> ([f64; 3], f64, f64) {
+    cold();
+    warm();
+    method();
+    let budget = Duration::from_millis(25);
+    let mut best = [f64::INFINITY; 3];
+    let (mut rc, mut rw) = (Vec::new(), Vec::new());
+    for _ in 0..ROUNDS {
+        let tc = batch_time(&mut cold, budget).as_secs_f64();
+        let tw = batch_time(&mut warm, budget).as_secs_f64();
+        let tm = batch_time(&mut method, budget).as_secs_f64();
+        for (b, t) in best.iter_mut().zip([tc, tw, tm]) {
+            *b = b.min(t);
+        }
+        rc.push(tc / tm);
+        rw.push(tw / tm);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (best.map(|t| t * 1e6), median(&mut rc), median(&mut rw))
 }
 
 struct Case<P: Problem> {
@@ -88,36 +126,35 @@ fn summary<P: Problem>(c: &Case<P>) {
     let ws = warm(&nom);
     let pr: &dyn Problem = &c.problem;
     let cold = solver.solve(pr);
-    let t_cold = mean_time(|| {
-        black_box(solver.solve(pr));
-    });
     let wr = solver.solve_warm(pr, &ws).unwrap();
-    let t_warm = mean_time(|| {
-        black_box(solver.solve_warm(pr, &ws).unwrap());
-    });
     println!("\n== {} ==", c.name);
     println!(
-        "exact cold: {} it, {:.2} µs, |w − w_ref| {:.1e}; exact warm: {} it, {:.2} µs, |w − w_ref| {:.1e}",
+        "exact cold: {} it, |w − w_ref| {:.1e}; exact warm: {} it, |w − w_ref| {:.1e}",
         cold.iterations,
-        t_cold.as_secs_f64() * 1e6,
         max_diff(&cold.w, &w_ref),
         wr.iterations,
-        t_warm.as_secs_f64() * 1e6,
         max_diff(&wr.w, &w_ref)
     );
     println!(
-        "| method | µs | vs cold | vs warm | admissible | max violation | |w − w_ref| | iterations | active-set changes | factorizations |"
+        "| method | µs | cold µs | warm µs | vs cold | vs warm | admissible | max violation | |w − w_ref| | iterations | active-set changes | factorizations |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut a = s.new_approximation();
     for (name, m) in methods() {
         m(&mut s, pr, &c.p_pert, &mut a);
-        let t = mean_time(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)));
+        // the solver is shared by the two baselines (they run one after the other)
+        let solver = std::cell::RefCell::new(&mut solver);
+        let ([t_cold, t_warm, t], r_cold, r_warm) = paired(
+            || {
+                black_box(solver.borrow_mut().solve(pr));
+            },
+            || {
+                black_box(solver.borrow_mut().solve_warm(pr, &ws).unwrap());
+            },
+            || m(&mut s, pr, &c.p_pert, black_box(&mut a)),
+        );
         println!(
-            "| {name} | {:.2} | {:.1}× | {:.1}× | {} | {:.1e} | {:.1e} | {} | {} | {} |",
-            t.as_secs_f64() * 1e6,
-            t_cold.as_secs_f64() / t.as_secs_f64(),
-            t_warm.as_secs_f64() / t.as_secs_f64(),
+            "| {name} | {t:.2} | {t_cold:.1} | {t_warm:.1} | {r_cold:.1}× | {r_warm:.1}× | {} | {:.1e} | {:.1e} | {} | {} | {} |",
             a.admissible,
             a.max_violation,
             max_diff(&a.w, &w_ref),
