@@ -250,8 +250,9 @@ pub struct SensitivitySettings {
     pub feasibility_tol: f64,
     /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-8, the
     /// interior-point solver's `tol`). At this tolerance the iterative+ re-plans of the
-    /// benchmarks are 40–1000× closer to a tight exact solve than the warm-started
-    /// interior-point solve at its default tolerance (the benchmark's `|w − w_ref|`).
+    /// benchmarks are at least as close to a tight exact solve as the warm-started
+    /// interior-point solve at its default tolerance (the benchmark's `|w − w_ref|`: 1.1e-7
+    /// against 9.3e-6 and 2.3e-5 on the pendulum, 4.2e-9 against 5.3e-9 on the SCARA4 plan).
     pub kkt_tol: f64,
     /// Newton iterations of the iterative schemes (default 25).
     pub max_iter: usize,
