@@ -196,13 +196,40 @@ impl<const N: usize> BlockDerivatives<N> {
 /// });
 /// assert_eq!(jac, [3.0, 2.0, 2.0_f64.cos(), 0.0]);
 /// ```
-pub fn jacobian_by_columns<X, E>(x: &mut X, out: &mut [Dual64], jac: &mut [f64], mut eval: E)
+pub fn jacobian_by_columns<X, E>(x: &mut X, out: &mut [Dual64], jac: &mut [f64], eval: E)
 where
     X: AsMut<[Dual64]> + ?Sized,
     E: FnMut(&X, &mut [Dual64]),
 {
+    jacobian_by_columns_where(x, out, jac, |_| true, eval);
+}
+
+/// [`jacobian_by_columns`] for the columns `a` with `column(a)` only; the others are left
+/// as they are in `jac` (the caller knows them, e.g. zero for an input the function does not
+/// read). With no pass at all, `out` is not written.
+///
+/// ```
+/// use bahn_nlp::dual::jacobian_by_columns_where;
+/// use bahn_nlp::dual::num_dual::{Dual64, DualNum};
+/// let mut x = [Dual64::from_re(2.0), Dual64::from_re(3.0)];
+/// let mut out = [Dual64::from_re(0.0)];
+/// let mut jac = [7.0, 0.0];
+/// jacobian_by_columns_where(&mut x, &mut out, &mut jac, |a| a == 1, |x, o| o[0] = x[1] * x[1]);
+/// assert_eq!(jac, [7.0, 6.0]);
+/// ```
+pub fn jacobian_by_columns_where<X, C, E>(
+    x: &mut X,
+    out: &mut [Dual64],
+    jac: &mut [f64],
+    column: C,
+    mut eval: E,
+) where
+    X: AsMut<[Dual64]> + ?Sized,
+    C: Fn(usize) -> bool,
+    E: FnMut(&X, &mut [Dual64]),
+{
     let (n, m) = (x.as_mut().len(), out.len());
-    for a in 0..n {
+    for a in (0..n).filter(|&a| column(a)) {
         x.as_mut()[a].eps = 1.0;
         eval(x, out);
         for r in 0..m {
@@ -231,14 +258,49 @@ pub fn hessian_by_pairs<X, E>(
     out: &mut [HyperDual64],
     weights: &[f64],
     hess: &mut [f64],
+    eval: E,
+) where
+    X: AsMut<[HyperDual64]> + ?Sized,
+    E: FnMut(&X, &mut [HyperDual64]),
+{
+    hessian_by_pairs_where(x, out, weights, hess, |_, _| true, eval);
+}
+
+/// [`hessian_by_pairs`] for the pairs `a ≤ b` with `pair(a, b)` only; the other entries are
+/// set to 0 (second derivatives known to vanish, e.g. of an input the function does not
+/// read, or of one it is affine in).
+///
+/// ```
+/// use bahn_nlp::dual::hessian_by_pairs_where;
+/// use bahn_nlp::dual::num_dual::{DualNum, HyperDual64};
+/// let mut x = [HyperDual64::from_re(2.0), HyperDual64::from_re(3.0)];
+/// let mut out = [HyperDual64::from_re(0.0)];
+/// let mut hess = [9.0; 4];
+/// // x₀² x₁ is affine in x₁: the pair (1, 1) is skipped
+/// hessian_by_pairs_where(&mut x, &mut out, &[1.0], &mut hess, |a, b| !(a == 1 && b == 1),
+///     |x, o| o[0] = x[0] * x[0] * x[1]);
+/// assert_eq!(hess, [6.0, 4.0, 4.0, 0.0]);
+/// ```
+pub fn hessian_by_pairs_where<X, P, E>(
+    x: &mut X,
+    out: &mut [HyperDual64],
+    weights: &[f64],
+    hess: &mut [f64],
+    pair: P,
     mut eval: E,
 ) where
     X: AsMut<[HyperDual64]> + ?Sized,
+    P: Fn(usize, usize) -> bool,
     E: FnMut(&X, &mut [HyperDual64]),
 {
     let n = x.as_mut().len();
     for a in 0..n {
         for b in a..n {
+            if !pair(a, b) {
+                hess[a * n + b] = 0.0;
+                hess[b * n + a] = 0.0;
+                continue;
+            }
             x.as_mut()[a].eps1 = 1.0;
             x.as_mut()[b].eps2 = 1.0;
             eval(x, out);
@@ -272,19 +334,48 @@ pub fn hessian_by_pairs<X, E>(
 /// });
 /// assert_eq!(hess, [6.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
 /// ```
-pub fn output_hessians_by_pairs<X, E>(
+pub fn output_hessians_by_pairs<X, E>(x: &mut X, out: &mut [HyperDual64], hess: &mut [f64], eval: E)
+where
+    X: AsMut<[HyperDual64]> + ?Sized,
+    E: FnMut(&X, &mut [HyperDual64]),
+{
+    output_hessians_by_pairs_where(x, out, hess, |_, _| true, eval);
+}
+
+/// [`output_hessians_by_pairs`] for the pairs `a ≤ b` with `pair(a, b)` only; the other
+/// entries of every block are set to 0.
+///
+/// ```
+/// use bahn_nlp::dual::output_hessians_by_pairs_where;
+/// use bahn_nlp::dual::num_dual::{DualNum, HyperDual64};
+/// let mut x = [HyperDual64::from_re(2.0), HyperDual64::from_re(3.0)];
+/// let mut out = [HyperDual64::from_re(0.0)];
+/// let mut hess = [9.0; 4];
+/// output_hessians_by_pairs_where(&mut x, &mut out, &mut hess, |a, _| a == 0, |x, o| o[0] = x[0] * x[1]);
+/// assert_eq!(hess, [0.0, 1.0, 1.0, 0.0]);
+/// ```
+pub fn output_hessians_by_pairs_where<X, P, E>(
     x: &mut X,
     out: &mut [HyperDual64],
     hess: &mut [f64],
+    pair: P,
     mut eval: E,
 ) where
     X: AsMut<[HyperDual64]> + ?Sized,
+    P: Fn(usize, usize) -> bool,
     E: FnMut(&X, &mut [HyperDual64]),
 {
     let n = x.as_mut().len();
     let nn = n * n;
     for a in 0..n {
         for b in a..n {
+            if !pair(a, b) {
+                for o in 0..out.len() {
+                    hess[o * nn + a * n + b] = 0.0;
+                    hess[o * nn + b * n + a] = 0.0;
+                }
+                continue;
+            }
             x.as_mut()[a].eps1 = 1.0;
             x.as_mut()[b].eps2 = 1.0;
             eval(x, out);

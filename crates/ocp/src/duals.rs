@@ -56,4 +56,7 @@ pub(crate) fn weighted_hessian<const N: usize>(
 /// Scratch of scalar-dual passes: the evaluation context, the seeded inputs and the outputs.
 pub(crate) type ScalarPasses<C, S, const K: usize> = std::cell::RefCell<(C, [S; K], Vec<S>)>;
 
-pub(crate) use bahn_nlp::dual::{hessian_by_pairs, jacobian_by_columns, output_hessians_by_pairs};
+pub(crate) use bahn_nlp::dual::{
+    hessian_by_pairs, hessian_by_pairs_where, jacobian_by_columns, jacobian_by_columns_where,
+    output_hessians_by_pairs_where,
+};

@@ -62,7 +62,7 @@ pub use spline::{
     Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
-pub use statespace::{RobotScratch, RobotStateSpace, StateSpace};
+pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{
     AdmissiblePlan, RefineRound, RefineSettings, VerificationReport, VerifySettings, Violation,

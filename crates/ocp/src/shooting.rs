@@ -25,7 +25,7 @@ use bahn_nlp::Problem;
 use nalgebra::RealField;
 use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
+use crate::duals::{ScalarPasses, hessian_by_pairs_where, jacobian_by_columns_where};
 use crate::error::{OcpError, Result};
 use crate::spline::{CostFunction, ErasedCost, MAX_COST_INPUTS};
 
@@ -328,6 +328,27 @@ struct Defect<M: StateSpace, const NV: usize> {
     /// Collocation with a fixed duration: the Hessian from derivatives of `f` at the nodes
     /// and the midpoint (see [`NodeScratch::collocation_hessian`]).
     nodes: Option<RefCell<NodeScratch<M>>>,
+    /// Per block input: `Some((row, value))` for a cyclic state ([`StateSpace::cyclic_states`]),
+    /// in which the defect is affine with the Jacobian column `value · e_row` (multiple
+    /// shooting: `x_end` carries it with 1; collocation: −1 at `x_a`, +1 at `x_b`); the dual
+    /// passes skip it and its Hessian pairs.
+    known: Vec<Option<(usize, f64)>>,
+}
+
+/// The [`Defect::known`] columns of a block of `nv` inputs.
+fn known_columns(shape: &Shape, cyclic: &[usize], nv: usize) -> Vec<Option<(usize, f64)>> {
+    let mut known = vec![None; nv];
+    let nz = shape.nx + shape.nu;
+    for &i in cyclic.iter().filter(|&&i| i < shape.nx) {
+        match shape.transcription {
+            StateTranscription::MultipleShooting { .. } => known[i] = Some((i, 1.0)),
+            StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => {
+                known[i] = Some((i, -1.0));
+                known[nz + i] = Some((i, 1.0));
+            }
+        }
+    }
+    known
 }
 
 /// Scratch of the structured collocation Hessian: `f` and its first and second derivatives
@@ -598,17 +619,32 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
 }
 
 impl<M: StateSpace, const NV: usize> Defect<M, NV> {
-    /// `NV` passes of `Dual64` through the whole defect.
+    /// `NV` passes of `Dual64` through the whole defect (none for the known columns).
     fn jacobian_through_defect(&self, m: &M, v: &[f64], jac: &mut [f64]) {
         let mut guard = self.d1.borrow_mut();
         let (c, vd, out) = &mut *guard;
         for (d, &x) in vd.iter_mut().zip(v) {
             *d = Dual64::from(x);
         }
-        jacobian_by_columns(vd, out, jac, |x, o| {
-            defect(&self.shape, m, c, x);
-            o.copy_from_slice(&c.out);
-        });
+        let nx = self.shape.nx;
+        for (col, k) in self.known.iter().enumerate() {
+            if let Some((row, value)) = k {
+                for r in 0..nx {
+                    jac[r * NV + col] = if r == *row { *value } else { 0.0 };
+                }
+            }
+        }
+        let known = &self.known;
+        jacobian_by_columns_where(
+            vd,
+            out,
+            jac,
+            |col| known[col].is_none(),
+            |x, o| {
+                defect(&self.shape, m, c, x);
+                o.copy_from_slice(&c.out);
+            },
+        );
     }
 
     /// `NV (NV + 1) / 2` passes of the scalar hyper-dual number through the whole defect
@@ -619,7 +655,9 @@ impl<M: StateSpace, const NV: usize> Defect<M, NV> {
         for (d, &x) in vd.iter_mut().zip(v) {
             *d = HyperDual64::from(x);
         }
-        hessian_by_pairs(vd, out, weights, hess, |x, o| {
+        let known = &self.known;
+        let pair = |a: usize, b: usize| known[a].is_none() && known[b].is_none();
+        hessian_by_pairs_where(vd, out, weights, hess, pair, |x, o| {
             defect(&self.shape, m, c, x);
             o.copy_from_slice(&c.out);
         });
@@ -632,10 +670,12 @@ fn defect_evaluator<M: StateSpace + 'static>(
     nv: usize,
 ) -> Result<Box<dyn DefectDerivatives<M>>> {
     let nx = shape.nx;
+    let known = known_columns(&shape, &m.cyclic_states(), nv);
     macro_rules! arms {
         ($($k:literal)*) => {
             match nv {
                 $($k => Box::new(Defect::<M, $k> {
+                    known: known.clone(),
                     nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some())
                         .then(|| RefCell::new(NodeScratch::new(m))),
                     shape,
@@ -752,7 +792,8 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     /// Checks the specification and builds patterns and evaluators.
     ///
     /// # Errors
-    /// Bad sizes, bounds, indices or settings.
+    /// Bad sizes, bounds, indices or settings; a model whose claimed structure
+    /// ([`StateSpace::cyclic_states`], [`StateSpace::input_affine`]) does not hold.
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -764,6 +805,8 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     /// ```
     pub fn new(spec: StateSpaceSpec<M>) -> Result<Self> {
         let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
+        // the derivatives skip what the model claims not to depend on: check the claims
+        crate::statespace::check_structure(&spec.model)?;
         let n_int = spec.intervals;
         if n_int == 0 {
             return Err(OcpError::InvalidSetting {
@@ -1406,6 +1449,86 @@ mod tests {
                         structured[k],
                         pairs[k]
                     );
+                }
+            }
+        }
+    }
+
+    /// A model without structure claims: its derivatives take every dual pass.
+    struct NoHints<M>(M);
+    impl<M: StateSpace> StateSpace for NoHints<M> {
+        type Scratch<S: RealField + Copy> = M::Scratch<S>;
+        fn num_states(&self) -> usize {
+            self.0.num_states()
+        }
+        fn num_inputs(&self) -> usize {
+            self.0.num_inputs()
+        }
+        fn scratch<S: RealField + Copy>(&self) -> M::Scratch<S> {
+            self.0.scratch()
+        }
+        fn rhs<S: RealField + Copy>(&self, s: &mut M::Scratch<S>, x: &[S], u: &[S], xd: &mut [S]) {
+            self.0.rhs(s, x, u, xd)
+        }
+    }
+
+    /// The Furuta robot skips the passes of its first joint's angle (cyclic: the axis is
+    /// vertical) and the (u, u) pairs of its node Hessians (affine in the torque): every
+    /// transcription's defect derivatives equal those of the same model without the claims.
+    #[test]
+    fn structure_claims_leave_the_derivatives_unchanged() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+        let model =
+            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+        let furuta = crate::furuta::system(model).unwrap();
+        assert_eq!(furuta.cyclic_states(), vec![0]);
+        assert!(furuta.input_affine());
+        let plain = NoHints(furuta.clone());
+        let (nx, nu) = (4, 1);
+        let mut seed = 5_u64;
+        for transcription in [
+            StateTranscription::MultipleShooting { substeps: 2 },
+            StateTranscription::Trapezoidal,
+            StateTranscription::HermiteSimpson,
+        ] {
+            for fixed_t in [Some(2.1), None] {
+                let shape = || Shape {
+                    transcription,
+                    nx,
+                    nu,
+                    intervals: 7,
+                    fixed_t,
+                };
+                let nv = if transcription.is_collocation() {
+                    2 * (nx + nu)
+                } else {
+                    nx + nu
+                } + usize::from(fixed_t.is_none());
+                let hinted = defect_evaluator(&furuta, shape(), nv).unwrap();
+                let reference = defect_evaluator(&plain, shape(), nv).unwrap();
+                for _ in 0..3 {
+                    let mut v: Vec<f64> = (0..nv).map(|_| uniform(&mut seed)).collect();
+                    if fixed_t.is_none() {
+                        v[nv - 1] = 2.0 + 0.1 * v[nv - 1];
+                    }
+                    let w: Vec<f64> = (0..nx).map(|_| uniform(&mut seed)).collect();
+                    let (mut j1, mut j2) = (vec![0.0; nx * nv], vec![0.0; nx * nv]);
+                    hinted.jacobian(&furuta, &v, &mut j1);
+                    reference.jacobian(&plain, &v, &mut j2);
+                    let (mut h1, mut h2) = (vec![0.0; nv * nv], vec![0.0; nv * nv]);
+                    hinted.hessian(&furuta, &v, &w, &mut h1);
+                    reference.hessian(&plain, &v, &w, &mut h2);
+                    for (what, a, b) in [("Jacobian", &j1, &j2), ("Hessian", &h1, &h2)] {
+                        let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+                        for k in 0..a.len() {
+                            assert!(
+                                (a[k] - b[k]).abs() <= 1e-12 * scale,
+                                "{transcription:?} T {fixed_t:?} {what} entry {k}: {} vs {}",
+                                a[k],
+                                b[k]
+                            );
+                        }
+                    }
                 }
             }
         }

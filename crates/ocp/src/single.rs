@@ -619,6 +619,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// ```
     pub fn new(spec: SingleShootingSpec<M>) -> Result<Self> {
         let (nx, nu) = (spec.model.num_states(), spec.model.num_inputs());
+        // the derivatives skip what the model claims not to depend on: check the claims
+        crate::statespace::check_structure(&spec.model)?;
         let nb = spec.basis.len();
         if spec.steps == 0 {
             return Err(OcpError::InvalidSetting {

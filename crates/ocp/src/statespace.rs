@@ -5,7 +5,9 @@ use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
 use nalgebra::RealField;
 use num_dual::{Dual64, HyperDual64};
 
-use crate::duals::{hessian_by_pairs, jacobian_by_columns, output_hessians_by_pairs};
+use crate::duals::{
+    hessian_by_pairs_where, jacobian_by_columns_where, output_hessians_by_pairs_where,
+};
 use crate::error::{OcpError, Result};
 
 /// A continuous-time model `ẋ = f(x, u)` (SI units), generic over the scalar type.
@@ -46,6 +48,135 @@ pub trait StateSpace {
         u: &[S],
         xdot: &mut [S],
     );
+    /// The states `f` does not depend on (default: none), e.g. the angle of a robot's first
+    /// joint when its axis is vertical. The transcriptions skip their dual passes (their
+    /// Jacobian columns of `f` and Hessian rows are zero), and check the claim numerically
+    /// at construction ([`check_structure`]).
+    ///
+    /// ```
+    /// # use bahn_ocp::StateSpace;
+    /// # use nalgebra::RealField;
+    /// struct Wheel; // x = (angle, rate): the rate does not depend on the angle
+    /// impl StateSpace for Wheel {
+    ///     type Scratch<S: RealField + Copy> = ();
+    ///     fn num_states(&self) -> usize { 2 }
+    ///     fn num_inputs(&self) -> usize { 1 }
+    ///     fn scratch<S: RealField + Copy>(&self) {}
+    ///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+    ///         xd[0] = x[1];
+    ///         xd[1] = u[0] - x[1] * x[1].abs();
+    ///     }
+    ///     fn cyclic_states(&self) -> Vec<usize> { vec![0] }
+    /// }
+    /// assert_eq!(Wheel.cyclic_states(), vec![0]);
+    /// assert!(bahn_ocp::check_structure(&Wheel).is_ok());
+    /// ```
+    fn cyclic_states(&self) -> Vec<usize> {
+        Vec::new()
+    }
+    /// `f` is affine in `u` (default `false`), as robot dynamics are in the joint torques:
+    /// the `(u, u)` second derivatives of `f` are zero and skipped (checked numerically at
+    /// construction, [`check_structure`]).
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// use bahn_ocp::StateSpace;
+    /// assert!(bahn_ocp::RobotStateSpace::new(model, vec![0])?.input_affine());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    fn input_affine(&self) -> bool {
+        false
+    }
+}
+
+/// Checks the structure a model claims ([`StateSpace::cyclic_states`],
+/// [`StateSpace::input_affine`]) at three pseudo-random points: `f` unchanged when a cyclic
+/// state moves by 0.7, and zero second differences in `u` (step 0.5) for an input-affine
+/// model, both within `1e-9 (1 + |f|)`. A wrong claim would give wrong derivatives, so the
+/// transcriptions refuse it.
+///
+/// # Errors
+/// [`OcpError::InvalidSetting`] naming the claim; a cyclic state index out of range.
+///
+/// ```
+/// # use bahn_ocp::StateSpace;
+/// # use nalgebra::RealField;
+/// struct Liar; // claims that ẋ = sin x does not depend on x
+/// impl StateSpace for Liar {
+///     type Scratch<S: RealField + Copy> = ();
+///     fn num_states(&self) -> usize { 1 }
+///     fn num_inputs(&self) -> usize { 1 }
+///     fn scratch<S: RealField + Copy>(&self) {}
+///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[0].sin() + u[0]; }
+///     fn cyclic_states(&self) -> Vec<usize> { vec![0] }
+/// }
+/// assert!(bahn_ocp::check_structure(&Liar).is_err());
+/// ```
+pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
+    let (nx, nu) = (m.num_states(), m.num_inputs());
+    let cyclic = m.cyclic_states();
+    for (k, &i) in cyclic.iter().enumerate() {
+        if i >= nx || cyclic[..k].contains(&i) {
+            return Err(OcpError::InvalidValue {
+                what: "cyclic state (out of range or repeated)",
+                index: k,
+                value: i as f64,
+            });
+        }
+    }
+    if cyclic.is_empty() && !m.input_affine() {
+        return Ok(());
+    }
+    let mut sc = m.scratch::<f64>();
+    let (mut f0, mut f1, mut f2) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let close = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-9 * (1.0 + x.abs()))
+    };
+    for _ in 0..3 {
+        let x: Vec<f64> = (0..nx).map(|_| rnd()).collect();
+        let u: Vec<f64> = (0..nu).map(|_| rnd()).collect();
+        m.rhs(&mut sc, &x, &u, &mut f0);
+        for &i in &cyclic {
+            let mut xs = x.clone();
+            xs[i] += 0.7;
+            m.rhs(&mut sc, &xs, &u, &mut f1);
+            if !close(&f0, &f1) {
+                return Err(OcpError::InvalidSetting {
+                    name: "cyclic_states",
+                    value: i as f64,
+                    reason: "f depends on this state",
+                });
+            }
+        }
+        if m.input_affine() {
+            for j in 0..nu {
+                let (mut up, mut um) = (u.clone(), u.clone());
+                up[j] += 0.5;
+                um[j] -= 0.5;
+                m.rhs(&mut sc, &x, &up, &mut f1);
+                m.rhs(&mut sc, &x, &um, &mut f2);
+                let mid: Vec<f64> = f1.iter().zip(&f2).map(|(a, b)| 0.5 * (a + b)).collect();
+                if !close(&f0, &mid) {
+                    return Err(OcpError::InvalidSetting {
+                        name: "input_affine",
+                        value: j as f64,
+                        reason: "f is not affine in this input",
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A robot as a state-space model: `x = (q, q̇)`, `u` the joint torques of the actuated joints
@@ -115,6 +246,29 @@ pub struct RobotScratch<S: RealField + Copy> {
 impl StateSpace for RobotStateSpace {
     type Scratch<S: RealField + Copy> = RobotScratch<S>;
 
+    /// The first joint's angle when the joint is revolute about an axis parallel to gravity
+    /// (or there is no gravity): turning it turns the whole fixed-base chain about that
+    /// axis, which changes neither the mass matrix nor the Coriolis, gravity, friction or
+    /// drive terms.
+    fn cyclic_states(&self) -> Vec<usize> {
+        let Some(j) = self.model.kinematics().joints().first() else {
+            return Vec::new();
+        };
+        let g = self.model.gravity();
+        let axis = j.origin.rotation * j.axis;
+        let vertical = axis.cross(&g).norm() <= 1e-12 * g.norm();
+        if !j.kind.is_prismatic() && vertical {
+            vec![0]
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Forward dynamics are affine in the joint torques: `q̈ = M⁻¹(τ − h(q, q̇))`.
+    fn input_affine(&self) -> bool {
+        true
+    }
+
     fn num_states(&self) -> usize {
         2 * self.model.dof()
     }
@@ -157,6 +311,12 @@ impl StateSpace for RobotStateSpace {
     }
 }
 
+/// Whether the pair `(a, b)` of `z = (x, u)` can have a nonzero second derivative of `f`:
+/// neither argument is skipped (cyclic), and not both inputs of an input-affine model.
+fn second_order_pair(skip: &[bool], affine_u: bool, nx: usize, a: usize, b: usize) -> bool {
+    !(skip[a] || skip[b] || (affine_u && a >= nx && b >= nx))
+}
+
 /// Exact derivatives of `f` at single points `z = (x, u)`: the Jacobian `∂f/∂z` by `nz`
 /// passes of `Dual64` and the Hessian of a weighted sum `∇²(wᵀf)` by `nz (nz + 1) / 2` passes
 /// of `HyperDual64` (`nz = nx + nu`). The building block of the structured derivatives of
@@ -165,6 +325,10 @@ impl StateSpace for RobotStateSpace {
 pub(crate) struct PointDerivatives<M: StateSpace> {
     nx: usize,
     nz: usize,
+    /// Arguments `f` does not read ([`StateSpace::cyclic_states`]): no passes, zero
+    /// derivatives; `f` affine in `u` ([`StateSpace::input_affine`]): no `(u, u)` pairs.
+    skip: Vec<bool>,
+    affine_u: bool,
     model1: M::Scratch<Dual64>,
     model2: M::Scratch<HyperDual64>,
     z1: Vec<Dual64>,
@@ -176,9 +340,21 @@ pub(crate) struct PointDerivatives<M: StateSpace> {
 impl<M: StateSpace> PointDerivatives<M> {
     pub(crate) fn new(m: &M) -> Self {
         let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+        let mut skip = vec![false; nz];
+        for i in m.cyclic_states() {
+            if i < nx {
+                skip[i] = true;
+            }
+        }
+        if skip.iter().all(|&s| s) {
+            // f reads nothing: one pass anyway for its value
+            skip[0] = false;
+        }
         Self {
             nx,
             nz,
+            skip,
+            affine_u: m.input_affine(),
             model1: m.scratch(),
             model2: m.scratch(),
             z1: vec![Dual64::from(0.0); nz],
@@ -194,10 +370,19 @@ impl<M: StateSpace> PointDerivatives<M> {
         for (d, &v) in self.z1.iter_mut().zip(z) {
             *d = Dual64::from(v);
         }
-        let model = &mut self.model1;
-        jacobian_by_columns(&mut self.z1[..], &mut self.out1, jac, |z, o| {
-            m.rhs(model, &z[..nx], &z[nx..nz], o);
-        });
+        let (model, skip) = (&mut self.model1, &self.skip);
+        for r in 0..nx {
+            for (a, _) in skip.iter().enumerate().filter(|(_, s)| **s) {
+                jac[r * nz + a] = 0.0;
+            }
+        }
+        jacobian_by_columns_where(
+            &mut self.z1[..],
+            &mut self.out1,
+            jac,
+            |a| !skip[a],
+            |z, o| m.rhs(model, &z[..nx], &z[nx..nz], o),
+        );
         for (v, o) in value.iter_mut().zip(&self.out1) {
             *v = o.re;
         }
@@ -209,10 +394,16 @@ impl<M: StateSpace> PointDerivatives<M> {
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }
-        let model = &mut self.model2;
-        hessian_by_pairs(&mut self.z2[..], &mut self.out2, weights, hess, |z, o| {
-            m.rhs(model, &z[..nx], &z[nx..nz], o)
-        });
+        let (model, skip, affine_u) = (&mut self.model2, &self.skip, self.affine_u);
+        let pair = |a: usize, b: usize| second_order_pair(skip, affine_u, nx, a, b);
+        hessian_by_pairs_where(
+            &mut self.z2[..],
+            &mut self.out2,
+            weights,
+            hess,
+            pair,
+            |z, o| m.rhs(model, &z[..nx], &z[nx..nz], o),
+        );
     }
 }
 
@@ -224,8 +415,9 @@ impl<M: StateSpace> PointDerivatives<M> {
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }
-        let model = &mut self.model2;
-        output_hessians_by_pairs(&mut self.z2[..], &mut self.out2, hess, |z, o| {
+        let (model, skip, affine_u) = (&mut self.model2, &self.skip, self.affine_u);
+        let pair = |a: usize, b: usize| second_order_pair(skip, affine_u, nx, a, b);
+        output_hessians_by_pairs_where(&mut self.z2[..], &mut self.out2, hess, pair, |z, o| {
             m.rhs(model, &z[..nx], &z[nx..nz], o)
         });
     }

@@ -508,3 +508,36 @@ fn terminal_function_matches_its_closed_form() {
         Err(OcpError::InvalidSetting { .. })
     ));
 }
+
+/// The first joint's angle is cyclic exactly when its axis is vertical (or there is no
+/// gravity), and the claim is checked: a wrong one is refused.
+#[test]
+fn robot_cyclic_states_follow_the_first_axis() {
+    use bahn_dynamics::RigidInertia;
+    use bahn_kinematics::ChainBuilder;
+    use nalgebra::{Isometry3, Matrix3, Vector3};
+    let arm = |axis: Vector3<f64>| {
+        let kin = ChainBuilder::new("base")
+            .revolute("j1", Isometry3::identity(), axis)
+            .revolute("j2", Isometry3::translation(0.4, 0.0, 0.0), Vector3::y())
+            .build()
+            .unwrap();
+        let link = RigidInertia::new(
+            1.0,
+            Vector3::new(0.2, 0.0, 0.0),
+            Matrix3::from_diagonal_element(0.01),
+        )
+        .unwrap();
+        DynamicModel::with_inertias(kin, &[link, link]).unwrap()
+    };
+    let vertical = bahn_ocp::RobotStateSpace::new(arm(Vector3::z()), vec![0, 1]).unwrap();
+    assert_eq!(vertical.cyclic_states(), vec![0]);
+    assert!(bahn_ocp::check_structure(&vertical).is_ok());
+    let horizontal = bahn_ocp::RobotStateSpace::new(arm(Vector3::y()), vec![0, 1]).unwrap();
+    assert!(horizontal.cyclic_states().is_empty());
+    let mut weightless = arm(Vector3::y());
+    weightless.set_gravity(Vector3::zeros()).unwrap();
+    let weightless = bahn_ocp::RobotStateSpace::new(weightless, vec![0, 1]).unwrap();
+    assert_eq!(weightless.cyclic_states(), vec![0]);
+    assert!(bahn_ocp::check_structure(&weightless).is_ok());
+}
