@@ -793,7 +793,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     ///
     /// # Errors
     /// Bad sizes, bounds, indices or settings; a model whose claimed structure
-    /// ([`StateSpace::cyclic_states`], [`StateSpace::input_affine`]) does not hold.
+    /// ([`StateSpace::cyclic_states`], [`StateSpace::input_gain_states`]) does not hold.
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -1473,7 +1473,8 @@ mod tests {
     }
 
     /// The Furuta robot skips the passes of its first joint's angle (cyclic: the axis is
-    /// vertical) and the (u, u) pairs of its node Hessians (affine in the torque): every
+    /// vertical) and the (u, u) and (q̇, u) pairs of its node Hessians (affine in the torque
+    /// with a gain of the positions): every
     /// transcription's defect derivatives equal those of the same model without the claims.
     #[test]
     fn structure_claims_leave_the_derivatives_unchanged() {
@@ -1482,7 +1483,7 @@ mod tests {
             bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
         let furuta = crate::furuta::system(model).unwrap();
         assert_eq!(furuta.cyclic_states(), vec![0]);
-        assert!(furuta.input_affine());
+        assert_eq!(furuta.input_gain_states(), Some(vec![0, 1]));
         let plain = NoHints(furuta.clone());
         let (nx, nu) = (4, 1);
         let mut seed = 5_u64;

@@ -74,30 +74,34 @@ pub trait StateSpace {
     fn cyclic_states(&self) -> Vec<usize> {
         Vec::new()
     }
-    /// `f` is affine in `u` (default `false`), as robot dynamics are in the joint torques:
-    /// the `(u, u)` second derivatives of `f` are zero and skipped (checked numerically at
-    /// construction, [`check_structure`]).
+    /// `Some(states)` when `f` is affine in `u`, `f = a(x) + B(x) u`, with the gain `B`
+    /// depending on `states` only (default `None`: no such claim). Robot dynamics are
+    /// affine in the joint torques with the gain `M(q)⁻¹` of the positions. The second
+    /// derivatives of `f` in `(u, u)` and in `(x_i, u)` for the other states vanish and are
+    /// skipped (checked numerically at construction, [`check_structure`]).
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
     /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
     /// use bahn_ocp::StateSpace;
-    /// assert!(bahn_ocp::RobotStateSpace::new(model, vec![0])?.input_affine());
+    /// let furuta = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// assert_eq!(furuta.input_gain_states(), Some(vec![0, 1])); // (q₁, q₂)
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
-    fn input_affine(&self) -> bool {
-        false
+    fn input_gain_states(&self) -> Option<Vec<usize>> {
+        None
     }
 }
 
 /// Checks the structure a model claims ([`StateSpace::cyclic_states`],
-/// [`StateSpace::input_affine`]) at three pseudo-random points: `f` unchanged when a cyclic
-/// state moves by 0.7, and zero second differences in `u` (step 0.5) for an input-affine
-/// model, both within `1e-9 (1 + |f|)`. A wrong claim would give wrong derivatives, so the
-/// transcriptions refuse it.
+/// [`StateSpace::input_gain_states`]) at three pseudo-random points, within
+/// `1e-9 (1 + |f|)`: `f` unchanged when a cyclic state moves by 0.7; for an input-affine
+/// model zero second differences in `u` (step 0.5), and the differences `f(x, u + e_j) −
+/// f(x, u)` unchanged when a state outside the gain's moves by 0.7. A wrong claim would give
+/// wrong derivatives, so the transcriptions refuse it.
 ///
 /// # Errors
-/// [`OcpError::InvalidSetting`] naming the claim; a cyclic state index out of range.
+/// [`OcpError::InvalidSetting`] naming the claim; a state index out of range.
 ///
 /// ```
 /// # use bahn_ocp::StateSpace;
@@ -112,20 +116,37 @@ pub trait StateSpace {
 ///     fn cyclic_states(&self) -> Vec<usize> { vec![0] }
 /// }
 /// assert!(bahn_ocp::check_structure(&Liar).is_err());
+/// struct Bilinear; // ẋ = x u is affine in u, but its gain x depends on the state
+/// impl StateSpace for Bilinear {
+///     type Scratch<S: RealField + Copy> = ();
+///     fn num_states(&self) -> usize { 1 }
+///     fn num_inputs(&self) -> usize { 1 }
+///     fn scratch<S: RealField + Copy>(&self) {}
+///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[0] * u[0]; }
+///     fn input_gain_states(&self) -> Option<Vec<usize>> { Some(vec![]) }
+/// }
+/// let e = bahn_ocp::check_structure(&Bilinear).unwrap_err();
+/// assert!(e.to_string().contains("input gain depends"), "{e}");
 /// ```
 pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
     let (nx, nu) = (m.num_states(), m.num_inputs());
     let cyclic = m.cyclic_states();
-    for (k, &i) in cyclic.iter().enumerate() {
-        if i >= nx || cyclic[..k].contains(&i) {
-            return Err(OcpError::InvalidValue {
-                what: "cyclic state (out of range or repeated)",
-                index: k,
-                value: i as f64,
-            });
+    let gain = m.input_gain_states();
+    for (what, list) in [
+        ("cyclic state (out of range or repeated)", Some(&cyclic)),
+        ("input gain state (out of range or repeated)", gain.as_ref()),
+    ] {
+        for (k, &i) in list.into_iter().flatten().enumerate() {
+            if i >= nx || list.is_some_and(|l| l[..k].contains(&i)) {
+                return Err(OcpError::InvalidValue {
+                    what,
+                    index: k,
+                    value: i as f64,
+                });
+            }
         }
     }
-    if cyclic.is_empty() && !m.input_affine() {
+    if cyclic.is_empty() && gain.is_none() {
         return Ok(());
     }
     let mut sc = m.scratch::<f64>();
@@ -158,7 +179,7 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
                 });
             }
         }
-        if m.input_affine() {
+        if let Some(gain) = &gain {
             for j in 0..nu {
                 let (mut up, mut um) = (u.clone(), u.clone());
                 up[j] += 0.5;
@@ -168,10 +189,26 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
                 let mid: Vec<f64> = f1.iter().zip(&f2).map(|(a, b)| 0.5 * (a + b)).collect();
                 if !close(&f0, &mid) {
                     return Err(OcpError::InvalidSetting {
-                        name: "input_affine",
+                        name: "input_gain_states",
                         value: j as f64,
                         reason: "f is not affine in this input",
                     });
+                }
+                // the gain column f(x, u + e_j/2) − f(x, u), at x and with a state moved
+                let col0: Vec<f64> = f1.iter().zip(&f0).map(|(a, b)| a - b).collect();
+                for i in (0..nx).filter(|i| !gain.contains(i)) {
+                    let mut xs = x.clone();
+                    xs[i] += 0.7;
+                    m.rhs(&mut sc, &xs, &up, &mut f1);
+                    m.rhs(&mut sc, &xs, &u, &mut f2);
+                    let col: Vec<f64> = f1.iter().zip(&f2).map(|(a, b)| a - b).collect();
+                    if !close(&col0, &col) {
+                        return Err(OcpError::InvalidSetting {
+                            name: "input_gain_states",
+                            value: i as f64,
+                            reason: "the input gain depends on this state",
+                        });
+                    }
                 }
             }
         }
@@ -264,9 +301,10 @@ impl StateSpace for RobotStateSpace {
         }
     }
 
-    /// Forward dynamics are affine in the joint torques: `q̈ = M⁻¹(τ − h(q, q̇))`.
-    fn input_affine(&self) -> bool {
-        true
+    /// Forward dynamics are affine in the joint torques, `q̈ = M(q)⁻¹(τ − h(q, q̇))`, with the
+    /// gain `M(q)⁻¹` of the positions (the reflected drive inertia is constant).
+    fn input_gain_states(&self) -> Option<Vec<usize>> {
+        Some((0..self.model.dof()).collect())
     }
 
     fn num_states(&self) -> usize {
@@ -312,9 +350,12 @@ impl StateSpace for RobotStateSpace {
 }
 
 /// Whether the pair `(a, b)` of `z = (x, u)` can have a nonzero second derivative of `f`:
-/// neither argument is skipped (cyclic), and not both inputs of an input-affine model.
-fn second_order_pair(skip: &[bool], affine_u: bool, nx: usize, a: usize, b: usize) -> bool {
-    !(skip[a] || skip[b] || (affine_u && a >= nx && b >= nx))
+/// neither argument is skipped (cyclic), and for an input-affine model (`gain`: the states
+/// its gain depends on) not two inputs, nor an input and a state outside the gain's.
+fn second_order_pair(skip: &[bool], gain: Option<&[bool]>, nx: usize, a: usize, b: usize) -> bool {
+    let (a, b) = (a.min(b), a.max(b));
+    let affine_zero = gain.is_some_and(|g| b >= nx && (a >= nx || !g[a]));
+    !(skip[a] || skip[b] || affine_zero)
 }
 
 /// Exact derivatives of `f` at single points `z = (x, u)`: the Jacobian `∂f/∂z` by `nz`
@@ -326,9 +367,10 @@ pub(crate) struct PointDerivatives<M: StateSpace> {
     nx: usize,
     nz: usize,
     /// Arguments `f` does not read ([`StateSpace::cyclic_states`]): no passes, zero
-    /// derivatives; `f` affine in `u` ([`StateSpace::input_affine`]): no `(u, u)` pairs.
+    /// derivatives; `f` affine in `u` with a gain of the states marked in `gain`
+    /// ([`StateSpace::input_gain_states`]): no `(u, u)` pairs nor `(x_i, u)` of the others.
     skip: Vec<bool>,
-    affine_u: bool,
+    gain: Option<Vec<bool>>,
     model1: M::Scratch<Dual64>,
     model2: M::Scratch<HyperDual64>,
     z1: Vec<Dual64>,
@@ -354,7 +396,9 @@ impl<M: StateSpace> PointDerivatives<M> {
             nx,
             nz,
             skip,
-            affine_u: m.input_affine(),
+            gain: m
+                .input_gain_states()
+                .map(|g| (0..nx).map(|i| g.contains(&i)).collect()),
             model1: m.scratch(),
             model2: m.scratch(),
             z1: vec![Dual64::from(0.0); nz],
@@ -394,8 +438,8 @@ impl<M: StateSpace> PointDerivatives<M> {
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }
-        let (model, skip, affine_u) = (&mut self.model2, &self.skip, self.affine_u);
-        let pair = |a: usize, b: usize| second_order_pair(skip, affine_u, nx, a, b);
+        let (model, skip, gain) = (&mut self.model2, &self.skip, self.gain.as_deref());
+        let pair = |a: usize, b: usize| second_order_pair(skip, gain, nx, a, b);
         hessian_by_pairs_where(
             &mut self.z2[..],
             &mut self.out2,
@@ -415,8 +459,8 @@ impl<M: StateSpace> PointDerivatives<M> {
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }
-        let (model, skip, affine_u) = (&mut self.model2, &self.skip, self.affine_u);
-        let pair = |a: usize, b: usize| second_order_pair(skip, affine_u, nx, a, b);
+        let (model, skip, gain) = (&mut self.model2, &self.skip, self.gain.as_deref());
+        let pair = |a: usize, b: usize| second_order_pair(skip, gain, nx, a, b);
         output_hessians_by_pairs_where(&mut self.z2[..], &mut self.out2, hess, pair, |z, o| {
             m.rhs(model, &z[..nx], &z[nx..nz], o)
         });
