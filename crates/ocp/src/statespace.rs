@@ -94,7 +94,8 @@ pub trait StateSpace {
 }
 
 /// Checks the structure a model claims ([`StateSpace::cyclic_states`],
-/// [`StateSpace::input_gain_states`]) at three pseudo-random points, within
+/// [`StateSpace::input_gain_states`]) at three pseudo-random points in `[−0.5, 0.5]` where
+/// `f` is finite (of twelve tried), within
 /// `1e-9 (1 + |f|)`: `f` unchanged when a cyclic state moves by 0.7; for an input-affine
 /// model zero second differences in `u` (step 0.5), and the differences `f(x, u + e_j) −
 /// f(x, u)` unchanged when a state outside the gain's moves by 0.7. A wrong claim would give
@@ -163,10 +164,19 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
             .zip(b)
             .all(|(x, y)| (x - y).abs() <= 1e-9 * (1.0 + x.abs()))
     };
-    for _ in 0..3 {
+    let mut checked = 0;
+    for _ in 0..12 {
+        if checked == 3 {
+            break;
+        }
         let x: Vec<f64> = (0..nx).map(|_| rnd()).collect();
         let u: Vec<f64> = (0..nu).map(|_| rnd()).collect();
         m.rhs(&mut sc, &x, &u, &mut f0);
+        if f0.iter().any(|v| !v.is_finite()) {
+            // outside the model's domain: another point
+            continue;
+        }
+        checked += 1;
         for &i in &cyclic {
             let mut xs = x.clone();
             xs[i] += 0.7;
@@ -212,6 +222,13 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
                 }
             }
         }
+    }
+    if checked < 3 {
+        return Err(OcpError::InvalidSetting {
+            name: "cyclic_states / input_gain_states",
+            value: checked as f64,
+            reason: "f is not finite at enough sample points (of 12 in [-0.5, 0.5]) to check the claims",
+        });
     }
     Ok(())
 }
