@@ -287,31 +287,47 @@ pub fn hessian_by_pairs_where<X, P, E>(
     weights: &[f64],
     hess: &mut [f64],
     pair: P,
-    mut eval: E,
+    eval: E,
 ) where
     X: AsMut<[HyperDual64]> + ?Sized,
     P: Fn(usize, usize) -> bool,
     E: FnMut(&X, &mut [HyperDual64]),
 {
     let n = x.as_mut().len();
+    pair_passes(x, out, pair, eval, |a, b, o| {
+        let h: f64 = o.map_or(0.0, |o| {
+            o.iter()
+                .zip(weights)
+                .filter(|(_, w)| **w != 0.0)
+                .map(|(o, w)| o.eps1eps2 * w)
+                .sum()
+        });
+        hess[a * n + b] = h;
+        hess[b * n + a] = h;
+    });
+}
+
+/// The hyper-dual passes of the pairs `a ≤ b` of `x`'s inputs with `pair(a, b)` (seeds
+/// `ε₁ = e_a`, `ε₂ = e_b`), handing each pass's outputs to `store(a, b, Some(out))`, and
+/// `store(a, b, None)` for the skipped pairs; `x`'s derivative parts are restored.
+fn pair_passes<X, P, E, S>(x: &mut X, out: &mut [HyperDual64], pair: P, mut eval: E, mut store: S)
+where
+    X: AsMut<[HyperDual64]> + ?Sized,
+    P: Fn(usize, usize) -> bool,
+    E: FnMut(&X, &mut [HyperDual64]),
+    S: FnMut(usize, usize, Option<&[HyperDual64]>),
+{
+    let n = x.as_mut().len();
     for a in 0..n {
         for b in a..n {
             if !pair(a, b) {
-                hess[a * n + b] = 0.0;
-                hess[b * n + a] = 0.0;
+                store(a, b, None);
                 continue;
             }
             x.as_mut()[a].eps1 = 1.0;
             x.as_mut()[b].eps2 = 1.0;
             eval(x, out);
-            let h: f64 = out
-                .iter()
-                .zip(weights)
-                .filter(|(_, w)| **w != 0.0)
-                .map(|(o, w)| o.eps1eps2 * w)
-                .sum();
-            hess[a * n + b] = h;
-            hess[b * n + a] = h;
+            store(a, b, Some(out));
             x.as_mut()[a].eps1 = 0.0;
             x.as_mut()[b].eps2 = 0.0;
         }
@@ -359,34 +375,21 @@ pub fn output_hessians_by_pairs_where<X, P, E>(
     out: &mut [HyperDual64],
     hess: &mut [f64],
     pair: P,
-    mut eval: E,
+    eval: E,
 ) where
     X: AsMut<[HyperDual64]> + ?Sized,
     P: Fn(usize, usize) -> bool,
     E: FnMut(&X, &mut [HyperDual64]),
 {
-    let n = x.as_mut().len();
+    let (n, m) = (x.as_mut().len(), out.len());
     let nn = n * n;
-    for a in 0..n {
-        for b in a..n {
-            if !pair(a, b) {
-                for o in 0..out.len() {
-                    hess[o * nn + a * n + b] = 0.0;
-                    hess[o * nn + b * n + a] = 0.0;
-                }
-                continue;
-            }
-            x.as_mut()[a].eps1 = 1.0;
-            x.as_mut()[b].eps2 = 1.0;
-            eval(x, out);
-            for (o, v) in out.iter().enumerate() {
-                hess[o * nn + a * n + b] = v.eps1eps2;
-                hess[o * nn + b * n + a] = v.eps1eps2;
-            }
-            x.as_mut()[a].eps1 = 0.0;
-            x.as_mut()[b].eps2 = 0.0;
+    pair_passes(x, out, pair, eval, |a, b, o| {
+        for k in 0..m {
+            let v = o.map_or(0.0, |o| o[k].eps1eps2);
+            hess[k * nn + a * n + b] = v;
+            hess[k * nn + b * n + a] = v;
         }
-    }
+    });
 }
 
 /// Object-safe view of a block placed in a [`BlockProblem`].
