@@ -356,11 +356,10 @@ fn known_columns(shape: &Shape, cyclic: &[usize], nv: usize) -> Vec<Option<(usiz
 struct NodeScratch<M: StateSpace> {
     nx: usize,
     nz: usize,
-    model: M::Scratch<f64>,
     /// Derivatives of `f` at the nodes and midpoints, the last three points cached (the
     /// next interval's first node is this one's last).
     points: CachedPoints<M>,
-    /// `f` at the point of the last Jacobian (unused).
+    /// `f` at the midpoint (a by-product of its Jacobian, unused).
     fz: Vec<f64>,
     /// `f` at a, b; the midpoint `z_c`.
     fa: Vec<f64>,
@@ -386,7 +385,6 @@ impl<M: StateSpace> NodeScratch<M> {
         Self {
             nx,
             nz,
-            model: m.scratch(),
             points: CachedPoints::new(m, 3),
             fz: vec![0.0; nx],
             fa: vec![0.0; nx],
@@ -403,14 +401,15 @@ impl<M: StateSpace> NodeScratch<M> {
         }
     }
 
-    /// `∂f/∂z` at `z` into `ja`, `jb` or `jc` (`which` 0, 1, 2).
+    /// `∂f/∂z` at `z` into `ja`, `jb` or `jc` and `f(z)` into `fa`, `fb` or `fz` (`which` 0,
+    /// 1, 2).
     fn jacobian_at(&mut self, m: &M, z: &[f64], which: usize) {
-        let jac = match which {
-            0 => &mut self.ja,
-            1 => &mut self.jb,
-            _ => &mut self.jc,
+        let (f, jac) = match which {
+            0 => (&mut self.fa, &mut self.ja),
+            1 => (&mut self.fb, &mut self.jb),
+            _ => (&mut self.fz, &mut self.jc),
         };
-        self.points.jacobian(m, z, &mut self.fz, jac);
+        self.points.jacobian(m, z, f, jac);
     }
 
     /// `∇²(weightsᵀ f)` at `z` into `hz`.
@@ -422,16 +421,15 @@ impl<M: StateSpace> NodeScratch<M> {
     /// of `f` at a, b and z_c, and `J_z = ∂z_c/∂v`.
     fn midpoint_derivatives(&mut self, m: &M, h: f64, a: &[f64], b: &[f64]) {
         let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
-        m.rhs(&mut self.model, &a[..nx], &a[nx..], &mut self.fa);
-        m.rhs(&mut self.model, &b[..nx], &b[nx..], &mut self.fb);
+        // f at the nodes comes with their Jacobians
+        self.jacobian_at(m, a, 0);
+        self.jacobian_at(m, b, 1);
         for i in 0..nx {
             self.zc[i] = 0.5 * (a[i] + b[i]) + 0.125 * h * (self.fa[i] - self.fb[i]);
         }
         for j in nx..nz {
             self.zc[j] = 0.5 * (a[j] + b[j]);
         }
-        self.jacobian_at(m, a, 0);
-        self.jacobian_at(m, b, 1);
         let zc = core::mem::take(&mut self.zc);
         self.jacobian_at(m, &zc, 2);
         self.zc = zc;
