@@ -32,6 +32,7 @@ use crate::spline::{CostFunction, ErasedCost, MAX_COST_INPUTS};
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::pattern::Pattern;
+use crate::single::{Sim, StageScratch};
 use crate::spline::Duration;
 use crate::statespace::{CachedPoints, Rk4, StateSpace};
 
@@ -227,8 +228,10 @@ impl<M: StateSpace> StateSpaceSpec<M> {
 /// Object-safe exact derivatives of one defect block.
 trait DefectDerivatives<M> {
     fn values(&self, m: &M, v: &[f64], out: &mut [f64]);
-    fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]);
-    fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]);
+    /// The Jacobian of interval `k`'s block at `v`.
+    fn jacobian(&self, m: &M, k: usize, v: &[f64], jac: &mut [f64]);
+    /// The Hessian of `weightsᵀ` interval `k`'s block at `v`.
+    fn hessian(&self, m: &M, k: usize, v: &[f64], weights: &[f64], hess: &mut [f64]);
     /// The Jacobian and Hessian by dual passes through the whole defect (tests: the
     /// reference of the structured collocation derivatives).
     #[cfg(test)]
@@ -328,11 +331,38 @@ struct Defect<M: StateSpace, const NV: usize> {
     /// Collocation with a fixed duration: the Hessian from derivatives of `f` at the nodes
     /// and the midpoint (see [`NodeScratch::collocation_hessian`]).
     nodes: Option<RefCell<NodeScratch<M>>>,
+    /// Multiple shooting with a fixed duration, where the point structure of `f` makes it
+    /// cheaper: the interval's RK4 differentiated stage-wise ([`StageScratch`]), one scratch
+    /// per interval so that the Hessian reuses the forward pass of the Jacobian at the same
+    /// point.
+    stages: Option<(Sim, Vec<RefCell<StageScratch<M>>>)>,
     /// Per block input: `Some((row, value))` for a cyclic state ([`StateSpace::cyclic_states`]),
     /// in which the defect is affine with the Jacobian column `value · e_row` (multiple
     /// shooting: `x_end` carries it with 1; collocation: −1 at `x_a`, +1 at `x_b`); the dual
     /// passes skip it and its Hessian pairs.
     known: Vec<Option<(usize, f64)>>,
+}
+
+/// Hyper-dual pairs of a Hessian pass through the whole defect: the pairs of block inputs
+/// outside the [`Defect::known`] columns.
+fn through_pairs(known: &[Option<(usize, f64)>]) -> usize {
+    let free = known.iter().filter(|k| k.is_none()).count();
+    free * (free + 1) / 2
+}
+
+/// Hyper-dual pairs of one stage Hessian of `f` at a point, with the model's structure
+/// claims (`crate::statespace::second_order_pair`).
+fn stage_pairs<M: StateSpace>(m: &M) -> usize {
+    let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+    let cyclic = m.cyclic_states();
+    let skip: Vec<bool> = (0..nz).map(|i| cyclic.contains(&i)).collect();
+    let gain: Option<Vec<bool>> = m
+        .input_gain_states()
+        .map(|g| (0..nx).map(|i| g.contains(&i)).collect());
+    (0..nz)
+        .flat_map(|a| (a..nz).map(move |b| (a, b)))
+        .filter(|&(a, b)| crate::statespace::second_order_pair(&skip, gain.as_deref(), nx, a, b))
+        .count()
 }
 
 /// The [`Defect::known`] columns of a block of `nv` inputs.
@@ -580,7 +610,11 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
     /// Collocation with a fixed duration: from `f`'s Jacobians at the nodes and the
     /// midpoint ([`NodeScratch::collocation_jacobian`]); otherwise `NV` passes of `Dual64`
     /// through the integrator (cheaper than one vector-dual pass).
-    fn jacobian(&self, m: &M, v: &[f64], jac: &mut [f64]) {
+    fn jacobian(&self, m: &M, k: usize, v: &[f64], jac: &mut [f64]) {
+        if let Some((sim, st)) = &self.stages {
+            st[k].borrow_mut().jacobian(sim, m, v, jac);
+            return;
+        }
         if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
             let h = t / self.shape.intervals as f64;
             let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
@@ -593,7 +627,11 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
     /// Collocation with a fixed duration: from derivatives of `f` at the nodes and the
     /// midpoint ([`NodeScratch::collocation_hessian`]); otherwise `NV (NV + 1) / 2` passes
     /// of the scalar hyper-dual number through the whole defect.
-    fn hessian(&self, m: &M, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+    fn hessian(&self, m: &M, k: usize, v: &[f64], weights: &[f64], hess: &mut [f64]) {
+        if let Some((sim, st)) = &self.stages {
+            st[k].borrow_mut().hessian(sim, m, v, weights, hess);
+            return;
+        }
         if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
             let h = t / self.shape.intervals as f64;
             let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
@@ -669,11 +707,26 @@ fn defect_evaluator<M: StateSpace + 'static>(
 ) -> Result<Box<dyn DefectDerivatives<M>>> {
     let nx = shape.nx;
     let known = known_columns(&shape, &m.cyclic_states(), nv);
+    let stages = match (shape.transcription, shape.fixed_t) {
+        (StateTranscription::MultipleShooting { substeps }, Some(t))
+            if stage_pairs(m) < through_pairs(&known) =>
+        {
+            let steps = substeps.max(1);
+            let h = t / (shape.intervals * steps) as f64;
+            let sim = Sim::held(nx, shape.nu, steps, h);
+            let scratch = (0..shape.intervals)
+                .map(|_| RefCell::new(StageScratch::new(m, &sim)))
+                .collect();
+            Some((sim, scratch))
+        }
+        _ => None,
+    };
     macro_rules! arms {
         ($($k:literal)*) => {
             match nv {
                 $($k => Box::new(Defect::<M, $k> {
                     known: known.clone(),
+                    stages,
                     nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some())
                         .then(|| RefCell::new(NodeScratch::new(m))),
                     shape,
@@ -1298,11 +1351,11 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
             StateTranscription::MultipleShooting { .. }
         );
         let mut pos = 0;
-        for vars in &self.block_vars {
+        for (k, vars) in self.block_vars.iter().enumerate() {
             for (a, &i) in vars.iter().enumerate() {
                 v[a] = w[i];
             }
-            self.eval.jacobian(&self.spec.model, v, jac);
+            self.eval.jacobian(&self.spec.model, k, v, jac);
             for i in 0..nx {
                 values[pos..pos + nv].copy_from_slice(&jac[i * nv..(i + 1) * nv]);
                 pos += nv;
@@ -1339,7 +1392,7 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
             for (a, &i) in vars.iter().enumerate() {
                 v[a] = w[i];
             }
-            self.eval.hessian(&self.spec.model, v, l, hess);
+            self.eval.hessian(&self.spec.model, k, v, l, hess);
             let mut pos = 0;
             for a in 0..nv {
                 for b in 0..=a {
@@ -1419,7 +1472,7 @@ mod tests {
                 };
                 let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
                 let mut jac = vec![0.0; nx * nv];
-                d.jacobian(m, &v, &mut jac);
+                d.jacobian(m, 0, &v, &mut jac);
                 let mut jac_ref = vec![0.0; nx * nv];
                 d.jacobian_reference(m, &v, &mut jac_ref);
                 let jscale = jac_ref.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
@@ -1434,7 +1487,7 @@ mod tests {
                     );
                 }
                 let mut structured = vec![0.0; nv * nv];
-                d.hessian(m, &v, &w, &mut structured);
+                d.hessian(m, 0, &v, &w, &mut structured);
                 let mut pairs = vec![0.0; nv * nv];
                 d.hessian_reference(m, &v, &w, &mut pairs);
                 let scale = pairs.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
@@ -1512,11 +1565,11 @@ mod tests {
                     }
                     let w: Vec<f64> = (0..nx).map(|_| uniform(&mut seed)).collect();
                     let (mut j1, mut j2) = (vec![0.0; nx * nv], vec![0.0; nx * nv]);
-                    hinted.jacobian(&furuta, &v, &mut j1);
-                    reference.jacobian(&plain, &v, &mut j2);
+                    hinted.jacobian(&furuta, 0, &v, &mut j1);
+                    reference.jacobian(&plain, 0, &v, &mut j2);
                     let (mut h1, mut h2) = (vec![0.0; nv * nv], vec![0.0; nv * nv]);
-                    hinted.hessian(&furuta, &v, &w, &mut h1);
-                    reference.hessian(&plain, &v, &w, &mut h2);
+                    hinted.hessian(&furuta, 0, &v, &w, &mut h1);
+                    reference.hessian(&plain, 0, &v, &w, &mut h2);
                     for (what, a, b) in [("Jacobian", &j1, &j2), ("Hessian", &h1, &h2)] {
                         let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
                         for k in 0..a.len() {
@@ -1528,6 +1581,77 @@ mod tests {
                             );
                         }
                     }
+                }
+            }
+        }
+    }
+
+    /// Multiple shooting with a fixed duration on the Furuta robot (whose structure claims
+    /// make the stage-wise derivatives cheaper: 7 pairs per stage against 10 through the
+    /// defect) equals the dual passes through the defect, also when the Hessian reuses the
+    /// forward pass of the Jacobian at the same point and when intervals alternate.
+    #[test]
+    fn stage_wise_shooting_equals_the_dual_passes() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+        let model =
+            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+        let furuta = crate::furuta::system(model).unwrap();
+        let (nx, nu) = (4, 1);
+        let nv = nx + nu;
+        assert!(
+            stage_pairs(&furuta)
+                < through_pairs(&known_columns(
+                    &Shape {
+                        transcription: StateTranscription::MultipleShooting { substeps: 3 },
+                        nx,
+                        nu,
+                        intervals: 5,
+                        fixed_t: Some(2.6),
+                    },
+                    &furuta.cyclic_states(),
+                    nv
+                ))
+        );
+        let d = defect_evaluator(
+            &furuta,
+            Shape {
+                transcription: StateTranscription::MultipleShooting { substeps: 3 },
+                nx,
+                nu,
+                intervals: 5,
+                fixed_t: Some(2.6),
+            },
+            nv,
+        )
+        .unwrap();
+        let mut seed = 17_u64;
+        let points: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..nv).map(|_| uniform(&mut seed)).collect())
+            .collect();
+        // interval k at point k % 3, Jacobian first (the Hessian then reuses its pass) or not
+        for (k, jacobian_first) in [(0, true), (1, false), (2, true), (0, true), (4, false)] {
+            let v = &points[k % 3];
+            let w: Vec<f64> = (0..nx).map(|_| uniform(&mut seed)).collect();
+            let (mut jac, mut jac_ref) = (vec![0.0; nx * nv], vec![0.0; nx * nv]);
+            let (mut hess, mut hess_ref) = (vec![0.0; nv * nv], vec![0.0; nv * nv]);
+            if jacobian_first {
+                d.jacobian(&furuta, k, v, &mut jac);
+                d.hessian(&furuta, k, v, &w, &mut hess);
+            } else {
+                d.hessian(&furuta, k, v, &w, &mut hess);
+                d.jacobian(&furuta, k, v, &mut jac);
+            }
+            d.jacobian_reference(&furuta, v, &mut jac_ref);
+            d.hessian_reference(&furuta, v, &w, &mut hess_ref);
+            for (what, a, b) in [("Jacobian", &jac, &jac_ref), ("Hessian", &hess, &hess_ref)] {
+                let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+                for e in 0..a.len() {
+                    assert!(
+                        (a[e] - b[e]).abs() <= 1e-12 * scale,
+                        "interval {k} {what} entry {e}: {} vs {}",
+                        a[e],
+                        b[e]
+                    );
                 }
             }
         }

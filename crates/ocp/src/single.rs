@@ -223,7 +223,7 @@ fn stage_layout(r: usize, h: f64) -> (usize, f64) {
 ///   other operation of RK4 is linear with constant coefficients, so only `f` has
 ///   curvature) — `nz (nz + 1)/2` hyper-dual passes of `f` per stage instead of
 ///   `na (na + 1)/2` passes through the simulation.
-struct StageScratch<M: StateSpace> {
+pub(crate) struct StageScratch<M: StateSpace> {
     nx: usize,
     nz: usize,
     na: usize,
@@ -251,9 +251,9 @@ struct StageScratch<M: StateSpace> {
 }
 
 impl<M: StateSpace> StageScratch<M> {
-    fn new(m: &M, sim: &Sim) -> Self {
+    pub(crate) fn new(m: &M, sim: &Sim) -> Self {
         let (nx, nz) = (sim.nx, sim.nx + sim.nu);
-        let na = sim.nu * sim.nb;
+        let na = sim.coefficients();
         let stages = 4 * sim.steps;
         Self {
             nx,
@@ -291,15 +291,26 @@ impl<M: StateSpace> StageScratch<M> {
 
     fn forward_pass(&mut self, sim: &Sim, m: &M, a: &[f64]) {
         let (nx, nz, na, nb) = (self.nx, self.nz, self.na, sim.nb);
-        self.x.copy_from_slice(&sim.x0);
         self.xs.fill(0.0);
+        if sim.held {
+            self.x.copy_from_slice(&a[..nx]);
+            for q in 0..nx {
+                self.xs[q * na + q] = 1.0;
+            }
+        } else {
+            self.x.copy_from_slice(&sim.x0);
+        }
         let h = sim.h;
         for i in 0..sim.steps {
             for r in 0..4 {
                 let s = 4 * i + r;
                 let (slot, c) = stage_layout(r, h);
                 let slot = 2 * i + slot;
-                let phi = &sim.phi[slot * nb..(slot + 1) * nb];
+                let phi = if sim.held {
+                    &[][..]
+                } else {
+                    &sim.phi[slot * nb..(slot + 1) * nb]
+                };
                 let z = &mut self.z[s * nz..(s + 1) * nz];
                 let sz = &mut self.sz[s * nz * na..(s + 1) * nz * na];
                 for q in 0..nx {
@@ -315,10 +326,15 @@ impl<M: StateSpace> StageScratch<M> {
                     }
                 }
                 for j in 0..nz - nx {
-                    let coef = &a[j * nb..(j + 1) * nb];
-                    z[nx + j] = phi.iter().zip(coef).map(|(p, a)| p * a).sum();
                     let row = &mut sz[(nx + j) * na..(nx + j + 1) * na];
                     row.fill(0.0);
+                    if sim.held {
+                        z[nx + j] = a[nx + j];
+                        row[nx + j] = 1.0;
+                        continue;
+                    }
+                    let coef = &a[j * nb..(j + 1) * nb];
+                    z[nx + j] = phi.iter().zip(coef).map(|(p, a)| p * a).sum();
                     row[j * nb..(j + 1) * nb].copy_from_slice(phi);
                 }
                 let jac = &mut self.jac[s * nx * nz..(s + 1) * nx * nz];
@@ -353,14 +369,14 @@ impl<M: StateSpace> StageScratch<M> {
     }
 
     /// `∂x(T)/∂a` (row-major `nx × na`).
-    fn jacobian(&mut self, sim: &Sim, m: &M, a: &[f64], jac: &mut [f64]) {
+    pub(crate) fn jacobian(&mut self, sim: &Sim, m: &M, a: &[f64], jac: &mut [f64]) {
         self.forward(sim, m, a);
         jac[..self.nx * self.na].copy_from_slice(&self.xs);
     }
 
     /// `∇²(wᵀx(T))` (row-major `na × na`): the forward pass, then the adjoint pass with the
     /// stage Hessians.
-    fn hessian(&mut self, sim: &Sim, m: &M, a: &[f64], w: &[f64], hess: &mut [f64]) {
+    pub(crate) fn hessian(&mut self, sim: &Sim, m: &M, a: &[f64], w: &[f64], hess: &mut [f64]) {
         self.forward(sim, m, a);
         let (nx, nz, na) = (self.nx, self.nz, self.na);
         let h = sim.h;
@@ -421,15 +437,45 @@ impl<M: StateSpace> StageScratch<M> {
     }
 }
 
-struct Sim {
-    nx: usize,
-    nu: usize,
-    nb: usize,
-    steps: usize,
-    h: f64,
-    x0: Vec<f64>,
+pub(crate) struct Sim {
+    pub(crate) nx: usize,
+    pub(crate) nu: usize,
+    pub(crate) nb: usize,
+    pub(crate) steps: usize,
+    pub(crate) h: f64,
+    pub(crate) x0: Vec<f64>,
     /// Basis values at the step starts and midpoints: `phi[(2 i + s) * nb + k]`.
-    phi: Vec<f64>,
+    pub(crate) phi: Vec<f64>,
+    /// The coefficients are `(x(0), u)` with `u` held over all steps (a multiple-shooting
+    /// interval; `x0`, `nb` and `phi` unused) instead of basis coefficients from the fixed
+    /// `x0`.
+    pub(crate) held: bool,
+}
+
+impl Sim {
+    /// The simulation of a multiple-shooting interval: `steps` RK4 steps of `h` from
+    /// `x(0)` with the input held, both given as the coefficients `(x(0), u)`.
+    pub(crate) fn held(nx: usize, nu: usize, steps: usize, h: f64) -> Self {
+        Sim {
+            nx,
+            nu,
+            nb: 0,
+            steps,
+            h,
+            x0: Vec::new(),
+            phi: Vec::new(),
+            held: true,
+        }
+    }
+
+    /// Number of coefficients.
+    fn coefficients(&self) -> usize {
+        if self.held {
+            self.nx + self.nu
+        } else {
+            self.nu * self.nb
+        }
+    }
 }
 
 struct SimCtx<M: StateSpace, S: RealField + Copy> {
@@ -706,6 +752,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             h,
             x0: spec.initial_state.clone(),
             phi,
+            held: false,
         };
         let m = &spec.model;
         let nx = m.num_states();

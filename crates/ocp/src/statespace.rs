@@ -369,7 +369,13 @@ impl StateSpace for RobotStateSpace {
 /// Whether the pair `(a, b)` of `z = (x, u)` can have a nonzero second derivative of `f`:
 /// neither argument is skipped (cyclic), and for an input-affine model (`gain`: the states
 /// its gain depends on) not two inputs, nor an input and a state outside the gain's.
-fn second_order_pair(skip: &[bool], gain: Option<&[bool]>, nx: usize, a: usize, b: usize) -> bool {
+pub(crate) fn second_order_pair(
+    skip: &[bool],
+    gain: Option<&[bool]>,
+    nx: usize,
+    a: usize,
+    b: usize,
+) -> bool {
     let (a, b) = (a.min(b), a.max(b));
     let affine_zero = gain.is_some_and(|g| b >= nx && (a >= nx || !g[a]));
     !(skip[a] || skip[b] || affine_zero)
