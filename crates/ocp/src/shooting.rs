@@ -34,7 +34,7 @@ type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 use crate::pattern::Pattern;
 use crate::single::{Sim, StageScratch};
 use crate::spline::Duration;
-use crate::statespace::{CachedPoints, Rk4, StateSpace};
+use crate::statespace::{CachedPoints, Rk4, StateSpace, point_passes};
 
 /// Which transcription.
 ///
@@ -348,21 +348,6 @@ struct Defect<M: StateSpace, const NV: usize> {
 fn through_pairs(known: &[Option<(usize, f64)>]) -> usize {
     let free = known.iter().filter(|k| k.is_none()).count();
     free * (free + 1) / 2
-}
-
-/// Hyper-dual pairs of one stage Hessian of `f` at a point, with the model's structure
-/// claims (`crate::statespace::second_order_pair`).
-fn stage_pairs<M: StateSpace>(m: &M) -> usize {
-    let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
-    let cyclic = m.cyclic_states();
-    let skip: Vec<bool> = (0..nz).map(|i| cyclic.contains(&i)).collect();
-    let gain: Option<Vec<bool>> = m
-        .input_gain_states()
-        .map(|g| (0..nx).map(|i| g.contains(&i)).collect());
-    (0..nz)
-        .flat_map(|a| (a..nz).map(move |b| (a, b)))
-        .filter(|&(a, b)| crate::statespace::second_order_pair(&skip, gain.as_deref(), nx, a, b))
-        .count()
 }
 
 /// The [`Defect::known`] columns of a block of `nv` inputs.
@@ -709,7 +694,7 @@ fn defect_evaluator<M: StateSpace + 'static>(
     let known = known_columns(&shape, &m.cyclic_states(), nv);
     let stages = match (shape.transcription, shape.fixed_t) {
         (StateTranscription::MultipleShooting { substeps }, Some(t))
-            if stage_pairs(m) < through_pairs(&known) =>
+            if point_passes(m).1 < through_pairs(&known) =>
         {
             let steps = substeps.max(1);
             let h = t / (shape.intervals * steps) as f64;
@@ -1599,7 +1584,7 @@ mod tests {
         let (nx, nu) = (4, 1);
         let nv = nx + nu;
         assert!(
-            stage_pairs(&furuta)
+            point_passes(&furuta).1
                 < through_pairs(&known_columns(
                     &Shape {
                         transcription: StateTranscription::MultipleShooting { substeps: 3 },

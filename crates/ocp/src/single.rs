@@ -600,12 +600,15 @@ impl<M: StateSpace, const NA: usize> Terminal<M, NA> {
     }
 }
 
-/// Whether the stage-wise Jacobian and Hessian ([`StageScratch`]) need fewer dual passes of
-/// `f` per RK4 stage than passes through the simulation: `na` coefficients against `nz`
-/// stage arguments for the Jacobian, `na (na + 1)/2` hyper-dual passes against the
-/// `nz (nz + 1)/2` of a stage Hessian plus the `nz` of the forward pass for the Hessian.
-fn stage_choice(na: usize, nz: usize) -> (bool, bool) {
-    (na > nz, na * (na + 1) / 2 > nz * (nz + 1) / 2 + nz)
+/// Whether the Jacobian and the Hessian are stage-wise ([`StageScratch`]): the Hessian when a
+/// stage Hessian of `f` needs fewer hyper-dual pairs (`pairs`, under the model's structure
+/// claims) than the `na (na + 1)/2` passes through the simulation — its forward pass then
+/// comes from the stage-wise Jacobian at the same point, so that one is stage-wise too —,
+/// else the Jacobian alone when there are more coefficients than the `cols` Jacobian passes
+/// of `f` at a stage point.
+fn stage_choice(na: usize, cols: usize, pairs: usize) -> (bool, bool) {
+    let hessian = pairs < na * (na + 1) / 2;
+    (hessian || na > cols, hessian)
 }
 
 /// A single-shooting problem; implements [`bahn_nlp::Problem`]. Variables: the coefficients
@@ -756,8 +759,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         };
         let m = &spec.model;
         let nx = m.num_states();
-        let nz = nx + nu;
-        let (stage_jacobian, stage_hessian) = stage_choice(na, nz);
+        let (cols, pairs) = crate::statespace::point_passes(m);
+        let (stage_jacobian, stage_hessian) = stage_choice(na, cols, pairs);
         macro_rules! arms {
             ($($k:literal)*) => {
                 match na {
@@ -1013,10 +1016,14 @@ mod tests {
 
     #[test]
     fn stage_wise_only_where_it_needs_fewer_passes() {
-        // Furuta: nz = 5 stage arguments
-        assert_eq!(stage_choice(10, 5), (true, true)); // the BVP's cosine series
-        assert_eq!(stage_choice(4, 5), (false, false)); // the 6-point B-spline
-        assert_eq!(stage_choice(6, 5), (true, true));
-        assert_eq!(stage_choice(5, 5), (false, false));
+        // Furuta with its structure claims: 4 Jacobian columns, 7 Hessian pairs per stage
+        assert_eq!(stage_choice(10, 4, 7), (true, true)); // the BVP's cosine series
+        assert_eq!(stage_choice(4, 4, 7), (true, true)); // the 6-point B-spline: 7 < 10
+        // without claims: 5 columns, 15 pairs
+        assert_eq!(stage_choice(4, 5, 15), (false, false));
+        assert_eq!(stage_choice(5, 5, 15), (false, false));
+        assert_eq!(stage_choice(6, 5, 15), (true, true));
+        // the Jacobian alone: more coefficients than columns, but not enough for the Hessian
+        assert_eq!(stage_choice(3, 2, 6), (true, false));
     }
 }

@@ -381,6 +381,22 @@ pub(crate) fn second_order_pair(
     !(skip[a] || skip[b] || affine_zero)
 }
 
+/// The dual passes of `f`'s derivatives at one point under the model's structure claims:
+/// Jacobian columns (the non-cyclic arguments) and Hessian pairs ([`second_order_pair`]).
+pub(crate) fn point_passes<M: StateSpace>(m: &M) -> (usize, usize) {
+    let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
+    let cyclic = m.cyclic_states();
+    let skip: Vec<bool> = (0..nz).map(|i| cyclic.contains(&i)).collect();
+    let gain: Option<Vec<bool>> = m
+        .input_gain_states()
+        .map(|g| (0..nx).map(|i| g.contains(&i)).collect());
+    let pairs = (0..nz)
+        .flat_map(|a| (a..nz).map(move |b| (a, b)))
+        .filter(|&(a, b)| second_order_pair(&skip, gain.as_deref(), nx, a, b))
+        .count();
+    (skip.iter().filter(|s| !**s).count(), pairs)
+}
+
 /// Exact derivatives of `f` at single points `z = (x, u)`: the Jacobian `∂f/∂z` by `nz`
 /// passes of `Dual64` and the Hessian of a weighted sum `∇²(wᵀf)` by `nz (nz + 1) / 2` passes
 /// of `HyperDual64` (`nz = nx + nu`). The building block of the structured derivatives of
