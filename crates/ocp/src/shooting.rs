@@ -1425,7 +1425,7 @@ impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::statespace::test_models::{Wobbly, uniform};
+    use crate::statespace::test_models::{Wobbly, assert_matches, uniform};
 
     fn check<M: StateSpace + 'static>(m: &M, seed: &mut u64) {
         let (nx, nu) = (m.num_states(), m.num_inputs());
@@ -1460,32 +1460,14 @@ mod tests {
                 d.jacobian(m, 0, &v, &mut jac);
                 let mut jac_ref = vec![0.0; nx * nv];
                 d.jacobian_reference(m, &v, &mut jac_ref);
-                let jscale = jac_ref.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
-                for k in 0..nx * nv {
-                    assert!(
-                        (jac[k] - jac_ref[k]).abs() <= 1e-13 * jscale,
-                        "{transcription:?} Jacobian entry ({}, {}): {} vs {}",
-                        k / nv,
-                        k % nv,
-                        jac[k],
-                        jac_ref[k]
-                    );
-                }
+                let what = format!("{transcription:?} Jacobian");
+                assert_matches(&what, &jac, &jac_ref, nv, 1e-13, 1.0);
                 let mut structured = vec![0.0; nv * nv];
                 d.hessian(m, 0, &v, &w, &mut structured);
                 let mut pairs = vec![0.0; nv * nv];
                 d.hessian_reference(m, &v, &w, &mut pairs);
-                let scale = pairs.iter().fold(1.0_f64, |a, x| a.max(x.abs()));
-                for k in 0..nv * nv {
-                    assert!(
-                        (structured[k] - pairs[k]).abs() <= 1e-12 * scale,
-                        "{transcription:?} entry ({}, {}): {} vs {}",
-                        k / nv,
-                        k % nv,
-                        structured[k],
-                        pairs[k]
-                    );
-                }
+                let what = format!("{transcription:?} Hessian");
+                assert_matches(&what, &structured, &pairs, nv, 1e-12, 1.0);
             }
         }
     }
@@ -1556,15 +1538,8 @@ mod tests {
                     hinted.hessian(&furuta, 0, &v, &w, &mut h1);
                     reference.hessian(&plain, 0, &v, &w, &mut h2);
                     for (what, a, b) in [("Jacobian", &j1, &j2), ("Hessian", &h1, &h2)] {
-                        let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
-                        for k in 0..a.len() {
-                            assert!(
-                                (a[k] - b[k]).abs() <= 1e-12 * scale,
-                                "{transcription:?} T {fixed_t:?} {what} entry {k}: {} vs {}",
-                                a[k],
-                                b[k]
-                            );
-                        }
+                        let what = format!("{transcription:?} T {fixed_t:?} {what}");
+                        assert_matches(&what, a, b, nv, 1e-12, 1.0);
                     }
                 }
             }
@@ -1629,15 +1604,7 @@ mod tests {
             d.jacobian_reference(&furuta, v, &mut jac_ref);
             d.hessian_reference(&furuta, v, &w, &mut hess_ref);
             for (what, a, b) in [("Jacobian", &jac, &jac_ref), ("Hessian", &hess, &hess_ref)] {
-                let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
-                for e in 0..a.len() {
-                    assert!(
-                        (a[e] - b[e]).abs() <= 1e-12 * scale,
-                        "interval {k} {what} entry {e}: {} vs {}",
-                        a[e],
-                        b[e]
-                    );
-                }
+                assert_matches(&format!("interval {k} {what}"), a, b, nv, 1e-12, 1.0);
             }
         }
     }

@@ -948,7 +948,7 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::statespace::test_models::{Wobbly, uniform};
+    use crate::statespace::test_models::{Wobbly, assert_matches, uniform};
 
     fn check<M: StateSpace + 'static>(spec: SingleShootingSpec<M>, scale_a: f64, seed: &mut u64) {
         let mut rnd = || uniform(seed);
@@ -962,31 +962,11 @@ mod tests {
             let (mut jac, mut jac_ref) = (vec![0.0; nx * na], vec![0.0; nx * na]);
             p.eval.jacobian(m, &a, &mut jac);
             p.eval.jacobian_reference(m, &a, &mut jac_ref);
-            let js = jac_ref.iter().fold(1e-300_f64, |s, v| s.max(v.abs()));
-            for k in 0..nx * na {
-                assert!(
-                    (jac[k] - jac_ref[k]).abs() <= 1e-12 * js,
-                    "Jacobian ({}, {}): {} vs {}",
-                    k / na,
-                    k % na,
-                    jac[k],
-                    jac_ref[k]
-                );
-            }
+            assert_matches("Jacobian", &jac, &jac_ref, na, 1e-12, 1e-300);
             let (mut hess, mut hess_ref) = (vec![0.0; na * na], vec![0.0; na * na]);
             p.eval.hessian(m, &a, &w, &mut hess);
             p.eval.hessian_reference(m, &a, &w, &mut hess_ref);
-            let hs = hess_ref.iter().fold(1e-300_f64, |s, v| s.max(v.abs()));
-            for k in 0..na * na {
-                assert!(
-                    (hess[k] - hess_ref[k]).abs() <= 1e-11 * hs,
-                    "Hessian ({}, {}): {} vs {}",
-                    k / na,
-                    k % na,
-                    hess[k],
-                    hess_ref[k]
-                );
-            }
+            assert_matches("Hessian", &hess, &hess_ref, na, 1e-11, 1e-300);
         }
     }
 

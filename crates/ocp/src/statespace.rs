@@ -675,6 +675,30 @@ pub(crate) mod test_models {
         }
     }
 
+    /// Asserts `|a_k − b_k| ≤ rel · max(floor, maxₖ |b_k|)` for every entry of two row-major
+    /// matrices with `cols` columns, naming `what` and the failing entry.
+    pub(crate) fn assert_matches(
+        what: &str,
+        a: &[f64],
+        b: &[f64],
+        cols: usize,
+        rel: f64,
+        floor: f64,
+    ) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        let scale = b.iter().fold(floor, |m, x| m.max(x.abs()));
+        for k in 0..a.len() {
+            assert!(
+                (a[k] - b[k]).abs() <= rel * scale,
+                "{what} entry ({}, {}): {} vs {}",
+                k / cols,
+                k % cols,
+                a[k],
+                b[k]
+            );
+        }
+    }
+
     /// A uniform number in [−1, 1) from a linear congruential `seed` (advanced).
     pub(crate) fn uniform(seed: &mut u64) -> f64 {
         *seed = seed
