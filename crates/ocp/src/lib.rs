@@ -44,6 +44,7 @@ pub mod furuta;
 mod guess;
 mod pattern;
 pub mod point;
+mod robot_derivatives;
 pub mod scara4;
 mod shooting;
 mod single;

@@ -367,7 +367,8 @@ fn linear_weights(
 }
 
 /// Buffers of the adjoint RNEA passes: `f64` gradient, then `Dual64` per direction.
-struct AdjointScratch {
+#[derive(Debug)]
+pub(crate) struct AdjointScratch {
     ws: bahn_dynamics::Workspace<f64>,
     wsd: bahn_dynamics::Workspace<Dual64>,
     /// `(q, q̇, q̈)` and the weights `λ` as duals, and the dual gradient `(gq, gq̇, gq̈)`.
@@ -382,11 +383,27 @@ struct AdjointScratch {
     /// Torque-row weights and gradients (`n × n`, row-major) for the Jacobian.
     rows_w: Vec<f64>,
     rows_g: [Vec<f64>; 3],
+    /// The first joint is cyclic ([`first_joint_cyclic`]): the torques do not depend on its
+    /// angle, and its Hessian direction is skipped.
+    first_cyclic: bool,
+}
+
+/// Whether the torques of `model` do not depend on its first joint's angle: the joint is
+/// revolute about an axis parallel to gravity (or there is no gravity), so turning it turns
+/// the whole fixed-base chain about that axis, which changes neither the mass matrix nor the
+/// Coriolis, gravity, friction or drive terms.
+pub(crate) fn first_joint_cyclic(model: &DynamicModel) -> bool {
+    let Some(j) = model.kinematics().joints().first() else {
+        return false;
+    };
+    let g = model.gravity();
+    let axis = j.origin.rotation * j.axis;
+    !j.kind.is_prismatic() && axis.cross(&g).norm() <= 1e-12 * g.norm()
 }
 
 /// `τ_f,i(q̇)` of joint `i` with its first and second derivative (smooth friction), and the
 /// reflected rotor inertia `i² J_m` (N m s²/rad).
-fn drive_terms(model: &DynamicModel, i: usize, qd: f64) -> (Dual2_64, f64) {
+pub(crate) fn drive_terms(model: &DynamicModel, i: usize, qd: f64) -> (Dual2_64, f64) {
     let d = &model.drives()[i];
     let f = model.friction()[i].torque(Dual2_64::from_re(qd).derivative(), FrictionMode::Smooth);
     (f, d.gear_ratio * d.gear_ratio * d.rotor_inertia)
@@ -404,7 +421,7 @@ impl AdjointScratch {
         inv_t
     }
 
-    fn new(model: &DynamicModel) -> Self {
+    pub(crate) fn new(model: &DynamicModel) -> Self {
         let n = model.dof();
         let zd = || vec![Dual64::from(0.0); n];
         Self {
@@ -420,6 +437,7 @@ impl AdjointScratch {
             zeros: vec![0.0; n],
             rows_w: vec![0.0; n * n],
             rows_g: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
+            first_cyclic: first_joint_cyclic(model),
         }
     }
 }
@@ -658,25 +676,29 @@ fn structured_jacobian(
 /// * the `(q̇, q̇)` block from `n` plain adjoint passes at `q̇ = e_k` (it does not depend on
 ///   `q̇`); the `(q̈, q̈)` and `(q̇, q̈)` blocks are zero (`τ` is linear in `q̈` with no `q̇ q̈`
 ///   products), and friction adds `λ_i τ_f,i''(q̇_i)` on the diagonal.
-fn torque_hessian(
+pub(crate) fn torque_hessian(
     model: &DynamicModel,
     z: &[f64],
     lambda: &[f64],
     a: &mut AdjointScratch,
-    gx: &mut [f64],
+    gx: Option<&mut [f64]>,
     hx: &mut [f64],
 ) -> Result<()> {
     let n = model.dof();
     let nx = 3 * n;
     a.set_rates(z);
-    let [gq, gqd, gqdd] = &mut a.gf;
-    model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
+    if let Some(gx) = gx {
+        let [gq, gqd, gqdd] = &mut a.gf;
+        model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
+        for i in 0..n {
+            let (f, reflected) = drive_terms(model, i, a.qd[i]);
+            gx[i] += gq[i];
+            gx[n + i] += gqd[i] + lambda[i] * f.v1;
+            gx[2 * n + i] += gqdd[i] + lambda[i] * reflected;
+        }
+    }
     for i in 0..n {
-        let (f, reflected) = drive_terms(model, i, a.qd[i]);
-        gx[i] += gq[i];
-        gx[n + i] += gqd[i] + lambda[i] * f.v1;
-        gx[2 * n + i] += gqdd[i] + lambda[i] * reflected;
-        hx[(n + i) * nx + n + i] += lambda[i] * f.v2;
+        hx[(n + i) * nx + n + i] += lambda[i] * drive_terms(model, i, a.qd[i]).0.v2;
     }
     for i in 0..n {
         a.x[0][i] = Dual64::from(z[i]);
@@ -685,8 +707,8 @@ fn torque_hessian(
         a.lambda[i] = Dual64::from(lambda[i]);
     }
     // Columns of the q directions: (q, q) averaged with the mirror pass, (q̇, q) and (q̈, q)
-    // with their mirrors directly.
-    for dir in 0..n {
+    // with their mirrors directly; none for a cyclic first joint (its column is zero).
+    for dir in usize::from(a.first_cyclic)..n {
         a.x[0][dir].eps = 1.0;
         let [gq, gqd, gqdd] = &mut a.g;
         model.rnea_adjoint(
@@ -899,7 +921,14 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
             }
         }
         if any_torque {
-            torque_hessian(model, z, &s.lambda, &mut s.adjoint, &mut s.gx, &mut s.hx)?;
+            torque_hessian(
+                model,
+                z,
+                &s.lambda,
+                &mut s.adjoint,
+                Some(&mut s.gx),
+                &mut s.hx,
+            )?;
         }
         // Tip velocities J(q) q̇: functions of (q, q̇) (terminal sites only).
         if any_tipvel {

@@ -9,6 +9,7 @@ use crate::duals::{
     hessian_by_pairs_where, jacobian_by_columns_where, output_hessians_by_pairs_where,
 };
 use crate::error::{OcpError, Result};
+use crate::robot_derivatives::RobotDerivatives;
 
 /// A continuous-time model `ẋ = f(x, u)` (SI units), generic over the scalar type.
 ///
@@ -91,6 +92,97 @@ pub trait StateSpace {
     fn input_gain_states(&self) -> Option<Vec<usize>> {
         None
     }
+    /// Whether the model computes `f`'s derivatives itself, [`StateSpace::rhs_jacobian`] and
+    /// [`StateSpace::rhs_hessian`] (default `false`: the transcriptions take dual passes
+    /// through [`StateSpace::rhs`]). They serve wherever derivatives of `f` at single points
+    /// are combined by the chain rule (collocation nodes, RK4 stages with a fixed duration)
+    /// and are checked against the dual passes at construction ([`check_structure`]).
+    /// [`RobotStateSpace`] provides them from the inverse dynamics.
+    ///
+    /// ```
+    /// # use bahn_ocp::StateSpace;
+    /// # use nalgebra::RealField;
+    /// struct Spring; // ẍ = −x³ + u, with its derivatives by hand
+    /// impl StateSpace for Spring {
+    ///     type Scratch<S: RealField + Copy> = ();
+    ///     fn num_states(&self) -> usize { 2 }
+    ///     fn num_inputs(&self) -> usize { 1 }
+    ///     fn scratch<S: RealField + Copy>(&self) {}
+    ///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+    ///         xd[0] = x[1];
+    ///         xd[1] = u[0] - x[0] * x[0] * x[0];
+    ///     }
+    ///     fn provides_derivatives(&self) -> bool { true }
+    ///     fn rhs_jacobian(&self, _: &mut (), x: &[f64], u: &[f64], xd: &mut [f64], jac: &mut [f64]) {
+    ///         xd[0] = x[1];
+    ///         xd[1] = u[0] - x[0].powi(3);
+    ///         jac[..6].copy_from_slice(&[0.0, 1.0, 0.0, -3.0 * x[0] * x[0], 0.0, 1.0]);
+    ///     }
+    ///     fn rhs_hessian(&self, _: &mut (), x: &[f64], _: &[f64], w: &[f64], h: &mut [f64]) {
+    ///         h[..9].fill(0.0);
+    ///         h[0] = -6.0 * x[0] * w[1];
+    ///     }
+    /// }
+    /// assert!(bahn_ocp::check_structure(&Spring).is_ok());
+    /// ```
+    fn provides_derivatives(&self) -> bool {
+        false
+    }
+    /// `f(x, u)` into `xdot` and `∂f/∂(x, u)` into `jac` (row-major `n_x × (n_x + n_u)`), for
+    /// a model that [provides its derivatives](StateSpace::provides_derivatives). The
+    /// default writes NaN. Must not allocate.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// use bahn_ocp::StateSpace;
+    /// let furuta = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// let mut s = furuta.scratch::<f64>();
+    /// let (mut xd, mut jac) = ([0.0; 4], [0.0; 20]);
+    /// furuta.rhs_jacobian(&mut s, &[0.0, 0.5, 1.0, 0.0], &[0.1], &mut xd, &mut jac);
+    /// assert_eq!(jac[2], 1.0); // ∂q̇₁/∂q̇₁ (row 0, column 2)
+    /// assert!(jac[2 * 5 + 4] > 0.0); // the torque speeds the arm up
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    fn rhs_jacobian(
+        &self,
+        scratch: &mut Self::Scratch<f64>,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        jac: &mut [f64],
+    ) {
+        let _ = (scratch, x, u);
+        xdot.fill(f64::NAN);
+        jac.fill(f64::NAN);
+    }
+    /// `∇²(weightsᵀ f)(x, u)` into `hess` (row-major `(n_x + n_u)²`, symmetric), for a model
+    /// that [provides its derivatives](StateSpace::provides_derivatives). The default writes
+    /// NaN. Must not allocate.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// use bahn_ocp::StateSpace;
+    /// let furuta = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// let mut s = furuta.scratch::<f64>();
+    /// let mut h = [0.0; 25];
+    /// furuta.rhs_hessian(&mut s, &[0.0, 0.5, 1.0, 0.0], &[0.1], &[0.0, 0.0, 0.0, 1.0], &mut h);
+    /// assert_eq!(h[4 * 5 + 4], 0.0); // affine in the torque
+    /// assert!(h[5 + 1] != 0.0); // the pendulum's angle enters nonlinearly
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    fn rhs_hessian(
+        &self,
+        scratch: &mut Self::Scratch<f64>,
+        x: &[f64],
+        u: &[f64],
+        weights: &[f64],
+        hess: &mut [f64],
+    ) {
+        let _ = (scratch, x, u, weights);
+        hess.fill(f64::NAN);
+    }
 }
 
 /// Checks the structure a model claims ([`StateSpace::cyclic_states`],
@@ -98,8 +190,11 @@ pub trait StateSpace {
 /// `f` is finite (of twelve tried), within
 /// `1e-9 (1 + |f|)`: `f` unchanged when a cyclic state moves by 0.7; for an input-affine
 /// model zero second differences in `u` (step 0.5), and the differences `f(x, u + e_j) −
-/// f(x, u)` unchanged when a state outside the gain's moves by 0.7. A wrong claim would give
-/// wrong derivatives, so the transcriptions refuse it.
+/// f(x, u)` unchanged when a state outside the gain's moves by 0.7. For a model that
+/// [provides its derivatives](StateSpace::provides_derivatives), its `f`, Jacobian and
+/// Hessian (of pseudo-random weights) equal the dual passes through [`StateSpace::rhs`]
+/// within `1e-8 (1 + max |·|)`. A wrong claim would give wrong derivatives, so the
+/// transcriptions refuse it.
 ///
 /// # Errors
 /// [`OcpError::InvalidSetting`] naming the claim; a state index out of range.
@@ -147,9 +242,15 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
             }
         }
     }
-    if cyclic.is_empty() && gain.is_none() {
+    let exact = m.provides_derivatives();
+    if cyclic.is_empty() && gain.is_none() && !exact {
         return Ok(());
     }
+    let nz = nx + nu;
+    let mut dual = PointDerivatives::dual(m);
+    let mut own = m.scratch::<f64>();
+    let (mut fd, mut jd, mut je) = (vec![0.0; nx], vec![0.0; nx * nz], vec![0.0; nx * nz]);
+    let (mut hd, mut he) = (vec![0.0; nz * nz], vec![0.0; nz * nz]);
     let mut sc = m.scratch::<f64>();
     let (mut f0, mut f1, mut f2) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
     let mut seed = 0x2545_f491_4f6c_dd1d_u64;
@@ -219,6 +320,36 @@ pub fn check_structure<M: StateSpace>(m: &M) -> Result<()> {
                             reason: "the input gain depends on this state",
                         });
                     }
+                }
+            }
+        }
+        if exact {
+            let z: Vec<f64> = x.iter().chain(&u).copied().collect();
+            let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
+            dual.jacobian(m, &z, &mut fd, &mut jd);
+            m.rhs_jacobian(&mut own, &x, &u, &mut f1, &mut je);
+            dual.hessian(m, &z, &w, &mut hd);
+            m.rhs_hessian(&mut own, &x, &u, &w, &mut he);
+            for (name, a, b) in [
+                ("rhs_jacobian (f)", &fd, &f1),
+                ("rhs_jacobian", &jd, &je),
+                ("rhs_hessian", &hd, &he),
+            ] {
+                let scale = 1.0 + a.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
+                let dev =
+                    a.iter()
+                        .zip(b.iter())
+                        .map(|(p, q)| (p - q).abs())
+                        .fold(
+                            0.0_f64,
+                            |s, v| if v.is_nan() { f64::INFINITY } else { s.max(v) },
+                        );
+                if dev > 1e-8 * scale {
+                    return Err(OcpError::InvalidSetting {
+                        name,
+                        value: dev,
+                        reason: "differs from the dual passes through rhs (largest deviation)",
+                    });
                 }
             }
         }
@@ -295,6 +426,9 @@ impl RobotStateSpace {
 pub struct RobotScratch<S: RealField + Copy> {
     ws: Workspace<S>,
     tau: Vec<S>,
+    /// Buffers of the exact derivatives ([`StateSpace::rhs_jacobian`]), made at their first
+    /// use (only scratches in `f64` use them).
+    derivatives: Option<Box<RobotDerivatives>>,
 }
 
 impl StateSpace for RobotStateSpace {
@@ -305,13 +439,7 @@ impl StateSpace for RobotStateSpace {
     /// axis, which changes neither the mass matrix nor the Coriolis, gravity, friction or
     /// drive terms.
     fn cyclic_states(&self) -> Vec<usize> {
-        let Some(j) = self.model.kinematics().joints().first() else {
-            return Vec::new();
-        };
-        let g = self.model.gravity();
-        let axis = j.origin.rotation * j.axis;
-        let vertical = axis.cross(&g).norm() <= 1e-12 * g.norm();
-        if !j.kind.is_prismatic() && vertical {
+        if crate::point::first_joint_cyclic(&self.model) {
             vec![0]
         } else {
             Vec::new()
@@ -336,7 +464,42 @@ impl StateSpace for RobotStateSpace {
         RobotScratch {
             ws: Workspace::new(&self.model),
             tau: vec![S::zero(); self.model.dof()],
+            derivatives: None,
         }
+    }
+
+    /// The forward dynamics' derivatives from the inverse dynamics (adjoint RNEA, implicit
+    /// function theorem; see the crate's `robot_derivatives` module).
+    fn provides_derivatives(&self) -> bool {
+        true
+    }
+
+    fn rhs_jacobian(
+        &self,
+        s: &mut RobotScratch<f64>,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        jac: &mut [f64],
+    ) {
+        let nu = self.actuated.len();
+        s.derivatives
+            .get_or_insert_with(|| Box::new(RobotDerivatives::new(&self.model, nu)))
+            .jacobian(&self.model, &self.actuated, x, u, xdot, jac);
+    }
+
+    fn rhs_hessian(
+        &self,
+        s: &mut RobotScratch<f64>,
+        x: &[f64],
+        u: &[f64],
+        weights: &[f64],
+        hess: &mut [f64],
+    ) {
+        let nu = self.actuated.len();
+        s.derivatives
+            .get_or_insert_with(|| Box::new(RobotDerivatives::new(&self.model, nu)))
+            .hessian(&self.model, &self.actuated, x, u, weights, hess);
     }
 
     fn rhs<S: RealField + Copy>(&self, s: &mut RobotScratch<S>, x: &[S], u: &[S], xdot: &mut [S]) {
@@ -383,7 +546,12 @@ pub(crate) fn second_order_pair(
 
 /// The dual passes of `f`'s derivatives at one point under the model's structure claims:
 /// Jacobian columns (the non-cyclic arguments) and Hessian pairs ([`second_order_pair`]).
+/// A model that [provides its derivatives](StateSpace::provides_derivatives) counts as one
+/// pass for each.
 pub(crate) fn point_passes<M: StateSpace>(m: &M) -> (usize, usize) {
+    if m.provides_derivatives() {
+        return (1, 1);
+    }
     let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
     let cyclic = m.cyclic_states();
     let skip: Vec<bool> = (0..nz).map(|i| cyclic.contains(&i)).collect();
@@ -416,10 +584,23 @@ pub(crate) struct PointDerivatives<M: StateSpace> {
     out1: Vec<Dual64>,
     z2: Vec<HyperDual64>,
     out2: Vec<HyperDual64>,
+    /// The model's own derivatives ([`StateSpace::provides_derivatives`]) in place of the
+    /// dual passes, with their scratch and a unit weight vector.
+    exact: Option<M::Scratch<f64>>,
+    unit: Vec<f64>,
 }
 
 impl<M: StateSpace> PointDerivatives<M> {
     pub(crate) fn new(m: &M) -> Self {
+        let mut d = Self::dual(m);
+        if m.provides_derivatives() {
+            d.exact = Some(m.scratch());
+        }
+        d
+    }
+
+    /// Dual passes only, also for a model that provides its derivatives (to check them).
+    pub(crate) fn dual(m: &M) -> Self {
         let (nx, nz) = (m.num_states(), m.num_states() + m.num_inputs());
         let mut skip = vec![false; nz];
         for i in m.cyclic_states() {
@@ -444,12 +625,18 @@ impl<M: StateSpace> PointDerivatives<M> {
             out1: vec![Dual64::from(0.0); nx],
             z2: vec![HyperDual64::from(0.0); nz],
             out2: vec![HyperDual64::from(0.0); nx],
+            exact: None,
+            unit: vec![0.0; nx],
         }
     }
 
     /// `∂f/∂z` at `z` into `jac` (row-major `nx × nz`) and `f(z)` into `value`.
     pub(crate) fn jacobian(&mut self, m: &M, z: &[f64], value: &mut [f64], jac: &mut [f64]) {
         let (nx, nz) = (self.nx, self.nz);
+        if let Some(s) = &mut self.exact {
+            m.rhs_jacobian(s, &z[..nx], &z[nx..nz], value, &mut jac[..nx * nz]);
+            return;
+        }
         for (d, &v) in self.z1.iter_mut().zip(z) {
             *d = Dual64::from(v);
         }
@@ -474,6 +661,16 @@ impl<M: StateSpace> PointDerivatives<M> {
     /// `∇²(weightsᵀ f)` at `z` into `hess` (row-major `nz × nz`).
     pub(crate) fn hessian(&mut self, m: &M, z: &[f64], weights: &[f64], hess: &mut [f64]) {
         let (nx, nz) = (self.nx, self.nz);
+        if let Some(s) = &mut self.exact {
+            m.rhs_hessian(
+                s,
+                &z[..nx],
+                &z[nx..nz],
+                &weights[..nx],
+                &mut hess[..nz * nz],
+            );
+            return;
+        }
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }
@@ -495,6 +692,21 @@ impl<M: StateSpace> PointDerivatives<M> {
     /// same `nz (nz + 1) / 2` hyper-dual passes as [`PointDerivatives::hessian`].
     pub(crate) fn output_hessians(&mut self, m: &M, z: &[f64], hess: &mut [f64]) {
         let (nx, nz) = (self.nx, self.nz);
+        if let Some(s) = &mut self.exact {
+            let nn = nz * nz;
+            for o in 0..nx {
+                self.unit.fill(0.0);
+                self.unit[o] = 1.0;
+                m.rhs_hessian(
+                    s,
+                    &z[..nx],
+                    &z[nx..nz],
+                    &self.unit,
+                    &mut hess[o * nn..(o + 1) * nn],
+                );
+            }
+            return;
+        }
         for (d, &v) in self.z2.iter_mut().zip(z) {
             *d = HyperDual64::from(v);
         }

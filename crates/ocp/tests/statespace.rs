@@ -541,3 +541,198 @@ fn robot_cyclic_states_follow_the_first_axis() {
     assert_eq!(weightless.cyclic_states(), vec![0]);
     assert!(bahn_ocp::check_structure(&weightless).is_ok());
 }
+
+/// The robot's own derivatives of `f` (inverse dynamics, adjoint RNEA, implicit function
+/// theorem) equal forward-mode dual passes through `rhs`, written out here: `Dual64` columns
+/// for the Jacobian and `HyperDual64` pairs for the Hessian of a weighted sum, at
+/// pseudo-random states of the Furuta pendulum, the SCARA4 with its drives and friction, and
+/// the UR5e with three of its six joints actuated (the input selection).
+#[test]
+fn robot_derivatives_equal_dual_passes_through_rhs() {
+    use num_dual::{Dual64, HyperDual64};
+    let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
+    let ur5e =
+        DynamicModel::from_urdf_file(format!("{robots}/ur5e.urdf"), "world", "tool0").unwrap();
+    let cases = [
+        RobotStateSpace::new(furuta_model(), vec![0]).unwrap(),
+        RobotStateSpace::new(bahn_ocp::scara4::model(robots).unwrap(), vec![0, 1, 2, 3]).unwrap(),
+        RobotStateSpace::new(ur5e, vec![0, 2, 4]).unwrap(),
+    ];
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for sys in &cases {
+        assert!(sys.provides_derivatives());
+        let (nx, nu) = (sys.num_states(), sys.num_inputs());
+        let nz = nx + nu;
+        let mut own = sys.scratch::<f64>();
+        let mut s1 = sys.scratch::<Dual64>();
+        let mut s2 = sys.scratch::<HyperDual64>();
+        // 20 points, more than the robot's cache of first-order results holds, with the
+        // Hessian before or after the Jacobian; then the first and the last point again
+        let points: Vec<(Vec<f64>, Vec<f64>)> = (0..20)
+            .map(|_| {
+                (
+                    (0..nz).map(|_| 2.0 * rnd()).collect(),
+                    (0..nx).map(|_| rnd()).collect(),
+                )
+            })
+            .collect();
+        let mut first = Vec::new();
+        for (k, (z, w)) in points.iter().chain([&points[0], &points[19]]).enumerate() {
+            let (x, u) = z.split_at(nx);
+            let (mut f, mut jac, mut hess) =
+                (vec![0.0; nx], vec![0.0; nx * nz], vec![0.0; nz * nz]);
+            if k % 2 == 0 {
+                sys.rhs_jacobian(&mut own, x, u, &mut f, &mut jac);
+                sys.rhs_hessian(&mut own, x, u, w, &mut hess);
+            } else {
+                sys.rhs_hessian(&mut own, x, u, w, &mut hess);
+                sys.rhs_jacobian(&mut own, x, u, &mut f, &mut jac);
+            }
+            if k >= 20 {
+                let again = &first[if k == 20 { 0 } else { 19 }];
+                assert_eq!(&(f, jac, hess), again, "a point revisited");
+                continue;
+            }
+            let mut out1 = vec![Dual64::from(0.0); nx];
+            let mut worst: f64 = 0.0;
+            let jscale = 1.0 + jac.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for c in 0..nz {
+                let zd: Vec<Dual64> = (0..nz)
+                    .map(|i| Dual64::new(z[i], if i == c { 1.0 } else { 0.0 }))
+                    .collect();
+                sys.rhs(&mut s1, &zd[..nx], &zd[nx..], &mut out1);
+                for r in 0..nx {
+                    assert!((out1[r].re - f[r]).abs() <= 1e-12 * (1.0 + f[r].abs()));
+                    worst = worst.max((out1[r].eps - jac[r * nz + c]).abs() / jscale);
+                }
+            }
+            assert!(
+                worst <= 1e-11,
+                "Jacobian deviates by {worst:.2e} (relative)"
+            );
+            let hscale = 1.0 + hess.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let mut out2 = vec![HyperDual64::from(0.0); nx];
+            worst = 0.0;
+            for a in 0..nz {
+                for b in a..nz {
+                    let zh: Vec<HyperDual64> = (0..nz)
+                        .map(|i| {
+                            let e1 = if i == a { 1.0 } else { 0.0 };
+                            let e2 = if i == b { 1.0 } else { 0.0 };
+                            HyperDual64::new(z[i], e1, e2, 0.0)
+                        })
+                        .collect();
+                    sys.rhs(&mut s2, &zh[..nx], &zh[nx..], &mut out2);
+                    let h: f64 = (0..nx).map(|r| w[r] * out2[r].eps1eps2).sum();
+                    worst = worst
+                        .max((h - hess[a * nz + b]).abs() / hscale)
+                        .max((h - hess[b * nz + a]).abs() / hscale);
+                }
+            }
+            assert!(worst <= 1e-10, "Hessian deviates by {worst:.2e} (relative)");
+            first.push((f, jac, hess));
+        }
+        assert!(check_structure(sys).is_ok());
+    }
+}
+
+/// A model's own derivatives are checked at construction: a Hessian or a Jacobian off by
+/// 1e-6 relative, or a claim without the methods (their defaults write NaN), is refused
+/// naming the method, by `check_structure` and by the transcriptions.
+#[test]
+fn wrong_model_derivatives_are_refused() {
+    struct Off {
+        robot: RobotStateSpace,
+        jacobian: f64,
+        hessian: f64,
+        implemented: bool,
+    }
+    impl StateSpace for Off {
+        type Scratch<S: RealField + Copy> = RobotScratch<S>;
+        fn num_states(&self) -> usize {
+            self.robot.num_states()
+        }
+        fn num_inputs(&self) -> usize {
+            self.robot.num_inputs()
+        }
+        fn scratch<S: RealField + Copy>(&self) -> RobotScratch<S> {
+            self.robot.scratch()
+        }
+        fn rhs<S: RealField + Copy>(
+            &self,
+            s: &mut RobotScratch<S>,
+            x: &[S],
+            u: &[S],
+            xd: &mut [S],
+        ) {
+            self.robot.rhs(s, x, u, xd)
+        }
+        fn provides_derivatives(&self) -> bool {
+            true
+        }
+        fn rhs_jacobian(
+            &self,
+            s: &mut RobotScratch<f64>,
+            x: &[f64],
+            u: &[f64],
+            xd: &mut [f64],
+            jac: &mut [f64],
+        ) {
+            if self.implemented {
+                self.robot.rhs_jacobian(s, x, u, xd, jac);
+                jac.iter_mut().for_each(|v| *v *= self.jacobian);
+            } else {
+                xd.fill(f64::NAN);
+                jac.fill(f64::NAN);
+            }
+        }
+        fn rhs_hessian(
+            &self,
+            s: &mut RobotScratch<f64>,
+            x: &[f64],
+            u: &[f64],
+            w: &[f64],
+            h: &mut [f64],
+        ) {
+            if self.implemented {
+                self.robot.rhs_hessian(s, x, u, w, h);
+                h.iter_mut().for_each(|v| *v *= self.hessian);
+            } else {
+                h.fill(f64::NAN);
+            }
+        }
+    }
+    let off = |jacobian, hessian, implemented| Off {
+        robot: RobotStateSpace::new(furuta_model(), vec![0]).unwrap(),
+        jacobian,
+        hessian,
+        implemented,
+    };
+    assert!(check_structure(&off(1.0, 1.0, true)).is_ok());
+    for (model, name) in [
+        (off(1.0 + 1e-6, 1.0, true), "rhs_jacobian"),
+        (off(1.0, 1.0 + 1e-6, true), "rhs_hessian"),
+        (off(1.0, 1.0, false), "rhs_jacobian (f)"),
+    ] {
+        match check_structure(&model) {
+            Err(OcpError::InvalidSetting { name: got, .. }) => assert_eq!(got, name),
+            other => panic!("expected {name} refused, got {other:?}"),
+        }
+        let spec = StateSpaceSpec::new(
+            model,
+            StateTranscription::MultipleShooting { substeps: 1 },
+            10,
+            Duration::Fixed(1.0),
+        );
+        assert!(matches!(
+            StateSpaceProblem::new(spec),
+            Err(OcpError::InvalidSetting { .. })
+        ));
+    }
+}
