@@ -331,7 +331,7 @@ struct Defect<M: StateSpace, const NV: usize> {
     /// Collocation with a fixed duration: the Hessian from derivatives of `f` at the nodes
     /// and the midpoint (see [`NodeScratch::collocation_hessian`]).
     nodes: Option<RefCell<NodeScratch<M>>>,
-    /// Multiple shooting with a fixed duration, where the point structure of `f` makes it
+    /// Multiple shooting (fixed or free duration), where the point structure of `f` makes it
     /// cheaper: the interval's RK4 differentiated stage-wise ([`StageScratch`]), one scratch
     /// per interval so that the Hessian reuses the forward pass of the Jacobian at the same
     /// point.
@@ -693,12 +693,15 @@ fn defect_evaluator<M: StateSpace + 'static>(
     let nx = shape.nx;
     let known = known_columns(&shape, &m.cyclic_states(), nv);
     let stages = match (shape.transcription, shape.fixed_t) {
-        (StateTranscription::MultipleShooting { substeps }, Some(t))
+        (StateTranscription::MultipleShooting { substeps }, fixed)
             if point_passes(m).1 < through_pairs(&known) =>
         {
             let steps = substeps.max(1);
-            let h = t / (shape.intervals * steps) as f64;
-            let sim = Sim::held(nx, shape.nu, steps, h);
+            let n = (shape.intervals * steps) as f64;
+            let sim = match fixed {
+                Some(t) => Sim::held(nx, shape.nu, steps, t / n),
+                None => Sim::held_free(nx, shape.nu, steps, 1.0 / n),
+            };
             let scratch = (0..shape.intervals)
                 .map(|_| RefCell::new(StageScratch::new(m, &sim)))
                 .collect();
@@ -1546,47 +1549,50 @@ mod tests {
         }
     }
 
-    /// Multiple shooting with a fixed duration on the Furuta robot (whose structure claims
-    /// make the stage-wise derivatives cheaper: 7 pairs per stage against 10 through the
-    /// defect) equals the dual passes through the defect, also when the Hessian reuses the
-    /// forward pass of the Jacobian at the same point and when intervals alternate.
+    /// Stage-wise multiple shooting equals the dual passes through the defect — on the
+    /// Furuta robot (its own derivatives of `f`) with a fixed and with a free duration, and
+    /// on a toy model (dual passes of `f`) with a free one — also when the Hessian reuses the
+    /// forward pass of the Jacobian at the same point and when intervals alternate. With a
+    /// free duration the products of the step with the stage rates add curvature in `T`.
     #[test]
     fn stage_wise_shooting_equals_the_dual_passes() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
         let model =
             bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
         let furuta = crate::furuta::system(model).unwrap();
-        let (nx, nu) = (4, 1);
-        let nv = nx + nu;
+        // the robot (its own derivatives of f) with a fixed and with a free duration (the last
+        // block input), and a toy model (dual passes) with a free one: its 6 pairs per stage
+        // are not fewer than the 6 through a defect of fixed duration
+        stage_wise_shooting_case(&furuta, Some(2.6), 17);
+        stage_wise_shooting_case(&furuta, None, 17);
+        stage_wise_shooting_case(&Wobbly, None, 5);
+    }
+
+    fn stage_wise_shooting_case<M: StateSpace + 'static>(m: &M, fixed_t: Option<f64>, seed: u64) {
+        let mut seed = seed;
+        let furuta = m;
+        let (nx, nu) = (m.num_states(), m.num_inputs());
+        let nv = nx + nu + usize::from(fixed_t.is_none());
+        let shape = || Shape {
+            transcription: StateTranscription::MultipleShooting { substeps: 3 },
+            nx,
+            nu,
+            intervals: 5,
+            fixed_t,
+        };
         assert!(
-            point_passes(&furuta).1
-                < through_pairs(&known_columns(
-                    &Shape {
-                        transcription: StateTranscription::MultipleShooting { substeps: 3 },
-                        nx,
-                        nu,
-                        intervals: 5,
-                        fixed_t: Some(2.6),
-                    },
-                    &furuta.cyclic_states(),
-                    nv
-                ))
+            point_passes(furuta).1
+                < through_pairs(&known_columns(&shape(), &m.cyclic_states(), nv))
         );
-        let d = defect_evaluator(
-            &furuta,
-            Shape {
-                transcription: StateTranscription::MultipleShooting { substeps: 3 },
-                nx,
-                nu,
-                intervals: 5,
-                fixed_t: Some(2.6),
-            },
-            nv,
-        )
-        .unwrap();
-        let mut seed = 17_u64;
+        let d = defect_evaluator(furuta, shape(), nv).unwrap();
         let points: Vec<Vec<f64>> = (0..3)
-            .map(|_| (0..nv).map(|_| uniform(&mut seed)).collect())
+            .map(|_| {
+                let mut v: Vec<f64> = (0..nv).map(|_| uniform(&mut seed)).collect();
+                if fixed_t.is_none() {
+                    v[nv - 1] += 1.0; // a duration of 0.5 to 1.5 s
+                }
+                v
+            })
             .collect();
         // interval k at point k % 3, Jacobian first (the Hessian then reuses its pass) or not
         for (k, jacobian_first) in [(0, true), (1, false), (2, true), (0, true), (4, false)] {
@@ -1595,16 +1601,23 @@ mod tests {
             let (mut jac, mut jac_ref) = (vec![0.0; nx * nv], vec![0.0; nx * nv]);
             let (mut hess, mut hess_ref) = (vec![0.0; nv * nv], vec![0.0; nv * nv]);
             if jacobian_first {
-                d.jacobian(&furuta, k, v, &mut jac);
-                d.hessian(&furuta, k, v, &w, &mut hess);
+                d.jacobian(furuta, k, v, &mut jac);
+                d.hessian(furuta, k, v, &w, &mut hess);
             } else {
-                d.hessian(&furuta, k, v, &w, &mut hess);
-                d.jacobian(&furuta, k, v, &mut jac);
+                d.hessian(furuta, k, v, &w, &mut hess);
+                d.jacobian(furuta, k, v, &mut jac);
             }
-            d.jacobian_reference(&furuta, v, &mut jac_ref);
-            d.hessian_reference(&furuta, v, &w, &mut hess_ref);
+            d.jacobian_reference(furuta, v, &mut jac_ref);
+            d.hessian_reference(furuta, v, &w, &mut hess_ref);
             for (what, a, b) in [("Jacobian", &jac, &jac_ref), ("Hessian", &hess, &hess_ref)] {
-                assert_matches(&format!("interval {k} {what}"), a, b, nv, 1e-12, 1.0);
+                assert_matches(
+                    &format!("nv {nv}, T {fixed_t:?}: interval {k} {what}"),
+                    a,
+                    b,
+                    nv,
+                    1e-12,
+                    1.0,
+                );
             }
         }
     }

@@ -199,6 +199,9 @@ trait TerminalDerivatives<M> {
     fn stage_wise(&self) -> (bool, bool);
 }
 
+/// The weights `b_r` of the RK4 stage rates in the step.
+const RK4_B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+
 /// The RK4 stage `r` (0..4) of a step: the basis slot of its input (step start, middle,
 /// end) and the factor of the previous stage's rate in its state (`x + c k_{r−1}`).
 fn stage_layout(r: usize, h: f64) -> (usize, f64) {
@@ -223,6 +226,10 @@ fn stage_layout(r: usize, h: f64) -> (usize, f64) {
 ///   other operation of RK4 is linear with constant coefficients, so only `f` has
 ///   curvature) — `nz (nz + 1)/2` hyper-dual passes of `f` per stage instead of
 ///   `na (na + 1)/2` passes through the simulation.
+/// * A free duration ([`Sim::held_free`], `T` the last coefficient, `h = h_T T`): the stage
+///   states `x + c_r h k_{r−1}` and the update `x + h Σ b_r k_r` get `c_r h_T k_{r−1}` and
+///   `h_T Σ b_r k_r` in their `T` columns, and each product of `h` with a rate, with adjoint
+///   `ȳ`, adds `h_T Kᵀȳ` to the Hessian's row and column of `T`.
 pub(crate) struct StageScratch<M: StateSpace> {
     nx: usize,
     nz: usize,
@@ -239,6 +246,9 @@ pub(crate) struct StageScratch<M: StateSpace> {
     xs: Vec<f64>,
     k: Vec<f64>,
     ks: Vec<f64>,
+    /// With a free duration, `K_s = ∂k_s/∂a` of every stage (row-major `nx × na`; empty
+    /// otherwise): the Hessian's terms of the products of the step with the rates.
+    kall: Vec<f64>,
     /// Adjoints `x̄`, `k̄_r`, `z̄`; `∇²(λᵀf)(z_s)` and its product with `S_s`.
     xbar: Vec<f64>,
     kbar: Vec<f64>,
@@ -267,6 +277,11 @@ impl<M: StateSpace> StageScratch<M> {
             xs: vec![0.0; nx * na],
             k: vec![0.0; 4 * nx],
             ks: vec![0.0; 4 * nx * na],
+            kall: if sim.free_duration {
+                vec![0.0; stages * nx * na]
+            } else {
+                Vec::new()
+            },
             xbar: vec![0.0; nx],
             kbar: vec![0.0; 4 * nx],
             zbar: vec![0.0; nz],
@@ -300,11 +315,16 @@ impl<M: StateSpace> StageScratch<M> {
         } else {
             self.x.copy_from_slice(&sim.x0);
         }
-        let h = sim.h;
+        // with a free duration `h = h_T T` (`h_t` = ∂h/∂T), the last coefficient: the stage
+        // states `x + c_r h k_{r−1}` and the update `x + h Σ b_r k_r` get `c_r h_t k_{r−1}`
+        // and `h_t Σ b_r k_r` in their `T` column
+        let (h, h_t) = sim.step(a);
+        let t_col = na - 1;
         for i in 0..sim.steps {
             for r in 0..4 {
                 let s = 4 * i + r;
                 let (slot, c) = stage_layout(r, h);
+                let c_t = stage_layout(r, h_t).1;
                 let slot = 2 * i + slot;
                 let phi = if sim.held {
                     &[][..]
@@ -322,6 +342,9 @@ impl<M: StateSpace> StageScratch<M> {
                         let prev = &self.ks[((r - 1) * nx + q) * na..((r - 1) * nx + q + 1) * na];
                         for (v, &p) in row.iter_mut().zip(prev) {
                             *v += c * p;
+                        }
+                        if h_t != 0.0 {
+                            row[t_col] += c_t * self.k[(r - 1) * nx + q];
                         }
                     }
                 }
@@ -354,6 +377,9 @@ impl<M: StateSpace> StageScratch<M> {
                         }
                     }
                 }
+                if h_t != 0.0 {
+                    self.kall[s * nx * na..(s + 1) * nx * na].copy_from_slice(kr);
+                }
             }
             let w = [h / 6.0, h / 3.0, h / 3.0, h / 6.0];
             for q in 0..nx {
@@ -362,6 +388,9 @@ impl<M: StateSpace> StageScratch<M> {
                     let kr = &self.ks[(r * nx + q) * na..(r * nx + q + 1) * na];
                     for (v, &d) in self.xs[q * na..(q + 1) * na].iter_mut().zip(kr) {
                         *v += w[r] * d;
+                    }
+                    if h_t != 0.0 {
+                        self.xs[q * na + t_col] += RK4_B[r] * h_t * self.k[r * nx + q];
                     }
                 }
             }
@@ -379,14 +408,29 @@ impl<M: StateSpace> StageScratch<M> {
     pub(crate) fn hessian(&mut self, sim: &Sim, m: &M, a: &[f64], w: &[f64], hess: &mut [f64]) {
         self.forward(sim, m, a);
         let (nx, nz, na) = (self.nx, self.nz, self.na);
-        let h = sim.h;
+        let (h, h_t) = sim.step(a);
+        let t_col = na - 1;
         hess[..na * na].fill(0.0);
         self.xbar.copy_from_slice(w);
-        let weights = [h / 6.0, h / 3.0, h / 3.0, h / 6.0];
+        let weights = RK4_B.map(|b| b * h);
+        // with a free duration, the curvature of the products `h(T) k` (h linear in T): a
+        // product with adjoint ȳ adds `h_t Kᵀȳ` to the row and the column of T
+        let add_product = |hess: &mut [f64], kall: &[f64], s: usize, ybar: &[f64], f: f64| {
+            let ks = &kall[s * nx * na..(s + 1) * nx * na];
+            for e in 0..na {
+                let g: f64 = f * (0..nx).map(|q| ks[q * na + e] * ybar[q]).sum::<f64>();
+                hess[t_col * na + e] += g;
+                hess[e * na + t_col] += g;
+            }
+        };
         for i in (0..sim.steps).rev() {
             for r in 0..4 {
                 for q in 0..nx {
                     self.kbar[r * nx + q] = weights[r] * self.xbar[q];
+                }
+                if h_t != 0.0 {
+                    // x⁺ = x + h Σ b_r k_r: adjoint b_r x̄⁺
+                    add_product(hess, &self.kall, 4 * i + r, &self.xbar, RK4_B[r] * h_t);
                 }
             }
             for r in (0..4).rev() {
@@ -397,6 +441,11 @@ impl<M: StateSpace> StageScratch<M> {
                 // z̄ = J_sᵀ λ_s
                 for l in 0..nz {
                     self.zbar[l] = (0..nx).map(|q| jac[q * nz + l] * lam[q]).sum();
+                }
+                if h_t != 0.0 && r > 0 {
+                    // the stage state x + c_r h k_{r−1}: adjoint c_r z̄_x
+                    let c_t = stage_layout(r, h_t).1;
+                    add_product(hess, &self.kall, s - 1, &self.zbar[..nx], c_t);
                 }
                 let z = &self.z[s * nz..(s + 1) * nz];
                 self.point.hessian(m, z, lam, &mut self.hz);
@@ -450,6 +499,10 @@ pub(crate) struct Sim {
     /// interval; `x0`, `nb` and `phi` unused) instead of basis coefficients from the fixed
     /// `x0`.
     pub(crate) held: bool,
+    /// A held simulation whose duration is free: the last coefficient is `T`, the step is
+    /// `h · T` (`h` then the step per second of duration), so that the coefficients are
+    /// `(x(0), u, T)` — a multiple-shooting interval with a free duration.
+    pub(crate) free_duration: bool,
 }
 
 impl Sim {
@@ -465,13 +518,32 @@ impl Sim {
             x0: Vec::new(),
             phi: Vec::new(),
             held: true,
+            free_duration: false,
+        }
+    }
+
+    /// [`Sim::held`] with a free duration: `steps` RK4 steps of `h_per_t · T` with the
+    /// coefficients `(x(0), u, T)`.
+    pub(crate) fn held_free(nx: usize, nu: usize, steps: usize, h_per_t: f64) -> Self {
+        Sim {
+            free_duration: true,
+            ..Self::held(nx, nu, steps, h_per_t)
+        }
+    }
+
+    /// The step length at the coefficients `a`, and its derivative by `T` (0 when fixed).
+    fn step(&self, a: &[f64]) -> (f64, f64) {
+        if self.free_duration {
+            (self.h * a[a.len() - 1], self.h)
+        } else {
+            (self.h, 0.0)
         }
     }
 
     /// Number of coefficients.
     fn coefficients(&self) -> usize {
         if self.held {
-            self.nx + self.nu
+            self.nx + self.nu + usize::from(self.free_duration)
         } else {
             self.nu * self.nb
         }
@@ -756,6 +828,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             x0: spec.initial_state.clone(),
             phi,
             held: false,
+            free_duration: false,
         };
         let m = &spec.model;
         let nx = m.num_states();
