@@ -328,7 +328,7 @@ struct Defect<M: StateSpace, const NV: usize> {
     f: RefCell<Ctx<M, f64>>,
     d1: ScalarPasses<Ctx<M, Dual64>, Dual64, NV>,
     d2: ScalarPasses<Ctx<M, HyperDual64>, HyperDual64, NV>,
-    /// Collocation with a fixed duration: the Hessian from derivatives of `f` at the nodes
+    /// Collocation (fixed or free duration): the derivatives from derivatives of `f` at the nodes
     /// and the midpoint (see [`NodeScratch::collocation_hessian`]).
     nodes: Option<RefCell<NodeScratch<M>>>,
     /// Multiple shooting (fixed or free duration), where the point structure of `f` makes it
@@ -386,8 +386,10 @@ struct NodeScratch<M: StateSpace> {
     jc: Vec<f64>,
     /// `∂z_c/∂v` (row-major `nz × 2 nz`).
     jz: Vec<f64>,
-    /// `∇_x(wᵀf)(z_c)`, the weights and the weighted Hessians (`nz × nz`).
+    /// `∇_x(wᵀf)(z_c)` and `∇_z(wᵀf)(z_c)`, the weights and the weighted Hessians
+    /// (`nz × nz`).
     g: Vec<f64>,
+    gz: Vec<f64>,
     weights: Vec<f64>,
     hz: Vec<f64>,
     /// `H_c J_z` (`nz × 2 nz`).
@@ -408,11 +410,12 @@ impl<M: StateSpace> NodeScratch<M> {
             ja: vec![0.0; nx * nz],
             jb: vec![0.0; nx * nz],
             jc: vec![0.0; nx * nz],
-            jz: vec![0.0; nz * 2 * nz],
+            jz: vec![0.0; nz * (2 * nz + 1)],
             g: vec![0.0; nx],
+            gz: vec![0.0; nz],
             weights: vec![0.0; nx],
             hz: vec![0.0; nz * nz],
-            hj: vec![0.0; nz * 2 * nz],
+            hj: vec![0.0; nz * (2 * nz + 1)],
         }
     }
 
@@ -432,10 +435,13 @@ impl<M: StateSpace> NodeScratch<M> {
         self.points.hessian(m, z, &self.weights, &mut self.hz);
     }
 
-    /// The Hermite–Simpson midpoint `z_c` of `v = (a, b)` with the step `h`, the Jacobians
-    /// of `f` at a, b and z_c, and `J_z = ∂z_c/∂v`.
-    fn midpoint_derivatives(&mut self, m: &M, h: f64, a: &[f64], b: &[f64]) {
-        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
+    /// The Hermite–Simpson midpoint `z_c` of `v = (a, b[, T])` with the step `h` (and
+    /// `h_t = ∂h/∂T`, 0 for a fixed duration), the Jacobians of `f` at a, b and z_c, and
+    /// `J_z = ∂z_c/∂v` (row-major `nz × nvf`, `nvf = 2 nz` or `2 nz + 1` with the `T`
+    /// column `h_t/8 (f_a − f_b)`).
+    fn midpoint_derivatives(&mut self, m: &M, h: f64, h_t: f64, a: &[f64], b: &[f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        let nvf = 2 * nz + usize::from(h_t != 0.0);
         // f at the nodes comes with their Jacobians
         self.jacobian_at(m, a, 0);
         self.jacobian_at(m, b, 1);
@@ -448,9 +454,9 @@ impl<M: StateSpace> NodeScratch<M> {
         let zc = core::mem::take(&mut self.zc);
         self.jacobian_at(m, &zc, 2);
         self.zc = zc;
-        self.jz.fill(0.0);
+        self.jz[..nz * nvf].fill(0.0);
         for i in 0..nz {
-            let row = &mut self.jz[i * nv..(i + 1) * nv];
+            let row = &mut self.jz[i * nvf..(i + 1) * nvf];
             row[i] = 0.5;
             row[nz + i] = 0.5;
             if i < nx {
@@ -458,26 +464,35 @@ impl<M: StateSpace> NodeScratch<M> {
                     row[c] += 0.125 * h * self.ja[i * nz + c];
                     row[nz + c] -= 0.125 * h * self.jb[i * nz + c];
                 }
+                if h_t != 0.0 {
+                    row[2 * nz] = 0.125 * h_t * (self.fa[i] - self.fb[i]);
+                }
             }
         }
     }
 
-    /// The Jacobian (row-major `nx × 2nz`) of a trapezoidal or Hermite–Simpson defect with
-    /// the fixed step `h` from `f`'s Jacobians at the nodes (and the midpoint):
+    /// The Jacobian (row-major `nx × nvf`) of a trapezoidal or Hermite–Simpson defect with
+    /// the step `h` from `f`'s Jacobians at the nodes (and the midpoint):
     /// `∂d/∂a = −[I 0] − h/2 J_a`, `∂d/∂b = [I 0] − h/2 J_b` (trapezoidal);
-    /// `∂d/∂v = [−I 0 I 0] − h/6 (J_a ⊕ J_b + 4 J_c J_z)` (Hermite–Simpson).
+    /// `∂d/∂v = [−I 0 I 0] − h/6 (J_a ⊕ J_b + 4 J_c J_z)` (Hermite–Simpson). With a free
+    /// duration (`h = h_t T`, `h_t ≠ 0`, `v = (a, b, T)`) the `T` column is
+    /// `−h_t/2 (f_a + f_b)`, resp. `−h_t/6 (f_a + 4 f_c + f_b) − 2h/3 J_c ∂z_c/∂T`.
+    #[allow(clippy::too_many_arguments)]
     fn collocation_jacobian(
         &mut self,
         m: &M,
         hermite_simpson: bool,
         h: f64,
+        h_t: f64,
         v: &[f64],
         jac: &mut [f64],
     ) {
-        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
-        let (a, b) = (&v[..nz], &v[nz..nv]);
+        let (nx, nz) = (self.nx, self.nz);
+        let free = h_t != 0.0;
+        let nvf = 2 * nz + usize::from(free);
+        let (a, b) = (&v[..nz], &v[nz..2 * nz]);
         let wnode = if hermite_simpson {
-            self.midpoint_derivatives(m, h, a, b);
+            self.midpoint_derivatives(m, h, h_t, a, b);
             -h / 6.0
         } else {
             self.jacobian_at(m, a, 0);
@@ -485,18 +500,25 @@ impl<M: StateSpace> NodeScratch<M> {
             -0.5 * h
         };
         for i in 0..nx {
-            let row = &mut jac[i * nv..(i + 1) * nv];
+            let row = &mut jac[i * nvf..(i + 1) * nvf];
             for c in 0..nz {
                 row[c] = wnode * self.ja[i * nz + c];
                 row[nz + c] = wnode * self.jb[i * nz + c];
             }
             row[i] -= 1.0;
             row[nz + i] += 1.0;
+            if free {
+                row[2 * nz] = if hermite_simpson {
+                    -h_t / 6.0 * (self.fa[i] + 4.0 * self.fz[i] + self.fb[i])
+                } else {
+                    -0.5 * h_t * (self.fa[i] + self.fb[i])
+                };
+            }
             if hermite_simpson {
-                for c in 0..nv {
+                for c in 0..nvf {
                     let mut acc = 0.0;
                     for k in 0..nz {
-                        acc += self.jc[i * nz + k] * self.jz[k * nv + c];
+                        acc += self.jc[i * nz + k] * self.jz[k * nvf + c];
                     }
                     row[c] += -2.0 / 3.0 * h * acc;
                 }
@@ -504,19 +526,34 @@ impl<M: StateSpace> NodeScratch<M> {
         }
     }
 
-    /// Adds `scale · hz` to the `(block, block)` diagonal block of the `2nz × 2nz` `hess`.
-    fn add_block(&self, hess: &mut [f64], block: usize, scale: f64) {
-        let (nz, nv) = (self.nz, 2 * self.nz);
+    /// Adds `scale · hz` to the `(block, block)` diagonal block of the `nvf × nvf` `hess`.
+    fn add_block(&self, hess: &mut [f64], nvf: usize, block: usize, scale: f64) {
+        let nz = self.nz;
         for r in 0..nz {
             for c in 0..nz {
-                hess[(block * nz + r) * nv + block * nz + c] += scale * self.hz[r * nz + c];
+                hess[(block * nz + r) * nvf + block * nz + c] += scale * self.hz[r * nz + c];
             }
         }
     }
 
-    /// The Hessian (row-major `2nz × 2nz`) of `wᵀ d(v)` for a trapezoidal or Hermite–Simpson
-    /// defect `d` with the fixed step `h`, `v = (x_a, u_a, x_b, u_b)`, from derivatives of `f`
-    /// at the nodes and the midpoint instead of hyper-dual pairs through the whole defect:
+    /// Adds `scale · J_nodeᵀ y` (the gradient of `yᵀ f` at node `block`, from its Jacobian
+    /// `jac`) to the row and the column of `T` (the last) in the `nvf × nvf` `hess`, at
+    /// the node's block.
+    fn add_t_cross(&self, hess: &mut [f64], nvf: usize, block: usize, y: &[f64], scale: f64) {
+        let (nx, nz) = (self.nx, self.nz);
+        let jac = if block == 0 { &self.ja } else { &self.jb };
+        let t = nvf - 1;
+        for c in 0..nz {
+            let g = scale * (0..nx).map(|i| y[i] * jac[i * nz + c]).sum::<f64>();
+            hess[t * nvf + block * nz + c] += g;
+            hess[(block * nz + c) * nvf + t] += g;
+        }
+    }
+
+    /// The Hessian (row-major `nvf × nvf`) of `wᵀ d(v)` for a trapezoidal or Hermite–Simpson
+    /// defect `d` with the step `h`, `v = (x_a, u_a, x_b, u_b[, T])`, from derivatives of
+    /// `f` at the nodes and the midpoint instead of hyper-dual pairs through the whole
+    /// defect:
     ///
     /// * trapezoidal, `d = x_b − x_a − h/2 (f_a + f_b)`: `−h/2 (∇²(wᵀf)(a) ⊕ ∇²(wᵀf)(b))`;
     /// * Hermite–Simpson, `d = x_b − x_a − h/6 (f_a + 4 f(z_c) + f_b)` with
@@ -524,49 +561,64 @@ impl<M: StateSpace> NodeScratch<M> {
     ///   `∇²(ω_aᵀf)(a) ⊕ ∇²(ω_bᵀf)(b) − 2h/3 J_zᵀ ∇²(wᵀf)(z_c) J_z`,
     ///   `ω_{a,b} = −h/6 w ∓ h²/12 g` (the curvature of `x_c` through `f_a`, `f_b`) and
     ///   `J_z = ∂z_c/∂v`.
+    ///
+    /// With a free duration (`h = h_t T`) the products of `h` with `f` add to the row and
+    /// the column of `T`: `−h_t/2 ∇(wᵀf)` at both nodes (trapezoidal); `−h_t/6 ∇(wᵀf)` at
+    /// both nodes, `−2h_t/3 ∇_v(wᵀf(z_c))` and `∓ h h_t/12 ∇(gᵀf)` at the nodes (the
+    /// products in `x_c`), with `J_z`'s `T` column in the midpoint term (Hermite–Simpson).
+    #[allow(clippy::too_many_arguments)]
     fn collocation_hessian(
         &mut self,
         m: &M,
         hermite_simpson: bool,
         h: f64,
+        h_t: f64,
         v: &[f64],
         w: &[f64],
         hess: &mut [f64],
     ) {
-        let (nx, nz, nv) = (self.nx, self.nz, 2 * self.nz);
-        hess[..nv * nv].fill(0.0);
-        let (a, b) = (&v[..nz], &v[nz..nv]);
+        let (nx, nz) = (self.nx, self.nz);
+        let free = h_t != 0.0;
+        let nvf = 2 * nz + usize::from(free);
+        hess[..nvf * nvf].fill(0.0);
+        let (a, b) = (&v[..nz], &v[nz..2 * nz]);
         if !hermite_simpson {
             for (o, &wi) in self.weights.iter_mut().zip(w) {
                 *o = -0.5 * h * wi;
             }
             self.hessian_at(m, a);
-            self.add_block(hess, 0, 1.0);
+            self.add_block(hess, nvf, 0, 1.0);
             self.hessian_at(m, b);
-            self.add_block(hess, 1, 1.0);
+            self.add_block(hess, nvf, 1, 1.0);
+            if free {
+                self.jacobian_at(m, a, 0);
+                self.jacobian_at(m, b, 1);
+                self.add_t_cross(hess, nvf, 0, w, -0.5 * h_t);
+                self.add_t_cross(hess, nvf, 1, w, -0.5 * h_t);
+            }
             return;
         }
-        self.midpoint_derivatives(m, h, a, b);
+        self.midpoint_derivatives(m, h, h_t, a, b);
         let zc = core::mem::take(&mut self.zc);
         // −2h/3 J_zᵀ H_c J_z
         self.weights.copy_from_slice(w);
         self.hessian_at(m, &zc);
         for r in 0..nz {
-            for c in 0..nv {
+            for c in 0..nvf {
                 let mut acc = 0.0;
                 for k in 0..nz {
-                    acc += self.hz[r * nz + k] * self.jz[k * nv + c];
+                    acc += self.hz[r * nz + k] * self.jz[k * nvf + c];
                 }
-                self.hj[r * nv + c] = acc;
+                self.hj[r * nvf + c] = acc;
             }
         }
-        for r in 0..nv {
-            for c in 0..nv {
+        for r in 0..nvf {
+            for c in 0..nvf {
                 let mut acc = 0.0;
                 for k in 0..nz {
-                    acc += self.jz[k * nv + r] * self.hj[k * nv + c];
+                    acc += self.jz[k * nvf + r] * self.hj[k * nvf + c];
                 }
-                hess[r * nv + c] += -2.0 / 3.0 * h * acc;
+                hess[r * nvf + c] += -2.0 / 3.0 * h * acc;
             }
         }
         // g = ∇_x(wᵀ f)(z_c) = (J_cᵀ w)_x, then the node terms with ω_a, ω_b
@@ -579,7 +631,29 @@ impl<M: StateSpace> NodeScratch<M> {
             }
             let (block, z) = if sign < 0.0 { (0, a) } else { (1, b) };
             self.hessian_at(m, z);
-            self.add_block(hess, block, 1.0);
+            self.add_block(hess, nvf, block, 1.0);
+        }
+        if free {
+            let t = nvf - 1;
+            // −2h_t/3 ∇_v(wᵀ f(z_c)) = −2h_t/3 J_zᵀ J_cᵀ w
+            for k in 0..nz {
+                self.gz[k] = (0..nx).map(|i| w[i] * self.jc[i * nz + k]).sum();
+            }
+            for c in 0..nvf {
+                let mut acc = 0.0;
+                for k in 0..nz {
+                    acc += self.gz[k] * self.jz[k * nvf + c];
+                }
+                let e = -2.0 / 3.0 * h_t * acc;
+                hess[t * nvf + c] += e;
+                hess[c * nvf + t] += e;
+            }
+            let g = core::mem::take(&mut self.g);
+            for (block, sign) in [(0, -1.0), (1, 1.0)] {
+                self.add_t_cross(hess, nvf, block, w, -h_t / 6.0);
+                self.add_t_cross(hess, nvf, block, &g, sign * h * h_t / 12.0);
+            }
+            self.g = g;
         }
         self.zc = zc;
     }
@@ -592,7 +666,7 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
         out.copy_from_slice(&c.out);
     }
 
-    /// Collocation with a fixed duration: from `f`'s Jacobians at the nodes and the
+    /// Collocation (fixed or free duration): from `f`'s Jacobians at the nodes and the
     /// midpoint ([`NodeScratch::collocation_jacobian`]); otherwise `NV` passes of `Dual64`
     /// through the integrator (cheaper than one vector-dual pass).
     fn jacobian(&self, m: &M, k: usize, v: &[f64], jac: &mut [f64]) {
@@ -600,16 +674,18 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
             st[k].borrow_mut().jacobian(sim, m, v, jac);
             return;
         }
-        if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
-            let h = t / self.shape.intervals as f64;
+        if let Some(nodes) = &self.nodes {
+            let (h, h_t) = self.collocation_step(v);
             let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
-            nodes.borrow_mut().collocation_jacobian(m, hs, h, v, jac);
+            nodes
+                .borrow_mut()
+                .collocation_jacobian(m, hs, h, h_t, v, jac);
             return;
         }
         self.jacobian_through_defect(m, v, jac);
     }
 
-    /// Collocation with a fixed duration: from derivatives of `f` at the nodes and the
+    /// Collocation (fixed or free duration): from derivatives of `f` at the nodes and the
     /// midpoint ([`NodeScratch::collocation_hessian`]); otherwise `NV (NV + 1) / 2` passes
     /// of the scalar hyper-dual number through the whole defect.
     fn hessian(&self, m: &M, k: usize, v: &[f64], weights: &[f64], hess: &mut [f64]) {
@@ -617,12 +693,12 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
             st[k].borrow_mut().hessian(sim, m, v, weights, hess);
             return;
         }
-        if let (Some(nodes), Some(t)) = (&self.nodes, self.shape.fixed_t) {
-            let h = t / self.shape.intervals as f64;
+        if let Some(nodes) = &self.nodes {
+            let (h, h_t) = self.collocation_step(v);
             let hs = self.shape.transcription == StateTranscription::HermiteSimpson;
             nodes
                 .borrow_mut()
-                .collocation_hessian(m, hs, h, v, weights, hess);
+                .collocation_hessian(m, hs, h, h_t, v, weights, hess);
             return;
         }
         self.hessian_through_defect(m, v, weights, hess);
@@ -640,6 +716,16 @@ impl<M: StateSpace, const NV: usize> DefectDerivatives<M> for Defect<M, NV> {
 }
 
 impl<M: StateSpace, const NV: usize> Defect<M, NV> {
+    /// The collocation step `h = T/N` at the block `v` and `∂h/∂T` (0 for a fixed duration;
+    /// a free one is the last block input).
+    fn collocation_step(&self, v: &[f64]) -> (f64, f64) {
+        let n = self.shape.intervals as f64;
+        match self.shape.fixed_t {
+            Some(t) => (t / n, 0.0),
+            None => (v[v.len() - 1] / n, 1.0 / n),
+        }
+    }
+
     /// `NV` passes of `Dual64` through the whole defect (none for the known columns).
     fn jacobian_through_defect(&self, m: &M, v: &[f64], jac: &mut [f64]) {
         let mut guard = self.d1.borrow_mut();
@@ -715,7 +801,7 @@ fn defect_evaluator<M: StateSpace + 'static>(
                 $($k => Box::new(Defect::<M, $k> {
                     known: known.clone(),
                     stages,
-                    nodes: (shape.transcription.is_collocation() && shape.fixed_t.is_some())
+                    nodes: shape.transcription.is_collocation()
                         .then(|| RefCell::new(NodeScratch::new(m))),
                     shape,
                     f: RefCell::new(Ctx::new(m)),
@@ -1432,44 +1518,48 @@ mod tests {
 
     fn check<M: StateSpace + 'static>(m: &M, seed: &mut u64) {
         let (nx, nu) = (m.num_states(), m.num_inputs());
-        let nv = 2 * (nx + nu);
         let mut rnd = || uniform(seed);
-        for transcription in [
-            StateTranscription::Trapezoidal,
-            StateTranscription::HermiteSimpson,
+        for (transcription, fixed_t) in [
+            (StateTranscription::Trapezoidal, Some(2.1)),
+            (StateTranscription::HermiteSimpson, Some(2.1)),
+            (StateTranscription::Trapezoidal, None),
+            (StateTranscription::HermiteSimpson, None),
         ] {
+            let nv = 2 * (nx + nu) + usize::from(fixed_t.is_none());
             let shape = || Shape {
                 transcription,
                 nx,
                 nu,
                 intervals: 7,
-                fixed_t: Some(2.1),
+                fixed_t,
             };
             let d = defect_evaluator(m, shape(), nv).unwrap();
-            // the same defect through hyper-dual pairs (a free-duration shape is never
-            // structured; here the duration is fixed, so compare with the pairs directly);
-            // first random intervals, then a chain of intervals sharing their nodes (the
-            // node derivatives of the previous interval are reused from the cache)
+            // the same defect through hyper-dual pairs; first random intervals, then a chain
+            // of intervals sharing their nodes (the node derivatives of the previous interval
+            // are reused from the cache); a free duration of 1.6 to 2.6 s
             let nz = nx + nu;
             let nodes: Vec<f64> = (0..6 * nz).map(|_| rnd()).collect();
             for k in 0..10 {
-                let v: Vec<f64> = if k < 5 {
-                    (0..nv).map(|_| rnd()).collect()
+                let mut v: Vec<f64> = if k < 5 {
+                    (0..2 * nz).map(|_| rnd()).collect()
                 } else {
                     nodes[(k - 5) * nz..(k - 3) * nz].to_vec()
                 };
+                if fixed_t.is_none() {
+                    v.push(2.1 + rnd());
+                }
                 let w: Vec<f64> = (0..nx).map(|_| rnd()).collect();
                 let mut jac = vec![0.0; nx * nv];
                 d.jacobian(m, 0, &v, &mut jac);
                 let mut jac_ref = vec![0.0; nx * nv];
                 d.jacobian_reference(m, &v, &mut jac_ref);
-                let what = format!("{transcription:?} Jacobian");
+                let what = format!("{transcription:?} T {fixed_t:?} Jacobian");
                 assert_matches(&what, &jac, &jac_ref, nv, 1e-13, 1.0);
                 let mut structured = vec![0.0; nv * nv];
                 d.hessian(m, 0, &v, &w, &mut structured);
                 let mut pairs = vec![0.0; nv * nv];
                 d.hessian_reference(m, &v, &w, &mut pairs);
-                let what = format!("{transcription:?} Hessian");
+                let what = format!("{transcription:?} T {fixed_t:?} Hessian");
                 assert_matches(&what, &structured, &pairs, nv, 1e-12, 1.0);
             }
         }
