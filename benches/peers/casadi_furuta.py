@@ -332,6 +332,59 @@ def task2():
     }
 
 
+# ---------------------------------------------------- task 3 (beyond the specification)
+T_WEIGHT = 0.03
+T_BOUNDS = (0.5, 5.0)
+
+
+def task3(r2):
+    """Task 2 with a free duration: min int u^2 dt + T_WEIGHT T over T in T_BOUNDS, the same
+    multiple shooting (h = T/N, RK4 with N_SUB sub-steps), started from task 2's solution with
+    T = 2.6 s (the variables (w, T))."""
+    x, u, tt = ca.SX.sym("x", 4), ca.SX.sym("u"), ca.SX.sym("T")
+    h = tt / N_MS / N_SUB
+    z = x
+    for _ in range(N_SUB):
+        z = rk4_u(z, h, u, u, u)
+    phi = ca.Function("phi_t", [x, u, tt], [z])
+    X = [ca.SX.sym(f"x{k}", 4) for k in range(N_MS + 1)]
+    U = [ca.SX.sym(f"u{k}") for k in range(N_MS)]
+    T = ca.SX.sym("T")
+    w, lbw, ubw = [], [], []
+    xb = [20.0, 10.0, 30.0, 40.0]
+    for k in range(N_MS + 1):
+        w.append(X[k])
+        if k == 0:
+            lbw += X0; ubw += X0
+        else:
+            lbw += [-v for v in xb]; ubw += xb
+        if k < N_MS:
+            w.append(U[k])
+            ub = 0.0 if k in (0, N_MS - 1) else U_MAX
+            lbw.append(-ub); ubw.append(ub)
+    w.append(T)
+    lbw.append(T_BOUNDS[0]); ubw.append(T_BOUNDS[1])
+    g = [phi(X[k], U[k], T) - X[k + 1] for k in range(N_MS)]
+    g.append(X[N_MS][1:])
+    g = ca.vertcat(*g)
+    f = T / N_MS * ca.sumsqr(ca.vertcat(*U)) + T_WEIGHT * T
+    solver = ca.nlpsol("furuta_ms_free_t", "ipopt", {"x": ca.vertcat(*w), "f": f, "g": g}, OPTS)
+    w0 = list(r2["w"]) + [T_END]
+    best = math.inf
+    for _ in range(3):
+        r = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0, ubg=0)
+        st = solver.stats()
+        best = min(best, st["t_wall_total"])
+    wv = np.array(r["x"]).ravel()
+    return {
+        "objective": float(r["f"]), "duration_T": float(wv[-1]), "time_weight": T_WEIGHT,
+        "duration_bounds": list(T_BOUNDS), "iterations": int(st["iter_count"]),
+        "status": st["return_status"], "success": bool(st["success"]), "solve_time_s": best,
+        "start": "task 2's solution with T = 2.6 s",
+        "u": wv[[k * 5 + 4 for k in range(N_MS)]].tolist(),
+    }
+
+
 def main():
     t0 = time.perf_counter()
     drift = check_model()
@@ -351,12 +404,17 @@ def main():
           f"{r2['iterations']} it, {r2['solve_time_s'] * 1e3:.1f} ms, {r2['status']}, "
           f"q1(T) = {r2['q1_T']:.6f}, fine re-sim terminal error {r2['terminal_error_fine']:.2e}, "
           f"max|u| {r2['max_abs_u']:.4f}", flush=True)
+    r3 = task3(r2)
+    print(f"casadi+ipopt furuta time-weighted (MS N=100, free T): int u^2 + {T_WEIGHT} T = "
+          f"{r3['objective']:.10f}, T = {r3['duration_T']:.6f}, {r3['iterations']} it, "
+          f"{r3['solve_time_s'] * 1e3:.1f} ms, {r3['status']}", flush=True)
     doc = {"spec": "../shared/reference/furuta-swingup.md", "producer": "benches/peers/casadi_furuta.py",
            "casadi": ca.__version__, "ipopt_tol": 1e-8, "energy_drift_check": drift,
            "params": {"L1": L1, "m1": M1, "L2": L2, "m2": M2, "g": G, "b1": B1, "b2": B2,
                       "u_max": U_MAX, "T": T_END},
            "task1_bvp_cosine_single_shooting": r1, "task1_bvp_bspline6_single_shooting": r1b,
-           "task2_min_torque_multiple_shooting": r2}
+           "task2_min_torque_multiple_shooting": r2,
+           "task3_time_weighted_multiple_shooting": r3}
     if "--write" in sys.argv:
         path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference", "furuta_casadi.json")
         os.makedirs(os.path.dirname(path), exist_ok=True)

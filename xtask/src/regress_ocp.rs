@@ -289,6 +289,46 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         );
     }
 
+    // Beyond the specification: a free duration with the objective ∫u² dt + 0.03 T, from the
+    // fixed-duration solution (multiple shooting), against CasADi + Ipopt from the same start.
+    let t3 = &reference["task3_time_weighted_multiple_shooting"];
+    let j3 = t3["objective"].as_f64().ok_or("task 3 objective")?;
+    let weight = t3["time_weight"].as_f64().ok_or("task 3 time_weight")?;
+    let fixed =
+        furuta::swing_up(model.clone(), StateTranscriptionChoice::MultipleShooting).map_err(err)?;
+    let start = Solver::new(&fixed, Settings::default())
+        .map_err(err)?
+        .solve(&fixed);
+    let mut p = furuta::time_weighted_swing_up(
+        model.clone(),
+        StateTranscriptionChoice::MultipleShooting,
+        weight,
+    )
+    .map_err(err)?;
+    let mut w0 = start.w.clone();
+    w0.push(furuta::DURATION);
+    p.set_initial_point(&w0).map_err(err)?;
+    let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
+    rows.push(
+        Row::new(
+            "furuta_time_weighted_multiple_shooting",
+            "∫u² dt + 0.03 T (free T) vs CasADi",
+            if r.status == SolveStatus::Solved {
+                r.objective
+            } else {
+                f64::NAN
+            },
+            j3,
+            1e-6 * j3,
+        )
+        .with_details(json!({
+            "status": format!("{:?}", r.status), "iterations": r.iterations,
+            "solve_time_s": r.timings.total.as_secs_f64(), "duration_T": r.w[r.w.len() - 1],
+            "casadi_duration_T": t3["duration_T"], "casadi_iterations": t3["iterations"],
+            "casadi_solve_time_s": t3["solve_time_s"],
+        })),
+    );
+
     // Hermite–Simpson on a finer grid: the re-simulated input reaches the upright.
     let n = 400;
     let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, n)

@@ -1,6 +1,7 @@
 //! Furuta pendulum swing-up (thesis 4.1, Example 4.2): the boundary value problem by single
 //! shooting (cosine series and 6-point B-spline input) and the minimum-∫u² swing-up by
-//! multiple shooting and by trapezoidal and Hermite–Simpson collocation.
+//! multiple shooting and by trapezoidal and Hermite–Simpson collocation; then, beyond the
+//! specification, each swing-up again with a free duration and `∫u² dt + 0.03 T`.
 //!
 //! `cargo run --release -p bahn-ocp --example furuta_swing_up`
 
@@ -58,6 +59,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.timings.total.as_secs_f64() * 1e3,
             r.w[p.state_index(100, 0)],
             fine[1]
+        );
+        // beyond the specification: a free duration, ∫u² dt + 0.03 T, from this solution
+        let mut free = furuta::time_weighted_swing_up(model.clone(), choice, 0.03)?;
+        let mut w0 = r.w.clone();
+        w0.push(furuta::DURATION);
+        free.set_initial_point(&w0)?;
+        let rf = Solver::new(&free, settings.clone())?.solve(&free);
+        println!(
+            "task 3 ({choice:?}, free T): {:?}, ∫u² + 0.03 T = {:.10}, T = {:.6} s, {} iterations, {:.1} ms",
+            rf.status,
+            rf.objective,
+            rf.w[rf.w.len() - 1],
+            rf.iterations,
+            rf.timings.total.as_secs_f64() * 1e3,
         );
     }
     Ok(())

@@ -165,6 +165,57 @@ pub fn swing_up_on_grid(
     choice: StateTranscriptionChoice,
     intervals: usize,
 ) -> Result<StateSpaceProblem<RobotStateSpace>> {
+    StateSpaceProblem::new(swing_up_spec(
+        model,
+        choice,
+        intervals,
+        Duration::Fixed(DURATION),
+    )?)
+}
+
+/// Bounds of the free duration of [`time_weighted_swing_up`] (s).
+pub const FREE_DURATION_BOUNDS: (f64, f64) = (0.5, 5.0);
+
+/// Beyond the specification: the swing-up of [`swing_up`] with a free duration
+/// `T ∈ [0.5, 5] s` ([`FREE_DURATION_BOUNDS`]) and the objective `∫u² dt + time_weight · T`
+/// (N m² s, and `time_weight` in N m² per s), the same boundary conditions, limits and grid;
+/// the initial point is the fixed-duration one with `T = 2.6 s` (a solution of [`swing_up`]
+/// with `T` appended is a better start, see [`StateSpaceProblem::set_initial_point`]).
+/// Larger weights give faster, harder swing-ups; with the weight 0.03 and multiple shooting,
+/// started from the fixed-duration solution, `T ≈ 1.127 s`, as CasADi + Ipopt find
+/// (`benches/peers/casadi_furuta.py`, task 3).
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// use bahn_ocp::furuta::{time_weighted_swing_up, StateTranscriptionChoice};
+/// let p = time_weighted_swing_up(model, StateTranscriptionChoice::HermiteSimpson, 0.03)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&p), 101 * 5 + 1); // the nodes and T
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn time_weighted_swing_up(
+    model: DynamicModel,
+    choice: StateTranscriptionChoice,
+    time_weight: f64,
+) -> Result<StateSpaceProblem<RobotStateSpace>> {
+    let (lower, upper) = FREE_DURATION_BOUNDS;
+    let duration = Duration::Free {
+        initial: DURATION,
+        lower,
+        upper,
+    };
+    let mut spec = swing_up_spec(model, choice, 100, duration)?;
+    spec.time_weight = time_weight;
+    StateSpaceProblem::new(spec)
+}
+
+/// The specification of [`swing_up_on_grid`] with the given duration.
+fn swing_up_spec(
+    model: DynamicModel,
+    choice: StateTranscriptionChoice,
+    intervals: usize,
+    duration: Duration,
+) -> Result<StateSpaceSpec<RobotStateSpace>> {
     let n = intervals;
     let (transcription, zero) = match choice {
         StateTranscriptionChoice::MultipleShooting => (
@@ -176,7 +227,7 @@ pub fn swing_up_on_grid(
             (StateTranscription::HermiteSimpson, vec![0, n])
         }
     };
-    let mut spec = StateSpaceSpec::new(system(model)?, transcription, n, Duration::Fixed(DURATION));
+    let mut spec = StateSpaceSpec::new(system(model)?, transcription, n, duration);
     spec.initial_state = initial_state();
     spec.terminal_state = terminal_state();
     spec.state_lower = vec![-20.0, -10.0, -30.0, -40.0];
@@ -184,7 +235,7 @@ pub fn swing_up_on_grid(
     spec.input_lower = vec![-INPUT_LIMIT];
     spec.input_upper = vec![INPUT_LIMIT];
     spec.zero_inputs = zero;
-    StateSpaceProblem::new(spec)
+    Ok(spec)
 }
 
 /// Transcription of [`swing_up`].

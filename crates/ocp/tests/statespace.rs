@@ -736,3 +736,52 @@ fn wrong_model_derivatives_are_refused() {
         ));
     }
 }
+
+/// Beyond the specification, a free duration: the swing-up with `∫u² dt + 0.03 T` by multiple
+/// shooting from the fixed-duration solution equals CasADi + Ipopt's (the same formulation
+/// and start, `benches/peers/casadi_furuta.py` task 3): objective to 1e-6, `T` and every input
+/// to 1e-5; Hermite–Simpson collocation from its own fixed-duration solution finds a duration
+/// within 2 % of it.
+#[test]
+fn furuta_time_weighted_swing_up_matches_casadi() {
+    let r3 = &reference()["task3_time_weighted_multiple_shooting"];
+    let weight = r3["time_weight"].as_f64().unwrap();
+    let solve_free = |choice| {
+        let fixed = furuta::swing_up(furuta_model(), choice).unwrap();
+        let start = Solver::new(&fixed, Settings::default())
+            .unwrap()
+            .solve(&fixed);
+        assert_eq!(start.status, SolveStatus::Solved);
+        let mut p = furuta::time_weighted_swing_up(furuta_model(), choice, weight).unwrap();
+        let mut w0 = start.w.clone();
+        w0.push(furuta::DURATION);
+        p.set_initial_point(&w0).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved, "{choice:?}");
+        (p, r)
+    };
+    let (p, r) = solve_free(StateTranscriptionChoice::MultipleShooting);
+    let j_ref = r3["objective"].as_f64().unwrap();
+    let t_ref = r3["duration_T"].as_f64().unwrap();
+    let t = r.w[r.w.len() - 1];
+    assert!(
+        (r.objective - j_ref).abs() < 1e-6 * j_ref,
+        "{} vs {j_ref}",
+        r.objective
+    );
+    assert!((t - t_ref).abs() < 1e-5, "T = {t} vs {t_ref}");
+    let u_ref = r3["u"].as_array().unwrap();
+    for k in 0..100 {
+        let u = r.w[p.input_index(k, 0)];
+        assert!(
+            (u - u_ref[k].as_f64().unwrap()).abs() < 1e-5,
+            "u[{k}] = {u}"
+        );
+    }
+    let (_, hs) = solve_free(StateTranscriptionChoice::HermiteSimpson);
+    let t_hs = hs.w[hs.w.len() - 1];
+    assert!(
+        (t_hs - t).abs() < 0.02 * t,
+        "Hermite–Simpson T = {t_hs} vs {t}"
+    );
+}
