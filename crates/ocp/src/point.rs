@@ -378,14 +378,14 @@ pub(crate) struct AdjointScratch {
     gf: [Vec<f64>; 3],
     qd: Vec<f64>,
     qdd: Vec<f64>,
-    unit: Vec<f64>,
-    zeros: Vec<f64>,
     /// Torque-row weights and gradients (`n × n`, row-major) for the Jacobian.
     rows_w: Vec<f64>,
     rows_g: [Vec<f64>; 3],
     /// The first joint is cyclic ([`first_joint_cyclic`]): the torques do not depend on its
     /// angle, and its Hessian direction is skipped.
     first_cyclic: bool,
+    /// `D_{b,k} = Σ_i λ_i ∂M_ib/∂q_k` (row-major `n × n`; zero in a cyclic column).
+    dm: Vec<f64>,
 }
 
 /// Whether the torques of `model` do not depend on its first joint's angle: the joint is
@@ -433,11 +433,10 @@ impl AdjointScratch {
             gf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             qd: vec![0.0; n],
             qdd: vec![0.0; n],
-            unit: vec![0.0; n],
-            zeros: vec![0.0; n],
             rows_w: vec![0.0; n * n],
             rows_g: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
             first_cyclic: first_joint_cyclic(model),
+            dm: vec![0.0; n * n],
         }
     }
 }
@@ -673,9 +672,11 @@ fn structured_jacobian(
 ///   `λ_i τ_f,i'(q̇_i)` on `q̇_i`;
 /// * the Hessian column of each direction of `q` by the adjoint RNEA on `Dual64` seeded
 ///   along it (forward over reverse), mirrored for the `(q, q̇)` and `(q, q̈)` blocks;
-/// * the `(q̇, q̇)` block from `n` plain adjoint passes at `q̇ = e_k` (it does not depend on
-///   `q̇`); the `(q̈, q̈)` and `(q̇, q̈)` blocks are zero (`τ` is linear in `q̈` with no `q̇ q̈`
-///   products), and friction adds `λ_i τ_f,i''(q̇_i)` on the diagonal.
+/// * the `(q̇, q̇)` block (it does not depend on `q̇`) from the Christoffel form of the
+///   velocity terms: `D_jk + D_kj − E_jk` with `D_jk = Σ_i λ_i ∂M_ij/∂q_k` from the `(q̈, q)`
+///   columns above and `E_jk = Σ_i λ_i ∂M_jk/∂q_i` from one `Dual64` CRBA along `λ`; the
+///   `(q̈, q̈)` and `(q̇, q̈)` blocks are zero (`τ` is linear in `q̈` with no `q̇ q̈` products),
+///   and friction adds `λ_i τ_f,i''(q̇_i)` on the diagonal.
 pub(crate) fn torque_hessian(
     model: &DynamicModel,
     z: &[f64],
@@ -730,24 +731,26 @@ pub(crate) fn torque_hessian(
                 hx[dir * nx + blk * n + b] += v;
             }
         }
-    }
-    // The (q̇, q̇) block of the rigid bodies is constant in q̇: ∂(λᵀτ)/∂q̇ = A(q) q̇ exactly
-    // (τ = M q̈ + C(q, q̇) q̇ + g with C q̇ homogeneous quadratic in q̇), so column k is the q̇-part
-    // of the f64 adjoint at q̇ = e_k, q̈ = 0.
-    a.zeros.fill(0.0);
-    for k in 0..n {
-        a.unit.fill(0.0);
-        a.unit[k] = 1.0;
-        let [gq, gqd, gqdd] = &mut a.gf;
-        model.rnea_adjoint(&mut a.ws, &z[..n], &a.unit, &a.zeros, lambda, gq, gqd, gqdd)?;
+        // D_{b,dir} = Σ_i λ_i ∂M_ib/∂q_dir, the (q̈, q) column
         for b in 0..n {
-            let v = a.gf[1][b];
-            let w = if b == k { 1.0 } else { 0.5 };
-            hx[(n + b) * nx + n + k] += w * v;
-            if b != k {
-                hx[(n + k) * nx + n + b] += w * v;
-            }
+            a.dm[b * n + dir] = a.g[2][b].eps;
         }
+    }
+    // The (q̇, q̇) block of the rigid bodies, by the Christoffel form of the velocity terms
+    // (C(q, q̇) q̇ = Σ Γ_ijk q̇_j q̇_k, Γ_ijk = ½ (∂_k M_ij + ∂_j M_ik − ∂_i M_jk)):
+    // A_jk = Σ_i λ_i (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) = D_jk + D_kj − E_jk, with D from the
+    // passes above and E_jk = Σ_i λ_i ∂_i M_jk the derivative of M along λ (one dual CRBA).
+    for i in 0..n {
+        a.x[0][i].eps = lambda[i];
+    }
+    let mass = model.mass_matrix(&mut a.wsd, &a.x[0])?;
+    for j in 0..n {
+        for k in 0..n {
+            hx[(n + j) * nx + n + k] += a.dm[j * n + k] + a.dm[k * n + j] - mass[(j, k)].eps;
+        }
+    }
+    for i in 0..n {
+        a.x[0][i].eps = 0.0;
     }
     Ok(())
 }
