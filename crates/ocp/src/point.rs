@@ -668,8 +668,9 @@ fn structured_jacobian(
 /// smooth friction) in `x = (q, q̇, q̈)`, added to `gx` and `hx` (row-major `3n × 3n`), from the
 /// spline point `z = (q, q', q'', T)`:
 ///
-/// * the gradient by the adjoint RNEA in `f64`, plus `λ_i i_i² J_m,i` on `q̈_i` and
-///   `λ_i τ_f,i'(q̇_i)` on `q̇_i`;
+/// * the gradient by the adjoint RNEA (the value part of the first dual pass below, else an
+///   `f64` pass), plus `λ_i i_i² J_m,i` on `q̈_i` and `λ_i τ_f,i'(q̇_i)` on `q̇_i`, when `gx`
+///   is given;
 /// * the Hessian column of each direction of `q` by the adjoint RNEA on `Dual64` seeded
 ///   along it (forward over reverse), mirrored for the `(q, q̇)` and `(q, q̈)` blocks;
 /// * the `(q̇, q̇)` block (it does not depend on `q̇`) from the Christoffel form of the
@@ -688,15 +689,11 @@ pub(crate) fn torque_hessian(
     let n = model.dof();
     let nx = 3 * n;
     a.set_rates(z);
-    if let Some(gx) = gx {
+    let first_dir = usize::from(a.first_cyclic);
+    // the gradient: the value part of the dual passes below, or an f64 pass when there are none
+    if gx.is_some() && first_dir >= n {
         let [gq, gqd, gqdd] = &mut a.gf;
         model.rnea_adjoint(&mut a.ws, &z[..n], &a.qd, &a.qdd, lambda, gq, gqd, gqdd)?;
-        for i in 0..n {
-            let (f, reflected) = drive_terms(model, i, a.qd[i]);
-            gx[i] += gq[i];
-            gx[n + i] += gqd[i] + lambda[i] * f.v1;
-            gx[2 * n + i] += gqdd[i] + lambda[i] * reflected;
-        }
     }
     for i in 0..n {
         hx[(n + i) * nx + n + i] += lambda[i] * drive_terms(model, i, a.qd[i]).0.v2;
@@ -709,13 +706,20 @@ pub(crate) fn torque_hessian(
     }
     // Columns of the q directions: (q, q) averaged with the mirror pass, (q̇, q) and (q̈, q)
     // with their mirrors directly; none for a cyclic first joint (its column is zero).
-    for dir in usize::from(a.first_cyclic)..n {
+    for dir in first_dir..n {
         a.x[0][dir].eps = 1.0;
         let [gq, gqd, gqdd] = &mut a.g;
         model.rnea_adjoint(
             &mut a.wsd, &a.x[0], &a.x[1], &a.x[2], &a.lambda, gq, gqd, gqdd,
         )?;
         a.x[0][dir].eps = 0.0;
+        if dir == first_dir {
+            for blk in 0..3 {
+                for b in 0..n {
+                    a.gf[blk][b] = a.g[blk][b].re;
+                }
+            }
+        }
         for b in 0..n {
             let v = a.g[0][b].eps;
             let w = if b == dir { 1.0 } else { 0.5 };
@@ -751,6 +755,15 @@ pub(crate) fn torque_hessian(
     }
     for i in 0..n {
         a.x[0][i].eps = 0.0;
+    }
+    if let Some(gx) = gx {
+        let [gq, gqd, gqdd] = &a.gf;
+        for i in 0..n {
+            let (f, reflected) = drive_terms(model, i, a.qd[i]);
+            gx[i] += gq[i];
+            gx[n + i] += gqd[i] + lambda[i] * f.v1;
+            gx[2 * n + i] += gqdd[i] + lambda[i] * reflected;
+        }
     }
     Ok(())
 }
