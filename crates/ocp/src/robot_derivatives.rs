@@ -202,7 +202,7 @@ impl RobotDerivatives {
     }
 
     /// `f = (q̇, φ)` into `xdot` and `∂f/∂(x, u)` (row-major `2n × nz`) into `jac`; NaN when
-    /// the mass matrix is singular.
+    /// the mass matrix is singular or a slice has the wrong length.
     pub(crate) fn jacobian(
         &mut self,
         model: &DynamicModel,
@@ -213,7 +213,11 @@ impl RobotDerivatives {
         jac: &mut [f64],
     ) {
         let (n, nz) = (self.n, self.nz);
-        if !self.first_order(model, actuated, x, u) {
+        let sizes = x.len() == 2 * n
+            && u.len() == nz - 2 * n
+            && xdot.len() >= 2 * n
+            && jac.len() >= 2 * n * nz;
+        if !sizes || !self.first_order(model, actuated, x, u) {
             xdot.fill(f64::NAN);
             jac.fill(f64::NAN);
             return;
@@ -228,7 +232,7 @@ impl RobotDerivatives {
     }
 
     /// `∇²(weightsᵀ f)` at `(x, u)` into `hess` (row-major `nz × nz`); NaN when the mass
-    /// matrix is singular. The position rows of `f` (`q̇`) are linear: only the weights of the
+    /// matrix is singular or a slice has the wrong length. The position rows of `f` (`q̇`) are linear: only the weights of the
     /// velocity rows count.
     pub(crate) fn hessian(
         &mut self,
@@ -240,6 +244,11 @@ impl RobotDerivatives {
         hess: &mut [f64],
     ) {
         let (n, nz) = (self.n, self.nz);
+        let sizes = x.len() == 2 * n && u.len() == nz - 2 * n && weights.len() >= 2 * n;
+        if !sizes || hess.len() < nz * nz {
+            hess.fill(f64::NAN);
+            return;
+        }
         let hess = &mut hess[..nz * nz];
         hess.fill(0.0);
         let w = &weights[n..2 * n];

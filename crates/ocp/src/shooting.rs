@@ -917,15 +917,21 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     /// Checks the specification and builds patterns and evaluators.
     ///
     /// # Errors
-    /// Bad sizes, bounds, indices or settings; a model whose claimed structure
-    /// ([`StateSpace::cyclic_states`], [`StateSpace::input_gain_states`]) does not hold.
+    /// Bad sizes, bounds, indices or settings (a non-finite objective weight among them); a
+    /// model whose claimed structure ([`StateSpace::cyclic_states`],
+    /// [`StateSpace::input_gain_states`]) or own derivatives
+    /// ([`StateSpace::provides_derivatives`]) do not hold.
     ///
     /// ```
     /// # use bahn_ocp::*;
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
     /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
-    /// let spec = StateSpaceSpec::new(RobotStateSpace::new(model, vec![0])?, StateTranscription::Trapezoidal, 0, Duration::Fixed(1.0));
+    /// let sys = RobotStateSpace::new(model, vec![0])?;
+    /// let spec = StateSpaceSpec::new(sys.clone(), StateTranscription::Trapezoidal, 0, Duration::Fixed(1.0));
     /// assert!(StateSpaceProblem::new(spec).is_err());
+    /// let mut spec = StateSpaceSpec::new(sys, StateTranscription::Trapezoidal, 5, Duration::Fixed(1.0));
+    /// spec.time_weight = f64::NAN;
+    /// assert!(matches!(StateSpaceProblem::new(spec), Err(OcpError::InvalidSetting { name: "time_weight", .. })));
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
     pub fn new(spec: StateSpaceSpec<M>) -> Result<Self> {
@@ -975,6 +981,18 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                     } else {
                         w
                     },
+                });
+            }
+        }
+        for (name, w) in [
+            ("input_weight", spec.input_weight),
+            ("time_weight", spec.time_weight),
+        ] {
+            if !w.is_finite() {
+                return Err(OcpError::InvalidSetting {
+                    name,
+                    value: w,
+                    reason: "must be finite",
                 });
             }
         }

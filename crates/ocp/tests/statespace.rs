@@ -639,6 +639,24 @@ fn robot_derivatives_equal_dual_passes_through_rhs() {
             first.push((f, jac, hess));
         }
         assert!(check_structure(sys).is_ok());
+        // wrong slice lengths give NaN, not a panic
+        let (mut f, mut jac, mut hess) = (vec![0.0; nx], vec![0.0; nx * nz], vec![0.0; nz * nz]);
+        sys.rhs_jacobian(
+            &mut own,
+            &vec![0.1; nx - 1],
+            &vec![0.0; nu],
+            &mut f,
+            &mut jac,
+        );
+        assert!(f.iter().chain(&jac).all(|v| v.is_nan()));
+        sys.rhs_hessian(
+            &mut own,
+            &vec![0.1; nx],
+            &vec![0.0; nu + 1],
+            &vec![1.0; nx],
+            &mut hess,
+        );
+        assert!(hess.iter().all(|v| v.is_nan()));
     }
 }
 
