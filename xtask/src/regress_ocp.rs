@@ -294,6 +294,11 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     let t3 = &reference["task3_time_weighted_multiple_shooting"];
     let j3 = t3["objective"].as_f64().ok_or("task 3 objective")?;
     let weight = t3["time_weight"].as_f64().ok_or("task 3 time_weight")?;
+    if weight != 0.03 {
+        return Err(format!(
+            "furuta_casadi.json: task 3 has the time weight {weight}, the row is for 0.03"
+        ));
+    }
     let fixed =
         furuta::swing_up(model.clone(), StateTranscriptionChoice::MultipleShooting).map_err(err)?;
     let start = Solver::new(&fixed, Settings::default())
@@ -305,6 +310,12 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         weight,
     )
     .map_err(err)?;
+    if start.status != SolveStatus::Solved {
+        return Err(format!(
+            "the fixed-duration start of the time-weighted swing-up: {:?}",
+            start.status
+        ));
+    }
     let mut w0 = start.w.clone();
     w0.push(furuta::DURATION);
     p.set_initial_point(&w0).map_err(err)?;

@@ -335,6 +335,7 @@ impl DynamicModel {
             f.validate(&j.name)?;
         }
         self.friction = friction;
+        self.refresh_stamp();
         Ok(())
     }
 

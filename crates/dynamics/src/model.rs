@@ -441,6 +441,27 @@ impl DynamicModel {
         self.joints.len()
     }
 
+    /// Identifies the model's numbers: a fresh value when a model is built and after every
+    /// change of its gravity, payload, drives or friction; a clone keeps it. Caches of
+    /// results derived from a model (as the lower crates' workspaces hold) compare it to
+    /// notice a different or changed model.
+    ///
+    /// ```
+    /// # use bahn_dynamics::DynamicModel;
+    /// # use bahn_kinematics::ChainBuilder;
+    /// # use nalgebra::{Isometry3, Vector3};
+    /// let kin = ChainBuilder::new("r").revolute("j1", Isometry3::identity(), Vector3::y()).build()?;
+    /// let mut model = DynamicModel::new(kin)?;
+    /// let copy = model.clone();
+    /// assert_eq!(copy.stamp(), model.stamp());
+    /// model.set_gravity(Vector3::zeros())?;
+    /// assert_ne!(copy.stamp(), model.stamp());
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn stamp(&self) -> u64 {
+        self.stamp
+    }
+
     /// The kinematic model.
     ///
     /// ```

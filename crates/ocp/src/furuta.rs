@@ -178,7 +178,7 @@ pub const FREE_DURATION_BOUNDS: (f64, f64) = (0.5, 5.0);
 
 /// Beyond the specification: the swing-up of [`swing_up`] with a free duration
 /// `T ∈ [0.5, 5] s` ([`FREE_DURATION_BOUNDS`]) and the objective `∫u² dt + time_weight · T`
-/// (N m² s, and `time_weight` in N m² per s), the same boundary conditions, limits and grid;
+/// (N² m² s, so `time_weight` is in N² m²), the same boundary conditions, limits and grid;
 /// the initial point is the fixed-duration one with `T = 2.6 s` (a solution of [`swing_up`]
 /// with `T` appended is a better start, see [`StateSpaceProblem::set_initial_point`]).
 /// Larger weights give faster, harder swing-ups; with the weight 0.03 and multiple shooting,

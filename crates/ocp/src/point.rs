@@ -1110,6 +1110,44 @@ mod tests {
         check_structured::<6, 12, 19>(&ur5e);
     }
 
+    /// The same on arms whose first joint is not cyclic (horizontal, prismatic, or without
+    /// gravity: cyclic again), or alone (n = 1: with a vertical axis no dual pass at all).
+    #[test]
+    fn structured_hessian_on_other_first_joints() {
+        use bahn_dynamics::RigidInertia;
+        use bahn_kinematics::ChainBuilder;
+        use nalgebra::{Isometry3, Matrix3, Vector3};
+        let arm = |prismatic: bool, axis: Vector3<f64>, two: bool| {
+            let b = ChainBuilder::new("base");
+            let b = if prismatic {
+                b.prismatic("j1", Isometry3::identity(), axis)
+            } else {
+                b.revolute("j1", Isometry3::identity(), axis)
+            };
+            let b = if two {
+                b.revolute("j2", Isometry3::translation(0.4, 0.0, 0.0), Vector3::y())
+            } else {
+                b
+            };
+            let link = RigidInertia::new(
+                1.0,
+                Vector3::new(0.2, 0.05, 0.0),
+                Matrix3::from_diagonal_element(0.01),
+            )
+            .unwrap();
+            let links = if two { vec![link, link] } else { vec![link] };
+            DynamicModel::with_inertias(b.build().unwrap(), &links).unwrap()
+        };
+        check_structured::<1, 2, 4>(&arm(false, Vector3::z(), false));
+        check_structured::<1, 2, 4>(&arm(false, Vector3::y(), false));
+        check_structured::<2, 4, 7>(&arm(false, Vector3::y(), true));
+        check_structured::<2, 4, 7>(&arm(true, Vector3::x(), true));
+        let mut weightless = arm(false, Vector3::y(), true);
+        weightless.set_gravity(Vector3::zeros()).unwrap();
+        assert!(first_joint_cyclic(&weightless));
+        check_structured::<2, 4, 7>(&weightless);
+    }
+
     fn check_structured<const N: usize, const N2: usize, const NZ: usize>(model: &DynamicModel) {
         let model = model.clone();
         let terms = all_terms();

@@ -25,7 +25,7 @@ use crate::point::{AdjointScratch, drive_terms, torque_hessian};
 /// multiple-shooting interval with four RK4 steps.
 const CACHED_POINTS: usize = 16;
 
-/// `φ`, `M⁻¹` (row-major) and `∂φ/∂s` at `z = (x, u)`.
+/// `φ`, `M⁻¹` (the matrix's column-major values) and `∂φ/∂s` (row-major) at `z = (x, u)`.
 #[derive(Debug)]
 struct CachedFirstOrder {
     z: Vec<f64>,
@@ -37,6 +37,10 @@ struct CachedFirstOrder {
 /// Buffers of the exact derivatives of one robot (allocated once).
 #[derive(Debug)]
 pub(crate) struct RobotDerivatives {
+    /// The system these buffers and the cache belong to: the model's stamp
+    /// ([`DynamicModel::stamp`]) and the actuated joints.
+    stamp: u64,
+    actuated: Vec<usize>,
     n: usize,
     nz: usize,
     ws: Workspace<f64>,
@@ -62,14 +66,16 @@ pub(crate) struct RobotDerivatives {
 }
 
 impl RobotDerivatives {
-    pub(crate) fn new(model: &DynamicModel, inputs: usize) -> Self {
+    pub(crate) fn new(model: &DynamicModel, actuated: &[usize]) -> Self {
         let n = model.dof();
-        let nz = 2 * n + inputs;
+        let nz = 2 * n + actuated.len();
         let mut eye = vec![0.0; n * n];
         for i in 0..n {
             eye[i * n + i] = 1.0;
         }
         Self {
+            stamp: model.stamp(),
+            actuated: actuated.to_vec(),
             n,
             nz,
             ws: Workspace::new(model),
@@ -95,6 +101,12 @@ impl RobotDerivatives {
             hx: vec![0.0; 9 * n * n],
             hp: vec![0.0; 3 * n * nz],
         }
+    }
+
+    /// Whether these buffers belong to the system of `model` with the joints `actuated` (a
+    /// scratch used with another system, or after the model changed, needs new ones).
+    pub(crate) fn belongs_to(&self, model: &DynamicModel, actuated: &[usize]) -> bool {
+        self.stamp == model.stamp() && self.actuated == actuated
     }
 
     /// `φ` into `qdd`, `M⁻¹` and `∂φ/∂s` at `x = (q, q̇)` and `u`, from the cache when the

@@ -95,9 +95,9 @@ pub trait StateSpace {
     /// Whether the model computes `f`'s derivatives itself, [`StateSpace::rhs_jacobian`] and
     /// [`StateSpace::rhs_hessian`] (default `false`: the transcriptions take dual passes
     /// through [`StateSpace::rhs`]). They serve wherever derivatives of `f` at single points
-    /// are combined by the chain rule (collocation nodes, RK4 stages with a fixed duration)
-    /// and are checked against the dual passes at construction ([`check_structure`]).
-    /// [`RobotStateSpace`] provides them from the inverse dynamics.
+    /// are combined by the chain rule (collocation nodes, the RK4 stages of single and
+    /// multiple shooting) and are checked against the dual passes at construction
+    /// ([`check_structure`]). [`RobotStateSpace`] provides them from the inverse dynamics.
     ///
     /// ```
     /// # use bahn_ocp::StateSpace;
@@ -130,7 +130,7 @@ pub trait StateSpace {
     }
     /// `f(x, u)` into `xdot` and `∂f/∂(x, u)` into `jac` (row-major `n_x × (n_x + n_u)`), for
     /// a model that [provides its derivatives](StateSpace::provides_derivatives). The
-    /// default writes NaN. Must not allocate.
+    /// default writes NaN. Should not allocate after its first call with a scratch.
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -158,7 +158,7 @@ pub trait StateSpace {
     }
     /// `∇²(weightsᵀ f)(x, u)` into `hess` (row-major `(n_x + n_u)²`, symmetric), for a model
     /// that [provides its derivatives](StateSpace::provides_derivatives). The default writes
-    /// NaN. Must not allocate.
+    /// NaN. Should not allocate after its first call with a scratch.
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -407,6 +407,21 @@ impl RobotStateSpace {
         Ok(Self { model, actuated })
     }
 
+    /// The buffers of the exact derivatives in `s`, made at their first use and again when
+    /// the scratch was used with another system or the model changed (its cache of
+    /// first-order results must not serve another model).
+    fn derivatives<'s>(&self, s: &'s mut RobotScratch<f64>) -> &'s mut RobotDerivatives {
+        let fresh = || Box::new(RobotDerivatives::new(&self.model, &self.actuated));
+        let ours = s
+            .derivatives
+            .as_ref()
+            .is_some_and(|d| d.belongs_to(&self.model, &self.actuated));
+        if !ours {
+            s.derivatives = Some(fresh());
+        }
+        s.derivatives.get_or_insert_with(fresh)
+    }
+
     /// The robot model.
     ///
     /// ```
@@ -482,9 +497,7 @@ impl StateSpace for RobotStateSpace {
         xdot: &mut [f64],
         jac: &mut [f64],
     ) {
-        let nu = self.actuated.len();
-        s.derivatives
-            .get_or_insert_with(|| Box::new(RobotDerivatives::new(&self.model, nu)))
+        self.derivatives(s)
             .jacobian(&self.model, &self.actuated, x, u, xdot, jac);
     }
 
@@ -496,9 +509,7 @@ impl StateSpace for RobotStateSpace {
         weights: &[f64],
         hess: &mut [f64],
     ) {
-        let nu = self.actuated.len();
-        s.derivatives
-            .get_or_insert_with(|| Box::new(RobotDerivatives::new(&self.model, nu)))
+        self.derivatives(s)
             .hessian(&self.model, &self.actuated, x, u, weights, hess);
     }
 

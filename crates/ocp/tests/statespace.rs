@@ -542,21 +542,99 @@ fn robot_cyclic_states_follow_the_first_axis() {
     assert!(bahn_ocp::check_structure(&weightless).is_ok());
 }
 
+/// A one- or two-link arm whose first joint (revolute or prismatic) moves along `axis`, the
+/// second revolute about `y` 0.4 m out along `x`; links of 1 kg off their joint axes.
+fn small_robot(prismatic: bool, axis: nalgebra::Vector3<f64>, two: bool) -> DynamicModel {
+    use bahn_dynamics::RigidInertia;
+    use bahn_kinematics::ChainBuilder;
+    use nalgebra::{Isometry3, Matrix3, Vector3};
+    let b = ChainBuilder::new("base");
+    let b = if prismatic {
+        b.prismatic("j1", Isometry3::identity(), axis)
+    } else {
+        b.revolute("j1", Isometry3::identity(), axis)
+    };
+    let b = if two {
+        b.revolute("j2", Isometry3::translation(0.4, 0.0, 0.0), Vector3::y())
+    } else {
+        b
+    };
+    let link = RigidInertia::new(
+        1.0,
+        Vector3::new(0.2, 0.05, 0.0),
+        Matrix3::from_diagonal_element(0.01),
+    )
+    .unwrap();
+    let links = if two { vec![link, link] } else { vec![link] };
+    DynamicModel::with_inertias(b.build().unwrap(), &links).unwrap()
+}
+
+/// A scratch used by one system and then by another (another model, or the same model after
+/// a change) gives the other system's derivatives, not the first one's cached ones.
+#[test]
+fn robot_derivatives_follow_the_system_of_the_call() {
+    use nalgebra::Vector3;
+    let mut a = small_robot(false, Vector3::y(), true);
+    let mut b = a.clone();
+    a.set_gravity(Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    b.set_gravity(Vector3::new(0.0, 0.0, -1.0)).unwrap();
+    let sa = RobotStateSpace::new(a.clone(), vec![0, 1]).unwrap();
+    let sb = RobotStateSpace::new(b, vec![0, 1]).unwrap();
+    let only_first = RobotStateSpace::new(a, vec![0]).unwrap();
+    let (x, u) = ([0.3, -0.2, 0.1, 0.4], [0.5, -0.1]);
+    let eval = |sys: &RobotStateSpace, s: &mut RobotScratch<f64>, u: &[f64]| {
+        let nz = 4 + u.len();
+        let (mut f, mut j, mut h) = (vec![0.0; 4], vec![0.0; 4 * nz], vec![0.0; nz * nz]);
+        sys.rhs_jacobian(s, &x, u, &mut f, &mut j);
+        sys.rhs_hessian(s, &x, u, &[0.0, 0.0, 1.0, -0.5], &mut h);
+        (f, j, h)
+    };
+    let mut shared = sa.scratch::<f64>();
+    let first = eval(&sa, &mut shared, &u);
+    for (sys, u) in [(&sb, &u[..]), (&only_first, &u[..1]), (&sa, &u[..])] {
+        let got = eval(sys, &mut shared, u);
+        let fresh = eval(sys, &mut sys.scratch::<f64>(), u);
+        assert_eq!(got, fresh);
+    }
+    assert_ne!(eval(&sb, &mut shared, &u).0, first.0);
+}
+
 /// The robot's own derivatives of `f` (inverse dynamics, adjoint RNEA, implicit function
 /// theorem) equal forward-mode dual passes through `rhs`, written out here: `Dual64` columns
 /// for the Jacobian and `HyperDual64` pairs for the Hessian of a weighted sum, at
-/// pseudo-random states of the Furuta pendulum, the SCARA4 with its drives and friction, and
-/// the UR5e with three of its six joints actuated (the input selection).
+/// pseudo-random states of the Furuta pendulum, the SCARA4 with its drives and friction, the
+/// UR5e with three of its six joints actuated (the input selection), the Stäubli TX90L on its
+/// rail (a prismatic first joint) and small arms whose first joint is horizontal, prismatic or
+/// alone (n = 1, cyclic or not).
 #[test]
 fn robot_derivatives_equal_dual_passes_through_rhs() {
+    use nalgebra::Vector3;
     use num_dual::{Dual64, HyperDual64};
     let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
     let ur5e =
         DynamicModel::from_urdf_file(format!("{robots}/ur5e.urdf"), "world", "tool0").unwrap();
+    let rail = DynamicModel::from_urdf_file(
+        format!("{robots}/tx90l_on_rail.urdf"),
+        "rail_base",
+        "flange",
+    )
+    .unwrap();
+    let all = |m: DynamicModel| {
+        let n = m.dof();
+        RobotStateSpace::new(m, (0..n).collect()).unwrap()
+    };
+    let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
     let cases = [
         RobotStateSpace::new(furuta_model(), vec![0]).unwrap(),
         RobotStateSpace::new(bahn_ocp::scara4::model(robots).unwrap(), vec![0, 1, 2, 3]).unwrap(),
         RobotStateSpace::new(ur5e, vec![0, 2, 4]).unwrap(),
+        // first joints that are not cyclic (horizontal, prismatic) or alone
+        all(small_robot(false, y, true)),
+        all(small_robot(true, x, true)),
+        all(small_robot(false, z, false)),
+        all(small_robot(false, y, false)),
+        all(small_robot(true, z, false)),
+        all(rail),
     ];
     let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
     let mut rnd = move || {
