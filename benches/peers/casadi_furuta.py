@@ -283,9 +283,10 @@ def interval_fun(nsub):
     return ca.Function("phi", [x, u], [z])
 
 
-def task2():
-    phi = interval_fun(N_SUB)
-    h = T_END / N_MS
+def ms_variables():
+    """The multiple-shooting variables (x_0, u_0, ..., x_99, u_99, x_100), their bounds (x_0
+    fixed, the state boxes, u = 0 on the first and the last interval) and the specification's
+    initial guess (q2 linear from pi to 0, the rest 0)."""
     X = [ca.SX.sym(f"x{k}", 4) for k in range(N_MS + 1)]
     U = [ca.SX.sym(f"u{k}") for k in range(N_MS)]
     w, lbw, ubw, w0 = [], [], [], []
@@ -301,6 +302,13 @@ def task2():
             w.append(U[k])
             ub = 0.0 if k in (0, N_MS - 1) else U_MAX
             lbw.append(-ub); ubw.append(ub); w0.append(0.0)
+    return X, U, w, lbw, ubw, w0
+
+
+def task2():
+    phi = interval_fun(N_SUB)
+    h = T_END / N_MS
+    X, U, w, lbw, ubw, w0 = ms_variables()
     g = [phi(X[k], U[k]) - X[k + 1] for k in range(N_MS)]
     g.append(X[N_MS][1:])
     g = ca.vertcat(*g)
@@ -347,21 +355,8 @@ def task3(r2):
     for _ in range(N_SUB):
         z = rk4_u(z, h, u, u, u)
     phi = ca.Function("phi_t", [x, u, tt], [z])
-    X = [ca.SX.sym(f"x{k}", 4) for k in range(N_MS + 1)]
-    U = [ca.SX.sym(f"u{k}") for k in range(N_MS)]
+    X, U, w, lbw, ubw, _ = ms_variables()
     T = ca.SX.sym("T")
-    w, lbw, ubw = [], [], []
-    xb = [20.0, 10.0, 30.0, 40.0]
-    for k in range(N_MS + 1):
-        w.append(X[k])
-        if k == 0:
-            lbw += X0; ubw += X0
-        else:
-            lbw += [-v for v in xb]; ubw += xb
-        if k < N_MS:
-            w.append(U[k])
-            ub = 0.0 if k in (0, N_MS - 1) else U_MAX
-            lbw.append(-ub); ubw.append(ub)
     w.append(T)
     lbw.append(T_BOUNDS[0]); ubw.append(T_BOUNDS[1])
     g = [phi(X[k], U[k], T) - X[k + 1] for k in range(N_MS)]

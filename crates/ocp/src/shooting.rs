@@ -1534,6 +1534,14 @@ mod tests {
     use super::*;
     use crate::statespace::test_models::{Wobbly, assert_matches, uniform};
 
+    /// The Furuta pendulum as a state-space model (`robots/furuta.urdf`).
+    fn furuta_system() -> crate::RobotStateSpace {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+        let model =
+            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+        crate::furuta::system(model).unwrap()
+    }
+
     fn check<M: StateSpace + 'static>(m: &M, seed: &mut u64) {
         let (nx, nu) = (m.num_states(), m.num_inputs());
         let mut rnd = || uniform(seed);
@@ -1607,10 +1615,7 @@ mod tests {
     /// transcription's defect derivatives equal those of the same model without the claims.
     #[test]
     fn structure_claims_leave_the_derivatives_unchanged() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
-        let model =
-            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
-        let furuta = crate::furuta::system(model).unwrap();
+        let furuta = furuta_system();
         assert_eq!(furuta.cyclic_states(), vec![0]);
         assert_eq!(furuta.input_gain_states(), Some(vec![0, 1]));
         let plain = NoHints(furuta.clone());
@@ -1664,10 +1669,7 @@ mod tests {
     /// free duration the products of the step with the stage rates add curvature in `T`.
     #[test]
     fn stage_wise_shooting_equals_the_dual_passes() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
-        let model =
-            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
-        let furuta = crate::furuta::system(model).unwrap();
+        let furuta = furuta_system();
         // the robot (its own derivatives of f) with a fixed and with a free duration (the last
         // block input), and a toy model (dual passes) with a free one: its 6 pairs per stage
         // are not fewer than the 6 through a defect of fixed duration
@@ -1736,10 +1738,7 @@ mod tests {
     fn structured_collocation_derivatives_equal_the_dual_passes() {
         let mut seed = 3_u64;
         check(&Wobbly, &mut seed);
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
-        let model =
-            bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
-        let furuta = crate::furuta::system(model).unwrap();
+        let furuta = furuta_system();
         check(&furuta, &mut seed);
     }
 }
