@@ -881,3 +881,38 @@ fn furuta_time_weighted_swing_up_matches_casadi() {
         "Hermite–Simpson T = {t_hs} vs {t}"
     );
 }
+
+/// The pattern of a long simulation's stage-wise derivatives: the Jacobians at 300 points in
+/// order, then the Hessians in reverse order (the last points from the robot's cache of
+/// first-order results, the others after their eviction), then in order again: every value
+/// equals that of a fresh scratch.
+#[test]
+fn robot_derivatives_in_the_order_of_a_simulation() {
+    let sys = RobotStateSpace::new(furuta_model(), vec![0]).unwrap();
+    let (nx, nz) = (4, 5);
+    let points: Vec<Vec<f64>> = (0..300)
+        .map(|k| {
+            (0..nz)
+                .map(|i| ((k * nz + i) as f64 * 0.37).sin())
+                .collect()
+        })
+        .collect();
+    let w = [0.3, -0.2, 0.7, 1.1];
+    let mut s = sys.scratch::<f64>();
+    let jacobian = |s: &mut RobotScratch<f64>, z: &[f64]| {
+        let (mut f, mut j) = (vec![0.0; nx], vec![0.0; nx * nz]);
+        sys.rhs_jacobian(s, &z[..nx], &z[nx..], &mut f, &mut j);
+        (f, j)
+    };
+    let hessian = |s: &mut RobotScratch<f64>, z: &[f64]| {
+        let mut h = vec![0.0; nz * nz];
+        sys.rhs_hessian(s, &z[..nx], &z[nx..], &w, &mut h);
+        h
+    };
+    for z in &points {
+        assert_eq!(jacobian(&mut s, z), jacobian(&mut sys.scratch(), z));
+    }
+    for z in points.iter().rev().chain(&points) {
+        assert_eq!(hessian(&mut s, z), hessian(&mut sys.scratch(), z));
+    }
+}
