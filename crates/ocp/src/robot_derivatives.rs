@@ -21,9 +21,16 @@ use nalgebra::DMatrix;
 
 use crate::point::{AdjointScratch, drive_terms, torque_hessian};
 
-/// Points whose first-order results [`RobotDerivatives`] keeps: the 16 stage points of a
-/// multiple-shooting interval with four RK4 steps.
+/// Points whose first-order results [`RobotDerivatives`] keeps unless a transcription asks
+/// for more ([`RobotDerivatives::reserve`]): the 16 stage points of a multiple-shooting
+/// interval with four RK4 steps.
 const CACHED_POINTS: usize = 16;
+
+/// The memory the cache may take when more points are asked for (bytes).
+const CACHE_BYTES: usize = 1 << 20;
+
+/// Slots a lookup compares, backwards from the last hit or insert (the recent points).
+const LOOKUP_WINDOW: usize = 32;
 
 /// `φ`, `M⁻¹` (the matrix's column-major values) and `∂φ/∂s` (row-major) at `z = (x, u)`.
 #[derive(Debug)]
@@ -54,11 +61,14 @@ pub(crate) struct RobotDerivatives {
     jg: [Vec<f64>; 3],
     /// `∂φ/∂s`, row-major `n × nz`.
     dphi: Vec<f64>,
-    /// The first-order results of the last [`CACHED_POINTS`] points, matched by exact
-    /// equality of `(x, u)` (`slot.z` empty: unused), and the slot written next: the RK4
-    /// stage Hessians of an interval follow the Jacobians at the same stage points.
+    /// The first-order results of recent points, a ring of up to `capacity` slots grown on
+    /// demand, matched by exact equality of `(x, u)` within [`LOOKUP_WINDOW`] slots back
+    /// from `hint` (the last hit or insert); `next`: the slot overwritten next once full. The
+    /// stage Hessians of a simulation follow the Jacobians at its stage points in reverse.
     cache: Vec<CachedFirstOrder>,
+    capacity: usize,
     next: usize,
+    hint: usize,
     y: Vec<f64>,
     z: Vec<f64>,
     hx: Vec<f64>,
@@ -87,15 +97,10 @@ impl RobotDerivatives {
             eye,
             jg: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
             dphi: vec![0.0; n * nz],
-            cache: (0..CACHED_POINTS)
-                .map(|_| CachedFirstOrder {
-                    z: Vec::with_capacity(nz),
-                    qdd: vec![0.0; n],
-                    minv: vec![0.0; n * n],
-                    dphi: vec![0.0; n * nz],
-                })
-                .collect(),
+            cache: Vec::new(),
+            capacity: CACHED_POINTS,
             next: 0,
+            hint: 0,
             y: vec![0.0; n],
             z: vec![0.0; 3 * n + 1],
             hx: vec![0.0; 9 * n * n],
@@ -109,6 +114,19 @@ impl RobotDerivatives {
         self.stamp == model.stamp() && self.actuated == actuated
     }
 
+    /// Keeps the first-order results of up to `points` recent points (at least
+    /// [`CACHED_POINTS`], and within [`CACHE_BYTES`]).
+    pub(crate) fn reserve(&mut self, points: usize) {
+        let (n, nz) = (self.n, self.nz);
+        let most = CACHE_BYTES / (8 * (nz + n + n * n + n * nz));
+        self.capacity = points.min(most).max(CACHED_POINTS);
+        if self.cache.len() > self.capacity {
+            self.cache.truncate(self.capacity);
+            self.next = 0;
+            self.hint = 0;
+        }
+    }
+
     /// `φ` into `qdd`, `M⁻¹` and `∂φ/∂s` at `x = (q, q̇)` and `u`, from the cache when the
     /// point is there; `false` when the mass matrix is singular (or a dimension is wrong).
     fn first_order(
@@ -118,12 +136,16 @@ impl RobotDerivatives {
         x: &[f64],
         u: &[f64],
     ) -> bool {
-        let nx = 2 * self.n;
-        let hit = self
-            .cache
-            .iter()
-            .position(|c| c.z.len() == nx + u.len() && c.z[..nx] == x[..nx] && c.z[nx..] == *u);
+        let (n, nz, nx) = (self.n, self.nz, 2 * self.n);
+        let len = self.cache.len();
+        let same = |c: &CachedFirstOrder| {
+            c.z.len() == nx + u.len() && c.z[..nx] == x[..nx] && c.z[nx..] == *u
+        };
+        let hit = (0..LOOKUP_WINDOW.min(len))
+            .map(|k| (self.hint + len - k) % len)
+            .find(|&i| same(&self.cache[i]));
         if let Some(i) = hit {
+            self.hint = i;
             let c = &self.cache[i];
             self.qdd.copy_from_slice(&c.qdd);
             self.minv.as_mut_slice().copy_from_slice(&c.minv);
@@ -133,8 +155,22 @@ impl RobotDerivatives {
         if !self.compute_first_order(model, actuated, x, u) {
             return false;
         }
-        let c = &mut self.cache[self.next];
-        self.next = (self.next + 1) % CACHED_POINTS;
+        let i = if len < self.capacity {
+            // (allocates while the cache fills, in the first pass of a transcription)
+            self.cache.push(CachedFirstOrder {
+                z: Vec::with_capacity(nz),
+                qdd: vec![0.0; n],
+                minv: vec![0.0; n * n],
+                dphi: vec![0.0; n * nz],
+            });
+            len
+        } else {
+            let i = self.next;
+            self.next = (self.next + 1) % len;
+            i
+        };
+        self.hint = i;
+        let c = &mut self.cache[i];
         c.z.clear();
         c.z.extend_from_slice(&x[..nx]);
         c.z.extend_from_slice(u);

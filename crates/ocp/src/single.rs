@@ -269,7 +269,12 @@ impl<M: StateSpace> StageScratch<M> {
             nx,
             nz,
             na,
-            point: PointDerivatives::new(m),
+            point: {
+                // the Hessian revisits every stage point of the Jacobian's forward pass
+                let mut point = PointDerivatives::new(m);
+                point.reserve(m, stages);
+                point
+            },
             z: vec![0.0; stages * nz],
             jac: vec![0.0; stages * nx * nz],
             sz: vec![0.0; stages * nz * na],

@@ -183,6 +183,24 @@ pub trait StateSpace {
         let _ = (scratch, x, u, weights);
         hess.fill(f64::NAN);
     }
+    /// A hint for a model that [provides its derivatives](StateSpace::provides_derivatives)
+    /// and keeps results of recent points in its scratch: the transcription will come back to
+    /// up to `points` recent points (a simulation's stage points, whose Hessians follow their
+    /// Jacobians in reverse order). The default ignores it; [`RobotStateSpace`] keeps up to
+    /// that many points' first-order results (within 1 MB).
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// use bahn_ocp::StateSpace;
+    /// let furuta = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// let mut s = furuta.scratch::<f64>();
+    /// furuta.reserve_points(&mut s, 4000); // single shooting over 1000 RK4 steps
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    fn reserve_points(&self, scratch: &mut Self::Scratch<f64>, points: usize) {
+        let _ = (scratch, points);
+    }
 }
 
 /// Checks the structure a model claims ([`StateSpace::cyclic_states`],
@@ -513,6 +531,10 @@ impl StateSpace for RobotStateSpace {
             .hessian(&self.model, &self.actuated, x, u, weights, hess);
     }
 
+    fn reserve_points(&self, s: &mut RobotScratch<f64>, points: usize) {
+        self.derivatives(s).reserve(points);
+    }
+
     fn rhs<S: RealField + Copy>(&self, s: &mut RobotScratch<S>, x: &[S], u: &[S], xdot: &mut [S]) {
         let n = self.model.dof();
         s.tau.fill(S::zero());
@@ -608,6 +630,13 @@ impl<M: StateSpace> PointDerivatives<M> {
             d.exact = Some(m.scratch());
         }
         d
+    }
+
+    /// Passes [`StateSpace::reserve_points`] to the model's own derivatives (if used).
+    pub(crate) fn reserve(&mut self, m: &M, points: usize) {
+        if let Some(s) = &mut self.exact {
+            m.reserve_points(s, points);
+        }
     }
 
     /// Dual passes only, also for a model that provides its derivatives (to check them).

@@ -883,9 +883,10 @@ fn furuta_time_weighted_swing_up_matches_casadi() {
 }
 
 /// The pattern of a long simulation's stage-wise derivatives: the Jacobians at 300 points in
-/// order, then the Hessians in reverse order (the last points from the robot's cache of
-/// first-order results, the others after their eviction), then in order again: every value
-/// equals that of a fresh scratch.
+/// order, then the Hessians in reverse order (from the robot's cache of first-order results
+/// where it holds them — all with `reserve_points(300)`, the last 16 or 100 otherwise — the
+/// others after their eviction), then in order again: every value equals that of a fresh
+/// scratch.
 #[test]
 fn robot_derivatives_in_the_order_of_a_simulation() {
     let sys = RobotStateSpace::new(furuta_model(), vec![0]).unwrap();
@@ -898,7 +899,6 @@ fn robot_derivatives_in_the_order_of_a_simulation() {
         })
         .collect();
     let w = [0.3, -0.2, 0.7, 1.1];
-    let mut s = sys.scratch::<f64>();
     let jacobian = |s: &mut RobotScratch<f64>, z: &[f64]| {
         let (mut f, mut j) = (vec![0.0; nx], vec![0.0; nx * nz]);
         sys.rhs_jacobian(s, &z[..nx], &z[nx..], &mut f, &mut j);
@@ -909,10 +909,17 @@ fn robot_derivatives_in_the_order_of_a_simulation() {
         sys.rhs_hessian(s, &z[..nx], &z[nx..], &w, &mut h);
         h
     };
-    for z in &points {
-        assert_eq!(jacobian(&mut s, z), jacobian(&mut sys.scratch(), z));
-    }
-    for z in points.iter().rev().chain(&points) {
-        assert_eq!(hessian(&mut s, z), hessian(&mut sys.scratch(), z));
+    // the default cache (16 points), one for all 300 (reserve_points), one for 100
+    for reserve in [None, Some(300), Some(100)] {
+        let mut s = sys.scratch::<f64>();
+        if let Some(points) = reserve {
+            sys.reserve_points(&mut s, points);
+        }
+        for z in &points {
+            assert_eq!(jacobian(&mut s, z), jacobian(&mut sys.scratch(), z));
+        }
+        for z in points.iter().rev().chain(&points) {
+            assert_eq!(hessian(&mut s, z), hessian(&mut sys.scratch(), z));
+        }
     }
 }
