@@ -119,6 +119,16 @@ def check_model():
     return drift
 
 
+def best_of_3(solver, **args):
+    """Three solves from the same start: the last result, its stats and the fastest wall time."""
+    best = math.inf
+    for _ in range(3):
+        r = solver(**args)
+        st = solver.stats()
+        best = min(best, st["t_wall_total"])
+    return r, st, best
+
+
 def rk4(f, x, h):
     k1 = f(x)
     k2 = f(x + h / 2 * k1)
@@ -174,11 +184,7 @@ def task1():
     lbg = [0, 0, 0] + [-U_MAX] * 500
     ubg = [0, 0, 0] + [U_MAX] * 500
     solver = ca.nlpsol("furuta_bvp", "ipopt", {"x": a, "f": ca.sumsqr(a), "g": g}, OPTS)
-    best = math.inf
-    for _ in range(3):
-        r = solver(x0=np.zeros(NA), lbg=lbg, ubg=ubg)
-        st = solver.stats()
-        best = min(best, st["t_wall_total"])
+    r, st, best = best_of_3(solver, x0=np.zeros(NA), lbg=lbg, ubg=ubg)
     av = np.array(r["x"]).ravel()
     x_c = np.array(sim(av)).ravel()
     x_f = np.array(simulate_series(10000)(av)).ravel()
@@ -248,11 +254,7 @@ def task1_bspline():
     ubg = [0, 0, 0] + [U_MAX] * 500
     solver = ca.nlpsol("furuta_bvp_bspline", "ipopt", {"x": a, "f": ca.sumsqr(a), "g": g}, OPTS)
     x0 = [U_MAX * (-1) ** k for k in range(NB)]  # alternating signs at the input limit
-    best = math.inf
-    for _ in range(3):
-        r = solver(x0=x0, lbg=lbg, ubg=ubg)
-        st = solver.stats()
-        best = min(best, st["t_wall_total"])
+    r, st, best = best_of_3(solver, x0=x0, lbg=lbg, ubg=ubg)
     av = np.array(r["x"]).ravel()
     x_c = np.array(sim(av)).ravel()
     x_f = np.array(simulate_bspline(10000)(av)).ravel()
@@ -314,11 +316,7 @@ def task2():
     g = ca.vertcat(*g)
     f = h * ca.sumsqr(ca.vertcat(*U))
     solver = ca.nlpsol("furuta_ms", "ipopt", {"x": ca.vertcat(*w), "f": f, "g": g}, OPTS)
-    best = math.inf
-    for _ in range(3):
-        r = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0, ubg=0)
-        st = solver.stats()
-        best = min(best, st["t_wall_total"])
+    r, st, best = best_of_3(solver, x0=w0, lbx=lbw, ubx=ubw, lbg=0, ubg=0)
     wv = np.array(r["x"]).ravel()
     idx_u = [k * 5 + 4 for k in range(N_MS)]
     uv = wv[idx_u]
@@ -365,11 +363,7 @@ def task3(r2):
     f = T / N_MS * ca.sumsqr(ca.vertcat(*U)) + T_WEIGHT * T
     solver = ca.nlpsol("furuta_ms_free_t", "ipopt", {"x": ca.vertcat(*w), "f": f, "g": g}, OPTS)
     w0 = list(r2["w"]) + [T_END]
-    best = math.inf
-    for _ in range(3):
-        r = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=0, ubg=0)
-        st = solver.stats()
-        best = min(best, st["t_wall_total"])
+    r, st, best = best_of_3(solver, x0=w0, lbx=lbw, ubx=ubw, lbg=0, ubg=0)
     wv = np.array(r["x"]).ravel()
     return {
         "objective": float(r["f"]), "duration_T": float(wv[-1]), "time_weight": T_WEIGHT,
