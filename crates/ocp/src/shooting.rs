@@ -166,6 +166,11 @@ impl TerminalFunction {
     pub fn value(&self, y: &[f64]) -> f64 {
         self.function.value(y)
     }
+
+    /// The function behind the derivative passes (for the single-shooting transcription).
+    pub(crate) fn erased(&self) -> &std::sync::Arc<dyn ErasedCost> {
+        &self.function
+    }
 }
 
 /// A [`TerminalFunction`] placed: the variables of `y` (`None`: the fixed duration) and the

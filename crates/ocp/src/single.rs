@@ -2,7 +2,7 @@
 //! combination `u_j(t) = Σ_k a_jk φ_k(t)` of fixed basis functions, the state follows by RK4
 //! from `x(0)`, and the decision variables are the coefficients `a` only. Terminal conditions
 //! are rows on `x(T)`, input limits rows at check points (linear in `a`); the objective is
-//! `Σ a²`. Exact derivatives of `x(T)` come from num-dual: stage-wise (forward sensitivities
+//! `c Σ a²` plus optional Mayer terms on `x(T)` (least squares and a user-written `φ`). Exact derivatives of `x(T)` come from num-dual: stage-wise (forward sensitivities
 //! and an adjoint pass through the RK4 stages, with `f`'s derivatives at each stage point;
 //! see `StageScratch`) when there are more coefficients than stage arguments, else by dual
 //! passes through all integration steps.
@@ -16,6 +16,8 @@ use num_dual::{Dual64, HyperDual64};
 
 use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
+use crate::shooting::TerminalFunction;
+use crate::spline::{ErasedCost, MAX_COST_INPUTS};
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
@@ -155,6 +157,14 @@ pub struct SingleShootingSpec<M> {
     pub input_upper: Vec<f64>,
     /// Number of input check points (including both ends).
     pub check_points: usize,
+    /// Weight of the coefficient regularization `Σ a²` in the objective (default 1; ≥ 0).
+    pub coefficient_weight: f64,
+    /// Mayer terms `Σ w (x_i(T) − target)²` on the terminal state, as `(i, w, target)` with
+    /// `w ≥ 0` (soft terminal conditions; empty: none).
+    pub terminal_cost: Vec<(usize, f64, f64)>,
+    /// A user-written Mayer term `φ(x(T), T)` (`None`: none; `T` is the fixed duration),
+    /// added to the objective.
+    pub terminal_function: Option<TerminalFunction>,
 }
 
 impl<M: StateSpace> SingleShootingSpec<M> {
@@ -180,6 +190,9 @@ impl<M: StateSpace> SingleShootingSpec<M> {
             input_lower: Vec::new(),
             input_upper: Vec::new(),
             check_points: 0,
+            coefficient_weight: 1.0,
+            terminal_cost: Vec::new(),
+            terminal_function: None,
         }
     }
 }
@@ -688,9 +701,104 @@ fn stage_choice(na: usize, cols: usize, pairs: usize) -> (bool, bool) {
     (hessian || na > cols, hessian)
 }
 
+/// The Mayer part of a single-shooting objective on the terminal state `x = x(T)`:
+/// `Σ w (x_i − target)² + φ(x, T)` with the fixed duration `T`; value, gradient and Hessian
+/// over `x` (`φ`'s from `|y|` dual and `|y|(|y|+1)/2` hyper-dual passes).
+struct TerminalObjective {
+    terms: Vec<(usize, f64, f64)>,
+    function: Option<std::sync::Arc<dyn ErasedCost>>,
+    duration: f64,
+    /// `y = (x, T)`, `∇φ(y)`, `∇²φ(y)` (row-major `|y| × |y|`).
+    scratch: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+impl TerminalObjective {
+    fn new(
+        spec_terms: &[(usize, f64, f64)],
+        f: Option<&TerminalFunction>,
+        nx: usize,
+        t: f64,
+    ) -> Self {
+        let ny = nx + 1;
+        Self {
+            terms: spec_terms.to_vec(),
+            function: f.map(|f| f.erased().clone()),
+            duration: t,
+            scratch: RefCell::new((vec![0.0; ny], vec![0.0; ny], vec![0.0; ny * ny])),
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.terms.is_empty() && self.function.is_none()
+    }
+
+    fn gather(&self, x: &[f64], y: &mut [f64]) {
+        y[..x.len()].copy_from_slice(x);
+        y[x.len()] = self.duration;
+    }
+
+    fn value(&self, x: &[f64]) -> f64 {
+        let ls: f64 = self
+            .terms
+            .iter()
+            .map(|&(i, w, target)| w * (x[i] - target).powi(2))
+            .sum();
+        ls + self.function.as_ref().map_or(0.0, |f| {
+            let y = &mut self.scratch.borrow_mut().0;
+            self.gather(x, y);
+            f.value(y)
+        })
+    }
+
+    /// `d = ∂/∂x` (overwritten).
+    fn gradient(&self, x: &[f64], d: &mut [f64]) {
+        d.fill(0.0);
+        for &(i, w, target) in &self.terms {
+            d[i] += 2.0 * w * (x[i] - target);
+        }
+        if let Some(f) = &self.function {
+            let mut guard = self.scratch.borrow_mut();
+            let (y, g, _) = &mut *guard;
+            self.gather(x, y);
+            f.gradient(y, g);
+            for (d, g) in d.iter_mut().zip(g.iter()) {
+                *d += g;
+            }
+        }
+    }
+
+    /// `∂²/∂x²` (row-major `nx × nx`, overwritten).
+    fn hessian(&self, x: &[f64], hxx: &mut [f64]) {
+        let nx = x.len();
+        hxx.fill(0.0);
+        for &(i, w, _) in &self.terms {
+            hxx[i * nx + i] += 2.0 * w;
+        }
+        if let Some(f) = &self.function {
+            let mut guard = self.scratch.borrow_mut();
+            let (y, _, hy) = &mut *guard;
+            self.gather(x, y);
+            f.hessian(y, hy);
+            for a in 0..nx {
+                for b in 0..nx {
+                    hxx[a * nx + b] += hy[a * (nx + 1) + b];
+                }
+            }
+        }
+    }
+}
+
+/// Buffers of the Mayer terms' derivatives: `x(T)`, `∂x(T)/∂a` (row-major `nx × na`), the
+/// Mayer gradient `d` and Hessian `H` over `x(T)`, and `H ∂x(T)/∂a`.
+type MayerBuffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// A single-shooting problem; implements [`bahn_nlp::Problem`]. Variables: the coefficients
 /// `a_jk` (input major). Rows: terminal conditions, then the input limits at the check points
-/// (check point major, input fastest). Objective `Σ a²`.
+/// (check point major, input fastest). Objective `c Σ a² + Σ w (x_i(T) − target)² +
+/// φ(x(T), T)` ([`SingleShootingSpec::coefficient_weight`], `terminal_cost`,
+/// `terminal_function`); the Mayer terms' gradient is `∂x(T)/∂aᵀ ∇φ`, their Hessian
+/// `∂x(T)/∂aᵀ ∇²φ ∂x(T)/∂a` plus `x(T)`'s curvature weighted by `∇φ` (added to the rows'
+/// multipliers).
 ///
 /// ```
 /// # use bahn_ocp::*;
@@ -718,6 +826,8 @@ pub struct SingleShootingProblem<M: StateSpace + 'static> {
     /// Basis values at the input check points, `check[j * nb + k]`.
     check: Vec<f64>,
     scratch: RefCell<Buffers>,
+    mayer: TerminalObjective,
+    mayer_scratch: RefCell<MayerBuffers>,
     x0: Vec<f64>,
 }
 
@@ -793,6 +903,35 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 });
             }
         }
+        for (k, &(i, w, target)) in spec.terminal_cost.iter().enumerate() {
+            if i >= nx || !(w >= 0.0 && w.is_finite()) || !target.is_finite() {
+                return Err(OcpError::InvalidValue {
+                    what: "terminal_cost (index < states, weight ≥ 0, finite target)",
+                    index: k,
+                    value: if i >= nx {
+                        i as f64
+                    } else if w.is_finite() && w >= 0.0 {
+                        target
+                    } else {
+                        w
+                    },
+                });
+            }
+        }
+        if !(spec.coefficient_weight >= 0.0 && spec.coefficient_weight.is_finite()) {
+            return Err(OcpError::InvalidSetting {
+                name: "coefficient_weight",
+                value: spec.coefficient_weight,
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        if spec.terminal_function.is_some() && nx + 1 > MAX_COST_INPUTS {
+            return Err(OcpError::InvalidSetting {
+                name: "terminal_function inputs (states + 1)",
+                value: (nx + 1) as f64,
+                reason: "at most MAX_COST_INPUTS (32)",
+            });
+        }
         let limited = !spec.input_lower.is_empty() || !spec.input_upper.is_empty();
         if limited
             && (spec.input_lower.len() != nu
@@ -865,6 +1004,19 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 vec![0.0; nx * na],
                 vec![0.0; na * na],
                 vec![0.0; nx],
+            )),
+            mayer: TerminalObjective::new(
+                &spec.terminal_cost,
+                spec.terminal_function.as_ref(),
+                nx,
+                spec.duration,
+            ),
+            mayer_scratch: RefCell::new((
+                vec![0.0; nx],
+                vec![0.0; nx * na],
+                vec![0.0; nx],
+                vec![0.0; nx * nx],
+                vec![0.0; nx * na],
             )),
             x0: vec![0.0; na],
             spec,
@@ -944,11 +1096,34 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
         w.copy_from_slice(&self.x0);
     }
     fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
-        w.iter().map(|a| a * a).sum()
+        let c = self.spec.coefficient_weight * w.iter().map(|a| a * a).sum::<f64>();
+        if self.mayer.is_empty() {
+            return c;
+        }
+        let x = &mut self.mayer_scratch.borrow_mut().0;
+        self.eval.values(&self.spec.model, w, x);
+        c + self.mayer.value(x)
     }
     fn gradient(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
         for (g, a) in g.iter_mut().zip(w) {
-            *g = 2.0 * a;
+            *g = 2.0 * self.spec.coefficient_weight * a;
+        }
+        if self.mayer.is_empty() {
+            return;
+        }
+        let mut guard = self.mayer_scratch.borrow_mut();
+        let (x, jac, d, _, _) = &mut *guard;
+        let m = &self.spec.model;
+        self.eval.values(m, w, x);
+        self.eval.jacobian(m, w, jac);
+        self.mayer.gradient(x, d);
+        let na = self.na;
+        for (q, &dq) in d.iter().enumerate() {
+            if dq != 0.0 {
+                for (g, &j) in g.iter_mut().zip(&jac[q * na..(q + 1) * na]) {
+                    *g += dq * j;
+                }
+            }
         }
     }
     fn constraints(&self, w: &[f64], _p: &[f64], g: &mut [f64]) {
@@ -1011,12 +1186,54 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
         for (r, &(i, _)) in self.spec.terminal_state.iter().enumerate() {
             s.3[i] += lambda[r];
         }
-        self.eval.hessian(&self.spec.model, w, &s.3, &mut s.2);
         let na = self.na;
+        let m = &self.spec.model;
+        let mayer = !self.mayer.is_empty() && sigma != 0.0;
+        let mut mguard = self.mayer_scratch.borrow_mut();
+        let (x, jac, d, hxx, hj) = &mut *mguard;
+        if mayer {
+            // σ ∇φ joins the rows' weights on x(T); σ Jᵀ ∇²φ J is added below
+            self.eval.values(m, w, x);
+            self.mayer.gradient(x, d);
+            for (s3, &dq) in s.3.iter_mut().zip(d.iter()) {
+                *s3 += sigma * dq;
+            }
+        }
+        self.eval.hessian(m, w, &s.3, &mut s.2);
+        if mayer {
+            let nx = x.len();
+            self.eval.jacobian(m, w, jac);
+            self.mayer.hessian(x, hxx);
+            hj.fill(0.0);
+            for p in 0..nx {
+                for q in 0..nx {
+                    let hpq = hxx[p * nx + q];
+                    if hpq != 0.0 {
+                        for (o, &j) in hj[p * na..(p + 1) * na]
+                            .iter_mut()
+                            .zip(&jac[q * na..(q + 1) * na])
+                        {
+                            *o += hpq * j;
+                        }
+                    }
+                }
+            }
+            for p in 0..nx {
+                let (jp, hp) = (&jac[p * na..(p + 1) * na], &hj[p * na..(p + 1) * na]);
+                for r in 0..na {
+                    if jp[r] != 0.0 {
+                        for c in 0..=r {
+                            s.2[r * na + c] += sigma * jp[r] * hp[c];
+                        }
+                    }
+                }
+            }
+        }
+        let cw = 2.0 * sigma * self.spec.coefficient_weight;
         let mut k = 0;
         for r in 0..na {
             for c in 0..=r {
-                v[k] = s.2[r * na + c] + if r == c { 2.0 * sigma } else { 0.0 };
+                v[k] = s.2[r * na + c] + if r == c { cw } else { 0.0 };
                 k += 1;
             }
         }

@@ -509,6 +509,129 @@ fn terminal_function_matches_its_closed_form() {
     ));
 }
 
+/// Single shooting with Mayer terms. The double integrator from rest with the input
+/// `a (1 − cos 2πt)` on `[0, 1]` ends at `x(1) = (a/2, a)`, so `c a² + w (x₀(1) − g)²` is
+/// minimal at `a = w g/(2c + w/2)` and `c a² + w log cosh(x₁(1) − g)` where
+/// `2c a + w tanh(a − g) = 0` (closed forms). The built-in least-squares term equals the same
+/// term written as a `TerminalFunction`; the derivatives of a nonlinear model with terminal
+/// rows, input limits and both Mayer kinds match finite differences, through the stage-wise
+/// and through the dual-pass derivatives of `x(T)`; bad terms and weights are refused.
+#[test]
+fn single_shooting_mayer_terms_match_closed_forms() {
+    let (w, g) = (4.0, 0.8);
+    let spec = |c: f64| {
+        let mut s = SingleShootingSpec::new(
+            DoubleIntegrator,
+            InputBasis::CosineSeries { terms: 1 },
+            1.0,
+            200,
+        );
+        s.coefficient_weight = c;
+        s
+    };
+    for c in [1.0, 0.25] {
+        let mut a = spec(c);
+        a.terminal_cost = vec![(0, w, g)];
+        let mut b = spec(c);
+        b.terminal_function = Some(TerminalFunction::new(LeastSquares { w, g }));
+        let expected = w * g / (2.0 * c + 0.5 * w);
+        for s in [a, b] {
+            let p = SingleShootingProblem::new(s).unwrap();
+            let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+            assert_eq!(r.status, SolveStatus::Solved);
+            assert!(
+                (r.w[0] - expected).abs() < 1e-7,
+                "c = {c}: {} vs {expected}",
+                r.w[0]
+            );
+        }
+        // log cosh on the end velocity
+        let dj = |a: f64| 2.0 * c * a + w * (a - g).tanh();
+        let (mut lo, mut hi) = (0.0, g);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if dj(mid) > 0.0 { hi = mid } else { lo = mid }
+        }
+        let expected = 0.5 * (lo + hi);
+        #[derive(Debug)]
+        struct EndVelocity {
+            w: f64,
+            g: f64,
+        }
+        impl CostFunction for EndVelocity {
+            fn eval<T: bahn_nlp::dual::num_dual::DualNum<Primitive = f64> + Copy>(
+                &self,
+                y: &[T],
+            ) -> T {
+                (y[1] - self.g).cosh().ln() * self.w
+            }
+        }
+        let mut s = spec(c);
+        s.terminal_function = Some(TerminalFunction::new(EndVelocity { w, g }));
+        let p = SingleShootingProblem::new(s).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        assert!(
+            (r.w[0] - expected).abs() < 1e-7,
+            "c = {c}: {} vs {expected}",
+            r.w[0]
+        );
+        let j = c * expected * expected + w * (expected - g).cosh().ln();
+        assert!((r.objective - j).abs() < 1e-8, "{} vs {j}", r.objective);
+    }
+    // derivatives on the Furuta pendulum (nonlinear, four states) with every objective and
+    // row kind: 3 coefficients (dual passes through the simulation) and 12 (stage-wise)
+    for terms in [3, 12] {
+        let mut s = SingleShootingSpec::new(
+            furuta::system(furuta_model()).unwrap(),
+            InputBasis::CosineSeries { terms },
+            1.0,
+            50,
+        );
+        s.initial_state = vec![0.0, 3.0, 0.0, 0.0];
+        s.terminal_state = vec![(3, 0.0)];
+        s.input_lower = vec![-0.4];
+        s.input_upper = vec![0.4];
+        s.check_points = 7;
+        s.coefficient_weight = 0.3;
+        s.terminal_cost = vec![(1, 2.0, 3.1), (0, 0.5, 0.2)];
+        s.terminal_function = Some(TerminalFunction::new(Mixed));
+        let p = SingleShootingProblem::new(s).unwrap();
+        let a: Vec<f64> = (0..terms).map(|k| 0.1 * ((k as f64) * 1.7).sin()).collect();
+        let opts = CheckOptions {
+            lambda: Some(lambda(p.num_constraints())),
+            tol: 1e-6,
+            ..Default::default()
+        };
+        let r = check_derivatives(&p, &a, &[], &opts).unwrap();
+        assert!(r.passed(), "{terms} terms: {:?}", &r.worst[..3]);
+        // σ = 0 (the solver's feasibility steps): the objective's curvature drops out
+        let opts0 = CheckOptions { sigma: 0.0, ..opts };
+        let r = check_derivatives(&p, &a, &[], &opts0).unwrap();
+        assert!(r.passed(), "{terms} terms, σ = 0: {:?}", &r.worst[..3]);
+    }
+    for bad in [(2, 1.0, 0.0), (0, -1.0, 0.0), (0, 1.0, f64::NAN)] {
+        let mut s = spec(1.0);
+        s.terminal_cost = vec![bad];
+        assert!(
+            matches!(
+                SingleShootingProblem::new(s),
+                Err(OcpError::InvalidValue { .. })
+            ),
+            "{bad:?}"
+        );
+    }
+    for c in [-1.0, f64::INFINITY, f64::NAN] {
+        assert!(matches!(
+            SingleShootingProblem::new(spec(c)),
+            Err(OcpError::InvalidSetting {
+                name: "coefficient_weight",
+                ..
+            })
+        ));
+    }
+}
+
 /// The first joint's angle is cyclic exactly when its axis is vertical (or there is no
 /// gravity), and the claim is checked: a wrong one is refused.
 #[test]
