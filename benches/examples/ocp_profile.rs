@@ -5,7 +5,8 @@
 //! `furuta-solve` of the multiple-shooting swing-up, and a repeat count). Prints the mean time
 //! per call. Environment: `BAHN_LINEAR_SOLVER=condensed|sparse` picks the KKT path,
 //! `BAHN_SKIP_UNPERTURBED=0` the published inertia correction (δ_w = 0 tried first in every
-//! iteration), `BAHN_BARRIER=adaptive` the adaptive barrier strategy.
+//! iteration), `BAHN_BARRIER=adaptive` the adaptive barrier strategy, `BAHN_LOG=1` the solver's
+//! iteration log.
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings};
@@ -115,6 +116,7 @@ fn settings() -> Settings {
         linear_solver,
         barrier,
         skip_unperturbed_trial: std::env::var("BAHN_SKIP_UNPERTURBED").as_deref() != Ok("0"),
+        print_log: std::env::var("BAHN_LOG").is_ok(),
         ..Settings::default()
     }
 }

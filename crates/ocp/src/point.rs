@@ -441,13 +441,14 @@ impl AdjointScratch {
     }
 }
 
-/// Scratch of the structured Hessian: second-order passes over `q` (tip positions) and
-/// `(q, q̇)` (tip velocities), the adjoint RNEA for the torques, and the physical gradient and
+/// Scratch of the structured Hessian: the analytic tip-position Hessian, a second-order pass
+/// over `q` (tip velocities), the adjoint RNEA for the torques, and the physical gradient and
 /// Hessian before the chain rule to `z`.
-struct SecondOrder<const N: usize, const N2: usize> {
+struct SecondOrder<const N: usize> {
     /// Forward kinematics in `f64` and the `n × n` tip-position Hessian.
     tip: (bahn_kinematics::Workspace<f64>, Vec<f64>),
-    over_qqd: (Context<Dual2SVec64<N2>>, Vec<Dual2SVec64<N2>>),
+    /// The kinematic Jacobian `J(q)` on `Dual2SVec64<n>` over `q`.
+    over_q: Context<Dual2SVec64<N>>,
     /// The adjoint RNEA in `f64` (gradient of `λᵀτ`) and on `Dual64` (forward over reverse:
     /// one Hessian column per seeded direction of `(q, q̇)`).
     adjoint: AdjointScratch,
@@ -458,17 +459,17 @@ struct SecondOrder<const N: usize, const N2: usize> {
     hx: Vec<f64>,
 }
 
-struct Evaluator<const N: usize, const N2: usize, const NZ: usize> {
+struct Evaluator<const N: usize, const NZ: usize> {
     f64s: RefCell<(Context<f64>, Vec<f64>)>,
     first: RefCell<(Context<DualSVec64<NZ>>, Vec<DualSVec64<NZ>>)>,
-    second: RefCell<SecondOrder<N, N2>>,
+    second: RefCell<SecondOrder<N>>,
     #[cfg(test)]
     full: RefCell<(Context<Dual2SVec64<NZ>>, Vec<Dual2SVec64<NZ>>)>,
 }
 
-impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
+impl<const N: usize, const NZ: usize> Evaluator<N, NZ> {
     fn new(model: &DynamicModel, max_outputs: usize) -> Self {
-        debug_assert!(N2 == 2 * N && NZ == 3 * N + 1 && model.dof() == N);
+        debug_assert!(NZ == 3 * N + 1 && model.dof() == N);
         Self {
             f64s: RefCell::new((Context::new(model), vec![0.0; max_outputs])),
             first: RefCell::new((
@@ -480,7 +481,7 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
                     bahn_kinematics::Workspace::new(model.kinematics()),
                     vec![0.0; N * N],
                 ),
-                over_qqd: (Context::new(model), vec![Dual2SVec64::from_re(0.0); N]),
+                over_q: Context::new(model),
                 adjoint: AdjointScratch::new(model),
                 lambda: vec![0.0; N],
                 gx: vec![0.0; 3 * N],
@@ -540,23 +541,6 @@ impl<const N: usize, const N2: usize, const NZ: usize> Evaluator<N, N2, NZ> {
 
 fn total_outputs(terms: &[PointTerm], n: usize) -> usize {
     terms.iter().map(|t| t.num_outputs(n)).sum()
-}
-
-/// Adds the gradient and Hessian of a second-order dual over the first `K` coordinates of
-/// `x = (q, q̇, q̈)` (`nx = 3n` columns) to `gx` and `hx`.
-fn add_dual2<const K: usize>(d: &Dual2SVec64<K>, nx: usize, gx: &mut [f64], hx: &mut [f64]) {
-    if let Some(g) = &d.v1.0 {
-        for a in 0..K {
-            gx[a] += g[a];
-        }
-    }
-    if let Some(h) = &d.v2.0 {
-        for a in 0..K {
-            for b in 0..K {
-                hx[a * nx + b] += h[(a, b)];
-            }
-        }
-    }
 }
 
 /// The Jacobian `∂out/∂z` (row-major `m × (3n+1)`) of terms without tip velocities, by their
@@ -768,7 +752,7 @@ pub(crate) fn torque_hessian(
     Ok(())
 }
 
-impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Evaluator<N, N2, NZ> {
+impl<const N: usize, const NZ: usize> PointDerivatives for Evaluator<N, NZ> {
     fn values(
         &self,
         model: &DynamicModel,
@@ -890,10 +874,10 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
     ///
     /// * joint positions, velocities, accelerations are linear in `x` (gradient only);
     /// * tip positions depend on `q` only (`Dual2SVec64<n>`; the target term is linear in `T`);
-    /// * torques `τ = M(q) q̈ + h(q, q̇)` and tip velocities `J(q) q̇` have no `(q̈, q̈)` and
-    ///   no `(q̇, q̈)` block: the `(q, q̇)` blocks come from `Dual2SVec64<2n>` at fixed `q̈`,
-    ///   the `(q, q̈)` block is `∂(M(q) λ)/∂q` (first-order duals), the `q̈`-gradient
-    ///   `M(q) λ + diag(i² J_m) λ`.
+    /// * torques `τ = M(q) q̈ + h(q, q̇)` by [`torque_hessian`] (forward over reverse along
+    ///   each `q` direction, the `(q̇, q̇)` block from the Christoffel form);
+    /// * tip velocities `J(q) q̇` are linear in `q̇`: the weighted Jacobian columns `c_i(q)` on
+    ///   one `Dual2SVec64<n>` pass over `q` give every block (`(q̇, q̇)` is zero).
     fn hessian(
         &self,
         model: &DynamicModel,
@@ -946,37 +930,53 @@ impl<const N: usize, const N2: usize, const NZ: usize> PointDerivatives for Eval
                 &mut s.hx,
             )?;
         }
-        // Tip velocities J(q) q̇: functions of (q, q̇) (terminal sites only).
+        // Tip velocities J(q) q̇ (terminal sites only): with `c_i(q) = Σ_o w_o J_{r_o i}(q)`
+        // (one `Dual2SVec64<n>` pass over q) the weighted sum is `Σ_i c_i q̇_i`, linear in q̇:
+        // gradient `(Σ_i q̇_i ∇c_i, c)`, Hessian blocks `Σ_i q̇_i ∇²c_i` (q, q), `∇c_i`
+        // (q, q̇_i), none (q̇, q̇).
         if any_tipvel {
-            let ctx = &mut s.over_qqd.0;
+            let ctx = &mut s.over_q;
             for i in 0..n {
                 ctx.q[i] = Dual2SVec64::from_re(z[i]).derivative(i);
-                ctx.qd[i] = Dual2SVec64::from_re(z[n + i] * inv_t).derivative(n + i);
             }
             model
                 .kinematics()
                 .forward_kinematics(&mut ctx.kin, &ctx.q)?;
-            let jac = ctx.kin.jacobian();
-            let mut acc = Dual2SVec64::<N2>::from_re(0.0);
+            let mut row_weights = [0.0; 6];
             let mut o = 0;
             for term in terms {
-                let row = match term {
-                    PointTerm::TipVelocity { axis } => Some(3 + axis),
-                    PointTerm::TipAngularVelocity { axis } => Some(*axis),
-                    _ => None,
-                };
-                if let Some(row) = row
-                    && weights[o] != 0.0
-                {
-                    let mut v = Dual2SVec64::<N2>::from_re(0.0);
-                    for i in 0..n {
-                        v += jac[(row, i)] * ctx.qd[i];
-                    }
-                    acc += v * weights[o];
+                match term {
+                    PointTerm::TipVelocity { axis } => row_weights[3 + axis] += weights[o],
+                    PointTerm::TipAngularVelocity { axis } => row_weights[*axis] += weights[o],
+                    _ => {}
                 }
                 o += term.num_outputs(n);
             }
-            add_dual2(&acc, nx, &mut s.gx, &mut s.hx);
+            let jac = ctx.kin.jacobian();
+            for i in 0..n {
+                let mut c = Dual2SVec64::<N>::from_re(0.0);
+                for (row, &wr) in row_weights.iter().enumerate() {
+                    if wr != 0.0 {
+                        c += jac[(row, i)] * wr;
+                    }
+                }
+                let qd = z[n + i] * inv_t;
+                s.gx[n + i] += c.re;
+                if let Some(g) = &c.v1.0 {
+                    for a in 0..n {
+                        s.gx[a] += qd * g[a];
+                        s.hx[a * nx + n + i] += g[a];
+                        s.hx[(n + i) * nx + a] += g[a];
+                    }
+                }
+                if let Some(h) = &c.v2.0 {
+                    for a in 0..n {
+                        for b in 0..n {
+                            s.hx[a * nx + b] += qd * h[(a, b)];
+                        }
+                    }
+                }
+            }
         }
         // Chain rule to z = (q, q', q'', T): x = φ(z) with scale s_a = ∂x_a/∂z_a and
         // c_a = ∂x_a/∂T; H_z = Jφᵀ H_x Jφ + Σ_a (∂L/∂x_a) ∇²φ_a.
@@ -1046,14 +1046,14 @@ pub(crate) fn evaluator(
     let n = model.dof();
     let m = max_outputs.max(1);
     Ok(match n {
-        1 => Box::new(Evaluator::<1, 2, 4>::new(model, m)),
-        2 => Box::new(Evaluator::<2, 4, 7>::new(model, m)),
-        3 => Box::new(Evaluator::<3, 6, 10>::new(model, m)),
-        4 => Box::new(Evaluator::<4, 8, 13>::new(model, m)),
-        5 => Box::new(Evaluator::<5, 10, 16>::new(model, m)),
-        6 => Box::new(Evaluator::<6, 12, 19>::new(model, m)),
-        7 => Box::new(Evaluator::<7, 14, 22>::new(model, m)),
-        8 => Box::new(Evaluator::<8, 16, 25>::new(model, m)),
+        1 => Box::new(Evaluator::<1, 4>::new(model, m)),
+        2 => Box::new(Evaluator::<2, 7>::new(model, m)),
+        3 => Box::new(Evaluator::<3, 10>::new(model, m)),
+        4 => Box::new(Evaluator::<4, 13>::new(model, m)),
+        5 => Box::new(Evaluator::<5, 16>::new(model, m)),
+        6 => Box::new(Evaluator::<6, 19>::new(model, m)),
+        7 => Box::new(Evaluator::<7, 22>::new(model, m)),
+        8 => Box::new(Evaluator::<8, 25>::new(model, m)),
         _ => {
             return Err(OcpError::UnsupportedDof {
                 dof: n,
@@ -1104,10 +1104,10 @@ mod tests {
     /// SCARA4 (with its drives; R-R-P-R) and the UR5e (6R, default drives).
     #[test]
     fn structured_hessian_matches_full_duals_and_finite_differences() {
-        check_structured::<4, 8, 13>(&scara());
+        check_structured::<4, 13>(&scara());
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
         let ur5e = DynamicModel::from_urdf_file(path, "world", "tool0").unwrap();
-        check_structured::<6, 12, 19>(&ur5e);
+        check_structured::<6, 19>(&ur5e);
     }
 
     /// The same on arms whose first joint is not cyclic (horizontal, prismatic, or without
@@ -1138,21 +1138,21 @@ mod tests {
             let links = if two { vec![link, link] } else { vec![link] };
             DynamicModel::with_inertias(b.build().unwrap(), &links).unwrap()
         };
-        check_structured::<1, 2, 4>(&arm(false, Vector3::z(), false));
-        check_structured::<1, 2, 4>(&arm(false, Vector3::y(), false));
-        check_structured::<2, 4, 7>(&arm(false, Vector3::y(), true));
-        check_structured::<2, 4, 7>(&arm(true, Vector3::x(), true));
+        check_structured::<1, 4>(&arm(false, Vector3::z(), false));
+        check_structured::<1, 4>(&arm(false, Vector3::y(), false));
+        check_structured::<2, 7>(&arm(false, Vector3::y(), true));
+        check_structured::<2, 7>(&arm(true, Vector3::x(), true));
         let mut weightless = arm(false, Vector3::y(), true);
         weightless.set_gravity(Vector3::zeros()).unwrap();
         assert!(first_joint_cyclic(&weightless));
-        check_structured::<2, 4, 7>(&weightless);
+        check_structured::<2, 7>(&weightless);
     }
 
-    fn check_structured<const N: usize, const N2: usize, const NZ: usize>(model: &DynamicModel) {
+    fn check_structured<const N: usize, const NZ: usize>(model: &DynamicModel) {
         let model = model.clone();
         let terms = all_terms();
         let m = total_outputs(&terms, N);
-        let ev = Evaluator::<N, N2, NZ>::new(&model, m);
+        let ev = Evaluator::<N, NZ>::new(&model, m);
         let z: Vec<f64> = (0..NZ)
             .map(|k| 0.3 * ((k as f64) * 1.3).sin() + if k == NZ - 1 { 0.9 } else { 0.1 })
             .collect();
@@ -1237,7 +1237,7 @@ mod tests {
         let model = scara();
         let terms = all_terms();
         let m = total_outputs(&terms, 4);
-        let ev = Evaluator::<4, 8, 13>::new(&model, m);
+        let ev = Evaluator::<4, 13>::new(&model, m);
         let z: Vec<f64> = (0..13).map(|k| 0.1 + 0.05 * k as f64).collect();
         let mut h = vec![1.0; 169];
         ev.hessian(
