@@ -8,6 +8,7 @@
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+use bahn_ocp::{VerifySettings, verify_state_space};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -60,6 +61,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.w[p.state_index(100, 0)],
             fine[1]
         );
+        // between the nodes: bounds on a fine grid, the integration error on every interval
+        // and the open-loop re-simulation's terminal conditions
+        let v = verify_state_space(&p, &r.w, &VerifySettings::default())?;
+        let kinds: Vec<String> = v
+            .violations
+            .iter()
+            .map(|x| format!("{} {:.1e}", x.kind, x.worst))
+            .collect();
+        println!("  verified on 1000 points: {}", kinds.join(", "));
         // beyond the specification: a free duration, ∫u² dt + 0.03 T, from this solution
         let mut free = furuta::time_weighted_swing_up(model.clone(), choice, 0.03)?;
         let mut w0 = r.w.clone();

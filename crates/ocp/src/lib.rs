@@ -49,6 +49,7 @@ pub mod scara4;
 mod shooting;
 mod single;
 mod spline;
+mod state_trajectory;
 mod statespace;
 mod trajectory;
 pub mod ur5e;
@@ -63,6 +64,7 @@ pub use spline::{
     Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
+pub use state_trajectory::{StateTrajectory, verify_state_space};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{

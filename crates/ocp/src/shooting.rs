@@ -1304,6 +1304,11 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
     fn duration(&self, w: &[f64]) -> f64 {
         self.t_var.map_or(self.t_bounds.0, |t| w[t])
     }
+
+    /// The duration `T` (s) of the variables `w` (the fixed one, or `w`'s).
+    pub(crate) fn duration_of(&self, w: &[f64]) -> f64 {
+        self.duration(w)
+    }
 }
 
 impl<M: StateSpace + 'static> Problem for StateSpaceProblem<M> {

@@ -91,7 +91,7 @@ impl VerificationReport {
     }
 }
 
-fn relative_excess(x: f64, lo: f64, hi: f64) -> f64 {
+pub(crate) fn relative_excess(x: f64, lo: f64, hi: f64) -> f64 {
     if lo == -hi && hi.is_finite() && hi > 0.0 {
         return (x.abs() - hi) / hi;
     }
@@ -105,12 +105,13 @@ fn relative_excess(x: f64, lo: f64, hi: f64) -> f64 {
     e
 }
 
-struct Tracker {
-    v: Violation,
+/// The largest violation of one kind seen so far.
+pub(crate) struct Tracker {
+    pub(crate) v: Violation,
 }
 
 impl Tracker {
-    fn new(kind: String) -> Self {
+    pub(crate) fn new(kind: String) -> Self {
         Self {
             v: Violation {
                 kind,
@@ -120,7 +121,7 @@ impl Tracker {
             },
         }
     }
-    fn update(&mut self, e: f64, time: f64, index: usize) {
+    pub(crate) fn update(&mut self, e: f64, time: f64, index: usize) {
         if e > self.v.worst || e.is_nan() {
             self.v.worst = if e.is_nan() { f64::INFINITY } else { e };
             self.v.time = time;

@@ -1046,3 +1046,176 @@ fn robot_derivatives_in_the_order_of_a_simulation() {
         }
     }
 }
+
+/// The trajectory between the nodes against closed forms on the double integrator from rest at
+/// 0 to rest at 1 in T = 1 (min ∫u²: u = 6 − 12t, x = 3t² − 2t³, v = 6t − 6t²):
+/// * Hermite–Simpson reproduces it exactly (the cubic interpolant of the nodes and rates),
+///   everywhere, and the verifier passes with a tiny dynamics error;
+/// * multiple shooting's samples between the nodes equal the exact integration of the held
+///   input from the node (RK4 is exact on these polynomials);
+/// * trapezoidal's quadratic interpolant passes through the nodes, but its integration error
+///   (O(h²)) fails the verifier, which names the dynamics;
+/// * a state bound that holds at the nodes but not between them (a hand-made point) is found
+///   where the arc peaks.
+#[test]
+fn state_trajectory_matches_closed_forms_between_the_nodes() {
+    let problem = |tr: StateTranscription, n: usize| {
+        let mut spec = StateSpaceSpec::new(DoubleIntegrator, tr, n, Duration::Fixed(1.0));
+        spec.initial_state = vec![0.0, 0.0];
+        spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+        StateSpaceProblem::new(spec).unwrap()
+    };
+    let solve = |p: &StateSpaceProblem<DoubleIntegrator>| {
+        let r = Solver::new(p, Settings::default()).unwrap().solve(p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        r.w
+    };
+    let settings = VerifySettings::default();
+    let (mut x, mut u) = ([0.0; 2], [0.0; 1]);
+    // Hermite–Simpson: exact
+    let p = problem(StateTranscription::HermiteSimpson, 4);
+    let w = solve(&p);
+    let traj = p.trajectory(&w).unwrap();
+    for k in 0..=37 {
+        let t = k as f64 / 37.0;
+        traj.sample(t, &mut x, &mut u).unwrap();
+        let exact = [
+            3.0 * t * t - 2.0 * t.powi(3),
+            6.0 * t - 6.0 * t * t,
+            6.0 - 12.0 * t,
+        ];
+        assert!(
+            (x[0] - exact[0]).abs() < 1e-8,
+            "t = {t}: {} vs {}",
+            x[0],
+            exact[0]
+        );
+        assert!(
+            (x[1] - exact[1]).abs() < 1e-8,
+            "t = {t}: {} vs {}",
+            x[1],
+            exact[1]
+        );
+        assert!(
+            (u[0] - exact[2]).abs() < 1e-7,
+            "t = {t}: {} vs {}",
+            u[0],
+            exact[2]
+        );
+    }
+    let r = verify_state_space(&p, &w, &settings).unwrap();
+    assert!(r.admissible, "{r:?}");
+    let kinds: Vec<&str> = r.violations.iter().map(|v| v.kind.as_str()).collect();
+    assert_eq!(kinds, ["dynamics", "terminal"]);
+    assert!(r.violations.iter().all(|v| v.worst < 1e-8), "{r:?}");
+    // multiple shooting: the held input integrated exactly from the node
+    let n = 10;
+    let p = problem(StateTranscription::MultipleShooting { substeps: 3 }, n);
+    let w = solve(&p);
+    let traj = p.trajectory(&w).unwrap();
+    for k in 0..=53 {
+        let t = k as f64 / 53.0;
+        traj.sample(t, &mut x, &mut u).unwrap();
+        let j = ((t * n as f64).floor() as usize).min(n - 1);
+        let s = t - j as f64 / n as f64;
+        let (x0, v0, uj) = (
+            w[p.state_index(j, 0)],
+            w[p.state_index(j, 1)],
+            w[p.input_index(j, 0)],
+        );
+        assert_eq!(u[0], uj);
+        assert!(
+            (x[0] - (x0 + v0 * s + 0.5 * uj * s * s)).abs() < 1e-13,
+            "t = {t}"
+        );
+        assert!((x[1] - (v0 + uj * s)).abs() < 1e-13, "t = {t}");
+    }
+    let r = verify_state_space(&p, &w, &settings).unwrap();
+    assert!(r.admissible, "{r:?}");
+    // trapezoidal: through the nodes, but not accurate
+    let p = problem(StateTranscription::Trapezoidal, n);
+    let w = solve(&p);
+    let traj = p.trajectory(&w).unwrap();
+    for k in 0..=n {
+        traj.sample(k as f64 / n as f64, &mut x, &mut u).unwrap();
+        assert!((x[0] - w[p.state_index(k, 0)]).abs() < 1e-10, "node {k}");
+        assert!((u[0] - w[p.input_index(k, 0)]).abs() < 1e-12, "node {k}");
+    }
+    let r = verify_state_space(&p, &w, &settings).unwrap();
+    assert!(!r.admissible);
+    for v in &r.violations {
+        assert!(v.worst > 1e-4 && v.worst < 0.05, "{v:?}"); // dynamics and terminal
+    }
+    // a state bound broken between the nodes only: from x = 0 with v = 1 and u = −2 held on
+    // [0, 1], x(s) = s − s² peaks at 1/4 at s = 1/2 and is back at 0 at the next node
+    let mut spec = StateSpaceSpec::new(
+        DoubleIntegrator,
+        StateTranscription::MultipleShooting { substeps: 4 },
+        2,
+        Duration::Fixed(2.0),
+    );
+    spec.state_lower = vec![-0.2, -10.0];
+    spec.state_upper = vec![0.2, 10.0];
+    let p = StateSpaceProblem::new(spec).unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    w[p.state_index(0, 1)] = 1.0;
+    w[p.input_index(0, 0)] = -2.0;
+    let r = verify_state_space(&p, &w, &settings).unwrap(); // (at rest on the second)
+    let state = r.violations.iter().find(|v| v.kind == "state").unwrap();
+    assert!((state.worst - 0.25).abs() < 1e-5, "{state:?}"); // (1/4 − 0.2)/0.2
+    assert!(
+        (state.time - 0.5).abs() < 2e-3 && state.index == 0,
+        "{state:?}"
+    );
+    // bad input
+    assert!(p.trajectory(&w[1..]).is_err());
+    let mut bad = w.clone();
+    bad[3] = f64::NAN;
+    assert!(matches!(
+        p.trajectory(&bad),
+        Err(OcpError::InvalidValue { index: 3, .. })
+    ));
+    let traj = p.trajectory(&w).unwrap();
+    for t in [-1e-9, 2.0 + 1e-9, f64::NAN] {
+        assert!(traj.sample(t, &mut x, &mut u).is_err(), "t = {t}");
+    }
+    let few = VerifySettings {
+        grid_points: 1,
+        ..VerifySettings::default()
+    };
+    assert!(verify_state_space(&p, &w, &few).is_err());
+}
+
+/// The Furuta swing-up's solutions checked between the nodes: multiple shooting (RK4) and
+/// Hermite–Simpson integrate the model accurately, trapezoidal does not; the open-loop
+/// re-simulation of the multiple-shooting input reaches the upright.
+#[test]
+fn furuta_solutions_verified_between_the_nodes() {
+    let settings = VerifySettings::default();
+    let mut found = Vec::new();
+    for choice in [
+        StateTranscriptionChoice::MultipleShooting,
+        StateTranscriptionChoice::HermiteSimpson,
+        StateTranscriptionChoice::Collocation,
+    ] {
+        let p = furuta::swing_up(furuta_model(), choice).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved, "{choice:?}");
+        let v = verify_state_space(&p, &r.w, &settings).unwrap();
+        let get = |kind: &str| v.violations.iter().find(|x| x.kind == kind).unwrap().worst;
+        println!("{choice:?}: {:?}", v.violations);
+        assert!(get("input") <= 1e-8, "{choice:?}: {v:?}");
+        found.push((get("dynamics"), get("terminal")));
+    }
+    // measured: dynamics 1.9e-6, 1.6e-3, 2.9e-2; terminal 0.04, 7.7, 12.8 (the open-loop
+    // re-simulation near the unstable upright amplifies every integration error)
+    let (ms, hs, trap) = (found[0], found[1], found[2]);
+    assert!(
+        ms.0 < 1e-5 && hs.0 < 1e-2 && trap.0 > 10.0 * hs.0,
+        "{ms:?} {hs:?} {trap:?}"
+    );
+    assert!(
+        ms.1 < 0.1 && ms.1 < hs.1 && hs.1 < trap.1,
+        "{ms:?} {hs:?} {trap:?}"
+    );
+}

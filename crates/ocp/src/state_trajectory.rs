@@ -1,0 +1,376 @@
+//! A state-space solution between its nodes, and its verification on a fine grid.
+//!
+//! [`StateSpaceProblem::trajectory`] gives the trajectory the transcription itself describes:
+//!
+//! * multiple shooting: the input held on each interval, the state by the transcription's RK4
+//!   steps from the interval's node (a last, shorter step to reach `t`);
+//! * trapezoidal collocation: the input linear between nodes, the state the quadratic whose
+//!   rate is linear between `f_k` and `f_{k+1}` (it ends at `x_{k+1}` exactly when the defect
+//!   is zero);
+//! * Hermite–Simpson: the input linear, the state the cubic Hermite interpolant of
+//!   `(x_k, f_k)` and `(x_{k+1}, f_{k+1})` (its midpoint is the rule's `x_c`).
+//!
+//! [`verify_state_space`] checks such a solution where the transcription does not: the state
+//! bounds between the nodes, the input bounds on the grid, the dynamics (on every interval the
+//! model integrated from the node with the same input by RK4 on a finer grid, against the
+//! trajectory), and the terminal conditions of the open-loop re-simulation from `x(0)`.
+
+use std::cell::RefCell;
+
+use crate::error::{OcpError, Result};
+use crate::shooting::{StateSpaceProblem, StateTranscription};
+use crate::statespace::{Rk4, StateSpace};
+use crate::verify::{Tracker, VerificationReport, VerifySettings, relative_excess};
+
+/// The trajectory of a [`StateSpaceProblem`]'s variables `w` at any `t ∈ [0, T]` (see the
+/// module documentation for the interpolation of each transcription).
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::MultipleShooting)?;
+/// let mut w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+/// bahn_nlp::Problem::initial_point(&p, &mut w);
+/// let traj = p.trajectory(&w)?;
+/// let (mut x, mut u) = (vec![0.0; 4], vec![0.0; 1]);
+/// traj.sample(0.0, &mut x, &mut u)?;
+/// assert_eq!(x, vec![0.0, std::f64::consts::PI, 0.0, 0.0]); // hanging at rest
+/// assert!(traj.sample(traj.duration() + 1.0, &mut x, &mut u).is_err());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub struct StateTrajectory<'a, M: StateSpace + 'static> {
+    problem: &'a StateSpaceProblem<M>,
+    w: Vec<f64>,
+    duration: f64,
+    scratch: RefCell<SampleScratch<M>>,
+}
+
+/// Buffers of [`StateTrajectory::sample`]: the integrator, the rates and the inputs at the
+/// interval's ends.
+struct SampleScratch<M: StateSpace> {
+    rk: Rk4<M, f64>,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    ua: Vec<f64>,
+    ub: Vec<f64>,
+}
+
+impl<M: StateSpace + 'static> std::fmt::Debug for StateTrajectory<'_, M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StateTrajectory")
+            .field("duration", &self.duration)
+            .finish()
+    }
+}
+
+impl<M: StateSpace + 'static> StateSpaceProblem<M> {
+    /// The trajectory of the variables `w` (for example a solution) between the nodes.
+    ///
+    /// # Errors
+    /// `w` of the wrong length or not finite; a duration that is not positive.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::Collocation)?;
+    /// assert!(p.trajectory(&[0.0; 3]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn trajectory(&self, w: &[f64]) -> Result<StateTrajectory<'_, M>> {
+        let n = bahn_nlp::Problem::num_variables(self);
+        if w.len() != n {
+            return Err(OcpError::DimensionMismatch {
+                what: "variables",
+                expected: n,
+                got: w.len(),
+            });
+        }
+        if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(OcpError::InvalidValue {
+                what: "variables",
+                index: i,
+                value: *v,
+            });
+        }
+        let duration = self.duration_of(w);
+        if !(duration > 0.0) {
+            return Err(OcpError::InvalidValue {
+                what: "duration (s)",
+                index: 0,
+                value: duration,
+            });
+        }
+        let m = &self.spec().model;
+        let nx = m.num_states();
+        Ok(StateTrajectory {
+            problem: self,
+            w: w.to_vec(),
+            duration,
+            scratch: RefCell::new(SampleScratch {
+                rk: Rk4::new(m),
+                f0: vec![0.0; nx],
+                f1: vec![0.0; nx],
+                ua: vec![0.0; m.num_inputs()],
+                ub: vec![0.0; m.num_inputs()],
+            }),
+        })
+    }
+}
+
+impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
+    /// The duration `T` (s).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::HermiteSimpson)?;
+    /// let mut w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+    /// bahn_nlp::Problem::initial_point(&p, &mut w);
+    /// assert_eq!(p.trajectory(&w)?.duration(), 2.6);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// The interval `k` of `t` and the time `s` since its start node.
+    fn locate(&self, t: f64) -> (usize, f64, f64) {
+        let n = self.problem.spec().intervals;
+        let h = self.duration / n as f64;
+        let k = ((t / h).floor().max(0.0) as usize).min(n - 1);
+        (k, t - k as f64 * h, h)
+    }
+
+    /// The input at `t` of interval `k` (`s` after its start; `h` its length).
+    fn input_into(&self, k: usize, s: f64, h: f64, u: &mut [f64]) {
+        let p = self.problem;
+        for (j, uj) in u.iter_mut().enumerate() {
+            let a = self.w[p.input_index(k, j)];
+            *uj = if p.spec().transcription.is_collocation() {
+                let b = self.w[p.input_index(k + 1, j)];
+                a + (b - a) * (s / h)
+            } else {
+                a
+            };
+        }
+    }
+
+    /// The state `x` and input `u` at `t ∈ [0, T]` (s).
+    ///
+    /// # Errors
+    /// `t` outside `[0, T]` or not finite; `x` or `u` of the wrong length.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::HermiteSimpson)?;
+    /// let mut w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+    /// bahn_nlp::Problem::initial_point(&p, &mut w);
+    /// let traj = p.trajectory(&w)?;
+    /// let (mut x, mut u) = (vec![0.0; 4], vec![0.0; 1]);
+    /// assert!(traj.sample(1.0, &mut x, &mut u[..0]).is_err());
+    /// traj.sample(2.6, &mut x, &mut u)?;
+    /// assert!((x[1] - w[p.state_index(100, 1)]).abs() < 1e-12); // the last node
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn sample(&self, t: f64, x: &mut [f64], u: &mut [f64]) -> Result<()> {
+        let p = self.problem;
+        let m = &p.spec().model;
+        let (nx, nu) = (m.num_states(), m.num_inputs());
+        if !(0.0..=self.duration).contains(&t) {
+            return Err(OcpError::InvalidValue {
+                what: "sample time t (s) in [0, T]",
+                index: 0,
+                value: t,
+            });
+        }
+        for (what, got, expected) in [("x", x.len(), nx), ("u", u.len(), nu)] {
+            if got != expected {
+                return Err(OcpError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        let (k, s, h) = self.locate(t);
+        self.input_into(k, s, h, u);
+        let mut guard = self.scratch.borrow_mut();
+        let sc = &mut *guard;
+        let xk = |i: usize| self.w[p.state_index(k, i)];
+        let xk1 = |i: usize| self.w[p.state_index(k + 1, i)];
+        match p.spec().transcription {
+            StateTranscription::MultipleShooting { substeps } => {
+                let hs = h / substeps as f64;
+                for i in 0..nx {
+                    sc.rk.x[i] = xk(i);
+                }
+                let mut left = s;
+                while left > 0.0 {
+                    let step = if left > hs * (1.0 + 1e-12) { hs } else { left };
+                    sc.rk.step(m, u, step);
+                    left -= step;
+                }
+                x.copy_from_slice(&sc.rk.x);
+            }
+            StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => {
+                self.input_into(k, 0.0, h, &mut sc.ua);
+                self.input_into(k, h, h, &mut sc.ub);
+                for i in 0..nx {
+                    sc.rk.x[i] = xk(i);
+                }
+                m.rhs(&mut sc.rk.model, &sc.rk.x, &sc.ua, &mut sc.f0);
+                for i in 0..nx {
+                    sc.rk.x[i] = xk1(i);
+                }
+                m.rhs(&mut sc.rk.model, &sc.rk.x, &sc.ub, &mut sc.f1);
+                let sig = s / h;
+                for i in 0..nx {
+                    x[i] = if p.spec().transcription == StateTranscription::Trapezoidal {
+                        xk(i) + sc.f0[i] * s + 0.5 * s * sig * (sc.f1[i] - sc.f0[i])
+                    } else {
+                        let (s2, s3) = (sig * sig, sig * sig * sig);
+                        (2.0 * s3 - 3.0 * s2 + 1.0) * xk(i)
+                            + (s3 - 2.0 * s2 + sig) * h * sc.f0[i]
+                            + (3.0 * s2 - 2.0 * s3) * xk1(i)
+                            + (s3 - s2) * h * sc.f1[i]
+                    };
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks a [`StateSpaceProblem`] solution `w` on `settings.grid_points` uniform instants
+/// (and at every node) and reports the largest value per kind:
+///
+/// * `state` — state bounds on the trajectory ([`StateTrajectory`]), relative as in
+///   [`crate::verify`];
+/// * `input` — input bounds;
+/// * `dynamics` — on every interval, the model integrated from the interval's node with the
+///   same input by RK4 on a grid at least 8 times finer than the transcription's (and than the
+///   verification grid), against the trajectory: `|x_i − x̃_i| / max(1, |x̃_i|)`, the
+///   transcription's integration error;
+/// * `terminal` — each terminal condition `x_i(T) = v` on the open-loop re-simulation from
+///   `x(0)` with that fine integrator, `|x̃_i(T) − v| / max(1, |v|)` (an unstable system
+///   amplifies the integration error here).
+///
+/// The solution is admissible when every value is at most `settings.tolerance`.
+///
+/// # Errors
+/// `w` of the wrong length or not finite; fewer than 2 grid points.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::MultipleShooting)?;
+/// let mut w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
+/// bahn_nlp::Problem::initial_point(&p, &mut w); // u = 0: it stays hanging (q₂ = π)
+/// let r = verify_state_space(&p, &w, &VerifySettings::default())?;
+/// assert!(!r.admissible);
+/// let terminal = r.violations.iter().find(|v| v.kind == "terminal").unwrap();
+/// assert!((terminal.worst - std::f64::consts::PI).abs() < 1e-9); // |π − 0|/max(1, 0)
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn verify_state_space<M: StateSpace + 'static>(
+    problem: &StateSpaceProblem<M>,
+    w: &[f64],
+    settings: &VerifySettings,
+) -> Result<VerificationReport> {
+    if settings.grid_points < 2 {
+        return Err(OcpError::InvalidSetting {
+            name: "grid_points",
+            value: settings.grid_points as f64,
+            reason: "must be ≥ 2",
+        });
+    }
+    let traj = problem.trajectory(w)?;
+    let spec = problem.spec();
+    let m = &spec.model;
+    let (nx, nu, n) = (m.num_states(), m.num_inputs(), spec.intervals);
+    let t_end = traj.duration();
+    let h = t_end / n as f64;
+    let (mut x, mut u) = (vec![0.0; nx], vec![0.0; nu]);
+    let mut state = (!spec.state_lower.is_empty()).then(|| Tracker::new("state".into()));
+    let mut input = (!spec.input_lower.is_empty()).then(|| Tracker::new("input".into()));
+    let mut check_bounds = |t: f64, x: &[f64], u: &[f64]| {
+        if let Some(tr) = state.as_mut() {
+            for i in 0..nx {
+                let e = relative_excess(x[i], spec.state_lower[i], spec.state_upper[i]);
+                tr.update(e, t, i);
+            }
+        }
+        if let Some(tr) = input.as_mut() {
+            for j in 0..nu {
+                let e = relative_excess(u[j], spec.input_lower[j], spec.input_upper[j]);
+                tr.update(e, t, j);
+            }
+        }
+    };
+    for g in 0..settings.grid_points {
+        let t = t_end * g as f64 / (settings.grid_points - 1) as f64;
+        traj.sample(t, &mut x, &mut u)?;
+        check_bounds(t, &x, &u);
+    }
+    // the nodes themselves, both inputs of each collocation interval's ends
+    for k in 0..=n {
+        let t = (k as f64 * h).min(t_end);
+        traj.sample(t, &mut x, &mut u)?;
+        check_bounds(t, &x, &u);
+    }
+    // the fine integrator: steps per interval
+    let own = match spec.transcription {
+        StateTranscription::MultipleShooting { substeps } => substeps,
+        _ => 1,
+    };
+    let per_grid = (settings.grid_points - 1).div_ceil(n);
+    let fine = 8 * own.max(per_grid);
+    let hf = h / fine as f64;
+    let mut dynamics = Tracker::new("dynamics".into());
+    let mut rk = Rk4::<M, f64>::new(m);
+    let mut open = Rk4::<M, f64>::new(m);
+    let (mut u0, mut um, mut u1) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    for i in 0..nx {
+        open.x[i] = w[problem.state_index(0, i)];
+    }
+    for k in 0..n {
+        for i in 0..nx {
+            rk.x[i] = w[problem.state_index(k, i)];
+        }
+        for j in 1..=fine {
+            let (s0, s1) = ((j - 1) as f64 * hf, j as f64 * hf);
+            traj.input_into(k, s0, h, &mut u0);
+            traj.input_into(k, 0.5 * (s0 + s1), h, &mut um);
+            traj.input_into(k, s1, h, &mut u1);
+            rk.step_varying(m, &u0, &um, &u1, hf);
+            open.step_varying(m, &u0, &um, &u1, hf);
+            let t = (k as f64 * h + s1).min(t_end);
+            traj.sample(t, &mut x, &mut u)?;
+            for i in 0..nx {
+                let e = (x[i] - rk.x[i]).abs() / rk.x[i].abs().max(1.0);
+                dynamics.update(e, t, i);
+            }
+        }
+    }
+    let mut violations: Vec<_> = [state, input].into_iter().flatten().map(|t| t.v).collect();
+    violations.push(dynamics.v);
+    if !spec.terminal_state.is_empty() {
+        let mut terminal = Tracker::new("terminal".into());
+        for &(i, v) in &spec.terminal_state {
+            terminal.update((open.x[i] - v).abs() / v.abs().max(1.0), t_end, i);
+        }
+        violations.push(terminal.v);
+    }
+    let admissible = violations.iter().all(|v| v.worst <= settings.tolerance);
+    Ok(VerificationReport {
+        violations,
+        admissible,
+        grid_points: settings.grid_points,
+    })
+}
