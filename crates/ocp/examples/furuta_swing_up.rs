@@ -8,7 +8,7 @@
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
-use bahn_ocp::{VerifySettings, verify_state_space};
+use bahn_ocp::{VerificationReport, VerifySettings, verify_single_shooting, verify_state_space};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -30,6 +30,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.timings.total.as_secs_f64() * 1e3,
         x[0]
     );
+    println!(
+        "  {}",
+        report(&verify_single_shooting(
+            &p,
+            &r.w,
+            &VerifySettings::default()
+        )?)
+    );
     let p = furuta::boundary_value_problem_bspline(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
     let x = p.terminal_state(&r.w);
@@ -42,6 +50,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.timings.total.as_secs_f64() * 1e3,
         x[0],
         r.w
+    );
+    println!(
+        "  {}",
+        report(&verify_single_shooting(
+            &p,
+            &r.w,
+            &VerifySettings::default()
+        )?)
     );
     let sys = furuta::system(model.clone())?;
     for choice in [
@@ -64,12 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // between the nodes: bounds on a fine grid, the integration error on every interval
         // and the open-loop re-simulation's terminal conditions
         let v = verify_state_space(&p, &r.w, &VerifySettings::default())?;
-        let kinds: Vec<String> = v
-            .violations
-            .iter()
-            .map(|x| format!("{} {:.1e}", x.kind, x.worst))
-            .collect();
-        println!("  verified on 1000 points: {}", kinds.join(", "));
+        println!("  {}", report(&v));
         // beyond the specification: a free duration, ∫u² dt + 0.03 T, from this solution
         let mut free = furuta::time_weighted_swing_up(model.clone(), choice, 0.03)?;
         let mut w0 = r.w.clone();
@@ -86,4 +97,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// The verifier's largest value per kind, on one line.
+fn report(v: &VerificationReport) -> String {
+    let kinds: Vec<String> = v
+        .violations
+        .iter()
+        .map(|x| format!("{} {:.1e}", x.kind, x.worst))
+        .collect();
+    format!("verified on {} points: {}", v.grid_points, kinds.join(", "))
 }

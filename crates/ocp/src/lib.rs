@@ -64,7 +64,7 @@ pub use spline::{
     Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
-pub use state_trajectory::{StateTrajectory, verify_state_space};
+pub use state_trajectory::{StateTrajectory, verify_single_shooting, verify_state_space};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{

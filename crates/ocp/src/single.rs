@@ -1023,6 +1023,68 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         })
     }
 
+    /// The specification.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = bahn_ocp::furuta::boundary_value_problem(model)?;
+    /// assert_eq!(p.spec().steps, 1000);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn spec(&self) -> &SingleShootingSpec<M> {
+        &self.spec
+    }
+
+    /// The input `u(t)` of the coefficients `a` at `t ∈ [0, T]` (s).
+    ///
+    /// # Errors
+    /// `a` or `u` of the wrong length; `t` outside `[0, T]` or not finite.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = bahn_ocp::furuta::boundary_value_problem(model)?;
+    /// let mut a = [0.0; 10];
+    /// a[1] = 0.1; // 0.1 (1 − cos 4πt/T)
+    /// let mut u = [0.0];
+    /// p.input(&a, 0.65, &mut u)?; // a quarter of T = 2.6 s
+    /// assert!((u[0] - 0.2).abs() < 1e-12);
+    /// assert!(p.input(&a, 3.0, &mut u).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn input(&self, a: &[f64], t: f64, u: &mut [f64]) -> Result<()> {
+        let (nu, nb) = (self.spec.model.num_inputs(), self.spec.basis.len());
+        for (what, got, expected) in [("coefficients", a.len(), self.na), ("u", u.len(), nu)] {
+            if got != expected {
+                return Err(OcpError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        if !(0.0..=self.spec.duration).contains(&t) {
+            return Err(OcpError::InvalidValue {
+                what: "input time t (s) in [0, T]",
+                index: 0,
+                value: t,
+            });
+        }
+        let mut phi = vec![0.0; nb];
+        self.input_with(a, t, &mut phi, u);
+        Ok(())
+    }
+
+    /// [`SingleShootingProblem::input`] without checks, the basis values into `phi`.
+    pub(crate) fn input_with(&self, a: &[f64], t: f64, phi: &mut [f64], u: &mut [f64]) {
+        let nb = phi.len();
+        self.spec.basis.values(t, self.spec.duration, phi);
+        for (j, uj) in u.iter_mut().enumerate() {
+            *uj = (0..nb).map(|k| a[j * nb + k] * phi[k]).sum();
+        }
+    }
+
     /// `x(T)` for the coefficients `a`.
     ///
     /// ```

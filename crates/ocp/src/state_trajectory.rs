@@ -14,11 +14,14 @@
 //! bounds between the nodes, the input bounds on the grid, the dynamics (on every interval the
 //! model integrated from the node with the same input by RK4 on a finer grid, against the
 //! trajectory), and the terminal conditions of the open-loop re-simulation from `x(0)`.
+//! [`verify_single_shooting`] does the same for a [`SingleShootingProblem`] (its input is a
+//! function of `t`, its state the simulation from `x(0)`).
 
 use std::cell::RefCell;
 
 use crate::error::{OcpError, Result};
 use crate::shooting::{StateSpaceProblem, StateTranscription};
+use crate::single::SingleShootingProblem;
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{Tracker, VerificationReport, VerifySettings, relative_excess};
 
@@ -364,6 +367,117 @@ pub fn verify_state_space<M: StateSpace + 'static>(
         let mut terminal = Tracker::new("terminal".into());
         for &(i, v) in &spec.terminal_state {
             terminal.update((open.x[i] - v).abs() / v.abs().max(1.0), t_end, i);
+        }
+        violations.push(terminal.v);
+    }
+    let admissible = violations.iter().all(|v| v.worst <= settings.tolerance);
+    Ok(VerificationReport {
+        violations,
+        admissible,
+        grid_points: settings.grid_points,
+    })
+}
+
+/// Checks a [`SingleShootingProblem`] solution `a` on `settings.grid_points` uniform instants
+/// and reports the largest value per kind (admissible when each is at most
+/// `settings.tolerance`):
+///
+/// * `input` — the input limits on the grid (the problem imposes them at its check points
+///   only), relative as in [`crate::verify`];
+/// * `dynamics` — after every RK4 step of the transcription, its state against RK4 with at
+///   least 8 steps per step on the same input, `|x_i − x̃_i| / max(1, |x̃_i|)`;
+/// * `terminal` — each terminal condition `x_i(T) = v` on that finer simulation,
+///   `|x̃_i(T) − v| / max(1, |v|)`.
+///
+/// # Errors
+/// `a` of the wrong length or not finite; fewer than 2 grid points.
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// use bahn_ocp::{VerifySettings, verify_single_shooting};
+/// let p = bahn_ocp::furuta::boundary_value_problem(model)?;
+/// let mut a = [0.0; 10];
+/// a[0] = 0.3; // 0.3 (1 − cos 2πt/T) peaks at 0.6, above the limit 0.4
+/// let r = verify_single_shooting(&p, &a, &VerifySettings::default())?;
+/// let input = r.violations.iter().find(|v| v.kind == "input").unwrap();
+/// assert!((input.worst - 0.5).abs() < 1e-5); // (0.6 − 0.4)/0.4
+/// assert!((input.time - 1.3).abs() < 0.01);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn verify_single_shooting<M: StateSpace + 'static>(
+    problem: &SingleShootingProblem<M>,
+    a: &[f64],
+    settings: &VerifySettings,
+) -> Result<VerificationReport> {
+    if settings.grid_points < 2 {
+        return Err(OcpError::InvalidSetting {
+            name: "grid_points",
+            value: settings.grid_points as f64,
+            reason: "must be ≥ 2",
+        });
+    }
+    let spec = problem.spec();
+    let m = &spec.model;
+    let (nx, nu, nb) = (m.num_states(), m.num_inputs(), spec.basis.len());
+    let mut u = vec![0.0; nu];
+    problem.input(a, 0.0, &mut u)?; // checks the lengths
+    if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(OcpError::InvalidValue {
+            what: "coefficients",
+            index: i,
+            value: *v,
+        });
+    }
+    let t_end = spec.duration;
+    let mut phi = vec![0.0; nb];
+    let mut violations = Vec::new();
+    if !spec.input_lower.is_empty() {
+        let mut input = Tracker::new("input".into());
+        for g in 0..settings.grid_points {
+            let t = t_end * g as f64 / (settings.grid_points - 1) as f64;
+            problem.input_with(a, t, &mut phi, &mut u);
+            for j in 0..nu {
+                let e = relative_excess(u[j], spec.input_lower[j], spec.input_upper[j]);
+                input.update(e, t, j);
+            }
+        }
+        violations.push(input.v);
+    }
+    let steps = spec.steps;
+    let h = t_end / steps as f64;
+    let fine = 8 * (settings.grid_points - 1).div_ceil(steps).max(1);
+    let hf = h / fine as f64;
+    let (mut coarse, mut refined) = (Rk4::<M, f64>::new(m), Rk4::<M, f64>::new(m));
+    coarse.x.copy_from_slice(&spec.initial_state);
+    refined.x.copy_from_slice(&spec.initial_state);
+    let (mut u0, mut um, mut u1) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    let mut input_at = |t: f64, u: &mut [f64]| problem.input_with(a, t.min(t_end), &mut phi, u);
+    let mut dynamics = Tracker::new("dynamics".into());
+    for i in 0..steps {
+        let t0 = i as f64 * h;
+        input_at(t0, &mut u0);
+        input_at(t0 + 0.5 * h, &mut um);
+        input_at(t0 + h, &mut u1);
+        coarse.step_varying(m, &u0, &um, &u1, h);
+        for j in 0..fine {
+            let s0 = t0 + j as f64 * hf;
+            input_at(s0, &mut u0);
+            input_at(s0 + 0.5 * hf, &mut um);
+            input_at(s0 + hf, &mut u1);
+            refined.step_varying(m, &u0, &um, &u1, hf);
+        }
+        let t = (t0 + h).min(t_end);
+        for q in 0..nx {
+            let e = (coarse.x[q] - refined.x[q]).abs() / refined.x[q].abs().max(1.0);
+            dynamics.update(e, t, q);
+        }
+    }
+    violations.push(dynamics.v);
+    if !spec.terminal_state.is_empty() {
+        let mut terminal = Tracker::new("terminal".into());
+        for &(i, v) in &spec.terminal_state {
+            terminal.update((refined.x[i] - v).abs() / v.abs().max(1.0), t_end, i);
         }
         violations.push(terminal.v);
     }

@@ -298,6 +298,15 @@ fn furuta_bspline_bvp_matches_casadi() {
     };
     let u = |t: f64| (0..4).map(|k| r.w[k] * basis.value(k, t, 2.6)).sum::<f64>();
     assert_eq!(u(0.0), 0.0);
+    // the verifier: the limit between the check points, the RK4 error, the open loop
+    let v = verify_single_shooting(&p, &r.w, &VerifySettings::default()).unwrap();
+    // measured: input −0.014, dynamics 2.1e-6 (1000 RK4 steps), terminal 1.8e-6 (rad/s)
+    let get = |kind: &str| v.violations.iter().find(|x| x.kind == kind).unwrap().worst;
+    assert!(get("input") <= 1e-6, "{v:?}");
+    assert!(get("dynamics") < 1e-5 && get("terminal") < 1e-5, "{v:?}");
+    let mut pu = [0.0];
+    p.input(&r.w, 1.7, &mut pu).unwrap();
+    assert!((pu[0] - u(1.7)).abs() < 1e-14);
     assert_eq!(u(2.6), 0.0);
     let umax = (0..=5000)
         .map(|i| u(2.6 * i as f64 / 5000.0).abs())
@@ -1184,6 +1193,53 @@ fn state_trajectory_matches_closed_forms_between_the_nodes() {
         ..VerifySettings::default()
     };
     assert!(verify_state_space(&p, &w, &few).is_err());
+}
+
+/// The single-shooting verifier on the double integrator with `u = a (1 − cos 2πt)` on
+/// `[0, 1]`, which ends at `x(1) = (a/2, a)`: the terminal conditions of the fine simulation
+/// against the closed form, a tiny integration error, the input limit found at its peak
+/// `u(1/2) = 2a`; bad input refused.
+#[test]
+fn single_shooting_verifier_matches_closed_forms() {
+    let mut spec = SingleShootingSpec::new(
+        DoubleIntegrator,
+        InputBasis::CosineSeries { terms: 1 },
+        1.0,
+        50,
+    );
+    spec.terminal_state = vec![(0, 0.5), (1, 1.2)];
+    spec.input_lower = vec![-1.5];
+    spec.input_upper = vec![1.5];
+    spec.check_points = 2; // only the ends, where u = 0
+    let p = SingleShootingProblem::new(spec).unwrap();
+    let v = verify_single_shooting(&p, &[1.0], &VerifySettings::default()).unwrap();
+    let get = |kind: &str| {
+        v.violations
+            .iter()
+            .find(|x| x.kind == kind)
+            .unwrap()
+            .clone()
+    };
+    let (input, dynamics, terminal) = (get("input"), get("dynamics"), get("terminal"));
+    assert!((input.worst - (2.0 - 1.5) / 1.5).abs() < 1e-5, "{input:?}");
+    assert!((input.time - 0.5).abs() < 1e-3, "{input:?}");
+    assert!(dynamics.worst < 1e-7, "{dynamics:?}");
+    // x(1) = (0.5, 1): the velocity misses 1.2 by 0.2 (relative to max(1, 1.2))
+    assert!(
+        (terminal.worst - 0.2 / 1.2).abs() < 1e-7 && terminal.index == 1,
+        "{terminal:?}"
+    );
+    assert!(!v.admissible);
+    assert!(verify_single_shooting(&p, &[], &VerifySettings::default()).is_err());
+    assert!(verify_single_shooting(&p, &[f64::NAN], &VerifySettings::default()).is_err());
+    let few = VerifySettings {
+        grid_points: 1,
+        ..VerifySettings::default()
+    };
+    assert!(verify_single_shooting(&p, &[1.0], &few).is_err());
+    let mut u = [0.0];
+    assert!(p.input(&[1.0], -0.1, &mut u).is_err());
+    assert!(p.input(&[1.0], f64::NAN, &mut u).is_err());
 }
 
 /// The Furuta swing-up's solutions checked between the nodes: multiple shooting (RK4) and
