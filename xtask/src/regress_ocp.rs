@@ -217,6 +217,8 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             .map_err(err)?
             .solve(&problem);
         let x = problem.terminal_state(&r.w);
+        let report =
+            bahn_ocp::verify_single_shooting(&problem, &r.w, &Default::default()).map_err(err)?;
         let j_ref = t1[objective_key].as_f64().ok_or(objective_key)?;
         rows.push(
             Row::new(
@@ -236,6 +238,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
                 "terminal_residual": x[1].abs().max(x[2].abs()).max(x[3].abs()),
                 "coefficients": r.w,
                 "casadi_iterations": t1["iterations"], "casadi_solve_time_s": t1["solve_time_s"],
+                "verifier": verifier_details(&report),
             })),
         );
     }
@@ -263,6 +266,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         let p = furuta::swing_up(model.clone(), choice).map_err(err)?;
         let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
         let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
+        let report = bahn_ocp::verify_state_space(&p, &r.w, &Default::default()).map_err(err)?;
         if choice == StateTranscriptionChoice::MultipleShooting {
             j_ms = r.objective;
         }
@@ -285,6 +289,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
                 "fine_resimulation_q2_T": fine[1],
                 "casadi_iterations": t2["iterations"], "casadi_solve_time_s": t2["solve_time_s"],
                 "multiple_shooting_objective": j_ms,
+                "verifier": verifier_details(&report),
             })),
         );
     }
@@ -337,6 +342,9 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             "solve_time_s": r.timings.total.as_secs_f64(), "duration_T": r.w[r.w.len() - 1],
             "casadi_duration_T": t3["duration_T"], "casadi_iterations": t3["iterations"],
             "casadi_solve_time_s": t3["solve_time_s"],
+            "verifier": verifier_details(
+                &bahn_ocp::verify_state_space(&p, &r.w, &Default::default()).map_err(err)?
+            ),
         })),
     );
 
@@ -362,7 +370,27 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             "status": format!("{:?}", r.status), "iterations": r.iterations,
             "solve_time_s": r.timings.total.as_secs_f64(), "objective_int_u2": r.objective,
             "fine_resimulation_x_T": fine,
+            "verifier": verifier_details(
+                &bahn_ocp::verify_state_space(&p, &r.w, &Default::default()).map_err(err)?
+            ),
         })),
     );
     Ok(rows)
+}
+
+/// A verifier report in a row's details: the largest value per kind, the worst kind and its
+/// value (a state-space or single-shooting solution: integration error and open-loop terminal
+/// miss included, see `bahn_ocp::verify_state_space`).
+fn verifier_details(report: &bahn_ocp::VerificationReport) -> serde_json::Value {
+    let per_kind: serde_json::Map<String, serde_json::Value> = report
+        .violations
+        .iter()
+        .map(|v| (v.kind.clone(), json!(v.worst)))
+        .collect();
+    json!({
+        "per_kind": per_kind,
+        "worst_kind": report.worst().map(|v| v.kind.clone()),
+        "worst_violation": report.worst().map(|v| v.worst),
+        "admissible": report.admissible,
+    })
 }
