@@ -45,6 +45,7 @@ mod guess;
 mod pattern;
 pub mod point;
 mod robot_derivatives;
+mod running;
 pub mod scara4;
 mod shooting;
 mod single;
@@ -58,6 +59,7 @@ mod verify;
 pub use error::{OcpError, Result};
 pub use guess::{interpolation_guess, nearest_configuration};
 pub use point::{MAX_DOF, PointTerm};
+pub use running::{RunningCost, RunningScratch, WithRunningCost};
 pub use shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription, TerminalFunction};
 pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use spline::{

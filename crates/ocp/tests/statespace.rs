@@ -1275,3 +1275,132 @@ fn furuta_solutions_verified_between_the_nodes() {
         "{ms:?} {hs:?} {trap:?}"
     );
 }
+
+/// `ẋ = u`.
+struct Integrator;
+impl StateSpace for Integrator {
+    type Scratch<S: RealField + Copy> = ();
+    fn num_states(&self) -> usize {
+        1
+    }
+    fn num_inputs(&self) -> usize {
+        1
+    }
+    fn scratch<S: RealField + Copy>(&self) {}
+    fn rhs<S: RealField + Copy>(&self, _: &mut (), _: &[S], u: &[S], xd: &mut [S]) {
+        xd[0] = u[0];
+    }
+}
+
+/// `x² + u²`.
+struct Lqr;
+impl RunningCost for Lqr {
+    fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S {
+        x[0] * x[0] + u[0] * u[0]
+    }
+}
+
+/// A running cost as a quadrature state, against the closed form of the scalar LQR problem
+/// `min ∫₀ᵀ (x² + u²) dt`, `ẋ = u`, `x(0) = 1`, free end: the Riccati equation
+/// `−Ṗ = 1 − P²`, `P(T) = 0` gives `P(t) = tanh(T − t)` and `J = tanh(T)`. Every
+/// transcription reaches it at its order (measured relative errors): Hermite–Simpson
+/// 5.8e-8 on 20 intervals, trapezoidal 6.1e-5 and multiple shooting (piecewise-constant
+/// input) 1.2e-5 on 100, single shooting with a 12-point cubic B-spline input 4.8e-12.
+#[test]
+fn running_cost_matches_the_riccati_solution() {
+    let t_end = 1.5_f64;
+    let exact = t_end.tanh();
+    let model = || WithRunningCost::new(Integrator, Lqr);
+    // (tolerances of J and of u(0), whose node value is linear-interpolated or held)
+    for (tr, n, tol, tol_u) in [
+        (StateTranscription::HermiteSimpson, 20, 5e-7, 1e-3),
+        (StateTranscription::Trapezoidal, 100, 2e-4, 2e-2),
+        (
+            StateTranscription::MultipleShooting { substeps: 2 },
+            100,
+            1e-4,
+            2e-2,
+        ),
+    ] {
+        let mut spec = StateSpaceSpec::new(model(), tr, n, Duration::Fixed(t_end));
+        spec.initial_state = spec.model.initial_state(&[1.0]);
+        spec.terminal_function = Some(spec.model.objective());
+        spec.input_weight = 0.0;
+        let p = StateSpaceProblem::new(spec).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved, "{tr:?}");
+        let err = (r.objective - exact).abs() / exact;
+        println!("{tr:?}: J = {}, relative error {err:.2e}", r.objective);
+        assert!(err < tol, "{tr:?}: {} vs {exact}", r.objective);
+        // the optimal feedback u = −tanh(T − t) x at the start
+        let u0 = r.w[p.input_index(0, 0)];
+        assert!((u0 + t_end.tanh()).abs() < tol_u, "{tr:?}: u(0) = {u0}");
+    }
+    let basis = InputBasis::BSpline {
+        degree: 3,
+        control_points: 12,
+        zero_at_ends: false,
+    };
+    let mut spec = SingleShootingSpec::new(model(), basis, t_end, 300);
+    spec.initial_state = spec.model.initial_state(&[1.0]);
+    spec.terminal_function = Some(spec.model.objective());
+    spec.coefficient_weight = 0.0;
+    let p = SingleShootingProblem::new(spec).unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let err = (r.objective - exact).abs() / exact;
+    println!(
+        "single shooting: J = {}, relative error {err:.2e}",
+        r.objective
+    );
+    assert!(err < 1e-8, "{} vs {exact}", r.objective);
+}
+
+/// The wrapper on the Furuta pendulum, whose own derivatives it extends by `L`'s: they
+/// pass `check_structure` (against dual passes through `rhs`) and the problems' derivatives
+/// match finite differences (stage-wise multiple shooting and Hermite–Simpson). The
+/// pendulum's cyclic arm angle stays claimed while `L` does not read it.
+#[test]
+fn running_cost_on_a_robot_has_exact_derivatives() {
+    struct Mixed; // u² + q̇₁² + (1 − cos q₂) q̇₂ u
+    impl RunningCost for Mixed {
+        fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S {
+            u[0] * u[0] + x[2] * x[2] + (S::one() - x[1].cos()) * x[3] * u[0]
+        }
+    }
+    struct ReadsArm; // q₁² + u²
+    impl RunningCost for ReadsArm {
+        fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S {
+            x[0] * x[0] + u[0] * u[0]
+        }
+    }
+    let sys = furuta::system(furuta_model()).unwrap();
+    assert_eq!(
+        WithRunningCost::new(sys.clone(), ReadsArm).cyclic_states(),
+        vec![4]
+    );
+    let m = WithRunningCost::new(sys, Mixed);
+    assert_eq!(m.cyclic_states(), vec![0, 4]);
+    assert!(m.provides_derivatives());
+    check_structure(&m).unwrap();
+    for tr in [
+        StateTranscription::MultipleShooting { substeps: 2 },
+        StateTranscription::HermiteSimpson,
+    ] {
+        let model = WithRunningCost::new(furuta::system(furuta_model()).unwrap(), Mixed);
+        let mut spec = StateSpaceSpec::new(model, tr, 6, Duration::Fixed(1.0));
+        spec.initial_state = spec.model.initial_state(&[0.0, 3.0, 0.0, 0.0]);
+        spec.terminal_function = Some(spec.model.objective());
+        let p = StateSpaceProblem::new(spec).unwrap();
+        let w: Vec<f64> = (0..p.num_variables())
+            .map(|k| 0.3 * ((k as f64) * 0.77).sin())
+            .collect();
+        let opts = CheckOptions {
+            lambda: Some(lambda(p.num_constraints())),
+            tol: 1e-6,
+            ..Default::default()
+        };
+        let r = check_derivatives(&p, &w, &[], &opts).unwrap();
+        assert!(r.passed(), "{tr:?}: {:?}", &r.worst[..3]);
+    }
+}
