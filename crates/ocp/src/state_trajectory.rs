@@ -139,12 +139,21 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
         self.duration
     }
 
-    /// The interval `k` of `t` and the time `s` since its start node.
+    /// The interval `k` of `t` (`[t_k, t_{k+1})`, the last one closed) and the time `s` since
+    /// its start node; a `t` within a few ulps of a node is that node (`k h / h` can round
+    /// below `k`).
     fn locate(&self, t: f64) -> (usize, f64, f64) {
         let n = self.problem.spec().intervals;
         let h = self.duration / n as f64;
-        let k = ((t / h).floor().max(0.0) as usize).min(n - 1);
-        (k, t - k as f64 * h, h)
+        let r = t / h;
+        let nearest = r.round();
+        let k = if (r - nearest).abs() <= 8.0 * f64::EPSILON * nearest.max(1.0) {
+            nearest
+        } else {
+            r.floor()
+        };
+        let k = (k.max(0.0) as usize).min(n - 1);
+        (k, (t - k as f64 * h).max(0.0), h)
     }
 
     /// The input at `t` of interval `k` (`s` after its start; `h` its length).
@@ -300,19 +309,30 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     let t_end = traj.duration();
     let h = t_end / n as f64;
     let (mut x, mut u) = (vec![0.0; nx], vec![0.0; nu]);
-    let mut state = (!spec.state_lower.is_empty()).then(|| Tracker::new("state".into()));
-    let mut input = (!spec.input_lower.is_empty()).then(|| Tracker::new("input".into()));
+    // either side of a bound may be given alone (an empty side is unbounded)
+    let side = |v: &[f64], i: usize, inf: f64| v.get(i).copied().unwrap_or(inf);
+    let bounded = |lo: &[f64], hi: &[f64]| !lo.is_empty() || !hi.is_empty();
+    let mut state =
+        bounded(&spec.state_lower, &spec.state_upper).then(|| Tracker::new("state".into()));
+    let mut input =
+        bounded(&spec.input_lower, &spec.input_upper).then(|| Tracker::new("input".into()));
     let mut check_bounds = |t: f64, x: &[f64], u: &[f64]| {
         if let Some(tr) = state.as_mut() {
             for i in 0..nx {
-                let e = relative_excess(x[i], spec.state_lower[i], spec.state_upper[i]);
-                tr.update(e, t, i);
+                let (lo, hi) = (
+                    side(&spec.state_lower, i, f64::NEG_INFINITY),
+                    side(&spec.state_upper, i, f64::INFINITY),
+                );
+                tr.update(relative_excess(x[i], lo, hi), t, i);
             }
         }
         if let Some(tr) = input.as_mut() {
             for j in 0..nu {
-                let e = relative_excess(u[j], spec.input_lower[j], spec.input_upper[j]);
-                tr.update(e, t, j);
+                let (lo, hi) = (
+                    side(&spec.input_lower, j, f64::NEG_INFINITY),
+                    side(&spec.input_upper, j, f64::INFINITY),
+                );
+                tr.update(relative_excess(u[j], lo, hi), t, j);
             }
         }
     };
@@ -321,7 +341,7 @@ pub fn verify_state_space<M: StateSpace + 'static>(
         traj.sample(t, &mut x, &mut u)?;
         check_bounds(t, &x, &u);
     }
-    // the nodes themselves, both inputs of each collocation interval's ends
+    // the nodes themselves (the grid need not contain them)
     for k in 0..=n {
         let t = (k as f64 * h).min(t_end);
         traj.sample(t, &mut x, &mut u)?;

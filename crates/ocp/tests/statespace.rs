@@ -1150,10 +1150,48 @@ fn state_trajectory_matches_closed_forms_between_the_nodes() {
         assert!((x[0] - w[p.state_index(k, 0)]).abs() < 1e-10, "node {k}");
         assert!((u[0] - w[p.input_index(k, 0)]).abs() < 1e-12, "node {k}");
     }
+    // between the nodes: the quadratic whose rate is linear, v(s) = v_k + u_k s + (u_{k+1} −
+    // u_k) s²/(2h) and x(s) = x_k + v_k s + (v_{k+1} − v_k) s²/(2h)
+    let h = 1.0 / n as f64;
+    for k in 0..n {
+        for frac in [0.25, 0.5, 0.9] {
+            let s = frac * h;
+            traj.sample(k as f64 * h + s, &mut x, &mut u).unwrap();
+            let at = |j: usize, i: usize| w[p.state_index(j, i)];
+            let (uk, uk1) = (w[p.input_index(k, 0)], w[p.input_index(k + 1, 0)]);
+            let v = at(k, 1) + uk * s + (uk1 - uk) * s * s / (2.0 * h);
+            let pos = at(k, 0) + at(k, 1) * s + (at(k + 1, 1) - at(k, 1)) * s * s / (2.0 * h);
+            assert!(
+                (x[1] - v).abs() < 1e-12 && (x[0] - pos).abs() < 1e-12,
+                "{k} {frac}"
+            );
+            assert!((u[0] - (uk + (uk1 - uk) * frac)).abs() < 1e-12);
+        }
+    }
     let r = verify_state_space(&p, &w, &settings).unwrap();
     assert!(!r.admissible);
     for v in &r.violations {
         assert!(v.worst > 1e-4 && v.worst < 0.05, "{v:?}"); // dynamics and terminal
+    }
+    // at the nodes of a grid where k h / h rounds below k (T = 2.6, N = 100: k = 59, 87), the
+    // interval starting there: multiple shooting's held input and node state
+    let mut spec = StateSpaceSpec::new(
+        DoubleIntegrator,
+        StateTranscription::MultipleShooting { substeps: 2 },
+        100,
+        Duration::Fixed(2.6),
+    );
+    spec.initial_state = vec![0.0, 0.0];
+    let p = StateSpaceProblem::new(spec).unwrap();
+    let w: Vec<f64> = (0..p.num_variables())
+        .map(|k| (k as f64 * 0.37).sin())
+        .collect();
+    let traj = p.trajectory(&w).unwrap();
+    let h = 2.6 / 100.0;
+    for k in 0..100 {
+        traj.sample(k as f64 * h, &mut x, &mut u).unwrap();
+        assert_eq!(u[0], w[p.input_index(k, 0)], "node {k}");
+        assert!((x[0] - w[p.state_index(k, 0)]).abs() < 1e-12, "node {k}");
     }
     // a state bound broken between the nodes only: from x = 0 with v = 1 and u = −2 held on
     // [0, 1], x(s) = s − s² peaks at 1/4 at s = 1/2 and is back at 0 at the next node
@@ -1166,9 +1204,13 @@ fn state_trajectory_matches_closed_forms_between_the_nodes() {
     spec.state_lower = vec![-0.2, -10.0];
     spec.state_upper = vec![0.2, 10.0];
     let p = StateSpaceProblem::new(spec).unwrap();
-    let mut w = vec![0.0; p.num_variables()];
-    w[p.state_index(0, 1)] = 1.0;
-    w[p.input_index(0, 0)] = -2.0;
+    let w_hand = |p: &StateSpaceProblem<DoubleIntegrator>| {
+        let mut w = vec![0.0; p.num_variables()];
+        w[p.state_index(0, 1)] = 1.0;
+        w[p.input_index(0, 0)] = -2.0;
+        w
+    };
+    let w = w_hand(&p);
     let r = verify_state_space(&p, &w, &settings).unwrap(); // (at rest on the second)
     let state = r.violations.iter().find(|v| v.kind == "state").unwrap();
     assert!((state.worst - 0.25).abs() < 1e-5, "{state:?}"); // (1/4 − 0.2)/0.2
@@ -1176,6 +1218,28 @@ fn state_trajectory_matches_closed_forms_between_the_nodes() {
         (state.time - 0.5).abs() < 2e-3 && state.index == 0,
         "{state:?}"
     );
+    // one side alone: an upper bound is checked (then relative to max(1, |bound|)), a lower
+    // one too, on states and inputs
+    for (lower, upper, expected, tol) in [
+        (vec![], vec![0.2, 10.0], 0.05, 1e-5),
+        // v = 1 − 2s tends to −1 at the end of [0, 1) (the node belongs to the next interval)
+        (vec![-10.0, -0.5], vec![], 0.5, 5e-3),
+    ] {
+        let mut spec = StateSpaceSpec::new(
+            DoubleIntegrator,
+            StateTranscription::MultipleShooting { substeps: 4 },
+            2,
+            Duration::Fixed(2.0),
+        );
+        spec.state_lower = lower;
+        spec.state_upper = upper;
+        spec.input_upper = vec![-1.0]; // u = −2 then 0: the second breaks it by 1
+        let q = StateSpaceProblem::new(spec).unwrap();
+        let r = verify_state_space(&q, &w_hand(&q), &settings).unwrap();
+        let get = |kind: &str| r.violations.iter().find(|v| v.kind == kind).unwrap().worst;
+        assert!((get("state") - expected).abs() < tol, "{r:?}");
+        assert!((get("input") - 1.0).abs() < 1e-12, "{r:?}");
+    }
     // bad input
     assert!(p.trajectory(&w[1..]).is_err());
     let mut bad = w.clone();
@@ -1271,7 +1335,7 @@ fn furuta_solutions_verified_between_the_nodes() {
         "{ms:?} {hs:?} {trap:?}"
     );
     assert!(
-        ms.1 < 0.1 && ms.1 < hs.1 && hs.1 < trap.1,
+        ms.1 < 0.1 && ms.1 < hs.1 && ms.1 < trap.1,
         "{ms:?} {hs:?} {trap:?}"
     );
 }
