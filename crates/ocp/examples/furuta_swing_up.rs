@@ -8,7 +8,10 @@
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
-use bahn_ocp::{VerificationReport, VerifySettings, verify_single_shooting, verify_state_space};
+use bahn_ocp::{
+    RunningCost, VerificationReport, VerifySettings, verify_single_shooting, verify_state_space,
+};
+use nalgebra::RealField;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -81,6 +84,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // and the open-loop re-simulation's terminal conditions
         let v = verify_state_space(&p, &r.w, &VerifySettings::default())?;
         println!("  {}", report(&v));
+        // beyond the specification: a running cost on the arm's speed, ∫u² + 0.01 q̇₁² dt
+        let q = furuta::swing_up_with_running_cost(model.clone(), choice, ArmSpeed)?;
+        let rq = Solver::new(&q, settings.clone())?.solve(&q);
+        let peak = |w: &[f64], idx: &dyn Fn(usize) -> usize| {
+            (0..=100).map(|k| w[idx(k)].abs()).fold(0.0, f64::max)
+        };
+        println!(
+            "task 2 + ∫0.01 q̇₁² dt ({choice:?}): {:?}, objective = {:.10}, {} iterations, {:.1} ms, largest |q̇₁| at the nodes {:.3} rad/s (task 2: {:.3})",
+            rq.status,
+            rq.objective,
+            rq.iterations,
+            rq.timings.total.as_secs_f64() * 1e3,
+            peak(&rq.w, &|k| q.state_index(k, 2)),
+            peak(&r.w, &|k| p.state_index(k, 2)),
+        );
         // beyond the specification: a free duration, ∫u² dt + 0.03 T, from this solution
         let mut free = furuta::time_weighted_swing_up(model.clone(), choice, 0.03)?;
         let mut w0 = r.w.clone();
@@ -107,4 +125,12 @@ fn report(v: &VerificationReport) -> String {
         .map(|x| format!("{} {:.1e}", x.kind, x.worst))
         .collect();
     format!("verified on {} points: {}", v.grid_points, kinds.join(", "))
+}
+
+/// `0.01 q̇₁²` (the weight in N² m² s²/rad², so that `L` is in N² m² like `u²`): the arm's speed, penalized.
+struct ArmSpeed;
+impl RunningCost for ArmSpeed {
+    fn eval<S: RealField + Copy>(&self, x: &[S], _: &[S]) -> S {
+        x[2] * x[2] * nalgebra::convert(0.01)
+    }
 }

@@ -12,10 +12,13 @@
 //! * [`swing_up`] — task 2, `min ∫u² dt` by multiple shooting, `N = 100`, RK4 with 4
 //!   sub-steps, `u = 0` on the first and the last interval; or by trapezoidal or
 //!   Hermite–Simpson collocation on the same grid.
+//! * [`swing_up_with_running_cost`] — beyond the specification, task 2 with a running cost
+//!   `∫L(x, u) dt` added (a quadrature state).
 
 use bahn_dynamics::DynamicModel;
 
 use crate::error::Result;
+use crate::running::{RunningCost, WithRunningCost};
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 use crate::spline::Duration;
@@ -206,6 +209,56 @@ pub fn time_weighted_swing_up(
     };
     let mut spec = swing_up_spec(model, choice, 100, duration)?;
     spec.time_weight = time_weight;
+    StateSpaceProblem::new(spec)
+}
+
+/// Beyond the specification: the swing-up of [`swing_up`] with a running cost added,
+/// `∫u² dt + ∫L(x, u) dt`, by the quadrature state of [`WithRunningCost`] (state 4, `ℓ(0) = 0`,
+/// unbounded; the objective's `ℓ(T)` a Mayer term), e.g. to penalize the arm's speed. The
+/// boundary conditions, limits and grid are the specification's.
+///
+/// ```
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+/// use bahn_ocp::furuta::{swing_up_with_running_cost, StateTranscriptionChoice};
+/// use nalgebra::RealField;
+/// struct ArmSpeed; // 0.01 q̇₁² (the weight in N² m² s²/rad²)
+/// impl bahn_ocp::RunningCost for ArmSpeed {
+///     fn eval<S: RealField + Copy>(&self, x: &[S], _: &[S]) -> S { x[2] * x[2] * nalgebra::convert(0.01) }
+/// }
+/// let p = swing_up_with_running_cost(model, StateTranscriptionChoice::HermiteSimpson, ArmSpeed)?;
+/// assert_eq!(bahn_nlp::Problem::num_variables(&p), 101 * 6); // (q, q̇, ℓ, u) at the nodes
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn swing_up_with_running_cost<L: RunningCost + 'static>(
+    model: DynamicModel,
+    choice: StateTranscriptionChoice,
+    cost: L,
+) -> Result<StateSpaceProblem<WithRunningCost<RobotStateSpace, L>>> {
+    let StateSpaceSpec {
+        model,
+        transcription,
+        intervals,
+        duration,
+        initial_state,
+        terminal_state,
+        state_lower,
+        state_upper,
+        input_lower,
+        input_upper,
+        zero_inputs,
+        ..
+    } = swing_up_spec(model, choice, 100, Duration::Fixed(DURATION))?;
+    let model = WithRunningCost::new(model, cost);
+    let mut spec = StateSpaceSpec::new(model, transcription, intervals, duration);
+    spec.initial_state = spec.model.initial_state(&initial_state);
+    spec.terminal_state = terminal_state;
+    spec.state_lower = state_lower.into_iter().chain([f64::NEG_INFINITY]).collect();
+    spec.state_upper = state_upper.into_iter().chain([f64::INFINITY]).collect();
+    spec.input_lower = input_lower;
+    spec.input_upper = input_upper;
+    spec.zero_inputs = zero_inputs;
+    spec.terminal_function = Some(spec.model.objective());
     StateSpaceProblem::new(spec)
 }
 

@@ -1468,3 +1468,51 @@ fn running_cost_on_a_robot_has_exact_derivatives() {
         assert!(r.passed(), "{tr:?}: {:?}", &r.worst[..3]);
     }
 }
+
+/// The Furuta swing-up with the running cost `L = u²` added to its `∫u² dt` is the same
+/// problem with the objective doubled: every transcription integrates the quadrature state's
+/// `u²` exactly as its own input term does (held input and RK4; Simpson on the linear input;
+/// the trapezoid rule), so the optimum is twice task 2's with the same inputs.
+#[test]
+fn furuta_running_cost_doubles_the_input_term() {
+    struct Effort;
+    impl RunningCost for Effort {
+        fn eval<S: RealField + Copy>(&self, _: &[S], u: &[S]) -> S {
+            u[0] * u[0]
+        }
+    }
+    for choice in [
+        StateTranscriptionChoice::HermiteSimpson,
+        StateTranscriptionChoice::MultipleShooting,
+    ] {
+        let p = furuta::swing_up(furuta_model(), choice).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        let q = furuta::swing_up_with_running_cost(furuta_model(), choice, Effort).unwrap();
+        assert_eq!(q.spec().model.cyclic_states(), vec![0, 4]);
+        let s = Solver::new(&q, Settings::default()).unwrap().solve(&q);
+        assert_eq!(
+            (r.status, s.status),
+            (SolveStatus::Solved, SolveStatus::Solved)
+        );
+        assert!(
+            (s.objective - 2.0 * r.objective).abs() < 1e-7 * r.objective,
+            "{choice:?}: {} vs 2 × {}",
+            s.objective,
+            r.objective
+        );
+        let inputs = if choice == StateTranscriptionChoice::MultipleShooting {
+            100
+        } else {
+            101
+        };
+        for k in 0..inputs {
+            let (a, b) = (r.w[p.input_index(k, 0)], s.w[q.input_index(k, 0)]);
+            assert!((a - b).abs() < 1e-5, "{choice:?}: u[{k}] {a} vs {b}");
+        }
+        let l_end = s.w[q.state_index(100, 4)];
+        assert!(
+            (l_end - r.objective).abs() < 1e-7 * r.objective,
+            "ℓ(T) = {l_end}"
+        );
+    }
+}
