@@ -907,6 +907,39 @@ impl<M: StateSpace + 'static> std::fmt::Debug for StateSpaceProblem<M> {
     }
 }
 
+/// The Mayer terms of a state-space or single-shooting specification: each least-squares
+/// term `(i, w, target)` with `i < n_x`, `w ≥ 0` finite and a finite target; a user-written
+/// `φ(x(T), T)` within [`MAX_COST_INPUTS`].
+pub(crate) fn check_terminal_terms(
+    terms: &[(usize, f64, f64)],
+    function: bool,
+    nx: usize,
+) -> Result<()> {
+    for (k, &(i, w, target)) in terms.iter().enumerate() {
+        if i >= nx || !(w >= 0.0 && w.is_finite()) || !target.is_finite() {
+            return Err(OcpError::InvalidValue {
+                what: "terminal_cost (index < states, weight ≥ 0, finite target)",
+                index: k,
+                value: if i >= nx {
+                    i as f64
+                } else if w.is_finite() && w >= 0.0 {
+                    target
+                } else {
+                    w
+                },
+            });
+        }
+    }
+    if function && nx + 1 > MAX_COST_INPUTS {
+        return Err(OcpError::InvalidSetting {
+            name: "terminal_function inputs (states + 1)",
+            value: (nx + 1) as f64,
+            reason: "at most MAX_COST_INPUTS (32)",
+        });
+    }
+    Ok(())
+}
+
 fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<()> {
     if !v.is_empty() && v.len() != n {
         return Err(OcpError::DimensionMismatch {
@@ -974,21 +1007,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 });
             }
         }
-        for (k, &(i, w, target)) in spec.terminal_cost.iter().enumerate() {
-            if i >= nx || !(w >= 0.0 && w.is_finite()) || !target.is_finite() {
-                return Err(OcpError::InvalidValue {
-                    what: "terminal_cost (index < states, weight ≥ 0, finite target)",
-                    index: k,
-                    value: if i >= nx {
-                        i as f64
-                    } else if w.is_finite() && w >= 0.0 {
-                        target
-                    } else {
-                        w
-                    },
-                });
-            }
-        }
+        check_terminal_terms(&spec.terminal_cost, spec.terminal_function.is_some(), nx)?;
         for (name, w) in [
             ("input_weight", spec.input_weight),
             ("time_weight", spec.time_weight),
@@ -1000,13 +1019,6 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                     reason: "must be finite",
                 });
             }
-        }
-        if spec.terminal_function.is_some() && nx + 1 > MAX_COST_INPUTS {
-            return Err(OcpError::InvalidSetting {
-                name: "terminal_function inputs (states + 1)",
-                value: (nx + 1) as f64,
-                reason: "at most MAX_COST_INPUTS (32)",
-            });
         }
         let collocation = spec.transcription.is_collocation();
         let input_nodes = if collocation { n_int + 1 } else { n_int };

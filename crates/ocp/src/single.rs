@@ -17,7 +17,7 @@ use num_dual::{Dual64, HyperDual64};
 use crate::duals::{ScalarPasses, hessian_by_pairs, jacobian_by_columns};
 use crate::error::{OcpError, Result};
 use crate::shooting::TerminalFunction;
-use crate::spline::{ErasedCost, MAX_COST_INPUTS};
+use crate::spline::ErasedCost;
 
 /// Four evaluation buffers (inputs, outputs, Jacobian, Hessian or weights).
 type Buffers = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
@@ -903,33 +903,16 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 });
             }
         }
-        for (k, &(i, w, target)) in spec.terminal_cost.iter().enumerate() {
-            if i >= nx || !(w >= 0.0 && w.is_finite()) || !target.is_finite() {
-                return Err(OcpError::InvalidValue {
-                    what: "terminal_cost (index < states, weight ≥ 0, finite target)",
-                    index: k,
-                    value: if i >= nx {
-                        i as f64
-                    } else if w.is_finite() && w >= 0.0 {
-                        target
-                    } else {
-                        w
-                    },
-                });
-            }
-        }
+        crate::shooting::check_terminal_terms(
+            &spec.terminal_cost,
+            spec.terminal_function.is_some(),
+            nx,
+        )?;
         if !(spec.coefficient_weight >= 0.0 && spec.coefficient_weight.is_finite()) {
             return Err(OcpError::InvalidSetting {
                 name: "coefficient_weight",
                 value: spec.coefficient_weight,
                 reason: "must be finite and ≥ 0",
-            });
-        }
-        if spec.terminal_function.is_some() && nx + 1 > MAX_COST_INPUTS {
-            return Err(OcpError::InvalidSetting {
-                name: "terminal_function inputs (states + 1)",
-                value: (nx + 1) as f64,
-                reason: "at most MAX_COST_INPUTS (32)",
             });
         }
         let limited = !spec.input_lower.is_empty() || !spec.input_upper.is_empty();

@@ -295,13 +295,7 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     w: &[f64],
     settings: &VerifySettings,
 ) -> Result<VerificationReport> {
-    if settings.grid_points < 2 {
-        return Err(OcpError::InvalidSetting {
-            name: "grid_points",
-            value: settings.grid_points as f64,
-            reason: "must be ≥ 2",
-        });
-    }
+    check_grid(settings)?;
     let traj = problem.trajectory(w)?;
     let spec = problem.spec();
     let m = &spec.model;
@@ -383,19 +377,13 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     }
     let mut violations: Vec<_> = [state, input].into_iter().flatten().map(|t| t.v).collect();
     violations.push(dynamics.v);
-    if !spec.terminal_state.is_empty() {
-        let mut terminal = Tracker::new("terminal".into());
-        for &(i, v) in &spec.terminal_state {
-            terminal.update((open.x[i] - v).abs() / v.abs().max(1.0), t_end, i);
-        }
-        violations.push(terminal.v);
-    }
-    let admissible = violations.iter().all(|v| v.worst <= settings.tolerance);
-    Ok(VerificationReport {
+    Ok(report(
         violations,
-        admissible,
-        grid_points: settings.grid_points,
-    })
+        &spec.terminal_state,
+        &open.x,
+        t_end,
+        settings,
+    ))
 }
 
 /// Checks a [`SingleShootingProblem`] solution `a` on `settings.grid_points` uniform instants
@@ -430,13 +418,7 @@ pub fn verify_single_shooting<M: StateSpace + 'static>(
     a: &[f64],
     settings: &VerifySettings,
 ) -> Result<VerificationReport> {
-    if settings.grid_points < 2 {
-        return Err(OcpError::InvalidSetting {
-            name: "grid_points",
-            value: settings.grid_points as f64,
-            reason: "must be ≥ 2",
-        });
-    }
+    check_grid(settings)?;
     let spec = problem.spec();
     let m = &spec.model;
     let (nx, nu, nb) = (m.num_states(), m.num_inputs(), spec.basis.len());
@@ -494,17 +476,47 @@ pub fn verify_single_shooting<M: StateSpace + 'static>(
         }
     }
     violations.push(dynamics.v);
-    if !spec.terminal_state.is_empty() {
+    Ok(report(
+        violations,
+        &spec.terminal_state,
+        &refined.x,
+        t_end,
+        settings,
+    ))
+}
+
+/// At least two grid points.
+fn check_grid(settings: &VerifySettings) -> Result<()> {
+    if settings.grid_points < 2 {
+        return Err(OcpError::InvalidSetting {
+            name: "grid_points",
+            value: settings.grid_points as f64,
+            reason: "must be ≥ 2",
+        });
+    }
+    Ok(())
+}
+
+/// The report: `violations` and, with terminal conditions, the `terminal` kind of the
+/// re-simulated end state `x_end`; admissible when every value is within the tolerance.
+fn report(
+    mut violations: Vec<crate::Violation>,
+    terminal_state: &[(usize, f64)],
+    x_end: &[f64],
+    t_end: f64,
+    settings: &VerifySettings,
+) -> VerificationReport {
+    if !terminal_state.is_empty() {
         let mut terminal = Tracker::new("terminal".into());
-        for &(i, v) in &spec.terminal_state {
-            terminal.update((refined.x[i] - v).abs() / v.abs().max(1.0), t_end, i);
+        for &(i, v) in terminal_state {
+            terminal.update((x_end[i] - v).abs() / v.abs().max(1.0), t_end, i);
         }
         violations.push(terminal.v);
     }
     let admissible = violations.iter().all(|v| v.worst <= settings.tolerance);
-    Ok(VerificationReport {
+    VerificationReport {
         violations,
         admissible,
         grid_points: settings.grid_points,
-    })
+    }
 }

@@ -26,6 +26,19 @@ fn lambda(m: usize) -> Vec<f64> {
     (0..m).map(|k| ((k as f64) * 0.61).sin()).collect()
 }
 
+/// The problem's gradient, Jacobian and Hessian (with `σ` and pseudo-random multipliers)
+/// match central differences at `w` within `tol`.
+fn assert_exact_derivatives(p: &impl Problem, w: &[f64], sigma: f64, tol: f64, what: &str) {
+    let opts = CheckOptions {
+        lambda: Some(lambda(p.num_constraints())),
+        tol,
+        sigma,
+        ..Default::default()
+    };
+    let r = check_derivatives(p, w, &[], &opts).unwrap();
+    assert!(r.passed(), "{what}: {:?}", &r.worst[..3.min(r.worst.len())]);
+}
+
 #[test]
 fn furuta_transcriptions_have_exact_derivatives() {
     for choice in [
@@ -607,17 +620,9 @@ fn single_shooting_mayer_terms_match_closed_forms() {
         s.terminal_function = Some(TerminalFunction::new(Mixed));
         let p = SingleShootingProblem::new(s).unwrap();
         let a: Vec<f64> = (0..terms).map(|k| 0.1 * ((k as f64) * 1.7).sin()).collect();
-        let opts = CheckOptions {
-            lambda: Some(lambda(p.num_constraints())),
-            tol: 1e-6,
-            ..Default::default()
-        };
-        let r = check_derivatives(&p, &a, &[], &opts).unwrap();
-        assert!(r.passed(), "{terms} terms: {:?}", &r.worst[..3]);
+        assert_exact_derivatives(&p, &a, 1.0, 1e-6, &format!("{terms} terms"));
         // σ = 0 (the solver's feasibility steps): the objective's curvature drops out
-        let opts0 = CheckOptions { sigma: 0.0, ..opts };
-        let r = check_derivatives(&p, &a, &[], &opts0).unwrap();
-        assert!(r.passed(), "{terms} terms, σ = 0: {:?}", &r.worst[..3]);
+        assert_exact_derivatives(&p, &a, 0.0, 1e-6, &format!("{terms} terms, σ = 0"));
     }
     for bad in [(2, 1.0, 0.0), (0, -1.0, 0.0), (0, 1.0, f64::NAN)] {
         let mut s = spec(1.0);
@@ -1459,13 +1464,7 @@ fn running_cost_on_a_robot_has_exact_derivatives() {
         let w: Vec<f64> = (0..p.num_variables())
             .map(|k| 0.3 * ((k as f64) * 0.77).sin())
             .collect();
-        let opts = CheckOptions {
-            lambda: Some(lambda(p.num_constraints())),
-            tol: 1e-6,
-            ..Default::default()
-        };
-        let r = check_derivatives(&p, &w, &[], &opts).unwrap();
-        assert!(r.passed(), "{tr:?}: {:?}", &r.worst[..3]);
+        assert_exact_derivatives(&p, &w, 1.0, 1e-6, &format!("{tr:?}"));
     }
 }
 
