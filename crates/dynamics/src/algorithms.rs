@@ -45,6 +45,9 @@ pub struct Workspace<T: RealField + Copy> {
     pub(crate) consts: Constants<T>,
     /// Cholesky factor storage for forward dynamics.
     factor: DMatrix<T>,
+    /// `factor` is the Cholesky factor of `mass` (set by a successful forward dynamics, reset
+    /// whenever `mass` changes).
+    factored: bool,
     pub(crate) rhs: DVector<T>,
 }
 
@@ -79,6 +82,7 @@ impl<T: RealField + Copy> Workspace<T> {
             mass: DMatrix::zeros(n, n),
             consts: Constants::new(model),
             factor: DMatrix::zeros(n, n),
+            factored: false,
             rhs: DVector::zeros(n),
         }
     }
@@ -112,6 +116,50 @@ impl<T: RealField + Copy> Workspace<T> {
         &self.mass
     }
 
+    /// Solves `M X = B` in place (`B` with `n` rows, any number of columns) with the Cholesky
+    /// factor of the mass matrix that the last forward dynamics
+    /// ([`DynamicModel::forward_dynamics`], [`DynamicModel::forward_dynamics_with_drives`])
+    /// computed — `M` as [`Workspace::mass_matrix`] returns it, with the drives' reflected
+    /// inertias where they were included — without factorizing again.
+    ///
+    /// # Errors
+    /// [`DynamicsError::NoMassFactor`] when no factor of the current mass matrix is held
+    /// (no forward dynamics yet, or the mass matrix was recomputed since);
+    /// [`DynamicsError::DimensionMismatch`] for `B` without `n` rows.
+    ///
+    /// ```
+    /// # use bahn_dynamics::{DynamicModel, Workspace};
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// let model = DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let mut ws = Workspace::new(&model);
+    /// let mut b = nalgebra::DMatrix::<f64>::identity(4, 4);
+    /// assert!(ws.solve_with_mass_factor(&mut b).is_err()); // nothing factored yet
+    /// let mut qdd = [0.0; 4];
+    /// model.forward_dynamics(&mut ws, &[0.1, 0.2, 0.3, 0.4], &[0.0; 4], &[1.0; 4], &mut qdd)?;
+    /// ws.solve_with_mass_factor(&mut b)?; // M⁻¹
+    /// let eye = ws.mass_matrix() * &b;
+    /// assert!((eye - nalgebra::DMatrix::<f64>::identity(4, 4)).amax() < 1e-12);
+    /// model.mass_matrix(&mut ws, &[0.5; 4])?; // a new mass matrix: the factor is stale
+    /// assert!(ws.solve_with_mass_factor(&mut b).is_err());
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    pub fn solve_with_mass_factor(&self, b: &mut DMatrix<T>) -> Result<()> {
+        if !self.factored {
+            return Err(DynamicsError::NoMassFactor);
+        }
+        if b.nrows() != self.dof() {
+            return Err(DynamicsError::DimensionMismatch {
+                what: "B (rows)",
+                expected: self.dof(),
+                got: b.nrows(),
+            });
+        }
+        // L Lᵀ X = B: forward, then backward substitution (the factor's diagonal is > 0)
+        self.factor.solve_lower_triangular_mut(b);
+        self.factor.tr_solve_lower_triangular_mut(b);
+        Ok(())
+    }
+
     /// Rotation of body `i + 1` in body `i` after the last placement.
     pub(crate) fn rotation(&self, i: usize) -> Matrix3<T> {
         self.rot[i]
@@ -139,6 +187,7 @@ impl<T: RealField + Copy> Workspace<T> {
     /// Adds `diag(values)` to the stored mass matrix (reflected rotor inertias).
     /// Adds the reflected rotor inertias `i² J_m` of `drives` to the mass matrix's diagonal.
     pub(crate) fn add_reflected_inertia(&mut self, drives: &[crate::Drive]) {
+        self.factored = false;
         for (i, d) in drives.iter().enumerate() {
             self.mass[(i, i)] += c::<T>(d.gear_ratio * d.gear_ratio * d.rotor_inertia);
         }
@@ -510,6 +559,7 @@ impl DynamicModel {
     /// which saves the second evaluation of the joint rotations in the forward dynamics).
     pub(crate) fn crba_placed<T: RealField + Copy>(&self, ws: &mut Workspace<T>) {
         let n = self.dof();
+        ws.factored = false;
         ws.comp_mass.copy_from_slice(&ws.consts.mass);
         ws.comp_h.copy_from_slice(&ws.consts.first_moment);
         ws.comp_i.copy_from_slice(&ws.consts.inertia);
@@ -627,6 +677,7 @@ impl DynamicModel {
                 chol.solve_mut(&mut ws.rhs);
                 b.copy_from_slice(ws.rhs.as_slice());
                 ws.factor = chol.unpack();
+                ws.factored = true;
                 Ok(())
             }
             None => {

@@ -46,6 +46,10 @@ pub enum DynamicsError {
     /// or a model error).
     #[error("the mass matrix is not positive definite at this configuration")]
     MassMatrixNotPositiveDefinite,
+    /// A solve with the mass matrix's factor was asked for, but the workspace holds no factor
+    /// of its current mass matrix (no forward dynamics since the mass matrix was computed).
+    #[error("no Cholesky factor of the current mass matrix: run the forward dynamics first")]
+    NoMassFactor,
     /// An argument is outside its admissible range.
     #[error("invalid argument `{name}` = {value}: {reason}")]
     InvalidArgument {

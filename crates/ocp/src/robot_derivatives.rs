@@ -54,7 +54,6 @@ pub(crate) struct RobotDerivatives {
     adjoint: AdjointScratch,
     tau: Vec<f64>,
     qdd: Vec<f64>,
-    factor: DMatrix<f64>,
     minv: DMatrix<f64>,
     /// Identity weights (row-major `n × n`) for the rows of `∂G/∂(q, q̇, q̈)`.
     eye: Vec<f64>,
@@ -92,7 +91,6 @@ impl RobotDerivatives {
             adjoint: AdjointScratch::new(model),
             tau: vec![0.0; n],
             qdd: vec![0.0; n],
-            factor: DMatrix::zeros(n, n),
             minv: DMatrix::zeros(n, n),
             eye,
             jg: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
@@ -207,16 +205,11 @@ impl RobotDerivatives {
         {
             return false;
         }
-        // M with the reflected inertias, as the forward dynamics left it in the workspace
-        self.factor.copy_from(self.ws.mass_matrix());
-        let factor = std::mem::replace(&mut self.factor, DMatrix::zeros(0, 0));
-        let Some(chol) = nalgebra::linalg::Cholesky::new(factor) else {
-            self.factor = DMatrix::zeros(n, n);
-            return false;
-        };
+        // M⁻¹ of M with the reflected inertias, by the forward dynamics' own factor
         self.minv.fill_with_identity();
-        chol.solve_mut(&mut self.minv);
-        self.factor = chol.unpack();
+        if self.ws.solve_with_mass_factor(&mut self.minv).is_err() {
+            return false;
+        }
         for g in &mut self.jg {
             g.fill(0.0);
         }
