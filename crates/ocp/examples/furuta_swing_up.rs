@@ -133,4 +133,7 @@ impl RunningCost for ArmSpeed {
     fn eval<S: RealField + Copy>(&self, x: &[S], _: &[S]) -> S {
         x[2] * x[2] * nalgebra::convert(0.01)
     }
+    fn reads_states(&self) -> Option<Vec<usize>> {
+        Some(vec![2]) // not the arm angle: it stays cyclic
+    }
 }

@@ -33,14 +33,34 @@ use crate::statespace::StateSpace;
 pub trait RunningCost {
     /// `L(x, u)`. Must not allocate.
     fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S;
+    /// The states `L` may read (default `None`: all of them). [`WithRunningCost`] keeps the
+    /// model's [cyclic states](StateSpace::cyclic_states) outside this list cyclic, so that
+    /// the transcriptions go on skipping them; a wrong list gives wrong derivatives (the
+    /// claim is checked numerically only inside `[−0.5, 0.5]`, see
+    /// [`crate::check_structure`]).
+    ///
+    /// ```
+    /// use bahn_ocp::RunningCost;
+    /// use nalgebra::RealField;
+    /// struct ArmSpeed; // q̇₁² of a state (q₁, q₂, q̇₁, q̇₂)
+    /// impl RunningCost for ArmSpeed {
+    ///     fn eval<S: RealField + Copy>(&self, x: &[S], _: &[S]) -> S { x[2] * x[2] }
+    ///     fn reads_states(&self) -> Option<Vec<usize>> { Some(vec![2]) }
+    /// }
+    /// assert_eq!(ArmSpeed.reads_states(), Some(vec![2]));
+    /// ```
+    fn reads_states(&self) -> Option<Vec<usize>> {
+        None
+    }
 }
 
 /// `model` with one more state `ℓ` (the last, index `n_x`) and `ℓ̇ = L(x, u)`: minimize
 /// `∫₀ᵀ L dt` by starting `ℓ` at 0 ([`WithRunningCost::initial_state`]) and putting
 /// [`WithRunningCost::objective`] (`φ = ℓ(T)`) into the specification's
-/// `terminal_function`. The wrapper claims `ℓ` and those of the model's cyclic states that
-/// `L` does not read (probed at construction) as cyclic, no input gain (`L` is in general not
-/// affine in `u`), and provides derivatives when the model does.
+/// `terminal_function`. The initial state must be given: with a free one, `ℓ(0)` is free too
+/// and the objective unbounded. The wrapper claims `ℓ` and those of the model's cyclic states
+/// that `L` does not read ([`RunningCost::reads_states`]) as cyclic, no input gain (`L` is in
+/// general not affine in `u`), and provides derivatives when the model does.
 ///
 /// ```
 /// # use bahn_ocp::*;
@@ -98,6 +118,7 @@ impl<M: StateSpace, L: RunningCost> WithRunningCost<M, L> {
     /// struct ArmSpeed; // u² + q̇₁²: does not read the arm angle q₁
     /// impl RunningCost for ArmSpeed {
     ///     fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S { u[0] * u[0] + x[2] * x[2] }
+    ///     fn reads_states(&self) -> Option<Vec<usize>> { Some(vec![2]) }
     /// }
     /// let m = WithRunningCost::new(bahn_ocp::furuta::system(model)?, ArmSpeed);
     /// assert_eq!(m.num_states(), 5);
@@ -105,36 +126,12 @@ impl<M: StateSpace, L: RunningCost> WithRunningCost<M, L> {
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
     pub fn new(model: M, cost: L) -> Self {
-        let (nx, nu) = (model.num_states(), model.num_inputs());
-        // keep the model's cyclic states that L does not read either (same probe as
-        // `check_structure`, which checks the wrapper's claim again)
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let points: Vec<(Vec<f64>, Vec<f64>)> = (0..4)
-            .map(|_| {
-                (
-                    (0..nx).map(|_| rnd()).collect(),
-                    (0..nu).map(|_| rnd()).collect(),
-                )
-            })
-            .collect();
+        let nx = model.num_states();
+        let reads = cost.reads_states();
         let mut cyclic: Vec<usize> = model
             .cyclic_states()
             .into_iter()
-            .filter(|&i| {
-                points.iter().all(|(x, u)| {
-                    let l0 = cost.eval(x, u);
-                    let mut xs = x.clone();
-                    xs[i] += 0.7;
-                    let l1 = cost.eval(&xs, u);
-                    l0.is_finite() && (l1 - l0).abs() <= 1e-12 * (1.0 + l0.abs())
-                })
-            })
+            .filter(|i| reads.as_ref().is_some_and(|r| !r.contains(i)))
             .collect();
         cyclic.push(nx);
         Self {
@@ -298,13 +295,15 @@ impl<M: StateSpace, L: RunningCost> StateSpace for WithRunningCost<M, L> {
         let (nx, nu) = (self.model.num_states(), self.model.num_inputs());
         let (nz, nza) = (nx + nu, nx + 1 + nu);
         let s = scratch;
-        self.model
-            .rhs_hessian(&mut s.inner, &x[..nx], u, &weights[..nx], &mut s.hess);
         hess[..nza * nza].fill(0.0);
         let at = |c: usize| if c < nx { c } else { c + 1 };
-        for r in 0..nz {
-            for c in 0..nz {
-                hess[at(r) * nza + at(c)] = s.hess[r * nz + c];
+        if weights[..nx].iter().any(|&w| w != 0.0) {
+            self.model
+                .rhs_hessian(&mut s.inner, &x[..nx], u, &weights[..nx], &mut s.hess);
+            for r in 0..nz {
+                for c in 0..nz {
+                    hess[at(r) * nza + at(c)] = s.hess[r * nz + c];
+                }
             }
         }
         let w = weights[nx];

@@ -1436,6 +1436,9 @@ fn running_cost_on_a_robot_has_exact_derivatives() {
         fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S {
             u[0] * u[0] + x[2] * x[2] + (S::one() - x[1].cos()) * x[3] * u[0]
         }
+        fn reads_states(&self) -> Option<Vec<usize>> {
+            Some(vec![1, 2, 3])
+        }
     }
     struct ReadsArm; // q₁² + u²
     impl RunningCost for ReadsArm {
@@ -1479,6 +1482,9 @@ fn furuta_running_cost_doubles_the_input_term() {
         fn eval<S: RealField + Copy>(&self, _: &[S], u: &[S]) -> S {
             u[0] * u[0]
         }
+        fn reads_states(&self) -> Option<Vec<usize>> {
+            Some(vec![])
+        }
     }
     for choice in [
         StateTranscriptionChoice::HermiteSimpson,
@@ -1513,5 +1519,59 @@ fn furuta_running_cost_doubles_the_input_term() {
             (l_end - r.objective).abs() < 1e-7 * r.objective,
             "ℓ(T) = {l_end}"
         );
+    }
+}
+
+/// A running cost that reads a cyclic state of the model only outside the box where
+/// `check_structure` probes (a soft limit `max(0, θ − 2)²` on a wheel's angle): without a
+/// `reads_states` declaration the wrapper claims nothing of the model's, and the
+/// derivatives at `θ > 2` are exact for every transcription (review counterexample: a
+/// probed claim dropped the angle's column of the ℓ row).
+#[test]
+fn running_cost_keeps_no_claim_it_cannot_know() {
+    struct Wheel; // x = (θ, ω), ω̇ = u − ω|ω|: f does not read θ
+    impl StateSpace for Wheel {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            xd[0] = x[1];
+            xd[1] = u[0] - x[1] * x[1].abs();
+        }
+        fn cyclic_states(&self) -> Vec<usize> {
+            vec![0]
+        }
+    }
+    struct SoftLimit; // u² + max(0, θ − 2)²
+    impl RunningCost for SoftLimit {
+        fn eval<S: RealField + Copy>(&self, x: &[S], u: &[S]) -> S {
+            let e = x[0] - nalgebra::convert(2.0);
+            let over = if e > S::zero() { e * e } else { S::zero() };
+            u[0] * u[0] + over
+        }
+    }
+    assert_eq!(
+        WithRunningCost::new(Wheel, SoftLimit).cyclic_states(),
+        vec![2]
+    );
+    for tr in [
+        StateTranscription::MultipleShooting { substeps: 2 },
+        StateTranscription::Trapezoidal,
+        StateTranscription::HermiteSimpson,
+    ] {
+        let model = WithRunningCost::new(Wheel, SoftLimit);
+        let mut spec = StateSpaceSpec::new(model, tr, 5, Duration::Fixed(1.0));
+        spec.initial_state = spec.model.initial_state(&[2.5, 0.3]);
+        spec.terminal_function = Some(spec.model.objective());
+        let p = StateSpaceProblem::new(spec).unwrap();
+        let w: Vec<f64> = (0..p.num_variables())
+            .map(|k| 2.6 + 0.2 * ((k as f64) * 0.9).sin())
+            .collect();
+        assert_exact_derivatives(&p, &w, 1.0, 1e-6, &format!("{tr:?}"));
     }
 }
