@@ -1068,6 +1068,71 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         }
     }
 
+    /// The state `x(t)` of the coefficients `a` at `t ∈ [0, T]` (s): the transcription's RK4
+    /// steps from `x(0)` (with the input at each step's start, middle and end), the last one
+    /// shortened to end at `t`; at the step ends it is the simulation the problem optimizes.
+    ///
+    /// # Errors
+    /// `a` or `x` of the wrong length; `t` outside `[0, T]` or not finite.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// use nalgebra::RealField;
+    /// struct DoubleIntegrator;
+    /// impl StateSpace for DoubleIntegrator {
+    ///     type Scratch<S: RealField + Copy> = ();
+    ///     fn num_states(&self) -> usize { 2 }
+    ///     fn num_inputs(&self) -> usize { 1 }
+    ///     fn scratch<S: RealField + Copy>(&self) {}
+    ///     fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+    /// }
+    /// let spec = SingleShootingSpec::new(DoubleIntegrator, InputBasis::CosineSeries { terms: 1 }, 1.0, 100);
+    /// let p = SingleShootingProblem::new(spec)?;
+    /// let mut x = [0.0; 2];
+    /// p.state(&[1.0], 0.5, &mut x)?; // u = 1 − cos 2πt: v(t) = t − sin(2πt)/(2π)
+    /// assert!((x[1] - 0.5).abs() < 1e-9);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn state(&self, a: &[f64], t: f64, x: &mut [f64]) -> Result<()> {
+        let m = &self.spec.model;
+        let (nx, nu, nb) = (m.num_states(), m.num_inputs(), self.spec.basis.len());
+        let mut u0 = vec![0.0; nu];
+        self.input(a, t, &mut u0)?; // checks a and t
+        if x.len() != nx {
+            return Err(OcpError::DimensionMismatch {
+                what: "x",
+                expected: nx,
+                got: x.len(),
+            });
+        }
+        let (mut um, mut u1, mut phi) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nb]);
+        let mut rk = Rk4::<M, f64>::new(m);
+        rk.x.copy_from_slice(&self.spec.initial_state);
+        let h = self.spec.duration / self.spec.steps as f64;
+        let mut t0 = 0.0;
+        for i in 0..self.spec.steps {
+            let end = (i + 1) as f64 * h;
+            let step = if end <= t { h } else { t - t0 };
+            if step <= 0.0 {
+                break;
+            }
+            // the problem's own input instants: multiples of h/2
+            let (s0, sm, s1) = (i as f64 * h, (i as f64 + 0.5) * h, end);
+            let (sm, s1) = if step < h {
+                (s0 + 0.5 * step, t)
+            } else {
+                (sm, s1)
+            };
+            self.input_with(a, s0, &mut phi, &mut u0);
+            self.input_with(a, sm.min(self.spec.duration), &mut phi, &mut um);
+            self.input_with(a, s1.min(self.spec.duration), &mut phi, &mut u1);
+            rk.step_varying(m, &u0, &um, &u1, step);
+            t0 = end;
+        }
+        x.copy_from_slice(&rk.x);
+        Ok(())
+    }
+
     /// `x(T)` for the coefficients `a`.
     ///
     /// ```

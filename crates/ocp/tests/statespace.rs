@@ -1309,6 +1309,26 @@ fn single_shooting_verifier_matches_closed_forms() {
     let mut u = [0.0];
     assert!(p.input(&[1.0], -0.1, &mut u).is_err());
     assert!(p.input(&[1.0], f64::NAN, &mut u).is_err());
+    // the state between the steps: v = a (t − sin(2πt)/(2π)), x = a (t²/2 + (cos 2πt − 1)/(4π²))
+    let a = 1.3;
+    let tau = 2.0 * std::f64::consts::PI;
+    let mut x = [0.0; 2];
+    for k in 0..=29 {
+        let t = k as f64 / 29.0;
+        p.state(&[a], t, &mut x).unwrap();
+        let v = a * (t - (tau * t).sin() / tau);
+        let pos = a * (0.5 * t * t + ((tau * t).cos() - 1.0) / (tau * tau));
+        // (RK4 with h = 0.02: about 1e-8)
+        assert!(
+            (x[1] - v).abs() < 1e-7 && (x[0] - pos).abs() < 1e-7,
+            "t = {t}: {x:?}"
+        );
+    }
+    p.state(&[a], 1.0, &mut x).unwrap();
+    let end = p.terminal_state(&[a]);
+    assert!((x[0] - end[0]).abs() < 1e-14 && (x[1] - end[1]).abs() < 1e-14);
+    assert!(p.state(&[a], 1.5, &mut x).is_err());
+    assert!(p.state(&[a], 0.5, &mut x[..1]).is_err());
 }
 
 /// The Furuta swing-up's solutions checked between the nodes: multiple shooting (RK4) and
