@@ -131,7 +131,8 @@ impl<M: StateSpace, L: RunningCost> WithRunningCost<M, L> {
         let mut cyclic: Vec<usize> = model
             .cyclic_states()
             .into_iter()
-            .filter(|i| reads.as_ref().is_some_and(|r| !r.contains(i)))
+            // (a claim out of the model's range says nothing: dropped)
+            .filter(|&i| i < nx && reads.as_ref().is_some_and(|r| !r.contains(&i)))
             .collect();
         cyclic.push(nx);
         Self {

@@ -1070,7 +1070,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
 
     /// The state `x(t)` of the coefficients `a` at `t ∈ [0, T]` (s): the transcription's RK4
     /// steps from `x(0)` (with the input at each step's start, middle and end), the last one
-    /// shortened to end at `t`; at the step ends it is the simulation the problem optimizes.
+    /// shortened to end at `t`; at the step ends it is the simulation the problem optimizes
+    /// (at `T` bitwise equal to [`SingleShootingProblem::terminal_state`]).
     ///
     /// # Errors
     /// `a` or `x` of the wrong length; `t` outside `[0, T]` or not finite.
@@ -1112,20 +1113,23 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         let mut t0 = 0.0;
         for i in 0..self.spec.steps {
             let end = (i + 1) as f64 * h;
-            let step = if end <= t { h } else { t - t0 };
+            // a full step of the problem's own (also the last one at t = T, where N h may
+            // round above T), else the shortened last one
+            let full = end <= t || (i + 1 == self.spec.steps && t >= self.spec.duration);
+            let step = if full { h } else { t - t0 };
             if step <= 0.0 {
                 break;
             }
-            // the problem's own input instants: multiples of h/2
-            let (s0, sm, s1) = (i as f64 * h, (i as f64 + 0.5) * h, end);
-            let (sm, s1) = if step < h {
-                (s0 + 0.5 * step, t)
+            // a full step's input instants are the problem's, multiples of h/2
+            let s0 = i as f64 * h;
+            let (sm, s1) = if full {
+                ((i as f64 + 0.5) * h, end)
             } else {
-                (sm, s1)
+                (s0 + 0.5 * step, t)
             };
             self.input_with(a, s0, &mut phi, &mut u0);
-            self.input_with(a, sm.min(self.spec.duration), &mut phi, &mut um);
-            self.input_with(a, s1.min(self.spec.duration), &mut phi, &mut u1);
+            self.input_with(a, sm, &mut phi, &mut um);
+            self.input_with(a, s1, &mut phi, &mut u1);
             rk.step_varying(m, &u0, &um, &u1, step);
             t0 = end;
         }

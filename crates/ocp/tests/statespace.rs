@@ -1325,8 +1325,19 @@ fn single_shooting_verifier_matches_closed_forms() {
         );
     }
     p.state(&[a], 1.0, &mut x).unwrap();
-    let end = p.terminal_state(&[a]);
-    assert!((x[0] - end[0]).abs() < 1e-14 && (x[1] - end[1]).abs() < 1e-14);
+    assert_eq!(x.to_vec(), p.terminal_state(&[a]));
+    // at T also where N·(T/N) rounds above T (T = 0.9, N = 7): the problem's own last step
+    let q = SingleShootingProblem::new(SingleShootingSpec::new(
+        DoubleIntegrator,
+        InputBasis::CosineSeries { terms: 2 },
+        0.9,
+        7,
+    ))
+    .unwrap();
+    let (t_end, steps) = (std::hint::black_box(0.9), 7.0);
+    assert!(steps * (t_end / steps) > t_end);
+    q.state(&[0.4, -0.3], 0.9, &mut x).unwrap();
+    assert_eq!(x.to_vec(), q.terminal_state(&[0.4, -0.3]));
     assert!(p.state(&[a], 1.5, &mut x).is_err());
     assert!(p.state(&[a], 0.5, &mut x[..1]).is_err());
 }
@@ -1470,6 +1481,37 @@ fn running_cost_on_a_robot_has_exact_derivatives() {
     assert_eq!(
         WithRunningCost::new(sys.clone(), ReadsArm).cyclic_states(),
         vec![4]
+    );
+    // a model claim out of its range is dropped, not passed on as the wrapper's
+    struct BadClaim;
+    impl StateSpace for BadClaim {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            1
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), _: &[S], u: &[S], xd: &mut [S]) {
+            xd[0] = u[0];
+        }
+        fn cyclic_states(&self) -> Vec<usize> {
+            vec![3]
+        }
+    }
+    struct Nothing;
+    impl RunningCost for Nothing {
+        fn eval<S: RealField + Copy>(&self, _: &[S], u: &[S]) -> S {
+            u[0] * u[0]
+        }
+        fn reads_states(&self) -> Option<Vec<usize>> {
+            Some(vec![])
+        }
+    }
+    assert_eq!(
+        WithRunningCost::new(BadClaim, Nothing).cyclic_states(),
+        vec![1]
     );
     let m = WithRunningCost::new(sys, Mixed);
     assert_eq!(m.cyclic_states(), vec![0, 4]);
