@@ -9,7 +9,8 @@ use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::{
-    RunningCost, VerificationReport, VerifySettings, verify_single_shooting, verify_state_space,
+    RobotStateSpace, RunningCost, SingleShootingProblem, VerificationReport, VerifySettings,
+    verify_single_shooting, verify_state_space,
 };
 use nalgebra::RealField;
 
@@ -33,14 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.timings.total.as_secs_f64() * 1e3,
         x[0]
     );
-    println!(
-        "  {}",
-        report(&verify_single_shooting(
-            &p,
-            &r.w,
-            &VerifySettings::default()
-        )?)
-    );
+    println!("  {}", verified(&p, &r.w)?);
     let p = furuta::boundary_value_problem_bspline(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
     let x = p.terminal_state(&r.w);
@@ -54,14 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         x[0],
         r.w
     );
-    println!(
-        "  {}",
-        report(&verify_single_shooting(
-            &p,
-            &r.w,
-            &VerifySettings::default()
-        )?)
-    );
+    println!("  {}", verified(&p, &r.w)?);
     let sys = furuta::system(model.clone())?;
     for choice in [
         StateTranscriptionChoice::MultipleShooting,
@@ -115,6 +102,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// The single-shooting verifier's report of `w` on the default grid, on one line.
+fn verified(p: &SingleShootingProblem<RobotStateSpace>, w: &[f64]) -> bahn_ocp::Result<String> {
+    Ok(report(&verify_single_shooting(
+        p,
+        w,
+        &VerifySettings::default(),
+    )?))
 }
 
 /// The verifier's largest value per kind, on one line.

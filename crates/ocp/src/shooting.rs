@@ -1313,13 +1313,9 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         Ok(())
     }
 
-    fn duration(&self, w: &[f64]) -> f64 {
-        self.t_var.map_or(self.t_bounds.0, |t| w[t])
-    }
-
     /// The duration `T` (s) of the variables `w` (the fixed one, or `w`'s).
-    pub(crate) fn duration_of(&self, w: &[f64]) -> f64 {
-        self.duration(w)
+    pub(crate) fn duration(&self, w: &[f64]) -> f64 {
+        self.t_var.map_or(self.t_bounds.0, |t| w[t])
     }
 }
 

@@ -1097,8 +1097,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     pub fn state(&self, a: &[f64], t: f64, x: &mut [f64]) -> Result<()> {
         let m = &self.spec.model;
         let (nx, nu, nb) = (m.num_states(), m.num_inputs(), self.spec.basis.len());
-        let mut u0 = vec![0.0; nu];
-        self.input(a, t, &mut u0)?; // checks a and t
+        let mut us = [vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]];
+        self.input(a, t, &mut us[0])?; // checks a and t
         if x.len() != nx {
             return Err(OcpError::DimensionMismatch {
                 what: "x",
@@ -1106,7 +1106,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 got: x.len(),
             });
         }
-        let (mut um, mut u1, mut phi) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nb]);
+        let mut phi = vec![0.0; nb];
         let mut rk = Rk4::<M, f64>::new(m);
         rk.x.copy_from_slice(&self.spec.initial_state);
         let h = self.spec.duration / self.spec.steps as f64;
@@ -1127,10 +1127,9 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             } else {
                 (s0 + 0.5 * step, t)
             };
-            self.input_with(a, s0, &mut phi, &mut u0);
-            self.input_with(a, sm, &mut phi, &mut um);
-            self.input_with(a, s1, &mut phi, &mut u1);
-            rk.step_varying(m, &u0, &um, &u1, step);
+            rk.step_sampled(m, step, [s0, sm, s1], &mut us, |t, u| {
+                self.input_with(a, t, &mut phi, u)
+            });
             t0 = end;
         }
         x.copy_from_slice(&rk.x);

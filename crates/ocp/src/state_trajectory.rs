@@ -97,7 +97,7 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 value: *v,
             });
         }
-        let duration = self.duration_of(w);
+        let duration = self.duration(w);
         if !(duration > 0.0) {
             return Err(OcpError::InvalidValue {
                 what: "duration (s)",
@@ -352,7 +352,7 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     let mut dynamics = Tracker::new("dynamics".into());
     let mut rk = Rk4::<M, f64>::new(m);
     let mut open = Rk4::<M, f64>::new(m);
-    let (mut u0, mut um, mut u1) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    let mut us = [vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]];
     for i in 0..nx {
         open.x[i] = w[problem.state_index(0, i)];
     }
@@ -362,11 +362,11 @@ pub fn verify_state_space<M: StateSpace + 'static>(
         }
         for j in 1..=fine {
             let (s0, s1) = ((j - 1) as f64 * hf, j as f64 * hf);
-            traj.input_into(k, s0, h, &mut u0);
-            traj.input_into(k, 0.5 * (s0 + s1), h, &mut um);
-            traj.input_into(k, s1, h, &mut u1);
-            rk.step_varying(m, &u0, &um, &u1, hf);
-            open.step_varying(m, &u0, &um, &u1, hf);
+            rk.step_sampled(m, hf, [s0, 0.5 * (s0 + s1), s1], &mut us, |s, u| {
+                traj.input_into(k, s, h, u)
+            });
+            let [u0, um, u1] = &us;
+            open.step_varying(m, u0, um, u1, hf);
             let t = (k as f64 * h + s1).min(t_end);
             traj.sample(t, &mut x, &mut u)?;
             for i in 0..nx {
@@ -453,21 +453,15 @@ pub fn verify_single_shooting<M: StateSpace + 'static>(
     let (mut coarse, mut refined) = (Rk4::<M, f64>::new(m), Rk4::<M, f64>::new(m));
     coarse.x.copy_from_slice(&spec.initial_state);
     refined.x.copy_from_slice(&spec.initial_state);
-    let (mut u0, mut um, mut u1) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    let mut us = [vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]];
     let mut input_at = |t: f64, u: &mut [f64]| problem.input_with(a, t.min(t_end), &mut phi, u);
     let mut dynamics = Tracker::new("dynamics".into());
     for i in 0..steps {
         let t0 = i as f64 * h;
-        input_at(t0, &mut u0);
-        input_at(t0 + 0.5 * h, &mut um);
-        input_at(t0 + h, &mut u1);
-        coarse.step_varying(m, &u0, &um, &u1, h);
+        coarse.step_sampled(m, h, [t0, t0 + 0.5 * h, t0 + h], &mut us, &mut input_at);
         for j in 0..fine {
             let s0 = t0 + j as f64 * hf;
-            input_at(s0, &mut u0);
-            input_at(s0 + 0.5 * hf, &mut um);
-            input_at(s0 + hf, &mut u1);
-            refined.step_varying(m, &u0, &um, &u1, hf);
+            refined.step_sampled(m, hf, [s0, s0 + 0.5 * hf, s0 + hf], &mut us, &mut input_at);
         }
         let t = (t0 + h).min(t_end);
         for q in 0..nx {

@@ -903,6 +903,25 @@ impl<M: StateSpace, S: RealField + Copy> Rk4<M, S> {
     }
 }
 
+impl<M: StateSpace> Rk4<M, f64> {
+    /// One RK4 step of size `h` with the input `input(t, u)` taken at the instants `at` (the
+    /// step's start, middle and end) into the buffers `u`.
+    pub(crate) fn step_sampled(
+        &mut self,
+        m: &M,
+        h: f64,
+        at: [f64; 3],
+        u: &mut [Vec<f64>; 3],
+        mut input: impl FnMut(f64, &mut [f64]),
+    ) {
+        for (&t, b) in at.iter().zip(u.iter_mut()) {
+            input(t, b);
+        }
+        let [u0, um, u1] = &*u;
+        self.step_varying(m, u0, um, u1, h);
+    }
+}
+
 /// Models and random numbers shared by the unit tests of the transcriptions.
 #[cfg(test)]
 pub(crate) mod test_models {
