@@ -34,6 +34,11 @@ Usage: python3 benches/peers/casadi_furuta.py           (solve, check, print)
                                                          benches/peers/reference/furuta_casadi.json;
                                                          without the flag the committed reference,
                                                          which holds timings, stays untouched)
+       python3 benches/peers/casadi_furuta.py --refined [--write]
+                                                        (task 2 with 128 sub-steps and tol 1e-10
+                                                         from task 2's solution, the plan of
+                                                         bahn's state-space refinement; --write
+                                                         stores reference/furuta_casadi_refined.json)
 """
 import json
 import math
@@ -338,6 +343,43 @@ def task2():
     }
 
 
+# ------------------------------------- task 2 refined (beyond the specification)
+REFINED_SUB = 128
+REFINED_TOL = 1e-10
+
+
+def task2_refined(r2):
+    """Task 2 with REFINED_SUB RK4 sub-steps per interval and Ipopt tol REFINED_TOL, started
+    from task 2's solution: the plan bahn's state-space refinement ends at (the same variables;
+    the interval function stays one call per interval in an MX graph)."""
+    phi = interval_fun(REFINED_SUB)
+    h = T_END / N_MS
+    X = [ca.MX.sym(f"x{k}", 4) for k in range(N_MS + 1)]
+    U = [ca.MX.sym(f"u{k}") for k in range(N_MS)]
+    w = []
+    for k in range(N_MS + 1):
+        w.append(X[k])
+        if k < N_MS:
+            w.append(U[k])
+    _, _, _, lbw, ubw, _ = ms_variables()
+    g = [phi(X[k], U[k]) - X[k + 1] for k in range(N_MS)]
+    g.append(X[N_MS][1:])
+    g = ca.vertcat(*g)
+    f = h * ca.sumsqr(ca.vertcat(*U))
+    opts = dict(OPTS, **{"ipopt.tol": REFINED_TOL})
+    solver = ca.nlpsol("furuta_ms_refined", "ipopt", {"x": ca.vertcat(*w), "f": f, "g": g}, opts)
+    r = solver(x0=r2["w"], lbx=lbw, ubx=ubw, lbg=0, ubg=0)
+    st = solver.stats()
+    wv = np.array(r["x"]).ravel()
+    return {
+        "objective_int_u2": float(r["f"]), "substeps": REFINED_SUB, "ipopt_tol": REFINED_TOL,
+        "iterations": int(st["iter_count"]), "status": st["return_status"],
+        "success": bool(st["success"]), "solve_time_s": st["t_wall_total"],
+        "start": "task 2's solution",
+        "u": wv[[k * 5 + 4 for k in range(N_MS)]].tolist(),
+    }
+
+
 # ---------------------------------------------------- task 3 (beyond the specification)
 T_WEIGHT = 0.03
 T_BOUNDS = (0.5, 5.0)
@@ -374,7 +416,29 @@ def task3(r2):
     }
 
 
+def main_refined():
+    """`--refined`: task 2, then task 2 refined; `--write` stores the latter in
+    reference/furuta_casadi_refined.json."""
+    r2 = task2()
+    rr = task2_refined(r2)
+    print(f"casadi+ipopt furuta min-torque refined (MS N=100, {REFINED_SUB} sub-steps, tol "
+          f"{REFINED_TOL:g}): int u^2 = {rr['objective_int_u2']:.12f}, {rr['iterations']} it, "
+          f"{rr['solve_time_s']:.1f} s, {rr['status']}", flush=True)
+    if "--write" in sys.argv:
+        path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference",
+                            "furuta_casadi_refined.json")
+        doc = {"spec": "../shared/reference/furuta-swingup.md",
+               "producer": "benches/peers/casadi_furuta.py --refined", "casadi": ca.__version__,
+               "task2_refined": rr}
+        with open(path, "w") as fh:
+            json.dump(doc, fh, indent=1)
+        print(f"wrote {path}")
+
+
 def main():
+    if "--refined" in sys.argv:
+        main_refined()
+        return
     t0 = time.perf_counter()
     drift = check_model()
     print(f"furuta model: hand EOM == AD Lagrange; energy drift (2 s, RK4 20000 steps) {drift:.2e}")

@@ -185,6 +185,7 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
 pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     use bahn_nlp::{Settings, SolveStatus, Solver};
     use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+    let reference_refined = reference("furuta_casadi_refined.json")?;
     let reference = reference("furuta_casadi.json")?;
     let model = DynamicModel::from_urdf_file(
         format!("{}/robots/furuta.urdf", root()),
@@ -292,6 +293,69 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
                 "verifier": verifier_details(&report),
             })),
         );
+        // Refined until the verifier passes (bahn_ocp::refine_admissible_state_space):
+        // multiple shooting reaches it, against CasADi + Ipopt on the refined transcription;
+        // Hermite–Simpson ends at the interval cap with its open-loop terminal miss (the
+        // unstable upright amplifies its integration error), reported as not admissible.
+        if choice == StateTranscriptionChoice::Collocation {
+            continue;
+        }
+        let plan =
+            bahn_ocp::refine_admissible_state_space(p, r, &Default::default()).map_err(err)?;
+        let history: Vec<String> = plan
+            .history
+            .iter()
+            .map(|h| {
+                format!(
+                    "{:?} after {} {:.1e}",
+                    h.change, h.worst.kind, h.worst.worst
+                )
+            })
+            .collect();
+        let terminal = plan
+            .report
+            .violations
+            .iter()
+            .find(|v| v.kind == "terminal")
+            .map_or(f64::NAN, |v| v.worst);
+        let details = json!({
+            "admissible": plan.is_admissible(), "rounds": plan.rounds, "history": history,
+            "total_iterations": plan.total_iterations, "solve_time_s": plan.solve_time,
+            "intervals": plan.problem.spec().intervals,
+            "transcription": format!("{:?}", plan.problem.spec().transcription),
+            "objective_int_u2": plan.result.objective,
+            "verifier": verifier_details(&plan.report),
+        });
+        let row = if choice == StateTranscriptionChoice::MultipleShooting {
+            let rr = &reference_refined["task2_refined"];
+            let j_rr = rr["objective_int_u2"].as_f64().ok_or("refined objective")?;
+            let mut details = details;
+            details["casadi_iterations"] = rr["iterations"].clone();
+            details["casadi_solve_time_s"] = rr["solve_time_s"].clone();
+            details["casadi_substeps"] = rr["substeps"].clone();
+            Row::new(
+                "furuta_swing_up_multiple_shooting_refined",
+                "∫u² dt of the admissible refined plan vs CasADi (128 RK4 steps, tol 1e-10)",
+                if plan.is_admissible() {
+                    plan.result.objective
+                } else {
+                    f64::NAN
+                },
+                j_rr,
+                1e-9 * j_rr,
+            )
+            .with_details(details)
+        } else {
+            Row::new(
+                "furuta_swing_up_hermite_simpson_refined",
+                "open-loop terminal miss after refinement to 3200 intervals (not admissible)",
+                terminal,
+                0.0,
+                1e-3,
+            )
+            .with_details(details)
+        };
+        rows.push(row);
     }
 
     // Beyond the specification: a free duration with the objective ∫u² dt + 0.03 T, from the

@@ -1,7 +1,8 @@
 //! Furuta pendulum swing-up (thesis 4.1, Example 4.2): the boundary value problem by single
 //! shooting (cosine series and 6-point B-spline input) and the minimum-∫u² swing-up by
 //! multiple shooting and by trapezoidal and Hermite–Simpson collocation; then, beyond the
-//! specification, each swing-up again with a free duration and `∫u² dt + 0.03 T`.
+//! specification, each swing-up refined until the verifier passes, with a running cost on the
+//! arm's speed, and with a free duration and `∫u² dt + 0.03 T`.
 //!
 //! `cargo run --release -p bahn-ocp --example furuta_swing_up`
 
@@ -9,8 +10,8 @@ use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::{
-    RobotStateSpace, RunningCost, SingleShootingProblem, VerificationReport, VerifySettings,
-    verify_single_shooting, verify_state_space,
+    RefineSettings, RobotStateSpace, RunningCost, SingleShootingProblem, VerificationReport,
+    VerifySettings, refine_admissible_state_space, verify_single_shooting, verify_state_space,
 };
 use nalgebra::RealField;
 
@@ -71,6 +72,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // and the open-loop re-simulation's terminal conditions
         let v = verify_state_space(&p, &r.w, &VerifySettings::default())?;
         println!("  {}", report(&v));
+        // refined until the verifier passes (more RK4 steps, more intervals, a tighter solve)
+        let plan = refine_admissible_state_space(p, r.clone(), &RefineSettings::default())?;
+        let p = furuta::swing_up(model.clone(), choice)?;
+        println!(
+            "  refined: admissible {}, {} rounds, {} iterations, {:.0} ms, ∫u² = {:.10}",
+            plan.is_admissible(),
+            plan.rounds,
+            plan.total_iterations,
+            plan.solve_time * 1e3,
+            plan.result.objective
+        );
+        for round in &plan.history {
+            println!(
+                "    {:?} after {} {:.1e}: {} iterations, {:?}",
+                round.change, round.worst.kind, round.worst.worst, round.iterations, round.status
+            );
+        }
+        println!("    {}", report(&plan.report));
         // beyond the specification: a running cost on the arm's speed, ∫u² + 0.01 q̇₁² dt
         let q = furuta::swing_up_with_running_cost(model.clone(), choice, ArmSpeed)?;
         let rq = Solver::new(&q, settings.clone())?.solve(&q);

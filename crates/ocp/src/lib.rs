@@ -10,7 +10,9 @@
 //! * [`Trajectory`] — the result, sampled at any `t`, with torques.
 //! * [`verify`] — checks every limit on a fine grid, between check points too;
 //!   [`refine_admissible`] refines a solved plan's check points until it is admissible, and
-//!   [`solve_admissible`] solves and refines.
+//!   [`solve_admissible`] solves and refines; [`verify_state_space`] and
+//!   [`refine_admissible_state_space`] do the same for state-space plans (more RK4 steps, more
+//!   intervals, a tighter solve).
 //!
 //! ```
 //! use bahn_ocp::*;
@@ -50,6 +52,7 @@ pub mod scara4;
 mod shooting;
 mod single;
 mod spline;
+mod state_refine;
 mod state_trajectory;
 mod statespace;
 mod trajectory;
@@ -65,6 +68,10 @@ pub use single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 pub use spline::{
     Boundary, CostFunction, CostTerm, CustomCost, Duration, JointLimits, MAX_COST_INPUTS,
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
+};
+pub use state_refine::{
+    AdmissibleStatePlan, StateRefineRound, StateRefinement, refine_admissible_state_space,
+    solve_admissible_state_space,
 };
 pub use state_trajectory::{StateTrajectory, verify_single_shooting, verify_state_space};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};

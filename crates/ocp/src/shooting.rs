@@ -1313,6 +1313,11 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
         Ok(())
     }
 
+    /// Index of the duration variable (`None`: `T` is fixed).
+    pub(crate) fn duration_variable(&self) -> Option<usize> {
+        self.t_var
+    }
+
     /// The duration `T` (s) of the variables `w` (the fixed one, or `w`'s).
     pub(crate) fn duration(&self, w: &[f64]) -> f64 {
         self.t_var.map_or(self.t_bounds.0, |t| w[t])

@@ -356,10 +356,17 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     for i in 0..nx {
         open.x[i] = w[problem.state_index(0, i)];
     }
+    // multiple shooting: the transcription's own steps from the node, advanced along the
+    // fine grid (what `sample` computes, without integrating from the node at every instant)
+    let mut own_rk = Rk4::<M, f64>::new(m);
+    let mut part = Rk4::<M, f64>::new(m);
+    let hs = h / own as f64;
     for k in 0..n {
         for i in 0..nx {
             rk.x[i] = w[problem.state_index(k, i)];
+            own_rk.x[i] = rk.x[i];
         }
+        let mut own_steps = 0;
         for j in 1..=fine {
             let (s0, s1) = ((j - 1) as f64 * hf, j as f64 * hf);
             rk.step_sampled(m, hf, [s0, 0.5 * (s0 + s1), s1], &mut us, |s, u| {
@@ -368,7 +375,24 @@ pub fn verify_state_space<M: StateSpace + 'static>(
             let [u0, um, u1] = &us;
             open.step_varying(m, u0, um, u1, hf);
             let t = (k as f64 * h + s1).min(t_end);
-            traj.sample(t, &mut x, &mut u)?;
+            if spec.transcription.is_collocation() {
+                traj.sample(t, &mut x, &mut u)?;
+            } else {
+                traj.input_into(k, 0.0, h, &mut u);
+                let whole = ((s1 / hs) * (1.0 + 1e-12)).floor() as usize;
+                while own_steps < whole.min(own) {
+                    own_rk.step(m, &u, hs);
+                    own_steps += 1;
+                }
+                let left = s1 - own_steps as f64 * hs;
+                if left > 1e-12 * h {
+                    part.x.copy_from_slice(&own_rk.x);
+                    part.step(m, &u, left);
+                    x.copy_from_slice(&part.x);
+                } else {
+                    x.copy_from_slice(&own_rk.x);
+                }
+            }
             for i in 0..nx {
                 let e = (x[i] - rk.x[i]).abs() / rk.x[i].abs().max(1.0);
                 dynamics.update(e, t, i);

@@ -334,6 +334,11 @@ pub struct RefineSettings {
     /// before the zero-pivot fix of the same session, 659 refinement iterations against 825
     /// at 1e-7, 1146 at 1e-6 and 1381 at 1e-5; 663 with it).
     pub warm_mu: f64,
+    /// State-space plans ([`crate::refine_admissible_state_space`]): at most this many RK4
+    /// steps per multiple-shooting interval (default 128).
+    pub max_substeps: usize,
+    /// State-space plans: at most this many intervals (default 3200).
+    pub max_intervals: usize,
 }
 
 impl Default for RefineSettings {
@@ -344,12 +349,14 @@ impl Default for RefineSettings {
             max_rounds: 12,
             solver: Settings::default(),
             warm_mu: 1e-8,
+            max_substeps: 128,
+            max_intervals: 3200,
         }
     }
 }
 
 impl RefineSettings {
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let bad = |name, value, reason| {
             Err(OcpError::InvalidSetting {
                 name,
@@ -359,6 +366,12 @@ impl RefineSettings {
         };
         if !(self.warm_mu > 0.0 && self.warm_mu.is_finite()) {
             return bad("warm_mu", self.warm_mu, "must be positive and finite");
+        }
+        if self.max_substeps == 0 {
+            return bad("max_substeps", 0.0, "must be ≥ 1");
+        }
+        if self.max_intervals == 0 {
+            return bad("max_intervals", 0.0, "must be ≥ 1");
         }
         Ok(())
     }

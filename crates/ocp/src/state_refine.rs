@@ -1,0 +1,728 @@
+//! State-space plans you can trust: verify a [`StateSpaceProblem`] solution with
+//! [`verify_state_space`] and refine the transcription until it passes.
+//!
+//! A state-space transcription is exact only at its nodes and only up to its integration
+//! error. [`verify_state_space`] measures both on a fine grid; [`refine_admissible_state_space`]
+//! acts on what it finds, one change per round, and re-solves:
+//!
+//! * `state` exceeded between the nodes: twice the intervals (the bounds then hold at the new
+//!   nodes);
+//! * `dynamics` exceeded: multiple shooting takes twice the RK4 steps per interval (up to
+//!   [`RefineSettings::max_substeps`], then twice the intervals), collocation twice the
+//!   intervals;
+//! * only `terminal` exceeded (the open-loop re-simulation misses the terminal conditions): the
+//!   miss is the amplification of either the defects the solver leaves or the integration
+//!   error. Multiple shooting tells them apart by its own open loop (its RK4 steps from the
+//!   first node), which misses by the defects' part alone; collocation by the larger of the
+//!   defect residual and the `dynamics` value. Defects: the solver's tolerances a hundredfold
+//!   tighter (down to 1e-13); integration error: as for `dynamics`. A tightening round that does
+//!   not halve the miss rules out tightening from then on; a finer integration that does not
+//!   halve it is followed by a tightening.
+//!
+//! The re-solves start warm. With more RK4 steps or a tighter tolerance, the variables and rows
+//! stay the same and the previous primal-dual solution carries over at the barrier
+//! [`RefineSettings::warm_mu`]. With twice the intervals, the start is the previous trajectory
+//! sampled at the new nodes ([`StateSpaceProblem::trajectory`]: states, inputs and the
+//! duration) and its multipliers carried to the new rows (a defect's multiplier approximates
+//! the costate at its interval's end). A warm re-solve that fails is retried once from the same
+//! primal point with fresh multipliers and the default barrier.
+//!
+//! Inputs that the specification fixes to zero stay zero: a shooting interval's two halves, a
+//! collocation node and, between two such nodes, the new node. The input bounds cannot be
+//! exceeded between the nodes (held or linear inputs within box bounds), so an `input`
+//! violation is the solver's and is reported, not refined.
+//!
+//! On an unstable system the open-loop test is demanding: the Furuta swing-up by multiple
+//! shooting reaches it (128 RK4 steps per interval, tolerance 1e-10), Hermite–Simpson ends at
+//! 3200 intervals with a miss of 8e-5 and trapezoidal collocation with one of about 6, both
+//! reported as not admissible.
+
+use bahn_nlp::{Problem, SolveResult, SolveStatus, Solver, WarmStart};
+
+use crate::error::Result;
+use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
+use crate::state_trajectory::verify_state_space;
+use crate::statespace::{Rk4, StateSpace};
+use crate::verify::{RefineSettings, VerificationReport, Violation};
+
+/// What one refinement round of [`refine_admissible_state_space`] changed.
+///
+/// ```
+/// let c = bahn_ocp::StateRefinement::Substeps { from: 4, to: 8 };
+/// assert!(matches!(c, bahn_ocp::StateRefinement::Substeps { to: 8, .. }));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StateRefinement {
+    /// RK4 steps per multiple-shooting interval.
+    Substeps {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// Number of intervals `N`.
+    Intervals {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// The solver's tolerances ([`bahn_nlp::Settings::tol`] and
+    /// [`bahn_nlp::Settings::constr_viol_tol`]), a hundredfold tighter: the defects left
+    /// within the solver's tolerance, amplified along an unstable open loop, miss the terminal
+    /// conditions (the transcription itself is accurate enough).
+    Tolerance {
+        /// `tol` before the round.
+        from: f64,
+        /// `tol` after the round.
+        to: f64,
+    },
+}
+
+/// The tightest solver tolerance a [`StateRefinement::Tolerance`] round asks for.
+const MIN_TOL: f64 = 1e-13;
+
+/// One refinement round of [`refine_admissible_state_space`]: what started it, what it changed
+/// and what its re-solve did.
+///
+/// ```
+/// use bahn_ocp::{StateRefineRound, StateRefinement, Violation};
+/// let r = StateRefineRound {
+///     worst: Violation { kind: "terminal".into(), worst: 0.04, time: 2.6, index: 3 },
+///     change: StateRefinement::Substeps { from: 4, to: 8 },
+///     iterations: 5, status: bahn_nlp::SolveStatus::Solved, objective: 0.0297, cold_retry: false,
+/// };
+/// assert!(r.worst.worst > 0.0); // a round starts from a violated plan
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateRefineRound {
+    /// The largest violation of the plan before the round.
+    pub worst: Violation,
+    /// The change of the transcription.
+    pub change: StateRefinement,
+    /// Solver iterations of the round (both attempts when it retried).
+    pub iterations: usize,
+    /// Status of the round's final solve.
+    pub status: SolveStatus,
+    /// Objective after the round.
+    pub objective: f64,
+    /// The warm re-solve (same rows) failed and the round retried from the same primal point
+    /// with fresh multipliers and the default barrier.
+    pub cold_retry: bool,
+}
+
+/// A solved and verified state-space plan.
+#[derive(Debug)]
+pub struct AdmissibleStatePlan<M: StateSpace + 'static> {
+    /// The final problem (with the refined transcription).
+    pub problem: StateSpaceProblem<M>,
+    /// The final solve.
+    pub result: SolveResult,
+    /// The verifier's report on the final solution.
+    pub report: VerificationReport,
+    /// Refinement rounds (re-solves after the first solve).
+    pub rounds: usize,
+    /// One entry per refinement round, in order.
+    pub history: Vec<StateRefineRound>,
+    /// Solver iterations summed over all solves, the first one included.
+    pub total_iterations: usize,
+    /// Wall time of all solves (s), the first one included.
+    pub solve_time: f64,
+}
+
+impl<M: StateSpace + 'static> AdmissibleStatePlan<M> {
+    /// Solved and verified: the only state in which a plan may be used as admissible.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # #[derive(Clone, Debug)] struct DoubleIntegrator;
+    /// # impl StateSpace for DoubleIntegrator {
+    /// #     type Scratch<S: nalgebra::RealField + Copy> = ();
+    /// #     fn num_states(&self) -> usize { 2 }
+    /// #     fn num_inputs(&self) -> usize { 1 }
+    /// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+    /// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+    /// # }
+    /// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::HermiteSimpson, 10, Duration::Fixed(1.0));
+    /// spec.initial_state = vec![0.0, 0.0];
+    /// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+    /// spec.input_weight = 1.0;
+    /// let plan = solve_admissible_state_space(spec, None, &RefineSettings::default())?;
+    /// // Hermite–Simpson integrates the optimum x = 3t² − 2t³ exactly: nothing to refine
+    /// assert!(plan.is_admissible() && plan.rounds == 0);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn is_admissible(&self) -> bool {
+        matches!(self.result.status, SolveStatus::Solved) && self.report.admissible
+    }
+}
+
+/// Solves `spec` (from `initial` variables, or the problem's own initial point), then
+/// [`refine_admissible_state_space`]. The result says honestly whether the plan is admissible
+/// ([`AdmissibleStatePlan::is_admissible`]); a failed solve is returned as such.
+///
+/// # Errors
+/// Invalid specification or settings.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # #[derive(Clone, Debug)] struct DoubleIntegrator;
+/// # impl StateSpace for DoubleIntegrator {
+/// #     type Scratch<S: nalgebra::RealField + Copy> = ();
+/// #     fn num_states(&self) -> usize { 2 }
+/// #     fn num_inputs(&self) -> usize { 1 }
+/// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+/// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// # }
+/// // trapezoidal collocation is second order: at N = 5 its input, re-simulated, misses x(1) = 1
+/// // by 3.7 %; refined to 160 intervals, by 3.9e-5
+/// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::Trapezoidal, 5, Duration::Fixed(1.0));
+/// spec.initial_state = vec![0.0, 0.0];
+/// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+/// spec.input_weight = 1.0;
+/// let settings = RefineSettings { verify: VerifySettings { tolerance: 1e-4, ..Default::default() }, ..Default::default() };
+/// let plan = solve_admissible_state_space(spec, None, &settings)?;
+/// assert!(plan.is_admissible());
+/// assert!(plan.problem.spec().intervals > 5);
+/// assert!(matches!(plan.history[0].change, StateRefinement::Intervals { from: 5, to: 10 }));
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
+    spec: StateSpaceSpec<M>,
+    initial: Option<&[f64]>,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<M>> {
+    settings.validate()?;
+    let mut problem = StateSpaceProblem::new(spec)?;
+    if let Some(w0) = initial {
+        problem.set_initial_point(w0)?;
+    }
+    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
+    refine_admissible_state_space(problem, result, settings)
+}
+
+/// Verifies a solution of `problem` ([`verify_state_space`]) and refines the transcription
+/// until the verifier passes (see the module documentation of `state_refine` for the rule of
+/// each round, in the crate README): more RK4 steps per multiple-shooting interval, or twice
+/// the intervals, each followed by a re-solve. A `result` that is not [`SolveStatus::Solved`]
+/// is verified and returned unrefined. Stops when the plan verifies, a re-solve fails, the
+/// violation is one refinement cannot address (`input`), the next change would exceed
+/// [`RefineSettings::max_substeps`] and [`RefineSettings::max_intervals`], or after
+/// [`RefineSettings::max_rounds`]; [`AdmissibleStatePlan::is_admissible`] tells which, and
+/// [`AdmissibleStatePlan::history`] what each round did. With [`RefineSettings::refine`]
+/// `false` the plan is only verified.
+///
+/// # Errors
+/// Invalid settings; a solution the verifier cannot read; a refined problem that cannot be
+/// built.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # #[derive(Clone, Debug)] struct DoubleIntegrator;
+/// # impl StateSpace for DoubleIntegrator {
+/// #     type Scratch<S: nalgebra::RealField + Copy> = ();
+/// #     fn num_states(&self) -> usize { 2 }
+/// #     fn num_inputs(&self) -> usize { 1 }
+/// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+/// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// # }
+/// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::Trapezoidal, 5, Duration::Fixed(1.0));
+/// spec.initial_state = vec![0.0, 0.0];
+/// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+/// spec.input_weight = 1.0;
+/// let problem = StateSpaceProblem::new(spec)?;
+/// let result = bahn_nlp::Solver::new(&problem, Default::default())?.solve(&problem);
+/// let only_verify = RefineSettings { refine: false, ..Default::default() };
+/// let plan = refine_admissible_state_space(problem, result, &only_verify)?;
+/// assert!(!plan.is_admissible() && plan.history.is_empty());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
+    mut problem: StateSpaceProblem<M>,
+    mut result: SolveResult,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<M>> {
+    settings.validate()?;
+    let mut total_iterations = result.iterations;
+    let mut solve_time = result.timings.total.as_secs_f64();
+    let mut history = Vec::new();
+    let mut solver_settings = settings.solver.clone();
+    loop {
+        let solved = matches!(result.status, SolveStatus::Solved);
+        let report = verify_state_space(&problem, &result.w, &settings.verify)?;
+        let change = if !solved
+            || report.admissible
+            || !settings.refine
+            || history.len() >= settings.max_rounds
+        {
+            None
+        } else {
+            next_refinement(
+                &problem,
+                &result.w,
+                &report,
+                settings,
+                solver_settings.tol,
+                &history,
+            )
+        };
+        let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
+            return Ok(AdmissibleStatePlan {
+                problem,
+                result,
+                report,
+                rounds: history.len(),
+                history,
+                total_iterations,
+                solve_time,
+            });
+        };
+        let mut spec = problem.spec().clone();
+        // same variables and rows: the whole primal-dual point carries over
+        let same_rows = WarmStart::from_result(&result, Some(settings.warm_mu));
+        let (next, warm) = match change {
+            StateRefinement::Substeps { to, .. } => {
+                spec.transcription = StateTranscription::MultipleShooting { substeps: to };
+                (StateSpaceProblem::new(spec)?, same_rows)
+            }
+            StateRefinement::Tolerance { to, .. } => {
+                solver_settings.tol = to;
+                solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
+                (StateSpaceProblem::new(spec)?, same_rows)
+            }
+            StateRefinement::Intervals { to, .. } => {
+                spec.zero_inputs = doubled_zero_inputs(&spec);
+                spec.intervals = to;
+                let next = StateSpaceProblem::new(spec)?;
+                let warm = WarmStart {
+                    w: resampled(&problem, &next, &result.w)?,
+                    lambda: Some(doubled_multipliers(&problem, &next, &result.lambda)),
+                    mu: Some(settings.warm_mu),
+                    ..Default::default()
+                };
+                (next, warm)
+            }
+        };
+        let mut s = Solver::new(&next, solver_settings.clone())?;
+        result = s.solve_warm(&next, &warm)?;
+        let mut iterations = result.iterations;
+        solve_time += result.timings.total.as_secs_f64();
+        let cold_retry = result.status != SolveStatus::Solved;
+        if cold_retry {
+            // the warm start can stall near the old active set: retry from the same primal
+            // point with fresh multipliers and the default barrier
+            let cold = WarmStart {
+                w: warm.w.clone(),
+                ..Default::default()
+            };
+            let mut s = Solver::new(&next, solver_settings.clone())?;
+            result = s.solve_warm(&next, &cold)?;
+            iterations += result.iterations;
+            solve_time += result.timings.total.as_secs_f64();
+        }
+        total_iterations += iterations;
+        history.push(StateRefineRound {
+            worst,
+            change,
+            iterations,
+            status: result.status,
+            objective: result.objective,
+            cold_retry,
+        });
+        problem = next;
+    }
+}
+
+/// The change for the violations of `report` on `problem`'s solution `w` (see the module
+/// documentation), `None` when no change within the settings' caps can address them. `tol` is
+/// the solver tolerance of the solve that gave `w`, `history` the rounds that led to it.
+fn next_refinement<M: StateSpace + 'static>(
+    problem: &StateSpaceProblem<M>,
+    w: &[f64],
+    report: &VerificationReport,
+    settings: &RefineSettings,
+    tol: f64,
+    history: &[StateRefineRound],
+) -> Option<StateRefinement> {
+    let spec = problem.spec();
+    let limit = settings.verify.tolerance;
+    let worst = |kind: &str| {
+        report
+            .violations
+            .iter()
+            .find(|v| v.kind == kind)
+            .map_or(f64::NEG_INFINITY, |v| v.worst)
+    };
+    let exceeded = |kind: &str| worst(kind) > limit;
+    let n = spec.intervals;
+    let intervals = (n.saturating_mul(2) <= settings.max_intervals)
+        .then_some(StateRefinement::Intervals { from: n, to: 2 * n });
+    let tighter = (tol > MIN_TOL).then(|| StateRefinement::Tolerance {
+        from: tol,
+        to: (tol * 1e-2).max(MIN_TOL),
+    });
+    if exceeded("state") {
+        return intervals;
+    }
+    let finer = match spec.transcription {
+        StateTranscription::MultipleShooting { substeps } => (substeps.saturating_mul(2)
+            <= settings.max_substeps)
+            .then_some(StateRefinement::Substeps {
+                from: substeps,
+                to: 2 * substeps,
+            })
+            .or(intervals),
+        StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => intervals,
+    };
+    if exceeded("dynamics") {
+        return finer;
+    }
+    if !exceeded("terminal") {
+        return None;
+    }
+    // Only the open-loop terminal miss is left: the amplification of the defects the solver
+    // leaves (tighten it) or of the integration error (integrate more finely). Multiple
+    // shooting tells them apart by its own open loop, which misses by the defects' part
+    // alone; collocation by the larger of the two sources, both amplified alike.
+    let defects_first = match spec.transcription {
+        StateTranscription::MultipleShooting { .. } => {
+            own_terminal_miss(problem, w) >= 0.5 * worst("terminal")
+        }
+        _ => largest_defect(problem, w) >= worst("dynamics"),
+    };
+    // A tightening round that did not halve the miss rules tightening out from then on; the
+    // last round, a finer integration that did not halve it, rules out integrating again.
+    let after = |i: usize| match history.get(i + 1) {
+        Some(r) if r.worst.kind == "terminal" => r.worst.worst,
+        Some(_) => f64::NEG_INFINITY,
+        None => worst("terminal"),
+    };
+    let stalled = |i: usize| {
+        let r = &history[i];
+        r.worst.kind == "terminal" && after(i) > 0.5 * r.worst.worst
+    };
+    let tightening_stalled = (0..history.len())
+        .any(|i| matches!(history[i].change, StateRefinement::Tolerance { .. }) && stalled(i));
+    let integration_stalled = history.last().is_some_and(|r| {
+        !matches!(r.change, StateRefinement::Tolerance { .. }) && stalled(history.len() - 1)
+    });
+    let tighten = !tightening_stalled && (defects_first || integration_stalled);
+    if tighten { tighter.or(finer) } else { finer }
+}
+
+/// The largest defect residual of `w`, `|d_i| / max(1, |x_{k+1,i}|)` over the intervals `k`
+/// (the measure of the verifier's `dynamics` kind).
+fn largest_defect<M: StateSpace + 'static>(problem: &StateSpaceProblem<M>, w: &[f64]) -> f64 {
+    let spec = problem.spec();
+    let nx = spec.model.num_states();
+    let mut c = vec![0.0; problem.num_constraints()];
+    problem.constraints(w, &[], &mut c);
+    let mut worst = f64::NEG_INFINITY;
+    for k in 0..spec.intervals {
+        for i in 0..nx {
+            let scale = w[problem.state_index(k + 1, i)].abs().max(1.0);
+            worst = worst.max(c[k * nx + i].abs() / scale);
+        }
+    }
+    worst
+}
+
+/// The largest terminal miss of multiple shooting's own open loop: the held inputs of `w`
+/// integrated from its first node with the transcription's RK4 steps, measured as the
+/// verifier's `terminal` kind.
+fn own_terminal_miss<M: StateSpace + 'static>(problem: &StateSpaceProblem<M>, w: &[f64]) -> f64 {
+    let spec = problem.spec();
+    let m = &spec.model;
+    let StateTranscription::MultipleShooting { substeps } = spec.transcription else {
+        return f64::NEG_INFINITY;
+    };
+    let n = spec.intervals;
+    let h = problem.duration(w) / (n * substeps) as f64;
+    let mut rk = Rk4::<M, f64>::new(m);
+    let mut u = vec![0.0; m.num_inputs()];
+    for i in 0..m.num_states() {
+        rk.x[i] = w[problem.state_index(0, i)];
+    }
+    for k in 0..n {
+        for (j, uj) in u.iter_mut().enumerate() {
+            *uj = w[problem.input_index(k, j)];
+        }
+        for _ in 0..substeps {
+            rk.step(m, &u, h);
+        }
+    }
+    spec.terminal_state
+        .iter()
+        .map(|&(i, v)| (rk.x[i] - v).abs() / v.abs().max(1.0))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Multipliers of `next` (`old`'s specification on twice the intervals) from `old`'s
+/// `lambda`. A defect row's multiplier approximates the costate at its interval's end: the
+/// second half of an old interval keeps it, the first half takes the mean with the interval
+/// before. The initial and terminal rows keep theirs. A zero-input row's multiplier is the
+/// input's share of `∫` terms proportional to the interval length: half of the old one on each
+/// half of a shooting interval, half at a collocation node; a new collocation node between two
+/// zero nodes takes the mean of their halves.
+fn doubled_multipliers<M: StateSpace + 'static>(
+    old: &StateSpaceProblem<M>,
+    next: &StateSpaceProblem<M>,
+    lambda: &[f64],
+) -> Vec<f64> {
+    let (os, ns) = (old.spec(), next.spec());
+    let (nx, nu) = (os.model.num_states(), os.model.num_inputs());
+    let n_old = os.intervals;
+    let mut out = vec![0.0; next.num_constraints()];
+    for k in 0..n_old {
+        for i in 0..nx {
+            let this = lambda[k * nx + i];
+            let before = if k > 0 {
+                lambda[(k - 1) * nx + i]
+            } else {
+                this
+            };
+            out[2 * k * nx + i] = 0.5 * (this + before);
+            out[(2 * k + 1) * nx + i] = this;
+        }
+    }
+    let fixed = os.initial_state.len() + os.terminal_state.len();
+    let (o0, n0) = (n_old * nx, 2 * n_old * nx);
+    out[n0..n0 + fixed].copy_from_slice(&lambda[o0..o0 + fixed]);
+    let old_zero = |k: usize| os.zero_inputs.iter().position(|&z| z == k);
+    let collocation = os.transcription.is_collocation();
+    for (r, &k) in ns.zero_inputs.iter().enumerate() {
+        let src = if collocation && k % 2 == 1 {
+            [old_zero(k / 2), old_zero(k / 2 + 1)]
+        } else {
+            [old_zero(k / 2), None]
+        };
+        let found: Vec<usize> = src.into_iter().flatten().collect();
+        for j in 0..nu {
+            let sum: f64 = found.iter().map(|&p| lambda[o0 + fixed + p * nu + j]).sum();
+            out[n0 + fixed + r * nu + j] = 0.5 * sum / found.len().max(1) as f64;
+        }
+    }
+    out
+}
+
+/// `spec.zero_inputs` on twice the intervals: a shooting interval `k` becomes `2k, 2k + 1`; a
+/// collocation node `k` becomes `2k`, and the new node `2k + 1` between two zero nodes
+/// `k, k + 1` is zero too (the linear input between them is).
+fn doubled_zero_inputs<M>(spec: &StateSpaceSpec<M>) -> Vec<usize> {
+    let zero = &spec.zero_inputs;
+    let mut out = Vec::with_capacity(2 * zero.len());
+    if spec.transcription.is_collocation() {
+        for &k in zero {
+            out.push(2 * k);
+            if zero.contains(&(k + 1)) {
+                out.push(2 * k + 1);
+            }
+        }
+    } else {
+        for &k in zero {
+            out.extend([2 * k, 2 * k + 1]);
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Variables of `next` (the same specification on more intervals) from the trajectory of
+/// `old`'s variables `w`: states and inputs at `next`'s nodes, and the duration.
+fn resampled<M: StateSpace + 'static>(
+    old: &StateSpaceProblem<M>,
+    next: &StateSpaceProblem<M>,
+    w: &[f64],
+) -> Result<Vec<f64>> {
+    let traj = old.trajectory(w)?;
+    let t_end = traj.duration();
+    let spec = next.spec();
+    let (nx, nu, n) = (
+        spec.model.num_states(),
+        spec.model.num_inputs(),
+        spec.intervals,
+    );
+    let mut out = vec![0.0; next.num_variables()];
+    let (mut x, mut u) = (vec![0.0; nx], vec![0.0; nu]);
+    let inputs_at_last = spec.transcription.is_collocation();
+    for k in 0..=n {
+        let t = (t_end * k as f64 / n as f64).min(t_end);
+        traj.sample(t, &mut x, &mut u)?;
+        for (i, &v) in x.iter().enumerate() {
+            out[next.state_index(k, i)] = v;
+        }
+        if k < n || inputs_at_last {
+            for (j, &v) in u.iter().enumerate() {
+                out[next.input_index(k, j)] = v;
+            }
+        }
+    }
+    if let Some(t) = next.duration_variable() {
+        out[t] = t_end;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spline::Duration;
+    use nalgebra::RealField;
+
+    #[derive(Clone, Debug)]
+    struct DoubleIntegrator;
+
+    impl StateSpace for DoubleIntegrator {
+        type Scratch<S: RealField + Copy> = ();
+        fn num_states(&self) -> usize {
+            2
+        }
+        fn num_inputs(&self) -> usize {
+            1
+        }
+        fn scratch<S: RealField + Copy>(&self) {}
+        fn rhs<S: RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+            xd[0] = x[1];
+            xd[1] = u[0];
+        }
+    }
+
+    /// Rest to rest 0 → 1 in 1 s (or free `T` with a time weight), minimum `∫u² dt`.
+    fn spec(
+        transcription: StateTranscription,
+        n: usize,
+        zero: Vec<usize>,
+        free: bool,
+    ) -> StateSpaceSpec<DoubleIntegrator> {
+        let duration = if free {
+            Duration::Free {
+                initial: 1.5,
+                lower: 0.1,
+                upper: 10.0,
+            }
+        } else {
+            Duration::Fixed(1.0)
+        };
+        let mut s = StateSpaceSpec::new(DoubleIntegrator, transcription, n, duration);
+        s.initial_state = vec![0.0, 0.0];
+        s.terminal_state = vec![(0, 1.0), (1, 0.0)];
+        s.zero_inputs = zero;
+        s.input_weight = 1.0;
+        s.time_weight = if free { 2.25 } else { 0.0 };
+        s
+    }
+
+    fn solve(
+        s: StateSpaceSpec<DoubleIntegrator>,
+    ) -> (StateSpaceProblem<DoubleIntegrator>, SolveResult) {
+        let p = StateSpaceProblem::new(s).unwrap();
+        let tight = bahn_nlp::Settings {
+            tol: 1e-12,
+            ..Default::default()
+        };
+        let r = Solver::new(&p, tight).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        (p, r)
+    }
+
+    const MS: StateTranscription = StateTranscription::MultipleShooting { substeps: 2 };
+
+    #[test]
+    fn zero_inputs_follow_the_doubled_grid() {
+        let z = |t, zero: Vec<usize>| doubled_zero_inputs(&spec(t, 10, zero, false));
+        // shooting intervals split in two
+        assert_eq!(z(MS, vec![9, 0]), vec![0, 1, 18, 19]);
+        // collocation nodes keep their place; a new node between two zero nodes is zero
+        let hs = StateTranscription::HermiteSimpson;
+        assert_eq!(z(hs, vec![10, 0]), vec![0, 20]);
+        assert_eq!(z(hs, vec![0, 1, 5]), vec![0, 1, 2, 10]);
+    }
+
+    #[test]
+    fn resampled_variables_follow_the_old_trajectory() {
+        for (t, free) in [
+            (MS, false),
+            (MS, true),
+            (StateTranscription::Trapezoidal, false),
+            (StateTranscription::HermiteSimpson, true),
+        ] {
+            let (old, r) = solve(spec(t, 5, vec![], free));
+            let next = StateSpaceProblem::new(spec(t, 10, vec![], free)).unwrap();
+            let w = resampled(&old, &next, &r.w).unwrap();
+            let traj = old.trajectory(&r.w).unwrap();
+            let t_end = traj.duration();
+            let (mut x, mut u) = (vec![0.0; 2], vec![0.0; 1]);
+            for k in 0..=10 {
+                traj.sample(t_end * k as f64 / 10.0, &mut x, &mut u)
+                    .unwrap();
+                for i in 0..2 {
+                    let v = w[next.state_index(k, i)];
+                    assert!((v - x[i]).abs() < 1e-12, "{t:?} node {k}: {v} vs {}", x[i]);
+                    if k % 2 == 0 {
+                        let node = r.w[old.state_index(k / 2, i)];
+                        assert!((v - node).abs() < 1e-12, "{t:?} node {k}: {v} vs {node}");
+                    }
+                }
+                if k < 10 || t.is_collocation() {
+                    let v = w[next.input_index(k, 0)];
+                    let expect = if t.is_collocation() {
+                        u[0]
+                    } else {
+                        r.w[old.input_index(k / 2, 0)]
+                    };
+                    assert!(
+                        (v - expect).abs() < 1e-12,
+                        "{t:?} input {k}: {v} vs {expect}"
+                    );
+                }
+            }
+            if free {
+                assert_eq!(w[w.len() - 1], r.w[r.w.len() - 1]);
+            }
+        }
+    }
+
+    /// The carried multipliers against those of a solve on the doubled grid: the costate is
+    /// linear in `t` (`λ̇ = −∂H/∂x`), so the mean of two neighbours is its midpoint value.
+    #[test]
+    fn doubled_multipliers_approximate_the_refined_solution() {
+        for (t, zero, zero2) in [
+            (MS, vec![0, 19], vec![0, 1, 38, 39]),
+            (
+                StateTranscription::HermiteSimpson,
+                vec![0, 1, 20],
+                vec![0, 1, 2, 40],
+            ),
+            (StateTranscription::Trapezoidal, vec![0, 20], vec![0, 40]),
+        ] {
+            let (old, r) = solve(spec(t, 20, zero, false));
+            let (next, r2) = solve(spec(t, 40, zero2, false));
+            let mapped = doubled_multipliers(&old, &next, &r.lambda);
+            assert_eq!(mapped.len(), r2.lambda.len());
+            let scale = r2.lambda.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let nd = 40 * 2;
+            let blocks = [
+                ("defects", 0, nd),
+                ("initial and terminal", nd, nd + 4),
+                ("zero inputs", nd + 4, mapped.len()),
+            ];
+            for (what, a, b) in blocks {
+                let worst = (a..b)
+                    .map(|i| (mapped[i] - r2.lambda[i]).abs())
+                    .fold(0.0, f64::max);
+                // Zero-input rows: O(h) multipliers, compared on their own scale and coarsely
+                // (a new collocation node between two zero nodes is interior, its neighbour at
+                // the end is not: 0.25 against 0.37 for Hermite–Simpson). The discrete
+                // costates themselves differ by up to 8 % between the two grids.
+                let (s, within) = if what == "zero inputs" {
+                    let s = (a..b).map(|i| r2.lambda[i].abs()).fold(0.0, f64::max);
+                    (s, 0.4)
+                } else {
+                    (scale, 0.1)
+                };
+                assert!(worst <= within * s, "{t:?} {what}: {worst} of {s}");
+            }
+        }
+    }
+}

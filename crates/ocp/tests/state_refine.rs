@@ -1,0 +1,270 @@
+//! Refinement of state-space plans until the verifier passes: closed forms on the double
+//! integrator, and the Furuta swing-up against CasADi + Ipopt on the refined transcription
+//! (`benches/peers/casadi_furuta.py --refined`).
+
+use bahn_dynamics::DynamicModel;
+use bahn_nlp::{Settings, SolveStatus, Solver};
+use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+use bahn_ocp::*;
+
+fn furuta_model() -> DynamicModel {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap()
+}
+
+#[derive(Clone, Debug)]
+struct DoubleIntegrator;
+
+impl StateSpace for DoubleIntegrator {
+    type Scratch<S: nalgebra::RealField + Copy> = ();
+    fn num_states(&self) -> usize {
+        2
+    }
+    fn num_inputs(&self) -> usize {
+        1
+    }
+    fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+    fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) {
+        xd[0] = x[1];
+        xd[1] = u[0];
+    }
+}
+
+fn settings(tolerance: f64) -> RefineSettings {
+    RefineSettings {
+        verify: VerifySettings {
+            tolerance,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+/// Minimum `∫u² dt` from `(0, 2)` to `(0, −2)` in 1 s under `x₁ ≤ 0.45`: the unconstrained
+/// optimum (`u = −4`) peaks at 0.5, so the bound is touched at `t = 0.5`, between the nodes for
+/// odd `N`. Closed form: the cubic with `x(0.5) = 0.45`, `ẋ(0.5) = 0` on each half,
+/// `u = −5.2 + 4.8 t`, `J = 2 ∫₀^½ u² dt = 16.48`.
+fn touch_spec(transcription: StateTranscription, n: usize) -> StateSpaceSpec<DoubleIntegrator> {
+    let mut spec = StateSpaceSpec::new(DoubleIntegrator, transcription, n, Duration::Fixed(1.0));
+    spec.initial_state = vec![0.0, 2.0];
+    spec.terminal_state = vec![(0, 0.0), (1, -2.0)];
+    spec.state_upper = vec![0.45, f64::INFINITY];
+    spec.input_weight = 1.0;
+    spec
+}
+
+#[test]
+fn state_bound_between_the_nodes_doubles_the_intervals() {
+    for transcription in [
+        StateTranscription::MultipleShooting { substeps: 1 },
+        StateTranscription::HermiteSimpson,
+    ] {
+        // the unrefined plan exceeds the bound between the nodes by about 1 %
+        let p = StateSpaceProblem::new(touch_spec(transcription, 7)).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        assert_eq!(r.status, SolveStatus::Solved);
+        let raw = verify_state_space(&p, &r.w, &Default::default()).unwrap();
+        let state = raw.violations.iter().find(|v| v.kind == "state").unwrap();
+        assert!(
+            state.worst > 1e-3 && (state.time - 0.5).abs() < 0.05,
+            "{state:?}"
+        );
+
+        let plan = refine_admissible_state_space(p, r, &settings(1e-6)).unwrap();
+        assert!(plan.is_admissible(), "{transcription:?}: {:?}", plan.report);
+        assert_eq!(plan.rounds, plan.history.len());
+        assert!(plan.rounds >= 1);
+        assert!(matches!(
+            plan.history[0].change,
+            StateRefinement::Intervals { from: 7, to: 14 }
+        ));
+        assert_eq!(plan.history[0].worst.kind, "state");
+        let n = plan.problem.spec().intervals;
+        assert!(n >= 14 && n.is_multiple_of(7));
+        // the refined objective approaches the closed form (second order in h)
+        let h = 1.0 / n as f64;
+        let e = (plan.result.objective - 16.48).abs();
+        assert!(
+            e < 5.0 * h * h,
+            "{transcription:?}: J = {}",
+            plan.result.objective
+        );
+        assert!(plan.total_iterations > plan.history.iter().map(|r| r.iterations).sum());
+    }
+}
+
+#[test]
+fn collocation_integration_error_doubles_the_intervals() {
+    // trapezoidal collocation is second order; rest to rest 0 → 1 in T, minimum ∫u² dt + w T
+    // has J = 12/T³ + w T, optimal at T = (36/w)^(1/4) (2 s for w = 2.25). The free-T case
+    // also fixes u(0) = 0, which every refinement must keep.
+    for free in [false, true] {
+        let duration = if free {
+            Duration::Free {
+                initial: 1.0,
+                lower: 0.1,
+                upper: 10.0,
+            }
+        } else {
+            Duration::Fixed(1.0)
+        };
+        let mut spec = StateSpaceSpec::new(
+            DoubleIntegrator,
+            StateTranscription::Trapezoidal,
+            5,
+            duration,
+        );
+        spec.initial_state = vec![0.0, 0.0];
+        spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
+        spec.input_weight = 1.0;
+        if free {
+            spec.zero_inputs = vec![0];
+            spec.time_weight = 2.25;
+        }
+        let plan = solve_admissible_state_space(spec.clone(), None, &settings(1e-4)).unwrap();
+        assert!(plan.is_admissible(), "{:?}", plan.report);
+        let dynamics = plan.report.violations.iter().find(|v| v.kind == "dynamics");
+        assert!(dynamics.unwrap().worst <= 1e-4);
+        let mut n = 5;
+        for round in &plan.history {
+            assert_eq!(
+                round.change,
+                StateRefinement::Intervals { from: n, to: 2 * n }
+            );
+            assert_eq!(round.status, SolveStatus::Solved);
+            n *= 2;
+        }
+        assert!(n >= 20, "refined to {n} intervals only");
+        assert_eq!(plan.problem.spec().intervals, n);
+        // the chain of warm re-solves ends where a cold solve on the final grid does
+        spec.intervals = n;
+        let direct = StateSpaceProblem::new(spec).unwrap();
+        let cold = Solver::new(&direct, Settings::default())
+            .unwrap()
+            .solve(&direct);
+        let j = plan.result.objective;
+        assert!(
+            (j - cold.objective).abs() <= 1e-8 * j,
+            "{j} vs {}",
+            cold.objective
+        );
+        let w = &plan.result.w;
+        if free {
+            assert_eq!(plan.problem.spec().zero_inputs, vec![0]);
+            assert!(w[plan.problem.input_index(0, 0)].abs() < 1e-12);
+            let t = w[w.len() - 1];
+            assert!((t - 2.0).abs() < 0.05, "T = {t}");
+        } else {
+            // the quadratic state of the trapezoidal rule misses the cubic optimum by O(h²)
+            assert!((j - 12.0).abs() < 0.05, "J = {j}");
+        }
+    }
+}
+
+#[test]
+fn refinement_stops_at_the_caps_and_reports_the_plan_inadmissible() {
+    let spec = touch_spec(StateTranscription::MultipleShooting { substeps: 1 }, 7);
+    let capped = RefineSettings {
+        max_intervals: 10,
+        ..settings(1e-6)
+    };
+    let plan = solve_admissible_state_space(spec.clone(), None, &capped).unwrap();
+    assert_eq!(plan.result.status, SolveStatus::Solved);
+    assert!(!plan.is_admissible() && plan.rounds == 0);
+    assert_eq!(plan.report.worst().unwrap().kind, "state");
+    let rounds = RefineSettings {
+        max_rounds: 0,
+        ..settings(1e-6)
+    };
+    let plan = solve_admissible_state_space(spec.clone(), None, &rounds).unwrap();
+    assert!(!plan.is_admissible() && plan.history.is_empty());
+    for bad in [
+        RefineSettings {
+            max_substeps: 0,
+            ..Default::default()
+        },
+        RefineSettings {
+            max_intervals: 0,
+            ..Default::default()
+        },
+        RefineSettings {
+            warm_mu: -1.0,
+            ..Default::default()
+        },
+    ] {
+        let e = solve_admissible_state_space(spec.clone(), None, &bad).unwrap_err();
+        assert!(matches!(e, OcpError::InvalidSetting { .. }), "{e}");
+    }
+    // a failed solve is verified and returned as such, unrefined
+    let p = StateSpaceProblem::new(spec).unwrap();
+    let one = Settings {
+        max_iter: 1,
+        ..Default::default()
+    };
+    let r = Solver::new(&p, one).unwrap().solve(&p);
+    assert_ne!(r.status, SolveStatus::Solved);
+    let plan = refine_admissible_state_space(p, r, &settings(1e-6)).unwrap();
+    assert!(!plan.is_admissible() && plan.rounds == 0);
+}
+
+fn refined_reference() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/peers/reference/furuta_casadi_refined.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The specification's multiple-shooting swing-up (4 RK4 steps per interval) misses the upright
+/// in the open loop by 0.04 rad/s; the refinement integrates more finely and tightens the solver
+/// until it hits it within 1e-6, and ends at CasADi + Ipopt's solution of the refined
+/// transcription (128 steps, tol 1e-10).
+#[test]
+fn furuta_multiple_shooting_refines_to_an_admissible_swing_up() {
+    let p = furuta::swing_up(furuta_model(), StateTranscriptionChoice::MultipleShooting).unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    let plan = refine_admissible_state_space(p, r, &RefineSettings::default()).unwrap();
+    assert!(plan.is_admissible(), "{:?}", plan.report);
+    let terminal = plan
+        .report
+        .violations
+        .iter()
+        .find(|v| v.kind == "terminal")
+        .unwrap();
+    assert!(terminal.worst <= 1e-6);
+    // finer steps first, on the same variables; a tightened solve once finer steps stall
+    assert_eq!(
+        plan.history[0].change,
+        StateRefinement::Substeps { from: 4, to: 8 }
+    );
+    assert!(
+        plan.history
+            .iter()
+            .any(|r| matches!(r.change, StateRefinement::Tolerance { .. }))
+    );
+    assert!(plan.history.iter().all(|r| r.status == SolveStatus::Solved));
+    assert_eq!(plan.problem.spec().intervals, 100);
+    let StateTranscription::MultipleShooting { substeps } = plan.problem.spec().transcription
+    else {
+        panic!("transcription changed");
+    };
+    assert_eq!(substeps, 128);
+    let rr = &refined_reference()["task2_refined"];
+    assert_eq!(rr["substeps"].as_u64(), Some(128));
+    let j_ref = rr["objective_int_u2"].as_f64().unwrap();
+    let j = plan.result.objective;
+    assert!((j - j_ref).abs() <= 1e-9 * j_ref, "{j} vs {j_ref}");
+    let u_ref: Vec<f64> = serde_json::from_value(rr["u"].clone()).unwrap();
+    for (k, &uk) in u_ref.iter().enumerate() {
+        let u = plan.result.w[plan.problem.input_index(k, 0)];
+        assert!((u - uk).abs() < 1e-6, "u[{k}] {u} vs {uk}");
+    }
+    // the warm re-solves on the same variables are short
+    let same_rows: usize = plan
+        .history
+        .iter()
+        .filter(|r| !matches!(r.change, StateRefinement::Intervals { .. }))
+        .map(|r| r.iterations)
+        .sum();
+    assert!(same_rows <= 20, "{:?}", plan.history);
+}
