@@ -35,9 +35,10 @@ Usage: python3 benches/peers/casadi_furuta.py           (solve, check, print)
                                                          without the flag the committed reference,
                                                          which holds timings, stays untouched)
        python3 benches/peers/casadi_furuta.py --refined [--write]
-                                                        (task 2 with 128 sub-steps and tol 1e-10
-                                                         from task 2's solution, the plan of
-                                                         bahn's state-space refinement; --write
+                                                        (task 1 with 2000 RK4 steps; task 2 with
+                                                         128 sub-steps and tol 1e-10 from task 2's
+                                                         solution: the plans of bahn's
+                                                         refinement; --write
                                                          stores reference/furuta_casadi_refined.json)
 """
 import json
@@ -179,8 +180,8 @@ def simulate_series(nsteps):
     return ca.Function("sim", [am], [z[:4]])
 
 
-def task1():
-    sim = simulate_series(1000)
+def task1(nsteps=1000):
+    sim = simulate_series(nsteps)
     a = ca.MX.sym("a", NA)
     xT = sim(a)
     tj = np.arange(500) * T_END / 499
@@ -417,8 +418,12 @@ def task3(r2):
 
 
 def main_refined():
-    """`--refined`: task 2, then task 2 refined; `--write` stores the latter in
-    reference/furuta_casadi_refined.json."""
+    """`--refined`: task 1 with 2000 RK4 steps, task 2, then task 2 refined; `--write`
+    stores task 1's and the refined task 2's results in reference/furuta_casadi_refined.json."""
+    r1 = task1(2000)
+    print(f"casadi+ipopt furuta bvp (10 cos terms, 2000 RK4 steps): sum a^2 = "
+          f"{r1['objective_sum_a2']:.12f}, {r1['iterations']} it, {r1['status']}", flush=True)
+    r1["rk4_steps"] = 2000
     r2 = task2()
     rr = task2_refined(r2)
     print(f"casadi+ipopt furuta min-torque refined (MS N=100, {REFINED_SUB} sub-steps, tol "
@@ -429,7 +434,7 @@ def main_refined():
                             "furuta_casadi_refined.json")
         doc = {"spec": "../shared/reference/furuta-swingup.md",
                "producer": "benches/peers/casadi_furuta.py --refined", "casadi": ca.__version__,
-               "task2_refined": rr}
+               "task1_refined": r1, "task2_refined": rr}
         with open(path, "w") as fh:
             json.dump(doc, fh, indent=1)
         print(f"wrote {path}")

@@ -217,6 +217,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         let r = Solver::new(&problem, Settings::default())
             .map_err(err)?
             .solve(&problem);
+        let cosine = key == "task1_bvp_cosine_single_shooting";
         let x = problem.terminal_state(&r.w);
         let report =
             bahn_ocp::verify_single_shooting(&problem, &r.w, &Default::default()).map_err(err)?;
@@ -242,6 +243,46 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
                 "verifier": verifier_details(&report),
             })),
         );
+        // refined until the verifier passes (twice the RK4 steps); the cosine plan against
+        // CasADi + Ipopt on 2000 steps
+        let plan = bahn_ocp::refine_admissible_single_shooting(problem, r, &Default::default())
+            .map_err(err)?;
+        let details = refined_details(&plan, plan.problem.spec().steps);
+        let value = if plan.is_admissible() {
+            plan.result.objective
+        } else {
+            f64::NAN
+        };
+        if cosine {
+            let t1r = &reference_refined["task1_refined"];
+            let j_r = t1r["objective_sum_a2"].as_f64().ok_or("refined Σa²")?;
+            let mut details = details;
+            details["casadi_rk4_steps"] = t1r["rk4_steps"].clone();
+            details["casadi_iterations"] = t1r["iterations"].clone();
+            rows.push(
+                Row::new(
+                    "furuta_bvp_single_shooting_refined",
+                    "Σa² of the admissible refined plan vs CasADi (2000 RK4 steps)",
+                    value,
+                    j_r,
+                    1e-9 * j_r,
+                )
+                .with_details(details),
+            );
+        } else {
+            // no peer run on the refined grid: against the unrefined optimum (the 2000-step
+            // optimum differs by the integration error, 3e-8 relative)
+            rows.push(
+                Row::new(
+                    "furuta_bvp_bspline6_single_shooting_refined",
+                    "Σc² of the admissible refined plan vs CasADi (1000 RK4 steps)",
+                    value,
+                    j_ref,
+                    1e-6 * j_ref,
+                )
+                .with_details(details),
+            );
+        }
     }
 
     let t2 = &reference["task2_min_torque_multiple_shooting"];
@@ -302,30 +343,14 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         }
         let plan =
             bahn_ocp::refine_admissible_state_space(p, r, &Default::default()).map_err(err)?;
-        let history: Vec<String> = plan
-            .history
-            .iter()
-            .map(|h| {
-                format!(
-                    "{:?} after {} {:.1e}",
-                    h.change, h.worst.kind, h.worst.worst
-                )
-            })
-            .collect();
         let terminal = plan
             .report
             .violations
             .iter()
             .find(|v| v.kind == "terminal")
             .map_or(f64::NAN, |v| v.worst);
-        let details = json!({
-            "admissible": plan.is_admissible(), "rounds": plan.rounds, "history": history,
-            "total_iterations": plan.total_iterations, "solve_time_s": plan.solve_time,
-            "intervals": plan.problem.spec().intervals,
-            "transcription": format!("{:?}", plan.problem.spec().transcription),
-            "objective_int_u2": plan.result.objective,
-            "verifier": verifier_details(&plan.report),
-        });
+        let mut details = refined_details(&plan, plan.problem.spec().intervals);
+        details["transcription"] = json!(format!("{:?}", plan.problem.spec().transcription));
         let row = if choice == StateTranscriptionChoice::MultipleShooting {
             let rr = &reference_refined["task2_refined"];
             let j_rr = rr["objective_int_u2"].as_f64().ok_or("refined objective")?;
@@ -440,6 +465,28 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         })),
     );
     Ok(rows)
+}
+
+/// A refined plan in a row's details: admissible, the rounds (each change and what started it),
+/// the work, `size` (intervals or RK4 steps of the final problem), the objective and the final
+/// verifier report.
+fn refined_details<P>(plan: &bahn_ocp::AdmissibleStatePlan<P>, size: usize) -> serde_json::Value {
+    let history: Vec<String> = plan
+        .history
+        .iter()
+        .map(|h| {
+            format!(
+                "{:?} after {} {:.1e}",
+                h.change, h.worst.kind, h.worst.worst
+            )
+        })
+        .collect();
+    json!({
+        "admissible": plan.is_admissible(), "rounds": plan.rounds, "history": history,
+        "total_iterations": plan.total_iterations, "solve_time_s": plan.solve_time,
+        "size": size, "objective": plan.result.objective,
+        "verifier": verifier_details(&plan.report),
+    })
 }
 
 /// A verifier report in a row's details: the largest value per kind, the worst kind and its

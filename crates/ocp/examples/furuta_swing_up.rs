@@ -1,8 +1,9 @@
 //! Furuta pendulum swing-up (thesis 4.1, Example 4.2): the boundary value problem by single
 //! shooting (cosine series and 6-point B-spline input) and the minimum-∫u² swing-up by
 //! multiple shooting and by trapezoidal and Hermite–Simpson collocation; then, beyond the
-//! specification, each swing-up refined until the verifier passes, with a running cost on the
-//! arm's speed, and with a free duration and `∫u² dt + 0.03 T`.
+//! specification, every plan refined until the verifier passes (or reported not admissible),
+//! each swing-up with a running cost on the arm's speed, and with a free duration and
+//! `∫u² dt + 0.03 T`.
 //!
 //! `cargo run --release -p bahn-ocp --example furuta_swing_up`
 
@@ -10,8 +11,9 @@ use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::{
-    RefineSettings, RobotStateSpace, RunningCost, SingleShootingProblem, VerificationReport,
-    VerifySettings, refine_admissible_state_space, verify_single_shooting, verify_state_space,
+    AdmissibleStatePlan, RefineSettings, RobotStateSpace, RunningCost, SingleShootingProblem,
+    VerificationReport, VerifySettings, refine_admissible_single_shooting,
+    refine_admissible_state_space, verify_single_shooting, verify_state_space,
 };
 use nalgebra::RealField;
 
@@ -36,6 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         x[0]
     );
     println!("  {}", verified(&p, &r.w)?);
+    refined_single(p, r)?;
     let p = furuta::boundary_value_problem_bspline(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
     let x = p.terminal_state(&r.w);
@@ -50,6 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         r.w
     );
     println!("  {}", verified(&p, &r.w)?);
+    refined_single(p, r)?;
     let sys = furuta::system(model.clone())?;
     for choice in [
         StateTranscriptionChoice::MultipleShooting,
@@ -75,21 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // refined until the verifier passes (more RK4 steps, more intervals, a tighter solve)
         let plan = refine_admissible_state_space(p, r.clone(), &RefineSettings::default())?;
         let p = furuta::swing_up(model.clone(), choice)?;
-        println!(
-            "  refined: admissible {}, {} rounds, {} iterations, {:.0} ms, ∫u² = {:.10}",
-            plan.is_admissible(),
-            plan.rounds,
-            plan.total_iterations,
-            plan.solve_time * 1e3,
-            plan.result.objective
-        );
-        for round in &plan.history {
-            println!(
-                "    {:?} after {} {:.1e}: {} iterations, {:?}",
-                round.change, round.worst.kind, round.worst.worst, round.iterations, round.status
-            );
-        }
-        println!("    {}", report(&plan.report));
+        print_refined(&plan);
         // beyond the specification: a running cost on the arm's speed, ∫u² + 0.01 q̇₁² dt
         let q = furuta::swing_up_with_running_cost(model.clone(), choice, ArmSpeed)?;
         let rq = Solver::new(&q, settings.clone())?.solve(&q);
@@ -121,6 +111,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// Refines a single-shooting solution until its verifier passes, and prints the rounds.
+fn refined_single(
+    p: SingleShootingProblem<RobotStateSpace>,
+    r: bahn_nlp::SolveResult,
+) -> bahn_ocp::Result<()> {
+    let plan = refine_admissible_single_shooting(p, r, &RefineSettings::default())?;
+    print_refined(&plan);
+    Ok(())
+}
+
+/// A refined plan: admissible or not, the work, each round and the final report.
+fn print_refined<P>(plan: &AdmissibleStatePlan<P>) {
+    println!(
+        "  refined: admissible {}, {} rounds, {} iterations, {:.0} ms, objective {:.10}",
+        plan.is_admissible(),
+        plan.rounds,
+        plan.total_iterations,
+        plan.solve_time * 1e3,
+        plan.result.objective
+    );
+    for round in &plan.history {
+        println!(
+            "    {:?} after {} {:.1e}: {} iterations, {:?}",
+            round.change, round.worst.kind, round.worst.worst, round.iterations, round.status
+        );
+    }
+    println!("    {}", report(&plan.report));
 }
 
 /// The single-shooting verifier's report of `w` on the default grid, on one line.

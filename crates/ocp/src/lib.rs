@@ -70,8 +70,8 @@ pub use spline::{
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
 pub use state_refine::{
-    AdmissibleStatePlan, StateRefineRound, StateRefinement, refine_admissible_state_space,
-    solve_admissible_state_space,
+    AdmissibleStatePlan, StateRefineRound, StateRefinement, refine_admissible_single_shooting,
+    refine_admissible_state_space, solve_admissible_single_shooting, solve_admissible_state_space,
 };
 pub use state_trajectory::{StateTrajectory, verify_single_shooting, verify_state_space};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};

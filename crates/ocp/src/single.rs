@@ -151,12 +151,16 @@ pub struct SingleShootingSpec<M> {
     pub initial_state: Vec<f64>,
     /// Terminal conditions `x_i(T) = value`.
     pub terminal_state: Vec<(usize, f64)>,
-    /// Input limits `lower ≤ u(t_j) ≤ upper` (empty: none) at `check_points` uniform instants.
+    /// Input limits `lower ≤ u(t_j) ≤ upper` (empty: none) at `check_points` uniform instants
+    /// and at the `extra_check_points`.
     pub input_lower: Vec<f64>,
     /// Upper input limits.
     pub input_upper: Vec<f64>,
     /// Number of input check points (including both ends).
     pub check_points: usize,
+    /// Further input check instants (s, in `[0, T]`) after the uniform ones, for example where
+    /// [`crate::refine_admissible_single_shooting`] found the limits exceeded (default none).
+    pub extra_check_points: Vec<f64>,
     /// Weight of the coefficient regularization `Σ a²` in the objective (default 1; ≥ 0).
     pub coefficient_weight: f64,
     /// Mayer terms `Σ w (x_i(T) − target)²` on the terminal state, as `(i, w, target)` with
@@ -190,6 +194,7 @@ impl<M: StateSpace> SingleShootingSpec<M> {
             input_lower: Vec::new(),
             input_upper: Vec::new(),
             check_points: 0,
+            extra_check_points: Vec::new(),
             coefficient_weight: 1.0,
             terminal_cost: Vec::new(),
             terminal_function: None,
@@ -927,6 +932,18 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 reason: "need lower and upper per input and at least 2 check points",
             });
         }
+        if let Some((k, &t)) = spec
+            .extra_check_points
+            .iter()
+            .enumerate()
+            .find(|&(_, &t)| !(0.0..=spec.duration).contains(&t))
+        {
+            return Err(OcpError::InvalidValue {
+                what: "extra_check_points (s, in [0, T])",
+                index: k,
+                value: t,
+            });
+        }
         let na = nu * nb;
         let h = spec.duration / spec.steps as f64;
         let mut phi = vec![0.0; (2 * spec.steps + 1) * nb];
@@ -939,9 +956,13 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         }
         let mut check = Vec::new();
         if limited {
-            check = vec![0.0; spec.check_points * nb];
-            for j in 0..spec.check_points {
-                let t = spec.duration * j as f64 / (spec.check_points - 1) as f64;
+            let uniform = (0..spec.check_points)
+                .map(|j| spec.duration * j as f64 / (spec.check_points - 1) as f64);
+            let times: Vec<f64> = uniform
+                .chain(spec.extra_check_points.iter().copied())
+                .collect();
+            check = vec![0.0; times.len() * nb];
+            for (j, &t) in times.iter().enumerate() {
                 spec.basis
                     .values(t, spec.duration, &mut check[j * nb..(j + 1) * nb]);
             }
@@ -1183,12 +1204,7 @@ impl<M: StateSpace + 'static> Problem for SingleShootingProblem<M> {
     }
     fn num_constraints(&self) -> usize {
         let nu = self.spec.model.num_inputs();
-        self.spec.terminal_state.len()
-            + if self.check.is_empty() {
-                0
-            } else {
-                self.spec.check_points * nu
-            }
+        self.spec.terminal_state.len() + self.check.len() / self.spec.basis.len().max(1) * nu
     }
     fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
         wl.fill(f64::NEG_INFINITY);

@@ -41,11 +41,15 @@ use bahn_nlp::{Problem, SolveResult, SolveStatus, Solver, WarmStart};
 
 use crate::error::Result;
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
-use crate::state_trajectory::verify_state_space;
+use crate::single::{SingleShootingProblem, SingleShootingSpec};
+use crate::state_trajectory::{verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
-use crate::verify::{RefineSettings, VerificationReport, Violation};
+use crate::verify::{
+    RefineSettings, VerificationReport, Violation, relative_excess, violated_points,
+};
 
-/// What one refinement round of [`refine_admissible_state_space`] changed.
+/// What one refinement round of [`refine_admissible_state_space`] or
+/// [`refine_admissible_single_shooting`] changed.
 ///
 /// ```
 /// let c = bahn_ocp::StateRefinement::Substeps { from: 4, to: 8 };
@@ -53,7 +57,7 @@ use crate::verify::{RefineSettings, VerificationReport, Violation};
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StateRefinement {
-    /// RK4 steps per multiple-shooting interval.
+    /// RK4 steps per multiple-shooting interval, or single shooting's RK4 steps in all.
     Substeps {
         /// Before the round.
         from: usize,
@@ -62,6 +66,14 @@ pub enum StateRefinement {
     },
     /// Number of intervals `N`.
     Intervals {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// Single shooting's input check points, counted with the extra ones (the old ones stay,
+    /// new ones are added where the limits are exceeded).
+    CheckPoints {
         /// Before the round.
         from: usize,
         /// After the round.
@@ -82,8 +94,9 @@ pub enum StateRefinement {
 /// The tightest solver tolerance a [`StateRefinement::Tolerance`] round asks for.
 const MIN_TOL: f64 = 1e-13;
 
-/// One refinement round of [`refine_admissible_state_space`]: what started it, what it changed
-/// and what its re-solve did.
+/// One refinement round of [`refine_admissible_state_space`] or
+/// [`refine_admissible_single_shooting`]: what started it, what it changed and what its
+/// re-solve did.
 ///
 /// ```
 /// use bahn_ocp::{StateRefineRound, StateRefinement, Violation};
@@ -111,11 +124,12 @@ pub struct StateRefineRound {
     pub cold_retry: bool,
 }
 
-/// A solved and verified state-space plan.
+/// A solved and verified state-space plan: `P` is a [`StateSpaceProblem`] or a
+/// [`SingleShootingProblem`].
 #[derive(Debug)]
-pub struct AdmissibleStatePlan<M: StateSpace + 'static> {
+pub struct AdmissibleStatePlan<P> {
     /// The final problem (with the refined transcription).
-    pub problem: StateSpaceProblem<M>,
+    pub problem: P,
     /// The final solve.
     pub result: SolveResult,
     /// The verifier's report on the final solution.
@@ -130,7 +144,7 @@ pub struct AdmissibleStatePlan<M: StateSpace + 'static> {
     pub solve_time: f64,
 }
 
-impl<M: StateSpace + 'static> AdmissibleStatePlan<M> {
+impl<P> AdmissibleStatePlan<P> {
     /// Solved and verified: the only state in which a plan may be used as admissible.
     ///
     /// ```
@@ -191,7 +205,7 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
     spec: StateSpaceSpec<M>,
     initial: Option<&[f64]>,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<M>> {
+) -> Result<AdmissibleStatePlan<StateSpaceProblem<M>>> {
     settings.validate()?;
     let mut problem = StateSpaceProblem::new(spec)?;
     if let Some(w0) = initial {
@@ -238,10 +252,43 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
-    mut problem: StateSpaceProblem<M>,
+    problem: StateSpaceProblem<M>,
+    result: SolveResult,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<StateSpaceProblem<M>>> {
+    refine_plan(problem, result, settings)
+}
+
+/// A problem whose transcription [`refine_plan`] can refine.
+trait Refinable: Problem + Sized {
+    /// The verifier's report on `w`.
+    fn verify_plan(&self, w: &[f64], settings: &RefineSettings) -> Result<VerificationReport>;
+    /// The change for `report` on `w` (solved with the solver tolerance `tol`, after
+    /// `history`), `None` when none within the settings' caps addresses it.
+    fn next_change(
+        &self,
+        w: &[f64],
+        report: &VerificationReport,
+        settings: &RefineSettings,
+        tol: f64,
+        history: &[StateRefineRound],
+    ) -> Option<StateRefinement>;
+    /// The refined problem and the start of its re-solve from `result`.
+    fn refined(
+        &self,
+        change: StateRefinement,
+        result: &SolveResult,
+        settings: &RefineSettings,
+    ) -> Result<(Self, WarmStart)>;
+}
+
+/// The refinement loop of [`refine_admissible_state_space`] and
+/// [`refine_admissible_single_shooting`].
+fn refine_plan<P: Refinable>(
+    mut problem: P,
     mut result: SolveResult,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<M>> {
+) -> Result<AdmissibleStatePlan<P>> {
     settings.validate()?;
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
@@ -249,7 +296,7 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
     let mut solver_settings = settings.solver.clone();
     loop {
         let solved = matches!(result.status, SolveStatus::Solved);
-        let report = verify_state_space(&problem, &result.w, &settings.verify)?;
+        let report = problem.verify_plan(&result.w, settings)?;
         let change = if !solved
             || report.admissible
             || !settings.refine
@@ -257,14 +304,7 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
         {
             None
         } else {
-            next_refinement(
-                &problem,
-                &result.w,
-                &report,
-                settings,
-                solver_settings.tol,
-                &history,
-            )
+            problem.next_change(&result.w, &report, settings, solver_settings.tol, &history)
         };
         let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
             return Ok(AdmissibleStatePlan {
@@ -277,32 +317,11 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
                 solve_time,
             });
         };
-        let mut spec = problem.spec().clone();
-        // same variables and rows: the whole primal-dual point carries over
-        let same_rows = WarmStart::from_result(&result, Some(settings.warm_mu));
-        let (next, warm) = match change {
-            StateRefinement::Substeps { to, .. } => {
-                spec.transcription = StateTranscription::MultipleShooting { substeps: to };
-                (StateSpaceProblem::new(spec)?, same_rows)
-            }
-            StateRefinement::Tolerance { to, .. } => {
-                solver_settings.tol = to;
-                solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
-                (StateSpaceProblem::new(spec)?, same_rows)
-            }
-            StateRefinement::Intervals { to, .. } => {
-                spec.zero_inputs = doubled_zero_inputs(&spec);
-                spec.intervals = to;
-                let next = StateSpaceProblem::new(spec)?;
-                let warm = WarmStart {
-                    w: resampled(&problem, &next, &result.w)?,
-                    lambda: Some(doubled_multipliers(&problem, &next, &result.lambda)),
-                    mu: Some(settings.warm_mu),
-                    ..Default::default()
-                };
-                (next, warm)
-            }
-        };
+        if let StateRefinement::Tolerance { to, .. } = change {
+            solver_settings.tol = to;
+            solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
+        }
+        let (next, warm) = problem.refined(change, &result, settings)?;
         let mut s = Solver::new(&next, solver_settings.clone())?;
         result = s.solve_warm(&next, &warm)?;
         let mut iterations = result.iterations;
@@ -333,6 +352,315 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
     }
 }
 
+/// The largest value of `kind` in `report` (−∞ when absent).
+fn worst_of(report: &VerificationReport, kind: &str) -> f64 {
+    report
+        .violations
+        .iter()
+        .find(|v| v.kind == kind)
+        .map_or(f64::NEG_INFINITY, |v| v.worst)
+}
+
+/// The tightening round after a solve with tolerance `tol` (`None` at [`MIN_TOL`]).
+fn tighter(tol: f64) -> Option<StateRefinement> {
+    (tol > MIN_TOL).then(|| StateRefinement::Tolerance {
+        from: tol,
+        to: (tol * 1e-2).max(MIN_TOL),
+    })
+}
+
+/// The change for an open-loop terminal miss `miss` that is all that is left: `tighter` when
+/// the defects (the solver's residuals) are its larger source (`defects_first`), else `finer`;
+/// but a tightening round in `history` that did not halve the miss rules tightening out from
+/// then on, and a last round of finer integration that did not halve it is followed by a
+/// tightening.
+fn terminal_change(
+    defects_first: bool,
+    tighter: Option<StateRefinement>,
+    finer: Option<StateRefinement>,
+    history: &[StateRefineRound],
+    miss: f64,
+) -> Option<StateRefinement> {
+    let after = |i: usize| match history.get(i + 1) {
+        Some(r) if r.worst.kind == "terminal" => r.worst.worst,
+        Some(_) => f64::NEG_INFINITY,
+        None => miss,
+    };
+    let stalled = |i: usize| {
+        let r = &history[i];
+        r.worst.kind == "terminal" && after(i) > 0.5 * r.worst.worst
+    };
+    let is_tightening =
+        |r: &StateRefineRound| matches!(r.change, StateRefinement::Tolerance { .. });
+    let tightening_stalled = (0..history.len()).any(|i| is_tightening(&history[i]) && stalled(i));
+    let integration_stalled = history
+        .last()
+        .is_some_and(|r| !is_tightening(r) && stalled(history.len() - 1));
+    if !tightening_stalled && (defects_first || integration_stalled) {
+        tighter.or(finer)
+    } else {
+        finer
+    }
+}
+
+impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
+    fn verify_plan(&self, w: &[f64], settings: &RefineSettings) -> Result<VerificationReport> {
+        verify_state_space(self, w, &settings.verify)
+    }
+
+    fn next_change(
+        &self,
+        w: &[f64],
+        report: &VerificationReport,
+        settings: &RefineSettings,
+        tol: f64,
+        history: &[StateRefineRound],
+    ) -> Option<StateRefinement> {
+        next_refinement(self, w, report, settings, tol, history)
+    }
+
+    fn refined(
+        &self,
+        change: StateRefinement,
+        result: &SolveResult,
+        settings: &RefineSettings,
+    ) -> Result<(Self, WarmStart)> {
+        let mut spec = self.spec().clone();
+        // same variables and rows: the whole primal-dual point carries over
+        let same_rows = || WarmStart::from_result(result, Some(settings.warm_mu));
+        Ok(match change {
+            StateRefinement::Substeps { to, .. } => {
+                spec.transcription = StateTranscription::MultipleShooting { substeps: to };
+                (StateSpaceProblem::new(spec)?, same_rows())
+            }
+            StateRefinement::Intervals { to, .. } => {
+                spec.zero_inputs = doubled_zero_inputs(&spec);
+                spec.intervals = to;
+                let next = StateSpaceProblem::new(spec)?;
+                let warm = WarmStart {
+                    w: resampled(self, &next, &result.w)?,
+                    lambda: Some(doubled_multipliers(self, &next, &result.lambda)),
+                    mu: Some(settings.warm_mu),
+                    ..Default::default()
+                };
+                (next, warm)
+            }
+            StateRefinement::Tolerance { .. } | StateRefinement::CheckPoints { .. } => {
+                (StateSpaceProblem::new(spec)?, same_rows())
+            }
+        })
+    }
+}
+
+impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
+    fn verify_plan(&self, a: &[f64], settings: &RefineSettings) -> Result<VerificationReport> {
+        verify_single_shooting(self, a, &settings.verify)
+    }
+
+    fn next_change(
+        &self,
+        a: &[f64],
+        report: &VerificationReport,
+        settings: &RefineSettings,
+        tol: f64,
+        history: &[StateRefineRound],
+    ) -> Option<StateRefinement> {
+        let spec = self.spec();
+        let worst = |kind: &str| worst_of(report, kind);
+        let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
+        if exceeded("input") {
+            let from = spec.check_points + spec.extra_check_points.len();
+            let added = new_check_points(self, a, settings).len();
+            return (added > 0 && from + added <= settings.max_intervals).then_some(
+                StateRefinement::CheckPoints {
+                    from,
+                    to: from + added,
+                },
+            );
+        }
+        let steps = spec.steps;
+        let cap = settings.max_intervals.saturating_mul(settings.max_substeps);
+        let finer = (steps.saturating_mul(2) <= cap).then_some(StateRefinement::Substeps {
+            from: steps,
+            to: 2 * steps,
+        });
+        if exceeded("dynamics") {
+            return finer;
+        }
+        if !exceeded("terminal") {
+            return None;
+        }
+        // the transcription's own x(T) misses by the solver's residual alone
+        let own = self.terminal_state(a);
+        let own_miss = spec
+            .terminal_state
+            .iter()
+            .map(|&(i, v)| (own[i] - v).abs() / v.abs().max(1.0))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let defects_first = own_miss >= 0.5 * worst("terminal");
+        terminal_change(
+            defects_first,
+            tighter(tol),
+            finer,
+            history,
+            worst("terminal"),
+        )
+    }
+
+    fn refined(
+        &self,
+        change: StateRefinement,
+        result: &SolveResult,
+        settings: &RefineSettings,
+    ) -> Result<(Self, WarmStart)> {
+        let mut spec = self.spec().clone();
+        let mut warm = WarmStart::from_result(result, Some(settings.warm_mu));
+        match change {
+            StateRefinement::Substeps { to, .. } => spec.steps = to,
+            StateRefinement::CheckPoints { .. } => {
+                // rows: the terminal conditions, then (check point, input), the new check
+                // points last (their multipliers start at 0)
+                let added = new_check_points(self, &result.w, settings);
+                let nu = spec.model.num_inputs();
+                let mut lambda = result.lambda.clone();
+                lambda.resize(lambda.len() + added.len() * nu, 0.0);
+                warm.lambda = Some(lambda);
+                spec.extra_check_points.extend(added);
+            }
+            StateRefinement::Intervals { .. } | StateRefinement::Tolerance { .. } => {}
+        }
+        Ok((SingleShootingProblem::new(spec)?, warm))
+    }
+}
+
+/// New input check instants for the coefficients `a` (s): in every arc of the verifier's grid
+/// where a limit is exceeded, its largest excess, both ends and every fourth instant between
+/// (as the spline refinement), without the instants already checked.
+fn new_check_points<M: StateSpace + 'static>(
+    problem: &SingleShootingProblem<M>,
+    a: &[f64],
+    settings: &RefineSettings,
+) -> Vec<f64> {
+    let spec = problem.spec();
+    let nu = spec.model.num_inputs();
+    let g = settings.verify.grid_points.max(2);
+    let t_end = spec.duration;
+    let times: Vec<f64> = (0..g).map(|k| t_end * k as f64 / (g - 1) as f64).collect();
+    let mut u = vec![0.0; nu];
+    let profile: Vec<f64> = times
+        .iter()
+        .map(|&t| {
+            if problem.input(a, t, &mut u).is_err() {
+                return f64::NEG_INFINITY;
+            }
+            (0..nu)
+                .map(|j| relative_excess(u[j], spec.input_lower[j], spec.input_upper[j]))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    let c = spec.check_points.max(2);
+    let known = |t: f64| {
+        (0..c).any(|j| (t_end * j as f64 / (c - 1) as f64 - t).abs() < 1e-12)
+            || spec
+                .extra_check_points
+                .iter()
+                .any(|&e| (e - t).abs() < 1e-12)
+    };
+    violated_points(&times, &profile, settings.verify.tolerance)
+        .into_iter()
+        .filter(|&t| !known(t))
+        .collect()
+}
+
+/// [`solve_admissible_state_space`] for single shooting: solves `spec` (from `initial`
+/// coefficients, or the problem's own initial point), then
+/// [`refine_admissible_single_shooting`].
+///
+/// # Errors
+/// Invalid specification or settings.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # #[derive(Clone, Debug)] struct DoubleIntegrator;
+/// # impl StateSpace for DoubleIntegrator {
+/// #     type Scratch<S: nalgebra::RealField + Copy> = ();
+/// #     fn num_states(&self) -> usize { 2 }
+/// #     fn num_inputs(&self) -> usize { 1 }
+/// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+/// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// # }
+/// // u = a (1 − cos 2πt) reaches x(1) = (a/2, a); 10 RK4 steps integrate it to 1.7e-5, 40 to 7e-8
+/// let mut spec = SingleShootingSpec::new(DoubleIntegrator, InputBasis::CosineSeries { terms: 1 }, 1.0, 10);
+/// spec.initial_state = vec![0.0, 0.0];
+/// spec.terminal_state = vec![(1, 2.0)];
+/// let plan = solve_admissible_single_shooting(spec, None, &RefineSettings::default())?;
+/// assert!(plan.is_admissible());
+/// assert_eq!(plan.history[0].change, StateRefinement::Substeps { from: 10, to: 20 });
+/// assert!((plan.result.w[0] - 2.0).abs() < 1e-6);
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
+    spec: SingleShootingSpec<M>,
+    initial: Option<&[f64]>,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<SingleShootingProblem<M>>> {
+    settings.validate()?;
+    let mut problem = SingleShootingProblem::new(spec)?;
+    if let Some(a0) = initial {
+        problem.set_initial_point(a0)?;
+    }
+    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
+    refine_admissible_single_shooting(problem, result, settings)
+}
+
+/// [`refine_admissible_state_space`] for single shooting: verifies a solution with
+/// [`verify_single_shooting`] and refines until it passes, one change per round. Input limits
+/// exceeded between the check points: check instants added at each violated arc's largest
+/// excess, its ends and every fourth grid instant between
+/// ([`SingleShootingSpec::extra_check_points`], [`StateRefinement::CheckPoints`]; at most
+/// [`RefineSettings::max_intervals`] check points); integration
+/// error: twice the RK4 steps (at most `max_intervals · max_substeps`); an open-loop terminal
+/// miss: a hundredfold tighter solve when the problem's own `x(T)` misses by at least half of
+/// it, else more steps (with the stall rules of the state-space refinement). The coefficients
+/// stay the variables, so every re-solve starts from the previous primal-dual solution
+/// (multipliers of new check points 0).
+///
+/// # Errors
+/// Invalid settings; a solution the verifier cannot read; a refined problem that cannot be
+/// built.
+///
+/// ```
+/// # use bahn_ocp::*;
+/// # #[derive(Clone, Debug)] struct DoubleIntegrator;
+/// # impl StateSpace for DoubleIntegrator {
+/// #     type Scratch<S: nalgebra::RealField + Copy> = ();
+/// #     fn num_states(&self) -> usize { 2 }
+/// #     fn num_inputs(&self) -> usize { 1 }
+/// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
+/// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
+/// # }
+/// // |u(t)| ≤ 3 checked at t = 0, 1 only: the optimum without limits, u = 2 − cos 2πt − cos 4πt,
+/// // peaks at 3.125 in between
+/// let mut spec = SingleShootingSpec::new(DoubleIntegrator, InputBasis::CosineSeries { terms: 2 }, 1.0, 200);
+/// spec.initial_state = vec![0.0, 0.0];
+/// spec.terminal_state = vec![(1, 2.0)];
+/// (spec.input_lower, spec.input_upper, spec.check_points) = (vec![-3.0], vec![3.0], 2);
+/// let problem = SingleShootingProblem::new(spec)?;
+/// let result = bahn_nlp::Solver::new(&problem, Default::default())?.solve(&problem);
+/// let plan = refine_admissible_single_shooting(problem, result, &RefineSettings::default())?;
+/// assert!(plan.is_admissible());
+/// assert!(matches!(plan.history[0].change, StateRefinement::CheckPoints { from: 2, .. }));
+/// assert!(!plan.problem.spec().extra_check_points.is_empty());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub fn refine_admissible_single_shooting<M: StateSpace + Clone + 'static>(
+    problem: SingleShootingProblem<M>,
+    result: SolveResult,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<SingleShootingProblem<M>>> {
+    refine_plan(problem, result, settings)
+}
+
 /// The change for the violations of `report` on `problem`'s solution `w` (see the module
 /// documentation), `None` when no change within the settings' caps can address them. `tol` is
 /// the solver tolerance of the solve that gave `w`, `history` the rounds that led to it.
@@ -345,22 +673,11 @@ fn next_refinement<M: StateSpace + 'static>(
     history: &[StateRefineRound],
 ) -> Option<StateRefinement> {
     let spec = problem.spec();
-    let limit = settings.verify.tolerance;
-    let worst = |kind: &str| {
-        report
-            .violations
-            .iter()
-            .find(|v| v.kind == kind)
-            .map_or(f64::NEG_INFINITY, |v| v.worst)
-    };
-    let exceeded = |kind: &str| worst(kind) > limit;
+    let worst = |kind: &str| worst_of(report, kind);
+    let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
     let n = spec.intervals;
     let intervals = (n.saturating_mul(2) <= settings.max_intervals)
         .then_some(StateRefinement::Intervals { from: n, to: 2 * n });
-    let tighter = (tol > MIN_TOL).then(|| StateRefinement::Tolerance {
-        from: tol,
-        to: (tol * 1e-2).max(MIN_TOL),
-    });
     if exceeded("state") {
         return intervals;
     }
@@ -390,24 +707,13 @@ fn next_refinement<M: StateSpace + 'static>(
         }
         _ => largest_defect(problem, w) >= worst("dynamics"),
     };
-    // A tightening round that did not halve the miss rules tightening out from then on; the
-    // last round, a finer integration that did not halve it, rules out integrating again.
-    let after = |i: usize| match history.get(i + 1) {
-        Some(r) if r.worst.kind == "terminal" => r.worst.worst,
-        Some(_) => f64::NEG_INFINITY,
-        None => worst("terminal"),
-    };
-    let stalled = |i: usize| {
-        let r = &history[i];
-        r.worst.kind == "terminal" && after(i) > 0.5 * r.worst.worst
-    };
-    let tightening_stalled = (0..history.len())
-        .any(|i| matches!(history[i].change, StateRefinement::Tolerance { .. }) && stalled(i));
-    let integration_stalled = history.last().is_some_and(|r| {
-        !matches!(r.change, StateRefinement::Tolerance { .. }) && stalled(history.len() - 1)
-    });
-    let tighten = !tightening_stalled && (defects_first || integration_stalled);
-    if tighten { tighter.or(finer) } else { finer }
+    terminal_change(
+        defects_first,
+        tighter(tol),
+        finer,
+        history,
+        worst("terminal"),
+    )
 }
 
 /// The largest defect residual of `w`, `|d_i| / max(1, |x_{k+1,i}|)` over the intervals `k`

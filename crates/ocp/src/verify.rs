@@ -461,7 +461,7 @@ impl AdmissiblePlan {
 /// New check points for a violation profile: in every violated arc (consecutive grid
 /// instants above `tol`) its largest violation, both ends and every fourth instant between —
 /// a plan moved to satisfy one point tends to bulge at its neighbours.
-fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
+pub(crate) fn violated_points(taus: &[f64], profile: &[f64], tol: f64) -> Vec<f64> {
     let mut out = Vec::new();
     let mut k = 0;
     while k < profile.len() {

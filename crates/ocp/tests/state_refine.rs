@@ -195,6 +195,20 @@ fn refinement_stops_at_the_caps_and_reports_the_plan_inadmissible() {
         let e = solve_admissible_state_space(spec.clone(), None, &bad).unwrap_err();
         assert!(matches!(e, OcpError::InvalidSetting { .. }), "{e}");
     }
+    // check instants outside [0, T] are refused, naming the offending one
+    let mut single = SingleShootingSpec::new(
+        DoubleIntegrator,
+        InputBasis::CosineSeries { terms: 2 },
+        1.0,
+        20,
+    );
+    (single.input_lower, single.input_upper, single.check_points) = (vec![-3.0], vec![3.0], 2);
+    single.extra_check_points = vec![0.5, 1.5];
+    let e = SingleShootingProblem::new(single).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidValue { index: 1, value, .. } if value == 1.5),
+        "{e}"
+    );
     // a failed solve is verified and returned as such, unrefined
     let p = StateSpaceProblem::new(spec).unwrap();
     let one = Settings {
@@ -267,4 +281,78 @@ fn furuta_multiple_shooting_refines_to_an_admissible_swing_up() {
         .map(|r| r.iterations)
         .sum();
     assert!(same_rows <= 20, "{:?}", plan.history);
+}
+
+/// The boundary value problem by single shooting (1000 RK4 steps) misses the admissibility
+/// test by its integration error (1.6e-6 with the cosine series, 2.1e-6 with the B-spline);
+/// one round with 2000 steps passes it, and the cosine plan equals CasADi + Ipopt on 2000
+/// steps. Input limits checked at two instants only are refined by check points.
+#[test]
+fn furuta_single_shooting_refines_to_admissible_plans() {
+    let j_ref = refined_reference()["task1_refined"]["objective_sum_a2"]
+        .as_f64()
+        .unwrap();
+    for (k, p) in [
+        furuta::boundary_value_problem(furuta_model()).unwrap(),
+        furuta::boundary_value_problem_bspline(furuta_model()).unwrap(),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        let raw = verify_single_shooting(&p, &r.w, &Default::default()).unwrap();
+        assert!(!raw.admissible);
+        let plan = refine_admissible_single_shooting(p, r, &RefineSettings::default()).unwrap();
+        assert!(plan.is_admissible(), "{:?}", plan.report);
+        assert_eq!(
+            plan.history.iter().map(|r| r.change).collect::<Vec<_>>(),
+            vec![StateRefinement::Substeps {
+                from: 1000,
+                to: 2000
+            }]
+        );
+        assert!(plan.history[0].iterations <= 5);
+        if k == 0 {
+            let j = plan.result.objective;
+            assert!((j - j_ref).abs() <= 1e-9 * j_ref, "{j} vs {j_ref}");
+        }
+    }
+    // the limits are not active at the optimum (|u| ≤ 0.32); at ±0.3, checked at the two ends
+    // only, u exceeds them between
+    let mut spec = furuta::boundary_value_problem(furuta_model())
+        .unwrap()
+        .spec()
+        .clone();
+    spec.check_points = 2;
+    (spec.input_lower, spec.input_upper) = (vec![-0.3], vec![0.3]);
+    let plan = solve_admissible_single_shooting(spec, None, &RefineSettings::default()).unwrap();
+    assert!(plan.is_admissible(), "{:?}", plan.report);
+    assert!(matches!(
+        plan.history[0].change,
+        StateRefinement::CheckPoints { from: 2, .. }
+    ));
+    let input = plan.report.violations.iter().find(|v| v.kind == "input");
+    assert!(input.unwrap().worst <= 1e-6);
+    // the same optimum as with the specification's 500 check points (and 2000 steps) when the
+    // limit is active at few instants
+    let last = plan.problem.spec();
+    assert_eq!(last.check_points, 2);
+    assert!(
+        last.extra_check_points.len() < 100,
+        "{:?}",
+        last.extra_check_points
+    );
+    let mut dense = last.clone();
+    (dense.check_points, dense.extra_check_points) = (500, Vec::new());
+    let p500 = SingleShootingProblem::new(dense).unwrap();
+    let r500 = Solver::new(&p500, Settings::default())
+        .unwrap()
+        .solve(&p500);
+    let (j, j500) = (plan.result.objective, r500.objective);
+    // 500 uniform points check less than the refined plan's limits on 1000: a lower optimum
+    // (0.058039 against 0.058042)
+    assert!(
+        j500 <= j * (1.0 + 1e-9) && j - j500 <= 1e-4 * j500,
+        "{j} vs {j500}"
+    );
 }
