@@ -7,17 +7,18 @@
 //!
 //! * `state` exceeded between the nodes: twice the intervals (the bounds then hold at the new
 //!   nodes);
-//! * `dynamics` exceeded: multiple shooting takes twice the RK4 steps per interval (up to
-//!   [`RefineSettings::max_substeps`], then twice the intervals), collocation twice the
-//!   intervals;
+//! * `dynamics` exceeded (the integration error on an interval plus, at its end, the defect the
+//!   solver left): when the largest defect is at least half of it, the solver's tolerances a
+//!   hundredfold tighter (down to 1e-13); else multiple shooting takes twice the RK4 steps per
+//!   interval (up to [`RefineSettings::max_substeps`], then twice the intervals), collocation
+//!   twice the intervals;
 //! * only `terminal` exceeded (the open-loop re-simulation misses the terminal conditions): the
-//!   miss is the amplification of either the defects the solver leaves or the integration
-//!   error. Multiple shooting tells them apart by its own open loop (its RK4 steps from the
-//!   first node), which misses by the defects' part alone; collocation by the larger of the
-//!   defect residual and the `dynamics` value. Defects: the solver's tolerances a hundredfold
-//!   tighter (down to 1e-13); integration error: as for `dynamics`. A tightening round that does
-//!   not halve the miss rules out tightening from then on; a finer integration that does not
-//!   halve it is followed by a tightening.
+//!   miss is the amplification of either the defects or the integration error. Multiple
+//!   shooting tells them apart by its own open loop (its RK4 steps from the first node), which
+//!   misses by the defects' part alone; collocation by the largest defect against half the
+//!   `dynamics` value. Defects: a tighter solve; integration error: as for `dynamics`. When the
+//!   last tightening round did not halve the miss, tightening waits until a later round has
+//!   halved it; a finer integration that did not halve it is followed by a tightening.
 //!
 //! The re-solves start warm. With more RK4 steps or a tighter tolerance, the variables and rows
 //! stay the same and the previous primal-dual solution carries over at the barrier
@@ -25,7 +26,8 @@
 //! sampled at the new nodes ([`StateSpaceProblem::trajectory`]: states, inputs and the
 //! duration) and its multipliers carried to the new rows (a defect's multiplier approximates
 //! the costate at its interval's end). A warm re-solve that fails is retried once from the same
-//! primal point with fresh multipliers and the default barrier.
+//! primal point with fresh multipliers and the default barrier; when that fails too, the last
+//! solved plan is returned with the failed round last in its history.
 //!
 //! Inputs that the specification fixes to zero stay zero: a shooting interval's two halves, a
 //! collocation node and, between two such nodes, the new node. The input bounds cannot be
@@ -34,12 +36,12 @@
 //!
 //! On an unstable system the open-loop test is demanding: the Furuta swing-up by multiple
 //! shooting reaches it (128 RK4 steps per interval, tolerance 1e-10), Hermite–Simpson ends at
-//! 3200 intervals with a miss of 8e-5 and trapezoidal collocation with one of about 6, both
-//! reported as not admissible.
+//! 3200 intervals with a miss of 7.9e-5 (4.5e-5 at 12800) and trapezoidal collocation with one
+//! of about 6, both reported as not admissible.
 
 use bahn_nlp::{Problem, SolveResult, SolveStatus, Solver, WarmStart};
 
-use crate::error::Result;
+use crate::error::{OcpError, Result};
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{SingleShootingProblem, SingleShootingSpec};
 use crate::state_trajectory::{verify_single_shooting, verify_state_space};
@@ -119,8 +121,8 @@ pub struct StateRefineRound {
     pub status: SolveStatus,
     /// Objective after the round.
     pub objective: f64,
-    /// The warm re-solve (same rows) failed and the round retried from the same primal point
-    /// with fresh multipliers and the default barrier.
+    /// The warm re-solve failed and the round retried from the same primal point with fresh
+    /// multipliers and the default barrier.
     pub cold_retry: bool,
 }
 
@@ -219,12 +221,17 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
 /// until the verifier passes (see the module documentation of `state_refine` for the rule of
 /// each round, in the crate README): more RK4 steps per multiple-shooting interval, or twice
 /// the intervals, each followed by a re-solve. A `result` that is not [`SolveStatus::Solved`]
-/// is verified and returned unrefined. Stops when the plan verifies, a re-solve fails, the
-/// violation is one refinement cannot address (`input`), the next change would exceed
+/// is verified and returned unrefined. Stops when the plan verifies, when only an `input`
+/// violation is left (no refinement addresses it), when the next change would exceed
 /// [`RefineSettings::max_substeps`] and [`RefineSettings::max_intervals`], or after
-/// [`RefineSettings::max_rounds`]; [`AdmissibleStatePlan::is_admissible`] tells which, and
-/// [`AdmissibleStatePlan::history`] what each round did. With [`RefineSettings::refine`]
-/// `false` the plan is only verified.
+/// [`RefineSettings::max_rounds`]. When a re-solve fails, the last solved plan is returned
+/// (nothing computed is lost) with the failed round as the last entry of
+/// [`AdmissibleStatePlan::history`]. [`AdmissibleStatePlan::is_admissible`] tells whether the
+/// plan passed, and the history what each round did. With [`RefineSettings::refine`] `false`
+/// the plan is only verified.
+///
+/// The rounds of a failed re-solve are counted in [`AdmissibleStatePlan::rounds`]; the plan's
+/// `problem` and `result` are then those before it.
 ///
 /// # Errors
 /// Invalid settings; a solution the verifier cannot read; a refined problem that cannot be
@@ -290,6 +297,22 @@ fn refine_plan<P: Refinable>(
     settings: &RefineSettings,
 ) -> Result<AdmissibleStatePlan<P>> {
     settings.validate()?;
+    for (what, got, expected) in [
+        ("result.w", result.w.len(), problem.num_variables()),
+        (
+            "result.lambda",
+            result.lambda.len(),
+            problem.num_constraints(),
+        ),
+    ] {
+        if got != expected {
+            return Err(OcpError::DimensionMismatch {
+                what,
+                expected,
+                got,
+            });
+        }
+    }
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
@@ -323,10 +346,10 @@ fn refine_plan<P: Refinable>(
         }
         let (next, warm) = problem.refined(change, &result, settings)?;
         let mut s = Solver::new(&next, solver_settings.clone())?;
-        result = s.solve_warm(&next, &warm)?;
-        let mut iterations = result.iterations;
-        solve_time += result.timings.total.as_secs_f64();
-        let cold_retry = result.status != SolveStatus::Solved;
+        let mut next_result = s.solve_warm(&next, &warm)?;
+        let mut iterations = next_result.iterations;
+        solve_time += next_result.timings.total.as_secs_f64();
+        let cold_retry = next_result.status != SolveStatus::Solved;
         if cold_retry {
             // the warm start can stall near the old active set: retry from the same primal
             // point with fresh multipliers and the default barrier
@@ -335,20 +358,34 @@ fn refine_plan<P: Refinable>(
                 ..Default::default()
             };
             let mut s = Solver::new(&next, solver_settings.clone())?;
-            result = s.solve_warm(&next, &cold)?;
-            iterations += result.iterations;
-            solve_time += result.timings.total.as_secs_f64();
+            next_result = s.solve_warm(&next, &cold)?;
+            iterations += next_result.iterations;
+            solve_time += next_result.timings.total.as_secs_f64();
         }
         total_iterations += iterations;
         history.push(StateRefineRound {
             worst,
             change,
             iterations,
-            status: result.status,
-            objective: result.objective,
+            status: next_result.status,
+            objective: next_result.objective,
             cold_retry,
         });
+        if next_result.status != SolveStatus::Solved {
+            // nothing computed is lost: the last solved plan, with the failed round in the
+            // history
+            return Ok(AdmissibleStatePlan {
+                problem,
+                result,
+                report,
+                rounds: history.len(),
+                history,
+                total_iterations,
+                solve_time,
+            });
+        }
         problem = next;
+        result = next_result;
     }
 }
 
@@ -371,9 +408,9 @@ fn tighter(tol: f64) -> Option<StateRefinement> {
 
 /// The change for an open-loop terminal miss `miss` that is all that is left: `tighter` when
 /// the defects (the solver's residuals) are its larger source (`defects_first`), else `finer`;
-/// but a tightening round in `history` that did not halve the miss rules tightening out from
-/// then on, and a last round of finer integration that did not halve it is followed by a
-/// tightening.
+/// but the last tightening round in `history`, when it did not halve the miss, rules
+/// tightening out until a later round halves it, and a last round of finer integration that
+/// did not halve it is followed by a tightening.
 fn terminal_change(
     defects_first: bool,
     tighter: Option<StateRefinement>,
@@ -392,7 +429,11 @@ fn terminal_change(
     };
     let is_tightening =
         |r: &StateRefineRound| matches!(r.change, StateRefinement::Tolerance { .. });
-    let tightening_stalled = (0..history.len()).any(|i| is_tightening(&history[i]) && stalled(i));
+    // the ban holds until a later round halves the miss (the defects may dominate again)
+    let tightening_stalled = history
+        .iter()
+        .rposition(is_tightening)
+        .is_some_and(|i| stalled(i) && (i + 1..history.len()).all(stalled));
     let integration_stalled = history
         .last()
         .is_some_and(|r| !is_tightening(r) && stalled(history.len() - 1));
@@ -691,8 +732,14 @@ fn next_refinement<M: StateSpace + 'static>(
             .or(intervals),
         StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => intervals,
     };
+    // the `dynamics` value at an interval's end includes the defect the solver left
+    let defect = largest_defect(problem, w);
     if exceeded("dynamics") {
-        return finer;
+        return if defect >= 0.5 * worst("dynamics") {
+            tighter(tol).or(finer)
+        } else {
+            finer
+        };
     }
     if !exceeded("terminal") {
         return None;
@@ -705,7 +752,7 @@ fn next_refinement<M: StateSpace + 'static>(
         StateTranscription::MultipleShooting { .. } => {
             own_terminal_miss(problem, w) >= 0.5 * worst("terminal")
         }
-        _ => largest_defect(problem, w) >= worst("dynamics"),
+        _ => defect >= 0.5 * worst("dynamics"),
     };
     terminal_change(
         defects_first,
@@ -794,18 +841,24 @@ fn doubled_multipliers<M: StateSpace + 'static>(
     let fixed = os.initial_state.len() + os.terminal_state.len();
     let (o0, n0) = (n_old * nx, 2 * n_old * nx);
     out[n0..n0 + fixed].copy_from_slice(&lambda[o0..o0 + fixed]);
-    let old_zero = |k: usize| os.zero_inputs.iter().position(|&z| z == k);
+    // the multiplier of old zero input `k`, input `j`: the sum over its rows (a duplicate
+    // entry splits it between them; the doubled list has each entry once)
+    let old_zero = |k: usize, j: usize| -> Option<f64> {
+        let rows = os.zero_inputs.iter().enumerate().filter(|&(_, &z)| z == k);
+        rows.map(|(p, _)| lambda[o0 + fixed + p * nu + j])
+            .reduce(|a, b| a + b)
+    };
     let collocation = os.transcription.is_collocation();
     for (r, &k) in ns.zero_inputs.iter().enumerate() {
-        let src = if collocation && k % 2 == 1 {
-            [old_zero(k / 2), old_zero(k / 2 + 1)]
-        } else {
-            [old_zero(k / 2), None]
-        };
-        let found: Vec<usize> = src.into_iter().flatten().collect();
         for j in 0..nu {
-            let sum: f64 = found.iter().map(|&p| lambda[o0 + fixed + p * nu + j]).sum();
-            out[n0 + fixed + r * nu + j] = 0.5 * sum / found.len().max(1) as f64;
+            let src = if collocation && k % 2 == 1 {
+                [old_zero(k / 2, j), old_zero(k / 2 + 1, j)]
+            } else {
+                [old_zero(k / 2, j), None]
+            };
+            let found: Vec<f64> = src.into_iter().flatten().collect();
+            out[n0 + fixed + r * nu + j] =
+                0.5 * found.iter().sum::<f64>() / found.len().max(1) as f64;
         }
     }
     out
@@ -995,6 +1048,8 @@ mod tests {
     fn doubled_multipliers_approximate_the_refined_solution() {
         for (t, zero, zero2) in [
             (MS, vec![0, 19], vec![0, 1, 38, 39]),
+            // a duplicate entry splits its multiplier between its rows
+            (MS, vec![0, 19, 0], vec![0, 1, 38, 39]),
             (
                 StateTranscription::HermiteSimpson,
                 vec![0, 1, 20],

@@ -266,8 +266,9 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
 /// * `input` — input bounds;
 /// * `dynamics` — on every interval, the model integrated from the interval's node with the
 ///   same input by RK4 on a grid at least 8 times finer than the transcription's (and than the
-///   verification grid), against the trajectory: `|x_i − x̃_i| / max(1, |x̃_i|)`, the
-///   transcription's integration error;
+///   verification grid), against the trajectory inside the interval and against the next node
+///   at its end: `|x_i − x̃_i| / max(1, |x̃_i|)`, the transcription's integration error plus the
+///   defect the solver left;
 /// * `terminal` — each terminal condition `x_i(T) = v` on the open-loop re-simulation from
 ///   `x(0)` with that fine integrator, `|x̃_i(T) − v| / max(1, |v|)` (an unstable system
 ///   amplifies the integration error here).
@@ -357,7 +358,8 @@ pub fn verify_state_space<M: StateSpace + 'static>(
         open.x[i] = w[problem.state_index(0, i)];
     }
     // multiple shooting: the transcription's own steps from the node, advanced along the
-    // fine grid (what `sample` computes, without integrating from the node at every instant)
+    // fine grid (what `sample` computes inside the interval, without integrating from the node
+    // at every instant)
     let mut own_rk = Rk4::<M, f64>::new(m);
     let mut part = Rk4::<M, f64>::new(m);
     let hs = h / own as f64;
@@ -375,7 +377,12 @@ pub fn verify_state_space<M: StateSpace + 'static>(
             let [u0, um, u1] = &us;
             open.step_varying(m, u0, um, u1, hf);
             let t = (k as f64 * h + s1).min(t_end);
-            if spec.transcription.is_collocation() {
+            if j == fine {
+                // the interval ends at the next node: its defect counts
+                for (i, xi) in x.iter_mut().enumerate() {
+                    *xi = w[problem.state_index(k + 1, i)];
+                }
+            } else if spec.transcription.is_collocation() {
                 traj.sample(t, &mut x, &mut u)?;
             } else {
                 traj.input_into(k, 0.0, h, &mut u);

@@ -530,9 +530,10 @@ pub fn solve_admissible(
 /// again from the default barrier, which costs a full solve and may end at another local
 /// optimum. A `result` that is not [`SolveStatus::Solved`] is verified and returned
 /// unrefined. Stops when the plan verifies,
-/// a re-solve fails, violations remain that check points cannot address (terminal rows), or
-/// after [`RefineSettings::max_rounds`]; [`AdmissiblePlan::is_admissible`] tells which, and
-/// [`AdmissiblePlan::history`] what each round did.
+/// a re-solve fails (the last solved plan is returned, the failed round last in
+/// [`AdmissiblePlan::history`]), violations remain that check points cannot address (terminal
+/// rows), or after [`RefineSettings::max_rounds`]; [`AdmissiblePlan::is_admissible`] tells
+/// whether the plan passed, and [`AdmissiblePlan::history`] what each round did.
 ///
 /// # Errors
 /// Invalid settings, or a refined problem that cannot be built.
@@ -606,10 +607,10 @@ pub fn refine_admissible(
             ..WarmStart::from_result(&result, Some(settings.warm_mu))
         };
         let mut s = next.solver(settings.solver.clone())?;
-        result = s.solve_warm(&next, &warm)?;
-        let mut iterations = result.iterations;
-        solve_time += result.timings.total.as_secs_f64();
-        let cold_retry = result.status != SolveStatus::Solved;
+        let mut next_result = s.solve_warm(&next, &warm)?;
+        let mut iterations = next_result.iterations;
+        solve_time += next_result.timings.total.as_secs_f64();
+        let cold_retry = next_result.status != SolveStatus::Solved;
         if cold_retry {
             // The warm start can stall near the old active set: retry from the same primal
             // point with fresh multipliers and the default barrier.
@@ -618,20 +619,33 @@ pub fn refine_admissible(
                 ..Default::default()
             };
             let mut s = next.solver(settings.solver.clone())?;
-            result = s.solve_warm(&next, &cold)?;
-            iterations += result.iterations;
-            solve_time += result.timings.total.as_secs_f64();
+            next_result = s.solve_warm(&next, &cold)?;
+            iterations += next_result.iterations;
+            solve_time += next_result.timings.total.as_secs_f64();
         }
         total_iterations += iterations;
         history.push(RefineRound {
             worst,
             added_check_points: added.len(),
             iterations,
-            status: result.status,
-            objective: result.objective,
+            status: next_result.status,
+            objective: next_result.objective,
             cold_retry,
         });
+        if next_result.status != SolveStatus::Solved {
+            // nothing computed is lost: the last solved plan, the failed round in the history
+            return Ok(AdmissiblePlan {
+                problem,
+                result,
+                report,
+                rounds: history.len(),
+                history,
+                total_iterations,
+                solve_time,
+            });
+        }
         problem = next;
+        result = next_result;
     }
 }
 

@@ -186,6 +186,33 @@ fn refine_admissible_continues_from_the_solved_plan() {
     assert!(e.to_string().contains("warm_mu"), "{e}");
 }
 
+#[test]
+fn a_failed_refinement_round_keeps_the_solved_plan() {
+    let r = reference();
+    let t = case(&r, 0.8, "energy")["T"].as_f64().unwrap();
+    let p = scara4::problem(model(), 0.8, Variant::Energy { duration: t }).unwrap();
+    let solved = p.solver(Settings::default()).unwrap().solve(&p);
+    let (w, j, nch) = (solved.w.clone(), solved.objective, p.check_points().len());
+    // one iteration per re-solve cannot converge
+    let settings = bahn_ocp::RefineSettings {
+        solver: Settings {
+            max_iter: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let plan = bahn_ocp::refine_admissible(p, solved, &settings).unwrap();
+    assert!(!plan.is_admissible());
+    assert_eq!(plan.rounds, 1);
+    let failed = &plan.history[0];
+    assert_ne!(failed.status, SolveStatus::Solved);
+    assert!(failed.cold_retry && failed.added_check_points > 0);
+    // the returned plan is the solved one, with its problem
+    assert_eq!(plan.result.status, SolveStatus::Solved);
+    assert_eq!((plan.result.w, plan.result.objective), (w, j));
+    assert_eq!(plan.problem.check_points().len(), nch);
+}
+
 /// `Jᵀ v` formed from the Jacobian's entries.
 fn jacobian_transpose_from_entries(
     p: &impl Problem,

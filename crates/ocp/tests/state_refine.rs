@@ -271,7 +271,7 @@ fn furuta_multiple_shooting_refines_to_an_admissible_swing_up() {
     let u_ref: Vec<f64> = serde_json::from_value(rr["u"].clone()).unwrap();
     for (k, &uk) in u_ref.iter().enumerate() {
         let u = plan.result.w[plan.problem.input_index(k, 0)];
-        assert!((u - uk).abs() < 1e-6, "u[{k}] {u} vs {uk}");
+        assert!((u - uk).abs() < 1e-8, "u[{k}] {u} vs {uk}");
     }
     // the warm re-solves on the same variables are short
     let same_rows: usize = plan
@@ -355,4 +355,119 @@ fn furuta_single_shooting_refines_to_admissible_plans() {
         j500 <= j * (1.0 + 1e-9) && j - j500 <= 1e-4 * j500,
         "{j} vs {j500}"
     );
+}
+
+#[test]
+fn a_failed_round_keeps_the_solved_plan_and_mismatched_results_are_refused() {
+    let p = StateSpaceProblem::new(touch_spec(
+        StateTranscription::MultipleShooting { substeps: 1 },
+        7,
+    ))
+    .unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    let (w, j) = (r.w.clone(), r.objective);
+    let one = RefineSettings {
+        solver: Settings {
+            max_iter: 1,
+            ..Default::default()
+        },
+        ..settings(1e-6)
+    };
+    let plan = refine_admissible_state_space(p, r.clone(), &one).unwrap();
+    assert!(!plan.is_admissible());
+    assert_eq!(plan.rounds, 1);
+    assert_ne!(plan.history[0].status, SolveStatus::Solved);
+    assert!(plan.history[0].cold_retry);
+    assert_eq!(plan.result.status, SolveStatus::Solved);
+    assert_eq!((plan.result.w.clone(), plan.result.objective), (w, j));
+    assert_eq!(plan.problem.spec().intervals, 7);
+    // a result of another problem (one more row) is refused, not indexed out of range
+    let mut other = touch_spec(StateTranscription::MultipleShooting { substeps: 1 }, 7);
+    other.zero_inputs = vec![6];
+    let q = StateSpaceProblem::new(other).unwrap();
+    let e = refine_admissible_state_space(q, r, &settings(1e-6)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            OcpError::DimensionMismatch {
+                what: "result.lambda",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+/// The verifier compares every shooting interval's end with the next node: a plan whose nodes
+/// do not connect (a defect the solver left, or a hand-made point) is not admissible.
+#[test]
+fn disconnected_shooting_nodes_fail_the_verifier() {
+    for substeps in [1, 3] {
+        let p = StateSpaceProblem::new(touch_spec(
+            StateTranscription::MultipleShooting { substeps },
+            10,
+        ))
+        .unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        let ok = verify_state_space(&p, &r.w, &Default::default()).unwrap();
+        let dynamics = |rep: &VerificationReport| {
+            rep.violations
+                .iter()
+                .find(|v| v.kind == "dynamics")
+                .unwrap()
+                .clone()
+        };
+        assert!(dynamics(&ok).worst < 1e-9, "{:?}", dynamics(&ok));
+        for k in [5, 10] {
+            let mut w = r.w.clone();
+            w[p.state_index(k, 1)] += 1e-3;
+            let bad = verify_state_space(&p, &w, &Default::default()).unwrap();
+            let d = dynamics(&bad);
+            // the last node too (no interval starts there); at least the gap, relative
+            assert!(d.worst > 4e-4, "node {k}: {d:?}");
+            // at the end of the interval into the node or of the one out of it
+            let (a, b) = (k as f64 / 10.0, (k + 1) as f64 / 10.0);
+            assert!(d.time > a - 1e-9 && d.time < b + 1e-9, "node {k}: {d:?}");
+            assert!(!bad.admissible);
+        }
+    }
+}
+/// From a loose solver tolerance (1e-4) the defects and the integration error take turns as
+/// the larger source of the miss: multiple shooting alternates finer steps and tightening
+/// (a tightening that did not halve the miss is tried again once finer steps have) and ends
+/// admissible; Hermite–Simpson, whose `dynamics` value at the interval ends is its defect,
+/// tightens instead of doubling beyond its cap.
+#[test]
+fn loose_solves_are_tightened_when_their_defects_dominate() {
+    let loose = Settings {
+        tol: 1e-4,
+        constr_viol_tol: 1e-4,
+        ..Default::default()
+    };
+    let tightenings = |h: &[StateRefineRound]| {
+        h.iter()
+            .filter(|r| matches!(r.change, StateRefinement::Tolerance { .. }))
+            .count()
+    };
+    for (choice, cap) in [
+        (StateTranscriptionChoice::MultipleShooting, 3200),
+        (StateTranscriptionChoice::HermiteSimpson, 800),
+    ] {
+        let p = furuta::swing_up(furuta_model(), choice).unwrap();
+        let r = Solver::new(&p, loose.clone()).unwrap().solve(&p);
+        let s = RefineSettings {
+            solver: loose.clone(),
+            max_intervals: cap,
+            ..Default::default()
+        };
+        let plan = refine_admissible_state_space(p, r, &s).unwrap();
+        assert!(plan.history.iter().all(|r| r.status == SolveStatus::Solved));
+        if choice == StateTranscriptionChoice::MultipleShooting {
+            assert!(plan.is_admissible(), "{:?}", plan.history);
+            assert!(tightenings(&plan.history) >= 3, "{:?}", plan.history);
+        } else {
+            assert_eq!(plan.problem.spec().intervals, 800);
+            assert!(tightenings(&plan.history) >= 1, "{:?}", plan.history);
+        }
+    }
 }
