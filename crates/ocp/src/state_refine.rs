@@ -47,7 +47,7 @@ use crate::single::{SingleShootingProblem, SingleShootingSpec};
 use crate::state_trajectory::{verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
-    RefineSettings, VerificationReport, Violation, relative_excess, violated_points,
+    RefineSettings, VerificationReport, Violation, relative_excess, violated_points, warm_resolve,
 };
 
 /// What one refinement round of [`refine_admissible_state_space`] or
@@ -208,13 +208,7 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissibleStatePlan<StateSpaceProblem<M>>> {
-    settings.validate()?;
-    let mut problem = StateSpaceProblem::new(spec)?;
-    if let Some(w0) = initial {
-        problem.set_initial_point(w0)?;
-    }
-    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
-    refine_admissible_state_space(problem, result, settings)
+    solve_and_refine(StateSpaceProblem::new(spec)?, initial, settings)
 }
 
 /// Verifies a solution of `problem` ([`verify_state_space`]) and refines the transcription
@@ -280,6 +274,8 @@ trait Refinable: Problem + Sized {
         tol: f64,
         history: &[StateRefineRound],
     ) -> Option<StateRefinement>;
+    /// [`StateSpaceProblem::set_initial_point`] or [`SingleShootingProblem::set_initial_point`].
+    fn set_start(&mut self, w: &[f64]) -> Result<()>;
     /// The refined problem and the start of its re-solve from `result`.
     fn refined(
         &self,
@@ -287,6 +283,21 @@ trait Refinable: Problem + Sized {
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)>;
+}
+
+/// Solves `problem` (from `initial`, or its own initial point) with the settings' solver, then
+/// [`refine_plan`].
+fn solve_and_refine<P: Refinable>(
+    mut problem: P,
+    initial: Option<&[f64]>,
+    settings: &RefineSettings,
+) -> Result<AdmissibleStatePlan<P>> {
+    settings.validate()?;
+    if let Some(w0) = initial {
+        problem.set_start(w0)?;
+    }
+    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
+    refine_plan(problem, result, settings)
 }
 
 /// The refinement loop of [`refine_admissible_state_space`] and
@@ -345,23 +356,10 @@ fn refine_plan<P: Refinable>(
             solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
         }
         let (next, warm) = problem.refined(change, &result, settings)?;
-        let mut s = Solver::new(&next, solver_settings.clone())?;
-        let mut next_result = s.solve_warm(&next, &warm)?;
-        let mut iterations = next_result.iterations;
-        solve_time += next_result.timings.total.as_secs_f64();
-        let cold_retry = next_result.status != SolveStatus::Solved;
-        if cold_retry {
-            // the warm start can stall near the old active set: retry from the same primal
-            // point with fresh multipliers and the default barrier
-            let cold = WarmStart {
-                w: warm.w.clone(),
-                ..Default::default()
-            };
-            let mut s = Solver::new(&next, solver_settings.clone())?;
-            next_result = s.solve_warm(&next, &cold)?;
-            iterations += next_result.iterations;
-            solve_time += next_result.timings.total.as_secs_f64();
-        }
+        let (next_result, iterations, time, cold_retry) = warm_resolve(&next, &warm, || {
+            Ok(Solver::new(&next, solver_settings.clone())?)
+        })?;
+        solve_time += time;
         total_iterations += iterations;
         history.push(StateRefineRound {
             worst,
@@ -449,6 +447,10 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
         verify_state_space(self, w, &settings.verify)
     }
 
+    fn set_start(&mut self, w: &[f64]) -> Result<()> {
+        self.set_initial_point(w)
+    }
+
     fn next_change(
         &self,
         w: &[f64],
@@ -496,6 +498,10 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
 impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
     fn verify_plan(&self, a: &[f64], settings: &RefineSettings) -> Result<VerificationReport> {
         verify_single_shooting(self, a, &settings.verify)
+    }
+
+    fn set_start(&mut self, a: &[f64]) -> Result<()> {
+        self.set_initial_point(a)
     }
 
     fn next_change(
@@ -645,13 +651,7 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissibleStatePlan<SingleShootingProblem<M>>> {
-    settings.validate()?;
-    let mut problem = SingleShootingProblem::new(spec)?;
-    if let Some(a0) = initial {
-        problem.set_initial_point(a0)?;
-    }
-    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
-    refine_admissible_single_shooting(problem, result, settings)
+    solve_and_refine(SingleShootingProblem::new(spec)?, initial, settings)
 }
 
 /// [`refine_admissible_state_space`] for single shooting: verifies a solution with

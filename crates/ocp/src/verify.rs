@@ -606,23 +606,9 @@ pub fn refine_admissible(
             lambda: Some(lambda),
             ..WarmStart::from_result(&result, Some(settings.warm_mu))
         };
-        let mut s = next.solver(settings.solver.clone())?;
-        let mut next_result = s.solve_warm(&next, &warm)?;
-        let mut iterations = next_result.iterations;
-        solve_time += next_result.timings.total.as_secs_f64();
-        let cold_retry = next_result.status != SolveStatus::Solved;
-        if cold_retry {
-            // The warm start can stall near the old active set: retry from the same primal
-            // point with fresh multipliers and the default barrier.
-            let cold = WarmStart {
-                w: warm.w.clone(),
-                ..Default::default()
-            };
-            let mut s = next.solver(settings.solver.clone())?;
-            next_result = s.solve_warm(&next, &cold)?;
-            iterations += next_result.iterations;
-            solve_time += next_result.timings.total.as_secs_f64();
-        }
+        let (next_result, iterations, time, cold_retry) =
+            warm_resolve(&next, &warm, || next.solver(settings.solver.clone()))?;
+        solve_time += time;
         total_iterations += iterations;
         history.push(RefineRound {
             worst,
@@ -647,6 +633,31 @@ pub fn refine_admissible(
         problem = next;
         result = next_result;
     }
+}
+
+/// The re-solve of a refinement round: from `warm`, and when that fails once more from its
+/// primal point with fresh multipliers and the default barrier (a warm start can stall near the
+/// old active set). Returns the result, the iterations and wall time (s) of both attempts, and
+/// whether the retry ran. `solver` makes a solver for `problem`.
+pub(crate) fn warm_resolve<P: Problem>(
+    problem: &P,
+    warm: &WarmStart,
+    mut solver: impl FnMut() -> Result<bahn_nlp::Solver>,
+) -> Result<(SolveResult, usize, f64, bool)> {
+    let mut result = solver()?.solve_warm(problem, warm)?;
+    let mut iterations = result.iterations;
+    let mut time = result.timings.total.as_secs_f64();
+    let retry = result.status != SolveStatus::Solved;
+    if retry {
+        let cold = WarmStart {
+            w: warm.w.clone(),
+            ..Default::default()
+        };
+        result = solver()?.solve_warm(problem, &cold)?;
+        iterations += result.iterations;
+        time += result.timings.total.as_secs_f64();
+    }
+    Ok((result, iterations, time, retry))
 }
 
 /// Multipliers of `old` carried to `new`, which has the same rows plus extra check points
