@@ -41,13 +41,14 @@
 
 use bahn_nlp::{Problem, SolveResult, SolveStatus, Solver, WarmStart};
 
-use crate::error::{OcpError, Result};
+use crate::error::Result;
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{SingleShootingProblem, SingleShootingSpec};
 use crate::state_trajectory::{verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
-    RefineSettings, VerificationReport, Violation, relative_excess, violated_points, warm_resolve,
+    RefineSettings, VerificationReport, Violation, check_result, relative_excess, violated_points,
+    warm_resolve,
 };
 
 /// What one refinement round of [`refine_admissible_state_space`] or
@@ -130,9 +131,10 @@ pub struct StateRefineRound {
 /// [`SingleShootingProblem`].
 #[derive(Debug)]
 pub struct AdmissibleStatePlan<P> {
-    /// The final problem (with the refined transcription).
+    /// The final problem (with the refined transcription; after a failed round, the one before
+    /// it).
     pub problem: P,
-    /// The final solve.
+    /// The final solve (after a failed round, the last solved one).
     pub result: SolveResult,
     /// The verifier's report on the final solution.
     pub report: VerificationReport,
@@ -308,22 +310,7 @@ fn refine_plan<P: Refinable>(
     settings: &RefineSettings,
 ) -> Result<AdmissibleStatePlan<P>> {
     settings.validate()?;
-    for (what, got, expected) in [
-        ("result.w", result.w.len(), problem.num_variables()),
-        (
-            "result.lambda",
-            result.lambda.len(),
-            problem.num_constraints(),
-        ),
-    ] {
-        if got != expected {
-            return Err(OcpError::DimensionMismatch {
-                what,
-                expected,
-                got,
-            });
-        }
-    }
+    check_result(&problem, &result)?;
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
@@ -518,12 +505,18 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         if exceeded("input") {
             let from = spec.check_points + spec.extra_check_points.len();
             let added = new_check_points(self, a, settings).len();
-            return (added > 0 && from + added <= settings.max_intervals).then_some(
-                StateRefinement::CheckPoints {
+            if added > 0 && from + added <= settings.max_intervals {
+                return Some(StateRefinement::CheckPoints {
                     from,
                     to: from + added,
-                },
-            );
+                });
+            }
+            // every violated instant is checked already: the excess is the solver's
+            if added == 0
+                && let Some(t) = tighter(tol)
+            {
+                return Some(t);
+            }
         }
         let steps = spec.steps;
         let cap = settings.max_intervals.saturating_mul(settings.max_substeps);
@@ -659,8 +652,9 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
 /// exceeded between the check points: check instants added at each violated arc's largest
 /// excess, its ends and every fourth grid instant between
 /// ([`SingleShootingSpec::extra_check_points`], [`StateRefinement::CheckPoints`]; at most
-/// [`RefineSettings::max_intervals`] check points); integration
-/// error: twice the RK4 steps (at most `max_intervals · max_substeps`); an open-loop terminal
+/// [`RefineSettings::max_intervals`] check points), or a tighter solve when every violated
+/// instant is checked already (the excess is the solver's; beyond the cap the other kinds are
+/// refined as if the input limits held); integration error: twice the RK4 steps (at most `max_intervals · max_substeps`); an open-loop terminal
 /// miss: a hundredfold tighter solve when the problem's own `x(T)` misses by at least half of
 /// it, else more steps (with the stall rules of the state-space refinement). The coefficients
 /// stay the variables, so every re-solve starts from the previous primal-dual solution

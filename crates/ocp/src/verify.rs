@@ -408,9 +408,10 @@ pub struct RefineRound {
 /// A solved and verified plan.
 #[derive(Debug)]
 pub struct AdmissiblePlan {
-    /// The final problem (with the refined check points).
+    /// The final problem (with the refined check points; after a failed round, the one before
+    /// it).
     pub problem: SplineProblem,
-    /// The final solve.
+    /// The final solve (after a failed round, the last solved one).
     pub result: SolveResult,
     /// The verifier's report on the final solution.
     pub report: VerificationReport,
@@ -556,6 +557,7 @@ pub fn refine_admissible(
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan> {
     settings.validate()?;
+    check_result(&problem, &result)?;
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
@@ -633,6 +635,28 @@ pub fn refine_admissible(
         problem = next;
         result = next_result;
     }
+}
+
+/// `result` has the sizes of `problem`'s variables and rows (a result of another problem is an
+/// error, not an index out of range).
+pub(crate) fn check_result<P: Problem>(problem: &P, result: &SolveResult) -> Result<()> {
+    for (what, got, expected) in [
+        ("result.w", result.w.len(), problem.num_variables()),
+        (
+            "result.lambda",
+            result.lambda.len(),
+            problem.num_constraints(),
+        ),
+    ] {
+        if got != expected {
+            return Err(OcpError::DimensionMismatch {
+                what,
+                expected,
+                got,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The re-solve of a refinement round: from `warm`, and when that fails once more from its

@@ -209,8 +209,23 @@ fn a_failed_refinement_round_keeps_the_solved_plan() {
     assert!(failed.cold_retry && failed.added_check_points > 0);
     // the returned plan is the solved one, with its problem
     assert_eq!(plan.result.status, SolveStatus::Solved);
-    assert_eq!((plan.result.w, plan.result.objective), (w, j));
+    assert_eq!((plan.result.w.clone(), plan.result.objective), (w, j));
     assert_eq!(plan.problem.check_points().len(), nch);
+    // a result of another problem (more check points, more rows) is refused, not indexed
+    let mut spec = plan.problem.spec().clone();
+    spec.extra_check_points.extend([0.1, 0.2]);
+    let other = bahn_ocp::SplineProblem::new(spec).unwrap();
+    let e = bahn_ocp::refine_admissible(other, plan.result, &Default::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            bahn_ocp::OcpError::DimensionMismatch {
+                what: "result.lambda",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 /// `Jᵀ v` formed from the Jacobian's entries.

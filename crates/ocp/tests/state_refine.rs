@@ -471,3 +471,36 @@ fn loose_solves_are_tightened_when_their_defects_dominate() {
         }
     }
 }
+
+/// An input excess left by a loose solve at instants that are checked already: the refinement
+/// tightens the solve instead of stopping, and goes on with the integration error
+/// (reviewer's case: cosine series of 4 terms, limits [−3, 2.6] on 334 check points, tol 1e-3).
+#[test]
+fn single_shooting_input_excess_at_checked_instants_tightens() {
+    let mut s = SingleShootingSpec::new(
+        DoubleIntegrator,
+        InputBasis::CosineSeries { terms: 4 },
+        1.0,
+        10,
+    );
+    s.initial_state = vec![0.0, 0.0];
+    s.terminal_state = vec![(1, 2.0)];
+    (s.input_lower, s.input_upper, s.check_points) = (vec![-3.0], vec![2.6], 334);
+    let loose = Settings {
+        tol: 1e-3,
+        constr_viol_tol: 1e-3,
+        ..Default::default()
+    };
+    let p = SingleShootingProblem::new(s).unwrap();
+    let r = Solver::new(&p, loose.clone()).unwrap().solve(&p);
+    let settings = RefineSettings {
+        solver: loose,
+        ..Default::default()
+    };
+    let plan = refine_admissible_single_shooting(p, r, &settings).unwrap();
+    assert!(plan.is_admissible(), "{:?} {:?}", plan.history, plan.report);
+    let kinds =
+        |f: fn(&StateRefinement) -> bool| plan.history.iter().filter(|r| f(&r.change)).count();
+    assert!(kinds(|c| matches!(c, StateRefinement::Tolerance { .. })) >= 1);
+    assert!(kinds(|c| matches!(c, StateRefinement::Substeps { .. })) >= 1);
+}
