@@ -470,7 +470,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
 /// A refined plan in a row's details: admissible, the rounds (each change and what started it),
 /// the work, `size` (intervals or RK4 steps of the final problem), the objective and the final
 /// verifier report.
-fn refined_details<P>(plan: &bahn_ocp::AdmissibleStatePlan<P>, size: usize) -> serde_json::Value {
+fn refined_details<P>(plan: &bahn_ocp::AdmissiblePlan<P>, size: usize) -> serde_json::Value {
     let history: Vec<String> = plan
         .history
         .iter()

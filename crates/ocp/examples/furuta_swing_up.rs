@@ -11,7 +11,7 @@ use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Settings, Solver};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::{
-    AdmissibleStatePlan, RefineSettings, RobotStateSpace, RunningCost, SingleShootingProblem,
+    AdmissiblePlan, RefineSettings, RobotStateSpace, RunningCost, SingleShootingProblem,
     VerificationReport, VerifySettings, refine_admissible_single_shooting,
     refine_admissible_state_space, verify_single_shooting, verify_state_space,
 };
@@ -124,7 +124,7 @@ fn refined_single(
 }
 
 /// A refined plan: admissible or not, the work, each round and the final report.
-fn print_refined<P>(plan: &AdmissibleStatePlan<P>) {
+fn print_refined<P>(plan: &AdmissiblePlan<P>) {
     println!(
         "  refined: admissible {}, {} rounds, {} iterations, {:.0} ms, objective {:.10}",
         plan.is_admissible(),

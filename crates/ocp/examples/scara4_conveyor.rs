@@ -68,11 +68,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         for (k, round) in plan.history.iter().enumerate() {
             println!(
-                "    round {}: worst {} {:+.2e}, {} check points added, {} iterations, {:?}, objective {:.6}",
+                "    round {}: worst {} {:+.2e}, {:?}, {} iterations, {:?}, objective {:.6}",
                 k + 1,
                 round.worst.kind,
                 round.worst.worst,
-                round.added_check_points,
+                round.change,
                 round.iterations,
                 round.status,
                 round.objective

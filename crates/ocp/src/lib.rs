@@ -70,13 +70,13 @@ pub use spline::{
     Objective, PointConstraint, SplineGrid, SplineProblem, SplineSpec,
 };
 pub use state_refine::{
-    AdmissibleStatePlan, StateRefineRound, StateRefinement, refine_admissible_single_shooting,
-    refine_admissible_state_space, solve_admissible_single_shooting, solve_admissible_state_space,
+    refine_admissible_single_shooting, refine_admissible_state_space,
+    solve_admissible_single_shooting, solve_admissible_state_space,
 };
 pub use state_trajectory::{StateTrajectory, verify_single_shooting, verify_state_space};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{
-    AdmissiblePlan, RefineRound, RefineSettings, VerificationReport, VerifySettings, Violation,
-    refine_admissible, solve_admissible, verify,
+    AdmissiblePlan, RefineRound, RefineSettings, Refinement, VerificationReport, VerifySettings,
+    Violation, refine_admissible, solve_admissible, verify,
 };

@@ -47,137 +47,16 @@ use crate::single::{SingleShootingProblem, SingleShootingSpec};
 use crate::state_trajectory::{verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
-    RefineSettings, VerificationReport, Violation, check_result, relative_excess, violated_points,
-    warm_resolve,
+    AdmissiblePlan, RefineRound, RefineSettings, Refinement, VerificationReport, check_result,
+    relative_excess, violated_points, warm_resolve,
 };
 
-/// What one refinement round of [`refine_admissible_state_space`] or
-/// [`refine_admissible_single_shooting`] changed.
-///
-/// ```
-/// let c = bahn_ocp::StateRefinement::Substeps { from: 4, to: 8 };
-/// assert!(matches!(c, bahn_ocp::StateRefinement::Substeps { to: 8, .. }));
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum StateRefinement {
-    /// RK4 steps per multiple-shooting interval, or single shooting's RK4 steps in all.
-    Substeps {
-        /// Before the round.
-        from: usize,
-        /// After the round.
-        to: usize,
-    },
-    /// Number of intervals `N`.
-    Intervals {
-        /// Before the round.
-        from: usize,
-        /// After the round.
-        to: usize,
-    },
-    /// Single shooting's input check points, counted with the extra ones (the old ones stay,
-    /// new ones are added where the limits are exceeded).
-    CheckPoints {
-        /// Before the round.
-        from: usize,
-        /// After the round.
-        to: usize,
-    },
-    /// The solver's tolerances ([`bahn_nlp::Settings::tol`] and
-    /// [`bahn_nlp::Settings::constr_viol_tol`]), a hundredfold tighter: the defects left
-    /// within the solver's tolerance, amplified along an unstable open loop, miss the terminal
-    /// conditions (the transcription itself is accurate enough).
-    Tolerance {
-        /// `tol` before the round.
-        from: f64,
-        /// `tol` after the round.
-        to: f64,
-    },
-}
-
-/// The tightest solver tolerance a [`StateRefinement::Tolerance`] round asks for.
+/// The tightest solver tolerance a [`Refinement::Tolerance`] round asks for.
 const MIN_TOL: f64 = 1e-13;
-
-/// One refinement round of [`refine_admissible_state_space`] or
-/// [`refine_admissible_single_shooting`]: what started it, what it changed and what its
-/// re-solve did.
-///
-/// ```
-/// use bahn_ocp::{StateRefineRound, StateRefinement, Violation};
-/// let r = StateRefineRound {
-///     worst: Violation { kind: "terminal".into(), worst: 0.04, time: 2.6, index: 3 },
-///     change: StateRefinement::Substeps { from: 4, to: 8 },
-///     iterations: 5, status: bahn_nlp::SolveStatus::Solved, objective: 0.0297, cold_retry: false,
-/// };
-/// assert!(r.worst.worst > 0.0); // a round starts from a violated plan
-/// ```
-#[derive(Clone, Debug, PartialEq)]
-pub struct StateRefineRound {
-    /// The largest violation of the plan before the round.
-    pub worst: Violation,
-    /// The change of the transcription.
-    pub change: StateRefinement,
-    /// Solver iterations of the round (both attempts when it retried).
-    pub iterations: usize,
-    /// Status of the round's final solve.
-    pub status: SolveStatus,
-    /// Objective after the round.
-    pub objective: f64,
-    /// The warm re-solve failed and the round retried from the same primal point with fresh
-    /// multipliers and the default barrier.
-    pub cold_retry: bool,
-}
-
-/// A solved and verified state-space plan: `P` is a [`StateSpaceProblem`] or a
-/// [`SingleShootingProblem`].
-#[derive(Debug)]
-pub struct AdmissibleStatePlan<P> {
-    /// The final problem (with the refined transcription; after a failed round, the one before
-    /// it).
-    pub problem: P,
-    /// The final solve (after a failed round, the last solved one).
-    pub result: SolveResult,
-    /// The verifier's report on the final solution.
-    pub report: VerificationReport,
-    /// Refinement rounds (re-solves after the first solve).
-    pub rounds: usize,
-    /// One entry per refinement round, in order.
-    pub history: Vec<StateRefineRound>,
-    /// Solver iterations summed over all solves, the first one included.
-    pub total_iterations: usize,
-    /// Wall time of all solves (s), the first one included.
-    pub solve_time: f64,
-}
-
-impl<P> AdmissibleStatePlan<P> {
-    /// Solved and verified: the only state in which a plan may be used as admissible.
-    ///
-    /// ```
-    /// # use bahn_ocp::*;
-    /// # #[derive(Clone, Debug)] struct DoubleIntegrator;
-    /// # impl StateSpace for DoubleIntegrator {
-    /// #     type Scratch<S: nalgebra::RealField + Copy> = ();
-    /// #     fn num_states(&self) -> usize { 2 }
-    /// #     fn num_inputs(&self) -> usize { 1 }
-    /// #     fn scratch<S: nalgebra::RealField + Copy>(&self) {}
-    /// #     fn rhs<S: nalgebra::RealField + Copy>(&self, _: &mut (), x: &[S], u: &[S], xd: &mut [S]) { xd[0] = x[1]; xd[1] = u[0]; }
-    /// # }
-    /// let mut spec = StateSpaceSpec::new(DoubleIntegrator, StateTranscription::HermiteSimpson, 10, Duration::Fixed(1.0));
-    /// spec.initial_state = vec![0.0, 0.0];
-    /// spec.terminal_state = vec![(0, 1.0), (1, 0.0)];
-    /// spec.input_weight = 1.0;
-    /// let plan = solve_admissible_state_space(spec, None, &RefineSettings::default())?;
-    /// // Hermite–Simpson integrates the optimum x = 3t² − 2t³ exactly: nothing to refine
-    /// assert!(plan.is_admissible() && plan.rounds == 0);
-    /// # Ok::<(), bahn_ocp::OcpError>(())
-    /// ```
-    pub fn is_admissible(&self) -> bool {
-        matches!(self.result.status, SolveStatus::Solved) && self.report.admissible
-    }
-}
 
 /// Solves `spec` (from `initial` variables, or the problem's own initial point), then
 /// [`refine_admissible_state_space`]. The result says honestly whether the plan is admissible
-/// ([`AdmissibleStatePlan::is_admissible`]); a failed solve is returned as such.
+/// ([`AdmissiblePlan::is_admissible`]); a failed solve is returned as such.
 ///
 /// # Errors
 /// Invalid specification or settings.
@@ -202,14 +81,14 @@ impl<P> AdmissibleStatePlan<P> {
 /// let plan = solve_admissible_state_space(spec, None, &settings)?;
 /// assert!(plan.is_admissible());
 /// assert!(plan.problem.spec().intervals > 5);
-/// assert!(matches!(plan.history[0].change, StateRefinement::Intervals { from: 5, to: 10 }));
+/// assert!(matches!(plan.history[0].change, Refinement::Intervals { from: 5, to: 10 }));
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
     spec: StateSpaceSpec<M>,
     initial: Option<&[f64]>,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<StateSpaceProblem<M>>> {
+) -> Result<AdmissiblePlan<StateSpaceProblem<M>>> {
     solve_and_refine(StateSpaceProblem::new(spec)?, initial, settings)
 }
 
@@ -222,11 +101,11 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
 /// [`RefineSettings::max_substeps`] and [`RefineSettings::max_intervals`], or after
 /// [`RefineSettings::max_rounds`]. When a re-solve fails, the last solved plan is returned
 /// (nothing computed is lost) with the failed round as the last entry of
-/// [`AdmissibleStatePlan::history`]. [`AdmissibleStatePlan::is_admissible`] tells whether the
+/// [`AdmissiblePlan::history`]. [`AdmissiblePlan::is_admissible`] tells whether the
 /// plan passed, and the history what each round did. With [`RefineSettings::refine`] `false`
 /// the plan is only verified.
 ///
-/// The rounds of a failed re-solve are counted in [`AdmissibleStatePlan::rounds`]; the plan's
+/// The rounds of a failed re-solve are counted in [`AdmissiblePlan::rounds`]; the plan's
 /// `problem` and `result` are then those before it.
 ///
 /// # Errors
@@ -258,7 +137,7 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
     problem: StateSpaceProblem<M>,
     result: SolveResult,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<StateSpaceProblem<M>>> {
+) -> Result<AdmissiblePlan<StateSpaceProblem<M>>> {
     refine_plan(problem, result, settings)
 }
 
@@ -274,14 +153,14 @@ trait Refinable: Problem + Sized {
         report: &VerificationReport,
         settings: &RefineSettings,
         tol: f64,
-        history: &[StateRefineRound],
-    ) -> Option<StateRefinement>;
+        history: &[RefineRound],
+    ) -> Option<Refinement>;
     /// [`StateSpaceProblem::set_initial_point`] or [`SingleShootingProblem::set_initial_point`].
     fn set_start(&mut self, w: &[f64]) -> Result<()>;
     /// The refined problem and the start of its re-solve from `result`.
     fn refined(
         &self,
-        change: StateRefinement,
+        change: Refinement,
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)>;
@@ -293,7 +172,7 @@ fn solve_and_refine<P: Refinable>(
     mut problem: P,
     initial: Option<&[f64]>,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<P>> {
+) -> Result<AdmissiblePlan<P>> {
     settings.validate()?;
     if let Some(w0) = initial {
         problem.set_start(w0)?;
@@ -308,7 +187,7 @@ fn refine_plan<P: Refinable>(
     mut problem: P,
     mut result: SolveResult,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<P>> {
+) -> Result<AdmissiblePlan<P>> {
     settings.validate()?;
     check_result(&problem, &result)?;
     let mut total_iterations = result.iterations;
@@ -328,7 +207,7 @@ fn refine_plan<P: Refinable>(
             problem.next_change(&result.w, &report, settings, solver_settings.tol, &history)
         };
         let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
-            return Ok(AdmissibleStatePlan {
+            return Ok(AdmissiblePlan {
                 problem,
                 result,
                 report,
@@ -338,7 +217,7 @@ fn refine_plan<P: Refinable>(
                 solve_time,
             });
         };
-        if let StateRefinement::Tolerance { to, .. } = change {
+        if let Refinement::Tolerance { to, .. } = change {
             solver_settings.tol = to;
             solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
         }
@@ -348,7 +227,7 @@ fn refine_plan<P: Refinable>(
         })?;
         solve_time += time;
         total_iterations += iterations;
-        history.push(StateRefineRound {
+        history.push(RefineRound {
             worst,
             change,
             iterations,
@@ -359,7 +238,7 @@ fn refine_plan<P: Refinable>(
         if next_result.status != SolveStatus::Solved {
             // nothing computed is lost: the last solved plan, with the failed round in the
             // history
-            return Ok(AdmissibleStatePlan {
+            return Ok(AdmissiblePlan {
                 problem,
                 result,
                 report,
@@ -384,8 +263,8 @@ fn worst_of(report: &VerificationReport, kind: &str) -> f64 {
 }
 
 /// The tightening round after a solve with tolerance `tol` (`None` at [`MIN_TOL`]).
-fn tighter(tol: f64) -> Option<StateRefinement> {
-    (tol > MIN_TOL).then(|| StateRefinement::Tolerance {
+fn tighter(tol: f64) -> Option<Refinement> {
+    (tol > MIN_TOL).then(|| Refinement::Tolerance {
         from: tol,
         to: (tol * 1e-2).max(MIN_TOL),
     })
@@ -398,11 +277,11 @@ fn tighter(tol: f64) -> Option<StateRefinement> {
 /// did not halve it is followed by a tightening.
 fn terminal_change(
     defects_first: bool,
-    tighter: Option<StateRefinement>,
-    finer: Option<StateRefinement>,
-    history: &[StateRefineRound],
+    tighter: Option<Refinement>,
+    finer: Option<Refinement>,
+    history: &[RefineRound],
     miss: f64,
-) -> Option<StateRefinement> {
+) -> Option<Refinement> {
     let after = |i: usize| match history.get(i + 1) {
         Some(r) if r.worst.kind == "terminal" => r.worst.worst,
         Some(_) => f64::NEG_INFINITY,
@@ -412,8 +291,7 @@ fn terminal_change(
         let r = &history[i];
         r.worst.kind == "terminal" && after(i) > 0.5 * r.worst.worst
     };
-    let is_tightening =
-        |r: &StateRefineRound| matches!(r.change, StateRefinement::Tolerance { .. });
+    let is_tightening = |r: &RefineRound| matches!(r.change, Refinement::Tolerance { .. });
     // the ban holds until a later round halves the miss (the defects may dominate again)
     let tightening_stalled = history
         .iter()
@@ -444,14 +322,14 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
         report: &VerificationReport,
         settings: &RefineSettings,
         tol: f64,
-        history: &[StateRefineRound],
-    ) -> Option<StateRefinement> {
+        history: &[RefineRound],
+    ) -> Option<Refinement> {
         next_refinement(self, w, report, settings, tol, history)
     }
 
     fn refined(
         &self,
-        change: StateRefinement,
+        change: Refinement,
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)> {
@@ -459,11 +337,11 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
         // same variables and rows: the whole primal-dual point carries over
         let same_rows = || WarmStart::from_result(result, Some(settings.warm_mu));
         Ok(match change {
-            StateRefinement::Substeps { to, .. } => {
+            Refinement::Substeps { to, .. } => {
                 spec.transcription = StateTranscription::MultipleShooting { substeps: to };
                 (StateSpaceProblem::new(spec)?, same_rows())
             }
-            StateRefinement::Intervals { to, .. } => {
+            Refinement::Intervals { to, .. } => {
                 spec.zero_inputs = doubled_zero_inputs(&spec);
                 spec.intervals = to;
                 let next = StateSpaceProblem::new(spec)?;
@@ -475,7 +353,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
                 };
                 (next, warm)
             }
-            StateRefinement::Tolerance { .. } | StateRefinement::CheckPoints { .. } => {
+            Refinement::Tolerance { .. } | Refinement::CheckPoints { .. } => {
                 (StateSpaceProblem::new(spec)?, same_rows())
             }
         })
@@ -497,8 +375,8 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         report: &VerificationReport,
         settings: &RefineSettings,
         tol: f64,
-        history: &[StateRefineRound],
-    ) -> Option<StateRefinement> {
+        history: &[RefineRound],
+    ) -> Option<Refinement> {
         let spec = self.spec();
         let worst = |kind: &str| worst_of(report, kind);
         let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
@@ -506,7 +384,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
             let from = spec.check_points + spec.extra_check_points.len();
             let added = new_check_points(self, a, settings).len();
             if added > 0 && from + added <= settings.max_intervals {
-                return Some(StateRefinement::CheckPoints {
+                return Some(Refinement::CheckPoints {
                     from,
                     to: from + added,
                 });
@@ -520,7 +398,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         }
         let steps = spec.steps;
         let cap = settings.max_intervals.saturating_mul(settings.max_substeps);
-        let finer = (steps.saturating_mul(2) <= cap).then_some(StateRefinement::Substeps {
+        let finer = (steps.saturating_mul(2) <= cap).then_some(Refinement::Substeps {
             from: steps,
             to: 2 * steps,
         });
@@ -549,15 +427,15 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
 
     fn refined(
         &self,
-        change: StateRefinement,
+        change: Refinement,
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)> {
         let mut spec = self.spec().clone();
         let mut warm = WarmStart::from_result(result, Some(settings.warm_mu));
         match change {
-            StateRefinement::Substeps { to, .. } => spec.steps = to,
-            StateRefinement::CheckPoints { .. } => {
+            Refinement::Substeps { to, .. } => spec.steps = to,
+            Refinement::CheckPoints { .. } => {
                 // rows: the terminal conditions, then (check point, input), the new check
                 // points last (their multipliers start at 0)
                 let added = new_check_points(self, &result.w, settings);
@@ -567,7 +445,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
                 warm.lambda = Some(lambda);
                 spec.extra_check_points.extend(added);
             }
-            StateRefinement::Intervals { .. } | StateRefinement::Tolerance { .. } => {}
+            Refinement::Intervals { .. } | Refinement::Tolerance { .. } => {}
         }
         Ok((SingleShootingProblem::new(spec)?, warm))
     }
@@ -635,7 +513,7 @@ fn new_check_points<M: StateSpace + 'static>(
 /// spec.terminal_state = vec![(1, 2.0)];
 /// let plan = solve_admissible_single_shooting(spec, None, &RefineSettings::default())?;
 /// assert!(plan.is_admissible());
-/// assert_eq!(plan.history[0].change, StateRefinement::Substeps { from: 10, to: 20 });
+/// assert_eq!(plan.history[0].change, Refinement::Substeps { from: 10, to: 20 });
 /// assert!((plan.result.w[0] - 2.0).abs() < 1e-6);
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
@@ -643,7 +521,7 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
     spec: SingleShootingSpec<M>,
     initial: Option<&[f64]>,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<SingleShootingProblem<M>>> {
+) -> Result<AdmissiblePlan<SingleShootingProblem<M>>> {
     solve_and_refine(SingleShootingProblem::new(spec)?, initial, settings)
 }
 
@@ -651,7 +529,7 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
 /// [`verify_single_shooting`] and refines until it passes, one change per round. Input limits
 /// exceeded between the check points: check instants added at each violated arc's largest
 /// excess, its ends and every fourth grid instant between
-/// ([`SingleShootingSpec::extra_check_points`], [`StateRefinement::CheckPoints`]; at most
+/// ([`SingleShootingSpec::extra_check_points`], [`Refinement::CheckPoints`]; at most
 /// [`RefineSettings::max_intervals`] check points), or a tighter solve when every violated
 /// instant is checked already (the excess is the solver's; beyond the cap the other kinds are
 /// refined as if the input limits held); integration error: twice the RK4 steps (at most `max_intervals · max_substeps`); an open-loop terminal
@@ -684,7 +562,7 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
 /// let result = bahn_nlp::Solver::new(&problem, Default::default())?.solve(&problem);
 /// let plan = refine_admissible_single_shooting(problem, result, &RefineSettings::default())?;
 /// assert!(plan.is_admissible());
-/// assert!(matches!(plan.history[0].change, StateRefinement::CheckPoints { from: 2, .. }));
+/// assert!(matches!(plan.history[0].change, Refinement::CheckPoints { from: 2, .. }));
 /// assert!(!plan.problem.spec().extra_check_points.is_empty());
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
@@ -692,7 +570,7 @@ pub fn refine_admissible_single_shooting<M: StateSpace + Clone + 'static>(
     problem: SingleShootingProblem<M>,
     result: SolveResult,
     settings: &RefineSettings,
-) -> Result<AdmissibleStatePlan<SingleShootingProblem<M>>> {
+) -> Result<AdmissiblePlan<SingleShootingProblem<M>>> {
     refine_plan(problem, result, settings)
 }
 
@@ -705,21 +583,21 @@ fn next_refinement<M: StateSpace + 'static>(
     report: &VerificationReport,
     settings: &RefineSettings,
     tol: f64,
-    history: &[StateRefineRound],
-) -> Option<StateRefinement> {
+    history: &[RefineRound],
+) -> Option<Refinement> {
     let spec = problem.spec();
     let worst = |kind: &str| worst_of(report, kind);
     let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
     let n = spec.intervals;
     let intervals = (n.saturating_mul(2) <= settings.max_intervals)
-        .then_some(StateRefinement::Intervals { from: n, to: 2 * n });
+        .then_some(Refinement::Intervals { from: n, to: 2 * n });
     if exceeded("state") {
         return intervals;
     }
     let finer = match spec.transcription {
         StateTranscription::MultipleShooting { substeps } => (substeps.saturating_mul(2)
             <= settings.max_substeps)
-            .then_some(StateRefinement::Substeps {
+            .then_some(Refinement::Substeps {
                 from: substeps,
                 to: 2 * substeps,
             })

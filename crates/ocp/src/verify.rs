@@ -377,14 +377,60 @@ impl RefineSettings {
     }
 }
 
-/// One refinement round of [`refine_admissible`]: what started it and what its re-solve did.
+/// What one refinement round changed: [`refine_admissible`] adds check points,
+/// [`crate::refine_admissible_state_space`] and [`crate::refine_admissible_single_shooting`]
+/// refine the transcription or the solve.
 ///
 /// ```
-/// use bahn_ocp::{RefineRound, Violation};
+/// let c = bahn_ocp::Refinement::Substeps { from: 4, to: 8 };
+/// assert!(matches!(c, bahn_ocp::Refinement::Substeps { to: 8, .. }));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Refinement {
+    /// RK4 steps per multiple-shooting interval, or single shooting's RK4 steps in all.
+    Substeps {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// Number of intervals `N`.
+    Intervals {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// Check points (a spline plan's, or single shooting's input check instants), counted with
+    /// the extra ones: the old ones stay, new ones are added where the limits are exceeded.
+    CheckPoints {
+        /// Before the round.
+        from: usize,
+        /// After the round.
+        to: usize,
+    },
+    /// The solver's tolerances ([`bahn_nlp::Settings::tol`] and
+    /// [`bahn_nlp::Settings::constr_viol_tol`]), a hundredfold tighter: the defects left
+    /// within the solver's tolerance, amplified along an unstable open loop, miss the terminal
+    /// conditions (the transcription itself is accurate enough).
+    Tolerance {
+        /// `tol` before the round.
+        from: f64,
+        /// `tol` after the round.
+        to: f64,
+    },
+}
+
+/// One refinement round of [`refine_admissible`], [`crate::refine_admissible_state_space`] or
+/// [`crate::refine_admissible_single_shooting`]: what started it, what it changed and what its
+/// re-solve did.
+///
+/// ```
+/// use bahn_ocp::{RefineRound, Refinement, Violation};
 /// let r = RefineRound {
 ///     worst: Violation { kind: "path MotorTorque".into(), worst: 0.02, time: 0.1, index: 1 },
-///     added_check_points: 12, iterations: 30, status: bahn_nlp::SolveStatus::Solved,
-///     objective: 0.29, cold_retry: false,
+///     change: Refinement::CheckPoints { from: 40, to: 52 },
+///     iterations: 30, status: bahn_nlp::SolveStatus::Solved, objective: 0.29, cold_retry: false,
 /// };
 /// assert!(r.worst.worst > 0.0); // a round starts from a violated plan
 /// ```
@@ -392,8 +438,8 @@ impl RefineSettings {
 pub struct RefineRound {
     /// The largest violation of the plan before the round.
     pub worst: Violation,
-    /// Check points added in this round.
-    pub added_check_points: usize,
+    /// What the round changed.
+    pub change: Refinement,
     /// Solver iterations of the round (both attempts when it retried).
     pub iterations: usize,
     /// Status of the round's final solve.
@@ -405,12 +451,14 @@ pub struct RefineRound {
     pub cold_retry: bool,
 }
 
-/// A solved and verified plan.
+/// A solved and verified plan: `P` is the final problem, a [`SplineProblem`] (the default,
+/// from [`solve_admissible`] and [`refine_admissible`]), a [`crate::StateSpaceProblem`] or a
+/// [`crate::SingleShootingProblem`].
 #[derive(Debug)]
-pub struct AdmissiblePlan {
-    /// The final problem (with the refined check points; after a failed round, the one before
-    /// it).
-    pub problem: SplineProblem,
+pub struct AdmissiblePlan<P = SplineProblem> {
+    /// The final problem (with the refined check points or transcription; after a failed
+    /// round, the one before it).
+    pub problem: P,
     /// The final solve (after a failed round, the last solved one).
     pub result: SolveResult,
     /// The verifier's report on the final solution.
@@ -425,7 +473,7 @@ pub struct AdmissiblePlan {
     pub solve_time: f64,
 }
 
-impl AdmissiblePlan {
+impl<P> AdmissiblePlan<P> {
     /// Solved and verified: the only state in which a plan may be used as admissible.
     ///
     /// ```
@@ -441,7 +489,9 @@ impl AdmissiblePlan {
     pub fn is_admissible(&self) -> bool {
         matches!(self.result.status, SolveStatus::Solved) && self.report.admissible
     }
+}
 
+impl AdmissiblePlan<SplineProblem> {
     /// The planned trajectory.
     ///
     /// ```
@@ -614,7 +664,10 @@ pub fn refine_admissible(
         total_iterations += iterations;
         history.push(RefineRound {
             worst,
-            added_check_points: added.len(),
+            change: Refinement::CheckPoints {
+                from: old_nch,
+                to: old_nch + added.len(),
+            },
             iterations,
             status: next_result.status,
             objective: next_result.objective,

@@ -167,7 +167,7 @@ fn refine_admissible_continues_from_the_solved_plan() {
         h.iter()
             .all(|r| r.worst.worst > settings.verify.tolerance && !r.cold_retry)
     );
-    let added: usize = h.iter().map(|r| r.added_check_points).sum();
+    let added: usize = h.iter().map(|r| added_check_points(&r.change)).sum();
     assert_eq!(plan.problem.check_points().len(), nch + added);
     let its: usize = h.iter().map(|r| r.iterations).sum();
     assert_eq!(plan.total_iterations, raw_iterations + its);
@@ -206,7 +206,7 @@ fn a_failed_refinement_round_keeps_the_solved_plan() {
     assert_eq!(plan.rounds, 1);
     let failed = &plan.history[0];
     assert_ne!(failed.status, SolveStatus::Solved);
-    assert!(failed.cold_retry && failed.added_check_points > 0);
+    assert!(failed.cold_retry && added_check_points(&failed.change) > 0);
     // the returned plan is the solved one, with its problem
     assert_eq!(plan.result.status, SolveStatus::Solved);
     assert_eq!((plan.result.w.clone(), plan.result.objective), (w, j));
@@ -280,5 +280,13 @@ fn jacobian_transpose_product_equals_the_jacobian_entries() {
                 "variable {k}: {a} vs {b} (scale {scale})"
             );
         }
+    }
+}
+
+/// Check points a spline refinement round added.
+fn added_check_points(change: &bahn_ocp::Refinement) -> usize {
+    match *change {
+        bahn_ocp::Refinement::CheckPoints { from, to } => to - from,
+        other => panic!("a spline round adds check points, not {other:?}"),
     }
 }

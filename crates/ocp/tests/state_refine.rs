@@ -76,7 +76,7 @@ fn state_bound_between_the_nodes_doubles_the_intervals() {
         assert!(plan.rounds >= 1);
         assert!(matches!(
             plan.history[0].change,
-            StateRefinement::Intervals { from: 7, to: 14 }
+            Refinement::Intervals { from: 7, to: 14 }
         ));
         assert_eq!(plan.history[0].worst.kind, "state");
         let n = plan.problem.spec().intervals;
@@ -127,10 +127,7 @@ fn collocation_integration_error_doubles_the_intervals() {
         assert!(dynamics.unwrap().worst <= 1e-4);
         let mut n = 5;
         for round in &plan.history {
-            assert_eq!(
-                round.change,
-                StateRefinement::Intervals { from: n, to: 2 * n }
-            );
+            assert_eq!(round.change, Refinement::Intervals { from: n, to: 2 * n });
             assert_eq!(round.status, SolveStatus::Solved);
             n *= 2;
         }
@@ -249,12 +246,12 @@ fn furuta_multiple_shooting_refines_to_an_admissible_swing_up() {
     // finer steps first, on the same variables; a tightened solve once finer steps stall
     assert_eq!(
         plan.history[0].change,
-        StateRefinement::Substeps { from: 4, to: 8 }
+        Refinement::Substeps { from: 4, to: 8 }
     );
     assert!(
         plan.history
             .iter()
-            .any(|r| matches!(r.change, StateRefinement::Tolerance { .. }))
+            .any(|r| matches!(r.change, Refinement::Tolerance { .. }))
     );
     assert!(plan.history.iter().all(|r| r.status == SolveStatus::Solved));
     assert_eq!(plan.problem.spec().intervals, 100);
@@ -277,7 +274,7 @@ fn furuta_multiple_shooting_refines_to_an_admissible_swing_up() {
     let same_rows: usize = plan
         .history
         .iter()
-        .filter(|r| !matches!(r.change, StateRefinement::Intervals { .. }))
+        .filter(|r| !matches!(r.change, Refinement::Intervals { .. }))
         .map(|r| r.iterations)
         .sum();
     assert!(same_rows <= 20, "{:?}", plan.history);
@@ -306,7 +303,7 @@ fn furuta_single_shooting_refines_to_admissible_plans() {
         assert!(plan.is_admissible(), "{:?}", plan.report);
         assert_eq!(
             plan.history.iter().map(|r| r.change).collect::<Vec<_>>(),
-            vec![StateRefinement::Substeps {
+            vec![Refinement::Substeps {
                 from: 1000,
                 to: 2000
             }]
@@ -329,7 +326,7 @@ fn furuta_single_shooting_refines_to_admissible_plans() {
     assert!(plan.is_admissible(), "{:?}", plan.report);
     assert!(matches!(
         plan.history[0].change,
-        StateRefinement::CheckPoints { from: 2, .. }
+        Refinement::CheckPoints { from: 2, .. }
     ));
     let input = plan.report.violations.iter().find(|v| v.kind == "input");
     assert!(input.unwrap().worst <= 1e-6);
@@ -444,9 +441,9 @@ fn loose_solves_are_tightened_when_their_defects_dominate() {
         constr_viol_tol: 1e-4,
         ..Default::default()
     };
-    let tightenings = |h: &[StateRefineRound]| {
+    let tightenings = |h: &[RefineRound]| {
         h.iter()
-            .filter(|r| matches!(r.change, StateRefinement::Tolerance { .. }))
+            .filter(|r| matches!(r.change, Refinement::Tolerance { .. }))
             .count()
     };
     for (choice, cap) in [
@@ -499,8 +496,7 @@ fn single_shooting_input_excess_at_checked_instants_tightens() {
     };
     let plan = refine_admissible_single_shooting(p, r, &settings).unwrap();
     assert!(plan.is_admissible(), "{:?} {:?}", plan.history, plan.report);
-    let kinds =
-        |f: fn(&StateRefinement) -> bool| plan.history.iter().filter(|r| f(&r.change)).count();
-    assert!(kinds(|c| matches!(c, StateRefinement::Tolerance { .. })) >= 1);
-    assert!(kinds(|c| matches!(c, StateRefinement::Substeps { .. })) >= 1);
+    let kinds = |f: fn(&Refinement) -> bool| plan.history.iter().filter(|r| f(&r.change)).count();
+    assert!(kinds(|c| matches!(c, Refinement::Tolerance { .. })) >= 1);
+    assert!(kinds(|c| matches!(c, Refinement::Substeps { .. })) >= 1);
 }
