@@ -39,7 +39,7 @@
 //! 3200 intervals with a miss of 7.9e-5 (4.5e-5 at 12800) and trapezoidal collocation with one
 //! of about 6, both reported as not admissible.
 
-use bahn_nlp::{Problem, SolveResult, SolveStatus, Solver, WarmStart};
+use bahn_nlp::{Problem, SolveResult, WarmStart};
 
 use crate::error::Result;
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
@@ -47,8 +47,8 @@ use crate::single::{SingleShootingProblem, SingleShootingSpec};
 use crate::state_trajectory::{verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
-    AdmissiblePlan, RefineRound, RefineSettings, Refinement, VerificationReport, check_result,
-    relative_excess, violated_points, warm_resolve,
+    AdmissiblePlan, Refinable, RefineRound, RefineSettings, Refinement, VerificationReport,
+    refine_plan, relative_excess, solve_and_refine, violated_points,
 };
 
 /// The tightest solver tolerance a [`Refinement::Tolerance`] round asks for.
@@ -141,118 +141,6 @@ pub fn refine_admissible_state_space<M: StateSpace + Clone + 'static>(
     refine_plan(problem, result, settings)
 }
 
-/// A problem whose transcription [`refine_plan`] can refine.
-trait Refinable: Problem + Sized {
-    /// The verifier's report on `w`.
-    fn verify_plan(&self, w: &[f64], settings: &RefineSettings) -> Result<VerificationReport>;
-    /// The change for `report` on `w` (solved with the solver tolerance `tol`, after
-    /// `history`), `None` when none within the settings' caps addresses it.
-    fn next_change(
-        &self,
-        w: &[f64],
-        report: &VerificationReport,
-        settings: &RefineSettings,
-        tol: f64,
-        history: &[RefineRound],
-    ) -> Option<Refinement>;
-    /// [`StateSpaceProblem::set_initial_point`] or [`SingleShootingProblem::set_initial_point`].
-    fn set_start(&mut self, w: &[f64]) -> Result<()>;
-    /// The refined problem and the start of its re-solve from `result`.
-    fn refined(
-        &self,
-        change: Refinement,
-        result: &SolveResult,
-        settings: &RefineSettings,
-    ) -> Result<(Self, WarmStart)>;
-}
-
-/// Solves `problem` (from `initial`, or its own initial point) with the settings' solver, then
-/// [`refine_plan`].
-fn solve_and_refine<P: Refinable>(
-    mut problem: P,
-    initial: Option<&[f64]>,
-    settings: &RefineSettings,
-) -> Result<AdmissiblePlan<P>> {
-    settings.validate()?;
-    if let Some(w0) = initial {
-        problem.set_start(w0)?;
-    }
-    let result = Solver::new(&problem, settings.solver.clone())?.solve(&problem);
-    refine_plan(problem, result, settings)
-}
-
-/// The refinement loop of [`refine_admissible_state_space`] and
-/// [`refine_admissible_single_shooting`].
-fn refine_plan<P: Refinable>(
-    mut problem: P,
-    mut result: SolveResult,
-    settings: &RefineSettings,
-) -> Result<AdmissiblePlan<P>> {
-    settings.validate()?;
-    check_result(&problem, &result)?;
-    let mut total_iterations = result.iterations;
-    let mut solve_time = result.timings.total.as_secs_f64();
-    let mut history = Vec::new();
-    let mut solver_settings = settings.solver.clone();
-    loop {
-        let solved = matches!(result.status, SolveStatus::Solved);
-        let report = problem.verify_plan(&result.w, settings)?;
-        let change = if !solved
-            || report.admissible
-            || !settings.refine
-            || history.len() >= settings.max_rounds
-        {
-            None
-        } else {
-            problem.next_change(&result.w, &report, settings, solver_settings.tol, &history)
-        };
-        let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds: history.len(),
-                history,
-                total_iterations,
-                solve_time,
-            });
-        };
-        if let Refinement::Tolerance { to, .. } = change {
-            solver_settings.tol = to;
-            solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
-        }
-        let (next, warm) = problem.refined(change, &result, settings)?;
-        let (next_result, iterations, time, cold_retry) = warm_resolve(&next, &warm, || {
-            Ok(Solver::new(&next, solver_settings.clone())?)
-        })?;
-        solve_time += time;
-        total_iterations += iterations;
-        history.push(RefineRound {
-            worst,
-            change,
-            iterations,
-            status: next_result.status,
-            objective: next_result.objective,
-            cold_retry,
-        });
-        if next_result.status != SolveStatus::Solved {
-            // nothing computed is lost: the last solved plan, with the failed round in the
-            // history
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds: history.len(),
-                history,
-                total_iterations,
-                solve_time,
-            });
-        }
-        problem = next;
-        result = next_result;
-    }
-}
-
 /// The largest value of `kind` in `report` (−∞ when absent).
 fn worst_of(report: &VerificationReport, kind: &str) -> f64 {
     report
@@ -308,8 +196,14 @@ fn terminal_change(
 }
 
 impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
-    fn verify_plan(&self, w: &[f64], settings: &RefineSettings) -> Result<VerificationReport> {
-        verify_state_space(self, w, &settings.verify)
+    type Findings = ();
+
+    fn verify_plan(
+        &self,
+        w: &[f64],
+        settings: &RefineSettings,
+    ) -> Result<(VerificationReport, ())> {
+        Ok((verify_state_space(self, w, &settings.verify)?, ()))
     }
 
     fn set_start(&mut self, w: &[f64]) -> Result<()> {
@@ -319,7 +213,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
     fn next_change(
         &self,
         w: &[f64],
-        report: &VerificationReport,
+        (report, _): (&VerificationReport, &()),
         settings: &RefineSettings,
         tol: f64,
         history: &[RefineRound],
@@ -330,6 +224,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
     fn refined(
         &self,
         change: Refinement,
+        _: &(),
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)> {
@@ -361,8 +256,22 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
 }
 
 impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
-    fn verify_plan(&self, a: &[f64], settings: &RefineSettings) -> Result<VerificationReport> {
-        verify_single_shooting(self, a, &settings.verify)
+    /// New input check instants (s) where the limits are exceeded.
+    type Findings = Vec<f64>;
+
+    fn verify_plan(
+        &self,
+        a: &[f64],
+        settings: &RefineSettings,
+    ) -> Result<(VerificationReport, Vec<f64>)> {
+        let report = verify_single_shooting(self, a, &settings.verify)?;
+        let input = worst_of(&report, "input") > settings.verify.tolerance;
+        let added = if input {
+            new_check_points(self, a, settings)
+        } else {
+            Vec::new()
+        };
+        Ok((report, added))
     }
 
     fn set_start(&mut self, a: &[f64]) -> Result<()> {
@@ -372,7 +281,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
     fn next_change(
         &self,
         a: &[f64],
-        report: &VerificationReport,
+        (report, added): (&VerificationReport, &Vec<f64>),
         settings: &RefineSettings,
         tol: f64,
         history: &[RefineRound],
@@ -382,7 +291,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
         if exceeded("input") {
             let from = spec.check_points + spec.extra_check_points.len();
-            let added = new_check_points(self, a, settings).len();
+            let added = added.len();
             if added > 0 && from + added <= settings.max_intervals {
                 return Some(Refinement::CheckPoints {
                     from,
@@ -428,6 +337,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
     fn refined(
         &self,
         change: Refinement,
+        added: &Vec<f64>,
         result: &SolveResult,
         settings: &RefineSettings,
     ) -> Result<(Self, WarmStart)> {
@@ -438,12 +348,11 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
             Refinement::CheckPoints { .. } => {
                 // rows: the terminal conditions, then (check point, input), the new check
                 // points last (their multipliers start at 0)
-                let added = new_check_points(self, &result.w, settings);
                 let nu = spec.model.num_inputs();
                 let mut lambda = result.lambda.clone();
                 lambda.resize(lambda.len() + added.len() * nu, 0.0);
                 warm.lambda = Some(lambda);
-                spec.extra_check_points.extend(added);
+                spec.extra_check_points.extend_from_slice(added);
             }
             Refinement::Intervals { .. } | Refinement::Tolerance { .. } => {}
         }
@@ -798,6 +707,7 @@ fn resampled<M: StateSpace + 'static>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bahn_nlp::{SolveStatus, Solver};
     use crate::spline::Duration;
     use nalgebra::RealField;
 

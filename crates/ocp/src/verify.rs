@@ -562,14 +562,7 @@ pub fn solve_admissible(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan> {
-    settings.validate()?;
-    let mut problem = SplineProblem::new(spec)?;
-    if let Some(w0) = initial {
-        problem.set_initial_point(w0)?;
-    }
-    let mut solver = problem.solver(settings.solver.clone())?;
-    let result = solver.solve(&problem);
-    refine_admissible(problem, result, settings)
+    solve_and_refine(SplineProblem::new(spec)?, initial, settings)
 }
 
 /// Verifies a solution of `problem` and refines it until it is admissible on the verifier's
@@ -602,27 +595,28 @@ pub fn solve_admissible(
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn refine_admissible(
-    mut problem: SplineProblem,
-    mut result: SolveResult,
+    problem: SplineProblem,
+    result: SolveResult,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan> {
-    settings.validate()?;
-    check_result(&problem, &result)?;
-    let mut total_iterations = result.iterations;
-    let mut solve_time = result.timings.total.as_secs_f64();
-    let mut history = Vec::new();
-    loop {
-        let solved = matches!(result.status, SolveStatus::Solved);
-        let (report, profiles) = evaluate(&problem, &result.w, &settings.verify)?;
-        let done = !solved
-            || report.admissible
-            || !settings.refine
-            || history.len() >= settings.max_rounds;
-        let mut added = Vec::new();
-        if !done {
+    refine_plan(problem, result, settings)
+}
+
+impl Refinable for SplineProblem {
+    /// New check points (τ) where path limits are exceeded.
+    type Findings = Vec<f64>;
+
+    fn verify_plan(
+        &self,
+        w: &[f64],
+        settings: &RefineSettings,
+    ) -> Result<(VerificationReport, Vec<f64>)> {
+        let (report, profiles) = evaluate(self, w, &settings.verify)?;
+        let mut added: Vec<f64> = Vec::new();
+        if !report.admissible {
             for prof in &profiles.path {
                 for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance) {
-                    let known = problem
+                    let known = self
                         .check_points()
                         .iter()
                         .chain(&added)
@@ -633,48 +627,167 @@ pub fn refine_admissible(
                 }
             }
         }
-        // Done, or violations not addressable by check points (e.g. terminal rows). (A
-        // violated path profile always has a worst kind; `None` could not refine either.)
-        let worst = match report.worst() {
-            Some(v) if !added.is_empty() => v.clone(),
-            _ => {
-                return Ok(AdmissiblePlan {
-                    problem,
-                    result,
-                    report,
-                    rounds: history.len(),
-                    history,
-                    total_iterations,
-                    solve_time,
-                });
-            }
-        };
-        let mut spec = problem.spec().clone();
-        let old_nch = problem.check_points().len();
-        spec.extra_check_points.extend_from_slice(&added);
+        Ok((report, added))
+    }
+
+    fn next_change(
+        &self,
+        _w: &[f64],
+        (_, added): (&VerificationReport, &Vec<f64>),
+        _settings: &RefineSettings,
+        _tol: f64,
+        _history: &[RefineRound],
+    ) -> Option<Refinement> {
+        // violations that check points cannot address (terminal rows) end the refinement
+        let from = self.check_points().len();
+        (!added.is_empty()).then_some(Refinement::CheckPoints {
+            from,
+            to: from + added.len(),
+        })
+    }
+
+    fn set_start(&mut self, w: &[f64]) -> Result<()> {
+        self.set_initial_point(w)
+    }
+
+    fn new_solver(&self, settings: Settings) -> Result<bahn_nlp::Solver> {
+        self.solver(settings)
+    }
+
+    fn refined(
+        &self,
+        _change: Refinement,
+        added: &Vec<f64>,
+        result: &SolveResult,
+        settings: &RefineSettings,
+    ) -> Result<(Self, WarmStart)> {
+        let mut spec = self.spec().clone();
+        let old_nch = self.check_points().len();
+        spec.extra_check_points.extend_from_slice(added);
         let next = SplineProblem::new(spec)?;
-        let lambda = map_multipliers(&problem, &next, &result.lambda, old_nch);
+        let lambda = map_multipliers(self, &next, &result.lambda, old_nch);
         let warm = WarmStart {
             lambda: Some(lambda),
-            ..WarmStart::from_result(&result, Some(settings.warm_mu))
+            ..WarmStart::from_result(result, Some(settings.warm_mu))
         };
+        Ok((next, warm))
+    }
+}
+
+/// A problem whose plans [`refine_plan`] can refine.
+pub(crate) trait Refinable: Problem + Sized {
+    /// What the verifier found besides its report that the refinement uses (new check
+    /// points).
+    type Findings;
+    /// The verifier's report on `w`, and its findings.
+    fn verify_plan(
+        &self,
+        w: &[f64],
+        settings: &RefineSettings,
+    ) -> Result<(VerificationReport, Self::Findings)>;
+    /// The change for `report` on `w` (solved with the solver tolerance `tol`, after
+    /// `history`), `None` when none within the settings' caps addresses it.
+    fn next_change(
+        &self,
+        w: &[f64],
+        found: (&VerificationReport, &Self::Findings),
+        settings: &RefineSettings,
+        tol: f64,
+        history: &[RefineRound],
+    ) -> Option<Refinement>;
+    /// The problem's own `set_initial_point`.
+    fn set_start(&mut self, w: &[f64]) -> Result<()>;
+    /// A solver for the problem (with its parameters, if it has any).
+    fn new_solver(&self, settings: Settings) -> Result<bahn_nlp::Solver> {
+        Ok(bahn_nlp::Solver::new(self, settings)?)
+    }
+    /// The refined problem and the start of its re-solve from `result`.
+    fn refined(
+        &self,
+        change: Refinement,
+        found: &Self::Findings,
+        result: &SolveResult,
+        settings: &RefineSettings,
+    ) -> Result<(Self, WarmStart)>;
+}
+
+/// Solves `problem` (from `initial`, or its own initial point) with the settings' solver, then
+/// [`refine_plan`].
+pub(crate) fn solve_and_refine<P: Refinable>(
+    mut problem: P,
+    initial: Option<&[f64]>,
+    settings: &RefineSettings,
+) -> Result<AdmissiblePlan<P>> {
+    settings.validate()?;
+    if let Some(w0) = initial {
+        problem.set_start(w0)?;
+    }
+    let result = problem.new_solver(settings.solver.clone())?.solve(&problem);
+    refine_plan(problem, result, settings)
+}
+
+/// The refinement loop of [`refine_admissible`], [`crate::refine_admissible_state_space`] and
+/// [`crate::refine_admissible_single_shooting`].
+pub(crate) fn refine_plan<P: Refinable>(
+    mut problem: P,
+    mut result: SolveResult,
+    settings: &RefineSettings,
+) -> Result<AdmissiblePlan<P>> {
+    settings.validate()?;
+    check_result(&problem, &result)?;
+    let mut total_iterations = result.iterations;
+    let mut solve_time = result.timings.total.as_secs_f64();
+    let mut history = Vec::new();
+    let mut solver_settings = settings.solver.clone();
+    loop {
+        let solved = matches!(result.status, SolveStatus::Solved);
+        let (report, found) = problem.verify_plan(&result.w, settings)?;
+        let change = if !solved
+            || report.admissible
+            || !settings.refine
+            || history.len() >= settings.max_rounds
+        {
+            None
+        } else {
+            problem.next_change(
+                &result.w,
+                (&report, &found),
+                settings,
+                solver_settings.tol,
+                &history,
+            )
+        };
+        let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
+            return Ok(AdmissiblePlan {
+                problem,
+                result,
+                report,
+                rounds: history.len(),
+                history,
+                total_iterations,
+                solve_time,
+            });
+        };
+        if let Refinement::Tolerance { to, .. } = change {
+            solver_settings.tol = to;
+            solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
+        }
+        let (next, warm) = problem.refined(change, &found, &result, settings)?;
         let (next_result, iterations, time, cold_retry) =
-            warm_resolve(&next, &warm, || next.solver(settings.solver.clone()))?;
+            warm_resolve(&next, &warm, || next.new_solver(solver_settings.clone()))?;
         solve_time += time;
         total_iterations += iterations;
         history.push(RefineRound {
             worst,
-            change: Refinement::CheckPoints {
-                from: old_nch,
-                to: old_nch + added.len(),
-            },
+            change,
             iterations,
             status: next_result.status,
             objective: next_result.objective,
             cold_retry,
         });
         if next_result.status != SolveStatus::Solved {
-            // nothing computed is lost: the last solved plan, the failed round in the history
+            // nothing computed is lost: the last solved plan, with the failed round in the
+            // history
             return Ok(AdmissiblePlan {
                 problem,
                 result,
