@@ -707,8 +707,8 @@ fn resampled<M: StateSpace + 'static>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bahn_nlp::{SolveStatus, Solver};
     use crate::spline::Duration;
+    use bahn_nlp::{SolveStatus, Solver};
     use nalgebra::RealField;
 
     #[derive(Clone, Debug)]

@@ -739,7 +739,7 @@ pub(crate) fn refine_plan<P: Refinable>(
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
     let mut solver_settings = settings.solver.clone();
-    loop {
+    let report = loop {
         let solved = matches!(result.status, SolveStatus::Solved);
         let (report, found) = problem.verify_plan(&result.w, settings)?;
         let change = if !solved
@@ -758,15 +758,7 @@ pub(crate) fn refine_plan<P: Refinable>(
             )
         };
         let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds: history.len(),
-                history,
-                total_iterations,
-                solve_time,
-            });
+            break report;
         };
         if let Refinement::Tolerance { to, .. } = change {
             solver_settings.tol = to;
@@ -788,19 +780,20 @@ pub(crate) fn refine_plan<P: Refinable>(
         if next_result.status != SolveStatus::Solved {
             // nothing computed is lost: the last solved plan, with the failed round in the
             // history
-            return Ok(AdmissiblePlan {
-                problem,
-                result,
-                report,
-                rounds: history.len(),
-                history,
-                total_iterations,
-                solve_time,
-            });
+            break report;
         }
         problem = next;
         result = next_result;
-    }
+    };
+    Ok(AdmissiblePlan {
+        problem,
+        result,
+        report,
+        rounds: history.len(),
+        history,
+        total_iterations,
+        solve_time,
+    })
 }
 
 /// `result` has the sizes of `problem`'s variables and rows (a result of another problem is an
