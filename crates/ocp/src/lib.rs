@@ -73,7 +73,9 @@ pub use state_refine::{
     refine_admissible_single_shooting, refine_admissible_state_space,
     solve_admissible_single_shooting, solve_admissible_state_space,
 };
-pub use state_trajectory::{StateTrajectory, verify_single_shooting, verify_state_space};
+pub use state_trajectory::{
+    RobotStateSample, StateTrajectory, verify_single_shooting, verify_state_space,
+};
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{Trajectory, TrajectorySample};
 pub use verify::{

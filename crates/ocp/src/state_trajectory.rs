@@ -22,7 +22,7 @@ use std::cell::RefCell;
 use crate::error::{OcpError, Result};
 use crate::shooting::{StateSpaceProblem, StateTranscription};
 use crate::single::SingleShootingProblem;
-use crate::statespace::{Rk4, StateSpace};
+use crate::statespace::{Rk4, RobotStateSpace, StateSpace};
 use crate::verify::{Tracker, VerificationReport, VerifySettings, relative_excess};
 
 /// The trajectory of a [`StateSpaceProblem`]'s variables `w` at any `t ∈ [0, T]` (see the
@@ -255,6 +255,89 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
             }
         }
         Ok(())
+    }
+}
+
+/// A robot plan at one instant ([`StateTrajectory::robot_sample`]): joint positions (rad or
+/// m), velocities, accelerations from the forward dynamics, the drive torques at the joints
+/// (N m or N; 0 at passive joints) and the motor-side torques, joint torque / (gear ratio ·
+/// efficiency).
+///
+/// ```
+/// let s = bahn_ocp::RobotStateSample::default();
+/// assert!(s.position.is_empty());
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RobotStateSample {
+    /// Time (s).
+    pub time: f64,
+    /// Joint positions.
+    pub position: Vec<f64>,
+    /// Joint velocities.
+    pub velocity: Vec<f64>,
+    /// Joint accelerations (the forward dynamics at the state and input).
+    pub acceleration: Vec<f64>,
+    /// Drive torques at the joints (the input on the actuated joints, 0 elsewhere).
+    pub joint_torques: Vec<f64>,
+    /// Motor-side torques: joint torque / (gear ratio · efficiency).
+    pub motor_torques: Vec<f64>,
+}
+
+impl StateTrajectory<'_, RobotStateSpace> {
+    /// The robot's joint positions, velocities, accelerations and torques at `t ∈ [0, T]` (s)
+    /// on the trajectory [`StateTrajectory::sample`] describes (the state `x = (q, q̇)`, the
+    /// input `u` the torques of the actuated joints). The acceleration is the forward dynamics
+    /// at that state and input, consistent with the torques; between the nodes it differs from
+    /// the derivative of the sampled velocity by the transcription's error (for the Furuta
+    /// swing-up at most 1.2e-7 relative with multiple shooting, 3.0e-4 with Hermite–Simpson, at
+    /// four instants).
+    ///
+    /// # Errors
+    /// `t` outside `[0, T]` or not finite; a singular mass matrix.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let p = furuta::swing_up(model, furuta::StateTranscriptionChoice::MultipleShooting)?;
+    /// let r = bahn_nlp::Solver::new(&p, Default::default())?.solve(&p);
+    /// let s = p.trajectory(&r.w)?.robot_sample(1.3)?;
+    /// assert_eq!(s.joint_torques[1], 0.0); // the pendulum joint is passive
+    /// assert!(s.joint_torques[0].abs() <= 0.4 + 1e-9); // the arm's input limit
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn robot_sample(&self, t: f64) -> Result<RobotStateSample> {
+        let sys = &self.problem.spec().model;
+        let model = sys.model();
+        let n = model.dof();
+        let (mut x, mut u) = (vec![0.0; 2 * n], vec![0.0; sys.actuated().len()]);
+        self.sample(t, &mut x, &mut u)?;
+        let mut xd = vec![0.0; 2 * n];
+        sys.rhs(&mut self.scratch.borrow_mut().rk.model, &x, &u, &mut xd);
+        if let Some(i) = xd.iter().position(|v| !v.is_finite()) {
+            return Err(OcpError::InvalidValue {
+                what: "forward dynamics at the sample (singular mass matrix)",
+                index: i,
+                value: xd[i],
+            });
+        }
+        let mut joint_torques = vec![0.0; n];
+        for (k, &j) in sys.actuated().iter().enumerate() {
+            joint_torques[j] = u[k];
+        }
+        let motor_torques = joint_torques
+            .iter()
+            .zip(model.drives())
+            .map(|(tau, d)| tau / (d.gear_ratio * d.efficiency))
+            .collect();
+        Ok(RobotStateSample {
+            time: t,
+            position: x[..n].to_vec(),
+            velocity: x[n..].to_vec(),
+            acceleration: xd[n..].to_vec(),
+            joint_torques,
+            motor_torques,
+        })
     }
 }
 

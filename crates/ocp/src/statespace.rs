@@ -452,6 +452,19 @@ impl RobotStateSpace {
     pub fn model(&self) -> &DynamicModel {
         &self.model
     }
+
+    /// The driven joints, in input order.
+    ///
+    /// ```
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
+    /// let sys = bahn_ocp::RobotStateSpace::new(model, vec![0])?;
+    /// assert_eq!(sys.actuated(), &[0]);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn actuated(&self) -> &[usize] {
+        &self.actuated
+    }
 }
 
 /// Scratch of [`RobotStateSpace`].

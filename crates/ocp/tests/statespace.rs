@@ -1637,3 +1637,79 @@ fn running_cost_keeps_no_claim_it_cannot_know() {
         assert_exact_derivatives(&p, &w, 1.0, 1e-6, &format!("{tr:?}"));
     }
 }
+
+/// A robot plan's accelerations are the derivative of its velocities (central differences on
+/// the sampled trajectory, to the transcription's accuracy), and its torques are what the inverse dynamics (with drives and
+/// friction, bahn-dynamics) needs for that motion: the input on the arm, 0 on the passive
+/// pendulum joint; motor torques as `DynamicModel::motor_torques` gives them.
+#[test]
+fn robot_samples_match_the_inverse_dynamics() {
+    let model = furuta_model();
+    for choice in [
+        StateTranscriptionChoice::MultipleShooting,
+        StateTranscriptionChoice::HermiteSimpson,
+    ] {
+        let p = furuta::swing_up(model.clone(), choice).unwrap();
+        let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+        let traj = p.trajectory(&r.w).unwrap();
+        let mut ws = bahn_dynamics::Workspace::new(&model);
+        let (mut tau, mut motor) = (vec![0.0; 2], vec![0.0; 2]);
+        for &t in &[0.3141, 1.0007, 1.7771, 2.4443] {
+            let s = traj.robot_sample(t).unwrap();
+            assert_eq!(s.time, t);
+            let e = 1e-6;
+            let (a, b) = (
+                traj.robot_sample(t - e).unwrap(),
+                traj.robot_sample(t + e).unwrap(),
+            );
+            // multiple shooting's state follows its RK4 steps (O(h⁴) off the dynamics); the
+            // Hermite–Simpson cubic meets them only at nodes and midpoints (3e-4 off between)
+            let within = if choice == StateTranscriptionChoice::MultipleShooting {
+                1e-5
+            } else {
+                2e-3
+            };
+            for i in 0..2 {
+                let fd = (b.velocity[i] - a.velocity[i]) / (2.0 * e);
+                let scale = s.acceleration[i].abs().max(1.0);
+                assert!(
+                    (fd - s.acceleration[i]).abs() < within * scale,
+                    "{choice:?} t {t} joint {i}: {fd} vs {}",
+                    s.acceleration[i]
+                );
+            }
+            model
+                .joint_torques(
+                    &mut ws,
+                    &s.position,
+                    &s.velocity,
+                    &s.acceleration,
+                    bahn_dynamics::FrictionMode::Smooth,
+                    &mut tau,
+                )
+                .unwrap();
+            model
+                .motor_torques(
+                    &mut ws,
+                    &s.position,
+                    &s.velocity,
+                    &s.acceleration,
+                    bahn_dynamics::FrictionMode::Smooth,
+                    &mut motor,
+                )
+                .unwrap();
+            assert_eq!(s.joint_torques[1], 0.0);
+            for i in 0..2 {
+                assert!(
+                    (tau[i] - s.joint_torques[i]).abs() < 1e-9,
+                    "{tau:?} vs {s:?}"
+                );
+                assert!(
+                    (motor[i] - s.motor_torques[i]).abs() < 1e-9,
+                    "{motor:?} vs {s:?}"
+                );
+            }
+        }
+        assert!(traj.robot_sample(-1.0).is_err());
+    }
+}
