@@ -89,6 +89,7 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan<StateSpaceProblem<M>>> {
+    settings.validate()?;
     solve_and_refine(StateSpaceProblem::new(spec)?, initial, settings)
 }
 
@@ -431,6 +432,7 @@ pub fn solve_admissible_single_shooting<M: StateSpace + Clone + 'static>(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan<SingleShootingProblem<M>>> {
+    settings.validate()?;
     solve_and_refine(SingleShootingProblem::new(spec)?, initial, settings)
 }
 

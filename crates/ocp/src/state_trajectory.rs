@@ -293,7 +293,8 @@ impl StateTrajectory<'_, RobotStateSpace> {
     /// four instants).
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or not finite; a singular mass matrix.
+    /// `t` outside `[0, T]` or not finite; forward dynamics that are not finite there (a
+    /// singular mass matrix).
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -316,7 +317,7 @@ impl StateTrajectory<'_, RobotStateSpace> {
         sys.rhs(&mut self.scratch.borrow_mut().rk.model, &x, &u, &mut xd);
         if let Some(i) = xd.iter().position(|v| !v.is_finite()) {
             return Err(OcpError::InvalidValue {
-                what: "forward dynamics at the sample (singular mass matrix)",
+                what: "forward dynamics at the sample not finite (singular mass matrix or state)",
                 index: i,
                 value: xd[i],
             });

@@ -562,6 +562,7 @@ pub fn solve_admissible(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan> {
+    settings.validate()?;
     solve_and_refine(SplineProblem::new(spec)?, initial, settings)
 }
 
@@ -718,7 +719,7 @@ pub(crate) fn solve_and_refine<P: Refinable>(
     initial: Option<&[f64]>,
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan<P>> {
-    settings.validate()?;
+    // (the callers check the settings before they build the problem)
     if let Some(w0) = initial {
         problem.set_start(w0)?;
     }

@@ -1712,4 +1712,57 @@ fn robot_samples_match_the_inverse_dynamics() {
         }
         assert!(traj.robot_sample(-1.0).is_err());
     }
+    // drives that make motor and joint torques differ (gear ratio, efficiency, reflected
+    // rotor inertia), on a hand-made plan
+    let mut geared = model.clone();
+    let drive = bahn_dynamics::Drive {
+        gear_ratio: 12.0,
+        rotor_inertia: 2e-4,
+        efficiency: 0.85,
+        ..Default::default()
+    };
+    geared.set_drives(vec![drive; 2]).unwrap();
+    let p = furuta::swing_up(geared.clone(), StateTranscriptionChoice::MultipleShooting).unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    for k in 0..100 {
+        w[p.input_index(k, 0)] = 0.3 * (0.37 * k as f64).sin();
+    }
+    let traj = p.trajectory(&w).unwrap();
+    let mut ws = bahn_dynamics::Workspace::new(&geared);
+    let (mut tau, mut motor) = (vec![0.0; 2], vec![0.0; 2]);
+    let s = traj.robot_sample(1.0007).unwrap();
+    let mode = bahn_dynamics::FrictionMode::Smooth;
+    geared
+        .joint_torques(
+            &mut ws,
+            &s.position,
+            &s.velocity,
+            &s.acceleration,
+            mode,
+            &mut tau,
+        )
+        .unwrap();
+    geared
+        .motor_torques(
+            &mut ws,
+            &s.position,
+            &s.velocity,
+            &s.acceleration,
+            mode,
+            &mut motor,
+        )
+        .unwrap();
+    assert!(s.joint_torques[0].abs() > 0.1);
+    assert!((s.motor_torques[0] - s.joint_torques[0] / (12.0 * 0.85)).abs() < 1e-12);
+    for i in 0..2 {
+        assert!(
+            (tau[i] - s.joint_torques[i]).abs() < 1e-9,
+            "{tau:?} vs {s:?}"
+        );
+        assert!(
+            (motor[i] - s.motor_torques[i]).abs() < 1e-9,
+            "{motor:?} vs {s:?}"
+        );
+    }
 }
