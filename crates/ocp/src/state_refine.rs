@@ -44,7 +44,7 @@ use bahn_nlp::{Problem, SolveResult, WarmStart};
 use crate::error::Result;
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{SingleShootingProblem, SingleShootingSpec};
-use crate::state_trajectory::{verify_single_shooting, verify_state_space};
+use crate::state_trajectory::{terminal_miss, verify_single_shooting, verify_state_space};
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
     AdmissiblePlan, Refinable, RefineRound, RefineSettings, Refinement, VerificationReport,
@@ -319,12 +319,7 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
             return None;
         }
         // the transcription's own x(T) misses by the solver's residual alone
-        let own = self.terminal_state(a);
-        let own_miss = spec
-            .terminal_state
-            .iter()
-            .map(|&(i, v)| (own[i] - v).abs() / v.abs().max(1.0))
-            .fold(f64::NEG_INFINITY, f64::max);
+        let own_miss = terminal_miss(&spec.terminal_state, &self.terminal_state(a));
         let defects_first = own_miss >= 0.5 * worst("terminal");
         terminal_change(
             defects_first,
@@ -516,9 +511,10 @@ fn next_refinement<M: StateSpace + 'static>(
         StateTranscription::Trapezoidal | StateTranscription::HermiteSimpson => intervals,
     };
     // the `dynamics` value at an interval's end includes the defect the solver left
-    let defect = largest_defect(problem, w);
+    // (evaluated only when a kind it decides is exceeded)
+    let defect = || largest_defect(problem, w);
     if exceeded("dynamics") {
-        return if defect >= 0.5 * worst("dynamics") {
+        return if defect() >= 0.5 * worst("dynamics") {
             tighter(tol).or(finer)
         } else {
             finer
@@ -535,7 +531,7 @@ fn next_refinement<M: StateSpace + 'static>(
         StateTranscription::MultipleShooting { .. } => {
             own_terminal_miss(problem, w) >= 0.5 * worst("terminal")
         }
-        _ => defect >= 0.5 * worst("dynamics"),
+        _ => defect() >= 0.5 * worst("dynamics"),
     };
     terminal_change(
         defects_first,
@@ -587,10 +583,7 @@ fn own_terminal_miss<M: StateSpace + 'static>(problem: &StateSpaceProblem<M>, w:
             rk.step(m, &u, h);
         }
     }
-    spec.terminal_state
-        .iter()
-        .map(|&(i, v)| (rk.x[i] - v).abs() / v.abs().max(1.0))
-        .fold(f64::NEG_INFINITY, f64::max)
+    terminal_miss(&spec.terminal_state, &rk.x)
 }
 
 /// Multipliers of `next` (`old`'s specification on twice the intervals) from `old`'s

@@ -606,6 +606,20 @@ fn check_grid(settings: &VerifySettings) -> Result<()> {
     Ok(())
 }
 
+/// The verifier's measure of a terminal condition `x_i(T) = v` missed: `|x − v| / max(1, |v|)`.
+fn terminal_excess(x: f64, v: f64) -> f64 {
+    (x - v).abs() / v.abs().max(1.0)
+}
+
+/// The largest [`terminal_excess`] of the end state `x` over `terminal_state` (−∞ without
+/// terminal conditions).
+pub(crate) fn terminal_miss(terminal_state: &[(usize, f64)], x: &[f64]) -> f64 {
+    terminal_state
+        .iter()
+        .map(|&(i, v)| terminal_excess(x[i], v))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 /// The report: `violations` and, with terminal conditions, the `terminal` kind of the
 /// re-simulated end state `x_end`; admissible when every value is within the tolerance.
 fn report(
@@ -618,7 +632,7 @@ fn report(
     if !terminal_state.is_empty() {
         let mut terminal = Tracker::new("terminal".into());
         for &(i, v) in terminal_state {
-            terminal.update((x_end[i] - v).abs() / v.abs().max(1.0), t_end, i);
+            terminal.update(terminal_excess(x_end[i], v), t_end, i);
         }
         violations.push(terminal.v);
     }
