@@ -70,7 +70,7 @@ pub fn planar_3r_ik(l: [f64; 3], x: f64, y: f64, phi: f64) -> Result<[[f64; 3]; 
 pub struct IkSettings {
     /// Iterations per start.
     pub max_iterations: usize,
-    /// Convergence: ‖task error‖∞ below this.
+    /// Convergence: ‖task residual‖∞ below this (see [`IkReport::error`]).
     pub tolerance: f64,
     /// Initial Levenberg–Marquardt damping λ (adapted: ÷10 on success, ×10 on failure).
     pub damping: f64,
@@ -115,7 +115,9 @@ pub struct IkReport {
     pub iterations: usize,
     /// Starts used.
     pub starts: usize,
-    /// Final ‖task error‖∞.
+    /// Final ‖task residual‖∞: the task error with its orientation part measured by the
+    /// rotation angle ϑ (`u ϑ` instead of the `u sin ϑ` of (3.5.6), which also vanishes at
+    /// ϑ = π) and, for [`Task::PositionAxis`], by the angle between the tool axes.
     pub error: f64,
 }
 
@@ -123,6 +125,14 @@ impl KinematicModel {
     /// Iterative IK (Algorithm 3): Newton steps on the task error (orientation error (3.5.6)),
     /// solved as damped least squares `Δq = Jᵀ(JJᵀ + λI)⁻¹ e` with adaptive λ, clamped to the
     /// joint limits; restarts from random configurations until converged or `max_starts`.
+    /// Steps are accepted and convergence is judged on the task residual of
+    /// [`IkReport::error`], so an orientation (or tool axis) turned by π, where (3.5.6)
+    /// vanishes, is not taken for a solution.
+    ///
+    /// # Errors
+    /// [`KinematicsError::DimensionMismatch`] for a wrong `q0` length;
+    /// [`KinematicsError::InvalidArgument`] for an invalid task or settings, and for a
+    /// non-finite `q0` or `desired` pose.
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, IkSettings, Task};
@@ -142,6 +152,13 @@ impl KinematicModel {
     ) -> Result<IkReport> {
         self.check_len("q0", q0.len())?;
         task.validate()?;
+        if let Some((i, x)) = q0.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(KinematicsError::InvalidArgument {
+                what: "q0",
+                reason: format!("q0[{i}] = {x} is not finite"),
+            });
+        }
+        check_pose_finite(desired)?;
         if !(settings.tolerance > 0.0)
             || settings.max_starts == 0
             || !(settings.damping >= 0.0)
@@ -174,7 +191,8 @@ impl KinematicModel {
             let mut lambda = settings.damping;
             self.forward_kinematics(&mut ws, &q)?;
             let mut e = task.error(&ws.tip_pose(), desired);
-            let mut err = e.amax();
+            let mut res = residual(task, &ws.tip_pose(), desired, &e);
+            let mut err = inf_norm(&res);
             for _ in 0..settings.max_iterations {
                 if err < settings.tolerance {
                     break;
@@ -195,10 +213,12 @@ impl KinematicModel {
                     self.clamp(&mut qn);
                     self.forward_kinematics(&mut ws, &qn)?;
                     let en = task.error(&ws.tip_pose(), desired);
-                    if en.norm() < e.norm() {
+                    let rn = residual(task, &ws.tip_pose(), desired, &en);
+                    if rn.norm() < res.norm() {
                         q = qn;
                         e = en;
-                        err = e.amax();
+                        res = rn;
+                        err = inf_norm(&res);
                         lambda = (lambda * 0.1).max(1e-12);
                         accepted = true;
                         break;
@@ -271,4 +291,61 @@ impl KinematicModel {
             *qi = qi.clamp(j.limits.lower, j.limits.upper);
         }
     }
+}
+
+/// `InvalidArgument` naming the first non-finite entry of a pose.
+pub(crate) fn check_pose_finite(p: &Pose<f64>) -> Result<()> {
+    let bad = p
+        .position
+        .iter()
+        .map(|x| ("position", *x))
+        .chain(p.rotation.iter().map(|x| ("rotation", *x)))
+        .find(|(_, x)| !x.is_finite());
+    match bad {
+        Some((part, x)) => Err(KinematicsError::InvalidArgument {
+            what: "desired pose",
+            reason: format!("{part} has the non-finite entry {x}"),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// ‖x‖∞, infinite if an entry is not finite (nalgebra's `amax` skips NaN).
+fn inf_norm(x: &DVector<f64>) -> f64 {
+    if x.iter().all(|v| v.is_finite()) {
+        x.amax()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The task error `e` with its orientation part rescaled from `u sin ϑ` to `u ϑ` (ϑ ∈ [0, π],
+/// from the sine and the cosine, so zero only at the desired orientation): the measure of
+/// progress and convergence of the iterative IK.
+fn residual(
+    task: &Task,
+    actual: &Pose<f64>,
+    desired: &Pose<f64>,
+    e: &DVector<f64>,
+) -> DVector<f64> {
+    let (k, cos) = match task {
+        Task::Pose => (
+            3,
+            0.5 * ((actual.rotation.transpose() * desired.rotation).trace() - 1.0),
+        ),
+        Task::PositionAxis { tool_axis } => {
+            let a = tool_axis.normalize();
+            (2, (actual.rotation * a).dot(&(desired.rotation * a)))
+        }
+        _ => return e.clone(),
+    };
+    let mut r = e.clone();
+    let sin = e.rows(0, k).norm();
+    let angle = sin.atan2(cos);
+    if sin > 0.0 {
+        r.rows_mut(0, k).scale_mut(angle / sin);
+    } else {
+        r[0] = angle; // ϑ = 0 or π, direction undefined
+    }
+    r
 }

@@ -130,7 +130,8 @@ impl KinematicModel {
     /// All closed-form IK solutions (up to 8) of a 6R arm with a spherical wrist for the tip
     /// pose `desired`; angles in (−π, π] relative to the model's zero configuration, not
     /// filtered by joint limits (see [`KinematicModel::within_limits`]). Fails with
-    /// `InvalidArgument` if the structure does not fit, `Unreachable` if no branch exists.
+    /// `InvalidArgument` if the structure does not fit or `desired` is not finite,
+    /// `Unreachable` if no branch exists.
     ///
     /// ```
     /// use bahn_kinematics::ChainBuilder;
@@ -162,6 +163,7 @@ impl KinematicModel {
         if self.dof() != 6 || self.joints.iter().any(|j| j.kind.is_prismatic()) {
             return bad("needs exactly six revolute joints");
         }
+        crate::ik::check_pose_finite(desired)?;
         let mut ws = Workspace::<f64>::new(self);
         self.forward_kinematics(&mut ws, &[0.0; 6])?;
         let w: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_axis(i)).collect::<Result<_>>()?;
