@@ -1,6 +1,6 @@
 //! The immutable serial-chain model and its builder.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::{KinematicsError, Result};
 
@@ -206,19 +206,24 @@ pub struct KinematicModel {
     pub(crate) tip_step: Step,
 }
 
-/// A rotation whose third column is the unit vector `a`.
+/// A rotation whose third column is the unit vector `a` (exactly, up to rounding: built by
+/// Gram–Schmidt from the coordinate axis least aligned with `a`, not from an angle, whose
+/// `acos` loses up to √ε for axes close to −z).
 fn frame_with_z(a: &Vector3<f64>) -> Matrix3<f64> {
-    let z = Vector3::z();
-    if (a - z).norm() < 1e-15 {
+    if (a - Vector3::z()).norm() < 1e-15 {
         return Matrix3::identity();
     }
-    if (a + z).norm() < 1e-15 {
-        return Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI).into_inner();
-    }
-    match Rotation3::rotation_between(&z, a) {
-        Some(r) => r.into_inner(),
-        None => Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI).into_inner(),
-    }
+    let (ax, ay, az) = (a.x.abs(), a.y.abs(), a.z.abs());
+    let t = if ax <= ay && ax <= az {
+        Vector3::x()
+    } else if ay <= az {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    let x = (t - a * a.dot(&t)).normalize();
+    let y = a.cross(&x);
+    Matrix3::from_columns(&[x, y, *a])
 }
 
 pub(crate) fn check_finite(element: &str, field: &str, values: &[f64]) -> Result<()> {
