@@ -332,6 +332,11 @@ impl KinematicModel {
                 "xyz",
                 f.offset.translation.vector.as_slice(),
             )?;
+            check_finite(
+                &format!("frame '{}' offset", f.name),
+                "rotation",
+                f.offset.rotation.coords.as_slice(),
+            )?;
             if let Some(i) = &f.inertial {
                 check_finite(&format!("link '{}' inertial", f.name), "mass", &[i.mass])?;
                 check_finite(
@@ -793,6 +798,11 @@ impl ChainBuilder {
             "tip transform",
             "xyz",
             self.pending.translation.vector.as_slice(),
+        )?;
+        check_finite(
+            "tip transform",
+            "rotation",
+            self.pending.rotation.coords.as_slice(),
         )?;
         let n = self.joints.len();
         let mut frames = vec![Frame {

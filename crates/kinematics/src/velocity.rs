@@ -116,6 +116,7 @@ pub fn clik<T: RealField + Copy>(
     e: &DVector<T>,
     gain: T,
 ) -> Result<DVector<T>> {
+    check_dims(j, v)?;
     check_dims(j, e)?;
     pseudo_inverse(j, &(v + e * gain))
 }
@@ -308,6 +309,13 @@ pub fn reduced_gradient<T: RealField + Copy>(
     k: T,
 ) -> Result<DVector<T>> {
     check_dims(j, v)?;
+    if grad.len() != j.ncols() {
+        return Err(KinematicsError::DimensionMismatch {
+            what: "gradient",
+            expected: j.ncols(),
+            got: grad.len(),
+        });
+    }
     let (nr, jnr, jr) = split(j, redundant)?;
     let x = lu_solve("J_nr", &jnr, &jr, SINGULAR_THRESHOLD)?; // J_nr⁻¹ J_r
     let g_nr = DVector::from_fn(nr.len(), |a, _| grad[nr[a]]);
@@ -319,11 +327,24 @@ pub fn reduced_gradient<T: RealField + Copy>(
 /// Performance index `H(q) = −½ Σ ((q_i − q̄_i)/(q_max,i − q_min,i))²` (distance from the
 /// joint-limit mid-range) and its gradient; joints without finite limits contribute nothing.
 ///
+/// # Errors
+/// [`KinematicsError::DimensionMismatch`] when `lower` or `upper` is not as long as `q`.
+///
 /// ```
-/// let (h, g) = bahn_kinematics::velocity::joint_limit_index(&[0.5], &[-1.0], &[1.0]);
+/// let (h, g) = bahn_kinematics::velocity::joint_limit_index(&[0.5], &[-1.0], &[1.0])?;
 /// assert!((h + 0.5 * 0.0625).abs() < 1e-15 && (g[0] + 0.125).abs() < 1e-15);
+/// # Ok::<(), bahn_kinematics::KinematicsError>(())
 /// ```
-pub fn joint_limit_index(q: &[f64], lower: &[f64], upper: &[f64]) -> (f64, DVector<f64>) {
+pub fn joint_limit_index(q: &[f64], lower: &[f64], upper: &[f64]) -> Result<(f64, DVector<f64>)> {
+    for (what, x) in [("lower", lower), ("upper", upper)] {
+        if x.len() != q.len() {
+            return Err(KinematicsError::DimensionMismatch {
+                what,
+                expected: q.len(),
+                got: x.len(),
+            });
+        }
+    }
     let mut h = 0.0;
     let mut g = DVector::zeros(q.len());
     for i in 0..q.len() {
@@ -334,5 +355,5 @@ pub fn joint_limit_index(q: &[f64], lower: &[f64], upper: &[f64]) -> (f64, DVect
             g[i] = -d / range;
         }
     }
-    (h, g)
+    Ok((h, g))
 }

@@ -131,7 +131,7 @@ fn velocity_level_schemes_track_the_task() {
         let dls_big = damped_least_squares(&j, &v, 1e-2).unwrap();
         assert!((&j * &dls_big - &v).norm() > (&j * &dls - &v).norm());
         // Projected gradient: tracks the task and climbs H (first-order).
-        let (_, g) = joint_limit_index(&q, &m.lower_limits(), &m.upper_limits());
+        let (_, g) = joint_limit_index(&q, &m.lower_limits(), &m.upper_limits()).unwrap();
         let pg = projected_gradient(&j, &v, &g, 1.0).unwrap();
         check(&pg, 1e-11);
         assert!(g.dot(&(&pg - &pinv)) >= -1e-12);
@@ -261,15 +261,16 @@ fn joint_limit_index_gradient_matches_finite_differences() {
     let (lo, hi) = (m.lower_limits(), m.upper_limits());
     let mut rng = Rng(50);
     let q: Vec<f64> = (0..7).map(|i| rng.uniform(lo[i], hi[i])).collect();
-    let (_, g) = joint_limit_index(&q, &lo, &hi);
+    let (_, g) = joint_limit_index(&q, &lo, &hi).unwrap();
     let h = 1e-6;
     for k in 0..7 {
         let mut qp = q.clone();
         qp[k] += h;
         let mut qm = q.clone();
         qm[k] -= h;
-        let fd =
-            (joint_limit_index(&qp, &lo, &hi).0 - joint_limit_index(&qm, &lo, &hi).0) / (2.0 * h);
+        let fd = (joint_limit_index(&qp, &lo, &hi).unwrap().0
+            - joint_limit_index(&qm, &lo, &hi).unwrap().0)
+            / (2.0 * h);
         assert!((fd - g[k]).abs() < 1e-8, "{k}: {fd} vs {}", g[k]);
     }
 }
