@@ -234,7 +234,19 @@ impl RotationSequence {
                 cc = (-s * r[(i, j)]).atan2(r[(i, i)]);
             }
         }
-        let angles = if rev { [cc, b, a] } else { [a, b, cc] };
+        let angles = if rev {
+            if singular {
+                // Fixed axes: φ1 is the intrinsic third angle. Zero φ3 (the intrinsic first)
+                // instead and read φ1 from R_j(φ2)ᵀ R = R_c(φ1), a rotation about the third axis.
+                let rc = elementary(j, b).transpose() * r;
+                let (c1, c2) = ((ax[2] + 1) % 3, (ax[2] + 2) % 3);
+                [rc[(c2, c1)].atan2(rc[(c1, c1)]), b, T::zero()]
+            } else {
+                [cc, b, a]
+            }
+        } else {
+            [a, b, cc]
+        };
         SequenceAngles {
             angles,
             singular,
