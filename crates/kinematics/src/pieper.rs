@@ -54,7 +54,8 @@ fn sp3(
     vec![th0 - a, th0 + a]
 }
 
-/// Subproblem 4: θ with n·(R(θ)(p − r) + r) = d.
+/// Subproblem 4: θ with n·(R(θ)(p − r) + r) = d. If `p` lies on the axis (or `n` is parallel
+/// to it) and the condition holds for every θ, returns the representatives 0 and π.
 fn sp4(w: &Vector3<f64>, r: &Vector3<f64>, p: &Vector3<f64>, n: &Vector3<f64>, d: f64) -> Vec<f64> {
     let u = p - r;
     let upar = w * w.dot(&u);
@@ -63,7 +64,14 @@ fn sp4(w: &Vector3<f64>, r: &Vector3<f64>, p: &Vector3<f64>, n: &Vector3<f64>, d
     let b = n.dot(&w.cross(&up));
     let c = d - n.dot(r) - n.dot(&upar);
     let rho = a.hypot(b);
-    if rho < EPS || (c / rho).abs() > 1.0 + 1e-12 {
+    if rho < EPS {
+        return if c.abs() < EPS {
+            vec![0.0, std::f64::consts::PI]
+        } else {
+            vec![]
+        };
+    }
+    if (c / rho).abs() > 1.0 + 1e-12 {
         return vec![];
     }
     let phi = b.atan2(a);
@@ -131,7 +139,8 @@ impl KinematicModel {
     /// pose `desired`; angles in (−π, π] relative to the model's zero configuration, not
     /// filtered by joint limits (see [`KinematicModel::within_limits`]). Fails with
     /// `InvalidArgument` if the structure does not fit or `desired` is not finite,
-    /// `Unreachable` if no branch exists.
+    /// `Unreachable` if no branch exists. At a shoulder singularity (wrist centre on axis 1)
+    /// q1 is free; the branches then use q1 = 0 and q1 = π.
     ///
     /// ```
     /// use bahn_kinematics::ChainBuilder;
