@@ -16,8 +16,13 @@ pub(crate) fn sigma_min<T: RealField + Copy>(a: &DMatrix<T>) -> f64 {
     s.iter().map(|x| to_f64(*x)).fold(f64::INFINITY, f64::min)
 }
 
-/// Solves the symmetric positive definite system `m x = b` by Cholesky; on failure reports the
-/// smallest singular value of `m`.
+/// Solves the symmetric positive definite system `m x = b` by Cholesky; singular if a pivot of
+/// `m` (a squared diagonal entry of its Cholesky factor) is below `threshold` times the largest
+/// (at least 1). On failure reports the smallest singular value of `m`.
+///
+/// The test is on the pivots of `m` itself, not on the factor's diagonal: for a Gram matrix
+/// `m = J Jᵀ` of a rank-deficient `J` the factor's last diagonal entry is the square root of
+/// round-off, ~1e-8, which would pass a 1e-10 threshold.
 pub(crate) fn spd_solve<T: RealField + Copy>(
     what: &'static str,
     m: &DMatrix<T>,
@@ -33,7 +38,7 @@ pub(crate) fn spd_solve<T: RealField + Copy>(
         let dmin = (0..l.nrows())
             .map(|i| to_f64(l[(i, i)]))
             .fold(f64::INFINITY, f64::min);
-        if dmin * dmin > threshold * threshold * dmax.max(1.0) * dmax.max(1.0) {
+        if dmin * dmin > threshold * dmax.max(1.0) * dmax.max(1.0) {
             return Ok(ch.solve(b));
         }
     }

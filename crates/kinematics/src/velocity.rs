@@ -7,7 +7,10 @@ use nalgebra::{DMatrix, DVector, RealField};
 use crate::error::{KinematicsError, Result};
 use crate::linalg::{lu_solve, lu_solve_vec, spd_solve_vec};
 
-/// Relative pivot threshold for singularity detection.
+/// Relative pivot threshold for singularity detection: a Gram matrix such as `J Jᵀ` is
+/// singular when its smallest Cholesky pivot is below this times the largest (at least 1),
+/// i.e. roughly when `σ_min(J) / σ_max(J) < 1e-5`; a square matrix such as `J_nr` when its
+/// smallest LU pivot is below this times the largest (at least 1).
 ///
 /// ```
 /// assert!(bahn_kinematics::velocity::SINGULAR_THRESHOLD < 1e-6);
@@ -25,7 +28,9 @@ fn check_dims<T: RealField + Copy>(j: &DMatrix<T>, v: &DVector<T>) -> Result<()>
     Ok(())
 }
 
-/// Damped least squares (3.5.10): `q̇ = (JᵀJ + αI)⁻¹ Jᵀ V`, α > 0.
+/// Damped least squares (3.5.10): `q̇ = (JᵀJ + αI)⁻¹ Jᵀ V`, α ≥ 0. With α = 0 (or α
+/// negligible against JᵀJ) a rank-deficient J — any redundant one — gives
+/// [`KinematicsError::Singular`].
 ///
 /// ```
 /// use nalgebra::{dmatrix, dvector};
@@ -47,7 +52,7 @@ pub fn damped_least_squares<T: RealField + Copy>(
     }
     let n = j.ncols();
     let h = j.transpose() * j + DMatrix::identity(n, n) * alpha;
-    spd_solve_vec("JᵀJ + αI", &h, &(j.transpose() * v), 0.0)
+    spd_solve_vec("JᵀJ + αI", &h, &(j.transpose() * v), SINGULAR_THRESHOLD)
 }
 
 /// Weighted pseudo-inverse solution (3.5.15): `q̇ = W⁻¹Jᵀ (J W⁻¹ Jᵀ)⁻¹ V` with a diagonal weight
