@@ -9,7 +9,8 @@ use crate::model::KinematicModel;
 use crate::task::Task;
 
 impl KinematicModel {
-    /// Manipulability `w = √det(J_t J_tᵀ)` of the task Jacobian at `q`.
+    /// Manipulability `w = √det(J_t J_tᵀ)` of the task Jacobian at `q`. An invalid task (zero
+    /// or non-finite tool axis, see [`Task::validate`]) is an error.
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, Task, Workspace};
@@ -26,6 +27,7 @@ impl KinematicModel {
         task: &Task,
         q: &[T],
     ) -> Result<T> {
+        task.validate()?;
         self.forward_kinematics(ws, q)?;
         let jt = task.jacobian(&ws.tip_pose(), ws.jacobian());
         let m = &jt * jt.transpose();

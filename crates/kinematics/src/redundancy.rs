@@ -267,6 +267,7 @@ impl KinematicModel {
         basis: &NullspaceBasis,
         q: &[T],
     ) -> Result<DMatrix<T>> {
+        task.validate()?;
         self.forward_kinematics(ws, q)?;
         let jt = task.jacobian(&ws.tip_pose(), ws.jacobian());
         if jt.ncols() <= jt.nrows() {

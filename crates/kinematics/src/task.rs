@@ -72,7 +72,9 @@ impl Task {
         }
     }
 
-    /// Validates the task (a non-zero, finite tool axis).
+    /// Validates the task (a non-zero, finite tool axis). The other methods of `Task` do not
+    /// check: with an invalid tool axis their results are NaN. The model's algorithms that
+    /// take a task validate it.
     ///
     /// ```
     /// let t = bahn_kinematics::Task::PositionAxis { tool_axis: nalgebra::Vector3::zeros() };

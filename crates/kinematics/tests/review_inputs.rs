@@ -172,3 +172,29 @@ fn velocity_schemes_with_wrong_sizes_are_errors() {
         .is_err()
     );
 }
+
+#[test]
+fn manipulability_of_an_invalid_task_is_an_error() {
+    let m = ChainBuilder::new("2r")
+        .revolute_dh("j1", 1.0, 0.0, 0.0, 0.0)
+        .revolute_dh("j2", 1.0, 0.0, 0.0, 0.0)
+        .build()
+        .unwrap();
+    let mut ws = Workspace::<f64>::new(&m);
+    let task = Task::PositionAxis {
+        tool_axis: Vector3::zeros(),
+    };
+    let r = m.manipulability(&mut ws, &task, &[0.3, 0.5]);
+    assert!(
+        matches!(
+            r,
+            Err(KinematicsError::InvalidArgument {
+                what: "tool_axis",
+                ..
+            })
+        ),
+        "{r:?}"
+    );
+    let r = m.nullspace_basis(&mut ws, &task, &NullspaceBasis::CrossProduct, &[0.3, 0.5]);
+    assert!(r.is_err(), "{r:?}");
+}
