@@ -7,6 +7,8 @@
 //! URDF carries only damping, Coulomb friction and the joint limits; everything else about a
 //! drive goes into a small TOML file. Every key but `name` is optional: a missing key keeps
 //! the current value, whose default comes from the URDF (see [`Drive`] and [`Friction`]).
+//! The one exception is `static_friction`: when it is missing and the joint has no Stribeck
+//! peak (`F_s = F_c`), it follows a changed `coulomb`, so that no peak appears.
 //!
 //! ```toml
 //! # drives of robots/scara4.urdf
@@ -419,11 +421,15 @@ impl DynamicModel {
             set(&mut d.max_motor_speed, entry.max_motor_speed);
             let f = &mut friction[i];
             set(&mut f.viscous, entry.viscous);
+            // Without an explicit static level, keep "no Stribeck peak" when F_c changes (the
+            // static level follows F_c); an existing peak is kept, raised to F_c if needed.
+            let had_peak = f.static_friction > f.coulomb;
             set(&mut f.coulomb, entry.coulomb);
-            // Without an explicit static level, keep "no Stribeck peak" when F_c changes.
-            f.static_friction = entry
-                .static_friction
-                .unwrap_or(f.static_friction.max(f.coulomb));
+            f.static_friction = match entry.static_friction {
+                Some(v) => v,
+                None if had_peak => f.static_friction.max(f.coulomb),
+                None => f.coulomb,
+            };
             set(&mut f.stribeck_velocity, entry.stribeck_velocity);
             set(&mut f.smoothing, entry.coulomb_smoothing);
         }
@@ -656,6 +662,8 @@ impl DynamicModel {
 
     /// The motor limits a state breaks: for each joint whose motor torque `|τ_mot|` or motor
     /// speed `|i q̇|` exceeds its limit, a [`LimitViolation`]. Empty when the state is admissible.
+    /// A NaN or infinite velocity or torque is an error ([`DynamicsError::NonFinite`]), never
+    /// an admissible state.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, LimitKind};
@@ -674,6 +682,15 @@ impl DynamicModel {
     ) -> Result<Vec<LimitViolation>> {
         self.check_count("qd", qd.len())?;
         self.check_count("motor torques", motor_torques.len())?;
+        for (what, values) in [("qd", qd), ("motor torques", motor_torques)] {
+            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+                return Err(DynamicsError::NonFinite {
+                    what,
+                    index,
+                    value: values[index],
+                });
+            }
+        }
         let mut out = Vec::new();
         for (i, d) in self.drives.iter().enumerate() {
             let speed = (d.gear_ratio * qd[i]).abs();

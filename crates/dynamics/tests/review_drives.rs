@@ -1,0 +1,81 @@
+//! Review tests: drive data and motor-limit checks.
+
+use bahn_dynamics::{DynamicModel, DynamicsError, FrictionMode};
+
+fn robots() -> String {
+    format!("{}/../../robots", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scara() -> DynamicModel {
+    DynamicModel::from_urdf_file(format!("{}/scara4.urdf", robots()), "base_link", "ee").unwrap()
+}
+
+/// Lowering the Coulomb level in a drive file without a static level must not leave the old
+/// Coulomb level behind as a Stribeck peak ("keep no Stribeck peak when F_c changes").
+#[test]
+fn review_lowering_coulomb_in_drive_file_adds_no_stribeck_peak() {
+    let mut model = scara();
+    assert_eq!(model.friction()[0].coulomb, 0.3);
+    assert_eq!(model.friction()[0].static_friction, 0.3);
+    model
+        .apply_drive_data("[[joint]]\nname = \"joint1\"\ncoulomb = 0.1\n", "inline")
+        .unwrap();
+    let f = model.friction()[0];
+    assert_eq!(f.coulomb, 0.1);
+    assert_eq!(f.static_friction, 0.1, "a Stribeck peak appeared: {f:?}");
+    // Near rest the friction is the Coulomb level, not the old one.
+    assert!((f.torque(1e-3f64, FrictionMode::Exact) - (0.5e-3 + 0.1)).abs() < 1e-12);
+    // An explicit Stribeck peak is kept when the Coulomb level changes below it.
+    model
+        .apply_drive_data(
+            "[[joint]]\nname = \"joint2\"\ncoulomb = 0.2\nstatic_friction = 0.6\n",
+            "inline",
+        )
+        .unwrap();
+    model
+        .apply_drive_data("[[joint]]\nname = \"joint2\"\ncoulomb = 0.25\n", "inline")
+        .unwrap();
+    assert_eq!(model.friction()[1].static_friction, 0.6);
+    // Raising the Coulomb level above a former static level lifts it along.
+    model
+        .apply_drive_data("[[joint]]\nname = \"joint2\"\ncoulomb = 0.7\n", "inline")
+        .unwrap();
+    assert_eq!(model.friction()[1].static_friction, 0.7);
+}
+
+/// A NaN motor speed or torque is not an admissible state.
+#[test]
+fn review_limit_check_rejects_non_finite_values() {
+    let model = scara();
+    let err = model
+        .motor_limit_violations(&[0.0, f64::NAN, 0.0, 0.0], &[0.0; 4])
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            DynamicsError::NonFinite {
+                what: "qd",
+                index: 1,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let err = model
+        .motor_limit_violations(&[0.0; 4], &[0.0, 0.0, 0.0, f64::NAN])
+        .unwrap_err();
+    assert!(
+        matches!(err, DynamicsError::NonFinite { index: 3, .. }),
+        "{err}"
+    );
+    // Infinite values are errors too (an infinite limit would hide them).
+    let mut drives = model.drives().to_vec();
+    drives[0].max_motor_speed = 10.0;
+    let mut limited = model.clone();
+    limited.set_drives(drives).unwrap();
+    assert!(
+        limited
+            .motor_limit_violations(&[f64::INFINITY, 0.0, 0.0, 0.0], &[0.0; 4])
+            .is_err()
+    );
+}
