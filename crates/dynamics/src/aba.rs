@@ -3,7 +3,7 @@
 //! benchmark for which is faster at a given number of joints.
 
 use crate::algorithms::Workspace;
-use crate::error::Result;
+use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
 use nalgebra::{Matrix3, Matrix6, RealField, Vector6};
 
@@ -92,6 +92,11 @@ impl DynamicModel {
     /// Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q))` by the articulated-body algorithm
     /// (rigid bodies and payload, like [`DynamicModel::forward_dynamics`]).
     ///
+    /// # Errors
+    /// Wrong slice lengths, and [`DynamicsError::MassMatrixNotPositiveDefinite`] when an
+    /// articulated inertia about a joint axis is not positive (a massless chain end, where
+    /// `M(q)` is singular).
+    ///
     /// ```
     /// # use bahn_dynamics::{AbaWorkspace, DynamicModel, RigidInertia, Workspace};
     /// # use bahn_kinematics::ChainBuilder;
@@ -168,6 +173,11 @@ impl DynamicModel {
             let axis = if self.joints[i].prismatic { 5 } else { 2 };
             let u_vec = ws.inertia[i].column(axis).into_owned();
             let d = u_vec[axis];
+            if !(d > T::zero()) {
+                // The articulated inertia about the joint axis vanishes (a massless chain
+                // end): M(q) is singular, as the Cholesky path reports.
+                return Err(DynamicsError::MassMatrixNotPositiveDefinite);
+            }
             let u = tau[i] - ws.bias[i][axis];
             ws.u_vec[i] = u_vec;
             ws.d[i] = d;
