@@ -278,12 +278,19 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
         lambda: &mut [f64],
     ) -> Result<()> {
         let (n, m) = (self.model.dof(), self.constraints.count());
-        if lambda.len() != m {
-            return Err(DynamicsError::DimensionMismatch {
-                what: "lambda",
-                expected: m,
-                got: lambda.len(),
-            });
+        for (what, expected, got) in [
+            ("lambda", m, lambda.len()),
+            ("tau", n, tau.len()),
+            ("constraint workspace (constraints)", m, ws.g.len()),
+            ("constraint workspace (joints)", n, ws.dual_q.len()),
+        ] {
+            if got != expected {
+                return Err(DynamicsError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
         }
         // τ − h (bias by RNEA), and M into the dynamics workspace.
         self.model.bias_torques(&mut ws.dynamics, q, qd, qdd)?;
