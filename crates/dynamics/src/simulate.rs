@@ -38,6 +38,19 @@ use crate::model::DynamicModel;
 pub trait TorqueInput {
     /// Writes the torques at time `t` (s) and state `(q, q̇)` to `tau`.
     fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]);
+
+    /// The number of joints the input is made for, if it knows (the simulation checks it
+    /// against the model); `None` (the default) for inputs that fill any `tau`.
+    ///
+    /// ```
+    /// use bahn_dynamics::simulate::{SampledTorque, TorqueInput, ZeroTorque};
+    /// assert_eq!(ZeroTorque.dof(), None);
+    /// assert_eq!(SampledTorque::new(2, vec![0.0], vec![1.0, 2.0])?.dof(), Some(2));
+    /// # Ok::<(), bahn_dynamics::DynamicsError>(())
+    /// ```
+    fn dof(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl<F: FnMut(f64, &[f64], &[f64], &mut [f64])> TorqueInput for F {
@@ -128,6 +141,10 @@ impl SampledTorque {
 }
 
 impl TorqueInput for SampledTorque {
+    fn dof(&self) -> Option<usize> {
+        Some(self.dof)
+    }
+
     fn torque(&mut self, t: f64, _q: &[f64], _qd: &[f64], tau: &mut [f64]) {
         let n = self.dof;
         let k = self.times.partition_point(|&s| s <= t);
@@ -351,9 +368,25 @@ struct Free<'a, I: TorqueInput> {
     tau: Vec<f64>,
 }
 
+/// Checks that a torque input gave finite torques at time `t`.
+fn check_torques(t: f64, tau: &[f64]) -> Result<()> {
+    match tau.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(DynamicsError::IntegrationFailed {
+            t,
+            reason: if tau[index].is_nan() {
+                "the torque input gave NaN"
+            } else {
+                "the torque input gave an infinite torque"
+            },
+        }),
+        None => Ok(()),
+    }
+}
+
 impl<I: TorqueInput> Accelerations for Free<'_, I> {
     fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()> {
         self.input.torque(t, q, qd, &mut self.tau);
+        check_torques(t, &self.tau)?;
         match self.drives {
             None => self
                 .model
@@ -378,6 +411,7 @@ struct Constrained<'a, 's, C: HolonomicConstraints, I: TorqueInput> {
 impl<C: HolonomicConstraints, I: TorqueInput> Accelerations for Constrained<'_, '_, C, I> {
     fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<()> {
         self.input.torque(t, q, qd, &mut self.tau);
+        check_torques(t, &self.tau)?;
         self.system
             .accelerations(&mut self.ws, q, qd, &self.tau, qdd, &mut self.lambda)
     }
@@ -391,12 +425,20 @@ fn rhs<A: Accelerations>(sys: &mut A, t: f64, y: &[f64], dy: &mut [f64]) -> Resu
     sys.accelerations(t, q, qd, &mut dy[n..])
 }
 
-fn check_initial_state(
+fn check_initial_state<I: TorqueInput>(
     n: usize,
     q0: &[f64],
     qd0: &[f64],
+    input: &I,
     settings: &SimulationSettings,
 ) -> Result<()> {
+    if let Some(got) = input.dof().filter(|&d| d != n) {
+        return Err(DynamicsError::DimensionMismatch {
+            what: "torque input (joints)",
+            expected: n,
+            got,
+        });
+    }
     for (what, v) in [("q0", q0), ("qd0", qd0)] {
         if v.len() != n {
             return Err(DynamicsError::DimensionMismatch {
@@ -486,7 +528,7 @@ pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
     settings: &SimulationSettings,
 ) -> Result<Trajectory> {
     let n = system.model().dof();
-    check_initial_state(n, q0, qd0, settings)?;
+    check_initial_state(n, q0, qd0, input, settings)?;
     if settings.drives.is_some() {
         return Err(DynamicsError::InvalidArgument {
             name: "drives",
@@ -507,8 +549,10 @@ pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
 
 /// Integrates the equations of motion from `(q0, q̇0)` at t = 0 over `settings.duration`.
 ///
-/// Errors: wrong lengths, non-finite initial state, invalid settings, a mass matrix that is
-/// not positive definite, and (Dormand–Prince) a step size that collapses or too many steps.
+/// Errors: wrong lengths (also a [`SampledTorque`] for another number of joints), non-finite
+/// initial state, invalid settings, a torque input that gives NaN or infinite torques, a mass
+/// matrix that is not positive definite, and (Dormand–Prince) a step size that collapses or
+/// too many steps.
 /// On error nothing is returned but the error; callers that need partial results should
 /// integrate in shorter spans.
 ///
@@ -532,7 +576,7 @@ pub fn simulate<I: TorqueInput>(
     settings: &SimulationSettings,
 ) -> Result<Trajectory> {
     let n = model.dof();
-    check_initial_state(n, q0, qd0, settings)?;
+    check_initial_state(n, q0, qd0, input, settings)?;
     let mut sys = Free {
         model,
         drives: settings.drives,
