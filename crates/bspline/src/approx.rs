@@ -213,16 +213,21 @@ impl ConstrainedApproximation {
         let mut rhs = Mat::<f64>::zeros(size, dim);
         let mut scratch = BasisScratch::new(p);
         let mut ders = Vec::new();
+        // Row of q^(order)(t) w.r.t. the control points: ders[order*w..] for order ≤ p; orders
+        // above p vanish (a zero row).
         let mut row = |cond: &Condition, ders: &mut Vec<f64>| -> usize {
-            ders.resize((cond.order + 1) * w, 0.0);
+            let order = cond.order.min(p + 1);
+            ders.resize((order + 1) * w, 0.0);
+            ders.fill(0.0);
             let span = self.knots.span_unchecked(cond.t);
             self.knots
-                .basis_derivatives(span, cond.t, cond.order, &mut scratch, ders);
+                .basis_derivatives(span, cond.t, order.min(p), &mut scratch, ders);
             span - p
         };
         for cond in &self.fits {
             let first = row(cond, &mut ders);
-            let b = &ders[cond.order * w..(cond.order + 1) * w];
+            let order = cond.order.min(p + 1);
+            let b = &ders[order * w..(order + 1) * w];
             for r in 0..w {
                 for s in 0..w {
                     kkt[(first + r, first + s)] += cond.weight * b[r] * b[s];
@@ -234,7 +239,8 @@ impl ConstrainedApproximation {
         }
         for (i, cond) in self.constraints.iter().enumerate() {
             let first = row(cond, &mut ders);
-            let b = &ders[cond.order * w..(cond.order + 1) * w];
+            let order = cond.order.min(p + 1);
+            let b = &ders[order * w..(order + 1) * w];
             for r in 0..w {
                 kkt[(n + i, first + r)] = b[r];
                 kkt[(first + r, n + i)] = b[r];

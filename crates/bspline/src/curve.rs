@@ -120,6 +120,19 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
     Ok(())
 }
 
+/// The length `(k + 1) · width` of `k + 1` rows of `width` values (derivative orders
+/// `0..=k`), or an error when it overflows (an absurd order, e.g. from an underflowed
+/// `order − 1`).
+pub(crate) fn order_len(k: usize, width: usize) -> Result<usize> {
+    k.checked_add(1)
+        .and_then(|rows| rows.checked_mul(width))
+        .ok_or(BsplineError::InvalidArgument {
+            name: "derivative order k",
+            value: k as f64,
+            reason: "(k + 1) values per coordinate do not fit in memory",
+        })
+}
+
 pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(BsplineError::NonFinite {
@@ -321,14 +334,14 @@ impl BSpline {
     /// assert!((d[2] - 2.0).abs() < 1e-15 && d[3] == 0.0);
     /// ```
     pub fn derivatives(&self, t: f64, k: usize) -> Result<Vec<f64>> {
-        let mut out = vec![0.0; (k + 1) * self.dim];
+        self.knots.check_parameter(t)?;
+        let mut out = vec![0.0; order_len(k, self.dim)?];
         self.derivatives_into(t, k, &mut self.workspace(), &mut out)?;
         Ok(out)
     }
 
     /// `q(t), …, q^(k)(t)` written to `out[..(k+1)*dim]` (order `i` at `[i*dim..]`), from the
-    /// basis-function derivatives; no allocation for `k ≤ p` (higher orders are zero and grow
-    /// the workspace once).
+    /// basis-function derivatives; no allocation (orders above `p` are zero).
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
@@ -362,16 +375,19 @@ impl BSpline {
         let p = self.degree();
         let w = p + 1;
         self.check_workspace(ws)?;
-        check_len("output (k+1)*dim", (k + 1) * dim, out.len())?;
-        if ws.ders.len() < (k + 1) * w {
-            ws.ders.resize((k + 1) * w, 0.0);
-        }
+        let needed = order_len(k, dim)?;
+        check_len("output (k+1)*dim", needed, out.len())?;
+        // Orders above p vanish: only orders 0..=min(k, p) are computed (the workspace holds
+        // p + 1 rows), the rest is zero.
+        let kk = k.min(p);
+        out[(kk + 1) * dim..needed].fill(0.0);
+        let ders = &mut ws.ders[..(kk + 1) * w];
         self.knots
-            .basis_derivatives(span, t, k, &mut ws.basis, &mut ws.ders);
+            .basis_derivatives(span, t, kk, &mut ws.basis, ders);
         let first = span - p;
         let ctrl = &self.ctrl[first * dim..(first + w) * dim];
-        let ders = &ws.ders[..(k + 1) * w];
-        let out = &mut out[..(k + 1) * dim];
+        let ders = &*ders;
+        let out = &mut out[..(kk + 1) * dim];
         // Small dimensions get a combination loop of compile-time width (unrolled and
         // vectorized); the arithmetic is the same.
         match dim {
@@ -442,12 +458,16 @@ impl BSpline {
         ws: &mut Workspace,
         out: &mut [f64],
     ) -> Result<()> {
-        let stride = (k + 1) * self.dim;
-        check_len(
-            "output grid (len * (k+1) * dim)",
-            ts.len() * stride,
-            out.len(),
-        )?;
+        let stride = order_len(k, self.dim)?;
+        let needed = ts
+            .len()
+            .checked_mul(stride)
+            .ok_or(BsplineError::InvalidArgument {
+                name: "grid length",
+                value: ts.len() as f64,
+                reason: "len · (k + 1) · dim values do not fit in memory",
+            })?;
+        check_len("output grid (len * (k+1) * dim)", needed, out.len())?;
         for &t in ts {
             self.knots.check_parameter(t)?;
         }
@@ -485,12 +505,14 @@ impl BSpline {
         self.check_workspace(ws)?;
         let span = self.knots.find_span(t)?;
         let w = p + 1;
-        if ws.ders.len() < (k + 1) * w {
-            ws.ders.resize((k + 1) * w, 0.0);
+        if k > p {
+            weights[..w].fill(0.0);
+            return Ok(span - p);
         }
+        let ders = &mut ws.ders[..(k + 1) * w];
         self.knots
-            .basis_derivatives(span, t, k, &mut ws.basis, &mut ws.ders);
-        weights[..w].copy_from_slice(&ws.ders[k * w..(k + 1) * w]);
+            .basis_derivatives(span, t, k, &mut ws.basis, ders);
+        weights[..w].copy_from_slice(&ders[k * w..(k + 1) * w]);
         Ok(span - p)
     }
 
@@ -514,11 +536,15 @@ impl BSpline {
         rows: &mut [f64],
     ) -> Result<usize> {
         let p = self.degree();
-        check_len("rows (k+1)*(p+1)", (k + 1) * (p + 1), rows.len())?;
+        let w = p + 1;
+        let needed = order_len(k, w)?;
+        check_len("rows (k+1)*(p+1)", needed, rows.len())?;
         self.check_workspace(ws)?;
         let span = self.knots.find_span(t)?;
+        let kk = k.min(p);
+        rows[(kk + 1) * w..needed].fill(0.0);
         self.knots
-            .basis_derivatives(span, t, k, &mut ws.basis, rows);
+            .basis_derivatives(span, t, kk, &mut ws.basis, &mut rows[..(kk + 1) * w]);
         Ok(span - p)
     }
 

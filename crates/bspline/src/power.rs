@@ -183,8 +183,8 @@ impl PowerBasisForm {
             *v = power;
             power *= u;
         }
-        // v ← v T, k times: (vT)_c = c · v_{c−1}.
-        for _ in 0..k {
+        // v ← v T, k times: (vT)_c = c · v_{c−1}; after p + 1 times v is zero.
+        for _ in 0..k.min(w) {
             for c in (1..w).rev() {
                 out[c] = c as f64 * out[c - 1];
             }

@@ -1,6 +1,6 @@
 //! Time scaling of a normalized curve (free terminal time).
 
-use crate::curve::{BSpline, Workspace};
+use crate::curve::{BSpline, Workspace, order_len};
 use crate::error::{BsplineError, Result};
 
 /// A curve `c(τ)` on the normalized domain `τ ∈ [0, 1]` used as a trajectory of duration `T`
@@ -94,7 +94,7 @@ impl<'a> TimeScaled<'a> {
         d_duration: &mut [f64],
     ) -> Result<()> {
         let dim = self.curve.dim();
-        check_out(d_duration.len(), (k + 1) * dim)?;
+        check_out(d_duration.len(), order_len(k, dim)?)?;
         self.curve.derivatives_into(tau, k, ws, out)?;
         let inv = 1.0 / self.duration;
         let mut scale = 1.0;
@@ -130,8 +130,11 @@ impl<'a> TimeScaled<'a> {
         d_duration: &mut [f64],
     ) -> Result<()> {
         let dim = self.curve.dim();
-        check_out(out.len(), (k + 1) * dim)?;
-        check_out(d_duration.len(), (k + 1) * dim)?;
+        let len = order_len(k, dim)?;
+        // k + 1 curve derivatives are evaluated: k + 2 orders.
+        let n = order_len(k.saturating_add(1), dim)?;
+        check_out(out.len(), len)?;
+        check_out(d_duration.len(), len)?;
         if !(t >= 0.0 && t <= self.duration) {
             return Err(BsplineError::ParameterOutOfDomain {
                 t,
@@ -142,7 +145,6 @@ impl<'a> TimeScaled<'a> {
         let tau = (t / self.duration).min(1.0);
         // c^(i)(τ) for i = 0..=k+1 into the workspace's value buffer (grown once if needed).
         let inv = 1.0 / self.duration;
-        let n = (k + 2) * dim;
         let mut buffer = std::mem::take(&mut ws.values);
         if buffer.len() < n {
             buffer.resize(n, 0.0);
