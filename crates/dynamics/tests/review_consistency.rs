@@ -137,3 +137,41 @@ fn review_gravity_is_potential_gradient_and_power_balance_holds() {
         "{fd} vs {power}"
     );
 }
+
+/// The adjoint RNEA gradient under skew gravity on the P-R-P-R chain against central
+/// differences of `λᵀτ`.
+#[test]
+fn review_adjoint_gradient_under_skew_gravity_matches_central_differences() {
+    let model = mixed_chain();
+    let n = model.dof();
+    let mut ws = Workspace::new(&model);
+    let [q, qd, qdd] = state(n, 1.3);
+    let lambda: Vec<f64> = (0..n).map(|i| 0.3 + 0.7 * (i as f64 * 1.9).cos()).collect();
+    let (mut gq, mut gqd, mut gqdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    model
+        .rnea_adjoint(
+            &mut ws, &q, &qd, &qdd, &lambda, &mut gq, &mut gqd, &mut gqdd,
+        )
+        .unwrap();
+    let f = |q: &[f64], qd: &[f64], qdd: &[f64], ws: &mut Workspace<f64>| {
+        let mut tau = vec![0.0; n];
+        model.rnea(ws, q, qd, qdd, &mut tau).unwrap();
+        tau.iter().zip(&lambda).map(|(t, l)| t * l).sum::<f64>()
+    };
+    let h = 1e-6;
+    for k in 0..n {
+        for (which, grad) in [(0, &gq), (1, &gqd), (2, &gqdd)] {
+            let mut x = [q.clone(), qd.clone(), qdd.clone()];
+            x[which][k] += h;
+            let fp = f(&x[0], &x[1], &x[2], &mut ws);
+            x[which][k] -= 2.0 * h;
+            let fm = f(&x[0], &x[1], &x[2], &mut ws);
+            let fd = (fp - fm) / (2.0 * h);
+            assert!(
+                (fd - grad[k]).abs() < 1e-6 * (1.0 + fd.abs()),
+                "argument {which} joint {k}: {fd} vs {}",
+                grad[k]
+            );
+        }
+    }
+}
