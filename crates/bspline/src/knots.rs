@@ -59,6 +59,14 @@ impl KnotVector {
                 });
             }
         }
+        if degree >= knots.len() {
+            // Also keeps `degree + 1` below from overflowing for an absurd degree.
+            return Err(BsplineError::TooFewControlPoints {
+                degree,
+                needed: degree.saturating_add(1),
+                got: 0,
+            });
+        }
         let mut first = 0;
         while first < knots.len() {
             let mut last = first;
@@ -112,10 +120,10 @@ impl KnotVector {
     /// assert_eq!(kv.knots(), &[0.0, 0.0, 1.0, 2.0, 2.0]);
     /// ```
     pub fn open_uniform_on(degree: usize, n_control_points: usize, a: f64, b: f64) -> Result<Self> {
-        if n_control_points < degree + 1 {
+        if n_control_points <= degree {
             return Err(BsplineError::TooFewControlPoints {
                 degree,
-                needed: degree + 1,
+                needed: degree.saturating_add(1),
                 got: n_control_points,
             });
         }

@@ -41,12 +41,19 @@ impl<'a> TimeScaled<'a> {
     /// # use bahn_bspline::{BSpline, KnotVector, TimeScaled};
     /// let c = BSpline::new(KnotVector::open_uniform_on(1, 2, 0.0, 2.0).unwrap(), 1, vec![0.0, 1.0]).unwrap();
     /// assert!(TimeScaled::new(&c, 1.0).is_err()); // domain is not [0, 1]
+    /// let c = BSpline::new(KnotVector::open_uniform_on(1, 2, -1.0, 1.0).unwrap(), 1, vec![0.0, 1.0]).unwrap();
+    /// let err = TimeScaled::new(&c, 1.0).unwrap_err().to_string();
+    /// assert!(err.contains("start a") && err.contains("-1"), "{err}");
     /// ```
     pub fn new(curve: &'a BSpline, duration: f64) -> Result<Self> {
         let (a, b) = curve.domain();
         if a != 0.0 || b != 1.0 {
             return Err(BsplineError::InvalidArgument {
-                name: "curve domain end b",
+                name: if a != 0.0 {
+                    "curve domain start a"
+                } else {
+                    "curve domain end b"
+                },
                 value: if a != 0.0 { a } else { b },
                 reason: "a time-scaled curve must be defined on the normalized domain [0, 1]",
             });

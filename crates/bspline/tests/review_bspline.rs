@@ -264,3 +264,36 @@ fn review_absurd_derivative_orders_are_errors_not_panics() {
     c.control_point_rows(0.3, 9, &mut ws, &mut rows).unwrap();
     assert!(rows[16..].iter().all(|&v| v == 0.0) && rows[12..16].iter().any(|&v| v != 0.0));
 }
+
+/// An absurd degree is "too few control points", not a misleading multiplicity error
+/// ("more than degree + 1 = 0", from a wrapped `degree + 1`) or an overflow panic.
+#[test]
+fn review_absurd_degree_is_too_few_control_points() {
+    let r = std::panic::catch_unwind(|| {
+        (
+            KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], usize::MAX),
+            KnotVector::open_uniform(usize::MAX, 4),
+        )
+    });
+    let (a, b) = r.expect("no panic");
+    assert!(
+        matches!(
+            a,
+            Err(BsplineError::TooFewControlPoints {
+                degree: usize::MAX,
+                ..
+            })
+        ),
+        "{a:?}"
+    );
+    assert!(
+        matches!(
+            b,
+            Err(BsplineError::TooFewControlPoints {
+                degree: usize::MAX,
+                ..
+            })
+        ),
+        "{b:?}"
+    );
+}
