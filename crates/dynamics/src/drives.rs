@@ -28,6 +28,12 @@
 //! ```
 //!
 //! Unknown keys and unknown joint names are errors; parse errors give line and column.
+//!
+//! The motor limits are motor-side values and are **not** rescaled when `gear_ratio` changes:
+//! without a drive file they are the URDF's joint effort and velocity limits (gear ratio 1),
+//! so a file that sets `gear_ratio` should set `max_motor_torque` and `max_motor_speed` too
+//! (otherwise a URDF velocity limit of 2.5 rad/s, kept as the motor speed limit of a 50:1
+//! gear, limits the joint to 0.05 rad/s).
 
 use crate::algorithms::Workspace;
 use crate::error::{DynamicsError, Result};
