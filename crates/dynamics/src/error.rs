@@ -85,13 +85,19 @@ pub enum DynamicsError {
     /// A B-spline trajectory could not be evaluated.
     #[error(transparent)]
     Trajectory(#[from] bahn_bspline::BsplineError),
-    /// The adaptive integrator could not keep its error below the tolerance.
+    /// A simulation stopped before the end of its span: the adaptive integrator could not
+    /// keep its error below the tolerance, the torque input gave a non-finite torque, the
+    /// state became non-finite, or the dynamics failed at a state reached (e.g. a mass
+    /// matrix that is not positive definite). Nothing computed is lost: `partial` is the
+    /// trajectory up to the last accepted step, at `t`.
     #[error("integration failed at t = {t} s: {reason}")]
     IntegrationFailed {
-        /// Time reached (s).
+        /// Time reached (s): the last accepted step, where `partial` ends.
         t: f64,
-        /// Why.
-        reason: &'static str,
+        /// Why, with the message of the underlying error where there is one.
+        reason: String,
+        /// The trajectory from t = 0 up to `t`.
+        partial: Box<crate::simulate::Trajectory>,
     },
 }
 

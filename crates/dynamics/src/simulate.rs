@@ -371,15 +371,30 @@ struct Free<'a, I: TorqueInput> {
 /// Checks that a torque input gave finite torques at time `t`.
 fn check_torques(t: f64, tau: &[f64]) -> Result<()> {
     match tau.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(DynamicsError::IntegrationFailed {
+        Some(index) => Err(stopped(
             t,
-            reason: if tau[index].is_nan() {
+            if tau[index].is_nan() {
                 "the torque input gave NaN"
             } else {
                 "the torque input gave an infinite torque"
             },
-        }),
+        )),
         None => Ok(()),
+    }
+}
+
+/// An [`DynamicsError::IntegrationFailed`] without its trajectory, which [`integrate`]
+/// attaches.
+fn stopped(t: f64, reason: &str) -> DynamicsError {
+    DynamicsError::IntegrationFailed {
+        t,
+        reason: reason.to_string(),
+        partial: Box::new(Trajectory {
+            dof: 0,
+            times: Vec::new(),
+            positions: Vec::new(),
+            velocities: Vec::new(),
+        }),
     }
 }
 
@@ -480,8 +495,8 @@ fn integrate<A: Accelerations>(
         velocities: Vec::new(),
     };
     traj.push(0.0, &y);
-    match settings.integrator {
-        Integrator::Rk4 { step } => rk4(sys, &mut y, settings.duration, step, &mut traj)?,
+    let run = match settings.integrator {
+        Integrator::Rk4 { step } => rk4(sys, &mut y, settings.duration, step, &mut traj),
         Integrator::DormandPrince {
             relative,
             absolute,
@@ -494,9 +509,26 @@ fn integrate<A: Accelerations>(
             absolute,
             max_steps,
             &mut traj,
-        )?,
+        ),
+    };
+    match run {
+        Ok(()) => Ok(traj),
+        // invalid settings: found before the first step
+        Err(e @ DynamicsError::InvalidArgument { .. }) => Err(e),
+        // anything else stopped the integration: keep what it computed
+        Err(e) => {
+            let reached = traj.times.last().copied().unwrap_or(0.0);
+            let (t, reason) = match e {
+                DynamicsError::IntegrationFailed { t, reason, .. } => (t.min(reached), reason),
+                other => (reached, other.to_string()),
+            };
+            Err(DynamicsError::IntegrationFailed {
+                t,
+                reason,
+                partial: Box::new(traj),
+            })
+        }
     }
-    Ok(traj)
 }
 
 /// Integrates the motion of a constrained system (see [`crate::constraints`]) from a
@@ -553,8 +585,9 @@ pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
 /// initial state, invalid settings, a torque input that gives NaN or infinite torques, a mass
 /// matrix that is not positive definite, and (Dormand–Prince) a step size that collapses or
 /// too many steps.
-/// On error nothing is returned but the error; callers that need partial results should
-/// integrate in shorter spans.
+/// Once the integration has started, every failure is a
+/// [`DynamicsError::IntegrationFailed`] that carries the trajectory up to the last accepted
+/// step (`partial`), so nothing computed is lost.
 ///
 /// ```
 /// # use bahn_dynamics::simulate::*;
@@ -712,10 +745,7 @@ fn dormand_prince<A: Accelerations>(
     let mut steps = 0;
     while t < duration {
         if steps >= max_steps {
-            return Err(DynamicsError::IntegrationFailed {
-                t,
-                reason: "maximum number of steps reached",
-            });
+            return Err(stopped(t, "maximum number of steps reached"));
         }
         steps += 1;
         let last = t + h >= duration;
@@ -745,10 +775,7 @@ fn dormand_prince<A: Accelerations>(
         }
         let err = (err / m as f64).sqrt();
         if !err.is_finite() {
-            return Err(DynamicsError::IntegrationFailed {
-                t,
-                reason: "non-finite state",
-            });
+            return Err(stopped(t, "non-finite state"));
         }
         if err <= 1.0 {
             t = if last { duration } else { t + h };
@@ -764,10 +791,7 @@ fn dormand_prince<A: Accelerations>(
         };
         h *= factor;
         if h < 1e-14 * duration.max(1.0) && t < duration {
-            return Err(DynamicsError::IntegrationFailed {
-                t,
-                reason: "step size underflow",
-            });
+            return Err(stopped(t, "step size underflow"));
         }
     }
     Ok(())

@@ -52,21 +52,63 @@ fn review_rk4_reports_a_non_finite_state() {
         drives: None,
     };
     let r = simulate(&model, &[0.0; 4], &[0.0; 4], &mut input, &settings);
-    assert!(
-        matches!(
-            r,
-            Err(DynamicsError::IntegrationFailed {
-                reason: "the torque input gave NaN",
-                ..
-            })
-        ),
-        "{:?}",
-        r.map(|t| t.final_positions().to_vec())
-    );
+    match &r {
+        Err(DynamicsError::IntegrationFailed { reason, .. }) => {
+            assert_eq!(reason, "the torque input gave NaN")
+        }
+        other => panic!("{:?}", other.as_ref().map(|t| t.final_positions().to_vec())),
+    }
     let settings = SimulationSettings {
         integrator: Integrator::default(),
         ..settings
     };
     let r = simulate(&model, &[0.0; 4], &[0.0; 4], &mut input, &settings);
     assert!(matches!(r, Err(DynamicsError::IntegrationFailed { .. })));
+}
+
+/// A simulation that stops keeps what it computed: the failure carries the trajectory up to
+/// the last accepted step, equal to the same steps of a run that does not fail.
+#[test]
+fn review_a_stopped_simulation_keeps_its_trajectory() {
+    let model = scara();
+    let mut failing = |t: f64, _q: &[f64], _qd: &[f64], tau: &mut [f64]| {
+        tau.fill(if t > 0.095 { f64::NAN } else { 0.1 });
+    };
+    let mut steady = |_t: f64, _q: &[f64], _qd: &[f64], tau: &mut [f64]| tau.fill(0.1);
+    let settings = SimulationSettings {
+        duration: 0.1,
+        integrator: Integrator::Rk4 { step: 0.01 },
+        drives: None,
+    };
+    let q0 = [0.1, -0.2, 0.0, 0.3];
+    let full = simulate(&model, &q0, &[0.0; 4], &mut steady, &settings).unwrap();
+    let Err(DynamicsError::IntegrationFailed { t, partial, .. }) =
+        simulate(&model, &q0, &[0.0; 4], &mut failing, &settings)
+    else {
+        panic!("the NaN torque must stop the simulation");
+    };
+    // the last step (from 0.09 s) evaluates the input at 0.095 and 0.1 s: 0.09 s is kept
+    assert_eq!(partial.times().len(), 10);
+    assert!((t - 0.09).abs() < 1e-12, "t = {t}");
+    assert_eq!(partial.times(), &full.times()[..10]);
+    for k in 0..10 {
+        assert_eq!(partial.positions(k), full.positions(k));
+        assert_eq!(partial.velocities(k), full.velocities(k));
+    }
+    assert!(full.positions(9).iter().any(|v| (v - 0.0).abs() > 1e-6));
+    // the adaptive integrator keeps its accepted steps too
+    let adaptive = SimulationSettings {
+        integrator: Integrator::default(),
+        ..settings
+    };
+    let Err(DynamicsError::IntegrationFailed { t, partial, .. }) =
+        simulate(&model, &q0, &[0.0; 4], &mut failing, &adaptive)
+    else {
+        panic!("the NaN torque must stop the adaptive simulation");
+    };
+    assert!(
+        partial.times().len() > 1 && t <= 0.095 && t > 0.0,
+        "t = {t}"
+    );
+    assert_eq!(*partial.times().last().unwrap(), t);
 }
