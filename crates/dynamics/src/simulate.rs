@@ -620,6 +620,9 @@ pub fn simulate<I: TorqueInput>(
     integrate(&mut sys, q0, qd0, settings)
 }
 
+/// Most RK4 steps of one simulation: every step is stored in the trajectory (2n values).
+const MAX_RK4_STEPS: f64 = 1e8;
+
 fn rk4<A: Accelerations>(
     sys: &mut A,
     y: &mut [f64],
@@ -634,7 +637,15 @@ fn rk4<A: Accelerations>(
             reason: "the RK4 step must be finite and positive (s)",
         });
     }
-    let steps = (duration / step).ceil().max(1.0) as usize;
+    let steps = (duration / step).ceil().max(1.0);
+    if steps > MAX_RK4_STEPS {
+        return Err(DynamicsError::InvalidArgument {
+            name: "step",
+            value: step,
+            reason: "more than 1e8 RK4 steps over the duration (the trajectory would hold every one)",
+        });
+    }
+    let steps = steps as usize;
     let h = duration / steps as f64;
     let m = y.len();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (

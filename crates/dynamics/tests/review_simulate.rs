@@ -112,3 +112,26 @@ fn review_a_stopped_simulation_keeps_its_trajectory() {
     );
     assert_eq!(*partial.times().last().unwrap(), t);
 }
+
+/// An RK4 step far too small for the duration is a settings error, not an endless loop that
+/// stores every step.
+#[test]
+fn review_rk4_with_absurdly_many_steps_is_an_error() {
+    let model = scara();
+    let settings = SimulationSettings {
+        duration: 1.0,
+        integrator: Integrator::Rk4 { step: 1e-30 },
+        drives: None,
+    };
+    let r = simulate(
+        &model,
+        &[0.0; 4],
+        &[0.0; 4],
+        &mut |_t: f64, _q: &[f64], _qd: &[f64], tau: &mut [f64]| tau.fill(0.0),
+        &settings,
+    );
+    assert!(
+        matches!(r, Err(DynamicsError::InvalidArgument { name: "step", .. })),
+        "{r:?}"
+    );
+}
