@@ -464,7 +464,8 @@ impl Solver {
         })
     }
 
-    /// Sets the parameters `p` passed to every callback.
+    /// Sets the parameters `p` passed to every callback. A wrong length or a non-finite
+    /// entry is an error (and leaves the parameters unchanged).
     ///
     /// ```
     /// # use bahn_nlp::{Problem, Solver, Settings};
@@ -486,6 +487,7 @@ impl Solver {
     /// s.set_parameters(&[3.0]).unwrap();
     /// assert!((s.solve(&P).w[0] - 3.0).abs() < 1e-8);
     /// assert!(s.set_parameters(&[1.0, 2.0]).is_err());
+    /// assert!(s.set_parameters(&[f64::NAN]).is_err());
     /// ```
     pub fn set_parameters(&mut self, p: &[f64]) -> Result<(), NlpError> {
         if p.len() != self.np {
@@ -493,6 +495,13 @@ impl Solver {
                 what: "parameters",
                 expected: self.np,
                 got: p.len(),
+            });
+        }
+        if let Some(&bad) = p.iter().find(|v| !v.is_finite()) {
+            return Err(NlpError::InvalidSetting {
+                name: "parameters",
+                value: bad,
+                reason: "must be finite",
             });
         }
         self.params.copy_from_slice(p);
@@ -609,12 +618,13 @@ impl Solver {
             chk("warm start z_upper", z.len(), self.n)?;
         }
         if let Some(mu) = start.mu
-            && (mu.is_nan() || mu <= 0.0)
+            && !(mu.is_finite() && mu > 0.0)
         {
+            // (μ = ∞ would hang the barrier update)
             return Err(NlpError::InvalidSetting {
                 name: "warm start mu",
                 value: mu,
-                reason: "must be > 0",
+                reason: "must be finite and > 0",
             });
         }
         for (name, v) in [

@@ -146,11 +146,17 @@ impl Default for Settings {
 }
 
 impl Settings {
-    /// Checks every setting; the error names the offending one and its value.
+    /// Checks every setting; the error names the offending one and its value. Tolerances,
+    /// `mu_init`, `barrier_tol_factor`, `bound_mult_init` and `obj_scaling_factor` must be
+    /// finite; ∞ is allowed where it means "no limit" (`max_wall_time`,
+    /// `constr_viol_tol`, `constr_mult_init_max`, `diverging_iterates_tol`,
+    /// `nlp_scaling_max_gradient`).
     ///
     /// ```
     /// let s = bahn_nlp::Settings { mu_init: 0.0, ..Default::default() };
     /// assert!(s.validate().unwrap_err().to_string().contains("mu_init"));
+    /// let s = bahn_nlp::Settings { tol: f64::INFINITY, ..Default::default() };
+    /// assert!(s.validate().unwrap_err().to_string().contains("tol"));
     /// let s = bahn_nlp::Settings { warm_start_bound_push: 0.0, ..Default::default() };
     /// assert!(s.validate().unwrap_err().to_string().contains("warm_start_bound_push"));
     /// ```
@@ -177,12 +183,25 @@ impl Settings {
                 Ok(())
             }
         };
-        pos("tol", self.tol)?;
-        pos("acceptable_tol", self.acceptable_tol)?;
+        // > 0 and finite: ∞ would make every point optimal (tolerances), hang the barrier
+        // update (μ₀ = ∞) or turn the start into NaN (multipliers, objective scale)
+        let finite_pos = |name: &'static str, v: f64| {
+            if v.is_finite() {
+                pos(name, v)
+            } else {
+                Err(NlpError::InvalidSetting {
+                    name,
+                    value: v,
+                    reason: "must be finite and > 0",
+                })
+            }
+        };
+        finite_pos("tol", self.tol)?;
+        finite_pos("acceptable_tol", self.acceptable_tol)?;
         pos("constr_viol_tol", self.constr_viol_tol)?;
         pos("max_wall_time", self.max_wall_time)?;
-        pos("mu_init", self.mu_init)?;
-        pos("barrier_tol_factor", self.barrier_tol_factor)?;
+        finite_pos("mu_init", self.mu_init)?;
+        finite_pos("barrier_tol_factor", self.barrier_tol_factor)?;
         unit("mu_linear_decrease", self.mu_linear_decrease)?;
         let pw = self.mu_superlinear_power;
         if pw.is_nan() || pw <= 1.0 || pw >= 2.0 {
@@ -201,7 +220,7 @@ impl Settings {
                 reason: "must be in (0, 0.5]",
             });
         }
-        pos("bound_mult_init", self.bound_mult_init)?;
+        finite_pos("bound_mult_init", self.bound_mult_init)?;
         if !(self.warm_start_bound_push > 0.0 && self.warm_start_bound_push <= 0.5) {
             return Err(NlpError::InvalidSetting {
                 name: "warm_start_bound_push",
@@ -210,7 +229,7 @@ impl Settings {
             });
         }
         pos("constr_mult_init_max", self.constr_mult_init_max)?;
-        pos("obj_scaling_factor", self.obj_scaling_factor)?;
+        finite_pos("obj_scaling_factor", self.obj_scaling_factor)?;
         pos("diverging_iterates_tol", self.diverging_iterates_tol)?;
         if self.nlp_scaling_max_gradient.is_nan() || self.nlp_scaling_max_gradient < 0.0 {
             return Err(NlpError::InvalidSetting {

@@ -1,0 +1,173 @@
+//! Review findings on status honesty and input validation of the solver: each test
+//! failed before its fix.
+
+use std::sync::mpsc;
+use std::time::Duration;
+
+use bahn_nlp::dual::{BlockProblem, DenseBlock, num_dual::DualNum};
+use bahn_nlp::{NlpError, Settings, SolveStatus, Solver, WarmStart};
+
+macro_rules! block {
+    ($name:ident, $n:expr, $m:expr, |$x:ident, $o:ident| $body:block) => {
+        struct $name;
+        impl DenseBlock<$n> for $name {
+            fn num_outputs(&self) -> usize {
+                $m
+            }
+            fn eval<T: DualNum<Primitive = f64> + Copy>(
+                &self,
+                $x: &[T; $n],
+                _: &[f64],
+                $o: &mut [T],
+            ) $body
+        }
+    };
+}
+
+block!(Target, 2, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 2.0) * (x[1] - 2.0);
+});
+block!(SumSq, 2, 1, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1];
+});
+block!(Constant, 2, 1, |x, o| {
+    o[0] = x[0] * 0.0 + 0.1;
+});
+block!(ZeroRow, 2, 1, |x, o| {
+    o[0] = x[0] * 0.0;
+});
+block!(Steep, 2, 1, |x, o| {
+    o[0] = x[0] * 1e8;
+});
+block!(WbConstraints, 3, 2, |x, o| {
+    o[0] = x[0] * x[0] - x[1] - 1.0;
+    o[1] = x[0] - x[2] - 0.5;
+});
+block!(WbObjective, 3, 1, |x, o| {
+    o[0] = x[0];
+});
+
+/// min (x−1)² + (y−2)² s.t. `row` = 0.
+fn with_equality<B: DenseBlock<2> + 'static>(row: B) -> BlockProblem {
+    let mut p = BlockProblem::new(2, 0);
+    p.add_objective(Target, [0, 1]).unwrap();
+    p.add_constraint(row, [0, 1], &[0.0], &[0.0]).unwrap();
+    p
+}
+
+/// Runs `f` on a thread; panics if it does not finish within `secs` (a hang).
+fn within<T: Send + 'static>(secs: u64, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(Duration::from_secs(secs))
+        .expect("the call did not return (hang)")
+}
+
+#[test]
+fn an_infinite_warm_start_mu_is_an_error_not_a_hang() {
+    let r = within(20, || {
+        let p = with_equality(ZeroRow);
+        let mut s = Solver::new(&p, Settings::default()).unwrap();
+        s.solve_warm(
+            &p,
+            &WarmStart {
+                w: vec![1.0, 1.0],
+                mu: Some(f64::INFINITY),
+                ..Default::default()
+            },
+        )
+        .map(|r| r.status)
+    });
+    assert!(
+        matches!(
+            r,
+            Err(NlpError::InvalidSetting {
+                name: "warm start mu",
+                ..
+            })
+        ),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn non_finite_settings_are_rejected_by_name() {
+    let inf = f64::INFINITY;
+    let cases: [(&str, Settings); 6] = [
+        (
+            "mu_init",
+            Settings {
+                mu_init: inf,
+                ..Default::default()
+            },
+        ),
+        (
+            "tol",
+            Settings {
+                tol: inf,
+                ..Default::default()
+            },
+        ),
+        (
+            "acceptable_tol",
+            Settings {
+                acceptable_tol: inf,
+                ..Default::default()
+            },
+        ),
+        (
+            "bound_mult_init",
+            Settings {
+                bound_mult_init: inf,
+                ..Default::default()
+            },
+        ),
+        (
+            "obj_scaling_factor",
+            Settings {
+                obj_scaling_factor: inf,
+                ..Default::default()
+            },
+        ),
+        (
+            "barrier_tol_factor",
+            Settings {
+                barrier_tol_factor: inf,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, s) in cases {
+        match s.validate() {
+            Err(NlpError::InvalidSetting {
+                name: got, value, ..
+            }) => {
+                assert_eq!(got, name);
+                assert_eq!(value, inf);
+            }
+            other => panic!("{name} = ∞ accepted: {other:?}"),
+        }
+    }
+    // ∞ stays valid where it means "no limit"
+    let s = Settings {
+        max_wall_time: inf,
+        constr_mult_init_max: inf,
+        diverging_iterates_tol: inf,
+        nlp_scaling_max_gradient: inf,
+        ..Default::default()
+    };
+    assert!(s.validate().is_ok());
+}
+
+#[test]
+fn non_finite_parameters_are_rejected() {
+    let p = with_equality(ZeroRow);
+    let mut p1 = BlockProblem::new(2, 1);
+    p1.add_objective(Target, [0, 1]).unwrap();
+    let mut s = Solver::new(&p1, Settings::default()).unwrap();
+    let e = s.set_parameters(&[f64::NAN]).unwrap_err();
+    assert!(e.to_string().contains("parameter"), "{e}");
+    assert!(Solver::new(&p, Settings::default()).is_ok());
+}
