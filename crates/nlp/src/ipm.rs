@@ -807,6 +807,25 @@ impl Solver {
         (dual, primal, compl, e)
     }
 
+    /// Constraint violation of the current iterate in the unscaled problem: the residuals
+    /// `|g − s|` and the distance of g (inequality rows) and w from their original,
+    /// unrelaxed bounds. Compared with `constr_viol_tol` for termination.
+    fn unscaled_violation(&self) -> f64 {
+        let mut v: f64 = 0.0;
+        for i in 0..self.m {
+            v = v.max((self.c[i] / self.dc[i]).abs());
+            let s = self.slack_of[i];
+            if s != usize::MAX {
+                let g = (self.c[i] + self.y[s]) / self.dc[i];
+                v = v.max(self.gl[i] - g).max(g - self.gu[i]);
+            }
+        }
+        for i in 0..self.n {
+            v = v.max(self.wl[i] - self.y[i]).max(self.y[i] - self.wu[i]);
+        }
+        v
+    }
+
     fn frac_to_boundary(&self, tau: f64, dy: &[f64]) -> f64 {
         let mut a: f64 = 1.0;
         for i in 0..self.nt {
@@ -1228,18 +1247,22 @@ impl Solver {
         for k in 0..self.nnz_j {
             self.jac[k] *= self.dc[jac_struct[k].0];
         }
-        // internal bounds (relaxed as in Ipopt)
-        let relax = |b: f64, sign: f64| b + sign * BOUND_RELAX * b.abs().max(1.0);
+        // internal bounds (relaxed as in Ipopt, by at most half of constr_viol_tol in the
+        // unscaled problem — `unscale` is the factor to it — so that a converged iterate
+        // is within constr_viol_tol of the original bounds)
+        let relax = |b: f64, sign: f64, unscale: f64| {
+            b + sign * (BOUND_RELAX * b.abs().max(1.0)).min(0.5 * st.constr_viol_tol / unscale)
+        };
         for i in 0..n {
             self.has_l[i] = self.wl[i].is_finite();
             self.has_u[i] = self.wu[i].is_finite();
             self.yl[i] = if self.has_l[i] {
-                relax(self.wl[i], -1.0)
+                relax(self.wl[i], -1.0, 1.0)
             } else {
                 f64::NEG_INFINITY
             };
             self.yu[i] = if self.has_u[i] {
-                relax(self.wu[i], 1.0)
+                relax(self.wu[i], 1.0, 1.0)
             } else {
                 f64::INFINITY
             };
@@ -1249,12 +1272,12 @@ impl Solver {
             self.has_l[j] = self.gl[i].is_finite();
             self.has_u[j] = self.gu[i].is_finite();
             self.yl[j] = if self.has_l[j] {
-                relax(self.dc[i] * self.gl[i], -1.0)
+                relax(self.dc[i] * self.gl[i], -1.0, 1.0 / self.dc[i])
             } else {
                 f64::NEG_INFINITY
             };
             self.yu[j] = if self.has_u[j] {
-                relax(self.dc[i] * self.gu[i], 1.0)
+                relax(self.dc[i] * self.gu[i], 1.0, 1.0 / self.dc[i])
             } else {
                 f64::INFINITY
             };
@@ -1409,18 +1432,12 @@ impl Solver {
             row.lg_mu = mu.log10();
             self.log.push(row);
             self.print_row(&row);
-            let unscaled_viol = {
-                let mut v: f64 = 0.0;
-                for i in 0..m {
-                    v = v.max((self.c[i] / self.dc[i]).abs());
-                }
-                v
-            };
+            let unscaled_viol = self.unscaled_violation();
             if e0 <= st.tol && unscaled_viol <= st.constr_viol_tol {
                 return self.finish(p, SolveStatus::Solved, iter, mu, e0, start, None);
             }
-            if e0 <= st.acceptable_tol && unscaled_viol <= st.constr_viol_tol.max(st.acceptable_tol)
-            {
+            // an acceptable point is as feasible as a solved one: only the KKT error is looser
+            if e0 <= st.acceptable_tol && unscaled_viol <= st.constr_viol_tol {
                 acceptable_count += 1;
                 if acceptable_count >= st.acceptable_iter {
                     return self.finish(

@@ -66,6 +66,60 @@ fn within<T: Send + 'static>(secs: u64, f: impl FnOnce() -> T + Send + 'static) 
 }
 
 #[test]
+fn acceptable_level_never_reports_an_infeasible_point() {
+    // 0·x + 0.1 = 0 has no solution; with a loose acceptable_tol the scaled KKT error
+    // (0.1) is "acceptable", but the violation 0.1 is far above constr_viol_tol.
+    let p = with_equality(Constant);
+    let s = Settings {
+        acceptable_tol: 0.2,
+        max_iter: 100,
+        ..Default::default()
+    };
+    let r = Solver::new(&p, s).unwrap().solve(&p);
+    assert!(r.residuals.primal_infeasibility > 0.09, "{:?}", r.residuals);
+    assert!(!r.status.is_success(), "{:?} at violation 0.1", r.status);
+}
+
+#[test]
+fn a_large_variable_bound_is_honoured_within_constr_viol_tol() {
+    // min x² + y² s.t. x ≥ 1e5: the internal bound relaxation 1e-8·|x_L| = 1e-3
+    // exceeded constr_viol_tol = 1e-4, and the result was Solved at x = 1e5 − 1e-3.
+    let mut p = BlockProblem::new(2, 0);
+    p.set_bounds(0, 1e5, f64::INFINITY).unwrap();
+    p.set_initial_point(&[2e5, 0.0]).unwrap();
+    p.add_objective(SumSq, [0, 1]).unwrap();
+    let s = Settings::default();
+    let tol = s.constr_viol_tol;
+    let r = Solver::new(&p, s).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    assert!(
+        r.w[0] >= 1e5 - tol,
+        "x = {} violates x ≥ 1e5 by {}",
+        r.w[0],
+        1e5 - r.w[0]
+    );
+    assert!(r.residuals.primal_infeasibility <= tol, "{:?}", r.residuals);
+}
+
+#[test]
+fn a_large_constraint_bound_is_honoured_within_constr_viol_tol() {
+    // min x² + y² s.t. 1e8 x ≥ 1e8: the slack's relaxation was 1e-8·1e8 = 1 in g, and
+    // the result was Solved with g = 1e8 − 0.87.
+    let mut p = BlockProblem::new(2, 0);
+    p.set_initial_point(&[2.0, 0.0]).unwrap();
+    p.add_objective(SumSq, [0, 1]).unwrap();
+    p.add_constraint(Steep, [0, 1], &[1e8], &[f64::INFINITY])
+        .unwrap();
+    let s = Settings::default();
+    let tol = s.constr_viol_tol;
+    let r = Solver::new(&p, s).unwrap().solve(&p);
+    assert!(r.status.is_success(), "{:?}", r.status);
+    let viol = 1e8 - r.constraint_values[0];
+    assert!(viol <= tol, "g violates its bound by {viol} > {tol}");
+    assert!(r.residuals.primal_infeasibility <= tol, "{:?}", r.residuals);
+}
+
+#[test]
 fn an_infinite_warm_start_mu_is_an_error_not_a_hang() {
     let r = within(20, || {
         let p = with_equality(ZeroRow);
