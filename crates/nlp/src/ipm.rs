@@ -1568,8 +1568,13 @@ impl Solver {
                 gphi_d += gphi[i] * self.dx[i];
             }
             dual_buf = gphi;
-            let tiny =
-                (0..nt).all(|i| self.dx[i].abs() / (1.0 + self.y[i].abs()) < 10.0 * f64::EPSILON);
+            // A tiny step is accepted without line search only at a feasible point: at an
+            // infeasible one it means the Newton step cannot reduce the violation (e.g. a
+            // zero Jacobian row; δ_c turns c into a huge Δλ), which the line search and the
+            // restoration phase (local infeasibility) must decide.
+            let tiny = unscaled_viol <= st.constr_viol_tol
+                && (0..nt)
+                    .all(|i| self.dx[i].abs() / (1.0 + self.y[i].abs()) < 10.0 * f64::EPSILON);
             let alpha_min = if gphi_d < 0.0 {
                 let a1 = GAMMA_PHI * theta / (-gphi_d);
                 if theta <= theta_min {

@@ -225,3 +225,15 @@ fn non_finite_parameters_are_rejected() {
     assert!(e.to_string().contains("parameter"), "{e}");
     assert!(Solver::new(&p, Settings::default()).is_ok());
 }
+
+#[test]
+fn a_zero_constraint_row_with_nonzero_bound_is_locally_infeasible() {
+    // 0·x = 1: each Newton step is zero in w (Δλ = c/δ_c is huge); the "tiny step" rule
+    // accepted it 3000 times and the solve ended in MaxIterations with λ ≈ −8e11.
+    let mut p = BlockProblem::new(2, 0);
+    p.add_objective(Target, [0, 1]).unwrap();
+    p.add_constraint(ZeroRow, [0, 1], &[1.0], &[1.0]).unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::LocallyInfeasible, "{r:?}");
+    assert!(r.iterations < 50, "{} iterations", r.iterations);
+}
