@@ -1878,7 +1878,8 @@ impl Solver {
     /// centre y_R moved to each accepted point and μ_R decreased geometrically,
     /// until a point acceptable to the filter with θ ≤ 0.9 θ_R is found. Stagnation
     /// of θ > 0 (relative decrease < 1e-4 over 10 steps, or no descent) is reported
-    /// as local infeasibility.
+    /// as local infeasibility; running out of `max_restoration_iter` before either is a
+    /// failure of the phase, not infeasibility.
     fn restoration<P: Problem + ?Sized>(
         &mut self,
         p: &P,
@@ -1994,11 +1995,9 @@ impl Solver {
             }
             mu_r = (mu_r * 0.2).max(1e-12);
         }
-        if Self::theta(&self.c) > 1e-6 {
-            RestOutcome::Infeasible
-        } else {
-            RestOutcome::Failed
-        }
+        // out of iterations while θ still decreased (the stagnation test above did not
+        // fire): no evidence of infeasibility
+        RestOutcome::Failed
     }
 }
 

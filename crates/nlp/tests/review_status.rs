@@ -237,3 +237,25 @@ fn a_zero_constraint_row_with_nonzero_bound_is_locally_infeasible() {
     assert_eq!(r.status, SolveStatus::LocallyInfeasible, "{r:?}");
     assert!(r.iterations < 50, "{} iterations", r.iterations);
 }
+
+#[test]
+fn the_restoration_iteration_limit_is_not_reported_as_infeasibility() {
+    // Wächter & Biegler's example (feasible: solved in 20 iterations with the default
+    // 200 restoration iterations). With 1 restoration iteration the phase stops early,
+    // which proves nothing about feasibility: it must not say LocallyInfeasible.
+    let mut p = BlockProblem::new(3, 0);
+    p.set_bounds(1, 0.0, f64::INFINITY).unwrap();
+    p.set_bounds(2, 0.0, f64::INFINITY).unwrap();
+    p.set_initial_point(&[-2.0, 1.0, 1.0]).unwrap();
+    p.add_objective(WbObjective, [0, 1, 2]).unwrap();
+    p.add_constraint(WbConstraints, [0, 1, 2], &[0.0, 0.0], &[0.0, 0.0])
+        .unwrap();
+    let r = Solver::new(&p, Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let s = Settings {
+        max_restoration_iter: 1,
+        ..Default::default()
+    };
+    let r = Solver::new(&p, s).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::RestorationFailed, "{r:?}");
+}
