@@ -285,6 +285,9 @@ pub struct Solver {
     dsoc: Vec<f64>,
     yr: Vec<f64>,
     gtmp: Vec<f64>,
+    /// The current point's ∇f and Jacobian while they are evaluated at a trial point.
+    grad_bak: Vec<f64>,
+    jac_bak: Vec<f64>,
     filter: Vec<(f64, f64)>,
     t_cb: Duration,
     t_la: Duration,
@@ -457,6 +460,8 @@ impl Solver {
             dsoc: vec![0.0; nt + m],
             yr: vec![0.0; nt],
             gtmp: vec![0.0; m],
+            grad_bak: vec![0.0; nt],
+            jac_bak: vec![0.0; nnz_j + nt - n],
             filter: Vec::with_capacity(256),
             t_cb: Duration::ZERO,
             t_la: Duration::ZERO,
@@ -699,6 +704,25 @@ impl Solver {
             self.jac[k] *= self.dc[self.jac_rows[k]];
         }
         Eval::Ok
+    }
+
+    /// ∇f and the Jacobian at the trial point `yt` (into `grad`, `jac`: the accepted step
+    /// needs them). On a non-finite value the current point's are put back and the failure
+    /// returned, so that the line search cuts the step back.
+    fn grad_jac_at_trial<P: Problem + ?Sized>(&mut self, p: &P) -> Option<(Callback, usize)> {
+        self.grad_bak.copy_from_slice(&self.grad);
+        self.jac_bak.copy_from_slice(&self.jac);
+        core::mem::swap(&mut self.y, &mut self.yt);
+        let e = self.eval_grad_jac(p);
+        core::mem::swap(&mut self.y, &mut self.yt);
+        match e {
+            Eval::Ok => None,
+            Eval::Bad(cb, i) => {
+                self.grad.copy_from_slice(&self.grad_bak);
+                self.jac.copy_from_slice(&self.jac_bak);
+                Some((cb, i))
+            }
+        }
     }
 
     fn eval_hess<P: Problem + ?Sized>(&mut self, p: &P) -> Eval {
@@ -1604,7 +1628,7 @@ impl Solver {
                 ft = self.df * self.eval_f(p, &yt);
                 let ok = ft.is_finite() && matches!(self.eval_c(p, &yt, true), Eval::Ok);
                 self.yt = yt;
-                if ok {
+                if ok && self.grad_jac_at_trial(p).is_none() {
                     accepted = true;
                     f_type = true;
                 }
@@ -1634,6 +1658,12 @@ impl Solver {
                     theta, phi, theta_t, phi_t, alpha, gphi_d, theta_min, theta_max,
                 );
                 if ok {
+                    if let Some(bad) = self.grad_jac_at_trial(p) {
+                        // acceptable, but the derivatives fail there: cut back
+                        last_bad = Some(bad);
+                        alpha *= 0.5;
+                        continue;
+                    }
                     accepted = true;
                     f_type = ftype;
                     alpha_pr_used = alpha;
@@ -1678,7 +1708,7 @@ impl Solver {
                         let (ok, ftype) = self.check_acceptance(
                             theta, phi, th_s, ph_s, alpha, gphi_d, theta_min, theta_max,
                         );
-                        if ok {
+                        if ok && self.grad_jac_at_trial(p).is_none() {
                             // the accepted step is the SOC step
                             self.dx[..nt].copy_from_slice(&ds[..nt]);
                             self.dx[nt..].copy_from_slice(&ds[nt..]);
@@ -1804,9 +1834,7 @@ impl Solver {
             }
             f = ft;
             core::mem::swap(&mut self.c, &mut self.ct);
-            if let Eval::Bad(cb, idx) = self.eval_grad_jac(p) {
-                return self.fail_evaluation(p, cb, idx, iter, mu, e0, start);
-            }
+            // (∇f and the Jacobian at the new point were evaluated when it was accepted)
             row.alpha_du = az;
             row.alpha_pr = alpha_y;
             row.ls = ls.max(1);

@@ -259,3 +259,60 @@ fn the_restoration_iteration_limit_is_not_reported_as_infeasibility() {
     let r = Solver::new(&p, s).unwrap().solve(&p);
     assert_eq!(r.status, SolveStatus::RestorationFailed, "{r:?}");
 }
+
+/// min x⁴/4 − x from x = 3, whose gradient is NaN on (2, 2.1); the first Newton step
+/// lands at x = 2.037 (objective finite there).
+struct NanGradientBand;
+
+impl bahn_nlp::Problem for NanGradientBand {
+    fn num_variables(&self) -> usize {
+        1
+    }
+    fn num_constraints(&self) -> usize {
+        0
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        wl[0] = f64::NEG_INFINITY;
+        wu[0] = f64::INFINITY;
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        w[0] = 3.0;
+    }
+    fn objective(&self, w: &[f64], _: &[f64]) -> f64 {
+        w[0].powi(4) / 4.0 - w[0]
+    }
+    fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) {
+        g[0] = if w[0] > 2.0 && w[0] < 2.1 {
+            f64::NAN
+        } else {
+            w[0].powi(3) - 1.0
+        };
+    }
+    fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![]
+    }
+    fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0)]
+    }
+    fn hessian_values(&self, w: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) {
+        v[0] = s * 3.0 * w[0] * w[0];
+    }
+}
+
+#[test]
+fn a_non_finite_gradient_at_the_trial_point_cuts_the_step_back() {
+    // Problem's documentation: "A callback signals a failed evaluation by returning a
+    // non-finite value; the solver then cuts the step back". For ∇f the solve ended with
+    // EvaluationError at iteration 0, returning the point x = 2.037 where ∇f is NaN.
+    let s = Settings {
+        nlp_scaling_max_gradient: 0.0,
+        ..Default::default()
+    };
+    let r = Solver::new(&NanGradientBand, s)
+        .unwrap()
+        .solve(&NanGradientBand);
+    assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
+    assert!((r.w[0] - 1.0).abs() < 1e-7, "{:?}", r.w);
+}
