@@ -51,7 +51,12 @@ pub struct Settings {
     pub acceptable_tol: f64,
     /// Consecutive iterations at the acceptable level before stopping (default 15).
     pub acceptable_iter: usize,
-    /// Absolute tolerance on the unscaled constraint violation (default 1e-4).
+    /// Absolute tolerance on the unscaled constraint violation, measured against the
+    /// original (unrelaxed) bounds of g and w; required for both
+    /// [`SolveStatus::Solved`](crate::SolveStatus::Solved) and
+    /// [`SolveStatus::SolvedToAcceptableLevel`](crate::SolveStatus::SolvedToAcceptableLevel).
+    /// The solver's internal bound relaxation (1e-8 relative) is capped at half of it
+    /// (default 1e-4).
     pub constr_viol_tol: f64,
     /// Maximum iterations (default 3000).
     pub max_iter: usize,
