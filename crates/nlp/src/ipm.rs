@@ -1477,9 +1477,10 @@ impl Solver {
             } else {
                 acceptable_count = 0;
             }
-            if (f / self.df) < -1e20
-                || (inf_norm(&self.y[..n]) > st.diverging_iterates_tol
-                    && unscaled_viol <= st.constr_viol_tol)
+            // unbounded on the feasible set only: at an infeasible point a plunging
+            // objective says nothing about the problem (the iteration goes on)
+            if unscaled_viol <= st.constr_viol_tol
+                && ((f / self.df) < -1e20 || inf_norm(&self.y[..n]) > st.diverging_iterates_tol)
             {
                 return self.finish(p, SolveStatus::Unbounded, iter, mu, e0, start, None);
             }
@@ -1745,7 +1746,7 @@ impl Solver {
                 }
                 // --- feasibility restoration ---
                 tag = 'r';
-                match self.restoration(p, mu, tau, theta_max) {
+                match self.restoration(p, mu, tau, theta_max, start) {
                     RestOutcome::Ok(fnew) => {
                         f = fnew;
                         // reset multipliers
@@ -1785,6 +1786,9 @@ impl Solver {
                             start,
                             None,
                         );
+                    }
+                    RestOutcome::OutOfTime => {
+                        return self.finish(p, SolveStatus::MaxWallTime, iter, mu, e0, start, None);
                     }
                     RestOutcome::Failed => {
                         return self.finish(
@@ -1907,13 +1911,15 @@ impl Solver {
     /// until a point acceptable to the filter with θ ≤ 0.9 θ_R is found. Stagnation
     /// of θ > 0 (relative decrease < 1e-4 over 10 steps, or no descent) is reported
     /// as local infeasibility; running out of `max_restoration_iter` before either is a
-    /// failure of the phase, not infeasibility.
+    /// failure of the phase, not infeasibility. `max_wall_time` (counted from `start`, the
+    /// solve's start) is checked before every step.
     fn restoration<P: Problem + ?Sized>(
         &mut self,
         p: &P,
         mu: f64,
         tau: f64,
         theta_max: f64,
+        start: Instant,
     ) -> RestOutcome {
         let (nt, m) = (self.nt, self.m);
         if m == 0 {
@@ -1926,6 +1932,9 @@ impl Solver {
         let mut hist: Vec<f64> = Vec::new();
         let zeros = vec![0.0; self.nnz_h];
         for _k in 0..self.settings.max_restoration_iter {
+            if start.elapsed().as_secs_f64() > self.settings.max_wall_time {
+                return RestOutcome::OutOfTime;
+            }
             // Gauss–Newton system: [ζ D_R² + Σ_p, Jᵀ; J, −I]
             for i in 0..nt {
                 let dr = 1.0 / self.yr[i].abs().max(1.0);
@@ -2049,4 +2058,6 @@ enum RestOutcome {
     Ok(f64),
     Infeasible,
     Failed,
+    /// `max_wall_time` ran out during the phase.
+    OutOfTime,
 }

@@ -691,6 +691,8 @@ pub struct KktSystem {
     rhs0: Vec<f64>,
     resid: Vec<f64>,
     corr: Vec<f64>,
+    /// The solution before the last refinement correction (taken back when it did worse).
+    prev: Vec<f64>,
 }
 
 impl core::fmt::Debug for KktSystem {
@@ -1121,6 +1123,7 @@ impl KktSystem {
             rhs0: vec![0.0; dim],
             resid: vec![0.0; dim],
             corr: vec![0.0; dim],
+            prev: vec![0.0; dim],
         })
     }
 
@@ -1454,7 +1457,8 @@ impl KktSystem {
 
     /// Solves `K x = rhs` in place with up to `max_refinement` steps of iterative
     /// refinement; returns the final residual ∞-norm (∞ if the last factorization
-    /// failed, in which case `rhs` is left unchanged).
+    /// failed, in which case `rhs` is left unchanged). A correction that increases the
+    /// residual is taken back, so the result is never worse than the unrefined solve.
     ///
     /// ```
     /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
@@ -1483,6 +1487,12 @@ impl KktSystem {
                 resid[i] = self.rhs0[i] - resid[i];
                 rnorm = rnorm.max(resid[i].abs());
             }
+            if step > 0 && !(rnorm <= last) {
+                // the correction made it worse (or not finite): take it back
+                rhs.copy_from_slice(&self.prev);
+                rnorm = last;
+                break;
+            }
             if step == max_refinement
                 || rnorm <= 1e-15 * (1.0 + bnorm)
                 || rnorm >= 0.9 * last
@@ -1493,6 +1503,7 @@ impl KktSystem {
             last = rnorm;
             corr.copy_from_slice(&resid);
             self.solve_raw(&mut corr);
+            self.prev.copy_from_slice(rhs);
             for i in 0..corr.len() {
                 rhs[i] += corr[i];
             }
@@ -1512,6 +1523,73 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    /// Iterative refinement never returns a solution worse than the one it started from,
+    /// and the residual it reports is the residual of what it returns: on badly scaled,
+    /// nearly singular systems (entries over 16 orders of magnitude, near-dependent
+    /// constraint rows), where a correction can make the residual grow.
+    #[test]
+    fn refinement_never_returns_a_worse_solution() {
+        let mut seed = 11_u64;
+        let (n, m) = (6, 3);
+        let mut hess = vec![];
+        for i in 0..n {
+            for j in 0..=i {
+                hess.push((i, j));
+            }
+        }
+        let jac: Vec<(usize, usize)> = (0..m).flat_map(|r| (0..n).map(move |c| (r, c))).collect();
+        let mut checked = 0;
+        for trial in 0..400 {
+            let scale = |seed: &mut u64| 10f64.powf(8.0 * lcg(seed) * 2.0);
+            let hv: Vec<f64> = hess
+                .iter()
+                .map(|&(i, j)| {
+                    let v = lcg(&mut seed) * scale(&mut seed);
+                    if i == j { v.abs() + 1e-12 } else { v }
+                })
+                .collect();
+            let base: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+            let jv: Vec<f64> = jac
+                .iter()
+                .map(|&(r, c)| base[c] * (1.0 + 1e-9 * r as f64) + 1e-12 * lcg(&mut seed))
+                .collect();
+            let rhs: Vec<f64> = (0..n + m)
+                .map(|_| lcg(&mut seed) * scale(&mut seed))
+                .collect();
+            for be in [KktBackend::Dense, KktBackend::Sparse] {
+                let mut k = KktSystem::new(n, m, &hess, &jac, be).unwrap();
+                k.assemble(&hv, &jv, &vec![0.0; n]);
+                let inertia = k.factor(1e-10, 1e-10 * (trial % 2) as f64);
+                if inertia.zero > 0 {
+                    continue;
+                }
+                let residual = |k: &KktSystem, x: &[f64]| {
+                    let mut y = vec![0.0; n + m];
+                    k.multiply(x, &mut y);
+                    y.iter()
+                        .zip(&rhs)
+                        .fold(0.0_f64, |a, (y, b)| a.max((b - y).abs()))
+                };
+                let mut x0 = rhs.clone();
+                k.solve(&mut x0, 0);
+                let r0 = residual(&k, &x0);
+                let mut x = rhs.clone();
+                let reported = k.solve(&mut x, 10);
+                let actual = residual(&k, &x);
+                if !(r0.is_finite() && actual.is_finite()) {
+                    continue;
+                }
+                checked += 1;
+                assert!(
+                    actual <= r0,
+                    "trial {trial} {be:?}: refined residual {actual:e} > unrefined {r0:e}"
+                );
+                assert_eq!(reported, actual, "trial {trial} {be:?}: reported residual");
+            }
+        }
+        assert!(checked > 400, "only {checked} systems checked");
     }
 
     /// Random sparse KKT systems: dense and sparse backends agree, inertia is

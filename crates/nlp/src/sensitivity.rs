@@ -2878,6 +2878,9 @@ impl Sensitivity {
 
     /// A warm-started exact solve at `p_pert` from the nominal primal-dual solution
     /// (barrier [`SensitivitySettings::exact_warm_mu`]), certified like the other methods.
+    /// It sets `solver`'s parameters to `p_pert` and leaves them there: call
+    /// [`Solver::set_parameters`](crate::Solver::set_parameters) before using `solver` for
+    /// another parameter vector.
     ///
     /// ```
     /// # include!("sensitivity/doc_thesis.rs");

@@ -316,3 +316,54 @@ fn a_non_finite_gradient_at_the_trial_point_cuts_the_step_back() {
     assert_eq!(r.status, SolveStatus::Solved, "{r:?}");
     assert!((r.w[0] - 1.0).abs() < 1e-7, "{:?}", r.w);
 }
+
+block!(Downhill, 2, 1, |x, o| {
+    o[0] = -x[0] * x[0] * x[0] * x[0];
+});
+block!(NegativeSquare, 2, 1, |x, o| {
+    o[0] = x[1] * x[1] + 1.0;
+});
+
+/// An objective that decreases without bound while the constraints cannot be met is not
+/// `Unbounded` ("on the feasible set"): min −x⁴ s.t. y² + 1 = 0 has no feasible point.
+#[test]
+fn an_objective_below_minus_1e20_at_an_infeasible_point_is_not_unbounded() {
+    let (status, residuals) = within(20, || {
+        let mut p = BlockProblem::new(2, 0);
+        p.add_objective(Downhill, [0, 1]).unwrap();
+        p.add_constraint(NegativeSquare, [0, 1], &[0.0], &[0.0])
+            .unwrap();
+        p.set_initial_point(&[10.0, 1.0]).unwrap();
+        let settings = Settings {
+            max_iter: 200,
+            ..Settings::default()
+        };
+        let r = Solver::new(&p, settings).unwrap().solve(&p);
+        (r.status, r.residuals)
+    });
+    assert!(!status.is_success(), "{status:?}");
+    assert_ne!(status, SolveStatus::Unbounded, "{residuals:?}");
+}
+
+block!(SlowConstant, 2, 1, |x, o| {
+    // a slow model evaluation (2 ms per call)
+    std::thread::sleep(Duration::from_millis(2));
+    o[0] = x[0] * 0.0 + 0.1;
+});
+
+/// `max_wall_time` holds inside feasibility restoration too: 0·x + 0.1 = 0 with slow
+/// callbacks enters restoration, whose stagnation test needs at least ten steps (each with
+/// several 2 ms evaluations); with a 40 ms budget the solve stops with MaxWallTime instead
+/// of finishing the phase first.
+#[test]
+fn restoration_honours_the_wall_time_limit() {
+    let p = with_equality(SlowConstant);
+    let s = Settings {
+        max_wall_time: 0.04,
+        ..Default::default()
+    };
+    let t = std::time::Instant::now();
+    let r = Solver::new(&p, s).unwrap().solve(&p);
+    let elapsed = t.elapsed().as_secs_f64();
+    assert_eq!(r.status, SolveStatus::MaxWallTime, "after {elapsed} s");
+}
