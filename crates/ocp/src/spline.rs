@@ -822,6 +822,28 @@ impl SplineProblem {
                 }
             }
         }
+        for (order, name) in [(1, "velocity"), (2, "acceleration"), (3, "jerk")] {
+            if order > p && !lim.of_order(order).is_empty() {
+                return Err(OcpError::InvalidSetting {
+                    name,
+                    value: p as f64,
+                    reason: "a limit of this order needs a spline degree at least the order \
+                             (a derivative above the degree is a pulse at the knots)",
+                });
+            }
+        }
+        for (what, v, empty_side) in [
+            ("position_lower", &lim.position_lower, f64::INFINITY),
+            ("position_upper", &lim.position_upper, f64::NEG_INFINITY),
+        ] {
+            if let Some(i) = v.iter().position(|&x| x == empty_side) {
+                return Err(OcpError::InvalidValue {
+                    what,
+                    index: i,
+                    value: v[i],
+                });
+            }
+        }
         if !lim.position_lower.is_empty() && !lim.position_upper.is_empty() {
             for i in 0..n {
                 if lim.position_lower[i] > lim.position_upper[i] {
@@ -839,11 +861,16 @@ impl SplineProblem {
                 lower,
                 upper,
             } => {
-                if !(lower > 0.0 && upper >= lower && initial >= lower && initial <= upper) {
+                if !(lower > 0.0
+                    && upper >= lower
+                    && initial >= lower
+                    && initial <= upper
+                    && initial.is_finite())
+                {
                     return Err(OcpError::InvalidSetting {
                         name: "duration",
                         value: initial,
-                        reason: "need 0 < lower ≤ initial ≤ upper",
+                        reason: "need 0 < lower ≤ initial ≤ upper, lower and initial finite",
                     });
                 }
                 (initial, lower, upper, true)
@@ -868,9 +895,14 @@ impl SplineProblem {
                 len("constraint lower", &c.lower, m)?;
                 len("constraint upper", &c.upper, m)?;
                 for r in 0..m {
-                    if c.lower[r].is_nan() || c.upper[r].is_nan() || c.lower[r] > c.upper[r] {
+                    if c.lower[r].is_nan()
+                        || c.upper[r].is_nan()
+                        || c.lower[r] > c.upper[r]
+                        || c.lower[r] == f64::INFINITY
+                        || c.upper[r] == f64::NEG_INFINITY
+                    {
                         return Err(OcpError::InvalidValue {
-                            what: "constraint bounds (lower > upper or NaN)",
+                            what: "constraint bounds (lower > upper, NaN, lower = +∞ or upper = −∞)",
                             index: r,
                             value: c.lower[r],
                         });
@@ -957,6 +989,31 @@ impl SplineProblem {
         if let Boundary::Rest(qf) = &spec.end {
             len("end position", qf, n)?;
             finite("end position", qf)?;
+        }
+        // The fixed control points of a rest carry no bounds: its position must be admissible.
+        for (what, b) in [
+            ("start position (outside the position limits)", &spec.start),
+            ("end position (outside the position limits)", &spec.end),
+        ] {
+            if let Boundary::Rest(q) = b {
+                for (i, &x) in q.iter().enumerate() {
+                    let lo = lim
+                        .position_lower
+                        .get(i)
+                        .copied()
+                        .unwrap_or(f64::NEG_INFINITY);
+                    let hi = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+                    if x < lo || x > hi {
+                        return Err(OcpError::InvalidValue {
+                            what,
+                            index: i,
+                            value: x,
+                        });
+                    }
+                }
+            }
+        }
+        if let Boundary::Rest(qf) = &spec.end {
             for k in ncp - p..ncp {
                 is_fixed[k] = true;
                 fixed[k * n..(k + 1) * n].copy_from_slice(qf);

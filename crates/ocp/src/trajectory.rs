@@ -177,7 +177,11 @@ impl Trajectory {
     }
 
     /// Allocation-free [`Trajectory::sample`]: `ws` from `spline().workspace()`, `buf` of
-    /// length `4 n`.
+    /// length at least `4 n`, `out` with `n` joints.
+    ///
+    /// # Errors
+    /// `t` outside `[0, T]`, a short `buf` or an `out` of another size
+    /// ([`OcpError::DimensionMismatch`]).
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
@@ -199,6 +203,21 @@ impl Trajectory {
         out: &mut TrajectorySample,
     ) -> Result<()> {
         let n = self.model.dof();
+        for (what, got, expected) in [
+            ("sample buffer", buf.len(), 4 * n),
+            ("sample position", out.position.len(), n),
+            ("sample velocity", out.velocity.len(), n),
+            ("sample acceleration", out.acceleration.len(), n),
+            ("sample jerk", out.jerk.len(), n),
+        ] {
+            if got < expected || (what != "sample buffer" && got != expected) {
+                return Err(OcpError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
         if !(0.0..=self.duration).contains(&t) {
             return Err(OcpError::InvalidValue {
                 what: "sample time (outside [0, T])",

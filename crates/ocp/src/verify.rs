@@ -222,7 +222,8 @@ fn evaluate(
                 _ => &sample.jerk,
             };
             for i in 0..n {
-                trackers[ti].update((x[i].abs() - l[i]) / l[i], t, i);
+                // (|x| − L)/L; an infinite limit is no limit (not NaN)
+                trackers[ti].update(relative_excess(x[i], -l[i], l[i]), t, i);
             }
             ti += 1;
         }
