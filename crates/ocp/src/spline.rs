@@ -921,6 +921,20 @@ impl SplineProblem {
         }
 
         let obj = &spec.objective;
+        if !obj.time.is_finite() {
+            return Err(OcpError::InvalidSetting {
+                name: "objective time weight",
+                value: obj.time,
+                reason: "must be finite",
+            });
+        }
+        if !(obj.pseudo_energy >= 0.0 && obj.pseudo_energy.is_finite()) {
+            return Err(OcpError::InvalidSetting {
+                name: "objective pseudo_energy weight",
+                value: obj.pseudo_energy,
+                reason: "must be finite and ≥ 0",
+            });
+        }
         for c in obj.integral.iter().chain(&obj.terminal) {
             c.term.validate(&spec.model, np)?;
             if let Some(k) = c.term.parameter() {

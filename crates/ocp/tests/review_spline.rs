@@ -437,3 +437,49 @@ fn trajectory_rates_are_time_derivatives() {
         .unwrap();
     assert_eq!(traj.joint_torques(3.3).unwrap(), tau);
 }
+
+/// Degrees 1 and 2 (no limits above the degree): the same derivative checks.
+#[test]
+fn derivatives_at_low_degrees() {
+    for degree in [1, 2] {
+        let mut spec = everything(
+            degree,
+            Duration::Free {
+                initial: 0.7,
+                lower: 0.05,
+                upper: 5.0,
+            },
+            Boundary::Rest(scara4::Q0.to_vec()),
+        );
+        spec.limits.jerk.clear();
+        if degree == 1 {
+            spec.limits.acceleration.clear();
+        }
+        check_all(spec, &format!("p={degree}"));
+    }
+}
+
+/// Non-finite objective weights are rejected with the value (they made every objective NaN).
+#[test]
+fn non_finite_objective_weights_are_rejected() {
+    for (time, pseudo_energy) in [
+        (f64::NAN, 0.0),
+        (f64::INFINITY, 0.0),
+        (1.0, f64::NAN),
+        (1.0, -1.0),
+    ] {
+        let e = SplineProblem::new(SplineSpec {
+            objective: Objective {
+                time,
+                pseudo_energy,
+                ..Objective::default()
+            },
+            ..SplineSpec::new(scara())
+        })
+        .unwrap_err();
+        assert!(
+            matches!(e, OcpError::InvalidSetting { name, .. } if name.starts_with("objective")),
+            "{time} {pseudo_energy}: {e}"
+        );
+    }
+}
