@@ -197,14 +197,43 @@ pub fn nearest_configuration(
 /// `P_k = q_a + (q_b − q_a) s(ξ_k)`, `s(ξ) = 3ξ² − 2ξ³`, on the Greville abscissae `ξ_k` —
 /// a rest-to-rest initial guess.
 ///
+/// # Errors
+/// `qa` and `qb` of different lengths ([`OcpError::DimensionMismatch`]) or not finite
+/// ([`OcpError::InvalidValue`]).
+///
 /// ```
 /// let kv = bahn_bspline::KnotVector::open_uniform(3, 20).unwrap();
-/// let p = bahn_ocp::interpolation_guess(&kv, &[0.0, 1.0], &[1.0, 1.0]);
+/// let p = bahn_ocp::interpolation_guess(&kv, &[0.0, 1.0], &[1.0, 1.0])?;
 /// assert_eq!(p.len(), 40);
 /// assert_eq!((p[0], p[38]), (0.0, 1.0));
+/// assert!(bahn_ocp::interpolation_guess(&kv, &[0.0, 1.0], &[1.0]).is_err());
+/// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
-pub fn interpolation_guess(knots: &bahn_bspline::KnotVector, qa: &[f64], qb: &[f64]) -> Vec<f64> {
+pub fn interpolation_guess(
+    knots: &bahn_bspline::KnotVector,
+    qa: &[f64],
+    qb: &[f64],
+) -> Result<Vec<f64>> {
     let n = qa.len();
+    if qb.len() != n {
+        return Err(OcpError::DimensionMismatch {
+            what: "interpolation_guess qb",
+            expected: n,
+            got: qb.len(),
+        });
+    }
+    for (what, q) in [
+        ("interpolation_guess qa", qa),
+        ("interpolation_guess qb", qb),
+    ] {
+        if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+            return Err(OcpError::InvalidValue {
+                what,
+                index: i,
+                value: q[i],
+            });
+        }
+    }
     let g = knots.greville();
     let mut out = Vec::with_capacity(g.len() * n);
     for xi in g {
@@ -213,5 +242,5 @@ pub fn interpolation_guess(knots: &bahn_bspline::KnotVector, qa: &[f64], qb: &[f
             out.push(qa[i] + (qb[i] - qa[i]) * s);
         }
     }
-    out
+    Ok(out)
 }

@@ -201,7 +201,7 @@ pub fn initial_guess(problem: &SplineProblem) -> Result<Vec<f64>> {
         &spec.limits.position_lower,
         &spec.limits.position_upper,
     )?;
-    let ctrl = interpolation_guess(problem.knots(), &Q0, &qf);
+    let ctrl = interpolation_guess(problem.knots(), &Q0, &qf)?;
     problem.variables_from(&ctrl, t0)
 }
 

@@ -483,3 +483,24 @@ fn non_finite_objective_weights_are_rejected() {
         );
     }
 }
+
+/// `interpolation_guess` with configurations of different lengths is an error (it indexed out
+/// of range).
+#[test]
+fn interpolation_guess_checks_its_configurations() {
+    let kv = bahn_bspline::KnotVector::open_uniform(3, 8).unwrap();
+    assert!(matches!(
+        interpolation_guess(&kv, &[0.0; 4], &[1.0; 3]),
+        Err(OcpError::DimensionMismatch {
+            expected: 4,
+            got: 3,
+            ..
+        })
+    ));
+    assert!(matches!(
+        interpolation_guess(&kv, &[0.0, f64::NAN], &[1.0; 2]),
+        Err(OcpError::InvalidValue { index: 1, .. })
+    ));
+    let g = interpolation_guess(&kv, &[0.0; 2], &[1.0, -1.0]).unwrap();
+    assert_eq!((g[0], g[14], g[15]), (0.0, 1.0, -1.0));
+}
