@@ -6,9 +6,11 @@
 //! the duration `T`; the physical rates are `q̇ = q'/T` and `q̈ = q''/T²`. Because a B-spline
 //! makes `z` linear in the control points (and `T` is a variable itself), exact derivatives with
 //! respect to the decision variables follow from the derivatives with respect to `z` by a
-//! linear chain rule. Those are computed with num-dual on the generic kinematics and dynamics
-//! of the lower crates: first order with `DualSVec64<NZ>`, the Hessian of a weighted sum of
-//! outputs with `Dual2SVec64<NZ>`, `NZ = 3n + 1`.
+//! linear chain rule. Those are computed by the structure of the terms in the physical
+//! variables `(q, q̇, q̈)`, then chained to `z`: torques by the adjoint RNEA (the Hessian
+//! forward over reverse with `Dual64`), tip positions by the kinematic Jacobian and its
+//! analytic Hessian, tip velocities by num-dual (`DualSVec64<NZ>` first order,
+//! `Dual2SVec64<n>` over `q` for the Hessian), `NZ = 3n + 1`.
 
 use std::cell::RefCell;
 

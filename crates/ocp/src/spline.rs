@@ -13,10 +13,11 @@
 //! * Variables: the free control points, control-point index major and joint index fastest,
 //!   then `T` (when free). Rows: derivative control-point rows (velocity, acceleration, jerk;
 //!   control point major, joint fastest), then each path constraint over all check points
-//!   (check point major), then the terminal rows.
+//!   (check point major), then the terminal rows, then the initial rows.
 //!
 //! All derivatives are exact: analytic for the control-point rows and the pseudo-energy, and
-//! num-dual through the generic kinematics and dynamics for the point terms (see [`point`]).
+//! by their structure for the point terms (adjoint RNEA for torques, the kinematic Jacobian
+//! and its Hessian for tip positions, num-dual for tip velocities; see [`point`]).
 //!
 //! [`point`]: crate::point
 
@@ -96,9 +97,11 @@ pub enum Boundary {
     Rest(Vec<f64>),
 }
 
-/// Symmetric joint-space limits, per joint; an empty vector means "no limit of this order".
-/// Position limits become control-point bounds, the others rows on the derivative control
-/// points (SI units: rad, rad/s, rad/s², rad/s³, or m for prismatic joints).
+/// Symmetric joint-space limits, per joint; an empty vector means "no limit of this order"
+/// and an infinite entry no limit on that joint. Position limits become control-point bounds
+/// (a rest position must lie within them), the others rows on the derivative control points
+/// (SI units: rad, rad/s, rad/s², rad/s³, or m for prismatic joints); a limit of an order
+/// above the spline degree is rejected (that derivative is a pulse at the knots).
 ///
 /// ```
 /// let l = bahn_ocp::JointLimits { velocity: vec![2.0; 4], ..Default::default() };

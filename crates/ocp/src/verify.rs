@@ -49,7 +49,8 @@ impl Default for VerifySettings {
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Violation {
-    /// `position`, `velocity`, `acceleration`, `jerk`, `path <term>` or `terminal <term>`.
+    /// `position`, `velocity`, `acceleration`, `jerk`, `path <term>`, `terminal <term>` or
+    /// `initial <term>`.
     pub kind: String,
     /// Largest relative violation (positive: exceeded; negative: the margin).
     pub worst: f64,
