@@ -1542,7 +1542,10 @@ impl SplineProblem {
     }
 
     /// Variables from control points (row-major `N_CP × n`; the fixed ones are ignored) and
-    /// `T` — to set an initial guess or warm start.
+    /// `T` (ignored for a fixed duration) — to set an initial guess or warm start.
+    ///
+    /// # Errors
+    /// Wrong length or non-finite control points; a free `T` not finite and positive.
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -1564,6 +1567,13 @@ impl SplineProblem {
             }
         }
         if let Some(t) = self.t_var {
+            if !(duration > 0.0 && duration.is_finite()) {
+                return Err(OcpError::InvalidSetting {
+                    name: "duration",
+                    value: duration,
+                    reason: "must be finite and > 0",
+                });
+            }
             w[t] = duration;
         }
         Ok(w)

@@ -285,7 +285,10 @@ fn evaluate(
     ))
 }
 
-/// Checks every limit of `problem` at the solution `w` on the fine grid.
+/// Checks every limit of `problem` at the solution `w` on the fine grid. Rows that read
+/// parameters are evaluated at the problem's nominal ones (`problem.spec().parameters`, which
+/// [`SplineProblem::solver`] sets); a plan solved at other parameter values is checked against
+/// a problem built with them.
 ///
 /// ```
 /// # use bahn_ocp::*;

@@ -504,3 +504,33 @@ fn interpolation_guess_checks_its_configurations() {
     let g = interpolation_guess(&kv, &[0.0; 2], &[1.0, -1.0]).unwrap();
     assert_eq!((g[0], g[14], g[15]), (0.0, 1.0, -1.0));
 }
+
+/// `variables_from` refuses a non-finite or non-positive free duration (a NaN guess passed).
+#[test]
+fn variables_from_checks_the_duration() {
+    let p = SplineProblem::new(SplineSpec::new(scara())).unwrap();
+    let ctrl = vec![0.1; 80];
+    for t in [f64::NAN, 0.0, -1.0, f64::INFINITY] {
+        assert!(
+            matches!(
+                p.variables_from(&ctrl, t),
+                Err(OcpError::InvalidSetting {
+                    name: "duration",
+                    ..
+                })
+            ),
+            "{t}"
+        );
+    }
+    assert_eq!(p.duration(&p.variables_from(&ctrl, 0.4).unwrap()), 0.4);
+    // a fixed duration ignores the argument
+    let fixed = SplineProblem::new(SplineSpec {
+        duration: Duration::Fixed(2.0),
+        ..SplineSpec::new(scara())
+    })
+    .unwrap();
+    assert_eq!(
+        fixed.duration(&fixed.variables_from(&ctrl, f64::NAN).unwrap()),
+        2.0
+    );
+}
