@@ -533,7 +533,8 @@ pub struct SplineSpec {
     pub objective: Objective,
     /// Nominal parameter values (read by [`PointTerm::TipPosition`]).
     pub parameters: Vec<f64>,
-    /// Extra check points `τ ∈ [0, 1]` on top of the uniform ones (added by refinement).
+    /// Extra check points `τ ∈ [0, 1]` on top of the uniform ones (added by refinement);
+    /// each at an instant of its own (no two check points within 1e-12).
     pub extra_check_points: Vec<f64>,
 }
 
@@ -913,10 +914,28 @@ impl SplineProblem {
                 }
             }
         }
+        let nch = spec.grid.n_check_points;
         for (i, &t) in spec.extra_check_points.iter().enumerate() {
             if !(0.0..=1.0).contains(&t) {
                 return Err(OcpError::InvalidValue {
                     what: "extra_check_points (τ ∈ [0, 1])",
+                    index: i,
+                    value: t,
+                });
+            }
+            // a second check point at the same instant would only repeat its rows
+            // (linearly dependent constraints)
+            let on_uniform = nch >= 2 && {
+                let step = (nch - 1) as f64;
+                ((t * step).round() / step - t).abs() < 1e-12
+            };
+            if on_uniform
+                || spec.extra_check_points[..i]
+                    .iter()
+                    .any(|&u| (u - t).abs() < 1e-12)
+            {
+                return Err(OcpError::InvalidValue {
+                    what: "extra_check_points (τ repeats a check point)",
                     index: i,
                     value: t,
                 });

@@ -534,3 +534,33 @@ fn variables_from_checks_the_duration() {
         2.0
     );
 }
+
+/// An extra check point at the instant of another check point (uniform or extra) is
+/// rejected: it would only repeat that point's rows, linearly dependent constraints that
+/// break LICQ for the sensitivities. Distinct extra points are accepted.
+#[test]
+fn repeated_check_points_are_rejected() {
+    let spec = |extra: Vec<f64>| SplineSpec {
+        grid: SplineGrid {
+            degree: 3,
+            n_control_points: 12,
+            n_check_points: 5, // τ = 0, 0.25, 0.5, 0.75, 1
+        },
+        extra_check_points: extra,
+        ..SplineSpec::new(scara())
+    };
+    for (extra, bad) in [
+        (vec![0.5], 0),
+        (vec![0.3, 1.0], 1),
+        (vec![0.3, 0.6, 0.3], 2),
+        (vec![0.3, 0.3 + 1e-13], 1),
+    ] {
+        let e = SplineProblem::new(spec(extra.clone())).unwrap_err();
+        assert!(
+            matches!(e, OcpError::InvalidValue { index, .. } if index == bad),
+            "{extra:?}: {e}"
+        );
+    }
+    let p = SplineProblem::new(spec(vec![0.3, 0.6, 0.3 + 1e-9])).unwrap();
+    assert_eq!(p.check_points().len(), 8);
+}
