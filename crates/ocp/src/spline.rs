@@ -122,6 +122,23 @@ pub struct JointLimits {
 }
 
 impl JointLimits {
+    /// The position limits `(lower, upper)` of joint `i`, `(−∞, ∞)` where none are given.
+    ///
+    /// ```
+    /// let l = bahn_ocp::JointLimits { position_lower: vec![-1.0], position_upper: vec![2.0], ..Default::default() };
+    /// assert_eq!(l.position_bounds(0), (-1.0, 2.0));
+    /// assert_eq!(l.position_bounds(1), (f64::NEG_INFINITY, f64::INFINITY));
+    /// ```
+    pub fn position_bounds(&self, i: usize) -> (f64, f64) {
+        (
+            self.position_lower
+                .get(i)
+                .copied()
+                .unwrap_or(f64::NEG_INFINITY),
+            self.position_upper.get(i).copied().unwrap_or(f64::INFINITY),
+        )
+    }
+
     /// The limits of derivative order `k` (1 = velocity, 2 = acceleration, 3 = jerk).
     ///
     /// ```
@@ -1033,12 +1050,7 @@ impl SplineProblem {
         ] {
             if let Boundary::Rest(q) = b {
                 for (i, &x) in q.iter().enumerate() {
-                    let lo = lim
-                        .position_lower
-                        .get(i)
-                        .copied()
-                        .unwrap_or(f64::NEG_INFINITY);
-                    let hi = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+                    let (lo, hi) = lim.position_bounds(i);
                     if x < lo || x > hi {
                         return Err(OcpError::InvalidValue {
                             what,
@@ -1968,12 +1980,7 @@ impl Problem for SplineProblem {
         for (k, v) in self.var_of.iter().enumerate() {
             if let Some(v) = v {
                 let i = k % self.n;
-                wl[*v] = lim
-                    .position_lower
-                    .get(i)
-                    .copied()
-                    .unwrap_or(f64::NEG_INFINITY);
-                wu[*v] = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+                (wl[*v], wu[*v]) = lim.position_bounds(i);
             }
         }
         if let Some(t) = self.t_var {

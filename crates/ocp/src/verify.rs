@@ -202,12 +202,7 @@ fn evaluate(
         let mut ti = 0;
         if has_pos {
             for i in 0..n {
-                let lo = lim
-                    .position_lower
-                    .get(i)
-                    .copied()
-                    .unwrap_or(f64::NEG_INFINITY);
-                let hi = lim.position_upper.get(i).copied().unwrap_or(f64::INFINITY);
+                let (lo, hi) = lim.position_bounds(i);
                 trackers[ti].update(relative_excess(sample.position[i], lo, hi), t, i);
             }
             ti += 1;
