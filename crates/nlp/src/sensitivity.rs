@@ -1894,12 +1894,25 @@ impl Sensitivity {
             });
         }
         check_finite("p_pert", p_pert)?;
-        if out.w.len() != self.n || out.lambda.len() != self.m {
-            return Err(SensitivityError::DimensionMismatch {
-                what: "approximation buffer (w)",
-                expected: self.n,
-                got: out.w.len(),
-            });
+        // every buffer the certificate writes (the fields are public)
+        for (what, got, expected) in [
+            ("approximation buffer (w)", out.w.len(), self.n),
+            ("approximation buffer (lambda)", out.lambda.len(), self.m),
+            ("approximation buffer (z_lower)", out.z_lower.len(), self.n),
+            ("approximation buffer (z_upper)", out.z_upper.len(), self.n),
+            (
+                "approximation buffer (constraint_values)",
+                out.constraint_values.len(),
+                self.m,
+            ),
+        ] {
+            if got != expected {
+                return Err(SensitivityError::DimensionMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
         }
         for j in 0..self.np {
             self.dp[j] = p_pert[j] - self.p0[j];
@@ -2472,6 +2485,8 @@ impl Sensitivity {
         let mut have_matrix = false; // a matrix for `state` is set up
         let mut jv_current = false; // jv holds the Jacobian at the iterate
         let mut evaluated;
+        // iterative+: drop rows with the certificate's sign tolerance (see below)
+        let mut strict_signs = false;
         loop {
             evaluated = false;
             self.cached_stat = None;
@@ -2493,7 +2508,13 @@ impl Sensitivity {
             self.added.clear();
             if update {
                 let numax = max_abs(0.0, &self.nu);
-                let mtol = self.settings.multiplier_tol * (1.0 + numax);
+                // relative to the multipliers' size (noise of the iterates), or the
+                // certificate's own absolute tolerance once a converged point failed it
+                let mtol = if strict_signs {
+                    self.settings.multiplier_tol
+                } else {
+                    self.settings.multiplier_tol * (1.0 + numax)
+                };
                 for r in 0..rows {
                     match self.state[r] {
                         RowState::Inactive => {
@@ -2584,6 +2605,13 @@ impl Sensitivity {
                     RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
                     _ => true,
                 });
+                if update && !signs_ok && !strict_signs {
+                    // a multiplier has the wrong sign beyond the certificate's tolerance
+                    // but within the relative drop tolerance: drop its row (at the same
+                    // point, re-evaluated) and go on instead of failing
+                    strict_signs = true;
+                    continue;
+                }
                 status = if feasible && signs_ok {
                     ApproximationStatus::Converged
                 } else {
