@@ -59,7 +59,9 @@
 //!
 //! # Active-set rule
 //! A row is active at its upper bound when `u − c ≤ active_tol · (1 + |u|)`
-//! (at its lower bound likewise), and always when `l = u` (equality). An active
+//! (at its lower bound likewise; within both, a band narrower than the
+//! tolerance, at the side its multiplier's sign gives), and always when `l = u`
+//! (equality). An active
 //! inequality row with `|ν| ≤ multiplier_tol · (1 + ‖ν‖∞)` is *weakly active*:
 //! strict complementarity fails there, it is kept in the active set and reported
 //! in [`ActiveSetReport::weakly_active`]. An interior-point solution of a
@@ -1315,11 +1317,20 @@ impl Sensitivity {
         let mut weak = vec![];
         for r in 0..rows {
             let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
+            let at_upper = u.is_finite() && u - c <= slack_tol(settings.active_tol, u);
+            let at_lower = l.is_finite() && c - l <= slack_tol(settings.active_tol, l);
             s.state0[r] = if l == u {
                 RowState::Equality
-            } else if u.is_finite() && u - c <= slack_tol(settings.active_tol, u) {
+            } else if at_upper && at_lower {
+                // a band narrower than the tolerance: the multiplier's sign tells the side
+                if s.nu0[r] < 0.0 {
+                    RowState::Lower
+                } else {
+                    RowState::Upper
+                }
+            } else if at_upper {
                 RowState::Upper
-            } else if l.is_finite() && c - l <= slack_tol(settings.active_tol, l) {
+            } else if at_lower {
                 RowState::Lower
             } else {
                 RowState::Inactive

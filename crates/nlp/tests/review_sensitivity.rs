@@ -373,3 +373,56 @@ fn approximation_buffer_of_the_wrong_size_is_an_error() {
         }
     }
 }
+
+/// `min (w0 − p)²` s.t. `0 ≤ w0 ≤ 5e-7` (a narrow band, as a constraint row or as
+/// variable bounds). At p = −1 the solution is the lower end, multiplier −2; the
+/// upper end is within the activity tolerance too, so the state must follow the
+/// multiplier's sign.
+fn narrow_band(as_bound: bool) -> Lq {
+    let (gl, gu, wl, wu) = if as_bound {
+        (vec![], vec![], vec![0.0], vec![5e-7])
+    } else {
+        (vec![0.0], vec![5e-7], vec![-INF], vec![INF])
+    };
+    Lq {
+        q: vec![1.0],
+        t: vec![0.0],
+        e: vec![1.0],
+        a: if as_bound { vec![] } else { vec![vec![1.0]] },
+        b: if as_bound { vec![] } else { vec![0.0] },
+        gl,
+        gu,
+        wl,
+        wu,
+    }
+}
+
+#[test]
+fn narrow_two_sided_row_takes_the_side_of_its_multiplier() {
+    use bahn_nlp::sensitivity::RowState;
+    for as_bound in [false, true] {
+        let lq = narrow_band(as_bound);
+        let nom = exact(&lq, &[-1.0]);
+        let mut s = Sensitivity::new(&lq, &[-1.0], &nom, SensitivitySettings::default()).unwrap();
+        assert_eq!(
+            s.active_set().rows,
+            vec![RowState::Lower],
+            "bound {as_bound}"
+        );
+        let mut a = s.new_approximation();
+        // zero perturbation: Algorithm 1 returns the nominal solution
+        s.iterative(&lq, &[-1.0], &mut a).unwrap();
+        assert!(a.is_success(), "bound {as_bound}: {:?}", a.status);
+        check_kkt(&lq, &[-1.0], &a, 1e-7).unwrap();
+        assert!(a.w[0].abs() < 2e-8, "{:?}", a.w);
+        // and the directional method follows the lower end
+        s.directional(&lq, &[-1.5], &mut a).unwrap();
+        assert!(
+            a.is_success(),
+            "bound {as_bound}: {:?} w {:?}",
+            a.status,
+            a.w
+        );
+        assert!(a.w[0].abs() < 2e-8, "{:?}", a.w);
+    }
+}
