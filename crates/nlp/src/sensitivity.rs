@@ -2187,14 +2187,23 @@ impl Sensitivity {
                         if d == 0.0 {
                             continue;
                         }
+                        // the multiplier turns to the wrong sign on one side only: above
+                        // p_nom when it decreases at an upper bound (increases at a lower
+                        // one). A zero (weakly active) multiplier limits that side at
+                        // p_nom, not both; one of the wrong sign within the tolerance too.
                         let t = -self.nu0[r] / d;
-                        if t >= 0.0 && t < up_d {
-                            up_d = t;
-                            up_l = RangeLimit::MultiplierZero { row: r };
-                        }
-                        if t <= 0.0 && t > lo_d {
-                            lo_d = t;
-                            lo_l = RangeLimit::MultiplierZero { row: r };
+                        if (self.state0[r] == RowState::Upper) == (d < 0.0) {
+                            let t = t.max(0.0);
+                            if t < up_d {
+                                up_d = t;
+                                up_l = RangeLimit::MultiplierZero { row: r };
+                            }
+                        } else {
+                            let t = t.min(0.0);
+                            if t > lo_d {
+                                lo_d = t;
+                                lo_l = RangeLimit::MultiplierZero { row: r };
+                            }
                         }
                     }
                     RowState::Equality => {}

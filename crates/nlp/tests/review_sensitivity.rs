@@ -426,3 +426,47 @@ fn narrow_two_sided_row_takes_the_side_of_its_multiplier() {
         assert!(a.w[0].abs() < 2e-8, "{:?}", a.w);
     }
 }
+
+/// `min (w0 − p)²` s.t. `w0 ≤ 0` at p = 0 with the exact (active-set solver's)
+/// solution w0 = 0, λ = 0: weakly active, dλ/dp = 2. The active set is kept for
+/// every p ≥ 0, so the range is [0, ∞): the zero multiplier limits only the
+/// side on which it turns negative.
+#[test]
+fn admissible_range_of_an_exactly_zero_multiplier_is_one_sided() {
+    use bahn_nlp::sensitivity::RangeLimit;
+    for upper in [true, false] {
+        // upper: min (w0 − p)², w0 ≤ 0 (λ = 2p); else min (w0 + p)², w0 ≥ 0 (λ = −2p)
+        let sign = if upper { 1.0 } else { -1.0 };
+        let lq = Lq {
+            q: vec![1.0],
+            t: vec![0.0],
+            e: vec![sign],
+            a: vec![vec![1.0]],
+            b: vec![0.0],
+            gl: vec![if upper { -INF } else { 0.0 }],
+            gu: vec![if upper { 0.0 } else { INF }],
+            wl: vec![-INF],
+            wu: vec![INF],
+        };
+        let mut nom = exact(&lq, &[0.0]);
+        nom.w[0] = 0.0;
+        nom.lambda[0] = 0.0;
+        let mut s = Sensitivity::new(&lq, &[0.0], &nom, SensitivitySettings::default()).unwrap();
+        assert_eq!(s.active_set().weakly_active, vec![0]);
+        assert!((s.dlambda_dp(0)[0] - 2.0 * sign).abs() < 1e-12);
+        let r = s.admissible_ranges()[0];
+        assert_eq!(r.lower, 0.0, "{r:?}");
+        assert_eq!(
+            r.lower_limit,
+            RangeLimit::MultiplierZero { row: 0 },
+            "{r:?}"
+        );
+        assert_eq!(r.upper, INF, "{r:?}");
+        assert_eq!(r.upper_limit, RangeLimit::Unbounded, "{r:?}");
+        // the exact solutions agree: active (λ = 2p > 0) above, inactive below
+        let e = exact(&lq, &[0.5]);
+        assert!((e.lambda[0] - sign).abs() < 1e-6);
+        let e = exact(&lq, &[-0.5]);
+        assert!(e.lambda[0].abs() < 1e-6 && (e.w[0] + 0.5 * sign).abs() < 1e-6);
+    }
+}
