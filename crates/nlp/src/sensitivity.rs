@@ -493,6 +493,10 @@ pub enum ApproximationStatus {
     /// clarabel did not solve the QP model (iteration limit, numerical error,
     /// dual infeasibility).
     QpFailed,
+    /// [`Sensitivity::approximate`] ran no method: every entry of its order was
+    /// skipped (an empty order, [`Method::ExactWarm`] without a solver, a QP model
+    /// that is not convex or too large). The buffer holds no result.
+    NotAttempted,
 }
 
 /// The second-order check at the end of the iterative schemes: the inertia of
@@ -2874,7 +2878,8 @@ impl Sensitivity {
     /// warm-started from the nominal primal-dual solution (skipped when `solver`
     /// is `None`); a [`Method::Qp`] entry whose model is not convex (or too
     /// large for the convexity check) is skipped the same way. When no method succeeds, `out` holds the last attempt and
-    /// [`Approximation::is_success`] is `false`. This is the call for re-planning.
+    /// [`Approximation::is_success`] is `false`; when every method was skipped, its
+    /// status is [`ApproximationStatus::NotAttempted`]. This is the call for re-planning.
     /// The sensitivity methods do not allocate (all storage is made in
     /// [`Sensitivity::new`] and [`Sensitivity::new_approximation`]); the exact
     /// fallback allocates its warm start and result like any solve.
@@ -2898,6 +2903,14 @@ impl Sensitivity {
         mut solver: Option<&mut crate::Solver>,
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
+        self.check_p(p_pert, out)?;
+        // until a method runs, the buffer holds no result (not an earlier call's)
+        out.status = ApproximationStatus::NotAttempted;
+        out.admissible = false;
+        out.max_violation = f64::INFINITY;
+        out.worst_row = None;
+        out.stationarity = f64::INFINITY;
+        out.second_order = SecondOrder::NotChecked;
         for &method in order {
             match method {
                 Method::FirstOrder => self.first_order(problem, p_pert, out)?,

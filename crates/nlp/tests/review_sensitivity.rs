@@ -4,7 +4,9 @@
 use bahn_nlp::Problem;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
-use bahn_nlp::sensitivity::{Approximation, Method, Sensitivity, SensitivitySettings};
+use bahn_nlp::sensitivity::{
+    Approximation, ApproximationStatus, Method, Sensitivity, SensitivitySettings,
+};
 use bahn_nlp::{Settings, SolveResult, Solver};
 
 struct Obj;
@@ -115,18 +117,16 @@ fn check_kkt<P: Problem>(bp: &P, p: &[f64], a: &Approximation, tol: f64) -> Resu
     Ok(())
 }
 
+/// dw/dp and dλ/dp against central differences of tight re-solves (two
+/// parameters, one only in the objective); then a sweep of large perturbations in
+/// both parameters on one `Sensitivity`: every success of the iterative schemes
+/// passes an independent KKT check and matches the exact solve.
 #[test]
-fn sweep_exploration() {
+fn derivatives_and_a_sweep_of_large_perturbations() {
     let bp = problem();
     let p0 = [0.6, 0.3];
     let nom = exact(&bp, &p0);
-    eprintln!(
-        "nominal w {:?} λ {:?} zl {:?} zu {:?}",
-        nom.w, nom.lambda, nom.z_lower, nom.z_upper
-    );
     let mut s = Sensitivity::new(&bp, &p0, &nom, SensitivitySettings::default()).unwrap();
-    eprintln!("{:?}", s.active_set());
-    // finite differences
     let h = 1e-5;
     for j in 0..2 {
         let (mut pp, mut pm) = (p0, p0);
@@ -135,67 +135,39 @@ fn sweep_exploration() {
         let (ep, em) = (exact(&bp, &pp), exact(&bp, &pm));
         for i in 0..3 {
             let fd = (ep.w[i] - em.w[i]) / (2.0 * h);
-            eprintln!("dw{i}/dp{j} {} fd {}", s.dw_dp(j)[i], fd);
+            let d = s.dw_dp(j)[i];
+            assert!(
+                (d - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                "dw{i}/dp{j} {d} fd {fd}"
+            );
         }
         for i in 0..2 {
             let fd = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
-            eprintln!("dl{i}/dp{j} {} fd {}", s.dlambda_dp(j)[i], fd);
+            let d = s.dlambda_dp(j)[i];
+            assert!(
+                (d - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                "dλ{i}/dp{j} {d} fd {fd}"
+            );
         }
     }
-    eprintln!("{:?}", s.admissible_ranges());
     let mut a = s.new_approximation();
-    let mut fails = 0;
+    let mut successes = 0;
     for k in 0..60 {
         let t = k as f64 * 0.37;
         let pp = [p0[0] + 1.5 * t.sin(), p0[1] + 1.2 * (1.3 * t).cos() - 1.2];
-        let e = {
-            let settings = Settings {
-                tol: 1e-12,
-                ..Default::default()
-            };
-            let mut sv = Solver::new(&bp, settings).unwrap();
-            sv.set_parameters(&pp).unwrap();
-            sv.solve(&bp)
-        };
-        for method in [
-            Method::FirstOrder,
-            Method::Directional,
-            Method::Qp,
-            Method::Iterative,
-            Method::IterativePlus,
-        ] {
-            let r = match method {
-                Method::FirstOrder => s.first_order(&bp, &pp, &mut a),
-                Method::Directional => s.directional(&bp, &pp, &mut a),
-                Method::Qp => s.qp(&bp, &pp, &mut a),
-                Method::Iterative => s.iterative(&bp, &pp, &mut a),
-                _ => s.iterative_plus(&bp, &pp, &mut a),
-            };
-            if let Err(err) = r {
-                eprintln!("{k} {method:?}: error {err}");
+        for method in [Method::Iterative, Method::IterativePlus] {
+            run(&mut s, &bp, method, &pp, &mut a).unwrap();
+            if !a.is_success() {
                 continue;
             }
-            if a.is_success() && matches!(method, Method::Iterative | Method::IterativePlus) {
-                if let Err(msg) = check_kkt(&bp, &pp, &a, 1e-6) {
-                    eprintln!("{k} {pp:?} {method:?} {:?}: {msg}", a.status);
-                    fails += 1;
-                }
-                if e.status.is_success() {
-                    let d = (0..3).fold(0.0_f64, |x, i| x.max((a.w[i] - e.w[i]).abs()));
-                    if d > 1e-6 {
-                        eprintln!("{k} {pp:?} {method:?}: |w - w_exact| = {d:e}");
-                    }
-                }
-            }
-            if a.is_success() && !e.status.is_success() {
-                eprintln!("{k} {pp:?} {method:?} success but exact {:?}", e.status);
-            }
-            if method == Method::IterativePlus && !a.is_success() && e.status.is_success() {
-                eprintln!("{k} {pp:?} iterative+ failed: {:?}", a.status);
-            }
+            successes += 1;
+            check_kkt(&bp, &pp, &a, 1e-7).unwrap_or_else(|e| panic!("{k} {method:?}: {e}"));
+            let e = exact(&bp, &pp);
+            let d = (0..3).fold(0.0_f64, |x, i| x.max((a.w[i] - e.w[i]).abs()));
+            assert!(d < 1e-6, "{k} {pp:?} {method:?}: |w − w_exact| = {d:e}");
         }
     }
-    assert_eq!(fails, 0);
+    assert!(successes >= 30, "{successes}");
 }
 
 /// `min Σᵢ qᵢ (wᵢ − tᵢ − eᵢ p₀)²` s.t. `gl ≤ A w + b p₀ ≤ gu`, `wl ≤ w ≤ wu` (one parameter).
@@ -468,5 +440,278 @@ fn admissible_range_of_an_exactly_zero_multiplier_is_one_sided() {
         assert!((e.lambda[0] - sign).abs() < 1e-6);
         let e = exact(&lq, &[-0.5]);
         assert!(e.lambda[0].abs() < 1e-6 && (e.w[0] + 0.5 * sign).abs() < 1e-6);
+    }
+}
+
+fn all_methods() -> [Method; 5] {
+    [
+        Method::FirstOrder,
+        Method::Directional,
+        Method::Qp,
+        Method::Iterative,
+        Method::IterativePlus,
+    ]
+}
+
+fn run<P: Problem>(
+    s: &mut Sensitivity,
+    problem: &P,
+    method: Method,
+    p: &[f64],
+    a: &mut Approximation,
+) -> Result<(), bahn_nlp::sensitivity::SensitivityError> {
+    match method {
+        Method::FirstOrder => s.first_order(problem, p, a),
+        Method::Directional => s.directional(problem, p, a),
+        Method::Qp => s.qp(problem, p, a),
+        Method::Iterative => s.iterative(problem, p, a),
+        Method::IterativePlus => s.iterative_plus(problem, p, a),
+        Method::ExactWarm => unreachable!(),
+    }
+}
+
+/// `min (w0 − 2)² + (w1 − p)²` s.t. `w0 − p ≥ 0`, `w0 + w1 ≤ 3`, `w0 ≤ 1.5`: for
+/// p > 1.5 the rows `w0 ≥ p` and `w0 ≤ 1.5` cannot both hold.
+#[test]
+fn infeasible_perturbation_is_never_a_success() {
+    let lq = Lq {
+        q: vec![1.0, 1.0],
+        t: vec![2.0, 0.0],
+        e: vec![0.0, 1.0],
+        a: vec![vec![1.0, 0.0], vec![1.0, 1.0]],
+        b: vec![-1.0, 0.0],
+        gl: vec![0.0, -INF],
+        gu: vec![INF, 3.0],
+        wl: vec![-INF, -INF],
+        wu: vec![1.5, INF],
+    };
+    let nom = exact(&lq, &[1.0]);
+    let mut s = Sensitivity::new(&lq, &[1.0], &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    for pp in [1.6, 2.0, 3.0, 10.0] {
+        for method in all_methods() {
+            run(&mut s, &lq, method, &[pp], &mut a).unwrap();
+            assert!(
+                !a.is_success(),
+                "p {pp} {method:?}: {:?} w {:?}",
+                a.status,
+                a.w
+            );
+        }
+        let order = [
+            Method::FirstOrder,
+            Method::Directional,
+            Method::Qp,
+            Method::Iterative,
+            Method::IterativePlus,
+        ];
+        s.approximate(&lq, &[pp], &order, None, &mut a).unwrap();
+        assert!(!a.is_success());
+    }
+    // and feasible ones are, each certified by an independent check
+    for pp in [1.0, 1.2, 1.4, 0.0, -2.0] {
+        let e = exact(&lq, &[pp]);
+        for method in [Method::Qp, Method::IterativePlus, Method::Directional] {
+            run(&mut s, &lq, method, &[pp], &mut a).unwrap();
+            assert!(a.is_success(), "p {pp} {method:?}: {:?}", a.status);
+            check_kkt(&lq, &[pp], &a, 1e-6).unwrap_or_else(|e| panic!("p {pp} {method:?}: {e}"));
+            for i in 0..2 {
+                assert!(
+                    (a.w[i] - e.w[i]).abs() < 1e-6,
+                    "{method:?} {:?} {:?}",
+                    a.w,
+                    e.w
+                );
+            }
+        }
+    }
+}
+
+/// One `Sensitivity` used for many perturbations and methods in a row gives the
+/// results of a fresh one for each call (no state leaks between calls).
+#[test]
+fn reuse_gives_the_results_of_a_fresh_sensitivity() {
+    let bp = problem();
+    let p0 = [0.6, 0.3];
+    let nom = exact(&bp, &p0);
+    let settings = SensitivitySettings::default();
+    let mut s = Sensitivity::new(&bp, &p0, &nom, settings).unwrap();
+    let mut a = s.new_approximation();
+    let mut b = s.new_approximation();
+    let mut k = 0;
+    for step in 0..40 {
+        let t = step as f64 * 0.61;
+        let pp = [p0[0] + 0.4 * t.sin(), p0[1] + 0.3 * (1.7 * t).cos() - 0.3];
+        for method in all_methods() {
+            k += 1;
+            // scramble the state with an unrelated call first
+            if k % 3 == 0 {
+                let _ = s.admissible_ranges();
+            }
+            run(&mut s, &bp, method, &pp, &mut a).unwrap();
+            let mut f = Sensitivity::new(&bp, &p0, &nom, settings).unwrap();
+            run(&mut f, &bp, method, &pp, &mut b).unwrap();
+            assert_eq!(a.status, b.status, "{step} {method:?} {pp:?}");
+            assert_eq!(a.admissible, b.admissible, "{step} {method:?}");
+            for i in 0..3 {
+                assert!(
+                    (a.w[i] - b.w[i]).abs() <= 1e-12 * (1.0 + b.w[i].abs()),
+                    "{step} {method:?}: {:?} vs fresh {:?}",
+                    a.w,
+                    b.w
+                );
+            }
+            if a.is_success() && method != Method::FirstOrder {
+                check_kkt(
+                    &bp,
+                    &pp,
+                    &a,
+                    if method == Method::IterativePlus {
+                        1e-7
+                    } else {
+                        INF
+                    },
+                )
+                .unwrap_or_else(|e| {
+                    if matches!(method, Method::Iterative | Method::IterativePlus) {
+                        panic!("{step} {method:?}: {e}")
+                    }
+                });
+            }
+        }
+    }
+}
+
+/// Every setting variant (sparse backend, exact Newton, no border, no secant
+/// memory, exact second-order check) certifies only true KKT points, and they
+/// agree with tight exact solves.
+#[test]
+fn setting_variants_certify_only_kkt_points() {
+    let bp = problem();
+    let p0 = [0.6, 0.3];
+    let nom = exact(&bp, &p0);
+    let d = SensitivitySettings::default();
+    let variants = [
+        d,
+        SensitivitySettings {
+            dense_threshold: 0,
+            ..d
+        },
+        SensitivitySettings {
+            frozen_matrix: false,
+            ..d
+        },
+        SensitivitySettings {
+            max_low_rank_rows: 0,
+            broyden_memory: 0,
+            ..d
+        },
+        SensitivitySettings {
+            exact_second_order_check: true,
+            max_factorizations: 100,
+            ..d
+        },
+    ];
+    let mut successes = vec![0; variants.len()];
+    for (v, settings) in variants.iter().enumerate() {
+        let mut s = Sensitivity::new(&bp, &p0, &nom, *settings).unwrap();
+        let mut a = s.new_approximation();
+        for step in 0..30 {
+            let t = step as f64 * 0.43;
+            let pp = [p0[0] + 0.5 * t.sin(), p0[1] + 0.4 * (1.3 * t).cos() - 0.4];
+            for method in [Method::Iterative, Method::IterativePlus] {
+                run(&mut s, &bp, method, &pp, &mut a).unwrap();
+                if !a.is_success() {
+                    continue;
+                }
+                successes[v] += 1;
+                check_kkt(&bp, &pp, &a, 1e-7)
+                    .unwrap_or_else(|e| panic!("variant {v} {step} {method:?}: {e}"));
+                let e = exact(&bp, &pp);
+                let dw = (0..3).fold(0.0_f64, |x, i| x.max((a.w[i] - e.w[i]).abs()));
+                assert!(
+                    dw < 1e-6,
+                    "variant {v} {step} {method:?}: {:?} vs {:?}",
+                    a.w,
+                    e.w
+                );
+            }
+        }
+    }
+    eprintln!("successes per variant {successes:?}");
+    assert!(
+        successes.iter().all(|&k| k >= successes[0] / 2 && k > 0),
+        "{successes:?}"
+    );
+}
+
+/// A weakly active row at p_nom from the interior-point solver (slack and
+/// multiplier both small): every method answers both sides and zero.
+#[test]
+fn weakly_active_at_the_nominal_solution_both_directions() {
+    // min (w0 − p)² + (w1 − p)² s.t. w0 ≤ 0 and the bound w1 ≤ 0 at p = 0: both
+    // weakly active
+    let lq = Lq {
+        q: vec![1.0, 1.0],
+        t: vec![0.0, 0.0],
+        e: vec![1.0, 1.0],
+        a: vec![vec![1.0, 0.0]],
+        b: vec![0.0],
+        gl: vec![-INF],
+        gu: vec![0.0],
+        wl: vec![-INF, -INF],
+        wu: vec![INF, 0.0],
+    };
+    let nom = exact(&lq, &[0.0]);
+    let mut s = Sensitivity::new(&lq, &[0.0], &nom, SensitivitySettings::default()).unwrap();
+    eprintln!("{:?} w {:?}", s.active_set(), nom.w);
+    assert!(!s.active_set().strict_complementarity);
+    let mut a = s.new_approximation();
+    for pp in [0.0, 0.1, -0.1, 1.0, -1.0] {
+        let e = exact(&lq, &[pp]);
+        for method in [Method::IterativePlus, Method::Directional, Method::Qp] {
+            run(&mut s, &lq, method, &[pp], &mut a).unwrap();
+            assert!(a.is_success(), "p {pp} {method:?}: {:?}", a.status);
+            let tol = if method == Method::IterativePlus {
+                1e-7
+            } else {
+                1e-5
+            };
+            check_kkt(&lq, &[pp], &a, tol).unwrap_or_else(|e| panic!("p {pp} {method:?}: {e}"));
+            for i in 0..2 {
+                assert!(
+                    (a.w[i] - e.w[i]).abs() < 1e-5,
+                    "{method:?} {:?} {:?}",
+                    a.w,
+                    e.w
+                );
+            }
+        }
+    }
+    let r = s.admissible_ranges()[0];
+    assert!(r.lower <= 0.0 && r.upper >= 0.0, "{r:?}");
+}
+
+/// `approximate` whose methods are all skipped (no solver for ExactWarm, a
+/// nonconvex QP model, an empty order) must not leave an earlier success in the
+/// buffer: it would be reported as the answer for the new p_pert.
+#[test]
+fn approximate_with_every_method_skipped_is_not_a_success() {
+    let lq = big_and_small_multiplier();
+    let nom = exact(&lq, &[1.0]);
+    let mut s = Sensitivity::new(&lq, &[1.0], &nom, SensitivitySettings::default()).unwrap();
+    let mut a = s.new_approximation();
+    let orders: [&[Method]; 2] = [&[Method::ExactWarm], &[]];
+    for order in orders {
+        s.iterative_plus(&lq, &[0.5], &mut a).unwrap();
+        assert!(a.is_success());
+        s.approximate(&lq, &[-3.0], order, None, &mut a).unwrap();
+        assert!(
+            !a.is_success(),
+            "{order:?}: stale {:?} w {:?}",
+            a.status,
+            a.w
+        );
+        assert_eq!(a.status, ApproximationStatus::NotAttempted);
     }
 }
