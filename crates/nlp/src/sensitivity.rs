@@ -14,7 +14,10 @@
 //!   the active set, the sensitivities are recomputed on the same factorization
 //!   pattern and the path continues. It works on linearized constraints, so it is
 //!   exact for QPs with parametric right-hand sides and first-order accurate
-//!   otherwise.
+//!   otherwise — as long as the active rows along the path stay linearly
+//!   independent: a row that joins a vertex (n active rows) would need another row
+//!   to leave at the same time, which the method does not do
+//!   ([`ApproximationStatus::SingularKkt`]).
 //! * [`Sensitivity::qp`] — (2.1.24)–(2.1.26): the quadratic model with the
 //!   Hessian of the Lagrangian and the linearized constraints at the nominal
 //!   solution (with the parametric terms), solved with clarabel; exact for QPs
@@ -2262,6 +2265,8 @@ impl Sensitivity {
         let mut t = 0.0;
         let mut pieces = 0;
         let mut last_row = usize::MAX;
+        // the state of `last_row` before its change
+        let mut last_state = RowState::Inactive;
         while t < 1.0 {
             if pieces >= self.settings.max_pieces {
                 out.status = ApproximationStatus::ActiveSetLimit;
@@ -2299,19 +2304,25 @@ impl Sensitivity {
             let mut block: Option<(usize, RowState)> = None;
             let eps = 1e-14;
             for r in 0..rows {
-                if r == last_row {
-                    continue;
-                }
+                // the row changed last is not changed back at once (anti-cycling): a
+                // row just added keeps its multiplier, a row just dropped is not
+                // re-added at the bound it left; its other bound still blocks (a
+                // two-sided row crossing its band)
+                let left = if r == last_row {
+                    last_state
+                } else {
+                    RowState::Inactive
+                };
                 match self.state[r] {
                     RowState::Inactive => {
                         let d = self.dc[r];
-                        if d > eps && self.up[r].is_finite() {
+                        if d > eps && self.up[r].is_finite() && left != RowState::Upper {
                             let s = ((self.up[r] - cl[r]) / d).max(0.0);
                             if s < tau {
                                 tau = s;
                                 block = Some((r, RowState::Upper));
                             }
-                        } else if d < -eps && self.lo[r].is_finite() {
+                        } else if d < -eps && self.lo[r].is_finite() && left != RowState::Lower {
                             let s = ((self.lo[r] - cl[r]) / d).max(0.0);
                             if s < tau {
                                 tau = s;
@@ -2319,7 +2330,7 @@ impl Sensitivity {
                             }
                         }
                     }
-                    RowState::Upper | RowState::Lower => {
+                    RowState::Upper | RowState::Lower if r != last_row => {
                         let d = self.rhs[n + r];
                         let v = self.nu[r];
                         let toward_zero = (self.state[r] == RowState::Upper && d < -eps)
@@ -2332,7 +2343,7 @@ impl Sensitivity {
                             }
                         }
                     }
-                    RowState::Equality => {}
+                    RowState::Upper | RowState::Lower | RowState::Equality => {}
                 }
             }
             for i in 0..n {
@@ -2347,6 +2358,7 @@ impl Sensitivity {
             t += tau;
             match block {
                 Some((r, st)) => {
+                    last_state = self.state[r];
                     self.state[r] = st;
                     if st == RowState::Inactive {
                         self.nu[r] = 0.0;

@@ -715,3 +715,78 @@ fn approximate_with_every_method_skipped_is_not_a_success() {
         assert_eq!(a.status, ApproximationStatus::NotAttempted);
     }
 }
+
+/// Random strictly convex QPs with parametric linear term and right-hand sides
+/// (several active-set changes along Δp): the directional method is exact there
+/// (module documentation), so its result must match a tight exact solve.
+#[test]
+fn directional_is_exact_on_random_parametric_qps() {
+    let mut state: u64 = 0x5eed_1234_abcd;
+    let mut rnd = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let (n, m) = (5, 7);
+    let (mut cases, mut exact_ok, mut changes, mut singular) = (0, 0, 0, 0);
+    let mut failures = vec![];
+    while cases < 100 {
+        let lq = Lq {
+            q: (0..n).map(|_| 1.0 + rnd().abs()).collect(),
+            t: (0..n).map(|_| rnd()).collect(),
+            e: (0..n).map(|_| 2.0 * rnd()).collect(),
+            a: (0..m).map(|_| (0..n).map(|_| rnd()).collect()).collect(),
+            b: (0..m).map(|_| rnd()).collect(),
+            gl: (0..m)
+                .map(|r| if r % 3 == 0 { -1.0 - rnd().abs() } else { -INF })
+                .collect(),
+            gu: (0..m).map(|_| 0.5 + 0.5 * rnd().abs()).collect(),
+            wl: (0..n)
+                .map(|j| if j % 2 == 0 { -1.0 } else { -INF })
+                .collect(),
+            wu: (0..n).map(|j| if j == 1 { 0.7 } else { INF }).collect(),
+        };
+        let settings = Settings {
+            tol: 1e-12,
+            ..Default::default()
+        };
+        let solve = |p: f64| -> SolveResult {
+            let mut sv = Solver::new(&lq, settings.clone()).unwrap();
+            sv.set_parameters(&[p]).unwrap();
+            sv.solve(&lq)
+        };
+        let (nom, ex) = (solve(0.0), solve(1.5));
+        if !nom.status.is_success() || !ex.status.is_success() {
+            continue;
+        }
+        let Ok(mut s) = Sensitivity::new(&lq, &[0.0], &nom, SensitivitySettings::default()) else {
+            continue;
+        };
+        cases += 1;
+        let mut a = s.new_approximation();
+        s.directional(&lq, &[1.5], &mut a).unwrap();
+        let d = (0..n).fold(0.0_f64, |x, i| x.max((a.w[i] - ex.w[i]).abs()));
+        if a.is_success() && d < 1e-6 {
+            exact_ok += 1;
+            changes += a.active_set_changes;
+            check_kkt(&lq, &[1.5], &a, 1e-6)
+                .unwrap_or_else(|e| panic!("case {cases}: directional success but {e}"));
+        } else if a.status == ApproximationStatus::SingularKkt {
+            // a path through a vertex (n active rows) that needs one row more: the
+            // method does not exchange rows there (documented limitation)
+            singular += 1;
+        } else {
+            failures.push(format!(
+                "case {cases}: {:?} admissible {} |w − w_exact| {d:e} changes {}",
+                a.status, a.admissible, a.active_set_changes
+            ));
+        }
+    }
+    assert!(changes >= 100, "too few active-set changes: {changes}");
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(
+        exact_ok + singular == cases && singular <= 5,
+        "{singular} singular"
+    );
+}
