@@ -472,6 +472,11 @@ pub enum Method {
 pub enum ApproximationStatus {
     /// An estimate without iterations (first-order, directional): see `admissible`.
     Estimate,
+    /// A first-order or directional estimate whose multipliers of the active rows do not
+    /// all have the sign of an optimum (beyond `multiplier_tol`): `p_pert` lies outside
+    /// the admissible range of that active set, so the point may be feasible but it does
+    /// not approximate the optimum. Never a success.
+    EstimateWrongActiveSet,
     /// An iterative scheme converged: KKT residual ≤ `kkt_tol`, and for
     /// iterative+ every row admissible with consistent multiplier signs.
     Converged,
@@ -2109,7 +2114,29 @@ impl Sensitivity {
         out.iterations = 0;
         out.active_set_changes = 0;
         out.licq_removed = 0;
-        self.certify(problem, p_pert, out)
+        self.certify(problem, p_pert, out)?;
+        self.check_estimate_signs(&self.state0, out);
+        Ok(())
+    }
+
+    /// An [`ApproximationStatus::Estimate`] whose active multipliers in `nu` have the
+    /// wrong sign for the active set `state` becomes
+    /// [`ApproximationStatus::EstimateWrongActiveSet`].
+    fn check_estimate_signs(&self, state: &[RowState], out: &mut Approximation) {
+        if out.status == ApproximationStatus::Estimate && !self.multiplier_signs_ok(state) {
+            out.status = ApproximationStatus::EstimateWrongActiveSet;
+        }
+    }
+
+    /// Every active row's multiplier in `nu` has the sign of an optimum for `state`
+    /// (within `multiplier_tol`): `≥` at upper bounds, `≤` at lower bounds.
+    fn multiplier_signs_ok(&self, state: &[RowState]) -> bool {
+        let tol = self.settings.multiplier_tol;
+        state.iter().zip(&self.nu).all(|(st, &v)| match st {
+            RowState::Upper => v >= -tol,
+            RowState::Lower => v <= tol,
+            _ => true,
+        })
     }
 
     /// (w, ν) ← the first-order estimate for the current Δp.
@@ -2377,7 +2404,9 @@ impl Sensitivity {
         }
         self.c = cl;
         out.iterations = pieces;
-        self.certify(problem, p_pert, out)
+        self.certify(problem, p_pert, out)?;
+        self.check_estimate_signs(&self.state, out);
+        Ok(())
     }
 
     /// Algorithm 1 (`iterative`): Newton iterations on the KKT conditions of the
@@ -2636,11 +2665,7 @@ impl Sensitivity {
                 let viol = self.violation();
                 self.cached_viol = Some(viol);
                 let feasible = viol.2;
-                let signs_ok = (0..rows).all(|r| match self.state[r] {
-                    RowState::Upper => self.nu[r] >= -self.settings.multiplier_tol,
-                    RowState::Lower => self.nu[r] <= self.settings.multiplier_tol,
-                    _ => true,
-                });
+                let signs_ok = self.multiplier_signs_ok(&self.state);
                 if update && !signs_ok && !strict_signs {
                     // a multiplier has the wrong sign beyond the certificate's tolerance
                     // but within the relative drop tolerance: drop its row (at the same
@@ -2875,7 +2900,9 @@ impl Sensitivity {
 }
 
 /// The default method order of [`Sensitivity::approximate`]: the first-order
-/// estimate if it is admissible, else iterative+, else a warm-started exact solve.
+/// estimate if it succeeds (admissible, and its active multipliers keep their signs: `p_pert`
+/// within the admissible range of the nominal active set), else iterative+, else a
+/// warm-started exact solve.
 ///
 /// ```
 /// assert_eq!(bahn_nlp::sensitivity::DEFAULT_ORDER.len(), 3);

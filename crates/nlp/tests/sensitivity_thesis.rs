@@ -184,6 +184,16 @@ fn multiplier_sign_change_drops_the_constraint() {
     let mut a = s.new_approximation();
     s.first_order(&pr, &[-2.0], &mut a).unwrap();
     assert!(a.lambda[0] < 0.0); // wrong sign, although admissible
+    // feasible but not an approximation of the optimum: no success
+    assert!(a.admissible);
+    assert_eq!(a.status, ApproximationStatus::EstimateWrongActiveSet);
+    assert!(!a.is_success());
+    // so the entry point goes on to iterative+, which finds the optimum
+    let order = bahn_nlp::sensitivity::DEFAULT_ORDER;
+    s.approximate(&pr, &[-2.0], &order, None, &mut a).unwrap();
+    assert_eq!(a.method, bahn_nlp::sensitivity::Method::IterativePlus);
+    assert!(a.is_success());
+    assert_matches_exact(&a, &e, 1e-7);
     s.iterative_plus(&pr, &[-2.0], &mut a).unwrap();
     assert_eq!(a.status, ApproximationStatus::Converged);
     assert_matches_exact(&a, &e, 1e-7);
