@@ -153,6 +153,19 @@ pub enum SensitivityError {
         /// The status of the nominal solve.
         status: SolveStatus,
     },
+    /// The nominal result is not a KKT point of the problem at `p_nom` (e.g. it was solved
+    /// at other parameters, or is a result of another problem of the same size): the
+    /// stationarity `‖∇f + Jᵀν‖∞` or the bound violation, both relative to the size of
+    /// the terms they compare (see [`NOMINAL_KKT_TOL`]), exceeds the tolerance.
+    #[error(
+        "the nominal result is not a KKT point at p_nom: relative stationarity {stationarity:e}, relative violation {violation:e} (tolerance {NOMINAL_KKT_TOL:e})"
+    )]
+    NotAKktPoint {
+        /// `‖∇f + Jᵀν‖∞ / (1 + max(‖∇f‖∞, max_j Σ_r |J_rj ν_r|))`.
+        stationarity: f64,
+        /// Largest bound violation of a row over `1 + |bound|`.
+        violation: f64,
+    },
     /// A slice has the wrong length.
     #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
     DimensionMismatch {
@@ -234,6 +247,15 @@ pub enum SensitivityError {
         reason: &'static str,
     },
 }
+
+/// The tolerance of [`Sensitivity::new`]'s check that the nominal result is a KKT point at
+/// `p_nom` ([`SensitivityError::NotAKktPoint`]): loose enough for any solve the solver reports
+/// as a success, tight enough to catch a result of other parameters.
+///
+/// ```
+/// assert!(bahn_nlp::sensitivity::NOMINAL_KKT_TOL < 1e-3);
+/// ```
+pub const NOMINAL_KKT_TOL: f64 = 1e-4;
 
 /// Settings of the sensitivity layer, with defaults.
 ///
@@ -1324,6 +1346,7 @@ impl Sensitivity {
         problem.lagrangian_mixed_hessian_values(&w0, p_nom, 1.0, &s.nu0[..m], &mut s.mixed0)?;
         check_finite("∂²L/∂w∂p", &s.mixed0)?;
         s.rho = 1.0 + s.hv0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        s.check_nominal_kkt(problem, p_nom)?;
         // Active set.
         let numax = s.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         let mut weak = vec![];
@@ -1423,6 +1446,46 @@ impl Sensitivity {
             s.dnu[j * rows..(j + 1) * rows].copy_from_slice(&s.rhs[n..]);
         }
         Ok(s)
+    }
+
+    /// [`SensitivityError::NotAKktPoint`] unless the nominal point (`w0`, `nu0`, with `c`,
+    /// `jv` evaluated there) is stationary and feasible to [`NOMINAL_KKT_TOL`], each relative
+    /// to the size of its terms.
+    fn check_nominal_kkt<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_nom: &[f64],
+    ) -> Result<(), SensitivityError> {
+        let (n, m) = (self.n, self.m);
+        problem.gradient(&self.w0, p_nom, &mut self.grad);
+        check_finite("gradient at the nominal solution", &self.grad)?;
+        self.nu.copy_from_slice(&self.nu0);
+        let stat = self.stationarity();
+        // the size of the terms: |∇f| and Σ_r |J_rj ν_r| per variable (in rhs[..n], scratch)
+        let mut scale = max_abs(0.0, &self.grad);
+        self.rhs[..n].fill(0.0);
+        for (&(r, c), &v) in self.jstruct.iter().zip(&self.jv[..self.nnz_j]) {
+            self.rhs[c] += (v * self.nu[r]).abs();
+        }
+        for (k, &j) in self.bvar.iter().enumerate() {
+            self.rhs[j] += self.nu[m + k].abs();
+        }
+        scale = max_abs(scale, &self.rhs[..n]);
+        let stationarity = stat / (1.0 + scale);
+        let mut violation = 0.0_f64;
+        for r in 0..self.rows() {
+            let (l, u, c) = (self.lo[r], self.up[r], self.c[r]);
+            violation = violation
+                .max((l - c) / (1.0 + l.abs()))
+                .max((c - u) / (1.0 + u.abs()));
+        }
+        if !(stationarity <= NOMINAL_KKT_TOL && violation <= NOMINAL_KKT_TOL) {
+            return Err(SensitivityError::NotAKktPoint {
+                stationarity,
+                violation,
+            });
+        }
+        Ok(())
     }
 
     /// Number of rows (constraints plus bound rows).

@@ -256,6 +256,24 @@ fn bad_input_gives_clear_errors() {
     // wrong p_nom length
     let r = exact(&pr, 1.0);
     assert!(Sensitivity::new(&pr, &[], &r, SensitivitySettings::default()).is_err());
+    // a solution of p = 1 given as the nominal solution of p = 1.5 (g1 = −w1 + p = 0.5 > 0)
+    let e = Sensitivity::new(&pr, &[1.5], &r, SensitivitySettings::default()).unwrap_err();
+    match e {
+        SensitivityError::NotAKktPoint { violation, .. } => {
+            assert!((violation - 0.5).abs() < 1e-6, "{e}")
+        }
+        other => panic!("{other}"),
+    }
+    // and a multiplier that does not balance the gradient (λ1 = 5 instead of 4)
+    let wrong = SolveResult {
+        lambda: vec![5.0, 0.0],
+        ..exact(&pr, 1.0)
+    };
+    let e = Sensitivity::new(&pr, &[1.0], &wrong, SensitivitySettings::default()).unwrap_err();
+    assert!(
+        matches!(e, SensitivityError::NotAKktPoint { stationarity, .. } if stationarity > 0.1),
+        "{e}"
+    );
 }
 
 #[test]
