@@ -573,8 +573,8 @@ impl Solver {
     /// [`Settings::warm_start_bound_push`] of its bounds, a slack's multipliers come from
     /// its row's λ (λ = z_u − z_l) and bounds without a multiplier start at μ/gap; with
     /// `w` alone it is pushed inside like a cold start. Start `mu` small (e.g. 1e-4 …
-    /// 1e-8) to stay near a previous solution. Dimension errors and non-finite
-    /// multipliers are returned before any iteration.
+    /// 1e-8) to stay near a previous solution. Dimension errors, a non-finite
+    /// `w` and non-finite multipliers are errors, returned before any iteration.
     ///
     /// ```
     /// # use bahn_nlp::{Problem, Solver, Settings, WarmStart};
@@ -630,6 +630,14 @@ impl Solver {
                 name: "warm start mu",
                 value: mu,
                 reason: "must be finite and > 0",
+            });
+        }
+        if let Some(index) = start.w.iter().position(|x| !x.is_finite()) {
+            // bad input, like non-finite multipliers (the problem's own initial point is
+            // judged in the run: an evaluation error of its callback)
+            return Err(NlpError::NonFiniteStart {
+                index,
+                value: start.w[index],
             });
         }
         for (name, v) in [

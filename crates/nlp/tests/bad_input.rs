@@ -339,6 +339,22 @@ fn non_finite_start_is_reported() {
         r.failure,
         Some(NlpError::NonFiniteStart { index: 0, .. })
     ));
+    // a warm start is the caller's input: a non-finite entry is an error, before any run
+    let q = Quad::free();
+    let mut s = Solver::new(&q, Settings::default()).unwrap();
+    let e = s
+        .solve_warm(
+            &q,
+            &bahn_nlp::WarmStart {
+                w: vec![0.0, f64::NAN],
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+    assert!(
+        matches!(e, NlpError::NonFiniteStart { index: 1, .. }),
+        "{e}"
+    );
 }
 
 #[test]
