@@ -104,7 +104,7 @@ pub fn run() -> Result<(), String> {
         }
     }
     print_table(&rows);
-    write_json(&rows)?;
+    write_json(&rows, &errors)?;
     let failed = rows.iter().filter(|r| !r.pass()).count();
     for e in &errors {
         eprintln!("regress: case error: {e}");
@@ -144,7 +144,7 @@ fn print_table(rows: &[Row]) {
     }
 }
 
-fn write_json(rows: &[Row]) -> Result<(), String> {
+fn write_json(rows: &[Row], errors: &[String]) -> Result<(), String> {
     let target = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target"));
@@ -158,6 +158,13 @@ fn write_json(rows: &[Row]) -> Result<(), String> {
                 "deviation": r.deviation, "tolerance": r.tolerance, "pass": r.pass()
             })
         })
+        // A case that ended in an error has no rows: one failing entry each, so that the file
+        // does not read as a complete, passing suite.
+        .chain(
+            errors
+                .iter()
+                .map(|e| json!({ "case": e.split(':').next(), "error": e, "pass": false })),
+        )
         .collect();
     let path = dir.join("results.json");
     let dir = dir.canonicalize().unwrap_or(dir);
@@ -174,28 +181,72 @@ pub fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// The larger of two deviations, NaN when either is NaN. `f64::max` returns the other operand
+/// for a NaN, so a `worst = worst.max(d)` fold would report a NaN result as a zero deviation
+/// and the row would pass.
+pub fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The numbers of the JSON array `v` (`what` names it in the error): an error when it is
+/// missing, empty or holds anything but numbers, so that a renamed key or a `null` entry of a
+/// reference file cannot shrink a comparison to nothing.
+pub fn numbers(v: &serde_json::Value, what: &str) -> Result<Vec<f64>, String> {
+    let list = v
+        .as_array()
+        .ok_or_else(|| format!("reference `{what}` is missing or not an array"))?;
+    if list.is_empty() {
+        return Err(format!("reference `{what}` is empty"));
+    }
+    list.iter()
+        .map(|x| {
+            x.as_f64()
+                .ok_or_else(|| format!("reference `{what}` holds a non-number: {x}"))
+        })
+        .collect()
+}
+
+/// An error unless the computed and the reference figures have the same length (a zip over
+/// them would silently compare only the shorter one).
+pub fn same_len(what: &str, got: usize, want: usize) -> Result<(), String> {
+    if got == want {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what}: {got} computed values against {want} reference values"
+        ))
+    }
+}
+
 /// Worst deviation from SciPy's `BSpline` over the committed fixture (values and all
 /// derivatives, scaled by the magnitude of each order).
 fn bspline_scipy() -> Result<Vec<Row>, String> {
     let text = include_str!("../../crates/bspline/tests/fixtures/scipy_bspline.json");
     let fixture: serde_json::Value = serde_json::from_str(text).map_err(err)?;
-    let floats = |v: &serde_json::Value| -> Vec<f64> {
-        v.as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default()
-    };
     let mut worst = 0.0f64;
-    for case in fixture["cases"].as_array().ok_or("fixture has no cases")? {
+    let cases = fixture["cases"].as_array().ok_or("fixture has no cases")?;
+    if cases.is_empty() {
+        return Err("fixture has no cases".into());
+    }
+    for case in cases {
         let degree = case["degree"].as_u64().ok_or("degree")? as usize;
         let dim = case["dim"].as_u64().ok_or("dim")? as usize;
         let max_order = case["max_order"].as_u64().ok_or("max_order")? as usize;
-        let kv = KnotVector::new(floats(&case["knots"]), degree).map_err(err)?;
-        let curve = BSpline::new(kv, dim, floats(&case["control_points"])).map_err(err)?;
+        let kv = KnotVector::new(numbers(&case["knots"], "knots")?, degree).map_err(err)?;
+        let curve = BSpline::new(kv, dim, numbers(&case["control_points"], "control_points")?)
+            .map_err(err)?;
         let mut ws = curve.workspace();
         let mut out = vec![0.0; (max_order + 1) * dim];
         let values = case["values"].as_array().ok_or("values")?;
-        for (t, expected) in floats(&case["params"]).iter().zip(values) {
-            let expected = floats(expected);
+        let params = numbers(&case["params"], "params")?;
+        same_len("scipy params", params.len(), values.len())?;
+        for (t, expected) in params.iter().zip(values) {
+            let expected = numbers(expected, "values")?;
+            same_len("scipy derivatives", out.len(), expected.len())?;
             curve
                 .derivatives_into(*t, max_order, &mut ws, &mut out)
                 .map_err(err)?;
@@ -205,7 +256,7 @@ fn bspline_scipy() -> Result<Vec<Row>, String> {
                     + expected[order * dim..(order + 1) * dim]
                         .iter()
                         .fold(0.0f64, |m, v| m.max(v.abs()));
-                worst = worst.max((got - want).abs() / scale);
+                worst = worse(worst, (got - want).abs() / scale);
             }
         }
     }
@@ -285,7 +336,7 @@ fn bspline_arc_length() -> Result<Vec<Row>, String> {
         let back = t_hat
             .evaluate(length.length_at(t).map_err(err)?)
             .map_err(err)?[0];
-        worst = worst.max((back - t).abs());
+        worst = worse(worst, (back - t).abs());
     }
     rows.push(Row::new(
         "bspline/arc-length",
@@ -343,7 +394,7 @@ fn bspline_approximation() -> Result<Vec<Row>, String> {
     for (t, k, z) in constraints {
         let d = c.derivatives(t, k).map_err(err)?;
         for j in 0..2 {
-            worst = worst.max((d[k * 2 + j] - z[j]).abs());
+            worst = worse(worst, (d[k * 2 + j] - z[j]).abs());
         }
     }
     rows.push(Row::new(
@@ -409,8 +460,8 @@ fn bspline_refinement() -> Result<Vec<Row>, String> {
         let qi = inserted.evaluate(t).map_err(err)?;
         let qe = elevated.evaluate(t).map_err(err)?;
         for j in 0..3 {
-            worst_ins = worst_ins.max((q[j] - qi[j]).abs());
-            worst_elev = worst_elev.max((q[j] - qe[j]).abs());
+            worst_ins = worse(worst_ins, (q[j] - qi[j]).abs());
+            worst_elev = worse(worst_elev, (q[j] - qe[j]).abs());
         }
     }
     Ok(vec![
@@ -429,4 +480,31 @@ fn bspline_refinement() -> Result<Vec<Row>, String> {
             1e-11,
         ),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_deviation_is_no_pass() {
+        // `f64::max` drops the NaN; `worse` keeps it, and a NaN row fails.
+        assert_eq!(0.0f64.max(f64::NAN), 0.0);
+        assert!(worse(0.0, f64::NAN).is_nan());
+        assert!(worse(f64::NAN, 1.0).is_nan());
+        assert_eq!(worse(1.0, 2.0), 2.0);
+        let nan_fold = [0.1, f64::NAN, 0.2].iter().fold(0.0, |w, &d| worse(w, d));
+        assert!(!Row::new("c", "f", nan_fold, 0.0, 1.0).pass());
+    }
+
+    #[test]
+    fn reference_arrays_must_be_complete_numbers() {
+        let v = serde_json::json!({ "a": [1.0, 2.0], "b": [1.0, null], "c": [] });
+        assert_eq!(numbers(&v["a"], "a").unwrap(), vec![1.0, 2.0]);
+        assert!(numbers(&v["b"], "b").is_err());
+        assert!(numbers(&v["c"], "c").is_err());
+        assert!(numbers(&v["missing"], "missing").is_err());
+        assert!(same_len("x", 7, 7).is_ok());
+        assert!(same_len("x", 7, 6).is_err());
+    }
 }

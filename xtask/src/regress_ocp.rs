@@ -23,6 +23,37 @@ fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
+/// The peer's entry `v` (`what` names it): an error unless the peer recorded a successful
+/// solve, so that a figure of a failed peer run is never a reference.
+fn peer<'a>(v: &'a serde_json::Value, what: &str) -> Result<&'a serde_json::Value, String> {
+    match v["success"].as_bool() {
+        Some(true) => Ok(v),
+        Some(false) => Err(format!(
+            "the peer's {what} did not succeed (status {}): no reference",
+            v["status"]
+        )),
+        None => Err(format!("the peer's {what} records no `success`")),
+    }
+}
+
+/// An error unless the reference's `key` holds `expected` (to 1e-12): the peer must have
+/// solved the problem the row solves.
+fn same_data(reference: &serde_json::Value, key: &str, expected: &[f64]) -> Result<(), String> {
+    let got = crate::regress::numbers(&reference[key], key)?;
+    if got.len() == expected.len()
+        && got
+            .iter()
+            .zip(expected)
+            .all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + b.abs()))
+    {
+        Ok(())
+    } else {
+        Err(format!(
+            "the reference's {key} {got:?} is not the problem's {expected:?}"
+        ))
+    }
+}
+
 /// Every Δx of the grid: minimum time with acceleration bounds, with motor-torque bounds, and
 /// minimum energy at CasADi's 1.5 T_min; the raw optimum against CasADi (T within 1e-4 s, the
 /// spread of local optima the specification states; J_E within 1e-6 relative), then the
@@ -30,14 +61,33 @@ fn err(e: impl std::fmt::Display) -> String {
 pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
     let reference = reference("scara4_casadi.json")?;
     let cases = reference["cases"].as_array().ok_or("no cases")?;
-    let find = |dx: f64, variant: &str| -> Result<&serde_json::Value, String> {
-        cases
-            .iter()
-            .find(|c| {
-                c["dx"].as_f64().is_some_and(|x| (x - dx).abs() < 1e-9) && c["variant"] == variant
-            })
-            .ok_or_else(|| format!("no reference for dx {dx} {variant}"))
+    let matches = |c: &serde_json::Value, dx: f64, variant: &str| {
+        c["dx"].as_f64().is_some_and(|x| (x - dx).abs() < 1e-9) && c["variant"] == variant
     };
+    let find = |dx: f64, variant: &str| -> Result<&serde_json::Value, String> {
+        let c = cases
+            .iter()
+            .find(|c| matches(c, dx, variant))
+            .ok_or_else(|| format!("no reference for dx {dx} {variant}"))?;
+        peer(c, &format!("case dx {dx} {variant}"))
+    };
+    // Every reference case is run: a case whose Δx left the grid is no silent skip.
+    let keys = ["accel", "torque", "energy"];
+    let unrun: Vec<String> = cases
+        .iter()
+        .filter(|c| {
+            !scara4::DX_GRID
+                .iter()
+                .any(|&dx| keys.iter().any(|k| matches(c, dx, k)))
+        })
+        .map(|c| format!("dx {} {}", c["dx"], c["variant"]))
+        .collect();
+    if !unrun.is_empty() {
+        return Err(format!(
+            "reference cases without a row: {}",
+            unrun.join(", ")
+        ));
+    }
     let dir = format!("{}/robots", root());
     let model = scara4::model(&dir).map_err(err)?;
     let mut rows = Vec::new();
@@ -101,6 +151,27 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
             let (raw_iterations, raw_time) = (r.iterations, r.timings.total.as_secs_f64());
             let plan = refine_admissible(p, r, &RefineSettings::default()).map_err(err)?;
             let worst = plan.report.worst().map_or(f64::INFINITY, |v| v.worst);
+            // ... and barely worse: closing the torque overshoot between the check points
+            // (≤ 4.7 %, spec) costs at most 4.9e-4 (T) and 9.7e-4 (J_E) relative against CasADi;
+            // 5e-3 rejects a refinement that gives the optimum away.
+            rows.push(
+                Row::new(
+                    format!("scara4_{name}_dx{dx:.2}_refined"),
+                    if key == "energy" {
+                        "J_E of the admissible refined plan vs CasADi"
+                    } else {
+                        "T (s) of the admissible refined plan vs CasADi"
+                    },
+                    if plan.is_admissible() {
+                        plan.result.objective
+                    } else {
+                        f64::NAN
+                    },
+                    refv,
+                    5e-3 * refv.abs(),
+                )
+                .with_details(json!({ "raw_objective": raw_objective, "rounds": plan.rounds })),
+            );
             rows.push(
                 Row::new(
                     format!("scara4_{name}_dx{dx:.2}_admissible"),
@@ -135,6 +206,22 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
     let model =
         DynamicModel::from_urdf_file(format!("{}/robots/ur5e.urdf", root()), "world", "tool0")
             .map_err(err)?;
+    // Ruckig's duration is a reference only for the motion it planned: the same end points
+    // at rest and the same velocity, acceleration and jerk limits as the spline problem.
+    let spec = ur5e::spec(model.clone(), 20, false).map_err(err)?;
+    for (key, boundary) in [("q_a", &spec.start), ("q_b", &spec.end)] {
+        match boundary {
+            bahn_ocp::Boundary::Rest(q) => same_data(&reference, key, q)?,
+            bahn_ocp::Boundary::Free => return Err(format!("the UR5e {key} is not at rest")),
+        }
+    }
+    let zero = vec![0.0; model.dof()];
+    for key in ["v_a", "v_b", "a_a", "a_b"] {
+        same_data(&reference, key, &zero)?;
+    }
+    same_data(&reference, "max_velocity", &spec.limits.velocity)?;
+    same_data(&reference, "max_acceleration", &spec.limits.acceleration)?;
+    same_data(&reference, "max_jerk", &spec.limits.jerk)?;
     let mut rows = Vec::new();
     for (ncp, torque, tol) in [
         (10, false, 0.10),
@@ -213,7 +300,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             "objective_sum_c2",
         ),
     ] {
-        let t1 = &reference[key];
+        let t1 = peer(&reference[key], key)?;
         let r = Solver::new(&problem, Settings::default())
             .map_err(err)?
             .solve(&problem);
@@ -254,7 +341,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             f64::NAN
         };
         if cosine {
-            let t1r = &reference_refined["task1_refined"];
+            let t1r = peer(&reference_refined["task1_refined"], "task1_refined")?;
             let j_r = t1r["objective_sum_a2"].as_f64().ok_or("refined Σa²")?;
             let mut details = details;
             details["casadi_rk4_steps"] = t1r["rk4_steps"].clone();
@@ -285,7 +372,10 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         }
     }
 
-    let t2 = &reference["task2_min_torque_multiple_shooting"];
+    let t2 = peer(
+        &reference["task2_min_torque_multiple_shooting"],
+        "task2_min_torque_multiple_shooting",
+    )?;
     let j_ref = t2["objective_int_u2"].as_f64().ok_or("objective_int_u2")?;
     let mut j_ms = f64::NAN;
     for (choice, name, tol) in [
@@ -352,7 +442,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
         let mut details = refined_details(&plan, plan.problem.spec().intervals);
         details["transcription"] = json!(format!("{:?}", plan.problem.spec().transcription));
         let row = if choice == StateTranscriptionChoice::MultipleShooting {
-            let rr = &reference_refined["task2_refined"];
+            let rr = peer(&reference_refined["task2_refined"], "task2_refined")?;
             let j_rr = rr["objective_int_u2"].as_f64().ok_or("refined objective")?;
             let mut details = details;
             details["casadi_iterations"] = rr["iterations"].clone();
@@ -385,7 +475,10 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
 
     // Beyond the specification: a free duration with the objective ∫u² dt + 0.03 T, from the
     // fixed-duration solution (multiple shooting), against CasADi + Ipopt from the same start.
-    let t3 = &reference["task3_time_weighted_multiple_shooting"];
+    let t3 = peer(
+        &reference["task3_time_weighted_multiple_shooting"],
+        "task3_time_weighted_multiple_shooting",
+    )?;
     let j3 = t3["objective"].as_f64().ok_or("task 3 objective")?;
     let weight = t3["time_weight"].as_f64().ok_or("task 3 time_weight")?;
     if weight != 0.03 {
@@ -504,4 +597,27 @@ fn verifier_details(report: &bahn_ocp::VerificationReport) -> serde_json::Value 
         "worst_violation": report.worst().map(|v| v.worst),
         "admissible": report.admissible,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_peer_run_is_no_reference() {
+        let ok = json!({ "success": true, "status": "Solve_Succeeded", "T": 1.0 });
+        let failed = json!({ "success": false, "status": "Infeasible_Problem_Detected" });
+        assert!(peer(&ok, "ok").is_ok());
+        assert!(peer(&failed, "failed").is_err());
+        assert!(peer(&json!({ "T": 1.0 }), "unmarked").is_err());
+    }
+
+    #[test]
+    fn the_peer_must_have_solved_the_same_problem() {
+        let r = json!({ "q_b": [2.0, -1.0] });
+        assert!(same_data(&r, "q_b", &[2.0, -1.0]).is_ok());
+        assert!(same_data(&r, "q_b", &[2.05, -1.0]).is_err());
+        assert!(same_data(&r, "q_b", &[2.0]).is_err());
+        assert!(same_data(&r, "q_a", &[2.0, -1.0]).is_err());
+    }
 }

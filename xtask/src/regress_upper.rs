@@ -1,6 +1,6 @@
 //! Regression cases of the layers above bahn-bspline: bahn-nlp and bahn-dynamics.
 
-use crate::regress::{Row, err};
+use crate::regress::{Row, err, numbers, same_len, worse};
 use bahn_dynamics::simulate::{Integrator, SimulationSettings, ZeroTorque, simulate};
 use bahn_dynamics::{DynamicModel, InertiaCheck, RigidInertia, Workspace};
 use bahn_kinematics::{ChainBuilder, KinematicModel};
@@ -129,34 +129,34 @@ pub fn nlp_hs071() -> Result<Vec<Row>, String> {
 pub fn dynamics_pinocchio_panda() -> Result<Vec<Row>, String> {
     let text = include_str!("../../crates/dynamics/tests/data/panda.json");
     let reference: serde_json::Value = serde_json::from_str(text).map_err(err)?;
-    let floats = |v: &serde_json::Value| -> Vec<f64> {
-        v.as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default()
-    };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/panda.urdf");
     let kin = KinematicModel::from_urdf_file(path, "base", "fer_link8").map_err(err)?;
     let model = DynamicModel::with_check(kin, InertiaCheck::SemiDefinite).map_err(err)?;
     let mut ws = Workspace::new(&model);
     let (mut worst_rnea, mut worst_mass) = (0.0f64, 0.0f64);
-    for s in reference["samples"].as_array().ok_or("no samples")? {
-        let (q, qd, qdd) = (floats(&s["q"]), floats(&s["qd"]), floats(&s["qdd"]));
-        let mut tau = vec![0.0; 7];
+    let samples = panda_samples(&reference)?;
+    for s in samples {
+        let (q, qd, qdd) = (
+            numbers(&s["q"], "q")?,
+            numbers(&s["qd"], "qd")?,
+            numbers(&s["qdd"], "qdd")?,
+        );
+        let mut tau = vec![0.0; model.dof()];
         model.rnea(&mut ws, &q, &qd, &qdd, &mut tau).map_err(err)?;
-        let expected = floats(&s["tau_rnea"]);
+        let expected = numbers(&s["tau_rnea"], "tau_rnea")?;
+        same_len("Panda RNEA", tau.len(), expected.len())?;
         let scale = 1.0 + expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (a, b) in tau.iter().zip(&expected) {
-            worst_rnea = worst_rnea.max((a - b).abs() / scale);
+            worst_rnea = worse(worst_rnea, (a - b).abs() / scale);
         }
         let m = model.mass_matrix(&mut ws, &q).map_err(err)?;
-        for (i, row) in s["mass_matrix"]
-            .as_array()
-            .ok_or("no mass matrix")?
-            .iter()
-            .enumerate()
-        {
-            for (j, v) in floats(row).iter().enumerate() {
-                worst_mass = worst_mass.max((m[(i, j)] - v).abs() / (1.0 + v.abs()));
+        let rows = s["mass_matrix"].as_array().ok_or("no mass matrix")?;
+        same_len("Panda mass matrix rows", m.nrows(), rows.len())?;
+        for (i, row) in rows.iter().enumerate() {
+            let row = numbers(row, "mass_matrix")?;
+            same_len("Panda mass matrix columns", m.ncols(), row.len())?;
+            for (j, v) in row.iter().enumerate() {
+                worst_mass = worse(worst_mass, (m[(i, j)] - v).abs() / (1.0 + v.abs()));
             }
         }
     }
@@ -256,24 +256,23 @@ pub fn kinematics_scara4_tip() -> Result<Vec<Row>, String> {
 pub fn kinematics_pinocchio_panda() -> Result<Vec<Row>, String> {
     let text = include_str!("../../crates/dynamics/tests/data/panda.json");
     let reference: serde_json::Value = serde_json::from_str(text).map_err(err)?;
-    let floats = |v: &serde_json::Value| -> Vec<f64> {
-        v.as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default()
-    };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/panda.urdf");
     let model = KinematicModel::from_urdf_file(path, "base", "fer_link8").map_err(err)?;
     let mut ws = bahn_kinematics::Workspace::new(&model);
     let mut worst = 0.0f64;
-    for s in reference["samples"].as_array().ok_or("no samples")? {
+    for s in panda_samples(&reference)? {
         model
-            .forward_kinematics(&mut ws, &floats(&s["q"]))
+            .forward_kinematics(&mut ws, &numbers(&s["q"], "q")?)
             .map_err(err)?;
         let j = ws.jacobian();
         for (offset, key) in [(3, "jacobian_linear"), (0, "jacobian_angular")] {
-            for (r, row) in s[key].as_array().ok_or("no jacobian")?.iter().enumerate() {
-                for (c, v) in floats(row).iter().enumerate() {
-                    worst = worst.max((j[(offset + r, c)] - v).abs());
+            let rows = s[key].as_array().ok_or("no jacobian")?;
+            same_len(key, 3, rows.len())?;
+            for (r, row) in rows.iter().enumerate() {
+                let row = numbers(row, key)?;
+                same_len(key, j.ncols(), row.len())?;
+                for (c, v) in row.iter().enumerate() {
+                    worst = worse(worst, (j[(offset + r, c)] - v).abs());
                 }
             }
         }
@@ -285,4 +284,13 @@ pub fn kinematics_pinocchio_panda() -> Result<Vec<Row>, String> {
         0.0,
         1e-9,
     )])
+}
+
+/// The samples of the Panda reference data: an error when there are none (every worst
+/// deviation would stay 0).
+fn panda_samples(reference: &serde_json::Value) -> Result<&Vec<serde_json::Value>, String> {
+    match reference["samples"].as_array() {
+        Some(samples) if !samples.is_empty() => Ok(samples),
+        _ => Err("the Panda reference data has no samples".into()),
+    }
 }
