@@ -94,15 +94,23 @@ const CASES: &[(&str, CaseFn)] = &[
     ("ocp/furuta-swing-up", crate::regress_ocp::furuta_swing_up),
 ];
 
-pub fn run() -> Result<(), String> {
+/// Runs `cases`: their rows, and an error per case that failed or gave no row (a case that
+/// compares nothing must not pass).
+fn run_cases(cases: &[(&str, CaseFn)]) -> (Vec<Row>, Vec<String>) {
     let mut rows = Vec::new();
     let mut errors = Vec::new();
-    for (name, case) in CASES {
+    for (name, case) in cases {
         match case() {
+            Ok(r) if r.is_empty() => errors.push(format!("{name}: the case gave no row")),
             Ok(mut r) => rows.append(&mut r),
             Err(e) => errors.push(format!("{name}: {e}")),
         }
     }
+    (rows, errors)
+}
+
+pub fn run() -> Result<(), String> {
+    let (rows, errors) = run_cases(CASES);
     print_table(&rows);
     write_json(&rows, &errors)?;
     let failed = rows.iter().filter(|r| !r.pass()).count();
@@ -485,6 +493,16 @@ fn bspline_refinement() -> Result<Vec<Row>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_case_without_rows_is_an_error() {
+        let empty: CaseFn = || Ok(Vec::new());
+        let failing: CaseFn = || Err("no reference".into());
+        let (rows, errors) = run_cases(&[("empty", empty), ("failing", failing)]);
+        assert!(rows.is_empty());
+        assert_eq!(errors.len(), 2, "{errors:?}");
+        assert!(errors[0].starts_with("empty: ") && errors[1].starts_with("failing: "));
+    }
 
     #[test]
     fn a_nan_deviation_is_no_pass() {
