@@ -1,6 +1,9 @@
 //! Review tests of the sensitivity layer: independent certificates of every
 //! "success", finite differences of tight re-solves, state between calls, bad input.
 
+#[path = "common/fd_sensitivity.rs"]
+mod fd_sensitivity;
+
 use bahn_nlp::Problem;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
@@ -48,15 +51,7 @@ fn problem() -> BlockProblem {
 }
 
 fn exact<P: Problem>(bp: &P, p: &[f64]) -> SolveResult {
-    let settings = Settings {
-        tol: 1e-12,
-        ..Default::default()
-    };
-    let mut s = Solver::new(bp, settings).unwrap();
-    s.set_parameters(p).unwrap();
-    let r = s.solve(bp);
-    assert!(r.status.is_success(), "{p:?}: {:?}", r.status);
-    r
+    fd_sensitivity::exact_at(bp, p, 1e-12)
 }
 
 /// An independent KKT check of a reported success: feasibility, stationarity,
@@ -127,29 +122,13 @@ fn derivatives_and_a_sweep_of_large_perturbations() {
     let p0 = [0.6, 0.3];
     let nom = exact(&bp, &p0);
     let mut s = Sensitivity::new(&bp, &p0, &nom, SensitivitySettings::default()).unwrap();
-    let h = 1e-5;
-    for j in 0..2 {
-        let (mut pp, mut pm) = (p0, p0);
-        pp[j] += h;
-        pm[j] -= h;
-        let (ep, em) = (exact(&bp, &pp), exact(&bp, &pm));
-        for i in 0..3 {
-            let fd = (ep.w[i] - em.w[i]) / (2.0 * h);
-            let d = s.dw_dp(j)[i];
-            assert!(
-                (d - fd).abs() < 1e-6 * (1.0 + fd.abs()),
-                "dw{i}/dp{j} {d} fd {fd}"
-            );
-        }
-        for i in 0..2 {
-            let fd = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
-            let d = s.dlambda_dp(j)[i];
-            assert!(
-                (d - fd).abs() < 1e-6 * (1.0 + fd.abs()),
-                "dλ{i}/dp{j} {d} fd {fd}"
-            );
-        }
-    }
+    fd_sensitivity::assert_sensitivities_match_central_differences(
+        &s,
+        |p| exact(&bp, p),
+        &p0,
+        1e-5,
+        1e-6,
+    );
     let mut a = s.new_approximation();
     let mut successes = 0;
     for k in 0..60 {

@@ -3,10 +3,13 @@
 //! central finite differences of exact solves; approximations checked against
 //! fresh exact solves at p_pert.
 
+#[path = "common/fd_sensitivity.rs"]
+mod fd_sensitivity;
+
+use bahn_nlp::SolveResult;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
 use bahn_nlp::sensitivity::{ApproximationStatus, RowState, Sensitivity, SensitivitySettings};
-use bahn_nlp::{Settings, SolveResult, Solver};
 
 struct Obj;
 impl ParametricBlock<3, 2> for Obj {
@@ -48,15 +51,7 @@ fn problem() -> BlockProblem {
 }
 
 fn exact(bp: &BlockProblem, p: &[f64]) -> SolveResult {
-    let settings = Settings {
-        tol: 1e-11,
-        ..Default::default()
-    };
-    let mut s = Solver::new(bp, settings).unwrap();
-    s.set_parameters(p).unwrap();
-    let r = s.solve(bp);
-    assert!(r.status.is_success(), "{p:?}: {:?}", r.status);
-    r
+    fd_sensitivity::exact_at(bp, p, 1e-11)
 }
 
 const P_NOM: [f64; 2] = [1.0, 0.5];
@@ -91,30 +86,13 @@ fn sensitivities_match_finite_differences_of_exact_solves() {
         SensitivitySettings::default(),
     )
     .unwrap();
-    let h = 1e-4;
-    for j in 0..2 {
-        let mut pp = P_NOM;
-        let mut pm = P_NOM;
-        pp[j] += h;
-        pm[j] -= h;
-        let (ep, em) = (exact(&bp, &pp), exact(&bp, &pm));
-        for i in 0..3 {
-            let fd = (ep.w[i] - em.w[i]) / (2.0 * h);
-            let d = s.dw_dp(j)[i];
-            assert!(
-                (d - fd).abs() < 1e-5 * (1.0 + fd.abs()),
-                "dw{i}/dp{j}: {d} vs fd {fd}"
-            );
-        }
-        for i in 0..2 {
-            let fd = (ep.lambda[i] - em.lambda[i]) / (2.0 * h);
-            let d = s.dlambda_dp(j)[i];
-            assert!(
-                (d - fd).abs() < 1e-5 * (1.0 + fd.abs()),
-                "dλ{i}/dp{j}: {d} vs fd {fd}"
-            );
-        }
-    }
+    fd_sensitivity::assert_sensitivities_match_central_differences(
+        &s,
+        |p| exact(&bp, p),
+        &P_NOM,
+        1e-4,
+        1e-5,
+    );
 }
 
 #[test]
