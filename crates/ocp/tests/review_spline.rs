@@ -200,9 +200,10 @@ fn derivatives_with_every_constraint_and_cost_kind() {
     check_all(everything(5, Duration::Fixed(0.7), Boundary::Free), "p=5");
 }
 
-/// A slow rest-to-rest plan: the smoothstep guess on `T = 10 s` is well inside every limit.
-fn slow(limits: JointLimits, degree: usize) -> SplineProblem {
-    SplineProblem::new(SplineSpec {
+/// A slow rest-to-rest specification: the smoothstep guess on `T = 10 s` is well inside
+/// every limit.
+fn slow_spec(limits: JointLimits, degree: usize) -> SplineSpec {
+    SplineSpec {
         grid: SplineGrid {
             degree,
             n_control_points: 12,
@@ -213,8 +214,12 @@ fn slow(limits: JointLimits, degree: usize) -> SplineProblem {
         end: Boundary::Rest(vec![0.5, -0.3, 0.02, 0.4]),
         limits,
         ..SplineSpec::new(scara())
-    })
-    .unwrap()
+    }
+}
+
+/// The problem of [`slow_spec`].
+fn slow(limits: JointLimits, degree: usize) -> SplineProblem {
+    SplineProblem::new(slow_spec(limits, degree)).unwrap()
 }
 
 fn guess(p: &SplineProblem) -> Vec<f64> {
@@ -249,18 +254,7 @@ fn infinite_kinematic_limits_verify() {
 /// while the verifier (which sees a zero jerk) calls the plan admissible.
 #[test]
 fn limits_above_the_degree_are_rejected() {
-    let spec = |degree: usize, limits: JointLimits| SplineSpec {
-        grid: SplineGrid {
-            degree,
-            n_control_points: 12,
-            n_check_points: 10,
-        },
-        duration: Duration::Fixed(10.0),
-        start: Boundary::Rest(vec![0.0; 4]),
-        end: Boundary::Rest(vec![0.5, -0.3, 0.02, 0.4]),
-        limits,
-        ..SplineSpec::new(scara())
-    };
+    let spec = |degree: usize, limits: JointLimits| slow_spec(limits, degree);
     let jerk = JointLimits {
         jerk: vec![1e-6; 4],
         ..Default::default()
