@@ -15,10 +15,13 @@ v_p < V solves v_p t_a(v_p) = D (a quadratic if A is reached, v_p = (J D^2/4)^(1
 T = 2 t_a(v_p). The multi-DOF time-synchronized duration is the max of the per-joint times
 (rest-to-rest: slower joints can always be stretched, no blocked intervals).
 
-Writes benches/peers/reference/ur5e_ruckig.json. If ruckig is missing, the closed form alone
-produces the JSON (said in the output).
+With --write, writes benches/peers/reference/ur5e_ruckig.json (only with ruckig installed:
+the committed reference holds Ruckig's figures, which `cargo xtask regress` requires). Without
+it (the mode `cargo xtask bench` runs), compares the figures with the committed reference and
+exits 1 on a mismatch beyond 1e-9 s, leaving the file untouched; without ruckig only the
+closed form is compared.
 
-Usage: python3 benches/peers/ruckig_ur5e.py   (optionally with ruckig from PyPI)
+Usage: python3 benches/peers/ruckig_ur5e.py [--write]   (optionally with ruckig from PyPI)
 """
 import json
 import math
@@ -97,9 +100,23 @@ def main():
         print(f"closed-form ur5e (ruckig missing): duration {out['duration_s']:.12f} s; per joint "
               + ", ".join(f"{t:.9f}" for t in t_closed) + " s")
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "reference", "ur5e_ruckig.json")
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as fh:
-        json.dump(out, fh, indent=1)
+    if "--write" in sys.argv:
+        if ruckig is None:
+            sys.exit("--write needs ruckig (pip install ruckig): the reference holds its figures")
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as fh:
+            json.dump(out, fh, indent=1)
+        print(f"wrote {path}")
+        return
+    with open(path) as fh:
+        committed = json.load(fh)
+    keys = ["closed_form_duration_s", "ruckig_time_sync_duration_s", "ruckig_phase_sync_duration_s"]
+    bad = [k for k in keys if k in out and abs(out[k] - committed.get(k, math.inf)) > 1e-9]
+    bad += [k for k in ("q_a", "q_b", "max_velocity", "max_acceleration", "max_jerk")
+            if out[k] != committed.get(k)]
+    if bad:
+        sys.exit(f"differs from the committed {path} in {bad}; rerun with --write to update it")
+    print(f"agrees with the committed {path} (not rewritten)")
 
 
 if __name__ == "__main__":
