@@ -17,14 +17,15 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("layers") => layers::run(),
-        Some("regress") => regress::run(),
+        Some("regress") => regress::run(&args[1..]),
         Some("bench") => bench(&args[1..]),
         _ => {
             eprintln!(
                 "usage: cargo xtask <command>\n\n\
                  commands:\n  \
                  layers    check the crate stack (a crate may depend only on crates below it)\n  \
-                 regress   run the worked-example regression suite\n  \
+                 regress   run the worked-example regression suite (optional arguments: only\n            \
+                           the cases whose names contain one of them, e.g. `ocp/ur5e`)\n  \
                  bench     run the criterion benchmarks (extra arguments are passed to cargo bench)"
             );
             return ExitCode::from(2);

@@ -109,8 +109,34 @@ fn run_cases(cases: &[(&str, CaseFn)]) -> (Vec<Row>, Vec<String>) {
     (rows, errors)
 }
 
-pub fn run() -> Result<(), String> {
-    let (rows, errors) = run_cases(CASES);
+/// The cases whose names contain one of `filters` (all cases without filters); an error
+/// when a filter matches no case, so that a typo does not pass by comparing nothing.
+fn select_cases(filters: &[String]) -> Result<Vec<(&'static str, CaseFn)>, String> {
+    if filters.is_empty() {
+        return Ok(CASES.to_vec());
+    }
+    if let Some(f) = filters
+        .iter()
+        .find(|f| !CASES.iter().any(|(name, _)| name.contains(f.as_str())))
+    {
+        let names: Vec<_> = CASES.iter().map(|(name, _)| *name).collect();
+        return Err(format!(
+            "no regression case matches `{f}` (cases: {})",
+            names.join(", ")
+        ));
+    }
+    Ok(CASES
+        .iter()
+        .filter(|(name, _)| filters.iter().any(|f| name.contains(f.as_str())))
+        .copied()
+        .collect())
+}
+
+/// Runs the cases selected by `filters` (substrings of case names, e.g. `ocp/ur5e`; all
+/// cases without), prints the table and writes `target/regress/results.json`.
+pub fn run(filters: &[String]) -> Result<(), String> {
+    let cases = select_cases(filters)?;
+    let (rows, errors) = run_cases(&cases);
     print_table(&rows);
     write_json(&rows, &errors)?;
     let failed = rows.iter().filter(|r| !r.pass()).count();
@@ -502,6 +528,19 @@ mod tests {
         assert!(rows.is_empty());
         assert_eq!(errors.len(), 2, "{errors:?}");
         assert!(errors[0].starts_with("empty: ") && errors[1].starts_with("failing: "));
+    }
+
+    #[test]
+    fn case_filters_select_by_substring_and_reject_typos() {
+        assert_eq!(select_cases(&[]).unwrap().len(), CASES.len());
+        let ocp = select_cases(&["ocp/".into()]).unwrap();
+        assert_eq!(ocp.len(), 3);
+        assert!(ocp.iter().all(|(name, _)| name.starts_with("ocp/")));
+        let two = select_cases(&["ur5e".into(), "hs071".into()]).unwrap();
+        let names: Vec<_> = two.iter().map(|(name, _)| *name).collect();
+        assert_eq!(names, ["nlp/hs071", "ocp/ur5e-point-to-point"]);
+        let typo = select_cases(&["ocp/ur5".into(), "ocp/scara5".into()]).unwrap_err();
+        assert!(typo.contains("`ocp/scara5`"), "{typo}");
     }
 
     #[test]

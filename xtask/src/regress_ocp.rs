@@ -199,7 +199,8 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
 
 /// Kinematic limits only for N_CP = 10, 20, 40 against Ruckig's exact optimum (the B-spline
 /// with convex-hull limits is conservative: T ≥ T_Ruckig, the gap shrinking with N_CP, ≤ 5 %
-/// at 20), then N_CP = 20 with the URDF's joint-torque limits added.
+/// at 20), then N_CP = 20 with the URDF's joint-torque limits added; and a row that the
+/// kinematic gap shrinks from N_CP = 10 to 20 to 40 (the "shrinking with N_CP").
 pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
     let reference = reference("ur5e_ruckig.json")?;
     let t_ruckig = reference["duration_s"].as_f64().ok_or("duration_s")?;
@@ -223,6 +224,7 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
     same_data(&reference, "max_acceleration", &spec.limits.acceleration)?;
     same_data(&reference, "max_jerk", &spec.limits.jerk)?;
     let mut rows = Vec::new();
+    let mut kinematic_gaps = Vec::new();
     for (ncp, torque, tol) in [
         (10, false, 0.10),
         (20, false, 0.05),
@@ -243,6 +245,9 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
         } else {
             f64::NAN
         };
+        if !torque {
+            kinematic_gaps.push(value);
+        }
         rows.push(
             Row::new(
                 format!("ur5e_p2p_{}ncp{ncp}", if torque { "torque_" } else { "" }),
@@ -258,7 +263,26 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
             })),
         );
     }
+    rows.push(gap_shrink_row(&kinematic_gaps));
     Ok(rows)
+}
+
+/// The row "the gap shrinks with N_CP": the largest growth of the gap from one N_CP to the
+/// next (0 when it shrinks at every step; NaN, a failure, when a gap is missing or NaN).
+fn gap_shrink_row(gaps: &[f64]) -> Row {
+    let growth = if gaps.len() < 2 || gaps.iter().any(|g| !g.is_finite()) {
+        f64::NAN
+    } else {
+        gaps.windows(2).fold(0.0_f64, |acc, w| acc.max(w[1] - w[0]))
+    };
+    Row::new(
+        "ur5e_p2p_gap_shrinks",
+        "max growth of T / T_Ruckig − 1 from N_CP 10 → 20 → 40",
+        growth,
+        0.0,
+        0.0,
+    )
+    .with_details(json!({ "gaps_ncp10_20_40": gaps }))
 }
 
 /// The Furuta swing-up (thesis 4.1 and Example 4.2) against CasADi + Ipopt on the same
@@ -619,5 +643,14 @@ mod tests {
         assert!(same_data(&r, "q_b", &[2.05, -1.0]).is_err());
         assert!(same_data(&r, "q_b", &[2.0]).is_err());
         assert!(same_data(&r, "q_a", &[2.0, -1.0]).is_err());
+    }
+
+    #[test]
+    fn the_gap_row_fails_unless_the_gap_shrinks() {
+        assert!(gap_shrink_row(&[0.057, 0.009, 0.002]).pass());
+        assert!(!gap_shrink_row(&[0.057, 0.009, 0.0091]).pass());
+        assert!(!gap_shrink_row(&[0.009, 0.057, 0.002]).pass());
+        assert!(!gap_shrink_row(&[0.057, f64::NAN, 0.002]).pass());
+        assert!(!gap_shrink_row(&[0.057]).pass());
     }
 }
