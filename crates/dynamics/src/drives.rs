@@ -29,11 +29,15 @@
 //!
 //! Unknown keys and unknown joint names are errors; parse errors give line and column.
 //!
-//! The motor limits are motor-side values and are **not** rescaled when `gear_ratio` changes:
-//! without a drive file they are the URDF's joint effort and velocity limits (gear ratio 1),
-//! so a file that sets `gear_ratio` should set `max_motor_torque` and `max_motor_speed` too
-//! (otherwise a URDF velocity limit of 2.5 rad/s, kept as the motor speed limit of a 50:1
-//! gear, limits the joint to 0.05 rad/s).
+//! The motor limits are motor-side values. Without a drive file they are the URDF's joint
+//! effort and velocity limits (gear ratio 1, efficiency 1). An entry that changes
+//! `gear_ratio` or `efficiency` without giving `max_motor_torque` (`max_motor_speed`) keeps
+//! the joint-side limit the old value stood for: `max_motor_torque ← τ_max,joint / (i η)`
+//! with `τ_max,joint` = old `max_motor_torque · i η`, and `max_motor_speed ← q̇_max,joint · i`
+//! with `q̇_max,joint` = old `max_motor_speed / i`. So a file that sets only `gear_ratio = 50`
+//! for a joint whose URDF says `effort = 16.8`, `velocity = 2.51` gives the motor limits
+//! 0.336 N m and 125.5 rad/s, and the joint keeps its URDF limits; a value the entry gives
+//! is taken as it is.
 
 use crate::algorithms::Workspace;
 use crate::error::{DynamicsError, Result};
@@ -420,11 +424,20 @@ impl DynamicModel {
                     *target = v;
                 }
             };
+            // the joint-side limits the current motor limits stand for (see the module docs)
+            let joint_torque_limit = d.max_motor_torque * d.gear_ratio * d.efficiency;
+            let joint_speed_limit = d.max_motor_speed / d.gear_ratio;
             set(&mut d.gear_ratio, entry.gear_ratio);
             set(&mut d.rotor_inertia, entry.rotor_inertia);
             set(&mut d.efficiency, entry.efficiency);
-            set(&mut d.max_motor_torque, entry.max_motor_torque);
-            set(&mut d.max_motor_speed, entry.max_motor_speed);
+            d.max_motor_torque = match entry.max_motor_torque {
+                Some(v) => v,
+                None => joint_torque_limit / (d.gear_ratio * d.efficiency),
+            };
+            d.max_motor_speed = match entry.max_motor_speed {
+                Some(v) => v,
+                None => joint_speed_limit * d.gear_ratio,
+            };
             let f = &mut friction[i];
             set(&mut f.viscous, entry.viscous);
             // Without an explicit static level, keep "no Stribeck peak" when F_c changes (the

@@ -43,6 +43,61 @@ fn review_lowering_coulomb_in_drive_file_adds_no_stribeck_peak() {
     assert_eq!(model.friction()[1].static_friction, 0.7);
 }
 
+/// A drive file that changes the gear ratio or efficiency without motor limits keeps the
+/// joint-side limits (the URDF's effort 16.8 N m and velocity 2.51 rad/s of joint 1), and
+/// explicit motor limits are taken as given.
+#[test]
+fn a_new_gear_ratio_without_motor_limits_keeps_the_joint_side_limits() {
+    let mut model = scara();
+    assert_eq!(model.drives()[0].max_motor_torque, 16.8);
+    assert_eq!(model.drives()[0].max_motor_speed, 2.51);
+    model
+        .apply_drive_data(
+            "[[joint]]\nname = \"joint1\"\ngear_ratio = 50.0\n",
+            "inline",
+        )
+        .unwrap();
+    let d = model.drives()[0];
+    assert!((d.max_motor_torque - 0.336).abs() < 1e-12, "{d:?}");
+    assert!((d.max_motor_speed - 125.5).abs() < 1e-12, "{d:?}");
+    // on the joint side: 2.51 rad/s and 16.8 N m (motor torque τ / (i η)) are at the limits,
+    // 1 % more is not
+    let at = |scale: f64| {
+        model
+            .motor_limit_violations(
+                &[2.51 * scale, 0.0, 0.0, 0.0],
+                &[scale * 16.8 / 50.0, 0.0, 0.0, 0.0],
+            )
+            .unwrap()
+    };
+    assert!(at(1.0 - 1e-12).is_empty(), "{:?}", at(1.0));
+    assert_eq!(at(1.01).len(), 2, "{:?}", at(1.01));
+    // a lower efficiency later: the same joint-side torque limit, the motor's is higher
+    model
+        .apply_drive_data("[[joint]]\nname = \"joint1\"\nefficiency = 0.8\n", "inline")
+        .unwrap();
+    let d = model.drives()[0];
+    assert!((d.max_motor_torque - 16.8 / 40.0).abs() < 1e-12, "{d:?}");
+    assert!((d.max_motor_speed - 125.5).abs() < 1e-12, "{d:?}");
+    // explicit motor limits are taken as they are
+    model
+        .apply_drive_data(
+            "[[joint]]\nname = \"joint2\"\ngear_ratio = 10.0\nmax_motor_torque = 2.0\nmax_motor_speed = 30.0\n",
+            "inline",
+        )
+        .unwrap();
+    let d = model.drives()[1];
+    assert_eq!((d.max_motor_torque, d.max_motor_speed), (2.0, 30.0));
+    // an infinite joint-side limit stays infinite
+    let mut free = scara();
+    let mut drives = free.drives().to_vec();
+    drives[2].max_motor_torque = f64::INFINITY;
+    free.set_drives(drives).unwrap();
+    free.apply_drive_data("[[joint]]\nname = \"joint3\"\ngear_ratio = 4.0\n", "inline")
+        .unwrap();
+    assert_eq!(free.drives()[2].max_motor_torque, f64::INFINITY);
+}
+
 /// A NaN motor speed or torque is not an admissible state.
 #[test]
 fn review_limit_check_rejects_non_finite_values() {
