@@ -184,7 +184,7 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
 /// # let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let p = bahn_ocp::SplineProblem::new(bahn_ocp::scara4::spec(model, 0.8, bahn_ocp::scara4::Variant::Torque)?)?;
 /// let w = bahn_ocp::scara4::initial_guess(&p)?;
-/// assert_eq!(p.duration(&w), 1.0);
+/// assert_eq!(p.duration(&w)?, 1.0);
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn initial_guess(problem: &SplineProblem) -> Result<Vec<f64>> {

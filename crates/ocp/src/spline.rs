@@ -1536,17 +1536,29 @@ impl SplineProblem {
         self.var_of[k * self.n + i]
     }
 
-    /// The duration `T` at `w` (s).
+    /// The duration `T` at the variables `w` (s): `w`'s entry for a free duration, the fixed
+    /// one otherwise.
+    ///
+    /// # Errors
+    /// `w` not of the problem's length ([`OcpError::DimensionMismatch`]), also for a fixed
+    /// duration, so that a vector of another problem is caught either way.
     ///
     /// ```
     /// # use bahn_ocp::*;
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
     /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
     /// let p = SplineProblem::new(SplineSpec { duration: Duration::Fixed(2.0), ..SplineSpec::new(model) })?;
-    /// assert_eq!(p.duration(&vec![0.0; 80]), 2.0);
+    /// assert_eq!(p.duration(&vec![0.0; 80])?, 2.0);
+    /// assert!(matches!(p.duration(&[]), Err(OcpError::DimensionMismatch { expected: 80, got: 0, .. })));
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
-    pub fn duration(&self, w: &[f64]) -> f64 {
+    pub fn duration(&self, w: &[f64]) -> Result<f64> {
+        len("w", w, self.n_vars)?;
+        Ok(self.t_of(w))
+    }
+
+    /// [`SplineProblem::duration`] for a `w` of the right length (the solver's callbacks).
+    fn t_of(&self, w: &[f64]) -> f64 {
         match self.t_var {
             Some(t) => w[t],
             None => self.t_bounds.0,
@@ -1585,7 +1597,7 @@ impl SplineProblem {
     /// let p = SplineProblem::new(SplineSpec::new(model))?;
     /// let w = p.variables_from(&vec![0.2; 80], 1.5)?;
     /// assert_eq!(w.len(), 81);
-    /// assert_eq!(p.duration(&w), 1.5);
+    /// assert_eq!(p.duration(&w)?, 1.5);
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
     pub fn variables_from(&self, control_points: &[f64], duration: f64) -> Result<Vec<f64>> {
@@ -1641,7 +1653,7 @@ impl SplineProblem {
     pub fn trajectory(&self, w: &[f64]) -> Result<Trajectory> {
         let ctrl = self.control_points(w)?;
         let spline = BSpline::new(self.knots.clone(), self.n, ctrl)?;
-        Trajectory::new(self.spec.model.clone(), spline, self.duration(w))
+        Trajectory::new(self.spec.model.clone(), spline, self.t_of(w))
     }
 
     /// The rows of the problem by kind: `(name, first row, count)`.
@@ -1996,7 +2008,7 @@ impl Problem for SplineProblem {
     }
 
     fn objective(&self, w: &[f64], _p: &[f64]) -> f64 {
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let o = &self.spec.objective;
         let mut f = o.time * t;
         if o.pseudo_energy != 0.0 {
@@ -2026,7 +2038,7 @@ impl Problem for SplineProblem {
 
     fn gradient(&self, w: &[f64], _p: &[f64], grad: &mut [f64]) {
         grad.fill(0.0);
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let o = &self.spec.objective;
         if let Some(tv) = self.t_var {
             grad[tv] += o.time;
@@ -2058,7 +2070,7 @@ impl Problem for SplineProblem {
     }
 
     fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.fill_ctrl(w, &mut s.ctrl);
@@ -2094,7 +2106,7 @@ impl Problem for SplineProblem {
     }
 
     fn jacobian_values(&self, w: &[f64], p: &[f64], values: &mut [f64]) {
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.fill_ctrl(w, &mut s.ctrl);
@@ -2145,7 +2157,7 @@ impl Problem for SplineProblem {
     /// check point instead of one per row) and the chain rule to the control points.
     fn jacobian_transpose_product(&self, w: &[f64], p: &[f64], v: &[f64], out: &mut [f64]) -> bool {
         out.fill(0.0);
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.fill_ctrl(w, &mut s.ctrl);
@@ -2203,7 +2215,7 @@ impl Problem for SplineProblem {
 
     fn hessian_values(&self, w: &[f64], p: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
         values.fill(0.0);
-        let t = self.duration(w);
+        let t = self.t_of(w);
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.fill_ctrl(w, &mut s.ctrl);

@@ -253,7 +253,7 @@ fn minimum_torque_squared_beats_the_pseudo_energy_plan_on_its_own_measure() {
     );
     let r = fastest.solver(Settings::default()).unwrap().solve(&fastest);
     assert_eq!(r.status, SolveStatus::Solved);
-    let t_end = 1.5 * fastest.duration(&r.w);
+    let t_end = 1.5 * fastest.duration(&r.w).unwrap();
     let mut results = Vec::new();
     for objective in [
         Objective::minimum_torque_squared(4),

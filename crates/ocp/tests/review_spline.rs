@@ -516,7 +516,10 @@ fn variables_from_checks_the_duration() {
             "{t}"
         );
     }
-    assert_eq!(p.duration(&p.variables_from(&ctrl, 0.4).unwrap()), 0.4);
+    assert_eq!(
+        p.duration(&p.variables_from(&ctrl, 0.4).unwrap()).unwrap(),
+        0.4
+    );
     // a fixed duration ignores the argument
     let fixed = SplineProblem::new(SplineSpec {
         duration: Duration::Fixed(2.0),
@@ -524,7 +527,9 @@ fn variables_from_checks_the_duration() {
     })
     .unwrap();
     assert_eq!(
-        fixed.duration(&fixed.variables_from(&ctrl, f64::NAN).unwrap()),
+        fixed
+            .duration(&fixed.variables_from(&ctrl, f64::NAN).unwrap())
+            .unwrap(),
         2.0
     );
 }
