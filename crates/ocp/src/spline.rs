@@ -93,7 +93,21 @@ pub enum Boundary {
     /// No condition through the control points (use terminal [`PointConstraint`]s).
     Free,
     /// At rest at the given joint position: `q = q₀` and all derivatives up to order `p − 1`
-    /// zero (fixes `p` end control points).
+    /// zero (fixes `p` end control points). Needs degree `p ≥ 2` (degree 1 is rejected: it
+    /// would fix `q` alone, and `q̇` would jump at the boundary).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let spec = SplineSpec {
+    ///     grid: SplineGrid { degree: 1, ..Default::default() },
+    ///     start: Boundary::Rest(vec![0.0; 4]),
+    ///     ..SplineSpec::new(model)
+    /// };
+    /// assert!(matches!(SplineProblem::new(spec), Err(OcpError::InvalidSetting { name: "degree", .. })));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
     Rest(Vec<f64>),
 }
 
@@ -801,7 +815,8 @@ impl SplineProblem {
             });
         }
         let p = g.degree;
-        let fixed_ends = |b: &Boundary| if matches!(b, Boundary::Rest(_)) { p } else { 0 };
+        let rest = |b: &Boundary| matches!(b, Boundary::Rest(_));
+        let fixed_ends = |b: &Boundary| if rest(b) { p } else { 0 };
         let n_fixed = fixed_ends(&spec.start) + fixed_ends(&spec.end);
         if g.n_control_points < p + 1 || g.n_control_points <= n_fixed {
             return Err(OcpError::InvalidSetting {
@@ -852,6 +867,16 @@ impl SplineProblem {
                              (a derivative above the degree is a pulse at the knots)",
                 });
             }
+        }
+        if p == 1 && (rest(&spec.start) || rest(&spec.end)) {
+            // p − 1 = 0 derivatives: a degree-1 rest would fix q alone, and the velocity (one
+            // value per span) would jump at the boundary from or to a non-zero value
+            return Err(OcpError::InvalidSetting {
+                name: "degree",
+                value: 1.0,
+                reason: "a rest boundary needs degree ≥ 2 (at degree 1 it would fix only q, \
+                         not q̇ = 0); use Boundary::Free with JointPosition rows instead",
+            });
         }
         for (what, v, empty_side) in [
             ("position_lower", &lim.position_lower, f64::INFINITY),

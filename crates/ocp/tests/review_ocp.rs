@@ -2,7 +2,7 @@
 //! sampling and the guesses: each test fails on the code before its fix (see the commit).
 
 use bahn_dynamics::DynamicModel;
-use bahn_nlp::Problem;
+use bahn_nlp::{Problem, Settings, SolveStatus};
 use bahn_ocp::scara4;
 use bahn_ocp::*;
 
@@ -57,4 +57,51 @@ fn duration_checks_the_variables() {
     assert_eq!(fixed.duration(&w).unwrap(), 2.5);
     // the sibling accessors taking variables refuse a short vector as well
     assert!(free.control_points(&[]).is_err() && free.trajectory(&[0.0; 2]).is_err());
+}
+
+/// A rest boundary at degree 1 fixed `q` alone: the plan started (and ended) with a jump in
+/// the velocity while the specification said "at rest". It is rejected now; from degree 2 it
+/// fixes `q` and `q̇ = 0`.
+#[test]
+fn rest_boundaries_need_degree_two() {
+    for (start, end) in [
+        (Boundary::Rest(vec![0.0; 4]), Boundary::Free),
+        (Boundary::Free, Boundary::Rest(vec![0.0; 4])),
+    ] {
+        let spec = SplineSpec {
+            start,
+            end,
+            ..rest_to_rest(1)
+        };
+        let e = SplineProblem::new(spec).unwrap_err();
+        assert!(
+            matches!(e, OcpError::InvalidSetting { name: "degree", value, .. } if value == 1.0),
+            "{e}"
+        );
+    }
+    // degree 2: the solved rest-to-rest plan starts and ends at rest
+    let p = SplineProblem::new(rest_to_rest(2)).unwrap();
+    let r = p.solver(Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    let traj = p.trajectory(&r.w).unwrap();
+    for t in [0.0, traj.duration()] {
+        let s = traj.sample(t).unwrap();
+        assert!(s.velocity.iter().all(|v| v.abs() < 1e-12), "{s:?}");
+    }
+    assert_eq!(traj.sample(0.0).unwrap().position, vec![0.0; 4]);
+    // a degree-1 plan with its start imposed by rows instead stays possible
+    let spec = SplineSpec {
+        start: Boundary::Free,
+        end: Boundary::Free,
+        initial: vec![PointConstraint::equal(
+            PointTerm::JointPosition,
+            vec![0.0; 4],
+        )],
+        terminal: vec![PointConstraint::equal(
+            PointTerm::JointPosition,
+            vec![0.5, -0.3, 0.2, 0.1],
+        )],
+        ..rest_to_rest(1)
+    };
+    assert!(SplineProblem::new(spec).is_ok());
 }

@@ -432,10 +432,16 @@ fn trajectory_rates_are_time_derivatives() {
     assert_eq!(traj.joint_torques(3.3).unwrap(), tau);
 }
 
-/// Degrees 1 and 2 (no limits above the degree): the same derivative checks.
+/// Degrees 1 and 2 (no limits above the degree): the same derivative checks. A rest
+/// boundary needs degree 2 at least, so degree 1 starts free (with the initial rows).
 #[test]
 fn derivatives_at_low_degrees() {
     for degree in [1, 2] {
+        let start = if degree == 1 {
+            Boundary::Free
+        } else {
+            Boundary::Rest(scara4::Q0.to_vec())
+        };
         let mut spec = everything(
             degree,
             Duration::Free {
@@ -443,7 +449,7 @@ fn derivatives_at_low_degrees() {
                 lower: 0.05,
                 upper: 5.0,
             },
-            Boundary::Rest(scara4::Q0.to_vec()),
+            start,
         );
         spec.limits.jerk.clear();
         if degree == 1 {
