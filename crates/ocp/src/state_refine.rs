@@ -48,7 +48,7 @@ use crate::state_trajectory::{terminal_miss, verify_single_shooting, verify_stat
 use crate::statespace::{Rk4, StateSpace};
 use crate::verify::{
     AdmissiblePlan, Refinable, RefineRound, RefineSettings, Refinement, VerificationReport,
-    refine_plan, relative_excess, solve_and_refine, violated_points,
+    Violation, largest_violation, refine_plan, relative_excess, solve_and_refine, violated_points,
 };
 
 /// The tightest solver tolerance a [`Refinement::Tolerance`] round asks for.
@@ -218,8 +218,9 @@ impl<M: StateSpace + Clone + 'static> Refinable for StateSpaceProblem<M> {
         settings: &RefineSettings,
         tol: f64,
         history: &[RefineRound],
-    ) -> Option<Refinement> {
+    ) -> std::result::Result<Refinement, Violation> {
         next_refinement(self, w, report, settings, tol, history)
+            .ok_or_else(|| largest_violation(report))
     }
 
     fn refined(
@@ -286,48 +287,9 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         settings: &RefineSettings,
         tol: f64,
         history: &[RefineRound],
-    ) -> Option<Refinement> {
-        let spec = self.spec();
-        let worst = |kind: &str| worst_of(report, kind);
-        let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
-        if exceeded("input") {
-            let from = spec.check_points + spec.extra_check_points.len();
-            let added = added.len();
-            if added > 0 && from + added <= settings.max_intervals {
-                return Some(Refinement::CheckPoints {
-                    from,
-                    to: from + added,
-                });
-            }
-            // every violated instant is checked already: the excess is the solver's
-            if added == 0
-                && let Some(t) = tighter(tol)
-            {
-                return Some(t);
-            }
-        }
-        let steps = spec.steps;
-        let cap = settings.max_intervals.saturating_mul(settings.max_substeps);
-        let finer = (steps.saturating_mul(2) <= cap).then_some(Refinement::Substeps {
-            from: steps,
-            to: 2 * steps,
-        });
-        if exceeded("dynamics") {
-            return finer;
-        }
-        if !exceeded("terminal") {
-            return None;
-        }
-        // the transcription's own x(T) misses by the solver's residual alone
-        let own_miss = terminal_miss(&spec.terminal_state, &self.terminal_state(a));
-        let defects_first = own_miss >= 0.5 * worst("terminal");
-        terminal_change(
-            defects_first,
-            tighter(tol),
-            finer,
-            history,
-            worst("terminal"),
-        )
+    ) -> std::result::Result<Refinement, Violation> {
+        next_single_refinement(self, a, report, added, settings, tol, history)
+            .ok_or_else(|| largest_violation(report))
     }
 
     fn refined(
@@ -354,6 +316,60 @@ impl<M: StateSpace + Clone + 'static> Refinable for SingleShootingProblem<M> {
         }
         Ok((SingleShootingProblem::new(spec)?, warm))
     }
+}
+
+/// The change for an inadmissible single-shooting plan `a`, `None` when none within the
+/// settings' caps addresses its violations.
+fn next_single_refinement<M: StateSpace + Clone + 'static>(
+    problem: &SingleShootingProblem<M>,
+    a: &[f64],
+    report: &VerificationReport,
+    added: &[f64],
+    settings: &RefineSettings,
+    tol: f64,
+    history: &[RefineRound],
+) -> Option<Refinement> {
+    let spec = problem.spec();
+    let worst = |kind: &str| worst_of(report, kind);
+    let exceeded = |kind: &str| worst(kind) > settings.verify.tolerance;
+    if exceeded("input") {
+        let from = spec.check_points + spec.extra_check_points.len();
+        let added = added.len();
+        if added > 0 && from + added <= settings.max_intervals {
+            return Some(Refinement::CheckPoints {
+                from,
+                to: from + added,
+            });
+        }
+        // every violated instant is checked already: the excess is the solver's
+        if added == 0
+            && let Some(t) = tighter(tol)
+        {
+            return Some(t);
+        }
+    }
+    let steps = spec.steps;
+    let cap = settings.max_intervals.saturating_mul(settings.max_substeps);
+    let finer = (steps.saturating_mul(2) <= cap).then_some(Refinement::Substeps {
+        from: steps,
+        to: 2 * steps,
+    });
+    if exceeded("dynamics") {
+        return finer;
+    }
+    if !exceeded("terminal") {
+        return None;
+    }
+    // the transcription's own x(T) misses by the solver's residual alone
+    let own_miss = terminal_miss(&spec.terminal_state, &problem.terminal_state(a));
+    let defects_first = own_miss >= 0.5 * worst("terminal");
+    terminal_change(
+        defects_first,
+        tighter(tol),
+        finer,
+        history,
+        worst("terminal"),
+    )
 }
 
 /// New input check instants for the coefficients `a` (s): in every arc of the verifier's grid

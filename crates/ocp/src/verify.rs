@@ -451,6 +451,39 @@ pub struct RefineRound {
     pub cold_retry: bool,
 }
 
+/// Why the refinement of [`refine_admissible`], [`crate::refine_admissible_state_space`] or
+/// [`crate::refine_admissible_single_shooting`] stopped ([`AdmissiblePlan::stop`]).
+///
+/// ```
+/// use bahn_ocp::{RefineStop, Violation};
+/// let v = Violation { kind: "terminal TipVelocity { axis: 0 }".into(), worst: 3e-6, time: 0.4, index: 0 };
+/// let stop = RefineStop::NoRemedy(v);
+/// assert!(matches!(stop, RefineStop::NoRemedy(ref v) if v.kind.starts_with("terminal")));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum RefineStop {
+    /// The plan is solved and passed the verifier: admissible.
+    Verified,
+    /// The solve handed in (or the first solve) is not [`SolveStatus::Solved`]: verified
+    /// only, nothing refined.
+    NotSolved,
+    /// [`RefineSettings::refine`] is off: verified only.
+    Disabled,
+    /// [`RefineSettings::max_rounds`] re-solves were spent.
+    RoundLimit,
+    /// The last round's re-solve failed; the plan is the last solved one (the failed round last
+    /// in [`AdmissiblePlan::history`]).
+    ResolveFailed,
+    /// No change within the settings addresses this violation, so no further round can make
+    /// the plan admissible: for a spline plan a violated limit that check points do not
+    /// impose (a terminal or initial row, or a convex-hull joint limit the solver leaves
+    /// exceeded by its residual), or a path limit exceeded only at instants that are check
+    /// points already; for a state-space plan a violation whose remedies have reached the
+    /// caps ([`RefineSettings::max_substeps`], [`RefineSettings::max_intervals`], the
+    /// tightest solver tolerance) or that none of them addresses.
+    NoRemedy(Violation),
+}
+
 /// A solved and verified plan: `P` is the final problem, a [`SplineProblem`] (the default,
 /// from [`solve_admissible`] and [`refine_admissible`]), a [`crate::StateSpaceProblem`] or a
 /// [`crate::SingleShootingProblem`].
@@ -463,6 +496,9 @@ pub struct AdmissiblePlan<P = SplineProblem> {
     pub result: SolveResult,
     /// The verifier's report on the final solution.
     pub report: VerificationReport,
+    /// Why the refinement stopped ([`RefineStop::Verified`] exactly when the plan is
+    /// admissible).
+    pub stop: RefineStop,
     /// Refinement rounds (re-solves after the first solve).
     pub rounds: usize,
     /// One entry per refinement round, in order.
@@ -576,9 +612,12 @@ pub fn solve_admissible(
 /// optimum. A `result` that is not [`SolveStatus::Solved`] is verified and returned
 /// unrefined. Stops when the plan verifies,
 /// a re-solve fails (the last solved plan is returned, the failed round last in
-/// [`AdmissiblePlan::history`]), violations remain that check points cannot address (terminal
-/// rows), or after [`RefineSettings::max_rounds`]; [`AdmissiblePlan::is_admissible`] tells
-/// whether the plan passed, and [`AdmissiblePlan::history`] what each round did.
+/// [`AdmissiblePlan::history`]), a violation remains that check points cannot address (a
+/// terminal or initial row, a convex-hull joint limit exceeded by the solver's residual, a path
+/// limit exceeded only at check points): then before spending a round on it, or after
+/// [`RefineSettings::max_rounds`]; [`AdmissiblePlan::is_admissible`] tells whether the plan
+/// passed, [`AdmissiblePlan::stop`] why the loop ended ([`RefineStop`]) and
+/// [`AdmissiblePlan::history`] what each round did.
 ///
 /// # Errors
 /// Invalid settings, or a refined problem that cannot be built.
@@ -634,14 +673,29 @@ impl Refinable for SplineProblem {
     fn next_change(
         &self,
         _w: &[f64],
-        (_, added): (&VerificationReport, &Vec<f64>),
-        _settings: &RefineSettings,
+        (report, added): (&VerificationReport, &Vec<f64>),
+        settings: &RefineSettings,
         _tol: f64,
         _history: &[RefineRound],
-    ) -> Option<Refinement> {
-        // violations that check points cannot address (terminal rows) end the refinement
+    ) -> std::result::Result<Refinement, Violation> {
+        // A violation that check points cannot address (a boundary row, a convex-hull limit
+        // exceeded by the solver's residual) leaves the plan inadmissible whatever the path
+        // rows do: re-solving with more check points would spend the rounds for nothing.
+        let tol = settings.verify.tolerance;
+        let unaddressed = report
+            .violations
+            .iter()
+            .filter(|v| !v.kind.starts_with("path ") && v.worst > tol)
+            .max_by(|a, b| a.worst.total_cmp(&b.worst));
+        if let Some(v) = unaddressed {
+            return Err(v.clone());
+        }
+        if added.is_empty() {
+            // every violated instant is a check point already: the excess is the solver's
+            return Err(largest_violation(report));
+        }
         let from = self.check_points().len();
-        (!added.is_empty()).then_some(Refinement::CheckPoints {
+        Ok(Refinement::CheckPoints {
             from,
             to: from + added.len(),
         })
@@ -686,8 +740,9 @@ pub(crate) trait Refinable: Problem + Sized {
         w: &[f64],
         settings: &RefineSettings,
     ) -> Result<(VerificationReport, Self::Findings)>;
-    /// The change for `report` on `w` (solved with the solver tolerance `tol`, after
-    /// `history`), `None` when none within the settings' caps addresses it.
+    /// The change for the inadmissible `report` on `w` (solved with the solver tolerance
+    /// `tol`, after `history`), or the violation that no change within the settings' caps
+    /// addresses.
     fn next_change(
         &self,
         w: &[f64],
@@ -695,7 +750,7 @@ pub(crate) trait Refinable: Problem + Sized {
         settings: &RefineSettings,
         tol: f64,
         history: &[RefineRound],
-    ) -> Option<Refinement>;
+    ) -> std::result::Result<Refinement, Violation>;
     /// The problem's own `set_initial_point`.
     fn set_start(&mut self, w: &[f64]) -> Result<()>;
     /// A solver for the problem (with its parameters, if it has any).
@@ -740,60 +795,77 @@ pub(crate) fn refine_plan<P: Refinable>(
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
     let mut solver_settings = settings.solver.clone();
-    let report = loop {
-        let solved = matches!(result.status, SolveStatus::Solved);
+    let (report, stop) = loop {
         let (report, found) = problem.verify_plan(&result.w, settings)?;
-        let change = if !solved
-            || report.admissible
-            || !settings.refine
-            || history.len() >= settings.max_rounds
-        {
-            None
+        let stop = if result.status != SolveStatus::Solved {
+            RefineStop::NotSolved
+        } else if report.admissible {
+            RefineStop::Verified
+        } else if !settings.refine {
+            RefineStop::Disabled
+        } else if history.len() >= settings.max_rounds {
+            RefineStop::RoundLimit
         } else {
-            problem.next_change(
+            match problem.next_change(
                 &result.w,
                 (&report, &found),
                 settings,
                 solver_settings.tol,
                 &history,
-            )
+            ) {
+                Ok(change) => {
+                    let worst = largest_violation(&report);
+                    if let Refinement::Tolerance { to, .. } = change {
+                        solver_settings.tol = to;
+                        solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
+                    }
+                    let (next, warm) = problem.refined(change, &found, &result, settings)?;
+                    let (next_result, iterations, time, cold_retry) =
+                        warm_resolve(&next, &warm, || next.new_solver(solver_settings.clone()))?;
+                    solve_time += time;
+                    total_iterations += iterations;
+                    history.push(RefineRound {
+                        worst,
+                        change,
+                        iterations,
+                        status: next_result.status,
+                        objective: next_result.objective,
+                        cold_retry,
+                    });
+                    if next_result.status != SolveStatus::Solved {
+                        // nothing computed is lost: the last solved plan, with the failed
+                        // round in the history
+                        break (report, RefineStop::ResolveFailed);
+                    }
+                    problem = next;
+                    result = next_result;
+                    continue;
+                }
+                Err(v) => RefineStop::NoRemedy(v),
+            }
         };
-        let (Some(change), Some(worst)) = (change, report.worst().cloned()) else {
-            break report;
-        };
-        if let Refinement::Tolerance { to, .. } = change {
-            solver_settings.tol = to;
-            solver_settings.constr_viol_tol = solver_settings.constr_viol_tol.min(to);
-        }
-        let (next, warm) = problem.refined(change, &found, &result, settings)?;
-        let (next_result, iterations, time, cold_retry) =
-            warm_resolve(&next, &warm, || next.new_solver(solver_settings.clone()))?;
-        solve_time += time;
-        total_iterations += iterations;
-        history.push(RefineRound {
-            worst,
-            change,
-            iterations,
-            status: next_result.status,
-            objective: next_result.objective,
-            cold_retry,
-        });
-        if next_result.status != SolveStatus::Solved {
-            // nothing computed is lost: the last solved plan, with the failed round in the
-            // history
-            break report;
-        }
-        problem = next;
-        result = next_result;
+        break (report, stop);
     };
     Ok(AdmissiblePlan {
         problem,
         result,
         report,
+        stop,
         rounds: history.len(),
         history,
         total_iterations,
         solve_time,
+    })
+}
+
+/// The largest violation of an inadmissible report (a report without any is admissible, so
+/// the placeholder never shows).
+pub(crate) fn largest_violation(report: &VerificationReport) -> Violation {
+    report.worst().cloned().unwrap_or_else(|| Violation {
+        kind: "none".into(),
+        worst: f64::NEG_INFINITY,
+        time: 0.0,
+        index: 0,
     })
 }
 

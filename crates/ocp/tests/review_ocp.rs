@@ -3,7 +3,8 @@
 
 use bahn_dynamics::DynamicModel;
 use bahn_nlp::{Problem, Settings, SolveStatus};
-use bahn_ocp::scara4;
+use bahn_ocp::furuta::{self, StateTranscriptionChoice};
+use bahn_ocp::scara4::{self, Variant};
 use bahn_ocp::*;
 
 fn robots() -> &'static str {
@@ -104,4 +105,115 @@ fn rest_boundaries_need_degree_two() {
         ..rest_to_rest(1)
     };
     assert!(SplineProblem::new(spec).is_ok());
+}
+
+fn solved_scara4() -> (SplineProblem, bahn_nlp::SolveResult) {
+    let p = scara4::problem(scara(), 0.8, Variant::Torque).unwrap();
+    let r = p.solver(Settings::default()).unwrap().solve(&p);
+    assert_eq!(r.status, SolveStatus::Solved);
+    (p, r)
+}
+
+/// With a tolerance below what the solver leaves in the terminal rows (here 0), check points
+/// cannot make the plan admissible; the loop re-solved round after round while a path limit
+/// was exceeded as well (all `max_rounds`). It stops at once now and says why.
+#[test]
+fn refinement_stops_when_check_points_cannot_help() {
+    let (p, r) = solved_scara4();
+    let strict = VerifySettings {
+        tolerance: 0.0,
+        ..Default::default()
+    };
+    let report = verify(&p, &r.w, &strict).unwrap();
+    let exceeded = |path: bool| {
+        report
+            .violations
+            .iter()
+            .any(|v| v.kind.starts_with("path ") == path && v.worst > 0.0)
+    };
+    assert!(exceeded(true) && exceeded(false), "{report:?}"); // both kinds present
+    let settings = RefineSettings {
+        verify: strict,
+        max_rounds: 3,
+        ..Default::default()
+    };
+    let plan = refine_admissible(p, r, &settings).unwrap();
+    assert!(!plan.is_admissible() && !plan.report.admissible);
+    assert_eq!(plan.rounds, 0, "{:?}", plan.history);
+    match &plan.stop {
+        RefineStop::NoRemedy(v) => {
+            assert!(!v.kind.starts_with("path ") && v.worst > 0.0, "{v:?}");
+            assert!(plan.report.violations.contains(v));
+        }
+        other => panic!("stopped by {other:?}"),
+    }
+}
+
+/// Every way the refinement ends is reported, and `Verified` exactly for an admissible plan.
+#[test]
+fn refinement_reports_why_it_stopped() {
+    let (p, r) = solved_scara4();
+    let run = |settings: RefineSettings| {
+        refine_admissible(
+            SplineProblem::new(p.spec().clone()).unwrap(),
+            r.clone(),
+            &settings,
+        )
+        .unwrap()
+    };
+    let plan = run(RefineSettings::default());
+    assert!(plan.is_admissible() && plan.rounds >= 2);
+    assert_eq!(plan.stop, RefineStop::Verified);
+    let plan = run(RefineSettings {
+        max_rounds: 1,
+        ..Default::default()
+    });
+    assert!(!plan.is_admissible() && plan.rounds == 1);
+    assert_eq!(plan.stop, RefineStop::RoundLimit);
+    let plan = run(RefineSettings {
+        refine: false,
+        ..Default::default()
+    });
+    assert!(!plan.is_admissible() && plan.rounds == 0);
+    assert_eq!(plan.stop, RefineStop::Disabled);
+    let plan = run(RefineSettings {
+        solver: Settings {
+            max_iter: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    assert!(!plan.is_admissible() && plan.rounds == 1);
+    assert_eq!(plan.stop, RefineStop::ResolveFailed);
+    let unsolved = bahn_nlp::SolveResult {
+        status: SolveStatus::MaxIterations,
+        ..r.clone()
+    };
+    let plan = refine_admissible(
+        SplineProblem::new(p.spec().clone()).unwrap(),
+        unsolved,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(!plan.is_admissible() && plan.rounds == 0);
+    assert_eq!(plan.stop, RefineStop::NotSolved);
+    // a state-space plan whose remedies are capped: multiple shooting at the caps already
+    let path = format!("{}/furuta.urdf", robots());
+    let model = DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+    let spec = furuta::swing_up(model, StateTranscriptionChoice::MultipleShooting)
+        .unwrap()
+        .spec()
+        .clone();
+    let capped = RefineSettings {
+        max_substeps: 4,
+        max_intervals: 100,
+        ..Default::default()
+    };
+    let plan = solve_admissible_state_space(spec, None, &capped).unwrap();
+    assert!(!plan.is_admissible() && plan.rounds == 0);
+    assert!(
+        matches!(plan.stop, RefineStop::NoRemedy(ref v) if v.worst > 1e-6),
+        "{:?}",
+        plan.stop
+    );
 }
