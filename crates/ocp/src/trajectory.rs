@@ -69,7 +69,8 @@ impl Trajectory {
     /// A trajectory from a spline on `[0, 1]` with `dim = model.dof()` and a duration `T > 0`.
     ///
     /// # Errors
-    /// Wrong spline dimension or domain, or `T` not finite and positive.
+    /// Wrong spline dimension; a domain other than `[0, 1]` ([`OcpError::InvalidValue`] with
+    /// the offending end, index 0 or 1); `T` not finite and positive.
     ///
     /// ```
     /// use bahn_bspline::{BSpline, KnotVector};
@@ -88,12 +89,14 @@ impl Trajectory {
             });
         }
         let (a, b) = spline.domain();
-        if a != 0.0 || b != 1.0 {
-            return Err(OcpError::InvalidValue {
-                what: "trajectory spline domain end (must be [0, 1])",
-                index: 1,
-                value: b,
-            });
+        for (index, (end, want)) in [(a, 0.0), (b, 1.0)].into_iter().enumerate() {
+            if end != want {
+                return Err(OcpError::InvalidValue {
+                    what: "trajectory spline domain end (must be [0, 1])",
+                    index,
+                    value: end,
+                });
+            }
         }
         if !(duration > 0.0) || !duration.is_finite() {
             return Err(OcpError::InvalidSetting {
@@ -157,7 +160,7 @@ impl Trajectory {
     /// `q, q̇, q̈, q⃛` at time `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `t` outside `[0, T]`.
+    /// `t` outside `[0, T]` or NaN ([`OcpError::InvalidValue`] with `t`).
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
@@ -180,7 +183,7 @@ impl Trajectory {
     /// length at least `4 n`, `out` with `n` joints.
     ///
     /// # Errors
-    /// `t` outside `[0, T]`, a short `buf` or an `out` of another size
+    /// `t` outside `[0, T]` or NaN, a short `buf` or an `out` of another size
     /// ([`OcpError::DimensionMismatch`]).
     ///
     /// ```
@@ -241,6 +244,9 @@ impl Trajectory {
 
     /// Joint torques (N m) at `t` with the drive model and smooth friction, as optimized.
     ///
+    /// # Errors
+    /// `t` outside `[0, T]` or NaN.
+    ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -266,6 +272,9 @@ impl Trajectory {
     }
 
     /// Motor torques (N m, motor side) at `t`, smooth friction.
+    ///
+    /// # Errors
+    /// `t` outside `[0, T]` or NaN.
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};

@@ -1,7 +1,7 @@
 //! Review of the spline accessors, rest boundaries, the refinement's stopping, trajectory
 //! sampling and the guesses: each test fails on the code before its fix (see the commit).
 
-use bahn_dynamics::DynamicModel;
+use bahn_dynamics::{DynamicModel, Workspace};
 use bahn_nlp::{Problem, Settings, SolveStatus};
 use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 use bahn_ocp::scara4::{self, Variant};
@@ -215,5 +215,146 @@ fn refinement_reports_why_it_stopped() {
         matches!(plan.stop, RefineStop::NoRemedy(ref v) if v.worst > 1e-6),
         "{:?}",
         plan.stop
+    );
+}
+
+/// `q̇, q̈, q⃛` against central differences of the sampled `q, q̇, q̈`, joint and motor torques
+/// against bahn-dynamics' RNEA with the drive terms added here, and against the problem's own
+/// motor-torque rows at the check points.
+#[test]
+fn trajectory_samples_are_consistent() {
+    let (p, r) = solved_scara4();
+    let traj = p.trajectory(&r.w).unwrap();
+    let t_end = traj.duration();
+    let model = p.spec().model.clone();
+    let mut ws = Workspace::new(&model);
+    for j in 0..17 {
+        // mid-span instants: the cubic's jerk is constant there
+        let t = (j as f64 + 0.37) / 17.0 * t_end;
+        let s = traj.sample(t).unwrap();
+        let h = 1e-4 * t_end / 17.0;
+        let (a, b) = (traj.sample(t - h).unwrap(), traj.sample(t + h).unwrap());
+        for i in 0..4 {
+            let cd = |f: fn(&TrajectorySample) -> &Vec<f64>| (f(&b)[i] - f(&a)[i]) / (2.0 * h);
+            let check = |x: f64, y: f64, what: &str| {
+                assert!(
+                    (x - y).abs() <= 1e-6 * x.abs().max(1.0),
+                    "{what} {j} {i}: {x} vs {y}"
+                );
+            };
+            check(s.velocity[i], cd(|x| &x.position), "q̇");
+            check(s.acceleration[i], cd(|x| &x.velocity), "q̈");
+            check(s.jerk[i], cd(|x| &x.acceleration), "q⃛");
+        }
+        let mut rnea = [0.0; 4];
+        model
+            .rnea(
+                &mut ws,
+                &s.position,
+                &s.velocity,
+                &s.acceleration,
+                &mut rnea,
+            )
+            .unwrap();
+        let (tau, mot) = (
+            traj.joint_torques(t).unwrap(),
+            traj.motor_torques(t).unwrap(),
+        );
+        for i in 0..4 {
+            let d = &model.drives()[i];
+            let f = &model.friction()[i];
+            let want = rnea[i]
+                + d.gear_ratio * d.gear_ratio * d.rotor_inertia * s.acceleration[i]
+                + f.viscous * s.velocity[i]
+                + f.coulomb * (s.velocity[i] / f.smoothing).tanh();
+            assert!(
+                (tau[i] - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "τ {j} {i}"
+            );
+            assert!(
+                (mot[i] - tau[i] / d.gear_ratio).abs() <= 1e-14,
+                "M_mot {j} {i}"
+            );
+        }
+    }
+    // the optimizer's motor-torque rows are the trajectory's motor torques at the check points
+    let mut g = vec![0.0; p.num_constraints()];
+    p.constraints(&r.w, &p.spec().parameters, &mut g);
+    let (_, first, count) = p
+        .row_blocks()
+        .into_iter()
+        .find(|b| b.0.contains("MotorTorque"))
+        .unwrap();
+    assert_eq!(count, 200);
+    for (j, &tau) in p.check_points().iter().enumerate() {
+        let m = traj.motor_torques(tau * t_end).unwrap();
+        for i in 0..4 {
+            let row = g[first + 4 * j + i];
+            assert!(
+                (row - m[i]).abs() <= 1e-12,
+                "check point {j} joint {i}: {row} vs {}",
+                m[i]
+            );
+        }
+    }
+}
+
+/// Instants outside `[0, T]` and NaN are errors with the value, never a panic; the ends are
+/// valid.
+#[test]
+fn trajectory_rejects_bad_instants() {
+    let (p, r) = solved_scara4();
+    let traj = p.trajectory(&r.w).unwrap();
+    let t_end = traj.duration();
+    for t in [
+        f64::NAN,
+        -1e-12,
+        t_end * (1.0 + 1e-12),
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ] {
+        for e in [
+            traj.sample(t).unwrap_err(),
+            traj.joint_torques(t).unwrap_err(),
+            traj.motor_torques(t).unwrap_err(),
+        ] {
+            assert!(
+                matches!(e, OcpError::InvalidValue { value, .. } if value.to_bits() == t.to_bits()),
+                "{t}: {e}"
+            );
+        }
+    }
+    let end = traj.sample(t_end).unwrap();
+    assert_eq!(end.time, t_end);
+    assert!(end.acceleration.iter().all(|a| a.abs() < 1e-8)); // q̈(T) = 0, a terminal row
+    assert!(traj.sample(0.0).unwrap().velocity.iter().all(|v| *v == 0.0));
+}
+
+/// A spline on another domain was reported with the value of its right end even when the
+/// left one was the offending end.
+#[test]
+fn trajectory_names_the_offending_domain_end() {
+    use bahn_bspline::{BSpline, KnotVector};
+    let s = BSpline::new(
+        KnotVector::open_uniform_on(1, 2, -1.0, 1.0).unwrap(),
+        4,
+        vec![0.0; 8],
+    )
+    .unwrap();
+    let e = Trajectory::new(scara(), s, 1.0).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidValue { index: 0, value, .. } if value == -1.0),
+        "{e}"
+    );
+    let s = BSpline::new(
+        KnotVector::open_uniform_on(1, 2, 0.0, 2.0).unwrap(),
+        4,
+        vec![0.0; 8],
+    )
+    .unwrap();
+    let e = Trajectory::new(scara(), s, 1.0).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidValue { index: 1, value, .. } if value == 2.0),
+        "{e}"
     );
 }
