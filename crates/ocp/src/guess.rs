@@ -125,8 +125,11 @@ impl Problem for NearestConfiguration<'_> {
 /// given coordinates `targets = [(axis, value)]` (base frame, m), within joint bounds.
 ///
 /// # Errors
-/// Bad lengths or values; [`OcpError::InvalidValue`] naming the status when the small NLP
-/// does not converge (an unreachable target).
+/// Bad lengths ([`OcpError::DimensionMismatch`]); a `q0` or a target value that is not
+/// finite, or bounds with `lower > upper` or NaN ([`OcpError::InvalidValue`] with the
+/// offending entry); an axis other than 0, 1, 2; [`OcpError::InvalidValue`] with the
+/// remaining primal infeasibility when the small NLP does not converge (an unreachable
+/// target).
 ///
 /// ```
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -135,6 +138,8 @@ impl Problem for NearestConfiguration<'_> {
 /// let q = bahn_ocp::nearest_configuration(&model, &q0, &[(0, 0.8), (1, -0.05)], &[-1.65; 4], &[1.65; 4])?;
 /// let tip = model.kinematics().tip_pose(&q)?.position;
 /// assert!((tip.x - 0.8).abs() < 1e-8 && (tip.y + 0.05).abs() < 1e-8);
+/// let bad = bahn_ocp::nearest_configuration(&model, &q0, &[(0, f64::NAN)], &[-1.65; 4], &[1.65; 4]);
+/// assert!(matches!(bad, Err(bahn_ocp::OcpError::InvalidValue { index: 0, .. })));
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn nearest_configuration(
@@ -152,6 +157,24 @@ pub fn nearest_configuration(
                 expected: n,
                 got: v.len(),
             });
+        }
+    }
+    // bad numbers are named here (the small NLP would report them as a failed solve or as
+    // bounds of its constraint rows)
+    let bad = |what, index, value| Err(OcpError::InvalidValue { what, index, value });
+    if let Some(i) = q0.iter().position(|x| !x.is_finite()) {
+        return bad("nearest_configuration q0", i, q0[i]);
+    }
+    if let Some(i) = targets.iter().position(|t| !t.1.is_finite()) {
+        return bad("nearest_configuration target value", i, targets[i].1);
+    }
+    for i in 0..n {
+        if lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i] {
+            return bad(
+                "nearest_configuration bounds (lower > upper or NaN), lower",
+                i,
+                lower[i],
+            );
         }
     }
     let terms: Vec<PointTerm> = targets

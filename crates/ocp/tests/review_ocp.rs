@@ -358,3 +358,51 @@ fn trajectory_names_the_offending_domain_end() {
         "{e}"
     );
 }
+
+/// Bad numbers for the nearest configuration are named with their value (a NaN `q₀` was
+/// reported as "did not converge" with a primal infeasibility of 0).
+#[test]
+fn nearest_configuration_names_bad_numbers() {
+    let model = scara();
+    let (lo, hi) = ([-1.65; 4], [1.65; 4]);
+    let q0 = scara4::Q0;
+    let named = |r: Result<Vec<f64>>, what: &str, index: usize, nan: bool| match r {
+        Err(OcpError::InvalidValue {
+            what: w,
+            index: i,
+            value,
+        }) => {
+            assert!(
+                w.contains(what) && i == index && value.is_nan() == nan,
+                "{w} {i} {value}"
+            )
+        }
+        other => panic!("{what}: {other:?}"),
+    };
+    let mut q = q0;
+    q[2] = f64::NAN;
+    named(
+        nearest_configuration(&model, &q, &[(0, 0.8)], &lo, &hi),
+        "q0",
+        2,
+        true,
+    );
+    named(
+        nearest_configuration(&model, &q0, &[(0, 0.8), (1, f64::INFINITY)], &lo, &hi),
+        "target",
+        1,
+        false,
+    );
+    let mut l = lo;
+    l[3] = 2.0;
+    named(
+        nearest_configuration(&model, &q0, &[(0, 0.8)], &l, &hi),
+        "bounds",
+        3,
+        false,
+    );
+    // the good case still solves
+    let q = nearest_configuration(&model, &q0, &[(0, 0.8)], &lo, &hi).unwrap();
+    let tip = model.kinematics().tip_pose(&q).unwrap().position;
+    assert!((tip.x - 0.8).abs() < 1e-8);
+}
