@@ -7,7 +7,7 @@
 
 use bahn_dynamics::DynamicModel;
 
-use crate::error::Result;
+use crate::error::{OcpError, Result};
 use crate::point::PointTerm;
 use crate::spline::{
     Boundary, Duration, JointLimits, Objective, PointConstraint, SplineGrid, SplineSpec,
@@ -40,7 +40,10 @@ pub const JERK_LIMIT: f64 = 100.0;
 
 /// The specification with `n_control_points` per joint; `with_torque` adds the joint-torque
 /// limits `|τ| ≤ effort` of the URDF at the check points. `model` is the UR5e
-/// (`world` → `tool0`).
+/// (`world` → `tool0`); its position and velocity limits come from the URDF too.
+///
+/// # Errors
+/// A model without 6 joints ([`OcpError::DimensionMismatch`]).
 ///
 /// ```
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
@@ -48,9 +51,18 @@ pub const JERK_LIMIT: f64 = 100.0;
 /// let spec = bahn_ocp::ur5e::spec(model, 20, false)?;
 /// let p = bahn_ocp::SplineProblem::new(spec)?;
 /// assert_eq!(bahn_nlp::Problem::num_variables(&p), 6 * 14 + 1);
+/// let scara = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
+/// assert!(bahn_ocp::ur5e::spec(scara, 20, false).is_err());
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> Result<SplineSpec> {
+    if model.dof() != Q_A.len() {
+        return Err(OcpError::DimensionMismatch {
+            what: "ur5e::spec model joints (the UR5e has 6)",
+            expected: Q_A.len(),
+            got: model.dof(),
+        });
+    }
     let joints = model.kinematics().joints();
     let velocity: Vec<f64> = joints.iter().map(|j| j.limits.velocity).collect();
     let effort: Vec<f64> = joints.iter().map(|j| j.limits.effort).collect();

@@ -406,3 +406,28 @@ fn nearest_configuration_names_bad_numbers() {
     let tip = model.kinematics().tip_pose(&q).unwrap().position;
     assert!((tip.x - 0.8).abs() < 1e-8);
 }
+
+/// `ur5e::spec` built a specification of 6-joint positions for any model (the error came
+/// later, from `SplineProblem::new`, about a "start position").
+#[test]
+fn ur5e_spec_needs_the_ur5e() {
+    let e = ur5e::spec(scara(), 20, true).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            OcpError::DimensionMismatch {
+                expected: 6,
+                got: 4,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let path = format!("{}/ur5e.urdf", robots());
+    let ur5e_model = DynamicModel::from_urdf_file(path, "world", "tool0").unwrap();
+    let spec = ur5e::spec(ur5e_model, 20, true).unwrap();
+    assert_eq!(spec.start, Boundary::Rest(ur5e::Q_A.to_vec()));
+    assert_eq!(spec.end, Boundary::Rest(ur5e::Q_B.to_vec()));
+    assert_eq!(spec.limits.acceleration, vec![ur5e::ACCELERATION_LIMIT; 6]);
+    assert_eq!(spec.limits.jerk, vec![ur5e::JERK_LIMIT; 6]);
+}
