@@ -2,7 +2,8 @@
 //! grid — between the check points too — and refine the check points until the limits hold.
 //!
 //! Torque and work-space rows are imposed at check points only; between them a limit can be
-//! exceeded by a few percent (about 2.5 % on the SCARA4 benchmark). [`verify`] samples the
+//! exceeded by a few percent (on the SCARA4 benchmark grid up to 2.5 % in the minimum-time
+//! and 4.7 % in the minimum-energy plans). [`verify`] samples the
 //! trajectory on `grid_points` uniform instants and reports the largest violation per
 //! constraint kind; [`solve_admissible`] adds check points where a limit is exceeded and
 //! re-solves warm until [`verify`] passes (or the round limit is reached, reported as such).
