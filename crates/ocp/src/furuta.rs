@@ -344,6 +344,10 @@ pub fn resimulate_linear(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> V
 /// transcription defines it (piecewise constant for multiple shooting, linear between the
 /// nodes for collocation) with `substeps` RK4 steps per interval; returns `x(T)`.
 ///
+/// # Panics
+/// `w` shorter than `problem`'s variables (the signature is kept for its callers outside this
+/// crate, xtask).
+///
 /// ```
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
 /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;

@@ -218,7 +218,9 @@ pub fn nearest_configuration(
 
 /// Control points (row-major `N_CP × n`) of the joint-space interpolation
 /// `P_k = q_a + (q_b − q_a) s(ξ_k)`, `s(ξ) = 3ξ² − 2ξ³`, on the Greville abscissae `ξ_k` —
-/// a rest-to-rest initial guess.
+/// a rest-to-rest initial guess. Its spline starts at `q_a` and ends at `q_b`, nearly at rest
+/// (the inner Greville abscissae next to the ends are not 0 and 1); it is at rest exactly
+/// once a rest boundary fixes the end control points, as [`crate::SplineProblem`] does.
 ///
 /// # Errors
 /// `qa` and `qb` of different lengths ([`OcpError::DimensionMismatch`]) or not finite

@@ -1159,6 +1159,10 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
 
     /// `x(T)` for the coefficients `a`.
     ///
+    /// # Panics
+    /// `a` shorter than the problem's coefficients (`bahn_nlp::Problem::num_variables`); the
+    /// signature is kept for its callers outside this crate (xtask).
+    ///
     /// ```
     /// # use bahn_ocp::*;
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");

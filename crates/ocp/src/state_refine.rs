@@ -96,7 +96,7 @@ pub fn solve_admissible_state_space<M: StateSpace + Clone + 'static>(
 /// Verifies a solution of `problem` ([`verify_state_space`]) and refines the transcription
 /// until the verifier passes (see the module documentation of `state_refine` for the rule of
 /// each round, in the crate README): more RK4 steps per multiple-shooting interval, or twice
-/// the intervals, each followed by a re-solve. A `result` that is not [`SolveStatus::Solved`]
+/// the intervals, each followed by a re-solve. A `result` that is not [`bahn_nlp::SolveStatus::Solved`]
 /// is verified and returned unrefined. Stops when the plan verifies, when only an `input`
 /// violation is left (no refinement addresses it), when the next change would exceed
 /// [`RefineSettings::max_substeps`] and [`RefineSettings::max_intervals`], or after
