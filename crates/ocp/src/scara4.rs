@@ -9,7 +9,7 @@
 
 use bahn_dynamics::DynamicModel;
 
-use crate::error::Result;
+use crate::error::{OcpError, Result};
 use crate::guess::{interpolation_guess, nearest_configuration};
 use crate::point::PointTerm;
 use crate::spline::{
@@ -81,6 +81,11 @@ pub fn model(robots_dir: impl AsRef<std::path::Path>) -> Result<DynamicModel> {
 /// The benchmark's specification for `Δx` (m) and `variant`; `model` must be the SCARA4 with
 /// its drive data ([`model`]).
 ///
+/// # Errors
+/// A model without 4 joints ([`OcpError::DimensionMismatch`]). A SCARA4 loaded without
+/// `scara4.drives.toml` is not refused, but it is another problem: gear ratio 1, no reflected
+/// rotor inertia, the URDF's joint-torque limits as motor limits.
+///
 /// ```
 /// let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let spec = bahn_ocp::scara4::spec(model, 0.8, bahn_ocp::scara4::Variant::Torque)?;
@@ -90,6 +95,13 @@ pub fn model(robots_dir: impl AsRef<std::path::Path>) -> Result<DynamicModel> {
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec> {
+    if model.dof() != Q0.len() {
+        return Err(OcpError::DimensionMismatch {
+            what: "scara4::spec model joints (the SCARA4 has 4)",
+            expected: Q0.len(),
+            got: model.dof(),
+        });
+    }
     let motor_limits: Vec<f64> = model.drives().iter().map(|d| d.max_motor_torque).collect();
     let mut path = Vec::new();
     if !matches!(variant, Variant::Acceleration) {
@@ -180,15 +192,29 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
 /// `q₀` reaching the object at `T₀` (1 s, or the fixed duration), smoothstep interpolation on
 /// the Greville abscissae, `T = T₀`.
 ///
+/// # Errors
+/// A problem without the two parameters `(Δx, y_det)` or of another robot
+/// ([`OcpError::DimensionMismatch`]); an unreachable object (from
+/// [`crate::nearest_configuration`]).
+///
 /// ```
 /// # let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))?;
 /// let p = bahn_ocp::SplineProblem::new(bahn_ocp::scara4::spec(model, 0.8, bahn_ocp::scara4::Variant::Torque)?)?;
 /// let w = bahn_ocp::scara4::initial_guess(&p)?;
 /// assert_eq!(p.duration(&w)?, 1.0);
+/// let other = bahn_ocp::SplineProblem::new(bahn_ocp::SplineSpec::new(p.spec().model.clone()))?;
+/// assert!(bahn_ocp::scara4::initial_guess(&other).is_err()); // no (Δx, y_det)
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn initial_guess(problem: &SplineProblem) -> Result<Vec<f64>> {
     let spec = problem.spec();
+    if spec.parameters.len() != 2 {
+        return Err(OcpError::DimensionMismatch {
+            what: "scara4::initial_guess problem parameters (Δx, y_det)",
+            expected: 2,
+            got: spec.parameters.len(),
+        });
+    }
     let t0 = match spec.duration {
         Duration::Fixed(t) => t,
         Duration::Free { initial, .. } => initial,

@@ -431,3 +431,41 @@ fn ur5e_spec_needs_the_ur5e() {
     assert_eq!(spec.limits.acceleration, vec![ur5e::ACCELERATION_LIMIT; 6]);
     assert_eq!(spec.limits.jerk, vec![ur5e::JERK_LIMIT; 6]);
 }
+
+/// `scara4::initial_guess` indexed the problem's parameters: a problem without `(Δx, y_det)`
+/// panicked. `scara4::spec` built a 4-joint specification for any model.
+#[test]
+fn scara4_helpers_need_their_problem() {
+    let plain = SplineProblem::new(SplineSpec::new(scara())).unwrap();
+    let e = scara4::initial_guess(&plain).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            OcpError::DimensionMismatch {
+                expected: 2,
+                got: 0,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let path = format!("{}/ur5e.urdf", robots());
+    let ur5e_model = DynamicModel::from_urdf_file(path, "world", "tool0").unwrap();
+    let e = scara4::spec(ur5e_model, 0.8, Variant::Torque).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            OcpError::DimensionMismatch {
+                expected: 4,
+                got: 6,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // the benchmark's own problem keeps its guess
+    let p = scara4::problem(scara(), 0.8, Variant::Torque).unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    assert_eq!(scara4::initial_guess(&p).unwrap(), w);
+}
