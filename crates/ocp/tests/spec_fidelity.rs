@@ -406,6 +406,13 @@ fn furuta_model() -> bahn_dynamics::DynamicModel {
 #[test]
 fn furuta_robot_is_the_specified_one() {
     let sys = furuta::system(furuta_model()).unwrap();
+    // a direct drive on joint 1 (gear 1, no rotor), joint 2 passive
+    let d = &sys.model().drives()[0];
+    assert_eq!(
+        (d.gear_ratio, d.rotor_inertia, d.efficiency),
+        (1.0, 0.0, 1.0)
+    );
+    assert_eq!(sys.actuated(), &[0]);
     let mut scratch = StateSpace::scratch::<f64>(&sys);
     let mut xd = [0.0; 4];
     for k in 0..20 {
@@ -471,6 +478,26 @@ fn furuta_boundary_value_problem_is_the_specified_one() {
         );
         assert_eq!((gl[3 + j], gu[3 + j]), (-0.4, 0.4));
     }
+    // min Σ a_k²
+    let f = p.objective(&a, &[]);
+    assert!(close(f, a.iter().map(|x| x * x).sum(), 1e-14));
+    // the B-spline input: 6 cubic control points on open-uniform knots, the end ones 0
+    let q = furuta::boundary_value_problem_bspline(furuta_model()).unwrap();
+    assert_eq!((q.num_variables(), q.num_constraints()), (4, 503));
+    let c = [0.1, -0.2, 0.15, 0.05];
+    let mut g = vec![0.0; 503];
+    q.constraints(&c, &[], &mut g);
+    let knots = [0.0, 0.0, 0.0, 0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0, 1.0, 1.0, 1.0];
+    for j in 0..500 {
+        let b = basis(&knots, 3, 6, j as f64 / 499.0);
+        let want: f64 = (0..4).map(|k| c[k] * b[k + 1]).sum();
+        assert!(
+            close(g[3 + j], want, 1e-12),
+            "B-spline check {j}: {} vs {want}",
+            g[3 + j]
+        );
+    }
+    assert!(g[3].abs() < 1e-15 && g[502].abs() < 1e-15); // u(0) = u(T) = 0
 }
 
 #[test]
