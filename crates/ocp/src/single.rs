@@ -1187,6 +1187,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 100);
     /// let mut p = SingleShootingProblem::new(spec)?;
     /// assert!(p.set_initial_point(&[0.0; 2]).is_err());
+    /// assert!(p.set_initial_point(&[0.0, f64::NAN, 0.0]).is_err());
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
     pub fn set_initial_point(&mut self, a: &[f64]) -> Result<()> {
@@ -1195,6 +1196,14 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 what: "coefficients",
                 expected: self.na,
                 got: a.len(),
+            });
+        }
+        // (as the other transcriptions' starts: a NaN start is no start)
+        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+            return Err(OcpError::InvalidValue {
+                what: "coefficients",
+                index: i,
+                value: a[i],
             });
         }
         self.x0.copy_from_slice(a);

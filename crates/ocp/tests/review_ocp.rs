@@ -469,3 +469,24 @@ fn scara4_helpers_need_their_problem() {
     p.initial_point(&mut w);
     assert_eq!(scara4::initial_guess(&p).unwrap(), w);
 }
+
+/// A single-shooting start with a NaN was accepted (the solve then began from NaN); the
+/// spline and state-space problems refuse it.
+#[test]
+fn single_shooting_start_must_be_finite() {
+    let path = format!("{}/furuta.urdf", robots());
+    let model = DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip").unwrap();
+    let mut p = furuta::boundary_value_problem(model).unwrap();
+    let mut a = vec![0.0; 10];
+    a[7] = f64::NAN;
+    let e = p.set_initial_point(&a).unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidValue { index: 7, value, .. } if value.is_nan()),
+        "{e}"
+    );
+    a[7] = 0.1;
+    p.set_initial_point(&a).unwrap();
+    let mut w = vec![0.0; 10];
+    p.initial_point(&mut w);
+    assert_eq!(w, a);
+}
