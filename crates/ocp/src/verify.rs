@@ -4,8 +4,10 @@
 //! Torque and work-space rows are imposed at check points only; between them a limit can be
 //! exceeded by a few percent (on the SCARA4 benchmark grid up to 2.5 % in the minimum-time
 //! and 4.7 % in the minimum-energy plans). [`verify`] samples the
-//! trajectory on `grid_points` uniform instants and reports the largest violation per
-//! constraint kind; [`solve_admissible`] adds check points where a limit is exceeded and
+//! trajectory on `grid_points` uniform instants and at the spline's interior knots (torques
+//! have corners there, so their maxima sit on them), locates the path rows' maxima between the
+//! instants (golden-section search where a grid maximum comes within 5 % of its limit), and
+//! reports the largest violation per constraint kind; [`solve_admissible`] adds check points where a limit is exceeded and
 //! re-solves warm until [`verify`] passes (or the round limit is reached, reported as such).
 //!
 //! Violations are relative: `(|x| − L)/L` for a symmetric limit `L`, and
@@ -27,7 +29,8 @@ use crate::trajectory::Trajectory;
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct VerifySettings {
-    /// Uniform instants `t_k = k T/(grid_points − 1)` (default 1000, at least 2).
+    /// Uniform instants `t_k = k T/(grid_points − 1)` (default 1000, at least 2); the
+    /// verifier adds the spline's interior knots and the located maxima between instants.
     pub grid_points: usize,
     /// Largest accepted relative violation (default 1e-6).
     pub tolerance: f64,
@@ -132,11 +135,52 @@ impl Tracker {
     }
 }
 
-/// Path-constraint violation profiles on the grid: `profile[c][k]` = the largest relative
-/// violation of path constraint `c` at grid instant `k`.
+/// Path-constraint violation profiles on the verifier's instants: `path[c][k]` = the largest
+/// relative violation of path constraint `c` at instant `taus[k]` (the uniform grid and the
+/// knots, increasing); `peaks`: the maxima located between instants, `(τ, violation)`.
 struct Profiles {
     taus: Vec<f64>,
     path: Vec<Vec<f64>>,
+    peaks: Vec<(f64, f64)>,
+    /// Per instant: a knot.
+    knots: Vec<bool>,
+}
+
+/// A refinement round that adds check points also adds every knot where a path row is
+/// within this (relative) of its limit: torque maxima sit at the knots' corners, and the
+/// next solve moves a maximum from a pinned knot to its neighbours.
+const KNOT_MARGIN: f64 = 0.01;
+
+/// Golden-section steps of the search for a maximum between two grid instants (the bracket
+/// of two grid spacings shrinks to 0.618³⁰ ≈ 5e-7 of it).
+const PEAK_SEARCH_STEPS: usize = 30;
+
+/// A grid maximum of a path row at least this close to its limit (relative) is located
+/// precisely between its neighbours; farther ones cannot reach the limit between them.
+const PEAK_SEARCH_MARGIN: f64 = 0.05;
+
+/// The verifier's instants: `grid_points` uniform ones and the spline's interior knots (where
+/// the highest derivative jumps and torques have corners, so that their maxima can sit there),
+/// increasing, with a flag for the knots.
+fn verifier_instants(problem: &SplineProblem, grid_points: usize) -> Vec<(f64, bool)> {
+    let mut taus: Vec<(f64, bool)> = (0..grid_points)
+        .map(|k| (k as f64 / (grid_points - 1) as f64, false))
+        .collect();
+    for b in problem.knots().breakpoints() {
+        if b > 0.0 && b < 1.0 {
+            taus.push((b, true));
+        }
+    }
+    taus.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // an instant within 1e-12 of another is the same one (a knot on the grid stays a knot)
+    let mut out: Vec<(f64, bool)> = Vec::with_capacity(taus.len());
+    for (tau, knot) in taus {
+        match out.last_mut() {
+            Some(last) if tau - last.0 <= 1e-12 => last.1 |= knot,
+            _ => out.push((tau, knot)),
+        }
+    }
+    out
 }
 
 fn evaluate(
@@ -191,12 +235,20 @@ fn evaluate(
         .max()
         .unwrap_or(0);
     let mut out = vec![0.0; m_max];
+    let instants = verifier_instants(problem, settings.grid_points);
     let mut profiles = Profiles {
-        taus: Vec::with_capacity(settings.grid_points),
-        path: vec![Vec::with_capacity(settings.grid_points); spec.path.len()],
+        taus: Vec::with_capacity(instants.len()),
+        path: vec![Vec::with_capacity(instants.len()); spec.path.len()],
+        peaks: Vec::new(),
+        knots: instants.iter().map(|&(_, knot)| knot).collect(),
     };
-    for k in 0..settings.grid_points {
-        let tau = k as f64 / (settings.grid_points - 1) as f64;
+    // per path constraint: its rows' violations at every instant (row-major by instant)
+    let mut row_profiles: Vec<Vec<f64>> = spec
+        .path
+        .iter()
+        .map(|c| Vec::with_capacity(c.term.num_outputs(n) * instants.len()))
+        .collect();
+    for &(tau, _) in &instants {
         let t = tau * t_dur;
         traj.sample_into(t, &mut ws, &mut buf, &mut sample)?;
         profiles.taus.push(tau);
@@ -239,8 +291,63 @@ fn evaluate(
                 let e = relative_excess(out[r], con.lower[r], con.upper[r]);
                 trackers[n_kin + c].update(e, t, r);
                 worst = worst.max(e);
+                row_profiles[c].push(e);
             }
             profiles.path[c].push(worst);
+        }
+    }
+    // Maxima between the instants: the rows are smooth between knots (all knots are
+    // instants), so a maximum at an instant that is not a knot lies within its neighbours;
+    // a golden-section search locates it.
+    let mut at = |tau: f64, c: usize, r: usize| -> Result<f64> {
+        traj.sample_into(tau * t_dur, &mut ws, &mut buf, &mut sample)?;
+        for i in 0..n {
+            z[i] = sample.position[i];
+            z[n + i] = sample.velocity[i] * t_dur;
+            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
+        }
+        z[3 * n] = t_dur;
+        let con = &spec.path[c];
+        let m = con.term.num_outputs(n);
+        problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
+        Ok(relative_excess(out[r], con.lower[r], con.upper[r]))
+    };
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    for (c, con) in spec.path.iter().enumerate() {
+        let m = con.term.num_outputs(n);
+        let e = |k: usize, r: usize| row_profiles[c][k * m + r];
+        for r in 0..m {
+            for k in 1..instants.len().saturating_sub(1) {
+                let ek = e(k, r);
+                if instants[k].1
+                    || !(ek >= e(k - 1, r) && ek >= e(k + 1, r))
+                    || ek < -PEAK_SEARCH_MARGIN
+                {
+                    continue;
+                }
+                let (mut a, mut b) = (instants[k - 1].0, instants[k + 1].0);
+                let mut x1 = b - ratio * (b - a);
+                let mut x2 = a + ratio * (b - a);
+                let (mut f1, mut f2) = (at(x1, c, r)?, at(x2, c, r)?);
+                for _ in 0..PEAK_SEARCH_STEPS {
+                    if f1 >= f2 {
+                        b = x2;
+                        (x2, f2) = (x1, f1);
+                        x1 = b - ratio * (b - a);
+                        f1 = at(x1, c, r)?;
+                    } else {
+                        a = x1;
+                        (x1, f1) = (x2, f2);
+                        x2 = a + ratio * (b - a);
+                        f2 = at(x2, c, r)?;
+                    }
+                }
+                let (tau_peak, e_peak) = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
+                if e_peak > ek || e_peak.is_nan() {
+                    trackers[n_kin + c].update(e_peak, tau_peak * t_dur, r);
+                    profiles.peaks.push((tau_peak, e_peak));
+                }
+            }
         }
     }
     // Boundary rows at their instants.
@@ -655,8 +762,22 @@ impl Refinable for SplineProblem {
         let (report, profiles) = evaluate(self, w, &settings.verify)?;
         let mut added: Vec<f64> = Vec::new();
         if !report.admissible {
+            let h = 0.5 / (settings.verify.grid_points - 1) as f64;
+            let peaks = profiles
+                .peaks
+                .iter()
+                .filter(|&&(_, e)| !(e <= settings.verify.tolerance))
+                .flat_map(|&(tau, _)| [tau, tau - h, tau + h])
+                .filter(|&tau| tau > 0.0 && tau < 1.0);
             for prof in &profiles.path {
-                for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance) {
+                let near_knots = (0..prof.len())
+                    .filter(|&k| profiles.knots[k] && !(prof[k] < -KNOT_MARGIN))
+                    .map(|k| profiles.taus[k]);
+                for tau in violated_points(&profiles.taus, prof, settings.verify.tolerance)
+                    .into_iter()
+                    .chain(peaks.clone())
+                    .chain(near_knots)
+                {
                     let known = self
                         .check_points()
                         .iter()

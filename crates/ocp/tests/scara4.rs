@@ -112,15 +112,29 @@ fn minimum_time_torque_matches_casadi_at_dx_080() {
         .iter()
         .map(|d| d.max_motor_torque)
         .collect();
-    let mut worst = f64::NEG_INFINITY;
-    for k in 0..1000 {
-        let t = traj.duration() * k as f64 / 999.0;
-        let m = traj.motor_torques(t.min(traj.duration())).unwrap();
-        for i in 0..4 {
-            worst = worst.max(m[i].abs() / limits[i] - 1.0);
+    let worst_on = |taus: &mut dyn Iterator<Item = f64>| {
+        let mut worst = f64::NEG_INFINITY;
+        for tau in taus {
+            let t = (traj.duration() * tau).min(traj.duration());
+            let m = traj.motor_torques(t).unwrap();
+            for i in 0..4 {
+                worst = worst.max(m[i].abs() / limits[i] - 1.0);
+            }
         }
-    }
-    assert!((v.worst - worst).abs() < 1e-12, "{} vs {worst}", v.worst);
+        worst
+    };
+    // CasADi's figure is taken on 1000 uniform instants; the verifier also checks the knots
+    // and locates the maxima between its instants, so it sees at least as much, and what a
+    // 100 000-point grid with the knots sees
+    let worst = worst_on(&mut (0..1000).map(|k| k as f64 / 999.0));
+    let knots = p.knots().breakpoints();
+    let fine = worst_on(
+        &mut (0..100_000)
+            .map(|k| k as f64 / 99_999.0)
+            .chain(knots.iter().copied()),
+    );
+    assert!(v.worst >= worst - 1e-12, "{} vs {worst}", v.worst);
+    assert!((v.worst - fine).abs() < 1e-7, "{} vs {fine} on the fine grid", v.worst);
     let casadi = c["max_violation"]["mmot"].as_f64().unwrap();
     assert!((worst - casadi).abs() < 1e-4, "{worst} vs CasADi {casadi}");
     assert!(worst > 1e-3); // the gap the refinement closes
