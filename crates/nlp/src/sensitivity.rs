@@ -229,8 +229,12 @@ pub enum SensitivityError {
         /// [`QP_MAX_VARIABLES`].
         limit: usize,
     },
-    /// clarabel rejected the QP data, or the eigenvalues of the convexity
-    /// check did not converge.
+    /// The QP model could not be set up: clarabel rejected its data, or the
+    /// convexity check could not be made (its eigenvalues did not converge, or the
+    /// matrix `H + ρ A_eᵀ A_e` has non-finite entries: equality rows whose gradients
+    /// are tiny against the Hessian make ρ overflow). A property of the method on this
+    /// problem, not of the caller's input: [`Sensitivity::approximate`] goes on with
+    /// the next method.
     #[error("QP approximation: {reason}")]
     QpSetup {
         /// clarabel's message.
@@ -608,6 +612,12 @@ pub struct Approximation {
     pub solves: usize,
     /// Second-order check of the iterative schemes (see [`SecondOrder`]).
     pub second_order: SecondOrder,
+    /// Set by [`Sensitivity::approximate`]: the last method of its order that could
+    /// not run on this problem and was skipped, with the reason
+    /// ([`SensitivityError::QpNotConvex`], [`SensitivityError::QpTooLarge`],
+    /// [`SensitivityError::QpSetup`]); `None` when no method was skipped for such a
+    /// reason. The other fields describe the last method that ran.
+    pub skipped: Option<(Method, SensitivityError)>,
 }
 
 impl Approximation {
@@ -636,6 +646,7 @@ impl Approximation {
             factorizations: 0,
             solves: 0,
             second_order: SecondOrder::NotChecked,
+            skipped: None,
         }
     }
 
@@ -2978,8 +2989,13 @@ impl Sensitivity {
     /// result; [`Approximation::method`] says which one produced it. A
     /// [`Method::ExactWarm`] entry solves the problem at `p_pert` with `solver`,
     /// warm-started from the nominal primal-dual solution (skipped when `solver`
-    /// is `None`); a [`Method::Qp`] entry whose model is not convex (or too
-    /// large for the convexity check) is skipped the same way. When no method succeeds, `out` holds the last attempt and
+    /// is `None`); a [`Method::Qp`] entry whose model cannot be used
+    /// ([`SensitivityError::QpNotConvex`], [`SensitivityError::QpTooLarge`],
+    /// [`SensitivityError::QpSetup`]: properties of the method on this problem) is
+    /// skipped the same way, with the error in [`Approximation::skipped`]. Errors of
+    /// the caller's input (a `p_pert` or buffer of the wrong length, a non-finite
+    /// `p_pert`, a `solver` of another problem) are returned. When no method
+    /// succeeds, `out` holds the last attempt that ran and
     /// [`Approximation::is_success`] is `false`; when every method was skipped, its
     /// status is [`ApproximationStatus::NotAttempted`]. This is the call for re-planning.
     /// The sensitivity methods do not allocate (all storage is made in
@@ -3013,16 +3029,24 @@ impl Sensitivity {
         out.worst_row = None;
         out.stationarity = f64::INFINITY;
         out.second_order = SecondOrder::NotChecked;
+        out.skipped = None;
         for &method in order {
             match method {
                 Method::FirstOrder => self.first_order(problem, p_pert, out)?,
                 Method::Directional => self.directional(problem, p_pert, out)?,
                 Method::Qp => match self.qp(problem, p_pert, out) {
                     Ok(()) => {}
-                    // a model clarabel cannot solve: try the next method
+                    // a model clarabel cannot take (a property of the method on this
+                    // problem, not of the caller's input): try the next method; `out`
+                    // keeps the previous attempt, `skipped` says why
                     Err(
-                        SensitivityError::QpNotConvex { .. } | SensitivityError::QpTooLarge { .. },
-                    ) => continue,
+                        e @ (SensitivityError::QpNotConvex { .. }
+                        | SensitivityError::QpTooLarge { .. }
+                        | SensitivityError::QpSetup { .. }),
+                    ) => {
+                        out.skipped = Some((Method::Qp, e));
+                        continue;
+                    }
                     Err(e) => return Err(e),
                 },
                 Method::Iterative => self.iterative(problem, p_pert, out)?,

@@ -125,13 +125,34 @@ impl Sensitivity {
         let mut found = None;
         let mut min_eig = f64::NEG_INFINITY;
         for &t in rhos {
-            let rho = t * scale;
-            let mat = faer::Mat::<f64>::from_fn(n, n, |i, j| h[i * n + j] + rho * aea[i * n + j]);
-            let eig = mat
-                .self_adjoint_eigenvalues(faer::Side::Lower)
-                .map_err(|_| SensitivityError::QpSetup {
-                    reason: "the eigenvalues of the convexity check did not converge".into(),
-                })?;
+            // ρ = 0: H alone (0 · ∞ would be NaN where A_eᵀA_e overflowed); ρ > 0 needs
+            // a finite, positive ρ A_eᵀA_e: the scale overflows (or is 0) when the
+            // equality rows' gradients are tiny (or huge) against H
+            let rho = if t == 0.0 { 0.0 } else { t * scale };
+            let usable = t == 0.0 || (rho.is_finite() && rho > 0.0 && amax.is_finite());
+            let mat = faer::Mat::<f64>::from_fn(n, n, |i, j| {
+                if t == 0.0 {
+                    h[i * n + j]
+                } else {
+                    h[i * n + j] + rho * aea[i * n + j]
+                }
+            });
+            // a non-finite entry leaves no eigenvalues to judge convexity by: the check
+            // cannot be made, which is not "not convex"
+            let eig = if usable && (0..n).all(|j| (0..n).all(|i| mat[(i, j)].is_finite())) {
+                mat.self_adjoint_eigenvalues(faer::Side::Lower).ok()
+            } else {
+                None
+            };
+            let Some(eig) = eig.filter(|e| e.iter().all(|v| v.is_finite())) else {
+                return Err(SensitivityError::QpSetup {
+                    reason: format!(
+                        "the convexity check of the QP model has no finite eigenvalues of \
+                         H + ρ A_eᵀA_e at ρ = {rho:e} (max |H| {hmax:e}, max |A_eᵀA_e| {amax:e}: \
+                         badly scaled equality rows)"
+                    ),
+                });
+            };
             let lmin = eig.first().copied().unwrap_or(0.0);
             let lmax = eig.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             min_eig = lmin;
@@ -149,7 +170,12 @@ impl Sensitivity {
         let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
         for j in 0..n {
             for i in 0..=j {
-                let v = h[i * n + j] + rho * aea[i * n + j];
+                // ρ = 0: H alone (A_eᵀA_e may have overflowed, see above)
+                let v = if rho == 0.0 {
+                    h[i * n + j]
+                } else {
+                    h[i * n + j] + rho * aea[i * n + j]
+                };
                 if v != 0.0 {
                     pi.push(i);
                     pj.push(j);
@@ -233,9 +259,6 @@ impl Sensitivity {
         self.check_p(p_pert, out)?;
         self.qp_model(problem)?;
         let n = self.n;
-        out.method = Method::Qp;
-        out.active_set_changes = 0;
-        out.licq_removed = 0;
         // e = ∇_p c Δp for every row (bound rows 0)
         self.dc.fill(0.0);
         for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
@@ -288,6 +311,11 @@ impl Sensitivity {
                     reason: e.to_string(),
                 }
             })?;
+        // `out` is written only from here on: on an error above it keeps the previous
+        // attempt of `approximate`
+        out.method = Method::Qp;
+        out.active_set_changes = 0;
+        out.licq_removed = 0;
         solver.solve();
         let sol = &solver.solution;
         out.iterations = sol.iterations as usize;
@@ -340,5 +368,143 @@ impl Sensitivity {
             Some(Ok(m)) => Some(m.min_eigenvalue),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{ApproximationStatus, Method, Sensitivity, SensitivitySettings};
+    use super::SensitivityError;
+    use crate::{NlpError, Problem, Settings, Solver};
+
+    /// The thesis example (2.1.28): `min (w0 + 1)² + (w1 − 2)²` s.t. `−w0 + p ≤ 0`,
+    /// `2 w0 + w1 − 6 ≤ 0`.
+    struct T;
+    impl Problem for T {
+        fn num_variables(&self) -> usize {
+            2
+        }
+        fn num_constraints(&self) -> usize {
+            2
+        }
+        fn num_parameters(&self) -> usize {
+            1
+        }
+        fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+            wl.fill(f64::NEG_INFINITY);
+            wu.fill(f64::INFINITY);
+            gl.fill(f64::NEG_INFINITY);
+            gu.fill(0.0);
+        }
+        fn initial_point(&self, w: &mut [f64]) {
+            w.fill(0.0)
+        }
+        fn objective(&self, w: &[f64], _: &[f64]) -> f64 {
+            (w[0] + 1.0).powi(2) + (w[1] - 2.0).powi(2)
+        }
+        fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) {
+            g[0] = 2.0 * (w[0] + 1.0);
+            g[1] = 2.0 * (w[1] - 2.0)
+        }
+        fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+            g[0] = -w[0] + p[0];
+            g[1] = 2.0 * w[0] + w[1] - 6.0
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0), (1, 0), (1, 1)]
+        }
+        fn jacobian_values(&self, _: &[f64], _: &[f64], v: &mut [f64]) {
+            v.copy_from_slice(&[-1.0, 2.0, 1.0])
+        }
+        fn hessian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0), (1, 1)]
+        }
+        fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) {
+            v.fill(2.0 * s)
+        }
+        fn objective_parameter_gradient(
+            &self,
+            _: &[f64],
+            _: &[f64],
+            o: &mut [f64],
+        ) -> Result<(), NlpError> {
+            o[0] = 0.0;
+            Ok(())
+        }
+        fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+            Ok(vec![(0, 0)])
+        }
+        fn constraint_parameter_jacobian_values(
+            &self,
+            _: &[f64],
+            _: &[f64],
+            v: &mut [f64],
+        ) -> Result<(), NlpError> {
+            v[0] = 1.0;
+            Ok(())
+        }
+        fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+            Ok(vec![])
+        }
+        fn lagrangian_mixed_hessian_values(
+            &self,
+            _: &[f64],
+            _: &[f64],
+            _: f64,
+            _: &[f64],
+            _: &mut [f64],
+        ) -> Result<(), NlpError> {
+            Ok(())
+        }
+    }
+
+    /// A QP model whose set-up failed (`QpSetup`: clarabel rejected the data, or the
+    /// convexity check could not be made) must not end `approximate`: the re-plan goes
+    /// on with the next method, and `skipped` says why the QP was not used. No valid
+    /// problem reaches clarabel's rejection (its `new` checks only dimensions, which the
+    /// model always has right) and the scalings that make the convexity check overflow
+    /// fail the nominal solve or the LICQ test first, so the failure is put into the
+    /// model cache here. Old code: `approximate` returned `Err(QpSetup)`.
+    #[test]
+    fn approximate_goes_on_after_a_qp_setup_failure() {
+        let mut solver = Solver::new(&T, Settings::default()).unwrap();
+        solver.set_parameters(&[1.0]).unwrap();
+        let nom = solver.solve(&T);
+        let mut s = Sensitivity::new(&T, &[1.0], &nom, SensitivitySettings::default()).unwrap();
+        let e = SensitivityError::QpSetup {
+            reason: "clarabel rejected the data".into(),
+        };
+        s.qp = Some(Err(e.clone()));
+        let mut a = s.new_approximation();
+        let order = [Method::FirstOrder, Method::Qp, Method::IterativePlus];
+        s.approximate(&T, &[2.5], &order, None, &mut a).unwrap();
+        assert!(a.is_success() && a.method == Method::IterativePlus, "{a:?}");
+        assert!((a.w[0] - 2.5).abs() < 1e-9 && (a.w[1] - 1.0).abs() < 1e-9);
+        assert_eq!(a.skipped, Some((Method::Qp, e.clone())));
+        // the QP last: the buffer keeps the first-order attempt (inadmissible at 2.5)
+        s.approximate(&T, &[2.5], &order[..2], None, &mut a)
+            .unwrap();
+        assert_eq!(a.method, Method::FirstOrder);
+        assert!(!a.is_success() && !a.admissible);
+        assert_eq!(a.skipped, Some((Method::Qp, e)));
+        // the QP alone: nothing ran
+        s.approximate(&T, &[2.5], &[Method::Qp], None, &mut a)
+            .unwrap();
+        assert_eq!(a.status, ApproximationStatus::NotAttempted);
+        // the caller's errors are still errors
+        let r = s.approximate(&T, &[2.5, 0.0], &order, None, &mut a);
+        assert!(
+            matches!(r, Err(SensitivityError::DimensionMismatch { .. })),
+            "{r:?}"
+        );
+        let r = s.approximate(&T, &[f64::INFINITY], &order, None, &mut a);
+        assert!(
+            matches!(r, Err(SensitivityError::NonFinite { .. })),
+            "{r:?}"
+        );
+        // a call without a skip clears it
+        s.approximate(&T, &[2.5], &[Method::IterativePlus], None, &mut a)
+            .unwrap();
+        assert!(a.is_success() && a.skipped.is_none());
     }
 }
