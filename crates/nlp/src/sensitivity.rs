@@ -40,7 +40,10 @@
 //!   The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
-//!   Both iterative schemes end with a second-order check ([`SecondOrder`]).
+//!   Both iterative schemes end with a second-order check ([`SecondOrder`]); with
+//!   [`SensitivitySettings::exact_second_order_check`] a KKT point that fails it is
+//!   [`ApproximationStatus::NotAMinimum`], not a success. A point or multiplier that
+//!   is not finite is never a success ([`ApproximationStatus::NonFiniteResult`]).
 //!   Their Newton-type steps use the nominal Hessian and the nominal
 //!   factorization (kept from [`Sensitivity::new`]); an active-set change of a
 //!   few rows borders a held factorization (a Schur complement: one back-solve
@@ -333,6 +336,9 @@ pub struct SensitivitySettings {
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
     /// `false`: the inertia of the last Newton-type matrix, see [`SecondOrder`]).
+    /// A converged point that fails it is [`ApproximationStatus::NotAMinimum`] (a
+    /// saddle point or maximum on its active set), one whose Hessian is not finite
+    /// [`ApproximationStatus::EvaluationError`]: neither is a success.
     pub exact_second_order_check: bool,
     /// Initial barrier parameter of [`Sensitivity::exact_warm`] (default 1e-4: 9–10
     /// iterations on the benchmarked re-plans, against 12–15 from the cold `mu_init` 0.1
@@ -504,8 +510,18 @@ pub enum ApproximationStatus {
     /// not approximate the optimum. Never a success.
     EstimateWrongActiveSet,
     /// An iterative scheme converged: KKT residual ≤ `kkt_tol`, and for
-    /// iterative+ every row admissible with consistent multiplier signs.
+    /// iterative+ every row admissible with consistent multiplier signs. With
+    /// [`SensitivitySettings::exact_second_order_check`] the exact check passed too
+    /// (else [`ApproximationStatus::NotAMinimum`]).
     Converged,
+    /// An iterative scheme converged to an admissible KKT point with consistent
+    /// multiplier signs, but the exact second-order check
+    /// ([`SensitivitySettings::exact_second_order_check`]) found the KKT matrix of its
+    /// active set with the wrong inertia ([`SecondOrder::NotPositiveDefinite`] with
+    /// `exact: true`): the reduced Hessian of the Lagrangian at the point is not
+    /// positive definite (a saddle point or a maximum on the active set), or the active
+    /// rows are dependent there. Not a certified local minimum, never a success.
+    NotAMinimum,
     /// The iterative scheme converged for its (fixed) active set, but the point
     /// violates a constraint outside it or has a wrong-sign multiplier.
     ConvergedWrongActiveSet,
@@ -518,8 +534,13 @@ pub enum ApproximationStatus {
     /// An iterative scheme needed more numeric factorizations than
     /// [`SensitivitySettings::max_factorizations`].
     FactorizationLimit,
-    /// A callback returned non-finite values.
+    /// A callback returned non-finite values (also the Hessian of the exact
+    /// second-order check: the check could not be made).
     EvaluationError,
+    /// The method produced a non-finite primal point or multiplier (an overflow,
+    /// e.g. a large `Δp` against large sensitivities, `∞ − ∞` in the first-order
+    /// estimate). Never a success.
+    NonFiniteResult,
     /// The exact fallback solve failed.
     ExactSolveFailed,
     /// clarabel found the linearized constraints of the QP model infeasible.
@@ -597,7 +618,8 @@ pub struct Approximation {
     /// Every row within `feasibility_tol · (1 + |bound|)` of its bounds: the
     /// point satisfies every constraint.
     pub admissible: bool,
-    /// ∞-norm of ∇f + Jᵀλ − z_l + z_u at `(w, p_pert)`.
+    /// ∞-norm of ∇f + Jᵀλ − z_l + z_u at `(w, p_pert)` (∞ when a term is not
+    /// finite).
     pub stationarity: f64,
     /// Newton iterations (or homotopy pieces for the directional method).
     pub iterations: usize,
@@ -650,9 +672,11 @@ impl Approximation {
         }
     }
 
-    /// `true` when the point is admissible and the method ended normally
-    /// ([`ApproximationStatus::Estimate`] or [`ApproximationStatus::Converged`]).
-    /// An inadmissible point is never a success.
+    /// `true` when the point is admissible, the method ended normally
+    /// ([`ApproximationStatus::Estimate`] or [`ApproximationStatus::Converged`]) and
+    /// no second-order check failed ([`SecondOrder::NotPositiveDefinite`]). An
+    /// inadmissible point is never a success, nor a KKT point that is not a
+    /// certified minimum ([`ApproximationStatus::NotAMinimum`]).
     ///
     /// ```
     /// let mut a = bahn_nlp::sensitivity::Approximation::new(1, 0);
@@ -660,6 +684,8 @@ impl Approximation {
     /// assert!(!a.is_success()); // not admissible
     /// a.admissible = true;
     /// assert!(a.is_success());
+    /// a.status = bahn_nlp::sensitivity::ApproximationStatus::NotAMinimum;
+    /// assert!(!a.is_success()); // a KKT point, but not a certified minimum
     /// ```
     pub fn is_success(&self) -> bool {
         self.admissible
@@ -667,6 +693,7 @@ impl Approximation {
                 self.status,
                 ApproximationStatus::Estimate | ApproximationStatus::Converged
             )
+            && !matches!(self.second_order, SecondOrder::NotPositiveDefinite { .. })
     }
 }
 
@@ -2078,8 +2105,8 @@ impl Sensitivity {
         out.admissible = ok;
         out.stationarity = match cached.1 {
             Some(v) => v,
-            None if self.transpose_product => {
-                let Some(v) = self.stationarity_by_product(problem, p) else {
+            None if self.transpose_product => match self.stationarity_by_product(problem, p) {
+                None => {
                     // the product was available at the nominal point but not now
                     problem.jacobian_values(&self.w, p, &mut self.jv[..self.nnz_j]);
                     if self.jv.iter().any(|x| !x.is_finite()) {
@@ -2087,20 +2114,36 @@ impl Sensitivity {
                         out.admissible = false;
                         return Ok(());
                     }
-                    out.stationarity = self.stationarity();
-                    return Ok(());
-                };
-                if self.corr[..n].iter().any(|x| !x.is_finite()) {
-                    // as a non-finite Jacobian entry: a failed evaluation
-                    out.status = ApproximationStatus::EvaluationError;
-                    out.admissible = false;
-                    return Ok(());
+                    self.stationarity()
                 }
-                v
-            }
+                Some(v) => {
+                    if self.corr[..n].iter().any(|x| !x.is_finite()) {
+                        // as a non-finite Jacobian entry: a failed evaluation
+                        out.status = ApproximationStatus::EvaluationError;
+                        out.admissible = false;
+                        return Ok(());
+                    }
+                    v
+                }
+            },
             None => self.stationarity(),
         };
+        // `max_abs` skips NaN: a NaN gradient entry or multiplier would leave a small
+        // stationarity and pass the sign checks of equality rows
+        if self.grad.iter().any(|v| !v.is_finite()) {
+            out.status = ApproximationStatus::EvaluationError;
+            out.admissible = false;
+            out.stationarity = f64::INFINITY;
+        } else if !self.primal_dual_finite() {
+            out.status = ApproximationStatus::NonFiniteResult;
+            out.stationarity = f64::INFINITY;
+        }
         Ok(())
+    }
+
+    /// Every entry of the current point `w` and multipliers `nu` is finite.
+    fn primal_dual_finite(&self) -> bool {
+        self.w.iter().chain(&self.nu).all(|v| v.is_finite())
     }
 
     /// Largest absolute bound violation over all rows, its row, and whether every
@@ -2830,6 +2873,11 @@ impl Sensitivity {
         }
         // second-order check of the final active set
         let mut second = SecondOrder::NotChecked;
+        if status == ApproximationStatus::Converged && !self.primal_dual_finite() {
+            // ν (or w) overflowed on the way: the residual's `max_abs` skips NaN, so
+            // this is no KKT point whatever the residual said
+            status = ApproximationStatus::NonFiniteResult;
+        }
         if status == ApproximationStatus::Converged {
             if self.settings.exact_second_order_check {
                 if !jv_current {
@@ -2842,8 +2890,14 @@ impl Sensitivity {
                     second = if pd {
                         SecondOrder::PositiveDefinite { exact: true }
                     } else {
+                        // a KKT point, but not a certified minimum: a saddle point or a
+                        // maximum on the active set (or dependent active rows there)
+                        status = ApproximationStatus::NotAMinimum;
                         SecondOrder::NotPositiveDefinite { exact: true }
                     };
+                } else {
+                    // the requested check cannot be made
+                    status = ApproximationStatus::EvaluationError;
                 }
             } else {
                 // the matrix of the last step (or the nominal one) belongs to
@@ -2858,7 +2912,7 @@ impl Sensitivity {
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
         out.second_order = second;
-        if status == ApproximationStatus::Converged && !out.admissible {
+        if out.status == ApproximationStatus::Converged && !out.admissible {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())

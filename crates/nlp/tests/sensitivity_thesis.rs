@@ -695,21 +695,25 @@ fn second_order_check_of_the_iterative_schemes() {
     solver.set_parameters(&[0.0]).unwrap();
     let nom = solver.solve(&sp);
     assert!(nom.status.is_success());
-    for (settings, expected) in [
+    // (a saddle is no certified minimum: with the exact check, not a success)
+    for (settings, expected, status) in [
         (
             SensitivitySettings::default(),
             SecondOrder::PositiveDefinite { exact: false },
+            ApproximationStatus::Converged,
         ),
         (
             exact_check,
             SecondOrder::NotPositiveDefinite { exact: true },
+            ApproximationStatus::NotAMinimum,
         ),
     ] {
         let mut s = Sensitivity::new(&sp, &[0.0], &nom, settings).unwrap();
         let mut a = s.new_approximation();
         s.iterative_plus(&sp, &[2.0], &mut a).unwrap();
-        assert_eq!(a.status, ApproximationStatus::Converged, "{a:?}");
+        assert_eq!(a.status, status, "{a:?}");
         assert_eq!(a.second_order, expected);
+        assert_eq!(a.is_success(), status == ApproximationStatus::Converged);
     }
 }
 
