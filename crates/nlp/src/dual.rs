@@ -408,6 +408,27 @@ trait PlacedBlock {
     fn param_jacobian(&self, _w: &[f64], _p: &[f64], _out: &mut [f64]) {}
     /// ∂²(Σ wᵢ outᵢ)/∂x∂p, row-major `n_in × params().len()`.
     fn mixed_hessian(&self, _w: &[f64], _p: &[f64], _weights: &[f64], _out: &mut [f64]) {}
+    /// Packed lower-triangle positions `(r, c)`, `r > c`, of inputs that are the same
+    /// variable (see [`doubled_pairs`]).
+    fn doubled(&self) -> &[usize];
+}
+
+/// The packed lower-triangle positions (`(0,0), (1,0), (1,1), …`) of the block input
+/// pairs `r > c` with `vars[r] == vars[c]`. Such a pair lands on the diagonal entry of its
+/// variable, which holds `h_rc + h_cr = 2 h_rc` of the full symmetric block Hessian; the
+/// packed triangle has `h_rc` once, so its value is doubled there.
+fn doubled_pairs(vars: &[usize]) -> Vec<usize> {
+    let mut out = vec![];
+    let mut k = 0;
+    for r in 0..vars.len() {
+        for c in 0..=r {
+            if c < r && vars[r] == vars[c] {
+                out.push(k);
+            }
+            k += 1;
+        }
+    }
+    out
 }
 
 /// A dense block that also depends on parameters `p` (given as the same scalar
@@ -445,6 +466,7 @@ struct PlacedParam<F, const N: usize, const NP: usize, const NT: usize> {
     m: usize,
     d1: RefCell<Vec<Dual64>>,
     d2: RefCell<Vec<Dual2SVec64<NT>>>,
+    doubled: Vec<usize>,
 }
 
 impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize>
@@ -500,6 +522,9 @@ impl<F: ParametricBlock<N, NP>, const N: usize, const NP: usize, const NT: usize
     fn params(&self) -> &[usize] {
         &self.params
     }
+    fn doubled(&self) -> &[usize] {
+        &self.doubled
+    }
     fn value(&self, w: &[f64], p: &[f64], out: &mut [f64]) {
         let x: [f64; N] = core::array::from_fn(|i| w[self.vars[i]]);
         let q: [f64; NP] = core::array::from_fn(|i| p[self.params[i]]);
@@ -536,6 +561,7 @@ struct Placed<F, const N: usize> {
     vars: [usize; N],
     m: usize,
     deriv: RefCell<BlockDerivatives<N>>,
+    doubled: Vec<usize>,
 }
 
 impl<F: DenseBlock<N>, const N: usize> Placed<F, N> {
@@ -568,14 +594,19 @@ impl<F: DenseBlock<N>, const N: usize> PlacedBlock for Placed<F, N> {
             .borrow_mut()
             .hessian(&self.f, &x, p, weights, out);
     }
+    fn doubled(&self) -> &[usize] {
+        &self.doubled
+    }
 }
 
 /// A [`Problem`] assembled from many dense blocks over variable index sets: the
 /// objective is the sum of the objective blocks' single outputs, the constraints are
 /// the outputs of the constraint blocks stacked in the order they were added.
 /// Jacobian and Hessian structures are the union of the dense block patterns
-/// (duplicates are summed by the solver). Evaluation writes each block's values
-/// into its slice of the value array: no allocation per call.
+/// (duplicates are summed by the solver). A block may read one variable through several
+/// of its inputs (`vars` with repeated indices): its derivatives are those of the
+/// composed function. Evaluation writes each block's values into its slice of the value
+/// array: no allocation per call (the scratch is sized when a block is added).
 ///
 /// ```
 /// use bahn_nlp::dual::{BlockProblem, DenseBlock};
@@ -726,12 +757,13 @@ impl BlockProblem {
                 got: m,
             });
         }
-        self.grow_scratch(m);
+        self.grow_scratch(m.max(N));
         self.objective.push(Box::new(Placed {
             f,
             vars,
             m,
             deriv: RefCell::new(BlockDerivatives::new(m)),
+            doubled: doubled_pairs(&vars),
         }));
         Ok(())
     }
@@ -779,6 +811,7 @@ impl BlockProblem {
                 vars,
                 m,
                 deriv: RefCell::new(BlockDerivatives::new(m)),
+                doubled: doubled_pairs(&vars),
             }),
         ));
         Ok(row0)
@@ -849,7 +882,7 @@ impl BlockProblem {
                 got: m,
             });
         }
-        self.grow_scratch(m);
+        self.grow_scratch(m.max(N).max(NP));
         self.objective.push(Box::new(PlacedParam::<F, N, NP, NT> {
             f,
             vars,
@@ -857,6 +890,7 @@ impl BlockProblem {
             m,
             d1: RefCell::new(vec![Dual64::from_re(0.0); m]),
             d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
+            doubled: doubled_pairs(&vars),
         }));
         Ok(())
     }
@@ -917,6 +951,7 @@ impl BlockProblem {
                 m,
                 d1: RefCell::new(vec![Dual64::from_re(0.0); m]),
                 d2: RefCell::new(vec![Dual2SVec64::from_re(0.0); m]),
+                doubled: doubled_pairs(&vars),
             }),
         ));
         Ok(row0)
@@ -969,20 +1004,13 @@ impl Problem for BlockProblem {
     }
     fn gradient(&self, w: &[f64], p: &[f64], grad: &mut [f64]) {
         grad.fill(0.0);
-        let mut s = [0.0; 64];
+        // sized for every block's inputs when it was added: no allocation here
+        let mut s = self.scratch.borrow_mut();
         for b in &self.objective {
             let k = b.n_in();
-            if k <= 64 {
-                b.jacobian(w, p, &mut s[..k]);
-                for (i, &v) in b.vars().iter().enumerate() {
-                    grad[v] += s[i];
-                }
-            } else {
-                let mut big = vec![0.0; k];
-                b.jacobian(w, p, &mut big);
-                for (i, &v) in b.vars().iter().enumerate() {
-                    grad[v] += big[i];
-                }
+            b.jacobian(w, p, &mut s[..k]);
+            for (i, &v) in b.vars().iter().enumerate() {
+                grad[v] += s[i];
             }
         }
     }
@@ -1029,6 +1057,9 @@ impl Problem for BlockProblem {
                 values[k..k + len].fill(0.0);
             } else {
                 b.hessian(w, p, &sig, &mut values[k..k + len]);
+                for &i in b.doubled() {
+                    values[k + i] *= 2.0;
+                }
             }
             k += len;
         }
@@ -1040,6 +1071,9 @@ impl Problem for BlockProblem {
                 &lambda[*row0..*row0 + b.n_out()],
                 &mut values[k..k + len],
             );
+            for &i in b.doubled() {
+                values[k + i] *= 2.0;
+            }
             k += len;
         }
     }
@@ -1058,20 +1092,14 @@ impl Problem for BlockProblem {
             });
         }
         out.fill(0.0);
-        let mut buf = [0.0; 64];
+        // sized for every block's parameters when it was added: no allocation here
+        let mut s = self.scratch.borrow_mut();
         for b in &self.objective {
             let k = b.params().len();
             if k == 0 {
                 continue;
             }
-            let mut big;
-            let s: &mut [f64] = if k <= 64 {
-                &mut buf[..k]
-            } else {
-                big = vec![0.0; k];
-                &mut big
-            };
-            b.param_jacobian(w, p, s);
+            b.param_jacobian(w, p, &mut s[..k]);
             for (i, &pk) in b.params().iter().enumerate() {
                 out[pk] += s[i];
             }
@@ -1095,6 +1123,18 @@ impl Problem for BlockProblem {
         p: &[f64],
         values: &mut [f64],
     ) -> Result<(), NlpError> {
+        let expected: usize = self
+            .constraints
+            .iter()
+            .map(|(_, b)| b.n_out() * b.params().len())
+            .sum();
+        if values.len() != expected {
+            return Err(NlpError::DimensionMismatch {
+                what: "∂g/∂p values",
+                expected,
+                got: values.len(),
+            });
+        }
         let mut k = 0;
         for (_, b) in &self.constraints {
             let len = b.n_out() * b.params().len();
@@ -1128,6 +1168,26 @@ impl Problem for BlockProblem {
         lambda: &[f64],
         values: &mut [f64],
     ) -> Result<(), NlpError> {
+        let expected: usize = self
+            .objective
+            .iter()
+            .chain(self.constraints.iter().map(|(_, b)| b))
+            .map(|b| b.n_in() * b.params().len())
+            .sum();
+        if values.len() != expected {
+            return Err(NlpError::DimensionMismatch {
+                what: "∂²L/∂w∂p values",
+                expected,
+                got: values.len(),
+            });
+        }
+        if lambda.len() != self.gl.len() {
+            return Err(NlpError::DimensionMismatch {
+                what: "∂²L/∂w∂p multipliers",
+                expected: self.gl.len(),
+                got: lambda.len(),
+            });
+        }
         let mut k = 0;
         let sig = [sigma];
         for b in &self.objective {
