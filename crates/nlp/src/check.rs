@@ -108,6 +108,8 @@ impl DerivativeReport {
 /// central differences at `w` (dense: 2n objective/constraint/gradient evaluations;
 /// meant for checking a problem, not for the hot path). Entries outside the declared
 /// structure are compared too (provided value 0), so a missing structure entry shows up.
+/// A point, parameter, multiplier or option that is not finite (a step that is not
+/// positive, a NaN tolerance) is an [`NlpError::InvalidSetting`] naming it.
 ///
 /// ```
 /// use bahn_nlp::{Problem, check::{check_derivatives, CheckOptions}};
@@ -151,6 +153,32 @@ pub fn check_derivatives<P: Problem + ?Sized>(
             expected: problem.num_parameters(),
             got: params.len(),
         });
+    }
+    // a NaN tolerance would pass every entry (`error > NaN` is false), a zero or NaN step
+    // would make every difference quotient NaN
+    let bad = |name: &'static str, value: f64, reason: &'static str| {
+        Err(NlpError::InvalidSetting {
+            name,
+            value,
+            reason,
+        })
+    };
+    if !(options.step.is_finite() && options.step > 0.0) {
+        return bad("check step", options.step, "must be positive and finite");
+    }
+    if !(options.tol >= 0.0) {
+        return bad("check tol", options.tol, "must be non-negative (not NaN)");
+    }
+    if !options.sigma.is_finite() {
+        return bad("check sigma", options.sigma, "must be finite");
+    }
+    for (name, v) in [("check point w", w), ("parameters", params)] {
+        if let Some(&x) = v.iter().find(|x| !x.is_finite()) {
+            return bad(name, x, "must be finite");
+        }
+    }
+    if let Some(&x) = options.lambda.iter().flatten().find(|x| !x.is_finite()) {
+        return bad("check lambda", x, "must be finite");
     }
     let lambda = match &options.lambda {
         Some(l) if l.len() != m => {

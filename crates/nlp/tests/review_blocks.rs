@@ -186,6 +186,92 @@ fn parametric_values_of_the_wrong_length_are_errors() {
     );
 }
 
+struct Wrong;
+impl Problem for Wrong {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        0
+    }
+    fn bounds(&self, _: &mut [f64], _: &mut [f64], _: &mut [f64], _: &mut [f64]) {}
+    fn initial_point(&self, w: &mut [f64]) {
+        w.fill(1.0)
+    }
+    fn objective(&self, w: &[f64], _: &[f64]) -> f64 {
+        w[0] * w[1]
+    }
+    fn gradient(&self, w: &[f64], _: &[f64], g: &mut [f64]) {
+        g[0] = w[1];
+        g[1] = 2.0 * w[0]; // wrong
+    }
+    fn constraints(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![]
+    }
+    fn jacobian_values(&self, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(1, 0)]
+    }
+    fn hessian_values(&self, _: &[f64], _: &[f64], s: f64, _: &[f64], v: &mut [f64]) {
+        v[0] = s
+    }
+}
+
+/// Old code: a NaN tolerance passed every entry (`error > NaN` is false), so a wrong
+/// gradient was reported as correct; a zero or NaN step gave NaN differences everywhere.
+/// Now these, and non-finite points, multipliers and σ, are errors naming the input.
+#[test]
+fn derivative_checker_rejects_options_that_make_its_verdict_meaningless() {
+    let w = [1.0, 3.0];
+    let check = |o: CheckOptions, w: &[f64]| check_derivatives(&Wrong, w, &[], &o);
+    assert!(!check(CheckOptions::default(), &w).unwrap().passed());
+    let bad = |o: CheckOptions, w: &[f64], name: &str| match check(o, w) {
+        Err(NlpError::InvalidSetting { name: n, .. }) => assert_eq!(n, name),
+        r => panic!("{name}: {r:?}"),
+    };
+    let d = CheckOptions::default;
+    bad(
+        CheckOptions {
+            tol: f64::NAN,
+            ..d()
+        },
+        &w,
+        "check tol",
+    );
+    bad(CheckOptions { tol: -1.0, ..d() }, &w, "check tol");
+    bad(CheckOptions { step: 0.0, ..d() }, &w, "check step");
+    bad(
+        CheckOptions {
+            step: f64::NAN,
+            ..d()
+        },
+        &w,
+        "check step",
+    );
+    bad(
+        CheckOptions {
+            sigma: f64::INFINITY,
+            ..d()
+        },
+        &w,
+        "check sigma",
+    );
+    bad(d(), &[f64::NAN, 1.0], "check point w");
+    // an infinite tolerance is a (lenient) choice, not an error
+    assert!(
+        check(
+            CheckOptions {
+                tol: f64::INFINITY,
+                ..d()
+            },
+            &w
+        )
+        .unwrap()
+        .passed()
+    );
+}
+
 const WIDE: usize = 70;
 
 struct SumOfSquares;
