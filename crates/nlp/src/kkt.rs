@@ -1457,7 +1457,8 @@ impl KktSystem {
 
     /// Solves `K x = rhs` in place with up to `max_refinement` steps of iterative
     /// refinement; returns the final residual ∞-norm (∞ if the last factorization
-    /// failed, in which case `rhs` is left unchanged). A correction that increases the
+    /// failed or `rhs` has the wrong length, in which case `rhs` is left unchanged; NaN
+    /// when the solution has a NaN entry, e.g. from a NaN right-hand side). A correction that increases the
     /// residual is taken back, so the result is never worse than the unrefined solve.
     ///
     /// ```
@@ -1483,9 +1484,15 @@ impl KktSystem {
         for step in 0..=max_refinement {
             self.multiply(rhs, &mut resid);
             rnorm = 0.0;
+            let mut nan = false;
             for i in 0..resid.len() {
                 resid[i] = self.rhs0[i] - resid[i];
                 rnorm = rnorm.max(resid[i].abs());
+                nan |= resid[i].is_nan();
+            }
+            if nan {
+                // `f64::max` skips NaN: a NaN entry of the solution is no small residual
+                rnorm = f64::NAN;
             }
             if step > 0 && !(rnorm <= last) {
                 // the correction made it worse (or not finite): take it back

@@ -5,6 +5,7 @@ use bahn_nlp::Problem;
 use bahn_nlp::check::{CheckOptions, check_derivatives};
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, DenseBlock, ParametricBlock};
+use bahn_nlp::kkt::{KktBackend, KktSystem};
 use bahn_nlp::{NlpError, Settings, Solver};
 
 struct Product;
@@ -270,6 +271,52 @@ fn derivative_checker_rejects_options_that_make_its_verdict_meaningless() {
         .unwrap()
         .passed()
     );
+}
+
+/// Old code: `KktSystem::solve` took `f64::max` over the residual entries, which skips
+/// NaN: a NaN right-hand side (hence a NaN solution) came back with residual 0, "solved
+/// exactly". Now the residual is NaN.
+#[test]
+fn kkt_solve_of_a_nan_right_hand_side_does_not_report_a_zero_residual() {
+    for backend in [KktBackend::Dense, KktBackend::Sparse] {
+        let mut k = KktSystem::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0)], backend).unwrap();
+        k.assemble(&[4.0, 2.0], &[1.0], &[0.0, 0.0]);
+        assert!(k.factor(0.0, 0.0).is_correct(2, 1));
+        let mut x = [f64::NAN, 1.0, 0.0];
+        let res = k.solve(&mut x, 2);
+        assert!(res.is_nan(), "{backend:?}: residual {res} for x {x:?}");
+        // a regular solve is unchanged
+        let mut x = [1.0, 2.0, 3.0];
+        assert!(k.solve(&mut x, 2) < 1e-14);
+    }
+}
+
+/// An empty KKT system (no variables, no rows) and one without rows: built, factored and
+/// solved without a panic, for every backend.
+#[test]
+fn kkt_systems_without_rows_or_variables() {
+    for backend in [
+        KktBackend::Dense,
+        KktBackend::Sparse,
+        KktBackend::SparseSupernodal,
+        KktBackend::Condensed,
+    ] {
+        let mut k = KktSystem::new(0, 0, &[], &[], backend).unwrap();
+        k.assemble(&[], &[], &[]);
+        let i = k.factor(0.0, 0.0);
+        assert!(i.is_correct(0, 0), "{backend:?}: {i:?}");
+        let mut x: [f64; 0] = [];
+        assert_eq!(k.solve(&mut x, 1), 0.0);
+        let mut k = KktSystem::new(1, 0, &[(0, 0)], &[], backend).unwrap();
+        k.assemble(&[2.0], &[], &[0.0]);
+        assert!(k.factor(0.0, 0.0).is_correct(1, 0));
+        let mut x = [4.0];
+        assert!(k.solve(&mut x, 1) < 1e-15 && x[0] == 2.0, "{backend:?}");
+        // a right-hand side of the wrong length is refused, not a panic
+        let mut y = [1.0, 2.0];
+        assert_eq!(k.solve(&mut y, 1), f64::INFINITY);
+        assert!(!k.solve_unrefined(&mut y));
+    }
 }
 
 const WIDE: usize = 70;
