@@ -1171,7 +1171,8 @@ impl Sensitivity {
     /// solve of `problem` at `p_nom`), factors the active KKT matrix, checks LICQ
     /// and SOSC, and computes dw*/dp and dν*/dp for all parameters (one
     /// factorization, np right-hand sides). Needs the problem's parametric
-    /// derivatives (else [`NlpError::MissingDerivative`]).
+    /// derivatives (else [`NlpError::MissingDerivative`]); sensitivities beyond the
+    /// range of f64 are a [`SensitivityError::NonFinite`] naming them.
     ///
     /// ```
     /// # use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings, SensitivityError};
@@ -1483,6 +1484,10 @@ impl Sensitivity {
             s.dw[j * n..(j + 1) * n].copy_from_slice(&s.rhs[..n]);
             s.dnu[j * rows..(j + 1) * rows].copy_from_slice(&s.rhs[n..]);
         }
+        // sensitivities beyond the range of f64 (a huge ∂²L/∂w∂p against a small
+        // constraint gradient, say) would turn every estimate into ∞ − ∞
+        check_finite("dw/dp", &s.dw)?;
+        check_finite("dν/dp", &s.dnu)?;
         Ok(s)
     }
 

@@ -4,7 +4,8 @@ use bahn_nlp::Problem;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
 use bahn_nlp::sensitivity::{
-    ApproximationStatus, DEFAULT_ORDER, Method, SecondOrder, Sensitivity, SensitivitySettings,
+    ApproximationStatus, DEFAULT_ORDER, Method, SecondOrder, Sensitivity, SensitivityError,
+    SensitivitySettings,
 };
 use bahn_nlp::{Settings, SolveResult, Solver};
 
@@ -381,4 +382,34 @@ fn a_nan_gradient_at_the_estimate_is_an_evaluation_error() {
     // a perturbation inside the domain is unaffected
     s.iterative_plus(&bp, &[0.5], &mut a).unwrap();
     assert!(a.is_success(), "{:?}", a.status);
+}
+
+struct HugeLinear;
+impl ParametricBlock<2, 1> for HugeLinear {
+    fn num_outputs(&self) -> usize {
+        1
+    }
+    fn eval<T: DualNum<Primitive = f64> + Copy>(&self, w: &[T; 2], p: &[T; 1], o: &mut [T]) {
+        o[0] = -((p[0] * 1e308 + 1.0) * w[0]);
+    }
+}
+
+/// `min −(1 + 1e308 p) w0` on the circle of radius 0.1: dλ/dp = 1e308/(2 · 0.1) = 5e308
+/// overflows. Old code: `Sensitivity::new` succeeded with dλ/dp = ∞ (and every estimate
+/// built on it); now a `NonFinite` error naming the sensitivity.
+#[test]
+fn sensitivities_beyond_the_range_of_f64_are_an_error() {
+    let mut bp = BlockProblem::new(2, 1);
+    bp.set_initial_point(&[0.08, 0.01]).unwrap();
+    bp.add_parametric_objective::<_, 2, 1, 3>(HugeLinear, [0, 1], [0])
+        .unwrap();
+    bp.add_parametric_constraint::<_, 2, 1, 3>(Circle, [0, 1], [0], &[0.01], &[0.01])
+        .unwrap();
+    let nom = exact(&bp, &[0.0]);
+    assert!((nom.w[0] - 0.1).abs() < 1e-8 && (nom.lambda[0] - 5.0).abs() < 1e-6);
+    let e = Sensitivity::new(&bp, &[0.0], &nom, SensitivitySettings::default()).unwrap_err();
+    assert!(
+        matches!(e, SensitivityError::NonFinite { what, .. } if what.starts_with("d")),
+        "{e:?}"
+    );
 }
