@@ -1381,7 +1381,8 @@ impl KktSystem {
     }
 
     /// `y = K x` with the current values (including the regularization of the last
-    /// [`KktSystem::factor`]).
+    /// [`KktSystem::factor`]); `false` (and `y` unchanged) when `x` or `y` does not
+    /// have the length [`KktSystem::dim`].
     ///
     /// ```
     /// # use bahn_nlp::kkt::{KktSystem, KktBackend};
@@ -1389,10 +1390,14 @@ impl KktSystem {
     /// k.assemble(&[2.0], &[3.0], &[0.0]);
     /// k.factor(0.0, 0.0);
     /// let mut y = [0.0; 2];
-    /// k.multiply(&[1.0, 1.0], &mut y);
+    /// assert!(k.multiply(&[1.0, 1.0], &mut y));
     /// assert_eq!(y, [5.0, 3.0]);
+    /// assert!(!k.multiply(&[1.0], &mut y)); // wrong length
     /// ```
-    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) -> bool {
+        if x.len() != self.dim() || y.len() != self.dim() {
+            return false;
+        }
         y.fill(0.0);
         for j in 0..self.dim() {
             for k in self.col_ptr[j]..self.col_ptr[j + 1] {
@@ -1404,6 +1409,7 @@ impl KktSystem {
                 }
             }
         }
+        true
     }
 
     /// Solves `K x = rhs` in place with the factorization only: no iterative

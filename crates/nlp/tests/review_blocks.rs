@@ -365,3 +365,18 @@ fn gradients_of_wide_blocks() {
     assert!((g[0] - extra).abs() < 1e-12 && (g[5] - 2.0 * w[5]).abs() < 1e-12);
     assert!((gp[3] + 2.0 * (w[0] - p[3])).abs() < 1e-12);
 }
+
+/// Old code: `KktSystem::multiply` indexed `x` and `y` by the system's dimension and
+/// panicked on a shorter slice; now it refuses (returns `false`, `y` unchanged) like the
+/// solves do.
+#[test]
+fn kkt_multiply_with_slices_of_the_wrong_length_is_refused() {
+    let mut k = KktSystem::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0)], KktBackend::Sparse).unwrap();
+    k.assemble(&[4.0, 2.0], &[1.0], &[0.0, 0.0]);
+    let mut y = [7.0; 3];
+    assert!(!k.multiply(&[1.0], &mut y));
+    assert!(!k.multiply(&[1.0; 3], &mut y[..2]));
+    assert_eq!(y, [7.0; 3]);
+    assert!(k.multiply(&[1.0; 3], &mut y));
+    assert_eq!(y, [5.0, 2.0, 1.0]);
+}
