@@ -282,6 +282,20 @@ pub struct SensitivitySettings {
     /// Admissibility: every row within `feasibility_tol · (1 + |bound|)` of its
     /// bounds (default 1e-8, the interior-point solver's bound relaxation).
     pub feasibility_tol: f64,
+    /// Active-set updates of iterative+: of the violated rows one step adds, the most
+    /// violated enters (unless its gradient is linearly dependent on the active
+    /// rows', the LICQ handling); each further one is deferred to a later step when
+    /// the part of its gradient that the rows before it do not span, measured in the
+    /// metric of the Newton-type matrix, is below this fraction of the whole (its
+    /// pivot in the bordered matrix against its diagonal, a Gram–Schmidt step;
+    /// default 1e-2, an angle of about 0.1 rad). Nearly dependent rows entering
+    /// together pin the solution through a nearly singular matrix: on the SCARA4
+    /// minimum-energy re-plan from a refined plan, three motor-torque rows at check
+    /// points 1–2 ms apart (fractions 2e-5 and 2e-4) gave a first step of 1.1 rad, and
+    /// iterative+ failed at 16 of 20 offsets Δx ∈ [0.70, 0.90] m; with the deferral it
+    /// converges at all of them. A row deferred at two consecutive steps that is still
+    /// violated enters at the next one (the most violated such row per step).
+    pub licq_tol: f64,
     /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-8, the
     /// interior-point solver's `tol`). At this tolerance the iterative+ re-plans of the
     /// benchmarks are at least as close to a tight exact solve as the warm-started
@@ -352,6 +366,7 @@ impl Default for SensitivitySettings {
             active_tol: 1e-6,
             multiplier_tol: 1e-8,
             feasibility_tol: 1e-8,
+            licq_tol: 1e-2,
             kkt_tol: 1e-8,
             max_iter: 25,
             max_active_set_changes: 50,
@@ -382,6 +397,7 @@ impl SensitivitySettings {
             ("active_tol", self.active_tol),
             ("multiplier_tol", self.multiplier_tol),
             ("feasibility_tol", self.feasibility_tol),
+            ("licq_tol", self.licq_tol),
             ("kkt_tol", self.kkt_tol),
             ("exact_warm_mu", self.exact_warm_mu),
         ] {
@@ -816,6 +832,12 @@ pub struct Sensitivity {
     rhs: Vec<f64>,
     state: Vec<RowState>,
     added: Vec<usize>,
+    /// iterative+: the step at which each row was last deferred by the active-set update
+    /// (see [`SensitivitySettings::licq_tol`]; `usize::MAX`: not in this call), the
+    /// number of consecutive steps it was deferred at until then, and the running step.
+    deferred_at: Vec<usize>,
+    deferred_runs: Vec<usize>,
+    step: usize,
     dp: Vec<f64>,
     dc: Vec<f64>,
     r0: Vec<f64>,
@@ -957,6 +979,26 @@ enum BorderKind {
     Rho,
 }
 
+/// iterative+: a violated row deferred at this many consecutive steps (nearly
+/// dependent on the active rows, see [`SensitivitySettings::licq_tol`]) enters at the
+/// next one without the deferral test (the most violated such row; one per step). 1
+/// let a row the active rows nearly span enter too early on the SCARA4 re-plan (18 of
+/// 21 offsets), 2 and more converge at all 21; without this rule a row that stays
+/// violated was deferred until the iteration limit.
+const DEFERRALS_BEFORE_ENTRY: usize = 2;
+
+/// Outcome of [`Border::factor_g`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GFactor {
+    /// `G` has the inertia that gives `K` the correct one.
+    Regular,
+    /// The added row of this column is linearly dependent on the rows ordered
+    /// before it (to the pivot tolerance); it may be taken out and `G` factored again.
+    Dependent(usize),
+    /// Another pivot failed.
+    Failed,
+}
+
 /// Active-set changes applied to a held factorization by bordering (a Schur
 /// complement) instead of a refactorization. The Newton-type matrix of the
 /// changed active set `K` is the Schur complement of the bordered matrix
@@ -980,6 +1022,12 @@ struct Border {
     vcap: usize,
     rows: Vec<usize>,
     kinds: Vec<BorderKind>,
+    /// Per column: the priority of an added row that the LICQ handling may take out
+    /// again (its violation; larger first), `+∞` for the columns that must stay.
+    prio: Vec<f64>,
+    /// Per column: an added row that is deferred when nearly dependent (the
+    /// `licq_tol` test); not for the one previously deferred row that enters now.
+    soft: Vec<bool>,
     vlen: Vec<usize>,
     vidx: Vec<usize>,
     vval: Vec<f64>,
@@ -1008,6 +1056,8 @@ impl Border {
             vcap,
             rows: vec![0; cap],
             kinds: vec![BorderKind::Add; cap],
+            prio: vec![f64::INFINITY; cap],
+            soft: vec![false; cap],
             vlen: vec![0; cap],
             vidx: vec![0; cap * vcap],
             vval: vec![0.0; cap * vcap],
@@ -1035,6 +1085,8 @@ impl Border {
     fn move_column(&mut self, from: usize, to: usize, dim: usize) {
         self.rows[to] = self.rows[from];
         self.kinds[to] = self.kinds[from];
+        self.prio[to] = self.prio[from];
+        self.soft[to] = self.soft[from];
         self.vlen[to] = self.vlen[from];
         let (vc, o_to, o_from) = (self.vcap, to * self.vcap, from * self.vcap);
         self.vidx.copy_within(o_from..o_from + vc, o_to);
@@ -1042,10 +1094,25 @@ impl Border {
         self.z.copy_within(from * dim..(from + 1) * dim, to * dim);
     }
 
-    /// G = Vᵀ Z − C and its LDLᵀ without pivoting, additions first; `false` when
-    /// a pivot is (numerically) zero or has the sign that gives `K` the wrong
-    /// inertia.
-    fn factor_g(&mut self, rho: f64, dim: usize) -> bool {
+    /// Removes column `c`, the later columns and the presolved right-hand side
+    /// column (at `q`) moving up by one.
+    fn remove_column(&mut self, c: usize, dim: usize) {
+        for j in c + 1..self.q {
+            self.move_column(j, j - 1, dim);
+        }
+        let q = self.q;
+        self.z.copy_within(q * dim..(q + 1) * dim, (q - 1) * dim);
+        self.q -= 1;
+    }
+
+    /// G = Vᵀ Z − C and its LDLᵀ without pivoting, additions first (those that
+    /// must stay, then the others by decreasing priority), then the other columns.
+    /// A zero pivot, or one with the sign that gives `K` the wrong inertia, ends it:
+    /// [`GFactor::Dependent`] for an added row of finite priority (its gradient
+    /// depends on the rows before it in the metric of the base factorization: a
+    /// Gram–Schmidt step), and, for a soft column, also when its pivot is below
+    /// `licq_tol` times its diagonal (deferred); [`GFactor::Failed`] otherwise.
+    fn factor_g(&mut self, rho: f64, dim: usize, licq_tol: f64) -> GFactor {
         let q = self.q;
         for j in 0..q {
             for i in 0..=j {
@@ -1064,6 +1131,9 @@ impl Border {
                 k += 1;
             }
         }
+        // stable: the columns that must stay first, then by decreasing priority
+        let prio = &self.prio;
+        self.order[..k].sort_by(|&a, &b| prio[b].total_cmp(&prio[a]));
         for c in 0..q {
             if self.kinds[c] != BorderKind::Add {
                 self.order[k] = c;
@@ -1079,8 +1149,20 @@ impl Border {
         for j in 0..q {
             let d = self.ldl[j + j * q];
             let positive = self.kinds[self.order[j]] == BorderKind::Add;
+            let c = self.order[j];
+            // a row the LICQ handling may take out; a soft one also when the part of its
+            // gradient the rows before it leave (the pivot) is small against its own
+            // diagonal: it is deferred to a later step
+            let removable = positive && self.prio[c].is_finite();
+            if removable && self.soft[c] && d.is_finite() && d <= licq_tol * self.g[c + c * q] {
+                return GFactor::Dependent(c);
+            }
             if !d.is_finite() || d.abs() <= 1e-10 * gmax || (d > 0.0) != positive {
-                return false;
+                return if removable && d.is_finite() {
+                    GFactor::Dependent(c)
+                } else {
+                    GFactor::Failed
+                };
             }
             for i in j + 1..q {
                 self.ldl[i + j * q] /= d;
@@ -1092,7 +1174,7 @@ impl Border {
                 }
             }
         }
-        true
+        GFactor::Regular
     }
 
     /// t ← G⁻¹ t with the LDLᵀ of [`Border::factor_g`].
@@ -1349,6 +1431,9 @@ impl Sensitivity {
             rhs: vec![0.0; n + rows],
             state: vec![RowState::Inactive; rows],
             added: Vec::with_capacity(rows),
+            deferred_at: vec![usize::MAX; rows],
+            deferred_runs: vec![0; rows],
+            step: 0,
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
             r0: vec![0.0; n + rows],
@@ -1825,10 +1910,15 @@ impl Sensitivity {
     /// Borders factorization `base` to the active set `state` (see [`Border`]):
     /// keeps the columns of an existing border of the same base that still
     /// apply, solves for the new ones in one multi-column solve and factors `G`.
-    /// Added rows get the gradient at the current iterate (`jv`). `false` when
-    /// too many rows differ or the bordered matrix has the wrong inertia (the
-    /// caller refactorizes); the solves use the border afterwards when `true`.
-    fn border_setup(&mut self, base: usize) -> bool {
+    /// Added rows get the gradient at the current iterate (`jv`). With `licq`
+    /// (iterative+), a row of this step's additions (`added`) whose gradient
+    /// depends on the rows kept before it is taken out again (inactive, counted in
+    /// `licq`) and `G` factored again: the rows are kept by decreasing violation,
+    /// rank-revealing on the small dense `G` without a numeric refactorization.
+    /// `false` when too many rows differ or the bordered matrix has the wrong
+    /// inertia otherwise (the caller refactorizes); the solves use the border
+    /// afterwards when `true`.
+    fn border_setup(&mut self, base: usize, mut licq: Option<&mut usize>) -> bool {
         let (n, m, rows) = (self.n, self.m, self.rows());
         let dim = n + rows;
         let b = &mut self.border;
@@ -1850,6 +1940,9 @@ impl Sensitivity {
         }
         b.q = k;
         let kept = k;
+        // columns kept from earlier steps stay (their rows were accepted then)
+        b.prio[..kept].fill(f64::INFINITY);
+        b.soft[..kept].fill(false);
         // new columns
         for r in 0..rows {
             let now = self.state[r].is_active();
@@ -1871,6 +1964,14 @@ impl Sensitivity {
                 let c = b.q;
                 b.rows[c] = r;
                 b.kinds[c] = kind;
+                let removable =
+                    kind == BorderKind::Add && licq.is_some() && self.added.contains(&r);
+                b.prio[c] = if removable {
+                    (self.c[r] - self.up[r]).max(self.lo[r] - self.c[r])
+                } else {
+                    f64::INFINITY
+                };
+                b.soft[c] = removable;
                 let o = c * b.vcap;
                 match kind {
                     BorderKind::Add if r < m => {
@@ -1913,9 +2014,47 @@ impl Sensitivity {
             return false;
         }
         self.n_solve += q + 1 - kept;
-        if !b.factor_g(self.rho, dim) {
-            b.q = 0;
-            return false;
+        // the most violated of the rows deferred at the last DEFERRALS_BEFORE_ENTRY steps
+        // enters without the deferral test (first among the new ones), so that a row the
+        // active rows nearly span, and that stays violated, is not deferred for ever
+        let mut hard: Option<usize> = None;
+        for c in kept..q {
+            let r = b.rows[c];
+            if b.soft[c]
+                && self.deferred_at[r] != usize::MAX
+                && self.deferred_at[r] + 1 == self.step
+                && self.deferred_runs[r] >= DEFERRALS_BEFORE_ENTRY
+                && hard.is_none_or(|h| b.prio[c] > b.prio[h])
+            {
+                hard = Some(c);
+            }
+        }
+        if let Some(h) = hard {
+            b.soft[h] = false;
+            b.prio[h] = f64::MAX;
+        }
+        loop {
+            match b.factor_g(self.rho, dim, self.settings.licq_tol) {
+                GFactor::Regular => break,
+                GFactor::Dependent(c) if licq.is_some() => {
+                    let r = b.rows[c];
+                    b.remove_column(c, dim);
+                    self.state[r] = RowState::Inactive;
+                    self.nu[r] = 0.0;
+                    self.added.retain(|&a| a != r);
+                    let again =
+                        self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == self.step;
+                    self.deferred_runs[r] = if again { self.deferred_runs[r] + 1 } else { 1 };
+                    self.deferred_at[r] = self.step;
+                    if let Some(count) = licq.as_deref_mut() {
+                        *count += 1;
+                    }
+                }
+                _ => {
+                    b.q = 0;
+                    return false;
+                }
+            }
         }
         b.presolved = true;
         self.cur = base;
@@ -2620,7 +2759,8 @@ impl Sensitivity {
             };
             // prefer the working matrix (its Jacobian is closer) on a tie
             let base = if qw <= q0 { WORK } else { NOMINAL };
-            if q0.min(qw) != usize::MAX && self.border_setup(base) {
+            let licq = if update { Some(&mut *removed) } else { None };
+            if q0.min(qw) != usize::MAX && self.border_setup(base, licq) {
                 return true;
             }
         }
@@ -2664,6 +2804,9 @@ impl Sensitivity {
         // nothing of an earlier call is reused but the nominal factorization
         self.border.q = 0;
         self.secant_k = 0;
+        self.deferred_at.fill(usize::MAX);
+        self.deferred_runs.fill(0);
+        self.step = 0;
         self.factor_budget = self.settings.max_factorizations;
         self.budget_hit = false;
         self.fac[WORK].valid = false;
@@ -2675,6 +2818,7 @@ impl Sensitivity {
         // iterative+: drop rows with the certificate's sign tolerance (see below)
         let mut strict_signs = false;
         loop {
+            self.step += 1;
             evaluated = false;
             self.cached_stat = None;
             self.cached_viol = None;
@@ -3001,26 +3145,50 @@ impl Sensitivity {
         }
     }
 
-    /// LICQ handling after a failed factorization with newly added rows: re-adds
-    /// them one by one by decreasing violation, keeping only those that leave the
-    /// matrix regular. `true` when the final matrix is regular.
+    /// LICQ handling after a failed factorization with newly added rows: factors
+    /// the matrix without them, then borders it with them, keeping them by
+    /// decreasing violation as long as their gradients are independent (the
+    /// rank-revealing [`Sensitivity::border_setup`], no further factorization).
+    /// When more rows were added than a border holds, re-adds them one by one by
+    /// decreasing violation, refactorizing each time and keeping only those that
+    /// leave the matrix regular. `true` when the final matrix is regular.
     fn licq_fix(&mut self, removed: &mut usize) -> bool {
         let mut added = core::mem::take(&mut self.added);
         for &r in &added {
             self.state[r] = RowState::Inactive;
         }
+        let side = |s: &Self, r: usize| {
+            if s.c[r] > s.up[r] {
+                RowState::Upper
+            } else {
+                RowState::Lower
+            }
+        };
+        let mut ok = self.factor_current();
+        if ok && self.border.cap > 0 {
+            self.fac[WORK].valid = true;
+            for &r in &added {
+                self.state[r] = side(self, r);
+            }
+            self.added = added;
+            if self.border_columns(WORK) != usize::MAX && self.border_setup(WORK, Some(removed)) {
+                return true;
+            }
+            // too many rows for a border: one by one below (on the same factorization)
+            added = core::mem::take(&mut self.added);
+            for &r in &added {
+                self.state[r] = RowState::Inactive;
+            }
+            self.border.q = 0;
+            self.cur = WORK;
+        }
         let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
         added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
-        let mut ok = self.factor_current();
         for &r in &added {
             if !ok {
                 break;
             }
-            self.state[r] = if self.c[r] > self.up[r] {
-                RowState::Upper
-            } else {
-                RowState::Lower
-            };
+            self.state[r] = side(self, r);
             if !self.factor_current() {
                 self.state[r] = RowState::Inactive;
                 *removed += 1;
