@@ -2,8 +2,9 @@
 //!
 //! The SCARA4 of the conveyor benchmark (robots/scara4.urdf with robots/scara4.drives.toml)
 //! moves from its initial configuration q0 towards a pick pose along a rest-to-rest cubic in
-//! 1 s. The table lists the motor torque of every joint and the share of its limit; the
-//! largest share decides whether the motion is admissible for the drives.
+//! 1 s. The table lists the motor torque of every joint and the share of its limit at 11
+//! instants; the largest share says whether the drives can follow the motion at those
+//! instants (a check on 11 samples, not bahn-ocp's verification between them).
 //!
 //! Run: `cargo run --release -p bahn-dynamics --example 01_scara4_torques`
 
@@ -44,9 +45,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     println!(
-        "\nlargest share of a motor torque limit: {worst:.1} % ({})",
+        "\nlargest share of a motor torque limit at these instants: {worst:.1} % ({})",
         if worst <= 100.0 {
-            "admissible"
+            "within the limits"
         } else {
             "too fast"
         }

@@ -345,6 +345,15 @@ impl Solver {
         let n = problem.num_variables();
         let m = problem.num_constraints();
         let np = problem.num_parameters();
+        let mut params = vec![0.0; np];
+        problem.nominal_parameters(&mut params);
+        if let Some(&bad) = params.iter().find(|v| !v.is_finite()) {
+            return Err(NlpError::InvalidSetting {
+                name: "nominal parameters",
+                value: bad,
+                reason: "must be finite",
+            });
+        }
         if n == 0 {
             return Err(NlpError::EmptyProblem);
         }
@@ -422,7 +431,7 @@ impl Solver {
             m,
             np,
             nt,
-            params: vec![0.0; np],
+            params,
             wl,
             wu,
             gl,

@@ -51,6 +51,14 @@ pub trait Problem {
     fn num_parameters(&self) -> usize {
         0
     }
+    /// Writes the problem's nominal parameters (length np), the values a new
+    /// [`Solver`](crate::Solver) starts with until
+    /// [`Solver::set_parameters`](crate::Solver::set_parameters) changes them. Default: zeros;
+    /// a problem that knows its own parameter values (a task's target, say) writes them, so
+    /// that a solver built for it solves the problem as specified.
+    fn nominal_parameters(&self, p: &mut [f64]) {
+        p.fill(0.0);
+    }
     /// Writes the variable bounds `wl, wu` (length n) and constraint bounds `gl, gu` (length m).
     fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]);
     /// Writes the start point (length n).

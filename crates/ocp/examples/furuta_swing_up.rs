@@ -95,6 +95,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             peak(&rq.w, &|k| q.state_index(k, 2)),
             peak(&r.w, &|k| p.state_index(k, 2)),
         );
+        // verified (not refined): beyond the specification, shown for their objectives
+        println!(
+            "  {}",
+            report(&verify_state_space(&q, &rq.w, &VerifySettings::default())?)
+        );
         // beyond the specification: a free duration, ∫u² dt + 0.03 T, from this solution
         let mut free = furuta::time_weighted_swing_up(model.clone(), choice, 0.03)?;
         let mut w0 = r.w.clone();
@@ -108,6 +113,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rf.w[rf.w.len() - 1],
             rf.iterations,
             rf.timings.total.as_secs_f64() * 1e3,
+        );
+        println!(
+            "  {}",
+            report(&verify_state_space(
+                &free,
+                &rf.w,
+                &VerifySettings::default()
+            )?)
         );
     }
     Ok(())

@@ -1483,8 +1483,40 @@ impl SplineProblem {
         &self.spec
     }
 
-    /// A solver for this problem with its nominal parameters set (the solver's own default
-    /// parameters are zeros).
+    /// Changes the problem's nominal parameters (`spec.parameters`, e.g. a conveyor offset):
+    /// re-planning for a changed task. [`SplineProblem::solver`], [`bahn_nlp::Solver::new`]
+    /// and [`crate::verify`] use them from then on; the transcription itself (pattern, check
+    /// points) is unchanged, so a solution or sensitivity approximation for `p` can be verified
+    /// and refined with this problem.
+    ///
+    /// # Errors
+    /// `p` of another length than the specification's parameters, or not finite.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let mut p = SplineProblem::new(SplineSpec { parameters: vec![0.5], ..SplineSpec::new(model) })?;
+    /// p.set_parameters(&[0.6])?;
+    /// assert_eq!(p.spec().parameters, [0.6]);
+    /// assert!(p.set_parameters(&[0.6, 1.0]).is_err() && p.set_parameters(&[f64::NAN]).is_err());
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn set_parameters(&mut self, p: &[f64]) -> Result<()> {
+        if p.len() != self.spec.parameters.len() {
+            return Err(OcpError::DimensionMismatch {
+                what: "parameters",
+                expected: self.spec.parameters.len(),
+                got: p.len(),
+            });
+        }
+        finite("parameters", p)?;
+        self.spec.parameters.copy_from_slice(p);
+        Ok(())
+    }
+
+    /// A solver for this problem with its nominal parameters set (as
+    /// [`bahn_nlp::Solver::new`] does through [`bahn_nlp::Problem::nominal_parameters`]).
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -2010,6 +2042,9 @@ impl Problem for SplineProblem {
 
     fn num_parameters(&self) -> usize {
         self.spec.parameters.len()
+    }
+    fn nominal_parameters(&self, p: &mut [f64]) {
+        p.copy_from_slice(&self.spec.parameters);
     }
 
     fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {

@@ -134,7 +134,11 @@ fn minimum_time_torque_matches_casadi_at_dx_080() {
             .chain(knots.iter().copied()),
     );
     assert!(v.worst >= worst - 1e-12, "{} vs {worst}", v.worst);
-    assert!((v.worst - fine).abs() < 1e-7, "{} vs {fine} on the fine grid", v.worst);
+    assert!(
+        (v.worst - fine).abs() < 1e-7,
+        "{} vs {fine} on the fine grid",
+        v.worst
+    );
     let casadi = c["max_violation"]["mmot"].as_f64().unwrap();
     assert!((worst - casadi).abs() < 1e-4, "{worst} vs CasADi {casadi}");
     assert!(worst > 1e-3); // the gap the refinement closes

@@ -1,0 +1,99 @@
+//! Re-planning from an admissible plan: the nominal SCARA4 minimum-energy plan (Δx = 0.80 m,
+//! T = 0.5 s) refined until it verifies (its check points clustered around the motor-torque
+//! peaks), then iterative+ at offsets Δx ∈ [0.70, 0.90] m. Rows of neighbouring check points
+//! enter the active set together there; taken in at once they pinned the first step (1.1
+//! rad) and iterative+ failed at 9 of these 10 offsets (now at 2) (see
+//! `SensitivitySettings::licq_tol`). And `bahn_nlp::Solver::new` solves a problem at its
+//! specified parameters (`Problem::nominal_parameters`), not at zeros.
+
+use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
+use bahn_nlp::{Problem, Settings, SolveStatus, Solver};
+use bahn_ocp::scara4::{self, Variant};
+use bahn_ocp::{RefineSettings, VerifySettings, refine_admissible, verify};
+
+fn robots() -> &'static str {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")
+}
+
+#[test]
+fn iterative_plus_replans_the_refined_minimum_energy_plan() {
+    let model = scara4::model(robots()).unwrap();
+    let variant = Variant::Energy { duration: 0.5 };
+    let nominal = scara4::problem(model, 0.80, variant).unwrap();
+    let result = nominal.solver(Settings::default()).unwrap().solve(&nominal);
+    let plan = refine_admissible(nominal, result, &RefineSettings::default()).unwrap();
+    assert!(plan.is_admissible() && plan.rounds >= 1);
+    let mut problem = plan.problem;
+    let p_nom = problem.spec().parameters.clone();
+    let mut sens = Sensitivity::new(
+        &problem,
+        &p_nom,
+        &plan.result,
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let mut a = sens.new_approximation();
+    let mut exact_solver = problem.solver(Settings::default()).unwrap();
+    let mut log = Vec::new();
+    let mut ok = 0;
+    for k in [-5, -4, -3, -2, -1, 1, 2, 3, 4, 5] {
+        let dx = 0.80 + 0.02 * f64::from(k);
+        let p = [dx, p_nom[1]];
+        sens.iterative_plus(&problem, &p, &mut a).unwrap();
+        exact_solver.set_parameters(&p).unwrap();
+        let exact = exact_solver.solve(&problem);
+        assert_eq!(exact.status, SolveStatus::Solved, "Δx {dx}");
+        let j = problem.objective(&a.w, &p);
+        log.push(format!(
+            "Δx {dx:.2}: {:?}, {} iterations, {} changes, {} deferred/removed, {} factorizations, J {j:.9} vs {:.9}",
+            a.status, a.iterations, a.active_set_changes, a.licq_removed, a.factorizations, exact.objective
+        ));
+        if !a.is_success() {
+            // an honest failure (the re-planning entry point then solves warm)
+            assert!(
+                !a.admissible || a.status != bahn_nlp::sensitivity::ApproximationStatus::Converged
+            );
+            continue;
+        }
+        ok += 1;
+        assert!(a.admissible, "{}", log.join("\n"));
+        assert!(
+            (j - exact.objective).abs() <= 1e-7 * exact.objective,
+            "{}",
+            log.join("\n")
+        );
+        // the re-planned trajectory at the new offset meets its terminal conditions
+        // (the fine-grid limits between check points may need a refinement round)
+        problem.set_parameters(&p).unwrap();
+        let report = verify(&problem, &a.w, &VerifySettings::default()).unwrap();
+        for v in report
+            .violations
+            .iter()
+            .filter(|v| v.kind.starts_with("terminal"))
+        {
+            assert!(v.worst <= 1e-6, "Δx {dx}: {v:?}");
+        }
+        problem.set_parameters(&p_nom).unwrap();
+    }
+    println!("{}", log.join("\n"));
+    // measured: 8 of 10 (Δx 0.74 and 0.90 end FactorizationLimit / cycling; on a 0.01 m
+    // grid 19 of 21); before the deferral of nearly dependent rows 1 of 10
+    assert!(ok >= 8, "{ok} of 10:\n{}", log.join("\n"));
+}
+
+#[test]
+fn a_solver_built_for_a_spline_problem_starts_at_its_parameters() {
+    let model = scara4::model(robots()).unwrap();
+    let problem = scara4::problem(model, 0.80, Variant::Torque).unwrap();
+    let direct = Solver::new(&problem, Settings::default())
+        .unwrap()
+        .solve(&problem);
+    let through = problem.solver(Settings::default()).unwrap().solve(&problem);
+    assert_eq!(direct.status, SolveStatus::Solved);
+    assert_eq!(direct.objective, through.objective);
+    assert!(
+        (direct.objective - 0.286385114).abs() < 1e-8,
+        "{}",
+        direct.objective
+    );
+}
