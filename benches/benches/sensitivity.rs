@@ -5,7 +5,8 @@
 //! at p = 1 → 2.5 (the active set changes) and the parametric pendulum OCP for
 //! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
 //! active set), and the SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s)
-//! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes). A summary table
+//! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes), and the same plan refined
+//! until it verifies, re-planned to 0.76 m. A summary table
 //! with the ratios is printed before the criterion runs (paired timing: rounds of
 //! alternating batches of the cold solve, the warm solve and the method, the fastest batch
 //! of each and the median per-round ratio), with each result's distance
@@ -202,6 +203,27 @@ fn scara4_energy() -> Case<bahn_ocp::SplineProblem> {
     }
 }
 
+/// The same pick from the plan refined until it verifies (its check points cluster around
+/// the motor-torque peaks), re-planned from Δx = 0.80 m to 0.76 m (rows of neighbouring
+/// check points enter the active set together).
+fn scara4_energy_refined() -> Case<bahn_ocp::SplineProblem> {
+    let nominal = scara4_energy();
+    let result = nominal
+        .problem
+        .solver(Settings::default())
+        .expect("solver")
+        .solve(&nominal.problem);
+    let plan = bahn_ocp::refine_admissible(nominal.problem, result, &Default::default())
+        .expect("refinement");
+    assert!(plan.is_admissible());
+    Case {
+        name: "scara4_energy_refined_dx0.80_to_0.76".into(),
+        problem: plan.problem,
+        p_nom: nominal.p_nom.clone(),
+        p_pert: vec![0.76, nominal.p_nom[1]],
+    }
+}
+
 fn benches(cr: &mut Criterion) {
     let th = Case {
         name: "thesis_2.1.28".into(),
@@ -219,16 +241,19 @@ fn benches(cr: &mut Criterion) {
         })
         .collect();
     let scara = scara4_energy();
+    let scara_refined = scara4_energy_refined();
     summary(&th);
     for c in &ocps {
         summary(c);
     }
     summary(&scara);
+    summary(&scara_refined);
     bench_case(cr, &th);
     for c in &ocps {
         bench_case(cr, c);
     }
     bench_case(cr, &scara);
+    bench_case(cr, &scara_refined);
 }
 
 criterion_group! {

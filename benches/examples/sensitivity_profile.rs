@@ -1,10 +1,11 @@
 //! A loop of one sensitivity method for profiling (`perf record`): the nominal solve and
 //! `Sensitivity::new` once, then the method `reps` times, with the mean time per call and the
 //! certified result of the last call (stationarity, largest violation, counters). Problems:
-//! the parametric pendulum OCP with N stages at p = (1, 1) → (1.05, 1), or (`scara`) the
+//! the thesis example (2.1.28) at p = 1 → 2.5 (`thesis`), the parametric pendulum OCP with N
+//! stages at p = (1, 1) → (1.05, 1), or (`scara`) the
 //! SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s) at Δx = 0.80 → 0.78 m.
 //!
-//! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N|scara] [reps] [method]`
+//! `cargo run --release -p bahn-benches --example sensitivity_profile -- [N|scara|thesis] [reps] [method]`
 //! (method: `iterative+` (default), `iterative`, `first-order`, `exact-warm`; the
 //! environment variables `BAHN_KKT_TOL`, `BAHN_LOW_RANK` and `BAHN_BROYDEN` override
 //! `SensitivitySettings::kkt_tol`, `max_low_rank_rows` and `broyden_memory`, and `BAHN_DX`
@@ -12,6 +13,8 @@
 
 #[path = "../../crates/nlp/tests/common/param_ocp.rs"]
 mod param_ocp;
+#[path = "../../crates/nlp/tests/common/thesis.rs"]
+mod thesis;
 
 use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
 use bahn_nlp::{Problem, Settings, Solver};
@@ -23,7 +26,16 @@ fn main() {
     let which = args.next().unwrap_or_else(|| "200".into());
     let reps: usize = args.next().map_or(10_000, |s| s.parse().expect("reps"));
     let method = args.next().unwrap_or_else(|| "iterative+".into());
-    if which == "scara" {
+    if which == "thesis" {
+        run(
+            &thesis::Thesis::default(),
+            &[1.0],
+            &[2.5],
+            &which,
+            reps,
+            &method,
+        );
+    } else if which == "scara" {
         let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"))
             .expect("SCARA4 model");
         let variant = bahn_ocp::scara4::Variant::Energy { duration: 0.5 };
