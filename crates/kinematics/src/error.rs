@@ -99,6 +99,29 @@ pub enum KinematicsError {
         /// The value read.
         value: f64,
     },
+    /// An input argument (a joint coordinate or one of its time derivatives, a vector or a
+    /// matrix entry) is NaN or infinite. For a dual number its real part is meant.
+    ///
+    /// ```
+    /// use bahn_kinematics::{ChainBuilder, KinematicsError, Workspace};
+    /// let m = ChainBuilder::new("r").revolute_dh("j1", 1.0, 0.0, 0.0, 0.0).build()?;
+    /// let mut ws = Workspace::<f64>::new(&m);
+    /// let err = m.motion(&mut ws, &[&[0.0], &[f64::NAN]]).unwrap_err();
+    /// assert!(matches!(err, KinematicsError::NonFiniteInput { what: "q_dot", index: 0, .. }));
+    /// assert_eq!(err.to_string(), "q_dot[0] = NaN is not finite");
+    /// # Ok::<(), KinematicsError>(())
+    /// ```
+    #[error("{what}{} = {value} is not finite", entry_suffix(*.index, *.column))]
+    NonFiniteInput {
+        /// The argument, e.g. "q", "q_dot", "J".
+        what: &'static str,
+        /// Index of the entry in a slice or vector; the row for a matrix.
+        index: usize,
+        /// The column for a matrix, `None` for a slice or vector.
+        column: Option<usize>,
+        /// The value (the real part for dual numbers).
+        value: f64,
+    },
     /// A joint axis has zero length.
     #[error("joint '{joint}' has a zero axis")]
     ZeroAxis {
@@ -147,6 +170,14 @@ pub enum KinematicsError {
         /// Why.
         reason: String,
     },
+}
+
+/// `[i]` for a vector entry, `[(i, j)]` (nalgebra's indexing) for a matrix entry.
+fn entry_suffix(index: usize, column: Option<usize>) -> String {
+    match column {
+        None => format!("[{index}]"),
+        Some(c) => format!("[({index}, {c})]"),
+    }
 }
 
 /// Shorthand for results of this crate.

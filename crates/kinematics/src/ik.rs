@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::analysis::SplitMix;
 use crate::error::{KinematicsError, Result};
 use crate::kinematics::{Pose, Workspace};
-use crate::linalg::spd_solve;
+use crate::linalg::{check_finite_slice, spd_solve};
 use crate::model::KinematicModel;
 use crate::task::Task;
 
@@ -131,8 +131,9 @@ impl KinematicModel {
     ///
     /// # Errors
     /// [`KinematicsError::DimensionMismatch`] for a wrong `q0` length;
+    /// [`KinematicsError::NonFiniteInput`] for a NaN or infinite entry of `q0`;
     /// [`KinematicsError::InvalidArgument`] for an invalid task or settings, and for a
-    /// non-finite `q0` or `desired` pose.
+    /// non-finite `desired` pose.
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, IkSettings, Task};
@@ -152,12 +153,7 @@ impl KinematicModel {
     ) -> Result<IkReport> {
         self.check_len("q0", q0.len())?;
         task.validate()?;
-        if let Some((i, x)) = q0.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(KinematicsError::InvalidArgument {
-                what: "q0",
-                reason: format!("q0[{i}] = {x} is not finite"),
-            });
-        }
+        check_finite_slice("q0", q0)?;
         check_pose_finite(desired)?;
         if !(settings.tolerance > 0.0)
             || settings.max_starts == 0

@@ -12,6 +12,7 @@
 use nalgebra::{Matrix3, Matrix6xX, RealField, Vector3, Vector6};
 
 use crate::error::{KinematicsError, Result};
+use crate::linalg::check_finite_slice;
 use crate::model::KinematicModel;
 
 /// Highest order of joint-trajectory derivative accepted (`q⁽⁴⁾`, jounce).
@@ -198,7 +199,8 @@ impl<T: RealField + Copy> Workspace<T> {
     /// (units: those of `w` times m per rad², m/rad or 0 per m²). No allocation.
     ///
     /// # Errors
-    /// [`KinematicsError::DimensionMismatch`] when `out` is not `n²` long.
+    /// [`KinematicsError::DimensionMismatch`] when `out` is not `n²` long;
+    /// [`KinematicsError::NonFiniteInput`] when `w` has a NaN or infinite entry.
     ///
     /// ```
     /// // Planar 2R arm with unit links: r_x = cos q1 + cos(q1 + q2), so ∂²r_x/∂q1² = −r_x.
@@ -224,6 +226,7 @@ impl<T: RealField + Copy> Workspace<T> {
                 got: out.len(),
             });
         }
+        check_finite_slice("w", w.as_slice())?;
         for hi in 0..n {
             let v = Vector3::new(j[(3, hi)], j[(4, hi)], j[(5, hi)]);
             for lo in 0..=hi {
@@ -360,6 +363,11 @@ impl KinematicModel {
     /// Forward kinematics: poses of all bodies and the tip, joint axes, and the geometric
     /// Jacobian (in `ws`). Does not allocate.
     ///
+    /// # Errors
+    /// [`KinematicsError::DimensionMismatch`] for a workspace of another model or a `q` of the
+    /// wrong length; [`KinematicsError::NonFiniteInput`] naming the first NaN or infinite
+    /// entry of `q` (its real part, for dual numbers). On error `ws` is left unchanged.
+    ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, Workspace};
     /// let m = ChainBuilder::new("2r")
@@ -378,6 +386,7 @@ impl KinematicModel {
     ) -> Result<()> {
         self.check_ws(ws)?;
         self.check_len("q", q.len())?;
+        check_finite_slice("q", q)?;
         self.fk_pass(ws, q);
         ws.order = 0;
         Ok(())
@@ -431,6 +440,13 @@ impl KinematicModel {
     /// `J⁽ᵏ⁾` for `k < derivs.len()` (up to `J⃛`) and the tip twist derivatives `V⁽ᵏ⁾` for
     /// `k < derivs.len() - 1`, all analytically. Does not allocate.
     ///
+    /// # Errors
+    /// [`KinematicsError::InvalidArgument`] for no or more than five slices;
+    /// [`KinematicsError::DimensionMismatch`] for a workspace of another model or a slice of
+    /// the wrong length; [`KinematicsError::NonFiniteInput`] naming the slice (`q`, `q_dot`,
+    /// `q_ddot`, `q_dddot`, `q_ddddot`) and index of the first NaN or infinite entry (its real
+    /// part, for dual numbers). On error `ws` is left unchanged.
+    ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, Workspace};
     /// let m = ChainBuilder::new("1r").revolute_dh("j1", 2.0, 0.0, 0.0, 0.0).build().unwrap();
@@ -458,6 +474,7 @@ impl KinematicModel {
         const NAMES: [&str; 5] = ["q", "q_dot", "q_ddot", "q_dddot", "q_ddddot"];
         for (k, d) in derivs.iter().enumerate() {
             self.check_len(NAMES[k], d.len())?;
+            check_finite_slice(NAMES[k], d)?;
         }
         self.fk_pass(ws, derivs[0]);
         let order = derivs.len() - 1;

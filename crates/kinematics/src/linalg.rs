@@ -10,6 +10,21 @@ pub(crate) fn to_f64<T: RealField + Copy>(x: T) -> f64 {
     x.to_subset().unwrap_or(f64::NAN)
 }
 
+/// [`KinematicsError::NonFiniteInput`] naming the first entry of `x` whose (real part) is NaN or
+/// infinite. No allocation unless it fails.
+#[inline]
+pub(crate) fn check_finite_slice<T: RealField + Copy>(what: &'static str, x: &[T]) -> Result<()> {
+    match x.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(KinematicsError::NonFiniteInput {
+            what,
+            index,
+            column: None,
+            value: to_f64(x[index]),
+        }),
+    }
+}
+
 /// Smallest singular value of `a` (for error messages and checks).
 pub(crate) fn sigma_min<T: RealField + Copy>(a: &DMatrix<T>) -> f64 {
     let s = a.clone().svd(false, false).singular_values;

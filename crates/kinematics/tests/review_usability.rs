@@ -1,0 +1,99 @@
+//! Usability review: non-finite joint inputs, non-orthonormal IK targets, URDF parse errors
+//! naming the file, and the URDF joint-limit convention.
+
+mod common;
+
+use bahn_kinematics::*;
+use common::load;
+use nalgebra::Vector3;
+use num_dual::Dual64;
+
+fn non_finite(e: &KinematicsError) -> (&'static str, usize) {
+    match e {
+        KinematicsError::NonFiniteInput { what, index, .. } => (what, *index),
+        other => panic!("expected NonFiniteInput, got {other:?}"),
+    }
+}
+
+#[test]
+fn forward_kinematics_rejects_nan_q() {
+    let m = load("ur5e.urdf", "tool0");
+    let mut ws = Workspace::<f64>::new(&m);
+    let e = m.forward_kinematics(&mut ws, &[f64::NAN; 6]).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 0));
+    assert_eq!(e.to_string(), "q[0] = NaN is not finite");
+    let mut q = [0.1; 6];
+    q[4] = f64::NEG_INFINITY;
+    let e = m.forward_kinematics(&mut ws, &q).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 4));
+    assert!(e.to_string().contains("-inf"), "{e}");
+    let e = m.tip_pose(&q).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 4));
+    // Valid input is unchanged.
+    m.forward_kinematics(&mut ws, &[0.1; 6]).unwrap();
+    assert!(ws.jacobian().iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn motion_rejects_non_finite_derivatives_by_name() {
+    let m = load("panda.urdf", "fer_link8");
+    let mut ws = Workspace::<f64>::new(&m);
+    let q = [0.1, -0.3, 0.2, -1.8, 0.3, 1.5, 0.4];
+    let ok = [0.2; 7];
+    let names = ["q", "q_dot", "q_ddot", "q_dddot", "q_ddddot"];
+    for (k, name) in names.iter().enumerate() {
+        let mut bad = ok;
+        bad[6 - k] = f64::NAN;
+        let mut derivs: Vec<&[f64]> = vec![&q, &ok, &ok, &ok, &ok];
+        derivs[k] = &bad;
+        let e = m.motion(&mut ws, &derivs).unwrap_err();
+        assert_eq!(non_finite(&e), (*name, 6 - k), "{e}");
+    }
+}
+
+#[test]
+fn dual_number_kinematics_checks_the_real_part() {
+    let m = load("panda.urdf", "fer_link8");
+    let mut ws = Workspace::<Dual64>::new(&m);
+    let mut q: Vec<Dual64> = [0.1, -0.3, 0.2, -1.8, 0.3, 1.5, 0.4]
+        .iter()
+        .map(|&x| Dual64::from(x))
+        .collect();
+    q[2] = Dual64::new(f64::INFINITY, 1.0);
+    let e = m.forward_kinematics(&mut ws, &q).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 2));
+    assert!(e.to_string().contains("inf"), "{e}");
+    q[2] = Dual64::new(0.2, 1.0);
+    m.forward_kinematics(&mut ws, &q).unwrap();
+}
+
+#[test]
+fn model_level_functions_reject_non_finite_q() {
+    let m = load("panda.urdf", "fer_link8");
+    let mut ws = Workspace::<f64>::new(&m);
+    let mut q = [0.1, -0.3, 0.2, -1.8, 0.3, 1.5, 0.4];
+    q[1] = f64::NAN;
+    let e = m.manipulability(&mut ws, &Task::Pose, &q).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 1));
+    let e = m
+        .manipulability_gradient(&mut ws, &Task::Position, &q)
+        .unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 1));
+    let e = m
+        .nullspace_basis(&mut ws, &Task::Pose, &NullspaceBasis::CrossProduct, &q)
+        .unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 1));
+}
+
+#[test]
+fn tip_position_hessian_rejects_non_finite_weights() {
+    let m = load("panda.urdf", "fer_link8");
+    let mut ws = Workspace::<f64>::new(&m);
+    m.forward_kinematics(&mut ws, &[0.1, -0.3, 0.2, -1.8, 0.3, 1.5, 0.4])
+        .unwrap();
+    let mut h = [0.0; 49];
+    let e = ws
+        .tip_position_hessian(&Vector3::new(1.0, f64::NAN, 0.0), &mut h)
+        .unwrap_err();
+    assert_eq!(non_finite(&e), ("w", 1));
+}
