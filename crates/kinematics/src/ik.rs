@@ -132,8 +132,12 @@ impl KinematicModel {
     /// # Errors
     /// [`KinematicsError::DimensionMismatch`] for a wrong `q0` length;
     /// [`KinematicsError::NonFiniteInput`] for a NaN or infinite entry of `q0`;
-    /// [`KinematicsError::InvalidArgument`] for an invalid task or settings, and for a
-    /// non-finite `desired` pose.
+    /// [`KinematicsError::InvalidArgument`] for an invalid task or settings, for a
+    /// non-finite `desired` pose, and — for the tasks that prescribe an orientation
+    /// ([`Task::Pose`], [`Task::PlanarPose`], [`Task::PositionAxis`]) — for a desired rotation
+    /// that is not a rotation matrix: `‖RᵀR − I‖_F` above [`ROTATION_TOLERANCE`] or
+    /// `det R < 0` (the message gives both). [`Task::Position`] and
+    /// [`Task::PlanarPosition`] ignore the rotation.
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, IkSettings, Task};
@@ -155,6 +159,9 @@ impl KinematicModel {
         task.validate()?;
         check_finite_slice("q0", q0)?;
         check_pose_finite(desired)?;
+        if task.uses_orientation() {
+            check_rotation(&desired.rotation)?;
+        }
         if !(settings.tolerance > 0.0)
             || settings.max_starts == 0
             || !(settings.damping >= 0.0)
@@ -287,6 +294,32 @@ impl KinematicModel {
             *qi = qi.clamp(j.limits.lower, j.limits.upper);
         }
     }
+}
+
+/// Largest deviation `‖RᵀR − I‖_F` (Frobenius norm) from orthonormality accepted in a desired
+/// rotation by [`KinematicModel::inverse_kinematics`] and
+/// [`KinematicModel::spherical_wrist_ik`]; a rotation from forward kinematics deviates by
+/// ~1e-15, one rounded to 7 significant digits by ~1e-7.
+///
+/// ```
+/// assert_eq!(bahn_kinematics::ROTATION_TOLERANCE, 1e-6);
+/// ```
+pub const ROTATION_TOLERANCE: f64 = 1e-6;
+
+/// `InvalidArgument` if `r` is not a rotation matrix: `‖RᵀR − I‖_F > ROTATION_TOLERANCE` or
+/// `det R ≤ 0` (an orthonormal matrix with determinant −1 is a reflection). `r` must be finite.
+pub(crate) fn check_rotation(r: &nalgebra::Matrix3<f64>) -> Result<()> {
+    let dev = (r.transpose() * r - nalgebra::Matrix3::identity()).norm();
+    let det = r.determinant();
+    if dev > ROTATION_TOLERANCE || !(det > 0.0) {
+        return Err(KinematicsError::InvalidArgument {
+            what: "desired rotation",
+            reason: format!(
+                "not a rotation matrix: ‖RᵀR − I‖_F = {dev:e} (tolerance {ROTATION_TOLERANCE:e}), det R = {det}"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// `InvalidArgument` naming the first non-finite entry of a pose.

@@ -42,7 +42,7 @@ pub mod velocity;
 
 pub use analysis::PlanarBoundary;
 pub use error::{KinematicsError, Result};
-pub use ik::{IkReport, IkSettings, planar_3r_ik};
+pub use ik::{IkReport, IkSettings, ROTATION_TOLERANCE, planar_3r_ik};
 pub use kinematics::{MAX_ORDER, Pose, Workspace};
 pub use model::{
     ChainBuilder, Frame, Inertial, Joint, JointDynamics, JointKind, JointLimits, KinematicModel,

@@ -138,7 +138,9 @@ impl KinematicModel {
     /// All closed-form IK solutions (up to 8) of a 6R arm with a spherical wrist for the tip
     /// pose `desired`; angles in (−π, π] relative to the model's zero configuration, not
     /// filtered by joint limits (see [`KinematicModel::within_limits`]). Fails with
-    /// `InvalidArgument` if the structure does not fit or `desired` is not finite,
+    /// `InvalidArgument` if the structure does not fit, `desired` is not finite or its rotation
+    /// is not a rotation matrix (within [`ROTATION_TOLERANCE`](crate::ROTATION_TOLERANCE), as
+    /// for [`KinematicModel::inverse_kinematics`]),
     /// `Unreachable` if no branch exists. At a shoulder singularity (wrist centre on axis 1)
     /// q1 is free; the branches then use q1 = 0 and q1 = π.
     ///
@@ -173,6 +175,7 @@ impl KinematicModel {
             return bad("needs exactly six revolute joints");
         }
         crate::ik::check_pose_finite(desired)?;
+        crate::ik::check_rotation(&desired.rotation)?;
         let mut ws = Workspace::<f64>::new(self);
         self.forward_kinematics(&mut ws, &[0.0; 6])?;
         let w: Vec<Vector3<f64>> = (0..6).map(|i| ws.joint_axis(i)).collect::<Result<_>>()?;

@@ -72,6 +72,20 @@ impl Task {
         }
     }
 
+    /// True for the tasks that prescribe (part of) the orientation: [`Task::Pose`],
+    /// [`Task::PlanarPose`] and [`Task::PositionAxis`].
+    ///
+    /// ```
+    /// use bahn_kinematics::Task;
+    /// assert!(Task::Pose.uses_orientation() && !Task::Position.uses_orientation());
+    /// ```
+    pub fn uses_orientation(&self) -> bool {
+        matches!(
+            self,
+            Task::Pose | Task::PlanarPose | Task::PositionAxis { .. }
+        )
+    }
+
     /// Validates the task (a non-zero, finite tool axis). The other methods of `Task` do not
     /// check: with an invalid tool axis their results are NaN. The model's algorithms that
     /// take a task validate it.

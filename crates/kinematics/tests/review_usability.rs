@@ -5,7 +5,7 @@ mod common;
 
 use bahn_kinematics::*;
 use common::load;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use num_dual::Dual64;
 
 fn non_finite(e: &KinematicsError) -> (&'static str, usize) {
@@ -96,4 +96,85 @@ fn tip_position_hessian_rejects_non_finite_weights() {
         .tip_position_hessian(&Vector3::new(1.0, f64::NAN, 0.0), &mut h)
         .unwrap_err();
     assert_eq!(non_finite(&e), ("w", 1));
+}
+
+fn panda_target() -> (KinematicModel, Pose<f64>, [f64; 7]) {
+    let m = load("panda.urdf", "fer_link8");
+    let q = [0.1, -0.3, 0.2, -1.8, 0.3, 1.5, 0.4];
+    let target = m.tip_pose(&q).unwrap();
+    (m, target, q)
+}
+
+#[test]
+fn ik_rejects_a_scaled_rotation() {
+    let (m, mut target, q) = panda_target();
+    target.rotation *= 2.0;
+    let q0 = [0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0];
+    let settings = IkSettings {
+        max_starts: 3,
+        ..Default::default()
+    };
+    for task in [
+        Task::Pose,
+        Task::PlanarPose,
+        Task::PositionAxis {
+            tool_axis: Vector3::z(),
+        },
+    ] {
+        let e = m
+            .inverse_kinematics(&task, &target, &q0, &settings)
+            .unwrap_err();
+        match &e {
+            KinematicsError::InvalidArgument { what, reason } => {
+                assert_eq!(*what, "desired rotation");
+                // ‖4I − I‖_F = 3√3
+                assert!(reason.contains("5.196"), "{e}");
+            }
+            other => panic!("{task:?}: {other:?}"),
+        }
+    }
+    // Position tasks ignore the rotation.
+    let r = m
+        .inverse_kinematics(&Task::Position, &target, &q, &settings)
+        .unwrap();
+    assert!(r.converged);
+}
+
+#[test]
+fn ik_rejects_a_reflection_and_accepts_small_rounding() {
+    let (m, target, q) = panda_target();
+    let mut mirrored = target;
+    mirrored
+        .rotation
+        .set_column(2, &(-target.rotation.column(2)));
+    let e = m
+        .inverse_kinematics(&Task::Pose, &mirrored, &q, &IkSettings::default())
+        .unwrap_err();
+    assert!(e.to_string().contains("det R = -0.9999"), "{e}");
+    // A rotation rounded to 7 decimals is accepted (‖RᵀR − I‖ ≈ 1e-7).
+    let mut rounded = target;
+    rounded.rotation = rounded.rotation.map(|x| (x * 1e7).round() / 1e7);
+    let dev = (rounded.rotation.transpose() * rounded.rotation - Matrix3::identity()).norm();
+    assert!(dev < ROTATION_TOLERANCE && dev > 0.0, "{dev}");
+    m.inverse_kinematics(&Task::Pose, &rounded, &q, &IkSettings::default())
+        .unwrap();
+}
+
+#[test]
+fn spherical_wrist_ik_rejects_a_non_rotation() {
+    let m = load("tx90l.urdf", "tool0");
+    let mut target = m.tip_pose(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]).unwrap();
+    assert!(m.spherical_wrist_ik(&target).is_ok());
+    target.rotation = Rotation3::from_euler_angles(0.1, 0.2, 0.3).into_inner() * 1.5;
+    let e = m.spherical_wrist_ik(&target).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            KinematicsError::InvalidArgument {
+                what: "desired rotation",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
