@@ -18,8 +18,12 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum KinematicsError {
     /// The URDF text could not be parsed (malformed XML or a missing required attribute).
-    #[error("URDF could not be parsed: {message}")]
+    #[error("URDF {origin} could not be parsed: {message}")]
     UrdfParse {
+        /// Where the text came from: `file '<path>'` for
+        /// [`KinematicModel::from_urdf_file`](crate::KinematicModel::from_urdf_file), `string`
+        /// for [`KinematicModel::from_urdf_str`](crate::KinematicModel::from_urdf_str).
+        origin: String,
         /// The parser's message.
         message: String,
     },

@@ -88,18 +88,29 @@ impl KinematicModel {
     /// assert_eq!(m.joints()[0].limits.upper, 1.0);
     /// ```
     pub fn from_urdf_str(urdf: &str, base: &str, tip: &str) -> Result<Self> {
+        Self::from_urdf_text(urdf, "string".to_string(), base, tip)
+    }
+
+    fn from_urdf_text(urdf: &str, origin: String, base: &str, tip: &str) -> Result<Self> {
         let robot = urdf_rs::read_from_string(urdf).map_err(|e| KinematicsError::UrdfParse {
+            origin,
             message: e.to_string(),
         })?;
         Self::from_urdf_robot(&robot, base, tip)
     }
 
-    /// Reads the chain from a URDF file; see [`KinematicModel::from_urdf_str`].
+    /// Reads the chain from a URDF file; see [`KinematicModel::from_urdf_str`]. A file that
+    /// cannot be read gives [`KinematicsError::Io`], one that is not valid URDF
+    /// [`KinematicsError::UrdfParse`]; both name the path.
     ///
     /// ```
     /// use bahn_kinematics::{KinematicModel, KinematicsError};
     /// let err = KinematicModel::from_urdf_file("does/not/exist.urdf", "a", "b").unwrap_err();
     /// assert!(matches!(err, KinematicsError::Io { .. }));
+    /// let cargo_toml = concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml");
+    /// let err = KinematicModel::from_urdf_file(cargo_toml, "a", "b").unwrap_err();
+    /// assert!(matches!(err, KinematicsError::UrdfParse { .. }));
+    /// assert!(err.to_string().contains(cargo_toml), "{err}");
     /// ```
     pub fn from_urdf_file(
         path: impl AsRef<std::path::Path>,
@@ -111,7 +122,7 @@ impl KinematicModel {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        Self::from_urdf_str(&text, base, tip)
+        Self::from_urdf_text(&text, format!("file '{}'", path.display()), base, tip)
     }
 
     /// Builds the chain from an already parsed `urdf_rs::Robot`; see

@@ -8,6 +8,13 @@ use common::load;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use num_dual::Dual64;
 
+fn no_panic<R>(what: &str, f: impl FnOnce() -> R + std::panic::UnwindSafe) -> R {
+    match std::panic::catch_unwind(f) {
+        Ok(r) => r,
+        Err(_) => panic!("{what} panicked"),
+    }
+}
+
 fn non_finite(e: &KinematicsError) -> (&'static str, usize) {
     match e {
         KinematicsError::NonFiniteInput { what, index, .. } => (what, *index),
@@ -176,5 +183,24 @@ fn spherical_wrist_ik_rejects_a_non_rotation() {
             }
         ),
         "{e:?}"
+    );
+}
+
+#[test]
+fn urdf_parse_error_names_the_file() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml");
+    let e = no_panic("from_urdf_file", || {
+        KinematicModel::from_urdf_file(path, "a", "b")
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&e, KinematicsError::UrdfParse { origin, .. } if origin.contains(path)),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains(path), "{e}");
+    let e = KinematicModel::from_urdf_str("not xml", "a", "b").unwrap_err();
+    assert!(
+        e.to_string().starts_with("URDF string could not be parsed"),
+        "{e}"
     );
 }
