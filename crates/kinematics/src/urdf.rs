@@ -69,8 +69,25 @@ impl KinematicModel {
     ///
     /// Fixed joints are folded into the link transforms; revolute, continuous and prismatic
     /// joints with arbitrary axes become the degrees of freedom. Limits and
-    /// `<dynamics damping friction>` are kept. A revolute or prismatic joint whose limit
-    /// reads as all zeros (the `<limit>` element is missing) gets no limits (±∞).
+    /// `<dynamics damping friction>` are kept.
+    ///
+    /// # Joint limits
+    /// The `<limit>` attributes are taken literally, as the URDF specification defines them,
+    /// with two exceptions:
+    /// * a revolute or prismatic joint whose `lower`, `upper`, `velocity` and `effort` all read
+    ///   0 gets no limits (all ±∞): that is how a missing `<limit>` element reads (URDF before
+    ///   1.2), an explicit all-zero `<limit>` cannot be told from it, and a zero velocity limit
+    ///   would make the joint immovable;
+    /// * a continuous joint gets no position limits, whatever `<limit>` says.
+    ///
+    /// Otherwise omitted `lower`/`upper` default to 0 as in the specification, so
+    /// `<limit effort="30" velocity="1"/>` (or an explicit `lower="0" upper="0"`) on a revolute
+    /// joint gives the position range [0, 0]: the joint stays a degree of freedom, but the
+    /// iterative IK and work-space sampling keep it at 0. A zero `velocity` or `effort` next to
+    /// a non-zero other attribute is a zero limit (e.g. effort 0 for an unactuated joint), not
+    /// "no limit". With `<robot version="1.2">` (or later) omitted attributes mean no limit.
+    ///
+    /// # Errors
     /// Mimic, floating, planar and spherical joints in the chain, unknown links, cycles,
     /// malformed XML and non-finite numbers give an error naming the element.
     /// Elements off the base–tip path are not checked.

@@ -204,3 +204,89 @@ fn urdf_parse_error_names_the_file() {
         "{e}"
     );
 }
+
+fn one_joint(robot_attrs: &str, joint_type: &str, limit: &str) -> JointLimits {
+    let urdf = format!(
+        r#"<robot name="r" {robot_attrs}><link name="a"/><link name="b"/>
+        <joint name="j" type="{joint_type}"><parent link="a"/><child link="b"/>
+        <axis xyz="0 0 1"/>{limit}</joint></robot>"#
+    );
+    KinematicModel::from_urdf_str(&urdf, "a", "b")
+        .unwrap()
+        .joints()[0]
+        .limits
+}
+
+#[test]
+fn urdf_limit_convention() {
+    let inf = f64::INFINITY;
+    // Missing or all-zero <limit>: unlimited.
+    for limit in [
+        "",
+        r#"<limit lower="0" upper="0" velocity="0" effort="0"/>"#,
+    ] {
+        for t in ["revolute", "prismatic", "continuous"] {
+            assert_eq!(
+                one_joint("", t, limit),
+                JointLimits::unlimited(),
+                "{t} {limit}"
+            );
+        }
+    }
+    // lower = upper = 0 with a velocity or effort: the spec's [0, 0] range.
+    let l = one_joint("", "revolute", r#"<limit effort="30" velocity="1"/>"#);
+    assert_eq!(
+        (l.lower, l.upper, l.velocity, l.effort),
+        (0.0, 0.0, 1.0, 30.0)
+    );
+    // A zero effort next to a velocity is a zero effort limit (unactuated joint).
+    let l = one_joint(
+        "",
+        "revolute",
+        r#"<limit lower="-1" upper="1" velocity="2" effort="0"/>"#,
+    );
+    assert_eq!(
+        (l.lower, l.upper, l.velocity, l.effort),
+        (-1.0, 1.0, 2.0, 0.0)
+    );
+    // Continuous joints have no position limits.
+    let l = one_joint(
+        "",
+        "continuous",
+        r#"<limit lower="-1" upper="1" velocity="2" effort="3"/>"#,
+    );
+    assert_eq!(
+        (l.lower, l.upper, l.velocity, l.effort),
+        (-inf, inf, 2.0, 3.0)
+    );
+    // URDF 1.2: omitted attributes mean no limit.
+    let l = one_joint(r#"version="1.2""#, "revolute", r#"<limit velocity="2"/>"#);
+    assert_eq!(
+        (l.lower, l.upper, l.velocity, l.effort),
+        (-inf, inf, 2.0, inf)
+    );
+}
+
+#[test]
+fn robots_limits_are_read_literally() {
+    // None of the shipped robots relies on the all-zero rule.
+    for (file, tip) in [
+        ("panda.urdf", "fer_link8"),
+        ("ur5e.urdf", "tool0"),
+        ("iiwa14.urdf", "iiwa_link_ee"),
+        ("tx90l.urdf", "tool0"),
+        ("furuta.urdf", "pendulum"),
+    ] {
+        let m = load(file, tip);
+        for j in m.joints() {
+            let l = &j.limits;
+            assert!(
+                l.velocity.is_finite() && l.effort.is_finite(),
+                "{file} {}",
+                j.name
+            );
+        }
+    }
+    let furuta = load("furuta.urdf", "pendulum");
+    assert_eq!(furuta.joints().last().unwrap().limits.effort, 0.0);
+}
