@@ -25,8 +25,32 @@ pub(crate) fn check_finite_slice<T: RealField + Copy>(what: &'static str, x: &[T
     }
 }
 
-/// Smallest singular value of `a` (for error messages and checks).
+/// [`KinematicsError::NonFiniteInput`] naming the first (column-major) entry of `m` whose (real
+/// part) is NaN or infinite, by row and column.
+pub(crate) fn check_finite_matrix<T: RealField + Copy>(
+    what: &'static str,
+    m: &DMatrix<T>,
+) -> Result<()> {
+    match m.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(k) => {
+            let (r, c) = (k % m.nrows(), k / m.nrows());
+            Err(KinematicsError::NonFiniteInput {
+                what,
+                index: r,
+                column: Some(c),
+                value: to_f64(m[(r, c)]),
+            })
+        }
+    }
+}
+
+/// Smallest singular value of `a` (for error messages and checks);
+/// NaN if `a` has a non-finite entry: nalgebra's SVD does not terminate (or panics) on those.
 pub(crate) fn sigma_min<T: RealField + Copy>(a: &DMatrix<T>) -> f64 {
+    if a.iter().any(|x| !x.is_finite()) {
+        return f64::NAN;
+    }
     let s = a.clone().svd(false, false).singular_values;
     s.iter().map(|x| to_f64(*x)).fold(f64::INFINITY, f64::min)
 }

@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, RealField, Rotation3, UnitQuaternion, Vector3};
 
 use crate::error::{KinematicsError, Result};
+use crate::linalg::check_finite_slice;
 
 /// A coordinate axis.
 ///
@@ -299,7 +300,13 @@ impl RotationSequence {
         self.rate_matrix(angles) * Vector3::new(rates[0], rates[1], rates[2])
     }
 
-    /// Angle rates from angular velocity (a 3 × 3 linear solve); fails at the singularity.
+    /// Angle rates from angular velocity (a 3 × 3 linear solve); fails at the singularity
+    /// (`|det E(φ)| < tol`).
+    ///
+    /// # Errors
+    /// [`KinematicsError::Singular`] at the singularity; [`KinematicsError::NonFiniteInput`]
+    /// for a NaN or infinite angle or `omega` entry; [`KinematicsError::InvalidArgument`]
+    /// for a NaN or negative `tol`.
     ///
     /// ```
     /// use bahn_kinematics::{Axis, AxesFrame, RotationSequence};
@@ -314,6 +321,14 @@ impl RotationSequence {
         omega: &Vector3<T>,
         tol: f64,
     ) -> Result<[T; 3]> {
+        check_finite_slice("angles", angles)?;
+        check_finite_slice("omega", omega.as_slice())?;
+        if !(tol >= 0.0) {
+            return Err(KinematicsError::InvalidArgument {
+                what: "tol",
+                reason: format!("must be ≥ 0, got {tol}"),
+            });
+        }
         let e = self.rate_matrix(angles);
         let det = e.determinant().abs();
         let t: T = nalgebra::convert(tol);

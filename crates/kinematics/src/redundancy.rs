@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector, RealField};
 
 use crate::error::{KinematicsError, Result};
 use crate::kinematics::{MAX_ORDER, Workspace, c};
-use crate::linalg::{lu_solve, spd_solve};
+use crate::linalg::{check_finite_slice, lu_solve, spd_solve};
 use crate::model::KinematicModel;
 use crate::task::Task;
 use crate::velocity::SINGULAR_THRESHOLD;
@@ -26,6 +26,10 @@ const BINOM: [[f64; 4]; 4] = [
     [1.0, 2.0, 1.0, 0.0],
     [1.0, 3.0, 3.0, 1.0],
 ];
+
+const V_NAMES: [&str; MAX_ORDER] = ["v[0]", "v[1]", "v[2]", "v[3]"];
+const QR_NAMES: [&str; MAX_ORDER] = ["qr[0]", "qr[1]", "qr[2]", "qr[3]"];
+const GAMMA_NAMES: [&str; MAX_ORDER] = ["gamma[0]", "gamma[1]", "gamma[2]", "gamma[3]"];
 
 /// The nullspace basis `A(q)` used by GNA.
 ///
@@ -68,8 +72,11 @@ fn task_jacobians<T: RealField + Copy>(
         .collect()
 }
 
+/// Sizes and finiteness of the derivative levels `v[0..]`; `names[k]` names level k in a
+/// [`KinematicsError::NonFiniteInput`].
 fn check_levels<T: RealField + Copy>(
     what: &'static str,
+    names: &[&'static str; MAX_ORDER],
     v: &[DVector<T>],
     len: usize,
 ) -> Result<()> {
@@ -87,6 +94,9 @@ fn check_levels<T: RealField + Copy>(
                 got: x.len(),
             });
         }
+    }
+    for (k, x) in v.iter().enumerate() {
+        check_finite_slice(names[k], x.as_slice())?;
     }
     Ok(())
 }
@@ -110,7 +120,8 @@ impl KinematicModel {
     /// velocity (`v[0] = V`, up to `v[3] = V⃛`), `qr[k]` the (k+1)-th derivative of the
     /// redundant coordinates (`qr[0] = q̇_r`, …). Returns `[q̇, q̈, …]` (as many levels as
     /// given). An algorithmic singularity of `J_nr` is an error with its smallest singular
-    /// value.
+    /// value; a NaN or infinite entry of `q`, `v[k]` or `qr[k]` is
+    /// [`KinematicsError::NonFiniteInput`] naming it (e.g. `v[1][0]`).
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, Task, Workspace};
@@ -138,8 +149,13 @@ impl KinematicModel {
         self.check_len("q", q.len())?;
         let m = task.dim();
         let n = self.dof();
-        check_levels("task velocity derivatives", v, m)?;
-        check_levels("redundant joint derivatives", qr, redundant.len())?;
+        check_levels("task velocity derivatives", &V_NAMES, v, m)?;
+        check_levels(
+            "redundant joint derivatives",
+            &QR_NAMES,
+            qr,
+            redundant.len(),
+        )?;
         if qr.len() != v.len() {
             return Err(KinematicsError::InvalidArgument {
                 what: "qr",
@@ -158,7 +174,8 @@ impl KinematicModel {
     }
 
     /// GNA at velocity … jounce level: `q̇ = J⁺V + A(q)γ` and its time derivatives, with the
-    /// nullspace weights `gamma[k] = γ⁽ᵏ⁾`. Returns `[q̇, q̈, …]`.
+    /// nullspace weights `gamma[k] = γ⁽ᵏ⁾`. Returns `[q̇, q̈, …]`. A NaN or infinite entry of
+    /// `q`, `v[k]` or `gamma[k]` is [`KinematicsError::NonFiniteInput`] naming it.
     ///
     /// ```
     /// use bahn_kinematics::{ChainBuilder, NullspaceBasis, Task, Workspace};
@@ -204,8 +221,8 @@ impl KinematicModel {
                 ),
             });
         }
-        check_levels("task velocity derivatives", v, m)?;
-        check_levels("nullspace weights", gamma, r)?;
+        check_levels("task velocity derivatives", &V_NAMES, v, m)?;
+        check_levels("nullspace weights", &GAMMA_NAMES, gamma, r)?;
         if gamma.len() != v.len() {
             return Err(KinematicsError::InvalidArgument {
                 what: "gamma",

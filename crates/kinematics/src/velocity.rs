@@ -1,11 +1,18 @@
 //! Velocity-level inverse kinematics (thesis 3.5.2–3.5.4) on a task Jacobian `J` (m × n) and a
 //! desired task velocity `V` (m). Only linear solves are used, never explicit inverses of J;
 //! singular systems give [`KinematicsError::Singular`] with the smallest singular value.
+//!
+//! Every function checks its input: a matrix or vector of the wrong size is
+//! [`KinematicsError::DimensionMismatch`], a NaN or infinite entry of `J`, `V` or another
+//! vector [`KinematicsError::NonFiniteInput`] (matrix entries by row and column), a NaN or
+//! infinite scalar (damping, gain, step) [`KinematicsError::InvalidArgument`].
 
 use nalgebra::{DMatrix, DVector, RealField};
 
 use crate::error::{KinematicsError, Result};
-use crate::linalg::{lu_solve, lu_solve_vec, spd_solve_vec};
+use crate::linalg::{
+    check_finite_matrix, check_finite_slice, lu_solve, lu_solve_vec, spd_solve_vec, to_f64,
+};
 
 /// Relative pivot threshold for singularity detection: a Gram matrix such as `J Jᵀ` is
 /// singular when its smallest Cholesky pivot is below this times the largest (at least 1),
@@ -17,12 +24,25 @@ use crate::linalg::{lu_solve, lu_solve_vec, spd_solve_vec};
 /// ```
 pub const SINGULAR_THRESHOLD: f64 = 1e-10;
 
+/// Sizes of `J` and `V`, and finiteness of both.
 fn check_dims<T: RealField + Copy>(j: &DMatrix<T>, v: &DVector<T>) -> Result<()> {
     if v.len() != j.nrows() {
         return Err(KinematicsError::DimensionMismatch {
             what: "task velocity",
             expected: j.nrows(),
             got: v.len(),
+        });
+    }
+    check_finite_matrix("J", j)?;
+    check_finite_slice("task velocity", v.as_slice())
+}
+
+/// `InvalidArgument` for a NaN or infinite scalar parameter.
+fn check_scalar<T: RealField + Copy>(what: &'static str, x: T) -> Result<()> {
+    if !x.is_finite() {
+        return Err(KinematicsError::InvalidArgument {
+            what,
+            reason: format!("{} is not finite", to_f64(x)),
         });
     }
     Ok(())
@@ -44,6 +64,7 @@ pub fn damped_least_squares<T: RealField + Copy>(
     alpha: T,
 ) -> Result<DVector<T>> {
     check_dims(j, v)?;
+    check_scalar("alpha", alpha)?;
     if !(alpha >= T::zero()) {
         return Err(KinematicsError::InvalidArgument {
             what: "alpha",
@@ -57,7 +78,8 @@ pub fn damped_least_squares<T: RealField + Copy>(
 
 /// Weighted pseudo-inverse solution (3.5.15): `q̇ = W⁻¹Jᵀ (J W⁻¹ Jᵀ)⁻¹ V` with a diagonal weight
 /// `W = diag(w)`, w > 0 (minimizes q̇ᵀWq̇ subject to J q̇ = V). `w = 1` gives the Moore–Penrose
-/// solution.
+/// solution; an infinite weight holds its joint still (`W⁻¹ = 0` there), a NaN weight is an
+/// error.
 ///
 /// ```
 /// use nalgebra::{dmatrix, dvector};
@@ -122,7 +144,15 @@ pub fn clik<T: RealField + Copy>(
     gain: T,
 ) -> Result<DVector<T>> {
     check_dims(j, v)?;
-    check_dims(j, e)?;
+    if e.len() != j.nrows() {
+        return Err(KinematicsError::DimensionMismatch {
+            what: "task error",
+            expected: j.nrows(),
+            got: e.len(),
+        });
+    }
+    check_finite_slice("task error", e.as_slice())?;
+    check_scalar("gain", gain)?;
     pseudo_inverse(j, &(v + e * gain))
 }
 
@@ -150,6 +180,8 @@ pub fn extended_jacobian<T: RealField + Copy>(
             got: g.nrows(),
         });
     }
+    check_finite_matrix("G", g)?;
+    check_finite_slice("extra right-hand side", rhs.as_slice())?;
     let mut a = DMatrix::zeros(n, n);
     a.rows_mut(0, j.nrows()).copy_from(j);
     a.rows_mut(j.nrows(), g.nrows()).copy_from(g);
@@ -181,6 +213,8 @@ pub fn projected_gradient<T: RealField + Copy>(
             got: grad.len(),
         });
     }
+    check_finite_slice("gradient", grad.as_slice())?;
+    check_scalar("k", k)?;
     let m = j * j.transpose();
     // J⁺(V − J k∇H) + k∇H
     let g = grad * k;
@@ -244,6 +278,7 @@ pub fn jsd<T: RealField + Copy>(
             got: qd_r.len(),
         });
     }
+    check_finite_slice("q̇_r", qd_r.as_slice())?;
     let rhs = v - &jr * qd_r;
     let x = lu_solve_vec("J_nr", &jnr, &rhs, SINGULAR_THRESHOLD)?;
     let mut qd = DVector::zeros(j.ncols());
@@ -259,13 +294,25 @@ pub fn jsd<T: RealField + Copy>(
 /// All choices of `r = n − m` redundant joints whose `J_nr` is regular (smallest singular value
 /// ≥ `tol`): the admissible JSD decompositions at this configuration (thesis Example 3.13).
 ///
+/// # Errors
+/// [`KinematicsError::NonFiniteInput`] for a NaN or infinite entry of `J`;
+/// [`KinematicsError::InvalidArgument`] for a NaN or negative `tol`.
+///
 /// ```
 /// use nalgebra::dmatrix;
 /// let j = dmatrix![1.0f64, 0.0, 1.0; 0.0, 0.0, 1.0];
-/// let sets = bahn_kinematics::velocity::jsd_regular_sets(&j, 1e-9);
+/// let sets = bahn_kinematics::velocity::jsd_regular_sets(&j, 1e-9)?;
 /// assert_eq!(sets, vec![vec![1]]); // column 1 is zero: it must be the redundant one
+/// # Ok::<(), bahn_kinematics::KinematicsError>(())
 /// ```
-pub fn jsd_regular_sets<T: RealField + Copy>(j: &DMatrix<T>, tol: f64) -> Vec<Vec<usize>> {
+pub fn jsd_regular_sets<T: RealField + Copy>(j: &DMatrix<T>, tol: f64) -> Result<Vec<Vec<usize>>> {
+    check_finite_matrix("J", j)?;
+    if !(tol >= 0.0) {
+        return Err(KinematicsError::InvalidArgument {
+            what: "tol",
+            reason: format!("must be ≥ 0, got {tol}"),
+        });
+    }
     let n = j.ncols();
     let r = n.saturating_sub(j.nrows());
     let mut out = Vec::new();
@@ -280,7 +327,7 @@ pub fn jsd_regular_sets<T: RealField + Copy>(j: &DMatrix<T>, tol: f64) -> Vec<Ve
         let mut i = r;
         loop {
             if i == 0 {
-                return out;
+                return Ok(out);
             }
             i -= 1;
             if comb[i] < n - r + i {
@@ -292,7 +339,7 @@ pub fn jsd_regular_sets<T: RealField + Copy>(j: &DMatrix<T>, tol: f64) -> Vec<Ve
             }
         }
         if r == 0 {
-            return out;
+            return Ok(out);
         }
     }
 }
@@ -321,6 +368,8 @@ pub fn reduced_gradient<T: RealField + Copy>(
             got: grad.len(),
         });
     }
+    check_finite_slice("gradient", grad.as_slice())?;
+    check_scalar("k", k)?;
     let (nr, jnr, jr) = split(j, redundant)?;
     let x = lu_solve("J_nr", &jnr, &jr, SINGULAR_THRESHOLD)?; // J_nr⁻¹ J_r
     let g_nr = DVector::from_fn(nr.len(), |a, _| grad[nr[a]]);
@@ -333,7 +382,9 @@ pub fn reduced_gradient<T: RealField + Copy>(
 /// joint-limit mid-range) and its gradient; joints without finite limits contribute nothing.
 ///
 /// # Errors
-/// [`KinematicsError::DimensionMismatch`] when `lower` or `upper` is not as long as `q`.
+/// [`KinematicsError::DimensionMismatch`] when `lower` or `upper` is not as long as `q`;
+/// [`KinematicsError::NonFiniteInput`] for a NaN or infinite entry of `q` or a NaN limit
+/// (infinite limits mean "no limit").
 ///
 /// ```
 /// let (h, g) = bahn_kinematics::velocity::joint_limit_index(&[0.5], &[-1.0], &[1.0])?;
@@ -347,6 +398,17 @@ pub fn joint_limit_index(q: &[f64], lower: &[f64], upper: &[f64]) -> Result<(f64
                 what,
                 expected: q.len(),
                 got: x.len(),
+            });
+        }
+    }
+    check_finite_slice("q", q)?;
+    for (what, x) in [("lower", lower), ("upper", upper)] {
+        if let Some(index) = x.iter().position(|v| v.is_nan()) {
+            return Err(KinematicsError::NonFiniteInput {
+                what,
+                index,
+                column: None,
+                value: x[index],
             });
         }
     }

@@ -186,14 +186,17 @@ fn example_3_13_jsd_algorithmic_singularities() {
     let q = [0.4, 0.8, 0.0, -0.6];
     m.forward_kinematics(&mut ws, &q).unwrap();
     let j = Task::PlanarPose.jacobian(&ws.tip_pose(), ws.jacobian());
-    assert_eq!(jsd_regular_sets(&j, 1e-9), vec![vec![1], vec![2], vec![3]]);
+    assert_eq!(
+        jsd_regular_sets(&j, 1e-9).unwrap(),
+        vec![vec![1], vec![2], vec![3]]
+    );
     // (b) Folded: l1 = l2 = l3, q2 = q3 = 2π/3 puts joint 4 over joint 1; then columns 1 and 4
     // coincide and only q_r = q1 or q_r = q4 leave a regular J_nr (the thesis' statement).
     let third = 2.0 * std::f64::consts::FRAC_PI_3;
     let q = [0.4, third, third, -0.6];
     m.forward_kinematics(&mut ws, &q).unwrap();
     let j = Task::PlanarPose.jacobian(&ws.tip_pose(), ws.jacobian());
-    assert_eq!(jsd_regular_sets(&j, 1e-9), vec![vec![0], vec![3]]);
+    assert_eq!(jsd_regular_sets(&j, 1e-9).unwrap(), vec![vec![0], vec![3]]);
     // JSD with q_r = q2 there reports the singularity with its smallest singular value.
     let e = jsd(&j, &DVector::zeros(3), &[1], &DVector::zeros(1)).unwrap_err();
     match e {
@@ -209,7 +212,7 @@ fn example_3_13_jsd_algorithmic_singularities() {
     m.forward_kinematics(&mut ws, &[0.4, 0.8, 0.5, -0.6])
         .unwrap();
     let j = Task::PlanarPose.jacobian(&ws.tip_pose(), ws.jacobian());
-    assert_eq!(jsd_regular_sets(&j, 1e-9).len(), 4);
+    assert_eq!(jsd_regular_sets(&j, 1e-9).unwrap().len(), 4);
 }
 
 #[test]
