@@ -9,115 +9,9 @@ use bahn_nlp::sensitivity::{
 };
 use bahn_nlp::{Settings, SolveResult, Solver};
 
-/// `min Σᵢ qᵢ (wᵢ − tᵢ − eᵢ p₀)²` s.t. `gl ≤ A w + b p₀ ≤ gu` (one parameter, no bounds).
-#[derive(Clone)]
-struct Lq {
-    q: Vec<f64>,
-    t: Vec<f64>,
-    e: Vec<f64>,
-    a: Vec<Vec<f64>>,
-    b: Vec<f64>,
-    gl: Vec<f64>,
-    gu: Vec<f64>,
-}
-
-impl Problem for Lq {
-    fn num_variables(&self) -> usize {
-        self.q.len()
-    }
-    fn num_constraints(&self) -> usize {
-        self.a.len()
-    }
-    fn num_parameters(&self) -> usize {
-        1
-    }
-    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
-        wl.fill(f64::NEG_INFINITY);
-        wu.fill(f64::INFINITY);
-        gl.copy_from_slice(&self.gl);
-        gu.copy_from_slice(&self.gu);
-    }
-    fn initial_point(&self, w: &mut [f64]) {
-        w.fill(0.0);
-    }
-    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
-        (0..w.len())
-            .map(|i| self.q[i] * (w[i] - self.t[i] - self.e[i] * p[0]).powi(2))
-            .sum()
-    }
-    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        for i in 0..w.len() {
-            g[i] = 2.0 * self.q[i] * (w[i] - self.t[i] - self.e[i] * p[0]);
-        }
-    }
-    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        for (r, row) in self.a.iter().enumerate() {
-            g[r] = row.iter().zip(w).map(|(a, x)| a * x).sum::<f64>() + self.b[r] * p[0];
-        }
-    }
-    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.a.len())
-            .flat_map(|r| (0..self.q.len()).map(move |c| (r, c)))
-            .collect()
-    }
-    fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
-        let n = self.q.len();
-        for (r, row) in self.a.iter().enumerate() {
-            v[r * n..(r + 1) * n].copy_from_slice(row);
-        }
-    }
-    fn hessian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.q.len()).map(|i| (i, i)).collect()
-    }
-    fn hessian_values(&self, _w: &[f64], _p: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
-        for i in 0..self.q.len() {
-            v[i] = 2.0 * s * self.q[i];
-        }
-    }
-    fn objective_parameter_gradient(
-        &self,
-        w: &[f64],
-        p: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), bahn_nlp::NlpError> {
-        out[0] = (0..w.len())
-            .map(|i| -2.0 * self.q[i] * self.e[i] * (w[i] - self.t[i] - self.e[i] * p[0]))
-            .sum();
-        Ok(())
-    }
-    fn constraint_parameter_jacobian_structure(
-        &self,
-    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
-        Ok((0..self.a.len()).map(|r| (r, 0)).collect())
-    }
-    fn constraint_parameter_jacobian_values(
-        &self,
-        _w: &[f64],
-        _p: &[f64],
-        v: &mut [f64],
-    ) -> Result<(), bahn_nlp::NlpError> {
-        v.copy_from_slice(&self.b);
-        Ok(())
-    }
-    fn lagrangian_mixed_hessian_structure(
-        &self,
-    ) -> Result<Vec<(usize, usize)>, bahn_nlp::NlpError> {
-        Ok((0..self.q.len()).map(|i| (i, 0)).collect())
-    }
-    fn lagrangian_mixed_hessian_values(
-        &self,
-        _w: &[f64],
-        _p: &[f64],
-        s: f64,
-        _l: &[f64],
-        v: &mut [f64],
-    ) -> Result<(), bahn_nlp::NlpError> {
-        for i in 0..self.q.len() {
-            v[i] = -2.0 * s * self.q[i] * self.e[i];
-        }
-        Ok(())
-    }
-}
+#[path = "common/lq.rs"]
+mod lq;
+use lq::Lq;
 
 fn exact<P: Problem>(problem: &P, p: &[f64]) -> SolveResult {
     let mut s = Solver::new(
@@ -146,6 +40,8 @@ fn tiny_equality_row() -> Lq {
         b: vec![-1e-5],
         gl: vec![0.0],
         gu: vec![0.0],
+        wl: vec![f64::NEG_INFINITY; 2],
+        wu: vec![f64::INFINITY; 2],
     }
 }
 
