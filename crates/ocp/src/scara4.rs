@@ -185,6 +185,7 @@ pub fn spec(model: DynamicModel, dx: f64, variant: Variant) -> Result<SplineSpec
         objective,
         parameters: vec![dx, DETECTION_LINE],
         extra_check_points: Vec::new(),
+        path_back_off: 0.0,
     })
 }
 

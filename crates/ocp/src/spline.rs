@@ -567,6 +567,13 @@ pub struct SplineSpec {
     /// Extra check points `τ ∈ [0, 1]` on top of the uniform ones (added by refinement);
     /// each at an instant of its own (no two check points within 1e-12).
     pub extra_check_points: Vec<f64>,
+    /// Relative back-off of the path rows' inequality bounds at every check point (default
+    /// 0; set by refinement, [`crate::RefineSettings::back_off`]): an upper bound `b` becomes
+    /// `b − δ s`, a lower one `b + δ s`, with `s = L` for a symmetric limit `±L` and
+    /// `s = max(1, |b|)` otherwise (the verifier's relative scale), so that a row's bulges
+    /// between check points up to `δ` stay within the true limit. Equality rows keep theirs.
+    /// The verifier always checks the true limits.
+    pub path_back_off: f64,
 }
 
 impl SplineSpec {
@@ -598,8 +605,31 @@ impl SplineSpec {
             objective: Objective::minimum_time(),
             parameters: Vec::new(),
             extra_check_points: Vec::new(),
+            path_back_off: 0.0,
         }
     }
+}
+
+/// The bounds `(lo, hi)` of a path row backed off by `delta` (relative, on the verifier's
+/// scale, see [`SplineSpec::path_back_off`]); equality rows, and rows whose bounds would
+/// cross, keep theirs.
+fn backed_off(lo: f64, hi: f64, delta: f64) -> (f64, f64) {
+    if !(delta > 0.0) || !(lo < hi) {
+        return (lo, hi);
+    }
+    let symmetric = lo == -hi && hi.is_finite();
+    let scale = |b: f64| if symmetric { b.abs() } else { b.abs().max(1.0) };
+    let hi2 = if hi.is_finite() {
+        hi - delta * scale(hi)
+    } else {
+        hi
+    };
+    let lo2 = if lo.is_finite() {
+        lo + delta * scale(lo)
+    } else {
+        lo
+    };
+    if lo2 < hi2 { (lo2, hi2) } else { (lo, hi) }
 }
 
 /// One evaluation site: a `τ` with its terms, basis weights, local variables and the places
@@ -956,6 +986,13 @@ impl SplineProblem {
                 }
             }
         }
+        if !(0.0..0.1).contains(&spec.path_back_off) {
+            return Err(OcpError::InvalidValue {
+                what: "path_back_off (relative, in [0, 0.1))",
+                index: 0,
+                value: spec.path_back_off,
+            });
+        }
         let nch = spec.grid.n_check_points;
         for (i, &t) in spec.extra_check_points.iter().enumerate() {
             if !(0.0..=1.0).contains(&t) {
@@ -1255,8 +1292,9 @@ impl SplineProblem {
             for rows in path_rows.iter_mut() {
                 for r in 0..m {
                     rows.push(n_rows + r);
-                    row_lower.push(c.lower[r]);
-                    row_upper.push(c.upper[r]);
+                    let (lo, hi) = backed_off(c.lower[r], c.upper[r], spec.path_back_off);
+                    row_lower.push(lo);
+                    row_upper.push(hi);
                 }
                 n_rows += m;
             }

@@ -100,5 +100,6 @@ pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> 
         objective: Objective::minimum_time(),
         parameters: Vec::new(),
         extra_check_points: Vec::new(),
+        path_back_off: 0.0,
     })
 }

@@ -88,6 +88,7 @@ fn everything(degree: usize, duration: Duration, start: Boundary) -> SplineSpec 
         },
         parameters: vec![0.8, -0.25],
         extra_check_points: vec![0.33, 0.71],
+        path_back_off: 0.0,
         model,
     }
 }

@@ -149,6 +149,58 @@ fn bad_input_is_rejected_with_the_value() {
         bad(SplineSpec { extra_check_points: vec![1.5], ..SplineSpec::new(scara()) }),
         OcpError::InvalidValue { value, .. } if value == 1.5
     ));
+    assert!(matches!(
+        bad(SplineSpec { path_back_off: -1e-6, ..SplineSpec::new(scara()) }),
+        OcpError::InvalidValue { value, .. } if value == -1e-6
+    ));
+}
+
+/// `path_back_off` tightens the path rows' inequality bounds on the verifier's relative scale
+/// (a symmetric limit by `δ L`, a general bound by `δ max(1, |b|)`) and keeps equality rows.
+#[test]
+fn path_back_off_tightens_inequality_path_rows_only() {
+    let delta = 1e-3;
+    let path = vec![
+        PointConstraint::new(PointTerm::JointVelocity, vec![-2.0; 4], vec![2.0; 4]),
+        PointConstraint::new(
+            PointTerm::JointVelocity,
+            vec![-f64::INFINITY; 4],
+            vec![0.5; 4],
+        ),
+        PointConstraint::new(PointTerm::JointVelocity, vec![0.0; 4], vec![0.0; 4]),
+    ];
+    let bounds = |back_off: f64| {
+        let spec = SplineSpec {
+            path: path.clone(),
+            path_back_off: back_off,
+            ..SplineSpec::new(scara())
+        };
+        let p = SplineProblem::new(spec).unwrap();
+        let (mut wl, mut wu) = (vec![0.0; p.num_variables()], vec![0.0; p.num_variables()]);
+        let (mut gl, mut gu) = (
+            vec![0.0; p.num_constraints()],
+            vec![0.0; p.num_constraints()],
+        );
+        p.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+        (gl, gu)
+    };
+    let (gl0, gu0) = bounds(0.0);
+    let (gl, gu) = bounds(delta);
+    let mut seen = [false; 3];
+    for k in 0..gl0.len() {
+        let (lo, hi) = (gl0[k], gu0[k]);
+        if lo == -2.0 && hi == 2.0 {
+            assert_eq!((gl[k], gu[k]), (-2.0 * (1.0 - delta), 2.0 * (1.0 - delta)));
+            seen[0] = true;
+        } else if hi == 0.5 {
+            assert_eq!((gl[k], gu[k]), (lo, 0.5 - delta));
+            seen[1] = true;
+        } else if lo == 0.0 && hi == 0.0 {
+            assert_eq!((gl[k], gu[k]), (0.0, 0.0));
+            seen[2] = true;
+        }
+    }
+    assert_eq!(seen, [true; 3]);
 }
 
 /// An infeasible task is reported as a failed solve and never verified as admissible.
