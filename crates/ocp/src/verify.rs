@@ -137,11 +137,13 @@ impl Tracker {
 
 /// Path-constraint violation profiles on the verifier's instants: `path[c][k]` = the largest
 /// relative violation of path constraint `c` at instant `taus[k]` (the uniform grid and the
-/// knots, increasing); `peaks`: the maxima located between instants, `(τ, violation)`.
+/// knots, increasing); `peaks`: the maxima located between instants, `(τ, violation,
+/// curvature)` (the curvature `−e''(τ) ≥ 0` of the relative violation, per τ², estimated by a
+/// central difference over a quarter grid step).
 struct Profiles {
     taus: Vec<f64>,
     path: Vec<Vec<f64>>,
-    peaks: Vec<(f64, f64)>,
+    peaks: Vec<(f64, f64, f64)>,
     /// Per instant: a knot.
     knots: Vec<bool>,
 }
@@ -150,6 +152,9 @@ struct Profiles {
 /// within this (relative) of its limit: torque maxima sit at the knots' corners, and the
 /// next solve moves a maximum from a pinned knot to its neighbours.
 const KNOT_MARGIN: f64 = 0.01;
+
+/// The check points around a sharp peak are at most this much denser than half a grid step.
+const LATTICE_MAX_REFINE: f64 = 8.0;
 
 /// Golden-section steps of the search for a maximum between two grid instants (the bracket
 /// of two grid spacings shrinks to 0.618³⁰ ≈ 5e-7 of it).
@@ -345,7 +350,11 @@ fn evaluate(
                 let (tau_peak, e_peak) = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
                 if e_peak > ek || e_peak.is_nan() {
                     trackers[n_kin + c].update(e_peak, tau_peak * t_dur, r);
-                    profiles.peaks.push((tau_peak, e_peak));
+                    let d = 0.25 / (settings.grid_points - 1) as f64;
+                    let fm = at((tau_peak - d).max(0.0), c, r)?;
+                    let fp = at((tau_peak + d).min(1.0), c, r)?;
+                    let curvature = ((2.0 * e_peak - fm - fp) / (d * d)).max(0.0);
+                    profiles.peaks.push((tau_peak, e_peak, curvature));
                 }
             }
         }
@@ -442,6 +451,12 @@ pub struct RefineSettings {
     /// before the zero-pivot fix of the same session, 659 refinement iterations against 825
     /// at 1e-7, 1146 at 1e-6 and 1381 at 1e-5; 663 with it).
     pub warm_mu: f64,
+    /// Relative back-off of the path rows' bounds once a spline plan is refined
+    /// ([`SplineSpec::path_back_off`], default 1e-5; 0 imposes the true limits): a saturated
+    /// row bulges between its check points, and each re-solve moves the largest bulge
+    /// elsewhere; backed off, bulges up to this size stay within the true limit (the
+    /// objective pays about as much, relative). The verifier checks the true limits.
+    pub back_off: f64,
     /// State-space plans ([`crate::refine_admissible_state_space`]): at most this many RK4
     /// steps per multiple-shooting interval (default 128).
     pub max_substeps: usize,
@@ -457,6 +472,7 @@ impl Default for RefineSettings {
             max_rounds: 12,
             solver: Settings::default(),
             warm_mu: 1e-8,
+            back_off: 1e-5,
             max_substeps: 128,
             max_intervals: 3200,
         }
@@ -474,6 +490,9 @@ impl RefineSettings {
         };
         if !(self.warm_mu > 0.0 && self.warm_mu.is_finite()) {
             return bad("warm_mu", self.warm_mu, "must be positive and finite");
+        }
+        if !(0.0..0.1).contains(&self.back_off) {
+            return bad("back_off", self.back_off, "must be in [0, 0.1)");
         }
         if self.max_substeps == 0 {
             return bad("max_substeps", 0.0, "must be ≥ 1");
@@ -712,7 +731,10 @@ pub fn solve_admissible(
 
 /// Verifies a solution of `problem` and refines it until it is admissible on the verifier's
 /// grid: while a path limit is exceeded between check points, adds check points at the
-/// violated arcs' maxima, ends and every fourth grid instant between, and re-solves warm
+/// violated arcs' maxima, ends and every fourth grid instant between, around the located
+/// maxima (as dense as their curvature asks for bulges within [`RefineSettings::back_off`]),
+/// backs the path rows' bounds off by that much ([`SplineSpec::path_back_off`]; the verifier
+/// checks the true limits, the objective pays about as much), and re-solves warm
 /// from the previous primal-dual solution (barrier [`RefineSettings::warm_mu`]), its
 /// multipliers carried to the old rows (new rows start at 0). Use it on a plan you have
 /// already solved: handing its variables to [`solve_admissible`] as a start would solve it
@@ -766,8 +788,8 @@ impl Refinable for SplineProblem {
             let peaks = profiles
                 .peaks
                 .iter()
-                .filter(|&&(_, e)| !(e <= settings.verify.tolerance))
-                .flat_map(|&(tau, _)| [tau, tau - h, tau + h])
+                .filter(|&&(_, e, _)| !(e <= settings.verify.tolerance))
+                .flat_map(|&(tau, _, _)| [tau, tau - h, tau + h])
                 .filter(|&tau| tau > 0.0 && tau < 1.0);
             for prof in &profiles.path {
                 let near_knots = (0..prof.len())
@@ -785,6 +807,33 @@ impl Refinable for SplineProblem {
                         .any(|&c: &f64| (c - tau).abs() < 1e-12);
                     if !known {
                         added.push(tau);
+                    }
+                }
+            }
+            // Around a sharp peak, check points as dense as its curvature asks: a row that is
+            // saturated there bulges between its check points by about κ s²/8 (spacing s),
+            // and each re-solve slides the peak into the widest gap; at s = √(8 δ/κ) the
+            // bulges stay within the back-off δ.
+            let delta = settings.back_off.max(settings.verify.tolerance);
+            for &(tau, e, kappa) in &profiles.peaks {
+                if e <= settings.verify.tolerance || !(kappa > 0.0) {
+                    continue;
+                }
+                let s = (8.0 * delta / kappa).sqrt().max(h / LATTICE_MAX_REFINE);
+                if s >= h {
+                    continue;
+                }
+                let n = (2.0 * h / s).floor() as usize;
+                for j in 1..=n {
+                    for t in [tau - j as f64 * s, tau + j as f64 * s] {
+                        let near = self
+                            .check_points()
+                            .iter()
+                            .chain(&added)
+                            .any(|&c: &f64| (c - t).abs() < 0.25 * s);
+                        if t > 0.0 && t < 1.0 && !near {
+                            added.push(t);
+                        }
                     }
                 }
             }
@@ -841,6 +890,7 @@ impl Refinable for SplineProblem {
         let mut spec = self.spec().clone();
         let old_nch = self.check_points().len();
         spec.extra_check_points.extend_from_slice(added);
+        spec.path_back_off = spec.path_back_off.max(settings.back_off);
         let next = SplineProblem::new(spec)?;
         let lambda = map_multipliers(self, &next, &result.lambda, old_nch);
         let warm = WarmStart {
