@@ -58,15 +58,6 @@ fn same_data(reference: &serde_json::Value, key: &str, expected: &[f64]) -> Resu
 /// minimum energy at CasADi's 1.5 T_min; the raw optimum against CasADi (T within 1e-4 s, the
 /// spread of local optima the specification states; J_E within 1e-6 relative), then the
 /// refined plan, which must be verified admissible (violation ≤ 1e-6 on 1000 points).
-/// Refined SCARA4 plans known not to reach the verifier's tolerance (1e-6) within the
-/// default 12 rounds, with the largest violation their rows accept instead. Minimum time at
-/// Δx = 0.75 m: on saturated motor-torque arcs each re-solve moves the largest bulge between
-/// check points elsewhere; it stalls at 1e-5 … 3e-4 (relative), needs 22 rounds with twice
-/// the check points per round. The plan is reported not admissible (its row's details say
-/// so); this tolerance keeps the gap visible without failing the suite on it.
-const STALLED_REFINEMENT: &[(&str, f64)] = &[("torque", 0.75)];
-const STALLED_TOLERANCE: f64 = 1e-3;
-
 pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
     let reference = reference("scara4_casadi.json")?;
     let cases = reference["cases"].as_array().ok_or("no cases")?;
@@ -160,11 +151,7 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
             let (raw_iterations, raw_time) = (r.iterations, r.timings.total.as_secs_f64());
             let plan = refine_admissible(p, r, &RefineSettings::default()).map_err(err)?;
             let worst = plan.report.worst().map_or(f64::INFINITY, |v| v.worst);
-            // The one known gap: see STALLED_REFINEMENT.
-            let stalled = STALLED_REFINEMENT
-                .iter()
-                .any(|&(k, x)| k == key && (x - dx).abs() < 1e-9);
-            let counted = plan.is_admissible() || (stalled && worst <= STALLED_TOLERANCE);
+            let counted = plan.is_admissible();
             // ... and barely worse: closing the torque overshoot between the check points
             // (≤ 4.7 %, spec) costs at most 4.9e-4 (T) and 9.7e-4 (J_E) relative against CasADi;
             // 5e-3 rejects a refinement that gives the optimum away.
@@ -195,10 +182,10 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
                     "verifier violation (rel.) of the refined plan",
                     if counted { worst.max(0.0) } else { f64::NAN },
                     0.0,
-                    if stalled { STALLED_TOLERANCE } else { 1e-6 },
+                    1e-6,
                 )
                 .with_details(json!({
-                    "admissible": plan.is_admissible(), "known_stalled_refinement": stalled,
+                    "admissible": plan.is_admissible(),
                     "objective": plan.result.objective, "raw_objective": raw_objective,
                     "raw_worst_violation": report.worst().map(|v| v.worst),
                     "rounds": plan.rounds, "check_points": plan.problem.check_points().len(),
