@@ -164,6 +164,17 @@ const PEAK_SEARCH_STEPS: usize = 30;
 /// precisely between its neighbours; farther ones cannot reach the limit between them.
 const PEAK_SEARCH_MARGIN: f64 = 0.05;
 
+/// `z = (q, q', q'', T)`, the spline point of the physical sample at duration `t_dur`.
+fn spline_point(sample: &crate::trajectory::TrajectorySample, t_dur: f64, z: &mut [f64]) {
+    let n = sample.position.len();
+    for i in 0..n {
+        z[i] = sample.position[i];
+        z[n + i] = sample.velocity[i] * t_dur;
+        z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
+    }
+    z[3 * n] = t_dur;
+}
+
 /// The verifier's instants: `grid_points` uniform ones and the spline's interior knots (where
 /// the highest derivative jumps and torques have corners, so that their maxima can sit there),
 /// increasing, with a flag for the knots.
@@ -281,13 +292,7 @@ fn evaluate(
             }
             ti += 1;
         }
-        // z = (q, q', q'', T) from the physical sample.
-        for i in 0..n {
-            z[i] = sample.position[i];
-            z[n + i] = sample.velocity[i] * t_dur;
-            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
-        }
-        z[3 * n] = t_dur;
+        spline_point(&sample, t_dur, &mut z);
         for (c, con) in spec.path.iter().enumerate() {
             let m = con.term.num_outputs(n);
             problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
@@ -306,12 +311,7 @@ fn evaluate(
     // a golden-section search locates it.
     let mut at = |tau: f64, c: usize, r: usize| -> Result<f64> {
         traj.sample_into(tau * t_dur, &mut ws, &mut buf, &mut sample)?;
-        for i in 0..n {
-            z[i] = sample.position[i];
-            z[n + i] = sample.velocity[i] * t_dur;
-            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
-        }
-        z[3 * n] = t_dur;
+        spline_point(&sample, t_dur, &mut z);
         let con = &spec.path[c];
         let m = con.term.num_outputs(n);
         problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
@@ -369,12 +369,7 @@ fn evaluate(
         }
         let t = tau * t_dur;
         traj.sample_into(t, &mut ws, &mut buf, &mut sample)?;
-        for i in 0..n {
-            z[i] = sample.position[i];
-            z[n + i] = sample.velocity[i] * t_dur;
-            z[2 * n + i] = sample.acceleration[i] * t_dur * t_dur;
-        }
-        z[3 * n] = t_dur;
+        spline_point(&sample, t_dur, &mut z);
         for con in list.iter() {
             let m = con.term.num_outputs(n);
             problem.point_values(&z, tau, std::slice::from_ref(&con.term), &mut out[..m])?;
