@@ -713,6 +713,112 @@ impl Approximation {
     }
 }
 
+impl Approximation {
+    /// This approximation as the result of a solve of `problem` at `p` (the `p_pert` it was
+    /// computed for), for code that continues from a solve: a warm start
+    /// ([`WarmStart::from_result`](crate::WarmStart::from_result)), or bahn-ocp's
+    /// refinement, which adds check points and re-solves warm from the multipliers instead
+    /// of solving the perturbed problem again. `Some` only for a certified KKT point: a
+    /// success ([`Approximation::is_success`]) of an iterative scheme or the exact fallback
+    /// ([`ApproximationStatus::Converged`]); its status is then
+    /// [`SolveStatus::Solved`](crate::SolveStatus::Solved). `None` for an estimate (first
+    /// order, directional, QP: admissible, but not stationary to a tolerance) or a failure —
+    /// solve from the estimate's point instead. The residuals are the certificate's: primal
+    /// infeasibility `max_violation`, dual infeasibility `stationarity`, and the largest
+    /// slack × multiplier product over the bounded rows and variables (`kkt_error` the
+    /// largest of the three); `mu` is 0 (complementarity holds exactly on the active set),
+    /// the timings are zero, and the objective is evaluated.
+    ///
+    /// ```
+    /// # include!("sensitivity/doc_thesis.rs");
+    /// # fn main() {
+    /// use bahn_nlp::{SolveStatus, WarmStart};
+    /// let (t, mut solver, mut s) = nominal();
+    /// let mut a = s.new_approximation();
+    /// s.iterative_plus(&t, &[2.5], &mut a).unwrap();
+    /// let r = a.to_solve_result(&t, &[2.5]).unwrap();
+    /// assert_eq!(r.status, SolveStatus::Solved);
+    /// assert!((r.objective - 13.25).abs() < 1e-9); // (2.5 + 1)² + (1 − 2)²
+    /// // a solve warm-started from it at p = 2.5 has nothing left to do
+    /// solver.set_parameters(&[2.5]).unwrap();
+    /// let again = solver.solve_warm(&t, &WarmStart::from_result(&r, Some(1e-9))).unwrap();
+    /// assert!(again.status.is_success() && (again.w[1] - 1.0).abs() < 1e-7);
+    /// // the first-order estimate is no KKT point there
+    /// s.first_order(&t, &[2.5], &mut a).unwrap();
+    /// assert!(a.to_solve_result(&t, &[2.5]).is_none());
+    /// # }
+    /// ```
+    pub fn to_solve_result<P: Problem + ?Sized>(
+        &self,
+        problem: &P,
+        p: &[f64],
+    ) -> Option<SolveResult> {
+        let (n, m) = (problem.num_variables(), problem.num_constraints());
+        let sizes_ok = self.w.len() == n
+            && self.lambda.len() == m
+            && self.z_lower.len() == n
+            && self.z_upper.len() == n
+            && self.constraint_values.len() == m
+            && p.len() == problem.num_parameters();
+        if !(sizes_ok && self.is_success() && self.status == ApproximationStatus::Converged) {
+            return None;
+        }
+        let objective = problem.objective(&self.w, p);
+        if !objective.is_finite() {
+            return None;
+        }
+        let (mut wl, mut wu, mut gl, mut gu) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; m], vec![0.0; m]);
+        problem.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+        // |slack · multiplier| of every finite bound (a constraint row's multiplier by its side)
+        let product = |slack: f64, mult: f64| {
+            if slack.is_finite() {
+                (slack * mult).abs()
+            } else {
+                0.0
+            }
+        };
+        let mut complementarity = 0.0_f64;
+        for j in 0..n {
+            complementarity = complementarity
+                .max(product(self.w[j] - wl[j], self.z_lower[j]))
+                .max(product(wu[j] - self.w[j], self.z_upper[j]));
+        }
+        for r in 0..m {
+            let (g, l) = (self.constraint_values[r], self.lambda[r]);
+            if gl[r] != gu[r] {
+                complementarity = complementarity
+                    .max(product(g - gl[r], l.min(0.0)))
+                    .max(product(gu[r] - g, l.max(0.0)));
+            }
+        }
+        let residuals = crate::Residuals {
+            primal_infeasibility: self.max_violation,
+            dual_infeasibility: self.stationarity,
+            complementarity,
+            kkt_error: self
+                .max_violation
+                .max(self.stationarity)
+                .max(complementarity),
+        };
+        Some(SolveResult {
+            status: SolveStatus::Solved,
+            w: self.w.clone(),
+            lambda: self.lambda.clone(),
+            z_lower: self.z_lower.clone(),
+            z_upper: self.z_upper.clone(),
+            objective,
+            constraint_values: self.constraint_values.clone(),
+            iterations: self.iterations,
+            residuals,
+            mu: 0.0,
+            timings: crate::Timings::default(),
+            factorizations: self.factorizations,
+            failure: None,
+        })
+    }
+}
+
 /// One end of an admissible parameter range and what limits it.
 ///
 /// ```

@@ -330,3 +330,76 @@ fn active_set_limit_reports_the_residual_of_the_returned_point() {
         a.stationarity
     );
 }
+
+/// `Approximation::to_solve_result`: an iterative+ re-plan of the pendulum (control bounds
+/// enter and leave the active set) continues as a solve. Its residuals are those of the
+/// point (checked against the problem's own functions), and a solve warm-started from it
+/// at the perturbed parameters ends within a few iterations at the same point, where one
+/// from the nominal solution needs the full warm solve; the estimate of the first-order
+/// method is no KKT point and gives none.
+#[test]
+fn a_converged_replan_continues_as_a_solve() {
+    let n = 50;
+    let bp = pendulum(n, T, U_MAX);
+    let nom = exact(&bp, &P_NOM);
+    let mut s = Sensitivity::new(&bp, &P_NOM, &nom, SensitivitySettings::default()).unwrap();
+    let p = [1.05, 1.0];
+    let mut a = s.new_approximation();
+    s.iterative_plus(&bp, &p, &mut a).unwrap();
+    assert!(a.is_success() && a.active_set_changes > 0, "{:?}", a.status);
+    let r = a.to_solve_result(&bp, &p).expect("a certified KKT point");
+    assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
+    assert_eq!(r.objective, bp.objective(&a.w, &p));
+    // residuals from the problem's functions at r.w
+    let (nv, m) = (bp.num_variables(), bp.num_constraints());
+    let (mut wl, mut wu, mut gl, mut gu) =
+        (vec![0.0; nv], vec![0.0; nv], vec![0.0; m], vec![0.0; m]);
+    bp.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+    let mut g = vec![0.0; m];
+    bp.constraints(&r.w, &p, &mut g);
+    let mut viol = 0.0_f64;
+    for i in 0..m {
+        viol = viol.max(gl[i] - g[i]).max(g[i] - gu[i]);
+    }
+    for j in 0..nv {
+        viol = viol.max(wl[j] - r.w[j]).max(r.w[j] - wu[j]);
+    }
+    assert!(
+        r.residuals.primal_infeasibility >= viol - 1e-15 && viol <= 1e-8,
+        "{viol:e}"
+    );
+    assert!(r.residuals.dual_infeasibility <= 1e-8);
+    assert!(
+        r.residuals.complementarity <= 1e-8,
+        "{:e}",
+        r.residuals.complementarity
+    );
+    // a warm start from it vs from the nominal solution, at p
+    let warm_mu = Some(1e-9);
+    let mut solver = Solver::new(&bp, Settings::default()).unwrap();
+    solver.set_parameters(&p).unwrap();
+    let from_replan = solver
+        .solve_warm(&bp, &bahn_nlp::WarmStart::from_result(&r, warm_mu))
+        .unwrap();
+    let from_nominal = solver
+        .solve_warm(&bp, &bahn_nlp::WarmStart::from_result(&nom, warm_mu))
+        .unwrap();
+    assert!(from_replan.status.is_success() && from_nominal.status.is_success());
+    let dw = from_replan
+        .w
+        .iter()
+        .zip(&a.w)
+        .fold(0.0_f64, |d, (x, y)| d.max((x - y).abs()));
+    // the interior-point solve at its default tolerance 1e-8 is within about 1e-5 of the
+    // exact re-plan in w (measured 2.2e-6; the benchmark's warm solve 9e-6 of a tight solve)
+    assert!(dw < 2e-5, "{dw:e}");
+    // measured: 2 iterations from the re-plan, 11 from the nominal solution
+    assert!(
+        from_replan.iterations <= 3 && from_replan.iterations < from_nominal.iterations,
+        "{} vs {}",
+        from_replan.iterations,
+        from_nominal.iterations
+    );
+    s.first_order(&bp, &p, &mut a).unwrap();
+    assert!(a.to_solve_result(&bp, &p).is_none());
+}
