@@ -15,7 +15,9 @@ use std::time::Instant;
 use bahn_nlp::sensitivity::{DEFAULT_ORDER, Method, Sensitivity, SensitivitySettings};
 use bahn_nlp::{Settings, SolveStatus};
 use bahn_ocp::scara4::{self, Variant};
-use bahn_ocp::{RefineSettings, VerifySettings, refine_admissible, solve_admissible, verify};
+use bahn_ocp::{
+    RefineSettings, SplineProblem, VerifySettings, refine_admissible, solve_admissible, verify,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -119,13 +121,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "yes".to_string()
         } else {
             // limits exceeded between the check points: refine at this offset (new check
-            // points where the limits are exceeded, re-solved from the approximation)
+            // points where the limits are exceeded). A converged re-plan is a KKT point of this
+            // transcription: the refinement starts from it, warm from its multipliers; an
+            // estimate (first order) is solved from its point first.
             let t = Instant::now();
-            let refined = solve_admissible(
-                problem.spec().clone(),
-                Some(&approx.w),
-                &RefineSettings::default(),
-            )?;
+            let settings = RefineSettings::default();
+            let refined = match approx.to_solve_result(&problem, &p) {
+                Some(start) => refine_admissible(
+                    SplineProblem::new(problem.spec().clone())?,
+                    start,
+                    &settings,
+                )?,
+                None => solve_admissible(problem.spec().clone(), Some(&approx.w), &settings)?,
+            };
             refined_late.push(format!(
                 "Δx = {dx:.2} m: fine grid exceeded by {:+.1e} ({}); refined: admissible {}, {} rounds, {:.1} ms, J_E {:+.2e} relative to the unrefined exact solve",
                 report.worst().map_or(f64::NAN, |v| v.worst),

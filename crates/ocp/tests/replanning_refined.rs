@@ -97,3 +97,52 @@ fn a_solver_built_for_a_spline_problem_starts_at_its_parameters() {
         direct.objective
     );
 }
+
+/// A re-plan that exceeds its limits between the check points is refined from the re-plan
+/// itself (`Approximation::to_solve_result`): new check points, re-solved warm from its
+/// multipliers. That ends at the plan of the refinement from a solve started at the re-plan's
+/// point (`solve_admissible(spec, Some(&w))`, the route before), with fewer interior-point
+/// iterations (measured at Δx = 0.88 m: 40 → 15 ms in the `scara4_replan` example).
+#[test]
+fn a_replan_over_its_limits_is_refined_from_itself() {
+    let model = scara4::model(robots()).unwrap();
+    let nominal = scara4::problem(model, 0.80, Variant::Energy { duration: 0.5 }).unwrap();
+    let result = nominal.solver(Settings::default()).unwrap().solve(&nominal);
+    let settings = RefineSettings::default();
+    let plan = refine_admissible(nominal, result, &settings).unwrap();
+    let mut problem = plan.problem;
+    let p_nom = problem.spec().parameters.clone();
+    let mut sens = Sensitivity::new(
+        &problem,
+        &p_nom,
+        &plan.result,
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let mut a = sens.new_approximation();
+    let p = [0.88, p_nom[1]];
+    sens.iterative_plus(&problem, &p, &mut a).unwrap();
+    assert!(a.is_success(), "{:?}", a.status);
+    problem.set_parameters(&p).unwrap();
+    let report = verify(&problem, &a.w, &VerifySettings::default()).unwrap();
+    // the case this test is about: admissible at the check points, not between them
+    assert!(!report.admissible, "{:?}", report.worst());
+    let start = a
+        .to_solve_result(&problem, &p)
+        .expect("a converged re-plan");
+    let rebuilt = bahn_ocp::SplineProblem::new(problem.spec().clone()).unwrap();
+    let from_replan = refine_admissible(rebuilt, start, &settings).unwrap();
+    let from_point =
+        bahn_ocp::solve_admissible(problem.spec().clone(), Some(&a.w), &settings).unwrap();
+    assert!(from_replan.is_admissible() && from_point.is_admissible());
+    let (j1, j2) = (from_replan.result.objective, from_point.result.objective);
+    assert!((j1 - j2).abs() <= 1e-7 * j2, "{j1} vs {j2}");
+    // interior-point iterations: the refinement rounds only, against a solve plus rounds
+    // (measured: 6 in one round, against 29 in a solve and one round)
+    let resolved: usize = from_replan.history.iter().map(|r| r.iterations).sum();
+    assert!(
+        resolved < from_point.total_iterations,
+        "{resolved} vs {}",
+        from_point.total_iterations
+    );
+}
