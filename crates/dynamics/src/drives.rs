@@ -50,7 +50,8 @@ use serde::Deserialize;
 ///
 /// Defaults (without a drive file): `i = 1`, no rotor inertia, `η = 1`, the motor torque limit
 /// equal to the URDF effort limit and the motor speed limit equal to the URDF velocity limit
-/// (infinite where the URDF gives none).
+/// (infinite where the URDF gives none; 0 for a URDF `effort="0"`, an unactuated joint, as
+/// bahn-kinematics reads it).
 ///
 /// ```
 /// let d = bahn_dynamics::Drive::default();
@@ -64,9 +65,9 @@ pub struct Drive {
     pub rotor_inertia: f64,
     /// Gear efficiency `η ∈ (0, 1]`, applied as `τ_mot = τ / (i η)`.
     pub efficiency: f64,
-    /// Motor torque limit (N m, motor side), `|τ_mot| ≤` this.
+    /// Motor torque limit (N m, motor side), `|τ_mot| ≤` this; ≥ 0 (0: unactuated).
     pub max_motor_torque: f64,
-    /// Motor speed limit (rad/s, motor side), `|i q̇| ≤` this.
+    /// Motor speed limit (rad/s, motor side), `|i q̇| ≤` this; ≥ 0.
     pub max_motor_speed: f64,
 }
 
@@ -250,9 +251,9 @@ impl Drive {
                 self.efficiency
             ));
         }
-        if !(self.max_motor_torque > 0.0 && self.max_motor_speed > 0.0) {
+        if !(self.max_motor_torque >= 0.0 && self.max_motor_speed >= 0.0) {
             return bad(format!(
-                "motor limits must be > 0 (torque {} N m, speed {} rad/s)",
+                "motor limits must be ≥ 0 (0: an unactuated joint; torque {} N m, speed {} rad/s)",
                 self.max_motor_torque, self.max_motor_speed
             ));
         }

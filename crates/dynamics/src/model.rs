@@ -370,8 +370,10 @@ impl DynamicModel {
     }
 
     fn assemble(kinematics: KinematicModel, links: Vec<BodyInertia>) -> Result<Self> {
+        // the kinematic model's limits: ∞ where the URDF gives none, and a zero effort
+        // (velocity) a zero limit — an unactuated (immovable) joint, not an unlimited one
         let limit = |v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v >= 0.0 {
                 v
             } else {
                 f64::INFINITY

@@ -134,3 +134,43 @@ fn review_limit_check_rejects_non_finite_values() {
             .is_err()
     );
 }
+
+/// A URDF `effort="0"` is a zero limit (an unactuated joint, as bahn-kinematics reads it and
+/// its README says), not an unlimited drive: before, `DynamicModel::new` made it
+/// `max_motor_torque = ∞` and `motor_limit_violations` passed 50 N m on that joint. A missing
+/// `<limit>` stays unlimited. The Furuta pendulum's passive joint is such a joint.
+#[test]
+fn a_zero_urdf_effort_is_an_unactuated_joint() {
+    let urdf = r#"<robot name="r">
+      <link name="base"/>
+      <link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <link name="l2"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+        <axis xyz="0 0 1"/></joint>
+      <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+        <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+        <limit lower="-1" upper="1" effort="0" velocity="2"/></joint>
+    </robot>"#;
+    let k = bahn_kinematics::KinematicModel::from_urdf_str(urdf, "base", "l2").unwrap();
+    assert_eq!(k.joints()[1].limits.effort, 0.0);
+    let m = DynamicModel::new(k).unwrap();
+    assert_eq!(m.drives()[0].max_motor_torque, f64::INFINITY); // no <limit>
+    assert_eq!(m.drives()[1].max_motor_torque, 0.0);
+    assert_eq!(m.drives()[1].max_motor_speed, 2.0);
+    let v = m.motor_limit_violations(&[0.0, 0.0], &[5.0, 50.0]).unwrap();
+    assert_eq!(v.len(), 1, "{v:?}");
+    assert_eq!(v[0].joint, 1);
+    // the drives validate (a zero limit is allowed), also after a drive file
+    let mut m2 = m.clone();
+    m2.set_drives(m.drives().to_vec()).unwrap();
+    m2.apply_drive_data("[[joint]]\nname = \"j2\"\ngear_ratio = 10.0\n", "inline")
+        .unwrap();
+    assert_eq!(m2.drives()[1].max_motor_torque, 0.0);
+    // the Furuta pendulum's pendulum joint (URDF effort 0) is unactuated
+    let furuta =
+        DynamicModel::from_urdf_file(format!("{}/furuta.urdf", robots()), "base_link", "pendulum")
+            .unwrap();
+    assert_eq!(furuta.drives()[1].max_motor_torque, 0.0);
+}
