@@ -210,6 +210,27 @@ pub enum SensitivityError {
         /// Zero eigenvalues (singular reduced Hessian).
         zero: usize,
     },
+    /// The KKT matrix of the active set at the nominal solution factored with more positive
+    /// pivots than there are variables. Exact arithmetic excludes that (with independent
+    /// active rows the matrix has at most `n` positive eigenvalues, and dependent rows were
+    /// ruled out by the shifted factorization), so the factorization — which does not pivot
+    /// — lost its accuracy: nearly dependent active rows, or rows much larger than others.
+    /// Whether SOSC holds cannot be told; the sensitivities are not computed.
+    #[error(
+        "the KKT matrix at the nominal solution factored with inertia ({positive}, {negative}, {zero}) where a minimum with independent active rows has ({variables}, {rows}, 0): more positive pivots than variables, impossible in exact arithmetic — the factorization is too inaccurate here (nearly dependent or badly scaled active rows), so neither SOSC nor the sensitivities can be established"
+    )]
+    InaccurateInertia {
+        /// Positive pivots found.
+        positive: usize,
+        /// Negative pivots found.
+        negative: usize,
+        /// Zero pivots found.
+        zero: usize,
+        /// Number of variables `n` (the positive pivots of a minimum).
+        variables: usize,
+        /// Rows of the factored matrix (the negative pivots of a minimum).
+        rows: usize,
+    },
     /// The QP model of [`Sensitivity::qp`] is not convex: the Hessian of the
     /// Lagrangian is not positive semidefinite on the null space of the
     /// equality rows. `eigenvalue` is the smallest eigenvalue of
@@ -1864,6 +1885,15 @@ impl Sensitivity {
             return Err(SensitivityError::LicqViolated { rows });
         }
         let zero = inertia.zero;
+        if zero == 0 && inertia.positive > self.n {
+            return Err(SensitivityError::InaccurateInertia {
+                positive: inertia.positive,
+                negative: inertia.negative,
+                zero,
+                variables: self.n,
+                rows: frows,
+            });
+        }
         let negative = (inertia.negative + zero).saturating_sub(frows);
         Err(SensitivityError::SoscViolated {
             negative: if zero > 0 { 0 } else { negative },

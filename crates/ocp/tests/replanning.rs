@@ -153,3 +153,101 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     assert!(methods.contains(&Method::IterativePlus), "{methods:?}");
     assert!(methods.contains(&Method::ExactWarm), "{methods:?}");
 }
+
+/// `Sensitivity::new` on a refined TX90L minimum-energy plan whose motor torques bind (found by
+/// a usability review): the factorization without pivoting gave one positive pivot more than
+/// there are variables, and the error said "SOSC violated: 0 negative and 0 zero
+/// eigenvalue(s)". A reported SOSC failure must name a negative or zero eigenvalue; this one is
+/// `InaccurateInertia` now (or, should the factorization become accurate here, a success or
+/// another honest error).
+#[test]
+fn a_failed_second_order_check_names_its_eigenvalues() {
+    use bahn_ocp::{
+        Boundary, Duration, JointLimits, Objective, PointConstraint, PointTerm, RefineSettings,
+        SplineGrid, SplineSpec, interpolation_guess, nearest_configuration, refine_admissible,
+    };
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/tx90l.urdf");
+    let model = DynamicModel::from_urdf_file(urdf, "base_link", "tool0").unwrap();
+    let n = model.dof();
+    let joints = model.kinematics().joints().to_vec();
+    let lo: Vec<f64> = joints.iter().map(|j| j.limits.lower).collect();
+    let hi: Vec<f64> = joints.iter().map(|j| j.limits.upper).collect();
+    let effort: Vec<f64> = joints.iter().map(|j| j.limits.effort).collect();
+    let q0 = vec![0.0, 0.3, 1.2, 0.0, 0.5, 0.0];
+    let target = model
+        .kinematics()
+        .tip_pose(&[1.5, -0.4, 1.9, 1.0, -0.8, 1.5])
+        .unwrap()
+        .position;
+    let p_nom = vec![target.x, target.y, target.z];
+    let tip = |axis| {
+        PointConstraint::equal(
+            PointTerm::TipPosition {
+                axis,
+                parameter: Some(axis),
+                velocity: 0.0,
+            },
+            vec![0.0],
+        )
+    };
+    let duration = 1.5;
+    let spec = SplineSpec {
+        grid: SplineGrid {
+            degree: 3,
+            n_control_points: 14,
+            n_check_points: 40,
+        },
+        duration: Duration::Fixed(duration),
+        start: Boundary::Rest(q0.clone()),
+        end: Boundary::Free,
+        limits: JointLimits {
+            position_lower: lo.clone(),
+            position_upper: hi.clone(),
+            velocity: joints.iter().map(|j| j.limits.velocity).collect(),
+            acceleration: vec![40.0; n],
+            jerk: vec![600.0; n],
+        },
+        path: vec![PointConstraint::symmetric(PointTerm::JointTorque, effort)],
+        terminal: vec![
+            tip(0),
+            tip(1),
+            tip(2),
+            PointConstraint::equal(PointTerm::JointVelocity, vec![0.0; n]),
+            PointConstraint::equal(PointTerm::JointAcceleration, vec![0.0; n]),
+        ],
+        objective: Objective::minimum_energy(),
+        parameters: p_nom.clone(),
+        ..SplineSpec::new(model.clone())
+    };
+    let mut problem = SplineProblem::new(spec).unwrap();
+    let end = [(0, p_nom[0]), (1, p_nom[1]), (2, p_nom[2])];
+    let q_end = nearest_configuration(&model, &q0, &end, &lo, &hi).unwrap();
+    let guess = interpolation_guess(problem.knots(), &q0, &q_end).unwrap();
+    let w0 = problem.variables_from(&guess, duration).unwrap();
+    problem.set_initial_point(&w0).unwrap();
+    let result = problem.solver(Settings::default()).unwrap().solve(&problem);
+    assert_eq!(result.status, SolveStatus::Solved);
+    let plan = refine_admissible(problem, result, &RefineSettings::default()).unwrap();
+    assert!(plan.is_admissible());
+    match Sensitivity::new(
+        &plan.problem,
+        &p_nom,
+        &plan.result,
+        SensitivitySettings::default(),
+    ) {
+        Err(SensitivityError::SoscViolated { negative, zero }) => {
+            assert!(
+                negative + zero > 0,
+                "SOSC violated with 0 negative and 0 zero"
+            )
+        }
+        Err(SensitivityError::InaccurateInertia {
+            positive,
+            variables,
+            zero,
+            ..
+        }) => assert!(positive > variables && zero == 0),
+        Err(e) => println!("Sensitivity::new: {e}"),
+        Ok(_) => println!("Sensitivity::new: ok"),
+    }
+}
