@@ -189,7 +189,7 @@ impl KinematicModel {
             if start > 0 {
                 self.random_configuration(&mut rng, &mut q);
             }
-            self.clamp(&mut q);
+            self.clamp(&mut q)?;
             best.starts = start + 1;
             let mut lambda = settings.damping;
             self.forward_kinematics(&mut ws, &q)?;
@@ -213,7 +213,7 @@ impl KinematicModel {
                     };
                     let scale = (settings.max_step / dq.amax()).min(1.0);
                     let mut qn: Vec<f64> = (0..n).map(|i| q[i] + scale * dq[i]).collect();
-                    self.clamp(&mut qn);
+                    self.clamp(&mut qn)?;
                     self.forward_kinematics(&mut ws, &qn)?;
                     let en = task.error(&ws.tip_pose(), desired);
                     let rn = residual(task, &ws.tip_pose(), desired, &en);
@@ -280,19 +280,31 @@ impl KinematicModel {
         None
     }
 
-    /// Clamps `q` into the position limits.
+    /// Clamps `q` (rad or m, one entry per joint) into the position limits.
+    ///
+    /// # Errors
+    /// `q` not of length [`KinematicModel::dof`] ([`KinematicsError::DimensionMismatch`]) or
+    /// with a NaN or infinite entry ([`KinematicsError::NonFiniteInput`], naming the entry);
+    /// `q` is left unchanged then.
     ///
     /// ```
+    /// use bahn_kinematics::KinematicsError;
     /// let m = bahn_kinematics::ChainBuilder::new("r").revolute_dh("j", 1.0, 0.0, 0.0, 0.0)
     ///     .limits(-1.0, 1.0, 1.0, 1.0).build().unwrap();
     /// let mut q = [2.0];
-    /// m.clamp(&mut q);
+    /// m.clamp(&mut q)?;
     /// assert_eq!(q[0], 1.0);
+    /// assert!(matches!(m.clamp(&mut [0.0, 0.0]), Err(KinematicsError::DimensionMismatch { .. })));
+    /// assert_eq!(m.clamp(&mut [f64::NAN]).unwrap_err().to_string(), "q[0] = NaN is not finite");
+    /// # Ok::<(), KinematicsError>(())
     /// ```
-    pub fn clamp(&self, q: &mut [f64]) {
+    pub fn clamp(&self, q: &mut [f64]) -> Result<()> {
+        self.check_len("q", q.len())?;
+        check_finite_slice("q", q)?;
         for (qi, j) in q.iter_mut().zip(&self.joints) {
             *qi = qi.clamp(j.limits.lower, j.limits.upper);
         }
+        Ok(())
     }
 }
 

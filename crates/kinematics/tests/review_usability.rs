@@ -290,3 +290,32 @@ fn robots_limits_are_read_literally() {
     let furuta = load("furuta.urdf", "pendulum");
     assert_eq!(furuta.joints().last().unwrap().limits.effort, 0.0);
 }
+
+#[test]
+fn clamp_rejects_a_wrong_length_and_non_finite_q() {
+    let m = load("ur5e.urdf", "tool0");
+    // too short: an error, not a partial clamp (the old signature clamped the first entries)
+    let mut short = [10.0; 5];
+    let e = no_panic("clamp", move || m.clamp(&mut short).map(|_| short))
+        .expect_err("a 5-vector for 6 joints");
+    assert!(
+        matches!(
+            e,
+            KinematicsError::DimensionMismatch {
+                what: "q",
+                expected: 6,
+                got: 5
+            }
+        ),
+        "{e:?}"
+    );
+    let m = load("ur5e.urdf", "tool0");
+    let mut q = [0.1; 6];
+    q[2] = f64::NAN;
+    let e = m.clamp(&mut q).unwrap_err();
+    assert_eq!(non_finite(&e), ("q", 2));
+    assert!(q[2].is_nan() && q[0] == 0.1, "left unchanged: {q:?}");
+    let mut q = [100.0; 6];
+    m.clamp(&mut q).unwrap();
+    assert_eq!(q.to_vec(), m.upper_limits());
+}
