@@ -330,7 +330,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
             .map_err(err)?
             .solve(&problem);
         let cosine = key == "task1_bvp_cosine_single_shooting";
-        let x = problem.terminal_state(&r.w);
+        let x = problem.terminal_state(&r.w).map_err(err)?;
         let report =
             bahn_ocp::verify_single_shooting(&problem, &r.w, &Default::default()).map_err(err)?;
         let j_ref = t1[objective_key].as_f64().ok_or(objective_key)?;
@@ -422,7 +422,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     ] {
         let p = furuta::swing_up(model.clone(), choice).map_err(err)?;
         let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
+        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40).map_err(err)?;
         let report = bahn_ocp::verify_state_space(&p, &r.w, &Default::default()).map_err(err)?;
         if choice == StateTranscriptionChoice::MultipleShooting {
             j_ms = r.objective;
@@ -560,7 +560,7 @@ pub fn furuta_swing_up() -> Result<Vec<Row>, String> {
     let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, n)
         .map_err(err)?;
     let r = Solver::new(&p, Settings::default()).map_err(err)?.solve(&p);
-    let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
+    let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40).map_err(err)?;
     rows.push(
         Row::new(
             "furuta_swing_up_hermite_simpson_n400_resimulated",

@@ -28,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let p = furuta::boundary_value_problem(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
-    let x = p.terminal_state(&r.w);
+    let x = p.terminal_state(&r.w)?;
     println!(
         "task 1 (single shooting): {:?}, Σa² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, x(T) = {x:?}",
         r.status,
@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     refined_single(p, r)?;
     let p = furuta::boundary_value_problem_bspline(model.clone())?;
     let r = Solver::new(&p, settings.clone())?.solve(&p);
-    let x = p.terminal_state(&r.w);
+    let x = p.terminal_state(&r.w)?;
     println!(
         "task 1 (single shooting, 6-point B-spline from {:?}): {:?}, Σc² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, c = {:?}",
         furuta::bspline_start(4),
@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ] {
         let p = furuta::swing_up(model.clone(), choice)?;
         let r = Solver::new(&p, settings.clone())?.solve(&p);
-        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40);
+        let fine = furuta::resimulate_solution(&sys, &p, &r.w, 40)?;
         println!(
             "task 2 ({choice:?}): {:?}, ∫u² = {:.10}, {} iterations, {:.1} ms, q1(T) = {:.4}, fine re-simulation q2(T) = {:.2e}",
             r.status,

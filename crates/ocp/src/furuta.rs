@@ -17,12 +17,14 @@
 
 use bahn_dynamics::DynamicModel;
 
-use crate::error::Result;
+use bahn_nlp::Problem;
+
+use crate::error::{OcpError, Result};
 use crate::running::{RunningCost, WithRunningCost};
 use crate::shooting::{StateSpaceProblem, StateSpaceSpec, StateTranscription};
 use crate::single::{InputBasis, SingleShootingProblem, SingleShootingSpec};
 use crate::spline::Duration;
-use crate::statespace::{Rk4, RobotStateSpace};
+use crate::statespace::{Rk4, RobotStateSpace, StateSpace};
 
 /// The swing-up duration (s).
 ///
@@ -344,9 +346,9 @@ pub fn resimulate_linear(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> V
 /// transcription defines it (piecewise constant for multiple shooting, linear between the
 /// nodes for collocation) with `substeps` RK4 steps per interval; returns `x(T)`.
 ///
-/// # Panics
-/// `w` shorter than `problem`'s variables (the signature is kept for its callers outside this
-/// crate, xtask).
+/// # Errors
+/// `w` not of `problem`'s length (`bahn_nlp::Problem::num_variables`) or `sys` without the
+/// pendulum's 4 states and 1 input ([`OcpError::DimensionMismatch`]).
 ///
 /// ```
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -354,8 +356,11 @@ pub fn resimulate_linear(sys: &RobotStateSpace, u: &[f64], substeps: usize) -> V
 /// use bahn_ocp::furuta::{self, StateTranscriptionChoice};
 /// let p = furuta::swing_up_on_grid(model.clone(), StateTranscriptionChoice::HermiteSimpson, 10)?;
 /// let w = vec![0.0; bahn_nlp::Problem::num_variables(&p)];
-/// let x = furuta::resimulate_solution(&furuta::system(model)?, &p, &w, 4);
+/// let sys = furuta::system(model)?;
+/// let x = furuta::resimulate_solution(&sys, &p, &w, 4)?;
 /// assert!((x[1] - std::f64::consts::PI).abs() < 1e-12); // zero input: hangs at rest
+/// let short = furuta::resimulate_solution(&sys, &p, &w[1..], 4);
+/// assert!(matches!(short, Err(bahn_ocp::OcpError::DimensionMismatch { .. })));
 /// # Ok::<(), bahn_ocp::OcpError>(())
 /// ```
 pub fn resimulate_solution(
@@ -363,16 +368,41 @@ pub fn resimulate_solution(
     problem: &StateSpaceProblem<RobotStateSpace>,
     w: &[f64],
     substeps: usize,
-) -> Vec<f64> {
+) -> Result<Vec<f64>> {
     let spec = problem.spec();
+    for (what, expected, got) in [
+        (
+            "resimulate_solution w (the problem's variables)",
+            problem.num_variables(),
+            w.len(),
+        ),
+        (
+            "resimulate_solution sys states (the pendulum's 4)",
+            initial_state().len(),
+            sys.num_states(),
+        ),
+        (
+            "resimulate_solution problem inputs (the pendulum's 1)",
+            1,
+            spec.model.num_inputs(),
+        ),
+    ] {
+        if expected != got {
+            return Err(OcpError::DimensionMismatch {
+                what,
+                expected,
+                got,
+            });
+        }
+    }
     let n = spec.intervals;
-    if spec.transcription.is_collocation() {
+    Ok(if spec.transcription.is_collocation() {
         let u: Vec<f64> = (0..=n).map(|k| w[problem.input_index(k, 0)]).collect();
         resimulate_linear(sys, &u, substeps)
     } else {
         let u: Vec<f64> = (0..n).map(|k| w[problem.input_index(k, 0)]).collect();
         resimulate(sys, &u, substeps)
-    }
+    })
 }
 
 /// RK4 over `intervals` equal intervals of `T` with `substeps` steps each; `input(k, s)` is the

@@ -1159,9 +1159,9 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
 
     /// `x(T)` for the coefficients `a`.
     ///
-    /// # Panics
-    /// `a` shorter than the problem's coefficients (`bahn_nlp::Problem::num_variables`); the
-    /// signature is kept for its callers outside this crate (xtask).
+    /// # Errors
+    /// `a` not of the problem's length (`bahn_nlp::Problem::num_variables`,
+    /// [`OcpError::DimensionMismatch`]).
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -1169,13 +1169,21 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "pendulum_tip")?;
     /// let spec = SingleShootingSpec::new(RobotStateSpace::new(model, vec![0])?, InputBasis::CosineSeries { terms: 3 }, 1.0, 100);
     /// let p = SingleShootingProblem::new(spec)?;
-    /// assert_eq!(p.terminal_state(&[0.0; 3]), vec![0.0; 4]); // at rest, hanging or not: stays
+    /// assert_eq!(p.terminal_state(&[0.0; 3])?, vec![0.0; 4]); // at rest, hanging or not: stays
+    /// assert!(matches!(p.terminal_state(&[0.0; 2]), Err(OcpError::DimensionMismatch { expected: 3, got: 2, .. })));
     /// # Ok::<(), bahn_ocp::OcpError>(())
     /// ```
-    pub fn terminal_state(&self, a: &[f64]) -> Vec<f64> {
+    pub fn terminal_state(&self, a: &[f64]) -> Result<Vec<f64>> {
+        if a.len() != self.na {
+            return Err(OcpError::DimensionMismatch {
+                what: "coefficients",
+                expected: self.na,
+                got: a.len(),
+            });
+        }
         let mut out = vec![0.0; self.spec.model.num_states()];
         self.eval.values(&self.spec.model, a, &mut out);
-        out
+        Ok(out)
     }
 
     /// Sets the initial coefficients (e.g. a warm start from another solution).

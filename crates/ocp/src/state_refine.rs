@@ -360,8 +360,9 @@ fn next_single_refinement<M: StateSpace + Clone + 'static>(
     if !exceeded("terminal") {
         return None;
     }
-    // the transcription's own x(T) misses by the solver's residual alone
-    let own_miss = terminal_miss(&spec.terminal_state, &problem.terminal_state(a));
+    // the transcription's own x(T) misses by the solver's residual alone (`a` is this
+    // problem's solution, of its length, so `terminal_state` does not fail)
+    let own_miss = terminal_miss(&spec.terminal_state, &problem.terminal_state(a).ok()?);
     let defects_first = own_miss >= 0.5 * worst("terminal");
     terminal_change(
         defects_first,

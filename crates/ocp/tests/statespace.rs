@@ -302,7 +302,7 @@ fn furuta_bspline_bvp_matches_casadi() {
     for (k, c) in r1["c"].as_array().unwrap().iter().enumerate() {
         assert!((r.w[k] - c.as_f64().unwrap()).abs() < 1e-5, "c[{k}]");
     }
-    let x = p.terminal_state(&r.w);
+    let x = p.terminal_state(&r.w).unwrap();
     assert!(x[1].abs().max(x[2].abs()).max(x[3].abs()) < 1e-8, "{x:?}");
     let basis = InputBasis::BSpline {
         degree: 3,
@@ -1325,7 +1325,7 @@ fn single_shooting_verifier_matches_closed_forms() {
         );
     }
     p.state(&[a], 1.0, &mut x).unwrap();
-    assert_eq!(x.to_vec(), p.terminal_state(&[a]));
+    assert_eq!(x.to_vec(), p.terminal_state(&[a]).unwrap());
     // at T also where N·(T/N) rounds above T (T = 0.9, N = 7): the problem's own last step
     let q = SingleShootingProblem::new(SingleShootingSpec::new(
         DoubleIntegrator,
@@ -1337,7 +1337,7 @@ fn single_shooting_verifier_matches_closed_forms() {
     let (t_end, steps) = (std::hint::black_box(0.9), 7.0);
     assert!(steps * (t_end / steps) > t_end);
     q.state(&[0.4, -0.3], 0.9, &mut x).unwrap();
-    assert_eq!(x.to_vec(), q.terminal_state(&[0.4, -0.3]));
+    assert_eq!(x.to_vec(), q.terminal_state(&[0.4, -0.3]).unwrap());
     assert!(p.state(&[a], 1.5, &mut x).is_err());
     assert!(p.state(&[a], 0.5, &mut x[..1]).is_err());
 }
