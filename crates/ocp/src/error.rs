@@ -41,6 +41,19 @@ pub enum OcpError {
         /// The offending value.
         value: f64,
     },
+    /// A time outside the motion's duration (a sample of a trajectory, an input or a state).
+    ///
+    /// ```
+    /// let e = bahn_ocp::OcpError::TimeOutOfRange { t: 2.0, duration: 1.5 };
+    /// assert_eq!(e.to_string(), "time t = 2 s is outside the motion's [0, T] = [0, 1.5] s");
+    /// ```
+    #[error("time t = {t} s is outside the motion's [0, T] = [0, {duration}] s")]
+    TimeOutOfRange {
+        /// The time asked for (s).
+        t: f64,
+        /// The motion's duration `T` (s).
+        duration: f64,
+    },
     /// The robot has more joints than the transcription supports.
     #[error("{dof} joints: the transcriptions support 1..={max} joints")]
     UnsupportedDof {

@@ -1043,7 +1043,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// The input `u(t)` of the coefficients `a` at `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `a` or `u` of the wrong length; `t` outside `[0, T]` or not finite.
+    /// `a` or `u` of the wrong length; `t` outside `[0, T]` or not finite
+    /// ([`OcpError::TimeOutOfRange`]).
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -1069,10 +1070,9 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
             }
         }
         if !(0.0..=self.spec.duration).contains(&t) {
-            return Err(OcpError::InvalidValue {
-                what: "input time t (s) in [0, T]",
-                index: 0,
-                value: t,
+            return Err(OcpError::TimeOutOfRange {
+                t,
+                duration: self.spec.duration,
             });
         }
         let mut phi = vec![0.0; nb];
@@ -1095,7 +1095,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// (at `T` bitwise equal to [`SingleShootingProblem::terminal_state`]).
     ///
     /// # Errors
-    /// `a` or `x` of the wrong length; `t` outside `[0, T]` or not finite.
+    /// `a` or `x` of the wrong length; `t` outside `[0, T]` or not finite
+    /// ([`OcpError::TimeOutOfRange`]).
     ///
     /// ```
     /// # use bahn_ocp::*;

@@ -173,7 +173,8 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
     /// The state `x` and input `u` at `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or not finite; `x` or `u` of the wrong length.
+    /// `t` outside `[0, T]` or not finite ([`OcpError::TimeOutOfRange`]); `x` or `u` of the
+    /// wrong length.
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -194,10 +195,9 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
         let m = &p.spec().model;
         let (nx, nu) = (m.num_states(), m.num_inputs());
         if !(0.0..=self.duration).contains(&t) {
-            return Err(OcpError::InvalidValue {
-                what: "sample time t (s) in [0, T]",
-                index: 0,
-                value: t,
+            return Err(OcpError::TimeOutOfRange {
+                t,
+                duration: self.duration,
             });
         }
         for (what, got, expected) in [("x", x.len(), nx), ("u", u.len(), nu)] {

@@ -160,7 +160,7 @@ impl Trajectory {
     /// `q, q̇, q̈, q⃛` at time `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or NaN ([`OcpError::InvalidValue`] with `t`).
+    /// `t` outside `[0, T]` or NaN ([`OcpError::TimeOutOfRange`] with `t` and `T`).
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
@@ -183,7 +183,7 @@ impl Trajectory {
     /// length at least `4 n`, `out` with `n` joints.
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or NaN, a short `buf` or an `out` of another size
+    /// `t` outside `[0, T]` or NaN ([`OcpError::TimeOutOfRange`]), a short `buf` or an `out` of another size
     /// ([`OcpError::DimensionMismatch`]).
     ///
     /// ```
@@ -222,10 +222,9 @@ impl Trajectory {
             }
         }
         if !(0.0..=self.duration).contains(&t) {
-            return Err(OcpError::InvalidValue {
-                what: "sample time (outside [0, T])",
-                index: 0,
-                value: t,
+            return Err(OcpError::TimeOutOfRange {
+                t,
+                duration: self.duration,
             });
         }
         let tau = (t / self.duration).min(1.0);

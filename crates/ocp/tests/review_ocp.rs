@@ -319,7 +319,7 @@ fn trajectory_rejects_bad_instants() {
             traj.motor_torques(t).unwrap_err(),
         ] {
             assert!(
-                matches!(e, OcpError::InvalidValue { value, .. } if value.to_bits() == t.to_bits()),
+                matches!(e, OcpError::TimeOutOfRange { t: value, duration } if value.to_bits() == t.to_bits() && duration == t_end),
                 "{t}: {e}"
             );
         }

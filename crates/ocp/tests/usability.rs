@@ -71,3 +71,65 @@ fn resimulate_solution_rejects_a_short_vector() {
         assert!((x[1] - std::f64::consts::PI).abs() < 1e-12, "{x:?}");
     }
 }
+
+fn scara() -> DynamicModel {
+    bahn_ocp::scara4::model(robots()).unwrap()
+}
+
+/// Out-of-range sample times were reported as `sample time (outside [0, T])[0]: invalid value
+/// 2` (an index `[0]` that means nothing, and no `T`): now the time and the valid range in s.
+#[test]
+fn sample_time_errors_name_the_time_and_the_range() {
+    let p = SplineProblem::new(SplineSpec {
+        duration: Duration::Fixed(1.5),
+        ..SplineSpec::new(scara())
+    })
+    .unwrap();
+    let mut w = vec![0.0; p.num_variables()];
+    p.initial_point(&mut w);
+    let traj = p.trajectory(&w).unwrap();
+    for t in [2.0, -0.5, f64::NAN] {
+        let e = traj.sample(t).unwrap_err();
+        assert!(
+            matches!(e, OcpError::TimeOutOfRange { t: et, duration } if et.to_bits() == t.to_bits() && duration == 1.5),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            format!("time t = {t} s is outside the motion's [0, T] = [0, 1.5] s")
+        );
+        assert!(!e.to_string().contains("[0]:"), "{e}");
+        assert!(traj.joint_torques(t).is_err() && traj.motor_torques(t).is_err());
+    }
+    traj.sample(1.5).unwrap();
+    // the state-space trajectory and the single-shooting input say the same
+    let model = furuta_model();
+    let ms = furuta::swing_up_on_grid(
+        model.clone(),
+        StateTranscriptionChoice::MultipleShooting,
+        10,
+    )
+    .unwrap();
+    let w = vec![0.0; ms.num_variables()];
+    let st = ms.trajectory(&w).unwrap();
+    let (mut x, mut u) = (vec![0.0; 4], vec![0.0; 1]);
+    let e = st.sample(3.0, &mut x, &mut u).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "time t = 3 s is outside the motion's [0, T] = [0, 2.6] s"
+    );
+    let ss = furuta::boundary_value_problem(model).unwrap();
+    let a = vec![0.0; ss.num_variables()];
+    let e = ss.input(&a, -1.0, &mut u).unwrap_err();
+    assert_eq!(
+        e,
+        OcpError::TimeOutOfRange {
+            t: -1.0,
+            duration: 2.6
+        }
+    );
+    assert!(matches!(
+        ss.state(&a, 2.7, &mut x),
+        Err(OcpError::TimeOutOfRange { .. })
+    ));
+}
