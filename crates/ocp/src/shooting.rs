@@ -1031,23 +1031,9 @@ impl<M: StateSpace + 'static> StateSpaceProblem<M> {
                 });
             }
         }
-        let (fixed_t, t_bounds, t0) = match spec.duration {
-            Duration::Fixed(t) if t > 0.0 && t.is_finite() => (Some(t), (t, t), t),
-            Duration::Free {
-                initial,
-                lower,
-                upper,
-            } if lower > 0.0 && lower <= initial && initial <= upper => {
-                (None, (lower, upper), initial)
-            }
-            _ => {
-                return Err(OcpError::InvalidSetting {
-                    name: "duration",
-                    value: f64::NAN,
-                    reason: "need a finite T > 0, or 0 < lower ≤ initial ≤ upper",
-                });
-            }
-        };
+        let (t0, lower, upper) = spec.duration.checked()?;
+        let fixed_t = matches!(spec.duration, Duration::Fixed(_)).then_some(t0);
+        let t_bounds = (lower, upper);
         let stride = nx + nu;
         let state_var = |k: usize, i: usize| k * stride + i;
         let input_var = |k: usize, j: usize| k * stride + nx + j;

@@ -82,6 +82,50 @@ pub enum Duration {
     Fixed(f64),
 }
 
+impl Duration {
+    /// `(initial, lower, upper)` in s (all three `T` for a fixed duration) after checking
+    /// them: a fixed `T` finite and > 0; a free one with `0 < lower < ∞`, `upper ≥ lower`
+    /// (`+∞` allowed) and `initial` finite in `[lower, upper]`. The error names the bound and
+    /// its value.
+    pub(crate) fn checked(&self) -> Result<(f64, f64, f64)> {
+        let bad = |name, value, reason| {
+            Err(OcpError::InvalidSetting {
+                name,
+                value,
+                reason,
+            })
+        };
+        match *self {
+            Duration::Fixed(t) if !(t > 0.0 && t.is_finite()) => {
+                bad("duration", t, "a fixed duration must be finite and > 0 (s)")
+            }
+            Duration::Fixed(t) => Ok((t, t, t)),
+            Duration::Free { lower, .. } if !(lower > 0.0 && lower.is_finite()) => {
+                bad("Duration::Free lower", lower, "must be finite and > 0 (s)")
+            }
+            Duration::Free { lower, upper, .. } if !(upper >= lower) => bad(
+                "Duration::Free upper",
+                upper,
+                "must be ≥ lower (s; +∞ for no upper bound)",
+            ),
+            Duration::Free {
+                initial,
+                lower,
+                upper,
+            } if !(initial.is_finite() && lower <= initial && initial <= upper) => bad(
+                "Duration::Free initial",
+                initial,
+                "must be finite and within [lower, upper] (s)",
+            ),
+            Duration::Free {
+                initial,
+                lower,
+                upper,
+            } => Ok((initial, lower, upper)),
+        }
+    }
+}
+
 /// A boundary of the motion.
 ///
 /// ```
@@ -931,37 +975,8 @@ impl SplineProblem {
                 }
             }
         }
-        let (t_initial, t_lower, t_upper, t_free) = match spec.duration {
-            Duration::Free {
-                initial,
-                lower,
-                upper,
-            } => {
-                if !(lower > 0.0
-                    && upper >= lower
-                    && initial >= lower
-                    && initial <= upper
-                    && initial.is_finite())
-                {
-                    return Err(OcpError::InvalidSetting {
-                        name: "duration",
-                        value: initial,
-                        reason: "need 0 < lower ≤ initial ≤ upper, lower and initial finite",
-                    });
-                }
-                (initial, lower, upper, true)
-            }
-            Duration::Fixed(t) => {
-                if !(t > 0.0) || !t.is_finite() {
-                    return Err(OcpError::InvalidSetting {
-                        name: "duration",
-                        value: t,
-                        reason: "a fixed duration must be finite and > 0",
-                    });
-                }
-                (t, t, t, false)
-            }
-        };
+        let (t_initial, t_lower, t_upper) = spec.duration.checked()?;
+        let t_free = matches!(spec.duration, Duration::Free { .. });
         finite("parameters", &spec.parameters)?;
         let np = spec.parameters.len();
         for list in [&spec.path, &spec.terminal, &spec.initial] {

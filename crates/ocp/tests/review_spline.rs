@@ -319,7 +319,7 @@ fn inconsistent_specifications_are_rejected() {
         matches!(
             e,
             OcpError::InvalidSetting {
-                name: "duration",
+                name: "Duration::Free lower",
                 ..
             }
         ),

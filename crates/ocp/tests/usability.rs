@@ -133,3 +133,65 @@ fn sample_time_errors_name_the_time_and_the_range() {
         Err(OcpError::TimeOutOfRange { .. })
     ));
 }
+
+/// `Duration::Free` errors all reported `invalid setting duration = <initial>` whichever
+/// bound was wrong (and the state-space transcriptions `duration = NaN`): now the bound and
+/// its value.
+#[test]
+fn free_duration_errors_name_the_bound_and_its_value() {
+    let free = |initial, lower, upper| Duration::Free {
+        initial,
+        lower,
+        upper,
+    };
+    let cases = [
+        // min > max
+        (free(1.0, 2.0, 0.5), "Duration::Free upper", 0.5),
+        // negative or zero lower bound
+        (free(1.0, -0.1, 5.0), "Duration::Free lower", -0.1),
+        (free(1.0, 0.0, 5.0), "Duration::Free lower", 0.0),
+        // NaN in each place
+        (free(1.0, f64::NAN, 5.0), "Duration::Free lower", f64::NAN),
+        (free(1.0, 0.1, f64::NAN), "Duration::Free upper", f64::NAN),
+        (free(f64::NAN, 0.1, 5.0), "Duration::Free initial", f64::NAN),
+        // initial outside the bounds
+        (free(7.0, 0.1, 5.0), "Duration::Free initial", 7.0),
+    ];
+    for (duration, bound, value) in cases {
+        let spline = SplineProblem::new(SplineSpec {
+            duration: duration.clone(),
+            ..SplineSpec::new(scara())
+        })
+        .unwrap_err();
+        let mut spec = furuta::swing_up_on_grid(
+            furuta_model(),
+            StateTranscriptionChoice::MultipleShooting,
+            10,
+        )
+        .unwrap()
+        .spec()
+        .clone();
+        spec.duration = duration.clone();
+        let shooting = StateSpaceProblem::new(spec).unwrap_err();
+        for e in [spline, shooting] {
+            match &e {
+                OcpError::InvalidSetting { name, value: v, .. } => {
+                    assert_eq!(*name, bound, "{duration:?}: {e}");
+                    assert_eq!(v.to_bits(), value.to_bits(), "{duration:?}: {e}");
+                }
+                other => panic!("{duration:?}: {other:?}"),
+            }
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("invalid setting {bound} = {value}")),
+                "{e}"
+            );
+        }
+    }
+    // an unbounded upper bound is allowed
+    SplineProblem::new(SplineSpec {
+        duration: free(1.0, 0.1, f64::INFINITY),
+        ..SplineSpec::new(scara())
+    })
+    .unwrap();
+}
