@@ -258,7 +258,8 @@ impl PointConstraint {
         }
     }
 
-    /// `|term| ≤ limit`, per output.
+    /// `|term| ≤ limit`, per output (`limit ≥ 0`, in the term's SI unit; `+∞` for none). A
+    /// negative limit is rejected by [`SplineProblem::new`] with that limit as the value.
     ///
     /// ```
     /// use bahn_ocp::{PointConstraint, PointTerm};
@@ -816,6 +817,31 @@ fn finite(what: &'static str, v: &[f64]) -> Result<()> {
     Ok(())
 }
 
+/// The bound pair `(lo, hi)` of output `index` of a [`PointConstraint`]; the error names the
+/// offending value as the user wrote it (for `|term| ≤ limit` from
+/// [`PointConstraint::symmetric`] with a negative `limit`, that limit, not `−limit`).
+fn check_bounds(lo: f64, hi: f64, index: usize) -> Result<()> {
+    let bad = |what, value| Err(OcpError::InvalidValue { what, index, value });
+    if lo.is_nan() {
+        bad("constraint lower bound (NaN)", lo)
+    } else if hi.is_nan() {
+        bad("constraint upper bound (NaN)", hi)
+    } else if lo == f64::INFINITY {
+        bad("constraint lower bound (+∞)", lo)
+    } else if hi == f64::NEG_INFINITY {
+        bad("constraint upper bound (−∞)", hi)
+    } else if lo > hi && lo == -hi {
+        bad(
+            "constraint symmetric limit (|term| ≤ limit needs limit ≥ 0)",
+            hi,
+        )
+    } else if lo > hi {
+        bad("constraint lower bound (above the upper bound)", lo)
+    } else {
+        Ok(())
+    }
+}
+
 fn len(what: &'static str, v: &[f64], n: usize) -> Result<()> {
     if v.len() != n {
         return Err(OcpError::DimensionMismatch {
@@ -986,18 +1012,7 @@ impl SplineProblem {
                 len("constraint lower", &c.lower, m)?;
                 len("constraint upper", &c.upper, m)?;
                 for r in 0..m {
-                    if c.lower[r].is_nan()
-                        || c.upper[r].is_nan()
-                        || c.lower[r] > c.upper[r]
-                        || c.lower[r] == f64::INFINITY
-                        || c.upper[r] == f64::NEG_INFINITY
-                    {
-                        return Err(OcpError::InvalidValue {
-                            what: "constraint bounds (lower > upper, NaN, lower = +∞ or upper = −∞)",
-                            index: r,
-                            value: c.lower[r],
-                        });
-                    }
+                    check_bounds(c.lower[r], c.upper[r], r)?;
                 }
             }
         }

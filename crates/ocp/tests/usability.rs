@@ -195,3 +195,48 @@ fn free_duration_errors_name_the_bound_and_its_value() {
     })
     .unwrap();
 }
+
+/// `PointConstraint::symmetric` with a negative limit reported `invalid value 150` for the
+/// −150 passed (the negated lower bound): now the limit as written.
+#[test]
+fn a_negative_symmetric_limit_is_reported_as_written() {
+    let mut limit = vec![150.0; 4];
+    limit[2] = -150.0;
+    let e = SplineProblem::new(SplineSpec {
+        path: vec![PointConstraint::symmetric(PointTerm::JointTorque, limit)],
+        ..SplineSpec::new(scara())
+    })
+    .unwrap_err();
+    match &e {
+        OcpError::InvalidValue { what, index, value } => {
+            assert_eq!((*index, *value), (2, -150.0), "{e}");
+            assert!(what.contains("symmetric"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().ends_with("[2]: invalid value -150"), "{e}");
+    // an inverted general pair names the lower bound, a NaN the NaN
+    let inverted = |lower: Vec<f64>, upper: Vec<f64>| {
+        SplineProblem::new(SplineSpec {
+            terminal: vec![PointConstraint::new(PointTerm::JointPosition, lower, upper)],
+            ..SplineSpec::new(scara())
+        })
+        .unwrap_err()
+    };
+    assert!(matches!(
+        inverted(vec![0.0, 0.0, 0.5, 0.0], vec![1.0, 1.0, 0.2, 1.0]),
+        OcpError::InvalidValue { index: 2, value, .. } if value == 0.5
+    ));
+    assert!(matches!(
+        inverted(vec![0.0; 4], vec![1.0, f64::NAN, 1.0, 1.0]),
+        OcpError::InvalidValue {
+            what: "constraint upper bound (NaN)",
+            index: 1,
+            ..
+        }
+    ));
+    assert!(matches!(
+        inverted(vec![0.0; 4], vec![1.0, 1.0, 1.0, f64::NEG_INFINITY]),
+        OcpError::InvalidValue { index: 3, value, .. } if value == f64::NEG_INFINITY
+    ));
+}
