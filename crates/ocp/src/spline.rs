@@ -47,7 +47,26 @@ pub struct SplineGrid {
     pub degree: usize,
     /// Control points per joint, `N_CP` (default 20).
     pub n_control_points: usize,
-    /// Uniform check points `τ_j = j/(N_ch − 1)` for the path constraints (default 50).
+    /// Uniform check points `τ_j = j/(N_ch − 1)` for the path constraints (default 50): 0
+    /// (none) or at least 2. 0 is accepted only if the path constraints are imposed elsewhere
+    /// ([`SplineSpec::extra_check_points`]) or there are none; otherwise
+    /// [`SplineProblem::new`] rejects it, as they would never be imposed.
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// let grid = SplineGrid { n_check_points: 0, ..Default::default() };
+    /// // no path constraints: no check points needed
+    /// SplineProblem::new(SplineSpec { grid: grid.clone(), ..SplineSpec::new(model.clone()) })?;
+    /// let torque = PointConstraint::symmetric(PointTerm::JointTorque, vec![10.0; 4]);
+    /// let spec = SplineSpec { grid, path: vec![torque], ..SplineSpec::new(model) };
+    /// assert!(matches!(
+    ///     SplineProblem::new(spec),
+    ///     Err(OcpError::InvalidSetting { name: "n_check_points", .. })
+    /// ));
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
     pub n_check_points: usize,
 }
 
@@ -930,6 +949,15 @@ impl SplineProblem {
                 name: "n_check_points",
                 value: 1.0,
                 reason: "must be 0 or at least 2",
+            });
+        }
+        if g.n_check_points == 0 && spec.extra_check_points.is_empty() && !spec.path.is_empty() {
+            // no check point at all: the path constraints would never be imposed
+            return Err(OcpError::InvalidSetting {
+                name: "n_check_points",
+                value: 0.0,
+                reason: "path constraints need check points: use at least 2 (or give \
+                         extra_check_points), or move the constraints out of `path`",
             });
         }
         let ncp = g.n_control_points;

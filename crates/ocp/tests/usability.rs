@@ -240,3 +240,43 @@ fn a_negative_symmetric_limit_is_reported_as_written() {
         OcpError::InvalidValue { index: 3, value, .. } if value == f64::NEG_INFINITY
     ));
 }
+
+/// `n_check_points: 0` was accepted with path constraints, which were then never imposed
+/// (the plan ignored the torque limit without a word). Without path constraints, or with
+/// `extra_check_points` to impose them at, 0 stays legitimate.
+#[test]
+fn zero_check_points_are_rejected_only_with_path_constraints() {
+    let grid = SplineGrid {
+        n_check_points: 0,
+        ..Default::default()
+    };
+    let torque = PointConstraint::symmetric(PointTerm::JointTorque, vec![10.0; 4]);
+    let e = SplineProblem::new(SplineSpec {
+        grid: grid.clone(),
+        path: vec![torque.clone()],
+        ..SplineSpec::new(scara())
+    })
+    .unwrap_err();
+    assert!(
+        matches!(e, OcpError::InvalidSetting { name: "n_check_points", value, .. } if value == 0.0),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("path constraints"), "{e}");
+    // no path constraints: nothing to check, no rows
+    let p = SplineProblem::new(SplineSpec {
+        grid: grid.clone(),
+        ..SplineSpec::new(scara())
+    })
+    .unwrap();
+    assert!(p.check_points().is_empty());
+    // path constraints at the given instants only
+    let p = SplineProblem::new(SplineSpec {
+        grid,
+        path: vec![torque],
+        extra_check_points: vec![0.25, 0.75],
+        ..SplineSpec::new(scara())
+    })
+    .unwrap();
+    assert_eq!(p.check_points(), &[0.25, 0.75]);
+    assert_eq!(p.num_constraints(), 2 * 4);
+}
