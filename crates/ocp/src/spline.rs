@@ -80,7 +80,10 @@ impl Default for SplineGrid {
     }
 }
 
-/// Duration of the motion.
+/// Duration of the motion. A free `T` never exceeds `upper`: a motion that needs longer
+/// (limits too tight for it) makes the problem infeasible, and an objective that prefers slow
+/// motions (the pseudo-energy) ends with `T = upper`, reported by
+/// [`SplineProblem::duration_at_upper_bound`]. [`SplineSpec::new`] sets `T ∈ [0.05, 10]` s.
 ///
 /// ```
 /// let d = bahn_ocp::Duration::Free { initial: 1.0, lower: 0.05, upper: 5.0 };
@@ -610,7 +613,8 @@ pub struct SplineSpec {
     pub model: DynamicModel,
     /// Spline resolution.
     pub grid: SplineGrid,
-    /// Duration (default free in [0.05, 10] s, initial 1 s).
+    /// Duration (default free in [0.05, 10] s, initial 1 s: motions longer than 10 s need a
+    /// larger `upper`, see [`Duration`]).
     pub duration: Duration,
     /// Start boundary (default free).
     pub start: Boundary,
@@ -641,8 +645,14 @@ pub struct SplineSpec {
 }
 
 impl SplineSpec {
-    /// Defaults for `model`: the default grid, free `T ∈ [0.05, 10]` s, free boundaries, no
-    /// limits, minimum time.
+    /// Defaults for `model`: the default grid, free `T ∈ [0.05, 10]` s (initial 1 s), free
+    /// boundaries, no limits, minimum time.
+    ///
+    /// The 10 s cap is a bound of the problem: a motion that needs longer under its limits has
+    /// no solution within it (the solve does not end [`bahn_nlp::SolveStatus::Solved`]), and a
+    /// plan whose `T` stops at the cap — or a failed solve's last iterate — is flagged by
+    /// [`SplineProblem::duration_at_upper_bound`]. Set `duration` for longer motions, e.g.
+    /// `Duration::Free { initial: 5.0, lower: 0.05, upper: 60.0 }` (s).
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -1708,6 +1718,40 @@ impl SplineProblem {
     pub fn duration(&self, w: &[f64]) -> Result<f64> {
         len("w", w, self.n_vars)?;
         Ok(self.t_of(w))
+    }
+
+    /// True when the duration is free and `T` at `w` lies at its upper bound (within 1e-6
+    /// relative): the plan would have taken longer had the bound allowed it (an objective
+    /// that prefers slow motions, such as the pseudo-energy). On a failed solve's last
+    /// iterate it points at limits too tight for the motion within the bound. Raise
+    /// `Duration::Free::upper` then; [`SplineSpec::new`]'s default caps `T` at 10 s. False for
+    /// a fixed duration and an unbounded (`+∞`) upper bound.
+    ///
+    /// # Errors
+    /// `w` not of the problem's length ([`OcpError::DimensionMismatch`]).
+    ///
+    /// ```
+    /// # use bahn_ocp::*;
+    /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+    /// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+    /// // minimum pseudo-energy Σ (Q/T)² with a free T: the slower, the cheaper
+    /// let spec = SplineSpec {
+    ///     grid: SplineGrid { n_control_points: 10, n_check_points: 10, ..Default::default() },
+    ///     duration: Duration::Free { initial: 1.0, lower: 0.05, upper: 3.0 }, // s
+    ///     start: Boundary::Rest(vec![0.0; 4]),
+    ///     end: Boundary::Rest(vec![0.5; 4]),
+    ///     objective: Objective::minimum_energy(),
+    ///     ..SplineSpec::new(model)
+    /// };
+    /// let plan = solve_admissible(spec, None, &RefineSettings::default())?;
+    /// assert!(plan.is_admissible()); // admissible, but only because T stopped at 3 s
+    /// assert!(plan.problem.duration_at_upper_bound(&plan.result.w)?);
+    /// # Ok::<(), bahn_ocp::OcpError>(())
+    /// ```
+    pub fn duration_at_upper_bound(&self, w: &[f64]) -> Result<bool> {
+        let t = self.duration(w)?;
+        let upper = self.t_bounds.1;
+        Ok(self.t_var.is_some() && upper.is_finite() && upper - t <= 1e-6 * upper)
     }
 
     /// [`SplineProblem::duration`] for a `w` of the right length (the solver's callbacks).

@@ -280,3 +280,85 @@ fn zero_check_points_are_rejected_only_with_path_constraints() {
     assert_eq!(p.check_points(), &[0.25, 0.75]);
     assert_eq!(p.num_constraints(), 2 * 4);
 }
+
+fn slow_joint(velocity: f64, duration: Duration, objective: Objective) -> SplineSpec {
+    SplineSpec {
+        grid: SplineGrid {
+            n_control_points: 10,
+            n_check_points: 10,
+            ..Default::default()
+        },
+        duration,
+        start: Boundary::Rest(vec![0.0; 4]),
+        end: Boundary::Rest(vec![1.0, 0.0, 0.0, 0.0]),
+        limits: JointLimits {
+            velocity: vec![velocity; 4], // rad/s
+            ..Default::default()
+        },
+        objective,
+        ..SplineSpec::new(scara())
+    }
+}
+
+/// `SplineSpec::new` caps a free `T` at 10 s without saying so: a plan whose `T` stopped at
+/// its cap looked like any other. `duration_at_upper_bound` tells.
+#[test]
+fn a_duration_at_its_cap_is_flagged() {
+    let default_cap = SplineSpec::new(scara()).duration;
+    assert_eq!(
+        default_cap,
+        Duration::Free {
+            initial: 1.0,
+            lower: 0.05,
+            upper: 10.0
+        }
+    );
+    let solve = |spec: SplineSpec| {
+        let p = SplineProblem::new(spec).unwrap();
+        let r = p.solver(bahn_nlp::Settings::default()).unwrap().solve(&p);
+        (p, r)
+    };
+    // minimum energy prefers slow motions: T ends at the (default) cap
+    let (p, r) = solve(slow_joint(
+        2.0,
+        default_cap.clone(),
+        Objective::minimum_energy(),
+    ));
+    assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
+    assert!(p.duration(&r.w).unwrap() > 10.0 - 1e-5);
+    assert!(p.duration_at_upper_bound(&r.w).unwrap());
+    // minimum time needing T > 10 s (1 rad at ≤ 0.05 rad/s takes more than 20 s): no
+    // solution within the cap
+    let (p, r) = solve(slow_joint(0.05, default_cap, Objective::minimum_time()));
+    assert_ne!(r.status, bahn_nlp::SolveStatus::Solved);
+    // the last iterate points at the cap
+    assert!(
+        p.duration_at_upper_bound(&r.w).unwrap(),
+        "{:?}",
+        p.duration(&r.w)
+    );
+    // with a cap it does not reach, it solves and is not flagged
+    let (p, r) = solve(slow_joint(
+        0.05,
+        Duration::Free {
+            initial: 25.0,
+            lower: 0.05,
+            upper: 60.0,
+        },
+        Objective::minimum_time(),
+    ));
+    assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
+    let t = p.duration(&r.w).unwrap();
+    assert!(t > 20.0 && t < 60.0, "{t}");
+    assert!(!p.duration_at_upper_bound(&r.w).unwrap());
+    // a fixed duration is never "at its cap"; a wrong-length w is an error
+    let fixed = SplineProblem::new(slow_joint(
+        0.05,
+        Duration::Fixed(30.0),
+        Objective::minimum_energy(),
+    ))
+    .unwrap();
+    let w = vec![0.0; fixed.num_variables()];
+    assert!(!fixed.duration_at_upper_bound(&w).unwrap());
+    assert!(fixed.duration_at_upper_bound(&w[1..]).is_err());
+}
