@@ -498,6 +498,29 @@ impl KinematicModel {
         self.joints.iter().map(|j| j.limits.upper).collect()
     }
 
+    /// Velocity limits of all joints (rad/s or m/s; `+∞` for a joint without a URDF
+    /// `<limit>`).
+    ///
+    /// ```
+    /// let m = bahn_kinematics::ChainBuilder::new("r").revolute_dh("j", 1.0, 0.0, 0.0, 0.0)
+    ///     .limits(-1.0, 2.0, 3.0, 4.0).build().unwrap();
+    /// assert_eq!(m.velocity_limits(), vec![3.0]);
+    /// ```
+    pub fn velocity_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.velocity).collect()
+    }
+
+    /// Effort limits of all joints (N m or N; `+∞` for a joint without a URDF `<limit>`).
+    ///
+    /// ```
+    /// let m = bahn_kinematics::ChainBuilder::new("r").revolute_dh("j", 1.0, 0.0, 0.0, 0.0)
+    ///     .limits(-1.0, 2.0, 3.0, 4.0).build().unwrap();
+    /// assert_eq!(m.effort_limits(), vec![4.0]);
+    /// ```
+    pub fn effort_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.limits.effort).collect()
+    }
+
     pub(crate) fn check_len(&self, what: &'static str, got: usize) -> Result<()> {
         if got != self.dof() {
             return Err(KinematicsError::DimensionMismatch {

@@ -54,6 +54,23 @@ pub enum OcpError {
         /// The motion's duration `T` (s).
         duration: f64,
     },
+    /// A joint limit read from the robot model cannot be used (e.g. a URDF velocity limit of 0).
+    ///
+    /// ```
+    /// let e = bahn_ocp::OcpError::JointLimit { joint: "j2".into(), limit: "velocity", value: 0.0, reason: "must be > 0" };
+    /// assert_eq!(e.to_string(), "joint 'j2': velocity limit 0 from the model: must be > 0");
+    /// ```
+    #[error("joint '{joint}': {limit} limit {value} from the model: {reason}")]
+    JointLimit {
+        /// The joint's name.
+        joint: String,
+        /// Which limit ("velocity", ...).
+        limit: &'static str,
+        /// The value read.
+        value: f64,
+        /// Why it is rejected.
+        reason: &'static str,
+    },
     /// The robot has more joints than the transcription supports.
     #[error("{dof} joints: the transcriptions support 1..={max} joints")]
     UnsupportedDof {

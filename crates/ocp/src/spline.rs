@@ -26,6 +26,7 @@ use std::sync::Arc;
 
 use bahn_bspline::{BSpline, BasisScratch, KnotVector};
 use bahn_dynamics::DynamicModel;
+use bahn_kinematics::KinematicModel;
 use bahn_nlp::dual::num_dual::{Dual64, DualNum, HyperDual64};
 use bahn_nlp::dual::{hessian_by_pairs, jacobian_by_columns};
 use bahn_nlp::{NlpError, Problem};
@@ -202,6 +203,53 @@ pub struct JointLimits {
 }
 
 impl JointLimits {
+    /// The position and velocity limits of `model`'s joints, as its URDF `<limit>` gives them
+    /// (rad, rad/s, or m, m/s for prismatic joints; `±∞` where there are none: a continuous
+    /// joint, a joint without `<limit>`); no acceleration and jerk limits — set those with
+    /// struct update syntax. The URDF's effort limits are torques, imposed at the check
+    /// points: `PointConstraint::symmetric(PointTerm::JointTorque, model.effort_limits())`.
+    ///
+    /// # Errors
+    /// A velocity limit of 0, which would forbid the joint to move
+    /// ([`OcpError::JointLimit`] naming the joint; a URDF `velocity="0"`).
+    ///
+    /// ```
+    /// # let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
+    /// let robot = bahn_kinematics::KinematicModel::from_urdf_file(urdf, "world", "tool0")?;
+    /// let limits = bahn_ocp::JointLimits {
+    ///     acceleration: vec![10.0; 6], // rad/s², chosen here
+    ///     ..bahn_ocp::JointLimits::from_model(&robot)?
+    /// };
+    /// assert_eq!(limits.velocity, robot.velocity_limits()); // π rad/s for every joint
+    /// assert_eq!(limits.position_bounds(2), (-std::f64::consts::PI, std::f64::consts::PI));
+    /// assert!(limits.jerk.is_empty());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn from_model(model: &KinematicModel) -> Result<Self> {
+        let velocity = model.velocity_limits();
+        if let Some((joint, &value)) = model
+            .joints()
+            .iter()
+            .zip(&velocity)
+            .find(|&(_, &v)| !(v > 0.0))
+        {
+            return Err(OcpError::JointLimit {
+                joint: joint.name.clone(),
+                limit: "velocity",
+                value,
+                reason: "must be > 0 (0 would keep the joint still); set JointLimits::velocity \
+                         by hand or fix the URDF",
+            });
+        }
+        Ok(Self {
+            position_lower: model.lower_limits(),
+            position_upper: model.upper_limits(),
+            velocity,
+            acceleration: Vec::new(),
+            jerk: Vec::new(),
+        })
+    }
+
     /// The position limits `(lower, upper)` of joint `i`, `(−∞, ∞)` where none are given.
     ///
     /// ```

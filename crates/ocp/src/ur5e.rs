@@ -43,7 +43,8 @@ pub const JERK_LIMIT: f64 = 100.0;
 /// (`world` → `tool0`); its position and velocity limits come from the URDF too.
 ///
 /// # Errors
-/// A model without 6 joints ([`OcpError::DimensionMismatch`]).
+/// A model without 6 joints ([`OcpError::DimensionMismatch`]); a velocity limit of 0 (from
+/// [`JointLimits::from_model`]).
 ///
 /// ```
 /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");
@@ -63,14 +64,15 @@ pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> 
             got: model.dof(),
         });
     }
-    let joints = model.kinematics().joints();
-    let velocity: Vec<f64> = joints.iter().map(|j| j.limits.velocity).collect();
-    let effort: Vec<f64> = joints.iter().map(|j| j.limits.effort).collect();
-    let lower: Vec<f64> = joints.iter().map(|j| j.limits.lower).collect();
-    let upper: Vec<f64> = joints.iter().map(|j| j.limits.upper).collect();
     let n = model.dof();
+    let limits = JointLimits {
+        acceleration: vec![ACCELERATION_LIMIT; n],
+        jerk: vec![JERK_LIMIT; n],
+        ..JointLimits::from_model(model.kinematics())?
+    };
     let mut path = Vec::new();
     if with_torque {
+        let effort = model.kinematics().effort_limits();
         path.push(PointConstraint::symmetric(PointTerm::JointTorque, effort));
     }
     Ok(SplineSpec {
@@ -87,13 +89,7 @@ pub fn spec(model: DynamicModel, n_control_points: usize, with_torque: bool) -> 
         },
         start: Boundary::Rest(Q_A.to_vec()),
         end: Boundary::Rest(Q_B.to_vec()),
-        limits: JointLimits {
-            position_lower: lower,
-            position_upper: upper,
-            velocity,
-            acceleration: vec![ACCELERATION_LIMIT; n],
-            jerk: vec![JERK_LIMIT; n],
-        },
+        limits,
         path,
         terminal: Vec::new(),
         initial: Vec::new(),

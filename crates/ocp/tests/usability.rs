@@ -281,6 +281,64 @@ fn zero_check_points_are_rejected_only_with_path_constraints() {
     assert_eq!(p.num_constraints(), 2 * 4);
 }
 
+/// The URDF's position, velocity and effort limits had to be copied into `JointLimits` by
+/// hand; `JointLimits::from_model` reads the first two (the efforts are joint-torque rows).
+#[test]
+fn joint_limits_from_the_urdf_model() {
+    let urdf = format!("{}/ur5e.urdf", robots());
+    let model = DynamicModel::from_urdf_file(&urdf, "world", "tool0").unwrap();
+    let robot = model.kinematics();
+    let limits = JointLimits::from_model(robot).unwrap();
+    let pi = std::f64::consts::PI;
+    assert_eq!(limits.velocity, vec![pi; 6]);
+    assert_eq!(limits.position_bounds(0), (-2.0 * pi, 2.0 * pi));
+    assert_eq!(limits.position_bounds(2), (-pi, pi));
+    assert!(limits.acceleration.is_empty() && limits.jerk.is_empty());
+    assert_eq!(
+        robot.effort_limits(),
+        vec![150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+    );
+    // the worked UR5e problem reads its limits the same way
+    let spec = bahn_ocp::ur5e::spec(model.clone(), 20, true).unwrap();
+    assert_eq!(
+        spec.limits,
+        JointLimits {
+            acceleration: vec![10.0; 6],
+            jerk: vec![100.0; 6],
+            ..limits
+        }
+    );
+    assert_eq!(spec.path[0].upper, robot.effort_limits());
+    // continuous joints and joints without <limit>: no limit (±∞), accepted by the problem
+    let chain = |limit: &str| {
+        format!(
+            r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
+            <joint name="spin" type="continuous"><parent link="a"/><child link="b"/>
+            <axis xyz="0 0 1"/><limit effort="5" velocity="2"/></joint>
+            <joint name="lift" type="prismatic"><parent link="b"/><child link="c"/>
+            <axis xyz="0 0 1"/>{limit}</joint></robot>"#
+        )
+    };
+    let free = bahn_kinematics::KinematicModel::from_urdf_str(&chain(""), "a", "c").unwrap();
+    let l = JointLimits::from_model(&free).unwrap();
+    let inf = f64::INFINITY;
+    assert_eq!(l.position_bounds(0), (-inf, inf));
+    assert_eq!(l.position_bounds(1), (-inf, inf));
+    assert_eq!(l.velocity, vec![2.0, inf]);
+    // velocity="0" on a limited joint: the joint could not move; an error naming it
+    let zero = chain(r#"<limit lower="0" upper="0.5" velocity="0" effort="10"/>"#);
+    let stuck = bahn_kinematics::KinematicModel::from_urdf_str(&zero, "a", "c").unwrap();
+    let e = JointLimits::from_model(&stuck).unwrap_err();
+    assert!(
+        matches!(&e, OcpError::JointLimit { joint, limit: "velocity", value, .. } if joint == "lift" && *value == 0.0),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().starts_with("joint 'lift': velocity limit 0"),
+        "{e}"
+    );
+}
+
 fn slow_joint(velocity: f64, duration: Duration, objective: Objective) -> SplineSpec {
     SplineSpec {
         grid: SplineGrid {
