@@ -77,7 +77,7 @@ pub use state_trajectory::{
     RobotStateSample, StateTrajectory, verify_single_shooting, verify_state_space,
 };
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
-pub use trajectory::{Trajectory, TrajectorySample};
+pub use trajectory::{SAMPLE_TIME_TOLERANCE, Trajectory, TrajectorySample};
 pub use verify::{
     AdmissiblePlan, RefineRound, RefineSettings, RefineStop, Refinement, VerificationReport,
     VerifySettings, Violation, refine_admissible, solve_admissible, verify,

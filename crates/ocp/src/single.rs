@@ -1043,8 +1043,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// The input `u(t)` of the coefficients `a` at `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `a` or `u` of the wrong length; `t` outside `[0, T]` or not finite
-    /// ([`OcpError::TimeOutOfRange`]).
+    /// `a` or `u` of the wrong length; `t` outside `[0, T]` (beyond
+    /// [`crate::SAMPLE_TIME_TOLERANCE`]) or not finite ([`OcpError::TimeOutOfRange`]).
     ///
     /// ```
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/furuta.urdf");
@@ -1069,12 +1069,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
                 });
             }
         }
-        if !(0.0..=self.spec.duration).contains(&t) {
-            return Err(OcpError::TimeOutOfRange {
-                t,
-                duration: self.spec.duration,
-            });
-        }
+        let t = crate::trajectory::sample_time(t, self.spec.duration)?;
         let mut phi = vec![0.0; nb];
         self.input_with(a, t, &mut phi, u);
         Ok(())
@@ -1095,8 +1090,8 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
     /// (at `T` bitwise equal to [`SingleShootingProblem::terminal_state`]).
     ///
     /// # Errors
-    /// `a` or `x` of the wrong length; `t` outside `[0, T]` or not finite
-    /// ([`OcpError::TimeOutOfRange`]).
+    /// `a` or `x` of the wrong length; `t` outside `[0, T]` (beyond
+    /// [`crate::SAMPLE_TIME_TOLERANCE`]) or not finite ([`OcpError::TimeOutOfRange`]).
     ///
     /// ```
     /// # use bahn_ocp::*;
@@ -1121,6 +1116,7 @@ impl<M: StateSpace + 'static> SingleShootingProblem<M> {
         let (nx, nu, nb) = (m.num_states(), m.num_inputs(), self.spec.basis.len());
         let mut us = [vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]];
         self.input(a, t, &mut us[0])?; // checks a and t
+        let t = crate::trajectory::sample_time(t, self.spec.duration)?;
         if x.len() != nx {
             return Err(OcpError::DimensionMismatch {
                 what: "x",

@@ -173,7 +173,8 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
     /// The state `x` and input `u` at `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or not finite ([`OcpError::TimeOutOfRange`]); `x` or `u` of the
+    /// `t` outside `[0, T]` (beyond [`crate::SAMPLE_TIME_TOLERANCE`]) or not finite
+    /// ([`OcpError::TimeOutOfRange`]); `x` or `u` of the
     /// wrong length.
     ///
     /// ```
@@ -194,12 +195,7 @@ impl<M: StateSpace + 'static> StateTrajectory<'_, M> {
         let p = self.problem;
         let m = &p.spec().model;
         let (nx, nu) = (m.num_states(), m.num_inputs());
-        if !(0.0..=self.duration).contains(&t) {
-            return Err(OcpError::TimeOutOfRange {
-                t,
-                duration: self.duration,
-            });
-        }
+        let t = crate::trajectory::sample_time(t, self.duration)?;
         for (what, got, expected) in [("x", x.len(), nx), ("u", u.len(), nu)] {
             if got != expected {
                 return Err(OcpError::DimensionMismatch {

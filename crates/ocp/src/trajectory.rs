@@ -6,6 +6,35 @@ use bahn_dynamics::{DynamicModel, FrictionMode};
 
 use crate::error::{OcpError, Result};
 
+/// Relative tolerance of the sample times of trajectories, inputs and states: a time within
+/// `SAMPLE_TIME_TOLERANCE · T` outside `[0, T]` is taken as the nearer end, so that a loop
+/// `t += dt` whose rounding ends a few ulps past `T` still samples the end (1e-9: about 10⁶
+/// such steps of accumulated rounding); farther outside is [`OcpError::TimeOutOfRange`].
+///
+/// ```
+/// # use bahn_bspline::{BSpline, KnotVector};
+/// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
+/// # let model = bahn_dynamics::DynamicModel::from_urdf_file(path, "base_link", "ee")?;
+/// # let s = BSpline::new(KnotVector::open_uniform(1, 2)?, 4, vec![0.0; 8])?;
+/// let traj = bahn_ocp::Trajectory::new(model, s, 0.3)?;
+/// let t_end = (0..3).fold(0.0, |t, _| t + 0.1); // 0.30000000000000004
+/// assert_eq!(traj.sample(t_end)?.time, 0.3);
+/// assert!(traj.sample(0.3 * (1.0 + 1e-6)).is_err());
+/// # Ok::<(), bahn_ocp::OcpError>(())
+/// ```
+pub const SAMPLE_TIME_TOLERANCE: f64 = 1e-9;
+
+/// `t` in `[0, duration]` (s), within [`SAMPLE_TIME_TOLERANCE`] taken as the nearer end;
+/// else (or NaN) [`OcpError::TimeOutOfRange`].
+pub(crate) fn sample_time(t: f64, duration: f64) -> Result<f64> {
+    let slack = SAMPLE_TIME_TOLERANCE * duration;
+    if (-slack..=duration + slack).contains(&t) {
+        Ok(t.clamp(0.0, duration))
+    } else {
+        Err(OcpError::TimeOutOfRange { t, duration })
+    }
+}
+
 /// The state of the robot at one instant: `q`, `q̇`, `q̈`, `q⃛` (SI units).
 ///
 /// ```
@@ -160,7 +189,8 @@ impl Trajectory {
     /// `q, q̇, q̈, q⃛` at time `t ∈ [0, T]` (s).
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or NaN ([`OcpError::TimeOutOfRange`] with `t` and `T`).
+    /// `t` outside `[0, T]` (beyond [`SAMPLE_TIME_TOLERANCE`]) or NaN
+    /// ([`OcpError::TimeOutOfRange`] with `t` and `T`).
     ///
     /// ```
     /// # use bahn_bspline::{BSpline, KnotVector};
@@ -183,7 +213,7 @@ impl Trajectory {
     /// length at least `4 n`, `out` with `n` joints.
     ///
     /// # Errors
-    /// `t` outside `[0, T]` or NaN ([`OcpError::TimeOutOfRange`]), a short `buf` or an `out` of another size
+    /// `t` outside `[0, T]` (beyond [`SAMPLE_TIME_TOLERANCE`]) or NaN ([`OcpError::TimeOutOfRange`]), a short `buf` or an `out` of another size
     /// ([`OcpError::DimensionMismatch`]).
     ///
     /// ```
@@ -221,12 +251,7 @@ impl Trajectory {
                 });
             }
         }
-        if !(0.0..=self.duration).contains(&t) {
-            return Err(OcpError::TimeOutOfRange {
-                t,
-                duration: self.duration,
-            });
-        }
+        let t = sample_time(t, self.duration)?;
         let tau = (t / self.duration).min(1.0);
         self.spline
             .derivatives_into(tau, 3, ws, &mut buf[..4 * n])?;

@@ -299,17 +299,19 @@ fn trajectory_samples_are_consistent() {
     }
 }
 
-/// Instants outside `[0, T]` and NaN are errors with the value, never a panic; the ends are
-/// valid.
+/// Instants outside `[0, T]` (beyond `SAMPLE_TIME_TOLERANCE · T`) and NaN are errors with the
+/// value, never a panic; the ends are valid, and so are instants within the tolerance of them
+/// (the rounding of a `t += dt` loop), sampled at the end.
 #[test]
 fn trajectory_rejects_bad_instants() {
     let (p, r) = solved_scara4();
     let traj = p.trajectory(&r.w).unwrap();
     let t_end = traj.duration();
+    let tol = bahn_ocp::SAMPLE_TIME_TOLERANCE;
     for t in [
         f64::NAN,
-        -1e-12,
-        t_end * (1.0 + 1e-12),
+        -2.0 * tol * t_end,
+        t_end * (1.0 + 2.0 * tol),
         f64::INFINITY,
         f64::NEG_INFINITY,
     ] {
@@ -326,6 +328,20 @@ fn trajectory_rejects_bad_instants() {
     }
     let end = traj.sample(t_end).unwrap();
     assert_eq!(end.time, t_end);
+    // within the tolerance: the ends themselves
+    let dt = t_end / 1000.0;
+    let t_loop = (0..1000).fold(0.0, |t, _| t + dt);
+    assert_ne!(t_loop, t_end); // the loop's rounding misses T
+    for (t, at) in [
+        (t_loop, t_end),
+        (t_end * (1.0 + 0.5 * tol), t_end),
+        (-0.5 * tol * t_end, 0.0),
+    ] {
+        let x = traj.sample(t).unwrap();
+        assert_eq!(x.time, at);
+        assert_eq!(x.position, traj.sample(at).unwrap().position);
+        assert!(traj.joint_torques(t).is_ok() && traj.motor_torques(t).is_ok());
+    }
     assert!(end.acceleration.iter().all(|a| a.abs() < 1e-8)); // q̈(T) = 0, a terminal row
     assert!(traj.sample(0.0).unwrap().velocity.iter().all(|v| *v == 0.0));
 }

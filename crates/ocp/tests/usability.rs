@@ -132,6 +132,15 @@ fn sample_time_errors_name_the_time_and_the_range() {
         ss.state(&a, 2.7, &mut x),
         Err(OcpError::TimeOutOfRange { .. })
     ));
+    // a few ulps past T (the end of a `t += dt` loop) is the end, for all three
+    let past = 2.6 * (1.0 + 1e-12);
+    let mut x_end = vec![0.0; 4];
+    ss.state(&a, 2.6, &mut x_end).unwrap();
+    ss.state(&a, past, &mut x).unwrap();
+    assert_eq!(x, x_end);
+    ss.input(&a, past, &mut u).unwrap();
+    st.sample(past, &mut x, &mut u).unwrap();
+    traj.sample(1.5 * (1.0 + 1e-12)).unwrap();
 }
 
 /// `Duration::Free` errors all reported `invalid setting duration = <initial>` whichever
