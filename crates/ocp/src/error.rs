@@ -41,6 +41,32 @@ pub enum OcpError {
         /// The offending value.
         value: f64,
     },
+    /// A constraint of a specification's list (`path`, `terminal`, `initial`) is malformed:
+    /// which one, its term, and what is wrong with it (`source`: a bound, a length, a term
+    /// the model cannot evaluate).
+    ///
+    /// ```
+    /// use bahn_ocp::OcpError;
+    /// let e = OcpError::Constraint {
+    ///     list: "path",
+    ///     position: 0,
+    ///     term: "JointTorque".into(),
+    ///     source: Box::new(OcpError::InvalidValue { what: "constraint lower bound (above the upper bound)", index: 2, value: 320.0 }),
+    /// };
+    /// assert!(e.to_string().starts_with("path constraint 0 (JointTorque): constraint lower bound"));
+    /// ```
+    #[error("{list} constraint {position} ({term}): {source}")]
+    Constraint {
+        /// The list of the specification: `"path"`, `"terminal"` or `"initial"`.
+        list: &'static str,
+        /// Position of the constraint in its list.
+        position: usize,
+        /// Its term (`Debug` form).
+        term: String,
+        /// What is wrong with it.
+        #[source]
+        source: Box<OcpError>,
+    },
     /// A time outside the motion's duration (a sample of a trajectory, an input or a state).
     ///
     /// ```

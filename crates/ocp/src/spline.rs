@@ -1091,15 +1091,28 @@ impl SplineProblem {
         let t_free = matches!(spec.duration, Duration::Free { .. });
         finite("parameters", &spec.parameters)?;
         let np = spec.parameters.len();
-        for list in [&spec.path, &spec.terminal, &spec.initial] {
-            for c in list {
-                c.term.validate(&spec.model, np)?;
-                let m = c.term.num_outputs(n);
-                len("constraint lower", &c.lower, m)?;
-                len("constraint upper", &c.upper, m)?;
-                for r in 0..m {
-                    check_bounds(c.lower[r], c.upper[r], r)?;
-                }
+        for (name, list) in [
+            ("path", &spec.path),
+            ("terminal", &spec.terminal),
+            ("initial", &spec.initial),
+        ] {
+            for (position, c) in list.iter().enumerate() {
+                let check = || -> Result<()> {
+                    c.term.validate(&spec.model, np)?;
+                    let m = c.term.num_outputs(n);
+                    len("constraint lower", &c.lower, m)?;
+                    len("constraint upper", &c.upper, m)?;
+                    for r in 0..m {
+                        check_bounds(c.lower[r], c.upper[r], r)?;
+                    }
+                    Ok(())
+                };
+                check().map_err(|e| OcpError::Constraint {
+                    list: name,
+                    position,
+                    term: format!("{:?}", c.term),
+                    source: Box::new(e),
+                })?;
             }
         }
         if !(0.0..0.1).contains(&spec.path_back_off) {

@@ -351,7 +351,11 @@ fn inconsistent_specifications_are_rejected() {
         )],
         ..base()
     });
-    assert!(matches!(e, OcpError::InvalidValue { index: 1, .. }), "{e}");
+    assert!(
+        matches!(&e, OcpError::Constraint { list: "path", position: 0, source, .. }
+            if matches!(**source, OcpError::InvalidValue { index: 1, .. })),
+        "{e}"
+    );
 }
 
 /// `sample_into` with short buffers is an error, not a panic.
@@ -413,8 +417,10 @@ fn trajectory_rates_are_time_derivatives() {
     let end = traj.sample(t_end).unwrap();
     assert_eq!(end.position, p.control_points(&w).unwrap()[44..48].to_vec());
     assert!(end.velocity.iter().all(|v| v.abs() < 1e-12), "{end:?}");
-    assert!(traj.sample(t_end * (1.0 + 1e-15) + 1e-12).is_err());
-    assert!(traj.sample(-1e-300).is_err());
+    assert!(traj.sample(t_end * (1.0 + 1e-6)).is_err());
+    assert!(traj.sample(-1e-6).is_err());
+    // within SAMPLE_TIME_TOLERANCE of an end: that end
+    assert_eq!(traj.sample(-1e-300).unwrap().time, 0.0);
     assert!(traj.sample(f64::NAN).is_err());
     let model = &p.spec().model;
     let mut ws = bahn_dynamics::Workspace::new(model);

@@ -132,7 +132,8 @@ fn bad_input_is_rejected_with_the_value() {
             path: vec![PointConstraint::new(term, vec![0.0], vec![1.0])],
             ..SplineSpec::new(scara())
         }),
-        OcpError::ParameterIndex { index: 3, count: 0 }
+        OcpError::Constraint { list: "path", source, .. }
+            if *source == OcpError::ParameterIndex { index: 3, count: 0 }
     ));
     assert!(matches!(
         bad(SplineSpec {
@@ -143,7 +144,7 @@ fn bad_input_is_rejected_with_the_value() {
             )],
             ..SplineSpec::new(scara())
         }),
-        OcpError::InvalidValue { .. }
+        OcpError::Constraint { source, .. } if matches!(*source, OcpError::InvalidValue { .. })
     ));
     assert!(matches!(
         bad(SplineSpec { extra_check_points: vec![1.5], ..SplineSpec::new(scara()) }),

@@ -1254,7 +1254,7 @@ fn state_trajectory_matches_closed_forms_between_the_nodes() {
         Err(OcpError::InvalidValue { index: 3, .. })
     ));
     let traj = p.trajectory(&w).unwrap();
-    for t in [-1e-9, 2.0 + 1e-9, f64::NAN] {
+    for t in [-1e-6, 2.0 + 1e-6, f64::NAN] {
         assert!(traj.sample(t, &mut x, &mut u).is_err(), "t = {t}");
     }
     let few = VerifySettings {

@@ -216,7 +216,16 @@ fn a_negative_symmetric_limit_is_reported_as_written() {
         ..SplineSpec::new(scara())
     })
     .unwrap_err();
-    match &e {
+    let OcpError::Constraint {
+        list: "path",
+        position: 0,
+        source,
+        ..
+    } = &e
+    else {
+        panic!("{e:?}")
+    };
+    match &**source {
         OcpError::InvalidValue { what, index, value } => {
             assert_eq!((*index, *value), (2, -150.0), "{e}");
             assert!(what.contains("symmetric"), "{e}");
@@ -224,13 +233,25 @@ fn a_negative_symmetric_limit_is_reported_as_written() {
         other => panic!("{other:?}"),
     }
     assert!(e.to_string().ends_with("[2]: invalid value -150"), "{e}");
+    // the message names the constraint: its list, position and term
+    assert!(
+        e.to_string()
+            .starts_with("path constraint 0 (JointTorque): "),
+        "{e}"
+    );
     // an inverted general pair names the lower bound, a NaN the NaN
-    let inverted = |lower: Vec<f64>, upper: Vec<f64>| {
-        SplineProblem::new(SplineSpec {
-            terminal: vec![PointConstraint::new(PointTerm::JointPosition, lower, upper)],
-            ..SplineSpec::new(scara())
-        })
-        .unwrap_err()
+    let inverted = |lower: Vec<f64>, upper: Vec<f64>| match SplineProblem::new(SplineSpec {
+        terminal: vec![PointConstraint::new(PointTerm::JointPosition, lower, upper)],
+        ..SplineSpec::new(scara())
+    })
+    .unwrap_err()
+    {
+        OcpError::Constraint {
+            list: "terminal",
+            source,
+            ..
+        } => *source,
+        e => panic!("{e:?}"),
     };
     assert!(matches!(
         inverted(vec![0.0, 0.0, 0.5, 0.0], vec![1.0, 1.0, 0.2, 1.0]),
