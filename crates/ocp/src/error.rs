@@ -67,6 +67,24 @@ pub enum OcpError {
         #[source]
         source: Box<OcpError>,
     },
+    /// A result marked solved that does not satisfy the problem it was passed with: a row
+    /// (constraint `< m`, variable bound `m + j`) violated by far more than a solve of that
+    /// problem leaves (`100 · constr_viol_tol`) — a result of another problem of the same
+    /// shape, or of other parameters.
+    ///
+    /// ```
+    /// let e = bahn_ocp::OcpError::ResultNotOfProblem { row: 7, violation: 0.3 };
+    /// assert!(e.to_string().contains("row 7"));
+    /// ```
+    #[error(
+        "the result is marked solved but violates row {row} of this problem by {violation}: it is no solution of this problem (a result of another problem, or of other parameters?)"
+    )]
+    ResultNotOfProblem {
+        /// The violated row (constraint `< m`, variable bound `m + j`).
+        row: usize,
+        /// By how much (the constraint's unit).
+        violation: f64,
+    },
     /// A time outside the motion's duration (a sample of a trajectory, an input or a state).
     ///
     /// ```

@@ -745,7 +745,9 @@ pub fn solve_admissible(
 /// [`AdmissiblePlan::history`] what each round did.
 ///
 /// # Errors
-/// Invalid settings, or a refined problem that cannot be built.
+/// Invalid settings, a refined problem that cannot be built, or a `result` marked solved that
+/// does not satisfy `problem`'s constraints ([`OcpError::ResultNotOfProblem`]: a result of
+/// another problem of the same shape, or of other parameters).
 ///
 /// ```
 /// # use bahn_ocp::*;
@@ -957,7 +959,7 @@ pub(crate) fn refine_plan<P: Refinable>(
     settings: &RefineSettings,
 ) -> Result<AdmissiblePlan<P>> {
     settings.validate()?;
-    check_result(&problem, &result)?;
+    check_result(&problem, &result, settings.solver.constr_viol_tol)?;
     let mut total_iterations = result.iterations;
     let mut solve_time = result.timings.total.as_secs_f64();
     let mut history = Vec::new();
@@ -1037,8 +1039,40 @@ pub(crate) fn largest_violation(report: &VerificationReport) -> Violation {
 }
 
 /// `result` has the sizes of `problem`'s variables and rows (a result of another problem is an
-/// error, not an index out of range).
-pub(crate) fn check_result<P: Problem>(problem: &P, result: &SolveResult) -> Result<()> {
+/// error, not an index out of range), and a result marked solved satisfies `problem`'s
+/// constraints and bounds at its parameters within `100 · constr_viol_tol` (a result of
+/// another problem of the same shape, or of other parameters, is an error too, not a plan to
+/// refine).
+pub(crate) fn check_result<P: Problem>(
+    problem: &P,
+    result: &SolveResult,
+    constr_viol_tol: f64,
+) -> Result<()> {
+    check_result_sizes(problem, result)?;
+    if result.status != SolveStatus::Solved {
+        return Ok(());
+    }
+    let (n, m) = (problem.num_variables(), problem.num_constraints());
+    let (mut wl, mut wu, mut gl, mut gu) = (vec![0.0; n], vec![0.0; n], vec![0.0; m], vec![0.0; m]);
+    problem.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+    let mut p = vec![0.0; problem.num_parameters()];
+    problem.nominal_parameters(&mut p);
+    let mut g = vec![0.0; m];
+    problem.constraints(&result.w, &p, &mut g);
+    let rows = (0..m)
+        .map(|r| (r, (gl[r] - g[r]).max(g[r] - gu[r])))
+        .chain((0..n).map(|j| (m + j, (wl[j] - result.w[j]).max(result.w[j] - wu[j]))));
+    let limit = 100.0 * constr_viol_tol;
+    for (row, violation) in rows {
+        if !(violation <= limit) {
+            return Err(OcpError::ResultNotOfProblem { row, violation });
+        }
+    }
+    Ok(())
+}
+
+/// The size checks of [`check_result`].
+fn check_result_sizes<P: Problem>(problem: &P, result: &SolveResult) -> Result<()> {
     for (what, got, expected) in [
         ("result.w", result.w.len(), problem.num_variables()),
         (

@@ -450,3 +450,41 @@ fn a_duration_at_its_cap_is_flagged() {
     assert!(!fixed.duration_at_upper_bound(&w).unwrap());
     assert!(fixed.duration_at_upper_bound(&w[1..]).is_err());
 }
+
+/// A result of another problem of the same shape (another end pose) handed to
+/// `refine_admissible` was verified and "refined" with a misleading stop reason (`NoRemedy`,
+/// a jerk excess no check point could remove, in the review): now an error naming the
+/// violated row. The problem's own result still refines.
+#[test]
+fn a_result_of_another_problem_is_refused() {
+    let problem = |end: f64| {
+        SplineProblem::new(SplineSpec {
+            start: Boundary::Rest(vec![0.0; 4]),
+            end: Boundary::Rest(vec![end, 0.0, 0.0, 0.0]),
+            limits: JointLimits {
+                velocity: vec![2.0; 4],
+                acceleration: vec![20.0; 4],
+                ..Default::default()
+            },
+            ..SplineSpec::new(scara())
+        })
+        .unwrap()
+    };
+    let a = problem(0.5);
+    let r = a.solver(bahn_nlp::Settings::default()).unwrap().solve(&a);
+    assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
+    let e = refine_admissible(problem(0.8), r.clone(), &RefineSettings::default()).unwrap_err();
+    match e {
+        OcpError::ResultNotOfProblem { row, violation } => {
+            let b = problem(0.8);
+            assert!(row < b.num_constraints() + b.num_variables());
+            assert!(violation > 100.0 * 1e-4, "{violation}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        refine_admissible(a, r, &RefineSettings::default())
+            .unwrap()
+            .is_admissible()
+    );
+}
