@@ -964,6 +964,12 @@ pub(crate) fn derivative_coefficients(knots: &KnotVector, k: usize) -> Vec<[f64;
 impl SplineProblem {
     /// Checks the specification and builds the problem (patterns, sites, scratch).
     ///
+    /// The initial point of the solver: control points on a smooth interpolation between
+    /// `Boundary::Rest` ends (a `Boundary::Free` end repeats the start, a free start is 0),
+    /// `T` at `Duration::Free::initial`. For a target in the work space give a better one
+    /// with [`SplineProblem::set_initial_point`] (see [`crate::nearest_configuration`] and
+    /// [`crate::interpolation_guess`]).
+    ///
     /// # Errors
     /// Invalid grid, limits, bounds or boundary values ([`OcpError`] with the offending value).
     ///
