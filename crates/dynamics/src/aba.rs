@@ -93,9 +93,11 @@ impl DynamicModel {
     /// (rigid bodies and payload, like [`DynamicModel::forward_dynamics`]).
     ///
     /// # Errors
-    /// Wrong slice lengths, and [`DynamicsError::MassMatrixNotPositiveDefinite`] when an
-    /// articulated inertia about a joint axis is not positive (a massless chain end, where
-    /// `M(q)` is singular).
+    /// Wrong slice lengths ([`DynamicsError::DimensionMismatch`]); a NaN or infinite entry of
+    /// `q`, `qd` or `tau` ([`DynamicsError::NonFinite`], naming the argument and the entry; of
+    /// a dual number: its value part); and [`DynamicsError::MassMatrixNotPositiveDefinite`]
+    /// when an articulated inertia about a joint axis is not positive (a massless chain end,
+    /// where `M(q)` is singular).
     ///
     /// ```
     /// # use bahn_dynamics::{AbaWorkspace, DynamicModel, RigidInertia, Workspace};
@@ -127,6 +129,7 @@ impl DynamicModel {
                 ("tau", tau.len()),
                 ("qdd", qdd.len()),
             ],
+            &[("q", q), ("qd", qd), ("tau", tau)],
             q,
         )?;
         let k = &ws.kinematics;

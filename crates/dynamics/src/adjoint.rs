@@ -9,7 +9,7 @@
 
 use nalgebra::{RealField, Vector3};
 
-use crate::algorithms::{Workspace, check_args};
+use crate::algorithms::{Workspace, check_args, check_finite};
 use crate::error::Result;
 use crate::model::DynamicModel;
 
@@ -26,7 +26,11 @@ impl DynamicModel {
     /// (per rad, rad/s or rad/s²). One RNEA and one adjoint sweep; no allocation.
     ///
     /// # Errors
-    /// A slice whose length differs from the number of joints.
+    /// A slice whose length differs from the number of joints
+    /// ([`DynamicsError::DimensionMismatch`](crate::DynamicsError::DimensionMismatch)); a NaN
+    /// or infinite entry of `q`, `qd`, `qdd` or `lambda`
+    /// ([`DynamicsError::NonFinite`](crate::DynamicsError::NonFinite), naming the argument
+    /// and the entry; of a dual number: its value part).
     ///
     /// ```
     /// use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -68,6 +72,7 @@ impl DynamicModel {
                 ("gqdd", gqdd.len()),
             ],
         )?;
+        check_finite(&[("q", q), ("qd", qd), ("qdd", qdd), ("lambda", lambda)])?;
         self.rnea_forward(ws, q, qd, qdd);
         self.adjoint_sweep(ws, qd, lambda, gq, gqd, gqdd);
         Ok(())
@@ -80,7 +85,11 @@ impl DynamicModel {
     ///
     /// # Errors
     /// A state slice whose length differs from the number of joints, or weights and outputs
-    /// that are not the same multiple of it.
+    /// that are not the same multiple of it
+    /// ([`DynamicsError::DimensionMismatch`](crate::DynamicsError::DimensionMismatch)); a NaN
+    /// or infinite entry of `q`, `qd`, `qdd` or `weights`
+    /// ([`DynamicsError::NonFinite`](crate::DynamicsError::NonFinite), naming the argument
+    /// and the entry; of a dual number: its value part).
     ///
     /// ```
     /// use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -128,6 +137,7 @@ impl DynamicModel {
                 });
             }
         }
+        check_finite(&[("q", q), ("qd", qd), ("qdd", qdd), ("weights", weights)])?;
         self.rnea_forward(ws, q, qd, qdd);
         for r in 0..k {
             let rows = r * n..(r + 1) * n;

@@ -3,7 +3,7 @@
 
 use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
-use nalgebra::{DMatrix, DVector, Matrix3, RealField, Vector3};
+use nalgebra::{ComplexField, DMatrix, DVector, Matrix3, RealField, Vector3};
 use num_dual::Dual64;
 
 /// Reusable storage for the algorithms of one model and one scalar type.
@@ -289,15 +289,35 @@ pub(crate) fn check_args<T: RealField + Copy>(
     Ok(())
 }
 
+/// Checks that the named inputs hold finite values only: the first NaN or infinite entry is a
+/// [`DynamicsError::NonFinite`] naming the argument, the entry and its value. Dual numbers
+/// are checked by their value part (`ComplexField::is_finite`), and the error carries that
+/// value. One pass over the inputs: for the public entry points, not the algorithms' loops.
+pub(crate) fn check_finite<T: RealField + Copy>(args: &[(&'static str, &[T])]) -> Result<()> {
+    for &(what, values) in args {
+        if let Some(index) = values.iter().position(|v| !ComplexField::is_finite(v)) {
+            return Err(DynamicsError::NonFinite {
+                what,
+                index,
+                value: nalgebra::try_convert::<T, f64>(values[index]).unwrap_or(f64::NAN),
+            });
+        }
+    }
+    Ok(())
+}
+
 impl DynamicModel {
-    /// Checks argument lengths, syncs the workspace's constants and places the joints at `q`.
+    /// Checks argument lengths and that the inputs `finite` are finite, syncs the workspace's
+    /// constants and places the joints at `q`.
     pub(crate) fn prepare<T: RealField + Copy>(
         &self,
         ws: &mut Workspace<T>,
         args: &[(&'static str, usize)],
+        finite: &[(&'static str, &[T])],
         q: &[T],
     ) -> Result<()> {
         check_args(self, ws, args)?;
+        check_finite(finite)?;
         self.place(ws, q);
         Ok(())
     }
@@ -320,6 +340,12 @@ impl DynamicModel {
     /// Recursive Newton–Euler inverse dynamics: the joint forces/torques
     /// `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)` (N m for revolute, N for prismatic joints) of the rigid
     /// bodies and payload, without friction or drives. Written to `tau`; no allocation.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q`, `qd` or `qdd` (of a dual number: its value part), naming the
+    /// argument and the entry.
     ///
     /// ```
     /// use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -354,6 +380,7 @@ impl DynamicModel {
                 ("tau", tau.len()),
             ],
         )?;
+        check_finite(&[("q", q), ("qd", qd), ("qdd", qdd)])?;
         self.rnea_unchecked(ws, q, qd, qdd, tau, true);
         Ok(())
     }
@@ -427,6 +454,12 @@ impl DynamicModel {
 
     /// Gravity torques `g(q)` (RNEA with `q̇ = q̈ = 0`).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` (of a dual number: its value part), naming the argument and the
+    /// entry.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
     /// # use bahn_kinematics::ChainBuilder;
@@ -447,6 +480,7 @@ impl DynamicModel {
         g: &mut [T],
     ) -> Result<()> {
         check_args(self, ws, &[("q", q.len()), ("g", g.len())])?;
+        check_finite(&[("q", q)])?;
         let mut zero = std::mem::take(&mut ws.rhs);
         zero.fill(T::zero());
         self.rnea_unchecked(ws, q, zero.as_slice(), zero.as_slice(), g, true);
@@ -455,6 +489,12 @@ impl DynamicModel {
     }
 
     /// The bias (nonlinear-effects) torques `C(q, q̇) q̇ + g(q)` (RNEA with `q̈ = 0`).
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` or `qd` (of a dual number: its value part), naming the argument
+    /// and the entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -482,16 +522,34 @@ impl DynamicModel {
             ws,
             &[("q", q.len()), ("qd", qd.len()), ("out", out.len())],
         )?;
+        check_finite(&[("q", q), ("qd", qd)])?;
+        self.bias_unchecked(ws, q, qd, out);
+        Ok(())
+    }
+
+    /// The bias torques without argument checks (RNEA with `q̈ = 0`; places the joints at `q`).
+    pub(crate) fn bias_unchecked<T: RealField + Copy>(
+        &self,
+        ws: &mut Workspace<T>,
+        q: &[T],
+        qd: &[T],
+        out: &mut [T],
+    ) {
         let mut zero = std::mem::take(&mut ws.rhs);
         zero.fill(T::zero());
         self.rnea_unchecked(ws, q, qd, zero.as_slice(), out, true);
         ws.rhs = zero;
-        Ok(())
     }
 
     /// The product `M(q) v` of the mass matrix with a vector (RNEA without gravity at
     /// `q̇ = 0`, `q̈ = v`; no mass matrix is formed). Generic over the scalar, so its
     /// derivatives with respect to `q` follow by automatic differentiation.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` or `v` (of a dual number: its value part), naming the argument and
+    /// the entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -518,6 +576,7 @@ impl DynamicModel {
             ws,
             &[("q", q.len()), ("v", v.len()), ("out", out.len())],
         )?;
+        check_finite(&[("q", q), ("v", v)])?;
         let mut zero = std::mem::take(&mut ws.rhs);
         zero.fill(T::zero());
         self.rnea_unchecked(ws, q, zero.as_slice(), v, out, false);
@@ -527,6 +586,12 @@ impl DynamicModel {
 
     /// The joint-space mass matrix `M(q)` by the composite-rigid-body algorithm, stored in the
     /// workspace ([`Workspace::mass_matrix`]) and returned by reference.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` (of a dual number: its value part), naming the argument and the
+    /// entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -546,11 +611,12 @@ impl DynamicModel {
         q: &[T],
     ) -> Result<&'w DMatrix<T>> {
         check_args(self, ws, &[("q", q.len())])?;
+        check_finite(&[("q", q)])?;
         self.crba_unchecked(ws, q);
         Ok(&ws.mass)
     }
 
-    fn crba_unchecked<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
+    pub(crate) fn crba_unchecked<T: RealField + Copy>(&self, ws: &mut Workspace<T>, q: &[T]) {
         self.place(ws, q);
         self.crba_placed(ws);
     }
@@ -621,6 +687,14 @@ impl DynamicModel {
     /// Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q))` by a Cholesky factorization of
     /// the mass matrix (reusing the workspace's storage; no allocation).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q`, `qd` or `tau` (of a dual number: its value part), naming the
+    /// argument and the entry (checked first, so a NaN is never reported as a singular mass
+    /// matrix); [`DynamicsError::MassMatrixNotPositiveDefinite`] when `M(q)` is not positive
+    /// definite.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
     /// # use bahn_kinematics::ChainBuilder;
@@ -653,7 +727,8 @@ impl DynamicModel {
                 ("qdd", qdd.len()),
             ],
         )?;
-        self.bias_torques(ws, q, qd, qdd)?;
+        check_finite(&[("q", q), ("qd", qd), ("tau", tau)])?;
+        self.bias_unchecked(ws, q, qd, qdd);
         for i in 0..qdd.len() {
             qdd[i] = tau[i] - qdd[i];
         }
@@ -693,6 +768,11 @@ impl DynamicModel {
     /// Coriolis/centrifugal torque and `Ṁ − 2C` is skew-symmetric. The partial derivatives of `M`
     /// are exact (forward-mode dual numbers through the CRBA, one pass per joint).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints; [`DynamicsError::NonFinite`] for a NaN or infinite entry of `q` or `qd`, naming
+    /// the argument and the entry.
+    ///
     /// ```
     /// # use bahn_dynamics::DynamicModel;
     /// # use bahn_kinematics::ChainBuilder;
@@ -707,6 +787,7 @@ impl DynamicModel {
         let n = self.dof();
         let mut ws = Workspace::<Dual64>::new(self);
         check_args(self, &mut ws, &[("q", q.len()), ("qd", qd.len())])?;
+        check_finite(&[("q", q), ("qd", qd)])?;
         // dm[k] = ∂M/∂q_k.
         let mut dm = Vec::with_capacity(n);
         let mut qdual: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
@@ -731,6 +812,12 @@ impl DynamicModel {
 
     /// Kinetic energy `½ q̇ᵀ M(q) q̇` (J).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` or `qd` (of a dual number: its value part), naming the argument
+    /// and the entry.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
     /// # use bahn_kinematics::ChainBuilder;
@@ -750,6 +837,7 @@ impl DynamicModel {
         qd: &[T],
     ) -> Result<T> {
         check_args(self, ws, &[("q", q.len()), ("qd", qd.len())])?;
+        check_finite(&[("q", q), ("qd", qd)])?;
         self.crba_unchecked(ws, q);
         let n = self.dof();
         let mut e = T::zero();
@@ -762,6 +850,12 @@ impl DynamicModel {
     }
 
     /// Potential energy of gravity `−gᵀ Σ_b m_b c_b` (J, zero at the base origin).
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q` (of a dual number: its value part), naming the argument and the
+    /// entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, RigidInertia, Workspace};
@@ -782,6 +876,7 @@ impl DynamicModel {
         q: &[T],
     ) -> Result<T> {
         check_args(self, ws, &[("q", q.len())])?;
+        check_finite(&[("q", q)])?;
         self.place(ws, q);
         let g = ws.consts.gravity;
         let mut rot = Matrix3::<T>::identity();

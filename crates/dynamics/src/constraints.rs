@@ -33,7 +33,7 @@
 //! # Ok::<(), bahn_dynamics::DynamicsError>(())
 //! ```
 
-use crate::algorithms::Workspace;
+use crate::algorithms::{Workspace, check_args, check_finite};
 use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
 use nalgebra::{DMatrix, DVector, RealField};
@@ -219,6 +219,11 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
 
     /// The constraint residual `g(q)` (e.g. to monitor drift).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for `q` without one value per joint or `g` without
+    /// one per constraint; [`DynamicsError::NonFinite`] for a NaN or infinite entry of `q`,
+    /// naming the entry.
+    ///
     /// ```
     /// # use bahn_dynamics::constraints::*;
     /// # use bahn_dynamics::{DynamicModel, RigidInertia};
@@ -244,12 +249,20 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
                 got: q.len(),
             });
         }
+        check_finite(&[("q", q)])?;
         self.constraints.evaluate(q, g);
         Ok(())
     }
 
     /// Accelerations `q̈` and constraint forces `λ` (generalized, `A^T λ` acts on the joints)
     /// at state `(q, q̇)` under joint torques `τ`.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model) (`lambda`: one per constraint);
+    /// [`DynamicsError::NonFinite`] for a NaN or infinite entry of `q`, `qd` or `tau`, naming
+    /// the argument and the entry; [`DynamicsError::MassMatrixNotPositiveDefinite`], and
+    /// [`DynamicsError::InvalidArgument`] for dependent constraints.
     ///
     /// ```
     /// # use bahn_dynamics::constraints::*;
@@ -292,12 +305,18 @@ impl<'a, C: HolonomicConstraints> ConstrainedSystem<'a, C> {
                 });
             }
         }
+        check_args(
+            self.model,
+            &mut ws.dynamics,
+            &[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len())],
+        )?;
+        check_finite(&[("q", q), ("qd", qd), ("tau", tau)])?;
         // τ − h (bias by RNEA), and M into the dynamics workspace.
-        self.model.bias_torques(&mut ws.dynamics, q, qd, qdd)?;
+        self.model.bias_unchecked(&mut ws.dynamics, q, qd, qdd);
         for i in 0..n {
             qdd[i] = tau[i] - qdd[i];
         }
-        self.model.mass_matrix(&mut ws.dynamics, q)?;
+        self.model.crba_unchecked(&mut ws.dynamics, q);
         // g, A = ∂g/∂q column by column (dual numbers).
         self.constraints.evaluate(q, &mut ws.g);
         for k in 0..n {

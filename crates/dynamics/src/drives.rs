@@ -39,7 +39,7 @@
 //! 0.336 N m and 125.5 rad/s, and the joint keeps its URDF limits; a value the entry gives
 //! is taken as it is.
 
-use crate::algorithms::Workspace;
+use crate::algorithms::{Workspace, check_args, check_finite};
 use crate::error::{DynamicsError, Result};
 use crate::model::DynamicModel;
 use nalgebra::RealField;
@@ -459,6 +459,11 @@ impl DynamicModel {
 
     /// Friction torques `τ_f(q̇)` of all joints.
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints; [`DynamicsError::NonFinite`] for a NaN or infinite entry of `qd` (of a dual
+    /// number: its value part), naming the entry.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode};
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -476,6 +481,7 @@ impl DynamicModel {
     ) -> Result<()> {
         self.check_count("qd", qd.len())?;
         self.check_count("out", out.len())?;
+        check_finite(&[("qd", qd)])?;
         for ((o, f), &v) in out.iter_mut().zip(&self.friction).zip(qd) {
             *o = f.torque(v, mode);
         }
@@ -485,6 +491,12 @@ impl DynamicModel {
     /// Joint torques including the drive trains and friction:
     /// `τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + diag(i² J_m) q̈ + τ_f(q̇)` (the thesis' (4.2.1f) with
     /// the drive model of the SCARA4 benchmark).
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q`, `qd` or `qdd` (of a dual number: its value part), naming the
+    /// argument and the entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
@@ -518,6 +530,12 @@ impl DynamicModel {
     /// Motor torques `τ_mot = τ / (i η)` (N m, motor side) for the joint torques of
     /// [`DynamicModel::joint_torques`].
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q`, `qd` or `qdd` (of a dual number: its value part), naming the
+    /// argument and the entry.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -550,6 +568,13 @@ impl DynamicModel {
     /// Forward dynamics with the drive trains and friction:
     /// `(M(q) + diag(i² J_m)) q̈ = τ − C(q, q̇) q̇ − g(q) − τ_f(q̇)` (joint torques `τ`).
     ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints (or a workspace of another model); [`DynamicsError::NonFinite`] for a NaN or
+    /// infinite entry of `q`, `qd` or `tau` (of a dual number: its value part), naming the
+    /// argument and the entry; [`DynamicsError::MassMatrixNotPositiveDefinite`] when the mass
+    /// matrix with the reflected inertias is not positive definite.
+    ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode, Workspace};
     /// # let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/scara4.urdf");
@@ -573,8 +598,18 @@ impl DynamicModel {
         mode: FrictionMode,
         qdd: &mut [T],
     ) -> Result<()> {
-        self.check_count("tau", tau.len())?;
-        self.bias_torques(ws, q, qd, qdd)?;
+        check_args(
+            self,
+            ws,
+            &[
+                ("q", q.len()),
+                ("qd", qd.len()),
+                ("tau", tau.len()),
+                ("qdd", qdd.len()),
+            ],
+        )?;
+        check_finite(&[("q", q), ("qd", qd), ("tau", tau)])?;
+        self.bias_unchecked(ws, q, qd, qdd);
         for i in 0..self.dof() {
             qdd[i] = tau[i] - qdd[i] - self.friction[i].torque(qd[i], mode);
         }
@@ -588,6 +623,11 @@ impl DynamicModel {
     /// [`DynamicModel::joint_torques`] along a trajectory, exactly: one RNEA pass in dual
     /// numbers seeded with the next derivative of each argument. Path-tracking problems with
     /// torque-rate limits need it.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a slice whose length is not the number of
+    /// joints; [`DynamicsError::NonFinite`] for a NaN or infinite entry of `q`, `qd`, `qdd` or
+    /// `qddd`, naming the argument and the entry.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode};
@@ -621,6 +661,8 @@ impl DynamicModel {
         ] {
             self.check_count(what, len)?;
         }
+        // the rates' seeds are the dual parts, which the dual RNEA's own check does not see
+        check_finite(&[("q", q), ("qd", qd), ("qdd", qdd), ("qddd", qddd)])?;
         let seed = |x: &[f64], dx: &[f64]| -> Vec<Dual64> {
             x.iter().zip(dx).map(|(&v, &d)| Dual64::new(v, d)).collect()
         };
@@ -638,6 +680,11 @@ impl DynamicModel {
     /// Motor torques (N m, motor side) along a joint trajectory given as a B-spline
     /// `q(t)` with `dim = dof` (time in seconds), at the times `times`: row `k` of the result
     /// (`times.len() × dof`, row-major) belongs to `times[k]`.
+    ///
+    /// # Errors
+    /// [`DynamicsError::DimensionMismatch`] for a trajectory whose dimension is not the number
+    /// of joints; [`DynamicsError::NonFinite`] for a NaN or infinite entry of `times`;
+    /// [`DynamicsError::Trajectory`] for a time outside the trajectory's domain.
     ///
     /// ```
     /// # use bahn_dynamics::{DynamicModel, FrictionMode};
@@ -667,6 +714,7 @@ impl DynamicModel {
                 got: trajectory.dim(),
             });
         }
+        check_finite(&[("times", times)])?;
         let mut spline_ws = trajectory.workspace();
         let mut ws = Workspace::new(self);
         let mut derivs = vec![0.0; 3 * n];
@@ -702,15 +750,7 @@ impl DynamicModel {
     ) -> Result<Vec<LimitViolation>> {
         self.check_count("qd", qd.len())?;
         self.check_count("motor torques", motor_torques.len())?;
-        for (what, values) in [("qd", qd), ("motor torques", motor_torques)] {
-            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-                return Err(DynamicsError::NonFinite {
-                    what,
-                    index,
-                    value: values[index],
-                });
-            }
-        }
+        check_finite(&[("qd", qd), ("motor torques", motor_torques)])?;
         let mut out = Vec::new();
         for (i, d) in self.drives.iter().enumerate() {
             let speed = (d.gear_ratio * qd[i]).abs();

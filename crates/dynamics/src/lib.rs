@@ -17,6 +17,12 @@
 //! `T: nalgebra::RealField + Copy`, so num-dual numbers give exact derivatives of torques.
 //! Units: SI (m, kg, s, rad, N, N m).
 //!
+//! Bad input is an error, never a result full of NaN: an argument of the wrong length is a
+//! [`DynamicsError::DimensionMismatch`], and a NaN or infinite entry of a joint-space input
+//! (`q`, `qd`, `qdd`, `tau`, weights, times; of a dual number its value part) is a
+//! [`DynamicsError::NonFinite`] that names the argument, the entry and the value — checked
+//! once at each public entry point, before the algorithm runs.
+//!
 //! ```
 //! use bahn_dynamics::{DynamicModel, Workspace};
 //! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5e.urdf");

@@ -16,7 +16,7 @@
 //! # Ok::<(), bahn_dynamics::DynamicsError>(())
 //! ```
 
-use crate::algorithms::Workspace;
+use crate::algorithms::{Workspace, check_finite};
 use crate::constraints::{ConstrainedSystem, ConstraintWorkspace, HolonomicConstraints};
 use crate::drives::FrictionMode;
 use crate::error::{DynamicsError, Result};
@@ -123,15 +123,7 @@ impl SampledTorque {
                 });
             }
         }
-        for (what, values) in [("sample time", &times), ("sampled torque", &torques)] {
-            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-                return Err(DynamicsError::NonFinite {
-                    what,
-                    index,
-                    value: values[index],
-                });
-            }
-        }
+        check_finite(&[("sample time", &times), ("sampled torque", &torques)])?;
         Ok(Self {
             dof,
             times,
@@ -462,13 +454,7 @@ fn check_initial_state<I: TorqueInput>(
                 got: v.len(),
             });
         }
-        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
-            return Err(DynamicsError::NonFinite {
-                what,
-                index,
-                value: v[index],
-            });
-        }
+        check_finite(&[(what, v)])?;
     }
     if !(settings.duration > 0.0 && settings.duration.is_finite()) {
         return Err(DynamicsError::InvalidArgument {
@@ -535,6 +521,9 @@ fn integrate<A: Accelerations>(
 /// consistent initial state `(q0, q̇0)` (`g(q0) = 0`, `A(q0) q̇0 = 0`) at t = 0. Rigid-body
 /// dynamics only: `settings.drives` must be `None`.
 ///
+/// # Errors
+/// Those of [`simulate`], and [`DynamicsError::InvalidArgument`] for `settings.drives` set.
+///
 /// ```
 /// # use bahn_dynamics::constraints::*;
 /// # use bahn_dynamics::simulate::*;
@@ -581,10 +570,13 @@ pub fn simulate_constrained<C: HolonomicConstraints, I: TorqueInput>(
 
 /// Integrates the equations of motion from `(q0, q̇0)` at t = 0 over `settings.duration`.
 ///
-/// Errors: wrong lengths (also a [`SampledTorque`] for another number of joints), non-finite
-/// initial state, invalid settings, a torque input that gives NaN or infinite torques, a mass
-/// matrix that is not positive definite, and (Dormand–Prince) a step size that collapses or
-/// too many steps.
+/// # Errors
+/// Wrong lengths (also a [`SampledTorque`] for another number of joints), a NaN or infinite
+/// entry of the initial state ([`DynamicsError::NonFinite`] naming `q0` or `qd0` and the
+/// entry), invalid settings, a torque input that gives NaN or infinite torques, a state that
+/// becomes NaN or infinite (the dynamics reject it with its argument and entry, with either
+/// integrator), a mass matrix that is not positive definite, and (Dormand–Prince) a step size
+/// that collapses or too many steps.
 /// Once the integration has started, every failure is a
 /// [`DynamicsError::IntegrationFailed`] that carries the trajectory up to the last accepted
 /// step (`partial`), so nothing computed is lost.
