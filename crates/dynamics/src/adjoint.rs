@@ -154,6 +154,7 @@ impl DynamicModel {
     }
 
     /// The RNEA at the state, keeping what the adjoint sweep reads in the workspace.
+    #[inline]
     fn rnea_forward<T: RealField + Copy>(
         &self,
         ws: &mut Workspace<T>,
