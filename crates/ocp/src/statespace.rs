@@ -568,7 +568,8 @@ impl StateSpace for RobotStateSpace {
             )
             .is_err()
         {
-            // Dimensions are fixed at construction; a failure means a singular mass matrix.
+            // Dimensions are fixed at construction; a failure means a singular mass matrix
+            // or a non-finite state (NaN output either way).
             let nan: S = nalgebra::convert(f64::NAN);
             xdot.fill(nan);
         }
