@@ -15,23 +15,28 @@ fn robots() -> &'static str {
     concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")
 }
 
-#[test]
-fn iterative_plus_replans_the_refined_minimum_energy_plan() {
+/// The nominal SCARA4 minimum-energy plan (Δx = 0.80 m, T = 0.5 s) refined until it verifies,
+/// its parameters and the sensitivities at it.
+fn refined_nominal() -> (bahn_ocp::SplineProblem, Vec<f64>, Sensitivity) {
     let model = scara4::model(robots()).unwrap();
-    let variant = Variant::Energy { duration: 0.5 };
-    let nominal = scara4::problem(model, 0.80, variant).unwrap();
+    let nominal = scara4::problem(model, 0.80, Variant::Energy { duration: 0.5 }).unwrap();
     let result = nominal.solver(Settings::default()).unwrap().solve(&nominal);
     let plan = refine_admissible(nominal, result, &RefineSettings::default()).unwrap();
     assert!(plan.is_admissible() && plan.rounds >= 1);
-    let mut problem = plan.problem;
-    let p_nom = problem.spec().parameters.clone();
-    let mut sens = Sensitivity::new(
-        &problem,
+    let p_nom = plan.problem.spec().parameters.clone();
+    let sens = Sensitivity::new(
+        &plan.problem,
         &p_nom,
         &plan.result,
         SensitivitySettings::default(),
     )
     .unwrap();
+    (plan.problem, p_nom, sens)
+}
+
+#[test]
+fn iterative_plus_replans_the_refined_minimum_energy_plan() {
+    let (mut problem, p_nom, mut sens) = refined_nominal();
     let mut a = sens.new_approximation();
     let mut exact_solver = problem.solver(Settings::default()).unwrap();
     let mut log = Vec::new();
@@ -105,20 +110,8 @@ fn a_solver_built_for_a_spline_problem_starts_at_its_parameters() {
 /// iterations (measured at Δx = 0.88 m: 40 → 15 ms in the `scara4_replan` example).
 #[test]
 fn a_replan_over_its_limits_is_refined_from_itself() {
-    let model = scara4::model(robots()).unwrap();
-    let nominal = scara4::problem(model, 0.80, Variant::Energy { duration: 0.5 }).unwrap();
-    let result = nominal.solver(Settings::default()).unwrap().solve(&nominal);
     let settings = RefineSettings::default();
-    let plan = refine_admissible(nominal, result, &settings).unwrap();
-    let mut problem = plan.problem;
-    let p_nom = problem.spec().parameters.clone();
-    let mut sens = Sensitivity::new(
-        &problem,
-        &p_nom,
-        &plan.result,
-        SensitivitySettings::default(),
-    )
-    .unwrap();
+    let (mut problem, p_nom, mut sens) = refined_nominal();
     let mut a = sens.new_approximation();
     let p = [0.88, p_nom[1]];
     sens.iterative_plus(&problem, &p, &mut a).unwrap();
