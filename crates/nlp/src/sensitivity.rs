@@ -742,7 +742,7 @@ impl Approximation {
     /// of solving the perturbed problem again. `Some` only for a certified KKT point: a
     /// success ([`Approximation::is_success`]) of an iterative scheme or the exact fallback
     /// ([`ApproximationStatus::Converged`]); its status is then
-    /// [`SolveStatus::Solved`](crate::SolveStatus::Solved). `None` for an estimate (first
+    /// [`SolveStatus::Solved`]. `None` for an estimate (first
     /// order, directional, QP: admissible, but not stationary to a tolerance) or a failure —
     /// solve from the estimate's point instead. The residuals are the certificate's: primal
     /// infeasibility `max_violation`, dual infeasibility `stationarity`, and the largest
