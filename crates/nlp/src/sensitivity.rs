@@ -84,6 +84,12 @@
 //! Hessian is positive definite (the second-order sufficient condition, SOSC). A
 //! singular matrix is re-factorized with a large primal shift to tell a rank
 //! deficient active Jacobian (LICQ fails) from a singular reduced Hessian.
+//! When LICQ fails, or the factorization is too inaccurate to tell
+//! ([`SensitivityError::InaccurateInertia`], a nearly singular matrix), the
+//! active inequality rows whose gradients the others span are taken out of the
+//! active set ([`SensitivitySettings::dependent_tol`], reported in
+//! [`ActiveSetReport::dependent`]) and the matrix is factored again; the errors
+//! remain for what this does not cure.
 //! Active bound rows get an extra primal diagonal ρ (exactly compensated in
 //! their multiplier), which keeps the pivots of fixed variables non-zero. The
 //! LDLᵀ does not pivot; when a zero pivot remains (a variable with a zero Hessian
@@ -317,6 +323,22 @@ pub struct SensitivitySettings {
     /// converges at all of them. A row deferred at two consecutive steps that is still
     /// violated enters at the next one (the most violated such row per step).
     pub licq_tol: f64,
+    /// Nominal active rows whose gradients the other active rows span: when the
+    /// nominal KKT matrix fails its inertia check because the active gradients are
+    /// (nearly) linearly dependent ([`SensitivityError::LicqViolated`], or
+    /// [`SensitivityError::InaccurateInertia`] from a nearly singular matrix), an
+    /// active inequality row is taken out of the nominal active set (reported in
+    /// [`ActiveSetReport::dependent`]) when the part of its gradient that the rows
+    /// before it do not span is at most this fraction of the gradient (Euclidean,
+    /// equality rows first, then by decreasing |ν|); its multiplier is carried over
+    /// to the kept rows. The sensitivities are then those of the reduced active set
+    /// (exact where the removed rows stay dependent, e.g. duplicated rows), and the
+    /// iterative schemes add a removed row back when it is violated. Default 1e-6:
+    /// refined robot plans put check points so close around a torque peak that the
+    /// middle row of three is their interpolation (fractions 7e-9 … 5e-8 on a TX90L
+    /// minimum-energy plan, against 1e-3 … 0.3 for the others). 0: never, the error
+    /// as it is.
+    pub dependent_tol: f64,
     /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-8, the
     /// interior-point solver's `tol`). At this tolerance the iterative+ re-plans of the
     /// benchmarks are at least as close to a tight exact solve as the warm-started
@@ -388,6 +410,7 @@ impl Default for SensitivitySettings {
             multiplier_tol: 1e-8,
             feasibility_tol: 1e-8,
             licq_tol: 1e-2,
+            dependent_tol: 1e-6,
             kkt_tol: 1e-8,
             max_iter: 25,
             max_active_set_changes: 50,
@@ -429,6 +452,13 @@ impl SensitivitySettings {
                     reason: "must be positive and finite",
                 });
             }
+        }
+        if !(self.dependent_tol.is_finite() && (0.0..1.0).contains(&self.dependent_tol)) {
+            return Err(SensitivityError::InvalidSetting {
+                name: "dependent_tol",
+                value: self.dependent_tol,
+                reason: "must be in [0, 1)",
+            });
         }
         for (name, v) in [
             ("max_iter", self.max_iter),
@@ -493,8 +523,13 @@ pub struct ActiveSetReport {
     pub weakly_active: Vec<usize>,
     /// `true` when no active inequality is weakly active.
     pub strict_complementarity: bool,
-    /// Inertia check of the active KKT matrix passed (LICQ and SOSC hold).
+    /// Inertia check of the active KKT matrix passed (LICQ and SOSC hold); `false`
+    /// when it passed only after taking out [`ActiveSetReport::dependent`] rows.
     pub licq_and_sosc: bool,
+    /// Active rows taken out of the nominal active set because their gradients are
+    /// linearly dependent on the other active rows' (see
+    /// [`SensitivitySettings::dependent_tol`]); their state in `rows` is `Inactive`.
+    pub dependent: Vec<usize>,
 }
 
 impl Default for ActiveSetReport {
@@ -505,6 +540,7 @@ impl Default for ActiveSetReport {
             weakly_active: vec![],
             strict_complementarity: true,
             licq_and_sosc: true,
+            dependent: vec![],
         }
     }
 }
@@ -1114,6 +1150,11 @@ enum BorderKind {
 /// violated was deferred until the iteration limit.
 const DEFERRALS_BEFORE_ENTRY: usize = 2;
 
+/// Bound on the dense Gram–Schmidt work (rows × variables × basis size, in multiply-adds)
+/// of the removal of dependent nominal active rows ([`SensitivitySettings::dependent_tol`]):
+/// about a second at most; larger problems keep their LICQ error.
+pub const DEPENDENT_ROWS_MAX_WORK: f64 = 2e9;
+
 /// Outcome of [`Border::factor_g`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum GFactor {
@@ -1648,45 +1689,35 @@ impl Sensitivity {
             strict_complementarity: weak.is_empty(),
             weakly_active: weak,
             licq_and_sosc: false,
+            dependent: vec![],
         };
         // Is Jᵀν available without the Jacobian? (probed at the nominal point)
         s.transpose_product =
             problem.jacobian_transpose_product(&w0, p_nom, &s.nu0[..m], &mut s.corr[..n]);
-        // The nominal factorization holds only the nominal active rows (the
-        // iterative schemes border changes onto it; other active sets use WORK).
-        {
-            let act: Vec<usize> = (0..rows).filter(|&r| s.state0[r].is_active()).collect();
-            let mut index = vec![usize::MAX; rows];
-            for (k, &r) in act.iter().enumerate() {
-                index[r] = k;
-            }
-            let mut cjac = Vec::new();
-            let mut entries = Vec::new();
-            for (e, &(r, c)) in jac_struct.iter().enumerate() {
-                if index[r] != usize::MAX {
-                    cjac.push((index[r], c));
-                    entries.push(e);
-                }
-            }
-            let backend = if n + act.len() <= settings.dense_threshold {
-                KktBackend::Dense
-            } else {
-                KktBackend::Sparse
-            };
-            let f = &mut s.fac[NOMINAL];
-            f.kkt = KktSystem::new(n, act.len(), &hess_struct, &cjac, backend)?;
-            let dc = n + act.len();
-            f.compact = Some(Compact {
-                rows: act,
-                jv: vec![0.0; entries.len()],
-                entries,
-                x: vec![0.0; (settings.max_low_rank_rows + 1) * dc],
-            });
-        }
-        // Factor the nominal active KKT matrix and check the inertia.
+        // Factor the nominal active KKT matrix and check the inertia; rows whose gradients
+        // the other active rows span are taken out of the active set when that fails
+        // (`dependent_tol`).
+        s.build_nominal_factor(&hess_struct, &jac_struct)?;
         s.state.copy_from_slice(&s.state0);
-        s.factor_nominal()?;
-        s.report.licq_and_sosc = true;
+        match s.factor_nominal() {
+            Ok(()) => s.report.licq_and_sosc = true,
+            Err(
+                e @ (SensitivityError::LicqViolated { .. }
+                | SensitivityError::InaccurateInertia { .. }),
+            ) if s.settings.dependent_tol > 0.0 => {
+                let removed = s.remove_dependent_rows(problem, p_nom)?;
+                if removed.is_empty() {
+                    return Err(e);
+                }
+                s.build_nominal_factor(&hess_struct, &jac_struct)?;
+                s.state.copy_from_slice(&s.state0);
+                s.factor_nominal()?;
+                // LICQ holds for the reduced active set only
+                s.report.licq_and_sosc = false;
+                s.report.dependent = removed;
+            }
+            Err(e) => return Err(e),
+        }
         // Sensitivities, one right-hand side per parameter.
         for j in 0..np {
             s.dp.fill(0.0);
@@ -1701,6 +1732,192 @@ impl Sensitivity {
         check_finite("dw/dp", &s.dw)?;
         check_finite("dν/dp", &s.dnu)?;
         Ok(s)
+    }
+
+    /// Makes the nominal factorization's matrix for the nominal active rows `state0` (it
+    /// holds only them: the iterative schemes border changes onto it; other active sets
+    /// use `WORK`).
+    fn build_nominal_factor(
+        &mut self,
+        hess_struct: &[(usize, usize)],
+        jac_struct: &[(usize, usize)],
+    ) -> Result<(), SensitivityError> {
+        let (n, rows) = (self.n, self.rows());
+        let act: Vec<usize> = (0..rows).filter(|&r| self.state0[r].is_active()).collect();
+        let mut index = vec![usize::MAX; rows];
+        for (k, &r) in act.iter().enumerate() {
+            index[r] = k;
+        }
+        let mut cjac = Vec::new();
+        let mut entries = Vec::new();
+        for (e, &(r, c)) in jac_struct.iter().enumerate() {
+            if index[r] != usize::MAX {
+                cjac.push((index[r], c));
+                entries.push(e);
+            }
+        }
+        let backend = if n + act.len() <= self.settings.dense_threshold {
+            KktBackend::Dense
+        } else {
+            KktBackend::Sparse
+        };
+        let dc = n + act.len();
+        let x_len = (self.settings.max_low_rank_rows + 1) * dc;
+        let f = &mut self.fac[NOMINAL];
+        f.kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
+        f.valid = false;
+        f.delta_w = 0.0;
+        f.compact = Some(Compact {
+            rows: act,
+            jv: vec![0.0; entries.len()],
+            entries,
+            x: vec![0.0; x_len],
+        });
+        Ok(())
+    }
+
+    /// Takes the active inequality rows whose gradients the other active rows span (to
+    /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
+    /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
+    /// equality rows first, then the inequality rows by decreasing |ν|, so that a row
+    /// with a small multiplier goes first; the removed rows' multipliers are carried
+    /// over to the kept rows by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which
+    /// keeps the nominal point stationary, and the Lagrangian's nominal Hessians are
+    /// evaluated again with them. Returns the removed rows; none (and nothing changed)
+    /// when an equality row is dependent, when a kept multiplier would get the wrong
+    /// sign, or when the dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
+    fn remove_dependent_rows<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_nom: &[f64],
+    ) -> Result<Vec<usize>, SensitivityError> {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let mut order: Vec<usize> = (0..rows).filter(|&r| self.state0[r].is_active()).collect();
+        let work = order.len() as f64 * n as f64 * order.len().min(n) as f64;
+        if work > DEPENDENT_ROWS_MAX_WORK {
+            return Ok(vec![]);
+        }
+        let is_eq = |st: RowState| st == RowState::Equality;
+        order.sort_by(|&a, &b| {
+            is_eq(self.state0[b])
+                .cmp(&is_eq(self.state0[a]))
+                .then(self.nu0[b].abs().total_cmp(&self.nu0[a].abs()))
+                .then(a.cmp(&b))
+        });
+        let gradient = |r: usize, v: &mut [f64]| {
+            v.fill(0.0);
+            if r < m {
+                for &e in &self.jrow_ent[self.jrow_ptr[r]..self.jrow_ptr[r + 1]] {
+                    v[self.jstruct[e].1] += self.jv0[e];
+                }
+            } else {
+                v[self.bvar[r - m]] = 1.0;
+            }
+        };
+        let tol = self.settings.dependent_tol;
+        // orthonormal basis Q (k × n, row-wise) of the kept gradients and the columns of
+        // R (kept gradient s = Σ_{j ≤ s} R[s][j] q_j)
+        let mut q: Vec<f64> = Vec::new();
+        let mut r_cols: Vec<Vec<f64>> = Vec::new();
+        let mut kept: Vec<usize> = Vec::new();
+        let mut removed: Vec<usize> = Vec::new();
+        let mut v = vec![0.0; n];
+        for &r in &order {
+            gradient(r, &mut v);
+            let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let k = kept.len();
+            let mut coef = vec![0.0; k + 1];
+            // twice is enough (Kahan–Parlett)
+            for _ in 0..2 {
+                for (j, qj) in q.chunks_exact(n).enumerate() {
+                    let d: f64 = qj.iter().zip(&v).map(|(a, b)| a * b).sum();
+                    coef[j] += d;
+                    for (x, a) in v.iter_mut().zip(qj) {
+                        *x -= d * a;
+                    }
+                }
+            }
+            let norm1 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm1 <= tol * norm0 || norm0 == 0.0 {
+                if is_eq(self.state0[r]) {
+                    return Ok(vec![]);
+                }
+                removed.push(r);
+                continue;
+            }
+            coef[k] = norm1;
+            for x in &mut v {
+                *x /= norm1;
+            }
+            q.extend_from_slice(&v);
+            r_cols.push(coef);
+            kept.push(r);
+        }
+        if removed.is_empty() {
+            return Ok(vec![]);
+        }
+        // t = Σ_D ν_d ∇c_d, γ = Q t, β = R⁻¹ γ
+        let mut t = vec![0.0; n];
+        for &r in &removed {
+            gradient(r, &mut v);
+            for (a, b) in t.iter_mut().zip(&v) {
+                *a += self.nu0[r] * b;
+            }
+        }
+        let k = kept.len();
+        let mut beta: Vec<f64> = q
+            .chunks_exact(n)
+            .map(|qj| qj.iter().zip(&t).map(|(a, b)| a * b).sum())
+            .collect();
+        for s in (0..k).rev() {
+            beta[s] /= r_cols[s][s];
+            let b = beta[s];
+            for j in 0..s {
+                beta[j] -= r_cols[s][j] * b;
+            }
+        }
+        let mut nu = self.nu0.clone();
+        for (&r, &b) in kept.iter().zip(&beta) {
+            nu[r] += b;
+        }
+        for &r in &removed {
+            nu[r] = 0.0;
+        }
+        let numax = self.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let mtol = self.settings.multiplier_tol * (1.0 + numax);
+        let signs_ok = kept.iter().all(|&r| match self.state0[r] {
+            RowState::Upper => nu[r] >= -mtol,
+            RowState::Lower => nu[r] <= mtol,
+            _ => true,
+        });
+        if !signs_ok || nu.iter().any(|v| !v.is_finite()) {
+            return Ok(vec![]);
+        }
+        self.nu0 = nu;
+        for &r in &removed {
+            self.state0[r] = RowState::Inactive;
+        }
+        let w0 = core::mem::take(&mut self.w0);
+        problem.hessian_values(&w0, p_nom, 1.0, &self.nu0[..m], &mut self.hv0);
+        let mixed = problem.lagrangian_mixed_hessian_values(
+            &w0,
+            p_nom,
+            1.0,
+            &self.nu0[..m],
+            &mut self.mixed0,
+        );
+        self.w0 = w0;
+        mixed?;
+        check_finite("Hessian at the nominal solution", &self.hv0)?;
+        check_finite("∂²L/∂w∂p", &self.mixed0)?;
+        self.rho = 1.0 + self.hv0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        removed.sort_unstable();
+        self.report.rows.copy_from_slice(&self.state0);
+        self.report
+            .weakly_active
+            .retain(|r| removed.binary_search(r).is_err());
+        self.report.strict_complementarity = self.report.weakly_active.is_empty();
+        Ok(removed)
     }
 
     /// [`SensitivityError::NotAKktPoint`] unless the nominal point (`w0`, `nu0`, with `c`,

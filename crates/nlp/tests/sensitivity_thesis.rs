@@ -230,16 +230,64 @@ fn licq_violated_after_active_set_change_is_handled() {
 }
 
 #[test]
-fn licq_violated_at_the_nominal_solution_is_an_error() {
+fn licq_violated_at_the_nominal_solution_is_an_error_or_the_dependent_row_goes() {
+    // g1 duplicated (2 g1 ≤ 0): both copies are active at p = 1 with parallel gradients
     let pr = Thesis {
         dup_g1: true,
         dup_g2: false,
     };
     let r = exact(&pr, 1.0);
-    match Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()) {
+    let strict = SensitivitySettings {
+        dependent_tol: 0.0,
+        ..SensitivitySettings::default()
+    };
+    match Sensitivity::new(&pr, &[1.0], &r, strict) {
         Err(SensitivityError::LicqViolated { rows }) => assert_eq!(rows, vec![0, 2]),
         other => panic!("expected a LICQ error, got {other:?}"),
     }
+    // by default the copy with the smaller multiplier leaves the active set, its
+    // multiplier carried over to the other: the sensitivities are the original problem's
+    let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+    let report = s.active_set().clone();
+    assert_eq!(report.dependent.len(), 1, "{report:?}");
+    let (gone, kept) = if report.dependent[0] == 0 {
+        (0, 2)
+    } else {
+        (2, 0)
+    };
+    assert!(!report.licq_and_sosc);
+    assert_eq!(report.rows[gone], RowState::Inactive);
+    assert_eq!(report.rows[kept], RowState::Upper);
+    // row 2 is 2·g1: its multiplier is half of g1's (dλ1/dp = 2 in the thesis)
+    let scale = if kept == 0 { 1.0 } else { 2.0 };
+    let dw = s.dw_dp(0).to_vec();
+    assert!((dw[0] - 1.0).abs() < 1e-9 && dw[1].abs() < 1e-9, "{dw:?}");
+    assert!((scale * s.dlambda_dp(0)[kept] - 2.0).abs() < 1e-9);
+    assert_eq!(s.dlambda_dp(0)[gone], 0.0);
+    // inside the admissible range the first-order estimate is the optimum
+    let mut a = s.new_approximation();
+    s.first_order(&pr, &[1.5], &mut a).unwrap();
+    assert!(a.admissible, "{a:?}");
+    assert!(
+        (a.w[0] - 1.5).abs() < 1e-7 && (a.w[1] - 2.0).abs() < 1e-7,
+        "{a:?}"
+    );
+    // across the active-set change iterative+ reaches the original problem's optimum
+    // (2.5, 1) with λ1 = 11 shared by the copies (λ_g1 + 2 λ_dup = 11), λ2 = 2
+    s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged, "{a:?}");
+    assert!(a.admissible);
+    let e = exact(&Thesis::default(), 2.5);
+    assert!(
+        (a.w[0] - e.w[0]).abs() < 1e-7 && (a.w[1] - e.w[1]).abs() < 1e-7,
+        "{a:?}"
+    );
+    assert!(
+        (a.lambda[0] + 2.0 * a.lambda[2] - 11.0).abs() < 1e-6,
+        "{:?}",
+        a.lambda
+    );
+    assert!((a.lambda[1] - 2.0).abs() < 1e-6, "{:?}", a.lambda);
 }
 
 #[test]

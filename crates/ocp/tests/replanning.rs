@@ -159,9 +159,10 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
 /// there are variables, and the error said "SOSC violated: 0 negative and 0 zero
 /// eigenvalue(s)". A reported SOSC failure must name a negative or zero eigenvalue; this one is
 /// `InaccurateInertia` now (or, should the factorization become accurate here, a success or
-/// another honest error).
+/// another honest error) when dependent rows are kept; by default they leave the active set
+/// and the plan re-plans by iterative+.
 #[test]
-fn a_failed_second_order_check_names_its_eigenvalues() {
+fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     use bahn_ocp::{
         Boundary, Duration, JointLimits, Objective, PointConstraint, PointTerm, RefineSettings,
         SplineGrid, SplineSpec, interpolation_guess, nearest_configuration, refine_admissible,
@@ -229,12 +230,12 @@ fn a_failed_second_order_check_names_its_eigenvalues() {
     assert_eq!(result.status, SolveStatus::Solved);
     let plan = refine_admissible(problem, result, &RefineSettings::default()).unwrap();
     assert!(plan.is_admissible());
-    match Sensitivity::new(
-        &plan.problem,
-        &p_nom,
-        &plan.result,
-        SensitivitySettings::default(),
-    ) {
+    // the old check alone (`dependent_tol` 0): an honest error
+    let strict = SensitivitySettings {
+        dependent_tol: 0.0,
+        ..SensitivitySettings::default()
+    };
+    match Sensitivity::new(&plan.problem, &p_nom, &plan.result, strict) {
         Err(SensitivityError::SoscViolated { negative, zero }) => {
             assert!(
                 negative + zero > 0,
@@ -249,5 +250,41 @@ fn a_failed_second_order_check_names_its_eigenvalues() {
         }) => assert!(positive > variables && zero == 0),
         Err(e) => println!("Sensitivity::new: {e}"),
         Ok(_) => println!("Sensitivity::new: ok"),
+    }
+    // by default the check point rows that their neighbours span (a row between two
+    // close check points is nearly their interpolation) leave the nominal active set,
+    // and the plan re-plans (measured: row 589 removed; 14 of 18 offsets of ±3, ±10,
+    // ±30 mm per axis converge, each within 4.2e-9 of a fresh solve)
+    let mut s = Sensitivity::new(
+        &plan.problem,
+        &p_nom,
+        &plan.result,
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    assert!(!s.active_set().dependent.is_empty());
+    let mut problem = plan.problem;
+    for (axis, d) in [(0, -0.003), (1, 0.003), (2, 0.01)] {
+        let mut p = p_nom.clone();
+        p[axis] += d;
+        let mut a = s.new_approximation();
+        s.iterative_plus(&problem, &p, &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "axis {axis}, {d}");
+        assert!(a.admissible);
+        problem.set_parameters(&p).unwrap();
+        problem.set_initial_point(&plan.result.w).unwrap();
+        let tight = Settings {
+            tol: 1e-10,
+            ..Settings::default()
+        };
+        let fresh = problem.solver(tight).unwrap().solve(&problem);
+        assert_eq!(fresh.status, SolveStatus::Solved);
+        let j = problem.objective(&a.w, &p);
+        assert!(
+            (j - fresh.objective).abs() <= 1e-7 * fresh.objective.abs(),
+            "axis {axis}, {d}: {j} against {}",
+            fresh.objective
+        );
+        problem.set_parameters(&p_nom).unwrap();
     }
 }
