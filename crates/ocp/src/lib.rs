@@ -79,6 +79,6 @@ pub use state_trajectory::{
 pub use statespace::{RobotScratch, RobotStateSpace, StateSpace, check_structure};
 pub use trajectory::{SAMPLE_TIME_TOLERANCE, Trajectory, TrajectorySample};
 pub use verify::{
-    AdmissiblePlan, RefineRound, RefineSettings, RefineStop, Refinement, VerificationReport,
-    VerifySettings, Violation, refine_admissible, solve_admissible, verify,
+    AdmissiblePlan, MAX_VERIFY_TOLERANCE, RefineRound, RefineSettings, RefineStop, Refinement,
+    VerificationReport, VerifySettings, Violation, refine_admissible, solve_admissible, verify,
 };

@@ -376,7 +376,7 @@ pub fn verify_state_space<M: StateSpace + 'static>(
     w: &[f64],
     settings: &VerifySettings,
 ) -> Result<VerificationReport> {
-    check_grid(settings)?;
+    settings.validate()?;
     let traj = problem.trajectory(w)?;
     let spec = problem.spec();
     let m = &spec.model;
@@ -529,7 +529,7 @@ pub fn verify_single_shooting<M: StateSpace + 'static>(
     a: &[f64],
     settings: &VerifySettings,
 ) -> Result<VerificationReport> {
-    check_grid(settings)?;
+    settings.validate()?;
     let spec = problem.spec();
     let m = &spec.model;
     let (nx, nu, nb) = (m.num_states(), m.num_inputs(), spec.basis.len());
@@ -588,18 +588,6 @@ pub fn verify_single_shooting<M: StateSpace + 'static>(
         t_end,
         settings,
     ))
-}
-
-/// At least two grid points.
-fn check_grid(settings: &VerifySettings) -> Result<()> {
-    if settings.grid_points < 2 {
-        return Err(OcpError::InvalidSetting {
-            name: "grid_points",
-            value: settings.grid_points as f64,
-            reason: "must be ≥ 2",
-        });
-    }
-    Ok(())
 }
 
 /// The verifier's measure of a terminal condition `x_i(T) = v` missed: `|x − v| / max(1, |v|)`.

@@ -32,8 +32,42 @@ pub struct VerifySettings {
     /// Uniform instants `t_k = k T/(grid_points − 1)` (default 1000, at least 2); the
     /// verifier adds the spline's interior knots and the located maxima between instants.
     pub grid_points: usize,
-    /// Largest accepted relative violation (default 1e-6).
+    /// Largest accepted relative violation (default 1e-6; at most
+    /// [`MAX_VERIFY_TOLERANCE`], since a plan passed as admissible must hold its limits).
     pub tolerance: f64,
+}
+
+/// The loosest [`VerifySettings::tolerance`] accepted: 1 % of a limit. A looser one would
+/// call, e.g., a 46 % torque excess admissible at 0.5.
+pub const MAX_VERIFY_TOLERANCE: f64 = 1e-2;
+
+impl VerifySettings {
+    /// Checks the settings: at least two grid points, a tolerance in
+    /// `[0, MAX_VERIFY_TOLERANCE]`.
+    ///
+    /// ```
+    /// use bahn_ocp::VerifySettings;
+    /// assert!(VerifySettings::default().validate().is_ok());
+    /// let loose = VerifySettings { tolerance: 0.5, ..Default::default() };
+    /// assert!(loose.validate().unwrap_err().to_string().contains("tolerance"));
+    /// ```
+    pub fn validate(&self) -> Result<()> {
+        if self.grid_points < 2 {
+            return Err(OcpError::InvalidSetting {
+                name: "grid_points",
+                value: self.grid_points as f64,
+                reason: "must be at least 2",
+            });
+        }
+        if !(0.0..=MAX_VERIFY_TOLERANCE).contains(&self.tolerance) {
+            return Err(OcpError::InvalidSetting {
+                name: "tolerance",
+                value: self.tolerance,
+                reason: "must be in [0, 0.01] (MAX_VERIFY_TOLERANCE)",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for VerifySettings {
@@ -204,20 +238,7 @@ fn evaluate(
     w: &[f64],
     settings: &VerifySettings,
 ) -> Result<(VerificationReport, Profiles)> {
-    if settings.grid_points < 2 {
-        return Err(OcpError::InvalidSetting {
-            name: "grid_points",
-            value: settings.grid_points as f64,
-            reason: "must be at least 2",
-        });
-    }
-    if !(settings.tolerance >= 0.0) {
-        return Err(OcpError::InvalidSetting {
-            name: "tolerance",
-            value: settings.tolerance,
-            reason: "must be ≥ 0",
-        });
-    }
+    settings.validate()?;
     let spec = problem.spec();
     let traj = problem.trajectory(w)?;
     let n = spec.model.dof();

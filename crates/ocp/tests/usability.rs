@@ -488,3 +488,65 @@ fn a_result_of_another_problem_is_refused() {
             .is_admissible()
     );
 }
+
+/// `VerifySettings::tolerance` accepted any value (found by a review): at 0.5 a 46 % torque
+/// excess was "admissible". Now every verifier, and the refinements through it, refuse a
+/// tolerance outside `[0, MAX_VERIFY_TOLERANCE]`, NaN included.
+#[test]
+fn a_verifier_tolerance_that_would_hide_excesses_is_refused() {
+    let make = || {
+        SplineProblem::new(SplineSpec {
+            start: Boundary::Rest(vec![0.0; 4]),
+            end: Boundary::Rest(vec![0.5, 0.0, 0.0, 0.0]),
+            limits: JointLimits {
+                velocity: vec![2.0; 4],
+                acceleration: vec![20.0; 4],
+                ..Default::default()
+            },
+            ..SplineSpec::new(scara())
+        })
+        .unwrap()
+    };
+    let problem = make();
+    let r = problem
+        .solver(bahn_nlp::Settings::default())
+        .unwrap()
+        .solve(&problem);
+    let shooting =
+        furuta::swing_up(furuta_model(), StateTranscriptionChoice::MultipleShooting).unwrap();
+    let mut w0 = vec![0.0; shooting.num_variables()];
+    shooting.initial_point(&mut w0);
+    for tolerance in [0.5, 0.0100001, -1e-9, f64::NAN, f64::INFINITY] {
+        let settings = VerifySettings {
+            tolerance,
+            ..Default::default()
+        };
+        let named = |e: OcpError| {
+            assert!(
+                matches!(
+                    e,
+                    OcpError::InvalidSetting {
+                        name: "tolerance",
+                        ..
+                    }
+                ),
+                "{tolerance}: {e}"
+            )
+        };
+        named(verify(&problem, &r.w, &settings).unwrap_err());
+        named(verify_state_space(&shooting, &w0, &settings).unwrap_err());
+        let refine = RefineSettings {
+            verify: settings,
+            ..Default::default()
+        };
+        named(refine_admissible(make(), r.clone(), &refine).unwrap_err());
+    }
+    // the loosest accepted one and the strictest
+    for tolerance in [MAX_VERIFY_TOLERANCE, 0.0] {
+        let settings = VerifySettings {
+            tolerance,
+            ..Default::default()
+        };
+        assert!(verify(&problem, &r.w, &settings).is_ok());
+    }
+}
