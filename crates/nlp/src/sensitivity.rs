@@ -51,7 +51,14 @@
 //!   one costs one refactorization with the Jacobian at the iterate; the linear
 //!   solves are not refined (convergence is decided on the nonlinear residual).
 //!   Steps between two changes of that matrix are good-Broyden corrections of
-//!   it (see [`SensitivitySettings::broyden_memory`]).
+//!   it (see [`SensitivitySettings::broyden_memory`]). A step after which the KKT
+//!   residual (of the active set updated there) exceeds 100 times the residual before
+//!   it is halved, from the iterate and active set it started from, up to four
+//!   times (one evaluation each, no factorization): from a far first-order
+//!   estimate a full step that adds rows can overshoot into a region where many
+//!   more rows are violated and the iteration never recovers (on a TX90L
+//!   minimum-energy plan, target offsets of ±1 and ±3 cm per axis at T = 1.5 and
+//!   2 s: 19 instead of 14 of 24 re-plans converge).
 //! * [`Sensitivity::admissible_ranges`] — (2.1.13)–(2.1.16): per parameter, the
 //!   interval in which the active set of the first-order estimate does not change,
 //!   with the constraint or multiplier that limits each end.
@@ -1013,6 +1020,12 @@ pub struct Sensitivity {
     secant_steps: Vec<f64>,
     secant_norm2: Vec<f64>,
     secant_k: usize,
+    /// The iterative schemes' last step for backtracking: the iterate it started from
+    /// (`w`, `ν`, active set) and the step `(Δw, Δν)` (length `n + rows`).
+    back_w: Vec<f64>,
+    back_nu: Vec<f64>,
+    back_state: Vec<RowState>,
+    back_step: Vec<f64>,
     /// Factorizations allowed in the running call (`usize::MAX` outside the iterative
     /// schemes), and whether a factorization was refused for it.
     factor_budget: usize,
@@ -1149,6 +1162,15 @@ enum BorderKind {
 /// 21 offsets), 2 and more converge at all 21; without this rule a row that stays
 /// violated was deferred until the iteration limit.
 const DEFERRALS_BEFORE_ENTRY: usize = 2;
+
+/// Backtracking of the iterative schemes: a step after which the KKT residual exceeds this
+/// multiple of the residual before it is halved (on the TX90L re-plans of the module
+/// documentation: 19 of 24 converge with 100 or 1000, 18 with 10 or 3, whose extra
+/// backtracks also slow down re-plans that converge anyway; 14 without backtracking).
+const BACKTRACK_GROWTH: f64 = 100.0;
+
+/// Halvings of one step at most.
+const MAX_BACKTRACKS: usize = 4;
 
 /// Bound on the dense Gram–Schmidt work (rows × variables × basis size, in multiply-adds)
 /// of the removal of dependent nominal active rows ([`SensitivitySettings::dependent_tol`]):
@@ -1611,6 +1633,10 @@ impl Sensitivity {
             secant_steps: vec![0.0; settings.broyden_memory * (n + rows)],
             secant_norm2: vec![0.0; settings.broyden_memory],
             secant_k: 0,
+            back_w: vec![0.0; n],
+            back_nu: vec![0.0; rows],
+            back_state: vec![RowState::Inactive; rows],
+            back_step: vec![0.0; n + rows],
             factor_budget: usize::MAX,
             budget_hit: false,
             n_factor: 0,
@@ -3165,6 +3191,9 @@ impl Sensitivity {
         self.fac[WORK].valid = false;
         self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
+        // backtracking of the last step: its fraction taken, and the halvings so far
+        let mut alpha = 1.0;
+        let mut backtracks = 0;
         let mut have_matrix = false; // a matrix for `state` is set up
         let mut jv_current = false; // jv holds the Jacobian at the iterate
         let mut evaluated;
@@ -3187,6 +3216,7 @@ impl Sensitivity {
             }
             problem.gradient(&self.w, p_pert, &mut self.grad);
             evaluated = true;
+            let changes_before = changes;
             // active-set update (iterative+)
             let mut changed = false;
             self.added.clear();
@@ -3280,6 +3310,34 @@ impl Sensitivity {
                     res = a;
                 }
             }
+            // globalization: a step that multiplies the residual by more than
+            // BACKTRACK_GROWTH is halved (from the iterate it started from, with its
+            // active set), up to MAX_BACKTRACKS times
+            if iters > 0
+                && res_prev.is_finite()
+                && !(res <= BACKTRACK_GROWTH * res_prev)
+                && backtracks < MAX_BACKTRACKS
+            {
+                backtracks += 1;
+                alpha *= 0.5;
+                changes = changes_before;
+                self.state.copy_from_slice(&self.back_state);
+                for i in 0..n {
+                    self.w[i] = self.back_w[i] + alpha * self.back_step[i];
+                }
+                for r in 0..rows {
+                    self.nu[r] = if self.state[r].is_active() {
+                        self.back_nu[r] + alpha * self.back_step[n + r]
+                    } else {
+                        0.0
+                    };
+                }
+                // the secant memory holds steps taken in full
+                self.secant_k = 0;
+                continue;
+            }
+            alpha = 1.0;
+            backtracks = 0;
             if !changed && res <= tol {
                 let viol = self.violation();
                 self.cached_viol = Some(viol);
@@ -3358,6 +3416,10 @@ impl Sensitivity {
             if !exact {
                 self.secant_step(same_matrix);
             }
+            self.back_w.copy_from_slice(&self.w);
+            self.back_nu.copy_from_slice(&self.nu);
+            self.back_state.copy_from_slice(&self.state);
+            self.back_step.copy_from_slice(&self.rhs);
             for i in 0..n {
                 self.w[i] += self.rhs[i];
             }

@@ -253,8 +253,9 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     }
     // by default the check point rows that their neighbours span (a row between two
     // close check points is nearly their interpolation) leave the nominal active set,
-    // and the plan re-plans (measured: row 589 removed; 14 of 18 offsets of ±3, ±10,
-    // ±30 mm per axis converge, each within 4.2e-9 of a fresh solve)
+    // and the plan re-plans (measured: row 589 removed; 15 of 18 offsets of ±3, ±10,
+    // ±30 mm per axis converge, each within 4.8e-9 of a fresh solve; the last two below
+    // only with the backtracking of iterative+)
     let mut s = Sensitivity::new(
         &plan.problem,
         &p_nom,
@@ -264,7 +265,7 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     .unwrap();
     assert!(!s.active_set().dependent.is_empty());
     let mut problem = plan.problem;
-    for (axis, d) in [(0, -0.003), (1, 0.003), (2, 0.01)] {
+    for (axis, d) in [(0, -0.003), (1, 0.003), (2, 0.01), (1, -0.03), (2, 0.03)] {
         let mut p = p_nom.clone();
         p[axis] += d;
         let mut a = s.new_approximation();
