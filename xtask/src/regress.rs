@@ -91,6 +91,10 @@ const CASES: &[(&str, CaseFn)] = &[
         "ocp/ur5e-point-to-point",
         crate::regress_ocp::ur5e_point_to_point,
     ),
+    (
+        "ocp/iiwa14-point-to-point",
+        crate::regress_ocp::iiwa14_point_to_point,
+    ),
     ("ocp/furuta-swing-up", crate::regress_ocp::furuta_swing_up),
 ];
 
@@ -534,7 +538,7 @@ mod tests {
     fn case_filters_select_by_substring_and_reject_typos() {
         assert_eq!(select_cases(&[]).unwrap().len(), CASES.len());
         let ocp = select_cases(&["ocp/".into()]).unwrap();
-        assert_eq!(ocp.len(), 3);
+        assert_eq!(ocp.len(), 4);
         assert!(ocp.iter().all(|(name, _)| name.starts_with("ocp/")));
         let two = select_cases(&["ur5e".into(), "hs071".into()]).unwrap();
         let names: Vec<_> = two.iter().map(|(name, _)| *name).collect();

@@ -1,6 +1,6 @@
 //! Regression cases of bahn-ocp: the SCARA4 conveyor benchmark against the independent
-//! CasADi-and-Ipopt implementation of the same specification, and the UR5e point-to-point
-//! motion against the exact jerk-limited optimum of Ruckig.
+//! CasADi-and-Ipopt implementation of the same specification, and the UR5e and iiwa14
+//! point-to-point motions against the exact jerk-limited optimum of Ruckig.
 
 use bahn_dynamics::DynamicModel;
 use bahn_ocp::scara4::{self, Variant};
@@ -203,41 +203,108 @@ pub fn scara4_conveyor() -> Result<Vec<Row>, String> {
 /// at 20), then N_CP = 20 with the URDF's joint-torque limits added; and a row that the
 /// kinematic gap shrinks from N_CP = 10 to 20 to 40 (the "shrinking with N_CP").
 pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
-    let reference = reference("ur5e_ruckig.json")?;
-    let t_ruckig = reference["duration_s"].as_f64().ok_or("duration_s")?;
     let model =
         DynamicModel::from_urdf_file(format!("{}/robots/ur5e.urdf", root()), "world", "tool0")
             .map_err(err)?;
+    point_to_point(
+        "ur5e",
+        |ncp, torque| ur5e::spec(model.clone(), ncp, torque).map_err(err),
+        &[
+            (10, false, 0.10),
+            (20, false, 0.05),
+            (40, false, 0.02),
+            (20, true, 0.05),
+        ],
+    )
+}
+
+/// Start and goal of the iiwa14 joint move (rad): every joint moves, joint 1 at its velocity
+/// limit for most of the motion.
+const IIWA14_Q_A: [f64; 7] = [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0];
+const IIWA14_Q_B: [f64; 7] = [1.6, -0.4, 0.9, -0.3, -0.8, 1.6, 1.2];
+/// Acceleration and jerk limits of the iiwa14 move (rad/s², rad/s³): acceleration ramps of
+/// 25 ms, short against T ≈ 1.2 s, so that the spline needs many control points.
+const IIWA14_ACCELERATION: f64 = 15.0;
+const IIWA14_JERK: f64 = 600.0;
+
+/// The iiwa14 (`robots/iiwa14.urdf`, velocity limits from the file, [`IIWA14_ACCELERATION`]
+/// and [`IIWA14_JERK`] on every joint) rest to rest between [`IIWA14_Q_A`] and
+/// [`IIWA14_Q_B`] with kinematic limits only, against Ruckig's exact optimum for
+/// N_CP = 10, 20, 40 (the figures the bahn-ocp README quotes for short ramps: measured
+/// 25.6 / 5.1 / 0.66 %), and the gap shrinking with N_CP.
+pub fn iiwa14_point_to_point() -> Result<Vec<Row>, String> {
+    use bahn_ocp::{Boundary, Duration, JointLimits, Objective, SplineGrid, SplineSpec};
+    let model = DynamicModel::from_urdf_file(
+        format!("{}/robots/iiwa14.urdf", root()),
+        "base",
+        "iiwa_link_ee",
+    )
+    .map_err(err)?;
+    let n = model.dof();
+    let spec = |ncp: usize, _torque: bool| -> Result<SplineSpec, String> {
+        Ok(SplineSpec {
+            grid: SplineGrid {
+                degree: 3,
+                n_control_points: ncp,
+                n_check_points: 50,
+            },
+            duration: Duration::Free {
+                initial: 2.0,
+                lower: 0.05,
+                upper: 20.0,
+            },
+            start: Boundary::Rest(IIWA14_Q_A.to_vec()),
+            end: Boundary::Rest(IIWA14_Q_B.to_vec()),
+            limits: JointLimits {
+                acceleration: vec![IIWA14_ACCELERATION; n],
+                jerk: vec![IIWA14_JERK; n],
+                ..JointLimits::from_model(model.kinematics()).map_err(err)?
+            },
+            objective: Objective::minimum_time(),
+            ..SplineSpec::new(model.clone())
+        })
+    };
+    point_to_point(
+        "iiwa14",
+        spec,
+        &[(10, false, 0.30), (20, false, 0.06), (40, false, 0.01)],
+    )
+}
+
+/// Rows of a rest-to-rest minimum-time motion of `robot` against Ruckig's exact optimum in
+/// `benches/peers/reference/<robot>_ruckig.json` (produced by
+/// `benches/peers/ruckig_point_to_point.py`): per `(N_CP, torque limits, tolerance)` the gap
+/// `T / T_Ruckig − 1` of the admissible plan (NaN, a failure, if it is not admissible or below
+/// the exact optimum), and the row that the kinematic gaps shrink with N_CP. `spec(N_CP,
+/// torque)` makes the problem; the reference must hold its end points and limits.
+fn point_to_point(
+    robot: &str,
+    spec: impl Fn(usize, bool) -> Result<bahn_ocp::SplineSpec, String>,
+    cases: &[(usize, bool, f64)],
+) -> Result<Vec<Row>, String> {
+    let reference = reference(&format!("{robot}_ruckig.json"))?;
+    let t_ruckig = reference["duration_s"].as_f64().ok_or("duration_s")?;
     // Ruckig's duration is a reference only for the motion it planned: the same end points
     // at rest and the same velocity, acceleration and jerk limits as the spline problem.
-    let spec = ur5e::spec(model.clone(), 20, false).map_err(err)?;
-    for (key, boundary) in [("q_a", &spec.start), ("q_b", &spec.end)] {
+    let first = spec(cases[0].0, false)?;
+    for (key, boundary) in [("q_a", &first.start), ("q_b", &first.end)] {
         match boundary {
             bahn_ocp::Boundary::Rest(q) => same_data(&reference, key, q)?,
-            bahn_ocp::Boundary::Free => return Err(format!("the UR5e {key} is not at rest")),
+            bahn_ocp::Boundary::Free => return Err(format!("the {robot} {key} is not at rest")),
         }
     }
-    let zero = vec![0.0; model.dof()];
+    let zero = vec![0.0; first.model.dof()];
     for key in ["v_a", "v_b", "a_a", "a_b"] {
         same_data(&reference, key, &zero)?;
     }
-    same_data(&reference, "max_velocity", &spec.limits.velocity)?;
-    same_data(&reference, "max_acceleration", &spec.limits.acceleration)?;
-    same_data(&reference, "max_jerk", &spec.limits.jerk)?;
+    same_data(&reference, "max_velocity", &first.limits.velocity)?;
+    same_data(&reference, "max_acceleration", &first.limits.acceleration)?;
+    same_data(&reference, "max_jerk", &first.limits.jerk)?;
     let mut rows = Vec::new();
     let mut kinematic_gaps = Vec::new();
-    for (ncp, torque, tol) in [
-        (10, false, 0.10),
-        (20, false, 0.05),
-        (40, false, 0.02),
-        (20, true, 0.05),
-    ] {
-        let plan = solve_admissible(
-            ur5e::spec(model.clone(), ncp, torque).map_err(err)?,
-            None,
-            &RefineSettings::default(),
-        )
-        .map_err(err)?;
+    for &(ncp, torque, tol) in cases {
+        let plan =
+            solve_admissible(spec(ncp, torque)?, None, &RefineSettings::default()).map_err(err)?;
         let t = plan.result.objective;
         // The gap must be non-negative (Ruckig is exact) and within the tolerance.
         let gap = t / t_ruckig - 1.0;
@@ -251,7 +318,10 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
         }
         rows.push(
             Row::new(
-                format!("ur5e_p2p_{}ncp{ncp}", if torque { "torque_" } else { "" }),
+                format!(
+                    "{robot}_p2p_{}ncp{ncp}",
+                    if torque { "torque_" } else { "" }
+                ),
                 "T / T_Ruckig − 1",
                 value,
                 0.0,
@@ -264,26 +334,27 @@ pub fn ur5e_point_to_point() -> Result<Vec<Row>, String> {
             })),
         );
     }
-    rows.push(gap_shrink_row(&kinematic_gaps));
+    let ncps: Vec<usize> = cases.iter().filter(|c| !c.1).map(|c| c.0).collect();
+    rows.push(gap_shrink_row(robot, &ncps, &kinematic_gaps));
     Ok(rows)
 }
 
 /// The row "the gap shrinks with N_CP": the largest growth of the gap from one N_CP to the
 /// next (0 when it shrinks at every step; NaN, a failure, when a gap is missing or NaN).
-fn gap_shrink_row(gaps: &[f64]) -> Row {
+fn gap_shrink_row(robot: &str, ncps: &[usize], gaps: &[f64]) -> Row {
     let growth = if gaps.len() < 2 || gaps.iter().any(|g| !g.is_finite()) {
         f64::NAN
     } else {
         gaps.windows(2).fold(0.0_f64, |acc, w| acc.max(w[1] - w[0]))
     };
     Row::new(
-        "ur5e_p2p_gap_shrinks",
-        "max growth of T / T_Ruckig − 1 from N_CP 10 → 20 → 40",
+        format!("{robot}_p2p_gap_shrinks"),
+        "max growth of T / T_Ruckig − 1 from one N_CP to the next",
         growth,
         0.0,
         0.0,
     )
-    .with_details(json!({ "gaps_ncp10_20_40": gaps }))
+    .with_details(json!({ "ncp": ncps, "gaps": gaps }))
 }
 
 /// The Furuta swing-up (thesis 4.1 and Example 4.2) against CasADi + Ipopt on the same
@@ -648,10 +719,12 @@ mod tests {
 
     #[test]
     fn the_gap_row_fails_unless_the_gap_shrinks() {
-        assert!(gap_shrink_row(&[0.057, 0.009, 0.002]).pass());
-        assert!(!gap_shrink_row(&[0.057, 0.009, 0.0091]).pass());
-        assert!(!gap_shrink_row(&[0.009, 0.057, 0.002]).pass());
-        assert!(!gap_shrink_row(&[0.057, f64::NAN, 0.002]).pass());
-        assert!(!gap_shrink_row(&[0.057]).pass());
+        let row = |gaps: &[f64]| gap_shrink_row("ur5e", &[10, 20, 40], gaps);
+        assert!(row(&[0.057, 0.009, 0.002]).pass());
+        assert_eq!(row(&[0.057, 0.009, 0.002]).case, "ur5e_p2p_gap_shrinks");
+        assert!(!row(&[0.057, 0.009, 0.0091]).pass());
+        assert!(!row(&[0.009, 0.057, 0.002]).pass());
+        assert!(!row(&[0.057, f64::NAN, 0.002]).pass());
+        assert!(!row(&[0.057]).pass());
     }
 }

@@ -2,7 +2,7 @@
 //! between [`Q_A`] and [`Q_B`]: velocity and effort limits from the URDF, acceleration
 //! 10 rad/s² and jerk 100 rad/s³ on every joint (chosen for this example). With kinematic
 //! limits only, the exact time-optimal jerk-limited motion is known (Ruckig; peer script
-//! `benches/peers/ruckig_ur5e.py`), which measures how conservative the convex-hull B-spline
+//! `benches/peers/ruckig_point_to_point.py`), which measures how conservative the convex-hull B-spline
 //! limits are.
 
 use bahn_dynamics::DynamicModel;
