@@ -48,13 +48,16 @@
 //!   factorization (kept from [`Sensitivity::new`]); an active-set change of a
 //!   few rows borders a held factorization (a Schur complement: one back-solve
 //!   per changed row, see [`SensitivitySettings::max_low_rank_rows`]), a larger
-//!   one costs one refactorization with the Jacobian at the iterate; the linear
+//!   one costs one refactorization with the Jacobian at the iterate (of a matrix of
+//!   only the active rows when few rows are active, which first defers added rows
+//!   nearly spanned by the others, see [`SensitivitySettings::licq_tol`]); the linear
 //!   solves are not refined (convergence is decided on the nonlinear residual).
 //!   Steps between two changes of that matrix are good-Broyden corrections of
 //!   it (see [`SensitivitySettings::broyden_memory`]). A step after which the KKT
 //!   residual (of the active set updated there) exceeds 100 times the residual before
 //!   it is halved, from the iterate and active set it started from, up to four
-//!   times (one evaluation each, no factorization): from a far first-order
+//!   times (one evaluation each, no factorization; a step out of the functions'
+//!   domain is halved the same way): from a far first-order
 //!   estimate a full step that adds rows can overshoot into a region where many
 //!   more rows are violated and the iteration never recovers (on a TX90L
 //!   minimum-energy plan, target offsets of ±1 and ±3 cm per axis at T = 1.5 and
@@ -1042,6 +1045,11 @@ pub struct Sensitivity {
     /// ([`Problem::jacobian_transpose_product`]): the iterative schemes then evaluate the
     /// Jacobian only for the steps that need its entries.
     transpose_product: bool,
+    /// The working factorization holds only its active rows ([`Compact`], rebuilt for
+    /// every new active set) instead of every row: when the nominal active rows are at
+    /// most a quarter of all rows (robot plans with many check points), where the full
+    /// pattern's factorization costs far more than the symbolic analysis of the small one.
+    compact_work: bool,
 }
 
 /// Index of the nominal factorization in `Sensitivity::fac` (made in
@@ -1645,6 +1653,7 @@ impl Sensitivity {
             cached_stat: None,
             cached_viol: None,
             transpose_product: false,
+            compact_work: false,
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -1723,6 +1732,8 @@ impl Sensitivity {
         // Factor the nominal active KKT matrix and check the inertia; rows whose gradients
         // the other active rows span are taken out of the active set when that fails
         // (`dependent_tol`).
+        let nominal_active = s.state0.iter().filter(|st| st.is_active()).count();
+        s.compact_work = 4 * nominal_active <= rows;
         s.build_nominal_factor(&hess_struct, &jac_struct)?;
         s.state.copy_from_slice(&s.state0);
         match s.factor_nominal() {
@@ -1768,8 +1779,22 @@ impl Sensitivity {
         hess_struct: &[(usize, usize)],
         jac_struct: &[(usize, usize)],
     ) -> Result<(), SensitivityError> {
+        let active: Vec<bool> = self.state0.iter().map(|s| s.is_active()).collect();
+        self.fac[NOMINAL].delta_w = 0.0;
+        self.build_compact(NOMINAL, &active, hess_struct, jac_struct)
+    }
+
+    /// Makes factorization `i` a matrix of the rows `active` only ([`Compact`]), with the
+    /// Jacobian structure `jac_struct` (bound rows included) and `hess_struct`.
+    fn build_compact(
+        &mut self,
+        i: usize,
+        active: &[bool],
+        hess_struct: &[(usize, usize)],
+        jac_struct: &[(usize, usize)],
+    ) -> Result<(), SensitivityError> {
         let (n, rows) = (self.n, self.rows());
-        let act: Vec<usize> = (0..rows).filter(|&r| self.state0[r].is_active()).collect();
+        let act: Vec<usize> = (0..rows).filter(|&r| active[r]).collect();
         let mut index = vec![usize::MAX; rows];
         for (k, &r) in act.iter().enumerate() {
             index[r] = k;
@@ -1789,10 +1814,11 @@ impl Sensitivity {
         };
         let dc = n + act.len();
         let x_len = (self.settings.max_low_rank_rows + 1) * dc;
-        let f = &mut self.fac[NOMINAL];
+        let f = &mut self.fac[i];
         f.kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
+        // (the primal shift stays: the last matrix's is the next one's first guess)
         f.valid = false;
-        f.delta_w = 0.0;
+        f.active.copy_from_slice(active);
         f.compact = Some(Compact {
             rows: act,
             jv: vec![0.0; entries.len()],
@@ -1802,16 +1828,42 @@ impl Sensitivity {
         Ok(())
     }
 
+    /// The working factorization holds only the active rows of `state` (rebuilt when
+    /// they changed) when [`Sensitivity::compact_work`]; `false` if it could not be made.
+    fn compact_work_pattern(&mut self) -> bool {
+        let rows = self.rows();
+        let same = match &self.fac[WORK].compact {
+            Some(c) => {
+                c.rows.len() == (0..rows).filter(|&r| self.state[r].is_active()).count()
+                    && c.rows.iter().all(|&r| self.state[r].is_active())
+            }
+            None => false,
+        };
+        if same {
+            return true;
+        }
+        let active: Vec<bool> = self.state.iter().map(|s| s.is_active()).collect();
+        let mut jac = self.jstruct.clone();
+        jac.extend(self.bvar.iter().enumerate().map(|(k, &j)| (self.m + k, j)));
+        let hess = core::mem::take(&mut self.hstruct);
+        let ok = self.build_compact(WORK, &active, &hess, &jac).is_ok();
+        self.hstruct = hess;
+        ok
+    }
+
     /// Takes the active inequality rows whose gradients the other active rows span (to
     /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
     /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
-    /// equality rows first, then the inequality rows by decreasing |ν|, so that a row
-    /// with a small multiplier goes first; the removed rows' multipliers are carried
+    /// equality rows first, then the inequality rows by decreasing share `|ν| ‖∇c‖` of the
+    /// stationarity, so that of dependent rows the one with the smaller share is tested
+    /// last and removed; the removed rows' multipliers are carried
     /// over to the kept rows by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which
     /// keeps the nominal point stationary, and the Lagrangian's nominal Hessians are
     /// evaluated again with them. Returns the removed rows; none (and nothing changed)
     /// when an equality row is dependent, when a kept multiplier would get the wrong
-    /// sign, or when the dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
+    /// sign, when the carried-over multipliers leave the point less stationary than
+    /// `kkt_tol` allows (the removed part of a nearly dependent gradient), or when the
+    /// dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
     fn remove_dependent_rows<P: Problem + ?Sized>(
         &mut self,
         problem: &P,
@@ -1824,12 +1876,6 @@ impl Sensitivity {
             return Ok(vec![]);
         }
         let is_eq = |st: RowState| st == RowState::Equality;
-        order.sort_by(|&a, &b| {
-            is_eq(self.state0[b])
-                .cmp(&is_eq(self.state0[a]))
-                .then(self.nu0[b].abs().total_cmp(&self.nu0[a].abs()))
-                .then(a.cmp(&b))
-        });
         let gradient = |r: usize, v: &mut [f64]| {
             v.fill(0.0);
             if r < m {
@@ -1840,6 +1886,19 @@ impl Sensitivity {
                 v[self.bvar[r - m]] = 1.0;
             }
         };
+        // a row's share of the stationarity: |ν| ‖∇c‖ (scale-invariant)
+        let mut v = vec![0.0; n];
+        let mut share = vec![0.0; rows];
+        for &r in &order {
+            gradient(r, &mut v);
+            share[r] = self.nu0[r].abs() * v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        }
+        order.sort_by(|&a, &b| {
+            is_eq(self.state0[b])
+                .cmp(&is_eq(self.state0[a]))
+                .then(share[b].total_cmp(&share[a]))
+                .then(a.cmp(&b))
+        });
         let tol = self.settings.dependent_tol;
         // orthonormal basis Q (k × n, row-wise) of the kept gradients and the columns of
         // R (kept gradient s = Σ_{j ≤ s} R[s][j] q_j)
@@ -1847,7 +1906,6 @@ impl Sensitivity {
         let mut r_cols: Vec<Vec<f64>> = Vec::new();
         let mut kept: Vec<usize> = Vec::new();
         let mut removed: Vec<usize> = Vec::new();
-        let mut v = vec![0.0; n];
         for &r in &order {
             gradient(r, &mut v);
             let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1909,8 +1967,9 @@ impl Sensitivity {
         for &r in &removed {
             nu[r] = 0.0;
         }
-        let numax = self.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        let mtol = self.settings.multiplier_tol * (1.0 + numax);
+        // the kept multipliers keep the signs of an optimum (the certificate's absolute
+        // tolerance, as `multiplier_signs_ok`), and the point stays as stationary as it was
+        let mtol = self.settings.multiplier_tol;
         let signs_ok = kept.iter().all(|&r| match self.state0[r] {
             RowState::Upper => nu[r] >= -mtol,
             RowState::Lower => nu[r] <= mtol,
@@ -1919,6 +1978,24 @@ impl Sensitivity {
         if !signs_ok || nu.iter().any(|v| !v.is_finite()) {
             return Ok(vec![]);
         }
+        let mut grad = vec![0.0; n];
+        problem.gradient(&self.w0, p_nom, &mut grad);
+        let stationarity = |nu: &[f64], v: &mut [f64]| -> f64 {
+            let mut g = grad.clone();
+            for r in (0..rows).filter(|&r| nu[r] != 0.0) {
+                gradient(r, v);
+                for (a, b) in g.iter_mut().zip(v.iter()) {
+                    *a += nu[r] * b;
+                }
+            }
+            max_abs(0.0, &g)
+        };
+        let before = stationarity(&self.nu0, &mut v);
+        let after = stationarity(&nu, &mut v);
+        if !(after <= before + self.settings.kkt_tol * (1.0 + max_abs(0.0, &grad))) {
+            return Ok(vec![]);
+        }
+        let numax = nu.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         self.nu0 = nu;
         for &r in &removed {
             self.state0[r] = RowState::Inactive;
@@ -1939,9 +2016,18 @@ impl Sensitivity {
         self.rho = 1.0 + self.hv0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         removed.sort_unstable();
         self.report.rows.copy_from_slice(&self.state0);
-        self.report
-            .weakly_active
-            .retain(|r| removed.binary_search(r).is_err());
+        // weak activity of the kept rows with their new multipliers (the rule of `new`)
+        let weak = &mut self.report.weakly_active;
+        weak.retain(|r| removed.binary_search(r).is_err());
+        for &r in &kept {
+            if matches!(self.state0[r], RowState::Upper | RowState::Lower)
+                && self.nu0[r].abs() <= self.settings.multiplier_tol * (1.0 + numax)
+                && !weak.contains(&r)
+            {
+                weak.push(r);
+            }
+        }
+        weak.sort_unstable();
         self.report.strict_complementarity = self.report.weakly_active.is_empty();
         Ok(removed)
     }
@@ -2015,6 +2101,9 @@ impl Sensitivity {
     /// Sets the pattern of factorization `i` from `state`, the primal diagonal ρ
     /// at active bound rows.
     fn set_pattern(&mut self, i: usize) {
+        if i == WORK && self.compact_work && !self.compact_work_pattern() {
+            self.fac[WORK].valid = false;
+        }
         self.pdiag.fill(0.0);
         let f = &mut self.fac[i];
         for r in 0..self.lo.len() {
@@ -2834,24 +2923,30 @@ impl Sensitivity {
             }
             let (mut lo_d, mut up_d) = (f64::NEG_INFINITY, f64::INFINITY);
             let (mut lo_l, mut up_l) = (RangeLimit::Unbounded, RangeLimit::Unbounded);
+            // a rate at the rounding level of the largest one is none (e.g. a row removed
+            // as dependent that stays on its bound with the row kept for it)
+            let eps = 1e-14 * (1.0 + max_abs(0.0, &self.dc));
             for r in 0..rows {
                 match self.state0[r] {
                     RowState::Inactive => {
                         let d = self.dc[r];
-                        if d == 0.0 {
+                        if d.abs() <= eps {
                             continue;
                         }
                         for (b, upper) in [(self.up[r], true), (self.lo[r], false)] {
                             if !b.is_finite() {
                                 continue;
                             }
+                            // the side of p_nom on which the row moves toward the bound
+                            // (also for a row at its bound, t = 0)
                             let t = (b - self.c0[r]) / d;
-                            if t >= 0.0 && t < up_d {
-                                up_d = t;
-                                up_l = RangeLimit::BecomesActive { row: r, upper };
-                            }
-                            if t <= 0.0 && t > lo_d {
-                                lo_d = t;
+                            if (d > 0.0) == upper {
+                                if t.max(0.0) < up_d {
+                                    up_d = t.max(0.0);
+                                    up_l = RangeLimit::BecomesActive { row: r, upper };
+                                }
+                            } else if t.min(0.0) > lo_d {
+                                lo_d = t.min(0.0);
                                 lo_l = RangeLimit::BecomesActive { row: r, upper };
                             }
                         }
@@ -3106,7 +3201,16 @@ impl Sensitivity {
     /// current) with `state`.
     fn factor_current(&mut self) -> bool {
         self.set_pattern(WORK);
-        self.fac[WORK].kkt.assemble(&self.hv, &self.jv, &self.pdiag);
+        let f = &mut self.fac[WORK];
+        match &mut f.compact {
+            None => f.kkt.assemble(&self.hv, &self.jv, &self.pdiag),
+            Some(c) => {
+                for (v, &e) in c.jv.iter_mut().zip(&c.entries) {
+                    *v = self.jv[e];
+                }
+                f.kkt.assemble(&self.hv, &c.jv, &self.pdiag);
+            }
+        }
         self.factor_assembled(WORK)
     }
 
@@ -3144,12 +3248,89 @@ impl Sensitivity {
             }
         }
         self.hv.copy_from_slice(&self.hv0);
+        if update && self.compact_work && !self.added.is_empty() {
+            self.screen_added(removed);
+        }
         let mut ok = self.factor_current();
         if !ok && update && !self.added.is_empty() {
             ok = self.licq_fix(removed);
         }
         self.fac[WORK].valid = ok;
         ok
+    }
+
+    /// The LICQ handling of a refactorization with a compact working matrix (few active
+    /// rows): the rows this step added are taken by decreasing violation, and one whose
+    /// gradient (at the iterate) the active rows and the added ones before it span to
+    /// within [`SensitivitySettings::licq_tol`] (its squared remaining part against its
+    /// squared norm, Gram–Schmidt) is deferred to a later step, as in the border
+    /// (`border_setup`), including its rule for rows deferred at consecutive steps. The
+    /// non-pivoting factorization's zero-pivot test alone misses such nearly dependent
+    /// rows, and the step through them is huge.
+    fn screen_added(&mut self, removed: &mut usize) {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let gradient = |s: &Self, r: usize, v: &mut [f64]| {
+            v.fill(0.0);
+            if r < m {
+                for &e in &s.jrow_ent[s.jrow_ptr[r]..s.jrow_ptr[r + 1]] {
+                    v[s.jstruct[e].1] += s.jv[e];
+                }
+            } else {
+                v[s.bvar[r - m]] = 1.0;
+            }
+        };
+        let mut q: Vec<f64> = Vec::new();
+        let mut v = vec![0.0; n];
+        // projects v on the complement of q's span (twice); squared norms before and after
+        let project = |q: &[f64], v: &mut [f64]| -> (f64, f64) {
+            let n0: f64 = v.iter().map(|x| x * x).sum();
+            for _ in 0..2 {
+                for qj in q.chunks_exact(v.len()) {
+                    let d: f64 = qj.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
+                    for (x, a) in v.iter_mut().zip(qj) {
+                        *x -= d * a;
+                    }
+                }
+            }
+            (n0, v.iter().map(|x| x * x).sum())
+        };
+        for r in 0..rows {
+            if self.state[r].is_active() && !self.added.contains(&r) {
+                gradient(self, r, &mut v);
+                let (n0, n1) = project(&q, &mut v);
+                if n1 > 1e-24 * n0 && n1 > 0.0 {
+                    let s = n1.sqrt();
+                    q.extend(v.iter().map(|x| x / s));
+                }
+            }
+        }
+        let mut added = core::mem::take(&mut self.added);
+        let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
+        added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+        let mut kept = Vec::with_capacity(added.len());
+        for (k, &r) in added.iter().enumerate() {
+            gradient(self, r, &mut v);
+            let (n0, n1) = project(&q, &mut v);
+            let overdue = self.deferred_at[r] != usize::MAX
+                && self.deferred_at[r] + 1 == self.step
+                && self.deferred_runs[r] >= DEFERRALS_BEFORE_ENTRY;
+            if k > 0 && !overdue && !(n1 > self.settings.licq_tol * n0) {
+                self.state[r] = RowState::Inactive;
+                self.nu[r] = 0.0;
+                let again =
+                    self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == self.step;
+                self.deferred_runs[r] = if again { self.deferred_runs[r] + 1 } else { 1 };
+                self.deferred_at[r] = self.step;
+                *removed += 1;
+                continue;
+            }
+            if n1 > 0.0 {
+                let s = n1.sqrt();
+                q.extend(v.iter().map(|x| x / s));
+            }
+            kept.push(r);
+        }
+        self.added = kept;
     }
 
     fn newton<P: Problem + ?Sized>(
@@ -3211,6 +3392,13 @@ impl Sensitivity {
             let ev = self.eval_rows(problem, &w, p_pert, false);
             self.w = w;
             if ev.is_err() {
+                // a step out of the functions' domain: halved like a growing residual
+                if iters > 0 && backtracks < MAX_BACKTRACKS {
+                    backtracks += 1;
+                    alpha *= 0.5;
+                    self.backtrack(alpha);
+                    continue;
+                }
                 status = ApproximationStatus::EvaluationError;
                 break;
             }
@@ -3293,6 +3481,13 @@ impl Sensitivity {
                 self.corr[..n].iter().all(|v| v.is_finite())
             };
             if !sum.is_finite() && (!jac_finite || self.grad.iter().any(|v| !v.is_finite())) {
+                if iters > 0 && backtracks < MAX_BACKTRACKS {
+                    backtracks += 1;
+                    alpha *= 0.5;
+                    changes = changes_before;
+                    self.backtrack(alpha);
+                    continue;
+                }
                 // as a failed evaluation before: the certificate re-evaluates
                 status = ApproximationStatus::EvaluationError;
                 evaluated = false;
@@ -3314,6 +3509,7 @@ impl Sensitivity {
             // BACKTRACK_GROWTH is halved (from the iterate it started from, with its
             // active set), up to MAX_BACKTRACKS times
             if iters > 0
+                && res > tol
                 && res_prev.is_finite()
                 && !(res <= BACKTRACK_GROWTH * res_prev)
                 && backtracks < MAX_BACKTRACKS
@@ -3321,19 +3517,7 @@ impl Sensitivity {
                 backtracks += 1;
                 alpha *= 0.5;
                 changes = changes_before;
-                self.state.copy_from_slice(&self.back_state);
-                for i in 0..n {
-                    self.w[i] = self.back_w[i] + alpha * self.back_step[i];
-                }
-                for r in 0..rows {
-                    self.nu[r] = if self.state[r].is_active() {
-                        self.back_nu[r] + alpha * self.back_step[n + r]
-                    } else {
-                        0.0
-                    };
-                }
-                // the secant memory holds steps taken in full
-                self.secant_k = 0;
+                self.backtrack(alpha);
                 continue;
             }
             alpha = 1.0;
@@ -3480,6 +3664,27 @@ impl Sensitivity {
             out.status = ApproximationStatus::ConvergedWrongActiveSet;
         }
         Ok(())
+    }
+
+    /// The iterate `alpha` of the way along the last step from where it started, with
+    /// that point's active set (backtracking of the iterative schemes). The evaluation
+    /// it replaces does not count as a step of the deferral rule, and the secant memory,
+    /// which holds steps taken in full, restarts.
+    fn backtrack(&mut self, alpha: f64) {
+        let (n, rows) = (self.n, self.rows());
+        self.state.copy_from_slice(&self.back_state);
+        for i in 0..n {
+            self.w[i] = self.back_w[i] + alpha * self.back_step[i];
+        }
+        for r in 0..rows {
+            self.nu[r] = if self.state[r].is_active() {
+                self.back_nu[r] + alpha * self.back_step[n + r]
+            } else {
+                0.0
+            };
+        }
+        self.step -= 1;
+        self.secant_k = 0;
     }
 
     /// Turns the frozen-matrix step `z = −M⁻¹ F` in `rhs` into the good-Broyden step

@@ -2,7 +2,7 @@
 //! T = 0.5 s) refined until it verifies (its check points clustered around the motor-torque
 //! peaks), then iterative+ at offsets Δx ∈ [0.70, 0.90] m. Rows of neighbouring check points
 //! enter the active set together there; taken in at once they pinned the first step (1.1
-//! rad) and iterative+ failed at 9 of these 10 offsets (now at 2) (see
+//! rad) and iterative+ failed at 9 of these 10 offsets (now at none) (see
 //! `SensitivitySettings::licq_tol`). And `bahn_nlp::Solver::new` solves a problem at its
 //! specified parameters (`Problem::nominal_parameters`), not at zeros.
 
@@ -81,9 +81,10 @@ fn iterative_plus_replans_the_refined_minimum_energy_plan() {
         problem.set_parameters(&p_nom).unwrap();
     }
     println!("{}", log.join("\n"));
-    // measured: 8 of 10 (Δx 0.74 and 0.90 end FactorizationLimit / cycling; on a 0.01 m
-    // grid 19 of 21); before the deferral of nearly dependent rows 1 of 10
-    assert!(ok >= 8, "{ok} of 10:\n{}", log.join("\n"));
+    // measured: 10 of 10 since refactorizations screen the rows they add for near
+    // dependence (8 of 10 before, Δx 0.74 and 0.90 ending FactorizationLimit; before the
+    // deferral of nearly dependent rows 1 of 10)
+    assert!(ok >= 10, "{ok} of 10:\n{}", log.join("\n"));
 }
 
 #[test]

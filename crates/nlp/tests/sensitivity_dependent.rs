@@ -1,0 +1,295 @@
+//! Nominal active sets whose gradients are linearly dependent (review findings on the removal
+//! of dependent rows in `Sensitivity::new`): which of two dependent rows leaves, admissible
+//! ranges at a removed row, and a nearly dependent row whose multiplier cannot be carried
+//! over. Each result is checked against the KKT conditions or a fresh exact solve.
+
+use bahn_nlp::sensitivity::{
+    ApproximationStatus, RangeLimit, Sensitivity, SensitivityError, SensitivitySettings,
+};
+use bahn_nlp::{NlpError, Problem, Settings, SolveResult, Solver};
+
+/// min ½ Σ h_j (w_j - t_j - tp_j p)²
+/// s.t. lo_i ≤ a_i·w + ap_i p + ½ q_i ‖w − z_i‖² ≤ up_i, wl ≤ w ≤ wu
+struct Gen {
+    n: usize,
+    h: Vec<f64>,
+    t: Vec<f64>,
+    tp: Vec<f64>,
+    a: Vec<Vec<f64>>,
+    ap: Vec<f64>,
+    q: Vec<f64>,
+    z: Vec<Vec<f64>>,
+    lo: Vec<f64>,
+    up: Vec<f64>,
+    wl: Vec<f64>,
+    wu: Vec<f64>,
+}
+
+impl Gen {
+    fn new(n: usize, t: Vec<f64>) -> Self {
+        Gen {
+            n,
+            h: vec![1.0; n],
+            t,
+            tp: vec![0.0; n],
+            a: vec![],
+            ap: vec![],
+            q: vec![],
+            z: vec![],
+            lo: vec![],
+            up: vec![],
+            wl: vec![f64::NEG_INFINITY; n],
+            wu: vec![f64::INFINITY; n],
+        }
+    }
+    fn row(mut self, a: Vec<f64>, ap: f64, q: f64, z: Vec<f64>, lo: f64, up: f64) -> Self {
+        self.a.push(a);
+        self.ap.push(ap);
+        self.q.push(q);
+        self.z.push(z);
+        self.lo.push(lo);
+        self.up.push(up);
+        self
+    }
+    fn m(&self) -> usize {
+        self.a.len()
+    }
+}
+
+impl Problem for Gen {
+    fn num_variables(&self) -> usize {
+        self.n
+    }
+    fn num_constraints(&self) -> usize {
+        self.m()
+    }
+    fn num_parameters(&self) -> usize {
+        1
+    }
+    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
+        wl.copy_from_slice(&self.wl);
+        wu.copy_from_slice(&self.wu);
+        gl.copy_from_slice(&self.lo);
+        gu.copy_from_slice(&self.up);
+    }
+    fn initial_point(&self, w: &mut [f64]) {
+        for j in 0..self.n {
+            w[j] = if self.wl[j].is_finite() && self.wu[j].is_finite() {
+                0.5 * (self.wl[j] + self.wu[j])
+            } else if self.wl[j].is_finite() {
+                self.wl[j] + 1.0
+            } else if self.wu[j].is_finite() {
+                self.wu[j] - 1.0
+            } else {
+                0.0
+            };
+        }
+    }
+    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
+        (0..self.n)
+            .map(|j| 0.5 * self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]).powi(2))
+            .sum()
+    }
+    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        for j in 0..self.n {
+            g[j] = self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]);
+        }
+    }
+    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
+        for i in 0..self.m() {
+            let mut v = self.ap[i] * p[0];
+            let mut d2 = 0.0;
+            for j in 0..self.n {
+                v += self.a[i][j] * w[j];
+                d2 += (w[j] - self.z[i][j]).powi(2);
+            }
+            g[i] = v + 0.5 * self.q[i] * d2;
+        }
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        (0..self.m())
+            .flat_map(|i| (0..self.n).map(move |j| (i, j)))
+            .collect()
+    }
+    fn jacobian_values(&self, w: &[f64], _p: &[f64], v: &mut [f64]) {
+        for i in 0..self.m() {
+            for j in 0..self.n {
+                v[i * self.n + j] = self.a[i][j] + self.q[i] * (w[j] - self.z[i][j]);
+            }
+        }
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (0..self.n).map(|j| (j, j)).collect()
+    }
+    fn hessian_values(&self, _w: &[f64], _p: &[f64], s: f64, l: &[f64], v: &mut [f64]) {
+        let ql: f64 = (0..self.m()).map(|i| self.q[i] * l[i]).sum();
+        for j in 0..self.n {
+            v[j] = s * self.h[j] + ql;
+        }
+    }
+    fn objective_parameter_gradient(
+        &self,
+        w: &[f64],
+        p: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), NlpError> {
+        out[0] = (0..self.n)
+            .map(|j| -self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]) * self.tp[j])
+            .sum();
+        Ok(())
+    }
+    fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        Ok((0..self.m()).map(|i| (i, 0)).collect())
+    }
+    fn constraint_parameter_jacobian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        values.copy_from_slice(&self.ap);
+        Ok(())
+    }
+    fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
+        Ok((0..self.n).map(|j| (j, 0)).collect())
+    }
+    fn lagrangian_mixed_hessian_values(
+        &self,
+        _w: &[f64],
+        _p: &[f64],
+        sigma: f64,
+        _lambda: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), NlpError> {
+        for j in 0..self.n {
+            values[j] = -sigma * self.h[j] * self.tp[j];
+        }
+        Ok(())
+    }
+}
+
+fn exact(pr: &Gen, p: f64) -> SolveResult {
+    let st = Settings {
+        tol: 1e-11,
+        ..Settings::default()
+    };
+    let mut s = Solver::new(pr, st).unwrap();
+    s.set_parameters(&[p]).unwrap();
+    let r = s.solve(pr);
+    assert!(r.status.is_success(), "p = {p}: {:?}", r.status);
+    r
+}
+
+const INF: f64 = f64::INFINITY;
+
+/// stationarity ‖∇f + Jᵀλ + z_u − z_l‖∞ at (w, λ, z)
+fn stationarity(pr: &Gen, p: f64, w: &[f64], l: &[f64], zl: &[f64], zu: &[f64]) -> f64 {
+    let n = pr.n;
+    let mut g = vec![0.0; n];
+    pr.gradient(w, &[p], &mut g);
+    let mut jv = vec![0.0; n * pr.m()];
+    pr.jacobian_values(w, &[p], &mut jv);
+    for i in 0..pr.m() {
+        for j in 0..n {
+            g[j] += jv[i * n + j] * l[i];
+        }
+    }
+    for j in 0..n {
+        g[j] += zu[j] - zl[j];
+    }
+    g.iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// `x ≤ 1` and `−2x ≤ −2` (antiparallel gradients of the same constraint, both active
+/// at x = 1) with the objective pulling x to −1: ν_a − 2ν_b = −2 splits the multiplier in
+/// many valid ways. The row that carries the stationarity must be kept: sorted by |ν| alone,
+/// ν_a = 3 or 10 kept row a, whose carried-over multiplier turned negative (an error).
+#[test]
+fn antiparallel_rows_keep_the_one_that_carries_the_stationarity() {
+    let pr = Gen::new(2, vec![-1.0, 0.0])
+        .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
+        .row(vec![-2.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, -2.0);
+    let mut r = exact(&Gen::new(2, vec![1.0, 0.0]), 0.0);
+    r.w = vec![1.0, 0.0];
+    r.constraint_values = vec![1.0, -2.0];
+    for nu_a in [0.5, 1.9, 3.0, 10.0] {
+        r.lambda = vec![nu_a, 1.0 + nu_a / 2.0];
+        assert!(stationarity(&pr, 0.0, &r.w, &r.lambda, &r.z_lower, &r.z_upper) < 1e-14);
+        let mut s = Sensitivity::new(&pr, &[0.0], &r, SensitivitySettings::default())
+            .unwrap_or_else(|e| panic!("ν_a = {nu_a}: {e}"));
+        assert_eq!(s.active_set().dependent, vec![0], "ν_a = {nu_a}");
+        let mut a = s.new_approximation();
+        s.first_order(&pr, &[0.0], &mut a).unwrap();
+        let st = stationarity(&pr, 0.0, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
+        assert!(st < 1e-12 && a.lambda[1] > 0.0, "ν_a = {nu_a}: {a:?}");
+        s.iterative_plus(&pr, &[0.0], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "ν_a = {nu_a}");
+        assert!(max_diff(&a.w, &[1.0, 0.0]) < 1e-9, "{:?}", a.w);
+    }
+}
+
+/// An exactly feasible nominal point (slack 0) with `0.3x + 0.6y ≤ 0.9p` three times
+/// `0.1x + 0.2y ≤ 0.3p`: one copy leaves the active set, sitting on its bound with a rate
+/// at the rounding level. It must not close the admissible range at p_nom (it did: [1, 1],
+/// both ends "row 1 becomes active"), where the active set holds up to p = 3.
+#[test]
+fn a_removed_row_at_its_bound_leaves_the_admissible_range_open() {
+    let pr = Gen::new(2, vec![3.0, 3.0])
+        .row(vec![0.1, 0.2], -0.3, 0.0, vec![0.0; 2], -INF, 0.0)
+        .row(vec![0.3, 0.6], -0.9, 0.0, vec![0.0; 2], -INF, 0.0);
+    let mut r = exact(&pr, 1.0);
+    r.w = vec![1.8, 0.6];
+    let mut g = vec![0.0; 2];
+    pr.constraints(&r.w, &[1.0], &mut g);
+    r.constraint_values = g;
+    r.lambda = vec![9.0, 1.0];
+    let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+    assert_eq!(s.active_set().dependent.len(), 1);
+    let range = s.admissible_ranges().remove(0);
+    assert!(range.lower == f64::NEG_INFINITY, "{range:?}");
+    assert!((range.upper - 3.0).abs() < 1e-9, "{range:?}");
+    assert!(
+        matches!(range.upper_limit, RangeLimit::MultiplierZero { .. }),
+        "{range:?}"
+    );
+    let mut a = s.new_approximation();
+    s.iterative_plus(&pr, &[1.5], &mut a).unwrap();
+    assert_eq!(a.status, ApproximationStatus::Converged);
+    assert!(max_diff(&a.w, &exact(&pr, 1.5).w) < 1e-7, "{:?}", a.w);
+}
+
+/// Three rows with a unique multiplier on each (ν ≈ 2/3), the third nearly in the span of
+/// the other two (its part outside it ε ≈ 1e-7 of its norm, within `dependent_tol`): its
+/// multiplier cannot be carried over without leaving the point non-stationary by about
+/// ε·ν (1.3e-7 with the rows removed, and dλ/dp wrong). Such a removal is refused; the
+/// factorization's own verdict stands.
+#[test]
+fn a_nearly_dependent_row_with_a_real_multiplier_is_not_removed() {
+    for eps in [1e-7, 5e-7, 1e-6] {
+        let pr = Gen::new(3, vec![0.0, 3.0, 1.5 * eps])
+            .row(vec![-1.0, 1.0, 0.0], -1.0, 0.0, vec![0.0; 3], -INF, 0.0)
+            .row(vec![1.0, 1.0, 0.0], -1.0, 0.0, vec![0.0; 3], -INF, 0.0)
+            .row(vec![0.0, 1.0, eps], -1.0, 0.0, vec![0.0; 3], -INF, 0.0);
+        let r = exact(&pr, 1.0);
+        match Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()) {
+            Err(SensitivityError::LicqViolated { .. }) => {}
+            Err(e) => panic!("ε = {eps}: {e}"),
+            Ok(mut s) => {
+                assert!(s.active_set().dependent.is_empty(), "ε = {eps}");
+                let mut a = s.new_approximation();
+                s.first_order(&pr, &[1.0], &mut a).unwrap();
+                let st = stationarity(&pr, 1.0, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
+                assert!(st < 1e-9, "ε = {eps}: {st}");
+                // dλ/dp of the unique multipliers: (−1/2, −1/2, 0)
+                let dl = s.dlambda_dp(0);
+                assert!(max_diff(&dl[..3], &[-0.5, -0.5, 0.0]) < 1e-3, "{dl:?}");
+            }
+        }
+    }
+}
