@@ -340,12 +340,17 @@ pub struct SensitivitySettings {
     /// active inequality row is taken out of the nominal active set (reported in
     /// [`ActiveSetReport::dependent`]) when the part of its gradient that the rows
     /// before it do not span is at most this fraction of the gradient (Euclidean,
-    /// equality rows first, then by decreasing |ν|); its multiplier is carried over
-    /// to the kept rows. The sensitivities are then those of the reduced active set
-    /// (exact where the removed rows stay dependent, e.g. duplicated rows), and the
-    /// iterative schemes add a removed row back when it is violated. Default 1e-6:
-    /// refined robot plans put check points so close around a torque peak that the
-    /// middle row of three is their interpolation (fractions 7e-9 … 5e-8 on a TX90L
+    /// equality rows first, then by decreasing share `|ν| ‖∇c‖` of the stationarity);
+    /// its multiplier is carried over to the kept rows (refused, and the error stands,
+    /// when a kept multiplier would change sign or the point would become less
+    /// stationary than `kkt_tol` allows). The sensitivities are then those of the
+    /// reduced active set (exact where the removed rows stay dependent, e.g. duplicated
+    /// rows), and the iterative schemes add a removed row back when it is violated; a
+    /// removed row that should replace its kept twin (the same gradient at the nominal
+    /// point but another curvature, binding after the perturbation) is not swapped in,
+    /// and iterative+ fails there (the re-plan is then the warm exact solve). Default
+    /// 1e-6: refined robot plans put check points so close around a torque peak that
+    /// the middle row of three is their interpolation (fractions 7e-9 … 5e-8 on a TX90L
     /// minimum-energy plan, against 1e-3 … 0.3 for the others). 0: never, the error
     /// as it is.
     pub dependent_tol: f64,
