@@ -1122,6 +1122,21 @@ impl Compact {
 }
 
 impl Factor {
+    /// Assembles the matrix from the Hessian values `hv`, the Jacobian values `jv` of all
+    /// rows (bound rows included) and the primal diagonal `pdiag` (a compact matrix
+    /// takes the entries of its rows).
+    fn assemble(&mut self, hv: &[f64], jv: &[f64], pdiag: &[f64]) {
+        match &mut self.compact {
+            None => self.kkt.assemble(hv, jv, pdiag),
+            Some(c) => {
+                for (v, &e) in c.jv.iter_mut().zip(&c.entries) {
+                    *v = jv[e];
+                }
+                self.kkt.assemble(hv, &c.jv, pdiag);
+            }
+        }
+    }
+
     /// Rows of the factored matrix (all `rows`, or the compact ones).
     fn factored_rows(&self, rows: usize) -> usize {
         self.compact.as_ref().map_or(rows, |c| c.rows.len())
@@ -1856,6 +1871,19 @@ impl Sensitivity {
         ok
     }
 
+    /// The gradient of row `r` (dense, length `n`) from the Jacobian values `jv`; a bound
+    /// row's is a unit vector.
+    fn row_gradient(&self, r: usize, jv: &[f64], v: &mut [f64]) {
+        v.fill(0.0);
+        if r < self.m {
+            for &e in &self.jrow_ent[self.jrow_ptr[r]..self.jrow_ptr[r + 1]] {
+                v[self.jstruct[e].1] += jv[e];
+            }
+        } else {
+            v[self.bvar[r - self.m]] = 1.0;
+        }
+    }
+
     /// Takes the active inequality rows whose gradients the other active rows span (to
     /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
     /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
@@ -1881,16 +1909,7 @@ impl Sensitivity {
             return Ok(vec![]);
         }
         let is_eq = |st: RowState| st == RowState::Equality;
-        let gradient = |r: usize, v: &mut [f64]| {
-            v.fill(0.0);
-            if r < m {
-                for &e in &self.jrow_ent[self.jrow_ptr[r]..self.jrow_ptr[r + 1]] {
-                    v[self.jstruct[e].1] += self.jv0[e];
-                }
-            } else {
-                v[self.bvar[r - m]] = 1.0;
-            }
-        };
+        let gradient = |r: usize, v: &mut [f64]| self.row_gradient(r, &self.jv0, v);
         // a row's share of the stationarity: |ν| ‖∇c‖ (scale-invariant)
         let mut v = vec![0.0; n];
         let mut share = vec![0.0; rows];
@@ -2188,16 +2207,7 @@ impl Sensitivity {
     /// `state`; `true` when the inertia is correct.
     fn factor_at_nominal(&mut self, i: usize) -> bool {
         self.set_pattern(i);
-        let f = &mut self.fac[i];
-        match &mut f.compact {
-            None => f.kkt.assemble(&self.hv0, &self.jv0, &self.pdiag),
-            Some(c) => {
-                for (v, &e) in c.jv.iter_mut().zip(&c.entries) {
-                    *v = self.jv0[e];
-                }
-                f.kkt.assemble(&self.hv0, &c.jv, &self.pdiag);
-            }
-        }
+        self.fac[i].assemble(&self.hv0, &self.jv0, &self.pdiag);
         self.factor_assembled(i)
     }
 
@@ -3206,16 +3216,7 @@ impl Sensitivity {
     /// current) with `state`.
     fn factor_current(&mut self) -> bool {
         self.set_pattern(WORK);
-        let f = &mut self.fac[WORK];
-        match &mut f.compact {
-            None => f.kkt.assemble(&self.hv, &self.jv, &self.pdiag),
-            Some(c) => {
-                for (v, &e) in c.jv.iter_mut().zip(&c.entries) {
-                    *v = self.jv[e];
-                }
-                f.kkt.assemble(&self.hv, &c.jv, &self.pdiag);
-            }
-        }
+        self.fac[WORK].assemble(&self.hv, &self.jv, &self.pdiag);
         self.factor_assembled(WORK)
     }
 
@@ -3273,17 +3274,8 @@ impl Sensitivity {
     /// non-pivoting factorization's zero-pivot test alone misses such nearly dependent
     /// rows, and the step through them is huge.
     fn screen_added(&mut self, removed: &mut usize) {
-        let (n, m, rows) = (self.n, self.m, self.rows());
-        let gradient = |s: &Self, r: usize, v: &mut [f64]| {
-            v.fill(0.0);
-            if r < m {
-                for &e in &s.jrow_ent[s.jrow_ptr[r]..s.jrow_ptr[r + 1]] {
-                    v[s.jstruct[e].1] += s.jv[e];
-                }
-            } else {
-                v[s.bvar[r - m]] = 1.0;
-            }
-        };
+        let (n, rows) = (self.n, self.rows());
+        let gradient = |s: &Self, r: usize, v: &mut [f64]| s.row_gradient(r, &s.jv, v);
         let mut q: Vec<f64> = Vec::new();
         let mut v = vec![0.0; n];
         // projects v on the complement of q's span (twice); squared norms before and after
