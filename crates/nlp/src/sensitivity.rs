@@ -526,7 +526,7 @@ impl RowState {
 ///
 /// ```
 /// let r = bahn_nlp::sensitivity::ActiveSetReport::default();
-/// assert!(r.strict_complementarity);
+/// assert!(r.strict_complementarity && r.dependent.is_empty());
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct ActiveSetReport {
@@ -1203,6 +1203,11 @@ const MAX_BACKTRACKS: usize = 4;
 /// Bound on the dense Gram–Schmidt work (rows × variables × basis size, in multiply-adds)
 /// of the removal of dependent nominal active rows ([`SensitivitySettings::dependent_tol`]):
 /// about a second at most; larger problems keep their LICQ error.
+///
+/// ```
+/// // a 2000-variable plan with 1000 active rows stays within it (1000 · 2000 · 1000)
+/// assert!(2e9 <= bahn_nlp::sensitivity::DEPENDENT_ROWS_MAX_WORK);
+/// ```
 pub const DEPENDENT_ROWS_MAX_WORK: f64 = 2e9;
 
 /// Outcome of [`Border::factor_g`].

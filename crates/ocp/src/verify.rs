@@ -39,6 +39,12 @@ pub struct VerifySettings {
 
 /// The loosest [`VerifySettings::tolerance`] accepted: 1 % of a limit. A looser one would
 /// call, e.g., a 46 % torque excess admissible at 0.5.
+///
+/// ```
+/// use bahn_ocp::{MAX_VERIFY_TOLERANCE, VerifySettings};
+/// let loosest = VerifySettings { tolerance: MAX_VERIFY_TOLERANCE, ..Default::default() };
+/// assert!(loosest.validate().is_ok());
+/// ```
 pub const MAX_VERIFY_TOLERANCE: f64 = 1e-2;
 
 impl VerifySettings {
