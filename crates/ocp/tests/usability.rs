@@ -452,24 +452,28 @@ fn a_duration_at_its_cap_is_flagged() {
 }
 
 /// A result of another problem of the same shape (another end pose) handed to
+/// The SCARA4 moving its first joint from rest at 0 to rest at `end` (rad), with velocity
+/// and acceleration limits only (the rest as `SplineSpec::new` sets it).
+fn scara_rest_to_rest(end: f64) -> SplineProblem {
+    SplineProblem::new(SplineSpec {
+        start: Boundary::Rest(vec![0.0; 4]),
+        end: Boundary::Rest(vec![end, 0.0, 0.0, 0.0]),
+        limits: JointLimits {
+            velocity: vec![2.0; 4],
+            acceleration: vec![20.0; 4],
+            ..Default::default()
+        },
+        ..SplineSpec::new(scara())
+    })
+    .unwrap()
+}
+
 /// `refine_admissible` was verified and "refined" with a misleading stop reason (`NoRemedy`,
 /// a jerk excess no check point could remove, in the review): now an error naming the
 /// violated row. The problem's own result still refines.
 #[test]
 fn a_result_of_another_problem_is_refused() {
-    let problem = |end: f64| {
-        SplineProblem::new(SplineSpec {
-            start: Boundary::Rest(vec![0.0; 4]),
-            end: Boundary::Rest(vec![end, 0.0, 0.0, 0.0]),
-            limits: JointLimits {
-                velocity: vec![2.0; 4],
-                acceleration: vec![20.0; 4],
-                ..Default::default()
-            },
-            ..SplineSpec::new(scara())
-        })
-        .unwrap()
-    };
+    let problem = scara_rest_to_rest;
     let a = problem(0.5);
     let r = a.solver(bahn_nlp::Settings::default()).unwrap().solve(&a);
     assert_eq!(r.status, bahn_nlp::SolveStatus::Solved);
@@ -494,19 +498,7 @@ fn a_result_of_another_problem_is_refused() {
 /// tolerance outside `[0, MAX_VERIFY_TOLERANCE]`, NaN included.
 #[test]
 fn a_verifier_tolerance_that_would_hide_excesses_is_refused() {
-    let make = || {
-        SplineProblem::new(SplineSpec {
-            start: Boundary::Rest(vec![0.0; 4]),
-            end: Boundary::Rest(vec![0.5, 0.0, 0.0, 0.0]),
-            limits: JointLimits {
-                velocity: vec![2.0; 4],
-                acceleration: vec![20.0; 4],
-                ..Default::default()
-            },
-            ..SplineSpec::new(scara())
-        })
-        .unwrap()
-    };
+    let make = || scara_rest_to_rest(0.5);
     let problem = make();
     let r = problem
         .solver(bahn_nlp::Settings::default())
