@@ -77,12 +77,21 @@
 //! A row is active at its upper bound when `u − c ≤ active_tol · (1 + |u|)`
 //! (at its lower bound likewise; within both, a band narrower than the
 //! tolerance, at the side its multiplier's sign gives), and always when `l = u`
-//! (equality). An active
+//! (equality). A row that carries a large share of the stationarity — `|ν| g` at
+//! least 1 % of the largest row's, `g = max(1, ‖∇c‖∞)` at the nominal point — is
+//! judged by its slack scaled to a unit gradient instead: `u − c ≤ active_tol ·
+//! (g + |u|)`. An interior-point solution leaves an active row a slack of about
+//! μ/ν, and a constraint multiplied by a factor k has k times that slack (its
+//! multiplier is ν/k), so the absolute rule alone called an active constraint
+//! written in other units inactive and dropped its multiplier (measured: the
+//! thesis example with g1 multiplied by 1e4 … 1e8). Rows with small shares keep
+//! the absolute rule (see `SCALED_SLACK_SHARE` in the source for the case that
+//! decided it). An active
 //! inequality row with `|ν| ≤ multiplier_tol · (1 + ‖ν‖∞)` is *weakly active*:
 //! strict complementarity fails there, it is kept in the active set and reported
 //! in [`ActiveSetReport::weakly_active`]. An interior-point solution of a
 //! degenerate problem leaves such a row with slack and multiplier both of order
-//! √μ; a row with `slack ≤ √active_tol · (1 + |bound|)` and
+//! √μ; a row with a slack within `√active_tol` by the rule above and
 //! `|ν| ≤ √multiplier_tol · (1 + ‖ν‖∞)` is therefore reported as weakly active
 //! too (its state follows the slack rule above). iterative+ resolves either
 //! choice at `p_pert`.
@@ -311,7 +320,10 @@ pub const NOMINAL_KKT_TOL: f64 = 1e-4;
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensitivitySettings {
-    /// A row is active when its slack is `≤ active_tol · (1 + |bound|)` (default 1e-6).
+    /// A row is active when its slack is `≤ active_tol · (1 + |bound|)`, or
+    /// `≤ active_tol · (g + |bound|)` with `g = max(1, ‖∇c‖∞)` at the nominal point for
+    /// a row that carries a large share of the stationarity (default 1e-6; see the
+    /// module's active-set rule).
     pub active_tol: f64,
     /// Relative multiplier threshold for weak activity and for dropping rows with
     /// a wrong-sign multiplier (default 1e-8).
@@ -709,8 +721,15 @@ pub struct Approximation {
     /// ∞-norm of ∇f + Jᵀλ − z_l + z_u at `(w, p_pert)` (∞ when a term is not
     /// finite).
     pub stationarity: f64,
-    /// Newton iterations (or homotopy pieces for the directional method).
+    /// Newton iterations (or homotopy pieces for the directional method): the steps
+    /// taken; a step halved by the backtracking of the iterative schemes counts once, its
+    /// halvings are in [`Approximation::backtracks`].
     pub iterations: usize,
+    /// Halvings of a step by the backtracking of the iterative schemes (a step after which
+    /// the KKT residual grew more than a hundredfold, or that left the functions' domain);
+    /// each costs an evaluation of the functions and no factorization. 0 for the other
+    /// methods.
+    pub backtracks: usize,
     /// Active-set changes made.
     pub active_set_changes: usize,
     /// Rows removed from the active set because their gradients were linearly
@@ -751,6 +770,7 @@ impl Approximation {
             admissible: false,
             stationarity: f64::INFINITY,
             iterations: 0,
+            backtracks: 0,
             active_set_changes: 0,
             licq_removed: 0,
             factorizations: 0,
@@ -1456,6 +1476,15 @@ fn max_abs(start: f64, v: &[f64]) -> f64 {
     m
 }
 
+/// The share `|ν| max(1, ‖∇c‖∞)` of the stationarity, relative to the largest row's, from
+/// which a row's slack is judged scaled to a unit gradient in the active-set rule (see the
+/// module documentation). Rows with smaller shares keep the absolute rule: on a refined
+/// TX90L minimum-energy plan a torque row with slack 2.3e-4 N m and multiplier −4.3e-6
+/// (share 1e-4 of the largest, slack × multiplier ≈ μ) counted active under the scaled rule,
+/// and iterative+ then re-planned 3 instead of 15 of 18 offsets.
+const SCALED_SLACK_SHARE: f64 = 1e-2;
+
+/// `tol · (1 + |b|)`: the slack (or violation) tolerance of a row with bound `b`.
 fn slack_tol(tol: f64, b: f64) -> f64 {
     tol * (1.0 + b.abs())
 }
@@ -1701,11 +1730,23 @@ impl Sensitivity {
         s.check_nominal_kkt(problem, p_nom)?;
         // Active set.
         let numax = s.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let share_max = (0..rows).fold(0.0_f64, |a, r| a.max(s.nu0[r].abs() * s.row_scale(r)));
+        let share_tol = SCALED_SLACK_SHARE * share_max;
         let mut weak = vec![];
         for r in 0..rows {
             let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
-            let at_upper = u.is_finite() && u - c <= slack_tol(settings.active_tol, u);
-            let at_lower = l.is_finite() && c - l <= slack_tol(settings.active_tol, l);
+            // a row that carries a large share of the stationarity is judged by its slack
+            // scaled to a unit gradient (a constraint multiplied by a large factor keeps
+            // its classification); the others by the absolute slack
+            let row_scale = s.row_scale(r);
+            let scale = if s.nu0[r].abs() * row_scale > share_tol {
+                row_scale
+            } else {
+                1.0
+            };
+            let active_slack = |tol: f64, b: f64| tol * (scale + b.abs());
+            let at_upper = u.is_finite() && u - c <= active_slack(settings.active_tol, u);
+            let at_lower = l.is_finite() && c - l <= active_slack(settings.active_tol, l);
             s.state0[r] = if l == u {
                 RowState::Equality
             } else if at_upper && at_lower {
@@ -1728,7 +1769,7 @@ impl Sensitivity {
             let slack = (u - c).min(c - l);
             let near = l != u
                 && slack
-                    <= slack_tol(
+                    <= active_slack(
                         settings.active_tol.sqrt(),
                         if u - c < c - l { u } else { l },
                     )
@@ -1874,6 +1915,18 @@ impl Sensitivity {
         let ok = self.build_compact(WORK, &active, &hess, &jac).is_ok();
         self.hstruct = hess;
         ok
+    }
+
+    /// `max(1, ‖∇c_r‖∞)` at the nominal point: the factor that scales row `r` to a unit
+    /// gradient in the active-set rule when its gradient is larger (1 for bound rows).
+    fn row_scale(&self, r: usize) -> f64 {
+        if r < self.m {
+            self.jrow_ent[self.jrow_ptr[r]..self.jrow_ptr[r + 1]]
+                .iter()
+                .fold(1.0_f64, |a, &e| a.max(self.jv0[e].abs()))
+        } else {
+            1.0
+        }
     }
 
     /// The gradient of row `r` (dense, length `n`) from the Jacobian values `jv`; a bound
@@ -2861,6 +2914,7 @@ impl Sensitivity {
         out.method = Method::FirstOrder;
         out.status = ApproximationStatus::Estimate;
         out.iterations = 0;
+        out.backtracks = 0;
         out.active_set_changes = 0;
         out.licq_removed = 0;
         self.certify(problem, p_pert, out)?;
@@ -3038,6 +3092,7 @@ impl Sensitivity {
         out.status = ApproximationStatus::Estimate;
         out.licq_removed = 0;
         out.active_set_changes = 0;
+        out.backtracks = 0;
         self.w.copy_from_slice(&self.w0);
         self.nu.copy_from_slice(&self.nu0);
         self.state.copy_from_slice(&self.state0);
@@ -3377,6 +3432,7 @@ impl Sensitivity {
         // backtracking of the last step: its fraction taken, and the halvings so far
         let mut alpha = 1.0;
         let mut backtracks = 0;
+        let mut halvings = 0;
         let mut have_matrix = false; // a matrix for `state` is set up
         let mut jv_current = false; // jv holds the Jacobian at the iterate
         let mut evaluated;
@@ -3397,6 +3453,7 @@ impl Sensitivity {
                 // a step out of the functions' domain: halved like a growing residual
                 if iters > 0 && backtracks < MAX_BACKTRACKS {
                     backtracks += 1;
+                    halvings += 1;
                     alpha *= 0.5;
                     self.backtrack(alpha);
                     continue;
@@ -3485,6 +3542,7 @@ impl Sensitivity {
             if !sum.is_finite() && (!jac_finite || self.grad.iter().any(|v| !v.is_finite())) {
                 if iters > 0 && backtracks < MAX_BACKTRACKS {
                     backtracks += 1;
+                    halvings += 1;
                     alpha *= 0.5;
                     changes = changes_before;
                     self.backtrack(alpha);
@@ -3517,6 +3575,7 @@ impl Sensitivity {
                 && backtracks < MAX_BACKTRACKS
             {
                 backtracks += 1;
+                halvings += 1;
                 alpha *= 0.5;
                 changes = changes_before;
                 self.backtrack(alpha);
@@ -3658,6 +3717,7 @@ impl Sensitivity {
         }
         out.status = status;
         out.iterations = iters;
+        out.backtracks = halvings;
         out.active_set_changes = changes;
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
@@ -3967,6 +4027,7 @@ impl Sensitivity {
             ApproximationStatus::ExactSolveFailed
         };
         out.iterations = r.iterations;
+        out.backtracks = 0;
         out.active_set_changes = 0;
         out.licq_removed = 0;
         self.certify(problem, p_pert, out)

@@ -204,12 +204,59 @@ fn multiplier_sign_change_drops_the_constraint() {
 }
 
 #[test]
+fn a_constraint_in_other_units_keeps_its_active_set() {
+    // g1 multiplied by k: the interior-point solution leaves it a slack of about k μ/λ
+    // (5e-6 at k = 1e4, 0.06 at k = 1e8), which an absolute slack rule called inactive
+    // (its multiplier dropped, dw/dp = 0); the rule scales a row to a unit gradient
+    for k in [1e4, 1e6, 1e8] {
+        let pr = Thesis {
+            g1_scale: Some(k),
+            ..Thesis::default()
+        };
+        let nominal = exact(&pr, 1.0);
+        assert!(
+            -nominal.constraint_values[0] > 1e-6,
+            "k = {k:e}: {nominal:?}"
+        );
+        let mut s = sens(&pr, 1.0);
+        assert_eq!(
+            s.active_set().rows,
+            vec![RowState::Upper, RowState::Inactive],
+            "k = {k:e}"
+        );
+        assert!(s.active_set().licq_and_sosc);
+        assert!(
+            (s.dw_dp(0)[0] - 1.0).abs() < 1e-7 && s.dw_dp(0)[1].abs() < 1e-7,
+            "k = {k:e}: {:?}",
+            s.dw_dp(0)
+        );
+        // dλ1/dp = 2/k (the multiplier of k g1 is λ1/k)
+        assert!((s.dlambda_dp(0)[0] * k - 2.0).abs() < 1e-6, "k = {k:e}");
+        let r = s.admissible_ranges();
+        assert!((r[0].upper - 2.0).abs() < 1e-6, "k = {k:e}: {r:?}");
+        let mut a = s.new_approximation();
+        s.iterative_plus(&pr, &[2.5], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "k = {k:e}");
+        assert!(
+            (a.w[0] - 2.5).abs() < 1e-7 && (a.w[1] - 1.0).abs() < 1e-7,
+            "{:?}",
+            a.w
+        );
+        assert!(
+            (a.lambda[0] * k - 11.0).abs() < 1e-6,
+            "k = {k:e}: {:?}",
+            a.lambda
+        );
+    }
+}
+
+#[test]
 fn licq_violated_after_active_set_change_is_handled() {
     // g2 duplicated: at p = 2.5 both copies become active together, their
     // gradients are parallel; iterative+ keeps one (documented priority).
     let pr = Thesis {
-        dup_g1: false,
         dup_g2: true,
+        ..Thesis::default()
     };
     let mut s = sens(&pr, 1.0);
     let e = exact(&Thesis::default(), 2.5);
@@ -234,7 +281,7 @@ fn licq_violated_at_the_nominal_solution_is_an_error_or_the_dependent_row_goes()
     // g1 duplicated (2 g1 ≤ 0): both copies are active at p = 1 with parallel gradients
     let pr = Thesis {
         dup_g1: true,
-        dup_g2: false,
+        ..Thesis::default()
     };
     let r = exact(&pr, 1.0);
     let strict = SensitivitySettings {

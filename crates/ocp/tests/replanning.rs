@@ -93,9 +93,27 @@ fn iterative_plus_replans_the_minimum_energy_plan() {
 #[test]
 fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     // With the default tolerance the nominal interior-point solution leaves dozens of rows
-    // with slack × multiplier ≈ μ (no clear active set): the sensitivities do not exist and
-    // this is reported, not guessed.
+    // with slack × multiplier ≈ μ (no clear active set). Acceleration rows with large
+    // multipliers are judged by their slack scaled to a unit gradient (their gradients are
+    // large), which counts them active (measured: 55 active rows, 25 of them weakly; with
+    // the absolute slack alone `new` reported SOSC or LICQ violated): strict complementarity
+    // fails and is reported, and iterative+ answers honestly (measured: 3 of 8 offsets
+    // re-plan, within 4.6e-7 of a fresh solve; `replan` checks each success against one).
     let (p, p_nom, mut solver) = nominal(Variant::Acceleration, Settings::default().tol);
+    let nom = solver.solve(&p);
+    assert_eq!(nom.status, SolveStatus::Solved);
+    let s = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap();
+    assert!(!s.active_set().strict_complementarity);
+    assert!(!s.active_set().weakly_active.is_empty());
+    let (ok, failed, log) = replan(Variant::Acceleration, Settings::default().tol);
+    assert!(
+        ok >= 1 && ok + failed == PERTURBED.len(),
+        "{}",
+        log.join("\n")
+    );
+    // With motor-torque limits the reduced Hessian at the active set is indefinite: the
+    // sensitivities do not exist and this is reported, not guessed.
+    let (p, p_nom, mut solver) = nominal(Variant::Torque, Settings::default().tol);
     let nom = solver.solve(&p);
     assert_eq!(nom.status, SolveStatus::Solved);
     let e = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap_err();
@@ -255,7 +273,7 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     // close check points is nearly their interpolation) leave the nominal active set,
     // and the plan re-plans (measured: row 589 removed; 15 of 18 offsets of ±3, ±10,
     // ±30 mm per axis converge, each within 4.8e-9 of a fresh solve; the last two below
-    // only with the backtracking of iterative+)
+    // only with the backtracking of iterative+, counted in `Approximation::backtracks`)
     let mut s = Sensitivity::new(
         &plan.problem,
         &p_nom,
@@ -265,13 +283,26 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     .unwrap();
     assert!(!s.active_set().dependent.is_empty());
     let mut problem = plan.problem;
-    for (axis, d) in [(0, -0.003), (1, 0.003), (2, 0.01), (1, -0.03), (2, 0.03)] {
+    // (axis, offset, whether the step is halved on the way: measured 0, 0, 4, 4, 14 halvings)
+    for (axis, d, halved) in [
+        (0, -0.003, false),
+        (1, 0.003, false),
+        (2, 0.01, true),
+        (1, -0.03, true),
+        (2, 0.03, true),
+    ] {
         let mut p = p_nom.clone();
         p[axis] += d;
         let mut a = s.new_approximation();
         s.iterative_plus(&problem, &p, &mut a).unwrap();
         assert_eq!(a.status, ApproximationStatus::Converged, "axis {axis}, {d}");
         assert!(a.admissible);
+        assert_eq!(
+            a.backtracks > 0,
+            halved,
+            "axis {axis}, {d}: {} halvings",
+            a.backtracks
+        );
         problem.set_parameters(&p).unwrap();
         problem.set_initial_point(&plan.result.w).unwrap();
         let tight = Settings {

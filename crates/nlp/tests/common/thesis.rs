@@ -5,11 +5,14 @@
 
 use bahn_nlp::{NlpError, Problem};
 
-/// `dup_g1`/`dup_g2`: append `2 g1 ≤ 0` / `2 g2 ≤ 0` (linearly dependent rows).
+/// `dup_g1`/`dup_g2`: append `2 g1 ≤ 0` / `2 g2 ≤ 0` (linearly dependent rows);
+/// `g1_scale`: g1 multiplied by this factor (1 when `None`), the same constraint in other
+/// units.
 #[derive(Clone, Copy, Default)]
 pub struct Thesis {
     pub dup_g1: bool,
     pub dup_g2: bool,
+    pub g1_scale: Option<f64>,
 }
 
 type Row = (f64, f64, f64, f64);
@@ -18,8 +21,9 @@ impl Thesis {
     /// The rows (a0, a1, ap, b) of a0 w1 + a1 w2 + ap p + b ≤ 0, without
     /// allocating (the callbacks run in the timed loops of the benchmarks).
     fn rows(&self) -> impl Iterator<Item = Row> {
+        let k = self.g1_scale.unwrap_or(1.0);
         let all: [Option<Row>; 4] = [
-            Some((-1.0, 0.0, 1.0, 0.0)),
+            Some((-k, 0.0, k, 0.0)),
             Some((2.0, 1.0, 0.0, -6.0)),
             self.dup_g1.then_some((-2.0, 0.0, 2.0, 0.0)),
             self.dup_g2.then_some((4.0, 2.0, 0.0, -12.0)),
