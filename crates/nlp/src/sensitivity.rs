@@ -359,12 +359,14 @@ pub struct SensitivitySettings {
     /// reduced active set (exact where the removed rows stay dependent, e.g. duplicated
     /// rows), and the iterative schemes add a removed row back when it is violated; a
     /// removed row that should replace its kept twin (the same gradient at the nominal
-    /// point but another curvature, binding after the perturbation) is not swapped in,
-    /// and iterative+ fails there (the re-plan is then the warm exact solve). Default
+    /// point but another curvature, binding after the perturbation) swaps in for it in
+    /// iterative+ (the twin leaves, its multiplier carried over), as does any row deferred
+    /// and still violated whose nominal gradient is parallel to an active row's to within
+    /// this fraction. Default
     /// 1e-6: refined robot plans put check points so close around a torque peak that
     /// the middle row of three is their interpolation (fractions 7e-9 … 5e-8 on a TX90L
-    /// minimum-energy plan, against 1e-3 … 0.3 for the others). 0: never, the error
-    /// as it is.
+    /// minimum-energy plan, against 1e-3 … 0.3 for the others). 0: never (the error as
+    /// it is, and no swaps).
     pub dependent_tol: f64,
     /// Convergence of the iterative schemes: KKT residual ∞-norm (default 1e-8, the
     /// interior-point solver's `tol`). At this tolerance the iterative+ re-plans of the
@@ -1035,6 +1037,9 @@ pub struct Sensitivity {
     /// number of consecutive steps it was deferred at until then, and the running step.
     deferred_at: Vec<usize>,
     deferred_runs: Vec<usize>,
+    /// iterative+: the row swapped in at this step (`swap_dependent_added`), or
+    /// `usize::MAX`.
+    swapped: usize,
     step: usize,
     dp: Vec<f64>,
     dc: Vec<f64>,
@@ -1271,6 +1276,10 @@ struct Border {
     /// Per column: an added row that is deferred when nearly dependent (the
     /// `licq_tol` test); not for the one previously deferred row that enters now.
     soft: Vec<bool>,
+    /// Per column: an added row that replaced a dropped one it nearly depends on
+    /// (`Sensitivity::swap_dependent_added`), pivoted after the drops, where it is
+    /// independent of the rows before it.
+    late: Vec<bool>,
     vlen: Vec<usize>,
     vidx: Vec<usize>,
     vval: Vec<f64>,
@@ -1301,6 +1310,7 @@ impl Border {
             kinds: vec![BorderKind::Add; cap],
             prio: vec![f64::INFINITY; cap],
             soft: vec![false; cap],
+            late: vec![false; cap],
             vlen: vec![0; cap],
             vidx: vec![0; cap * vcap],
             vval: vec![0.0; cap * vcap],
@@ -1330,6 +1340,7 @@ impl Border {
         self.kinds[to] = self.kinds[from];
         self.prio[to] = self.prio[from];
         self.soft[to] = self.soft[from];
+        self.late[to] = self.late[from];
         self.vlen[to] = self.vlen[from];
         let (vc, o_to, o_from) = (self.vcap, to * self.vcap, from * self.vcap);
         self.vidx.copy_within(o_from..o_from + vc, o_to);
@@ -1349,7 +1360,8 @@ impl Border {
     }
 
     /// G = Vᵀ Z − C and its LDLᵀ without pivoting, additions first (those that
-    /// must stay, then the others by decreasing priority), then the other columns.
+    /// must stay, then the others by decreasing priority), then the other columns, then
+    /// the additions that replace a dropped row (`late`).
     /// A zero pivot, or one with the sign that gives `K` the wrong inertia, ends it:
     /// [`GFactor::Dependent`] for an added row of finite priority (its gradient
     /// depends on the rows before it in the metric of the base factorization: a
@@ -1369,7 +1381,7 @@ impl Border {
         }
         let mut k = 0;
         for c in 0..q {
-            if self.kinds[c] == BorderKind::Add {
+            if self.kinds[c] == BorderKind::Add && !self.late[c] {
                 self.order[k] = c;
                 k += 1;
             }
@@ -1379,6 +1391,12 @@ impl Border {
         self.order[..k].sort_by(|&a, &b| prio[b].total_cmp(&prio[a]));
         for c in 0..q {
             if self.kinds[c] != BorderKind::Add {
+                self.order[k] = c;
+                k += 1;
+            }
+        }
+        for c in 0..q {
+            if self.kinds[c] == BorderKind::Add && self.late[c] {
                 self.order[k] = c;
                 k += 1;
             }
@@ -1685,6 +1703,7 @@ impl Sensitivity {
             added: Vec::with_capacity(rows),
             deferred_at: vec![usize::MAX; rows],
             deferred_runs: vec![0; rows],
+            swapped: usize::MAX,
             step: 0,
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
@@ -2505,8 +2524,10 @@ impl Sensitivity {
                 let c = b.q;
                 b.rows[c] = r;
                 b.kinds[c] = kind;
+                let late = kind == BorderKind::Add && r == self.swapped;
+                b.late[c] = late;
                 let removable =
-                    kind == BorderKind::Add && licq.is_some() && self.added.contains(&r);
+                    kind == BorderKind::Add && licq.is_some() && !late && self.added.contains(&r);
                 b.prio[c] = if removable {
                     (self.c[r] - self.up[r]).max(self.lo[r] - self.c[r])
                 } else {
@@ -3467,6 +3488,7 @@ impl Sensitivity {
             // active-set update (iterative+)
             let mut changed = false;
             self.added.clear();
+            self.swapped = usize::MAX;
             if update {
                 let numax = max_abs(0.0, &self.nu);
                 // relative to the multipliers' size (noise of the iterates), or the
@@ -3502,6 +3524,7 @@ impl Sensitivity {
                 }
                 if !self.added.is_empty() {
                     changed = true;
+                    self.swap_dependent_added();
                 }
                 if changed {
                     changes += 1;
@@ -3825,6 +3848,76 @@ impl Sensitivity {
                 RowState::Inactive => 0.0,
             };
         }
+    }
+
+    /// iterative+: a row that is violated again right after it was deferred, and whose
+    /// gradient at the nominal point is parallel to an active row's (its twin: the part
+    /// of `∇c_r` off the direction of `∇c_j` at most [`SensitivitySettings::dependent_tol`]
+    /// of its norm), replaces that row: with `∇c_r = α ∇c_j`, `ν_r = ν_j / α` carries the
+    /// stationarity over when `ν_r` has the sign of the side r enters at (the ratio test of
+    /// a dual active-set step, Goldfarb–Idnani, for one dependent row), and the twin
+    /// leaves. A row removed from the nominal active set as its twin's duplicate
+    /// ([`ActiveSetReport::dependent`]) that binds after the perturbation (other
+    /// curvature) was deferred again and again until the iteration limit. Rows that only
+    /// several active rows span together (a check point between two close ones) keep the
+    /// deferral: swapping such a row for one of its neighbours by the general ratio test
+    /// cost the refined SCARA4 plan one of its ten test re-plans and the TX90L plan one of
+    /// its five. One swap per step (the most violated candidate). Returns whether a row
+    /// swapped.
+    fn swap_dependent_added(&mut self) -> bool {
+        let tol = self.settings.dependent_tol;
+        if tol == 0.0 {
+            return false;
+        }
+        let (n, rows) = (self.n, self.rows());
+        let step = self.step;
+        let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
+        let candidate = self
+            .added
+            .iter()
+            .copied()
+            .filter(|&r| self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == step)
+            .max_by(|&a, &b| viol(self, a).total_cmp(&viol(self, b)));
+        let Some(r) = candidate else {
+            return false;
+        };
+        let mut gr = vec![0.0; n];
+        let mut gj = vec![0.0; n];
+        self.row_gradient(r, &self.jv0, &mut gr);
+        let nr: f64 = gr.iter().map(|x| x * x).sum();
+        let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
+        let mut twin: Option<(usize, f64)> = None;
+        for j in 0..rows {
+            let side = match self.state[j] {
+                RowState::Upper => 1.0,
+                RowState::Lower => -1.0,
+                _ => continue,
+            };
+            if self.added.contains(&j) {
+                continue;
+            }
+            self.row_gradient(j, &self.jv0, &mut gj);
+            let nj: f64 = gj.iter().map(|x| x * x).sum();
+            let d: f64 = gr.iter().zip(&gj).map(|(a, b)| a * b).sum();
+            // ‖∇c_r − α ∇c_j‖² = ‖∇c_r‖² − d²/‖∇c_j‖², α = d/‖∇c_j‖²
+            if !(nj > 0.0 && nr - d * d / nj <= tol * tol * nr) {
+                continue;
+            }
+            let nu_r = self.nu[j] * nj / d;
+            // r enters at its violated side and j leaves: both multipliers of their sides
+            if sigma * nu_r > 0.0 && side * self.nu[j] > 0.0 {
+                twin = Some((j, nu_r));
+                break;
+            }
+        }
+        let Some((j, nu_r)) = twin else {
+            return false;
+        };
+        self.nu[j] = 0.0;
+        self.state[j] = RowState::Inactive;
+        self.nu[r] = nu_r;
+        self.swapped = r;
+        true
     }
 
     /// LICQ handling after a failed factorization with newly added rows: factors

@@ -293,3 +293,49 @@ fn a_nearly_dependent_row_with_a_real_multiplier_is_not_removed() {
         }
     }
 }
+
+/// Twins: `x + y ≤ p` and `x + y + ½ q ‖w − (½, ½)‖² ≤ p`, both active at p = 1 with the
+/// same gradient, with the multiplier split between them by hand so that either row is
+/// the one kept. Away from p = 1 the curved row binds for q > 0 and the straight one for
+/// q < 0. When the kept twin is the wrong one, the removed row becomes violated and is
+/// nearly spanned by its twin: deferring it again and again ended at the iteration limit
+/// (MaxIterations at 2 of these 4 cases); it now swaps in for the twin (the ratio test of a
+/// dual active-set step).
+#[test]
+fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
+    for (q, split) in [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)] {
+        let pr = Gen::new(2, vec![2.0, 2.0])
+            .row(vec![1.0, 1.0], -1.0, 0.0, vec![0.0; 2], -INF, 0.0)
+            .row(vec![1.0, 1.0], -1.0, q, vec![0.5, 0.5], -INF, 0.0);
+        let mut r = exact(&pr, 1.0);
+        let total = r.lambda[0] + r.lambda[1];
+        r.lambda[0] = split * total;
+        r.lambda[1] = (1.0 - split) * total;
+        let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+        // the row with the smaller share leaves
+        let removed = if split > 0.5 { 1 } else { 0 };
+        assert_eq!(
+            s.active_set().dependent,
+            vec![removed],
+            "q {q}, split {split}"
+        );
+        for p in [1.1, 0.9] {
+            let e = exact(&pr, p);
+            let mut a = s.new_approximation();
+            s.iterative_plus(&pr, &[p], &mut a).unwrap();
+            assert_eq!(
+                a.status,
+                ApproximationStatus::Converged,
+                "q {q}, split {split}, p {p}"
+            );
+            assert!(a.admissible);
+            assert!(max_diff(&a.w, &e.w) < 1e-7, "{:?} vs {:?}", a.w, e.w);
+            let st = stationarity(&pr, p, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
+            assert!(st < 1e-8, "q {q}, split {split}, p {p}: {st}");
+            // the binding twin carries the multiplier
+            let binding = if q > 0.0 { 1 } else { 0 };
+            assert!(a.lambda[binding] > 1.0, "{:?}", a.lambda);
+            assert!(a.lambda[1 - binding].abs() < 1e-8, "{:?}", a.lambda);
+        }
+    }
+}
