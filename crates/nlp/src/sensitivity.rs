@@ -77,10 +77,13 @@
 //! A row is active at its upper bound when `u − c ≤ active_tol · (1 + |u|)`
 //! (at its lower bound likewise; within both, a band narrower than the
 //! tolerance, at the side its multiplier's sign gives), and always when `l = u`
-//! (equality). A row that carries a large share of the stationarity — `|ν| g` at
-//! least 1 % of the largest row's, `g = max(1, ‖∇c‖∞)` at the nominal point — is
+//! (equality). A row that carries a large share of the stationarity — `|ν| g`
+//! more than 1 % of the largest row's, `g = max(1, ‖∇c‖∞)` at the nominal point — is
 //! judged by its slack scaled to a unit gradient instead: `u − c ≤ active_tol ·
-//! (g + |u|)`. An interior-point solution leaves an active row a slack of about
+//! (g + |u|)`, and every multiplier tolerance below (weak activity, the signs of
+//! the certificate and of the estimates, the drops of iterative+) applies to its
+//! multiplier times g, the multiplier of the scaled row (a row that enters the
+//! active set only later keeps the absolute tolerances). An interior-point solution leaves an active row a slack of about
 //! μ/ν, and a constraint multiplied by a factor k has k times that slack (its
 //! multiplier is ν/k), so the absolute rule alone called an active constraint
 //! written in other units inactive and dropped its multiplier (measured: the
@@ -1037,9 +1040,13 @@ pub struct Sensitivity {
     /// number of consecutive steps it was deferred at until then, and the running step.
     deferred_at: Vec<usize>,
     deferred_runs: Vec<usize>,
-    /// iterative+: the row swapped in at this step (`swap_dependent_added`), or
-    /// `usize::MAX`.
-    swapped: usize,
+    /// iterative+: per row, whether it swapped in for a twin during this call
+    /// (`swap_dependent_added`; its border columns are pivoted after the drops).
+    swapped_in: Vec<bool>,
+    /// Per row, the factor its multiplier is multiplied by before every multiplier
+    /// tolerance: `max(1, ‖∇c‖∞)` at the nominal point for a row that the active-set rule
+    /// judged by its scaled slack, else 1 (see the module's active-set rule).
+    nu_scale: Vec<f64>,
     step: usize,
     dp: Vec<f64>,
     dc: Vec<f64>,
@@ -1502,6 +1509,16 @@ fn max_abs(start: f64, v: &[f64]) -> f64 {
 /// and iterative+ then re-planned 3 instead of 15 of 18 offsets.
 const SCALED_SLACK_SHARE: f64 = 1e-2;
 
+/// Records that row `r` is deferred at `step` (the LICQ handling of iterative+):
+/// consecutive deferrals are counted in `runs` for the entry rule
+/// ([`DEFERRALS_BEFORE_ENTRY`]), and `at` is read by the swap of twins
+/// (`Sensitivity::swap_dependent_added`).
+fn record_deferral(at: &mut [usize], runs: &mut [usize], step: usize, r: usize) {
+    let again = at[r] != usize::MAX && at[r] + 1 == step;
+    runs[r] = if again { runs[r] + 1 } else { 1 };
+    at[r] = step;
+}
+
 /// `tol · (1 + |b|)`: the slack (or violation) tolerance of a row with bound `b`.
 fn slack_tol(tol: f64, b: f64) -> f64 {
     tol * (1.0 + b.abs())
@@ -1703,7 +1720,8 @@ impl Sensitivity {
             added: Vec::with_capacity(rows),
             deferred_at: vec![usize::MAX; rows],
             deferred_runs: vec![0; rows],
-            swapped: usize::MAX,
+            swapped_in: vec![false; rows],
+            nu_scale: vec![1.0; rows],
             step: 0,
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
@@ -1748,21 +1766,26 @@ impl Sensitivity {
         s.rho = 1.0 + s.hv0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         s.check_nominal_kkt(problem, p_nom)?;
         // Active set.
-        let numax = s.nu0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        // a row that carries a large share of the stationarity is judged by its slack
+        // scaled to a unit gradient (a constraint multiplied by a large factor keeps its
+        // classification), and its multiplier by the multiplier of that scaled row; the
+        // others by the absolute slack and multiplier
         let share_max = (0..rows).fold(0.0_f64, |a, r| a.max(s.nu0[r].abs() * s.row_scale(r)));
         let share_tol = SCALED_SLACK_SHARE * share_max;
-        let mut weak = vec![];
         for r in 0..rows {
-            let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
-            // a row that carries a large share of the stationarity is judged by its slack
-            // scaled to a unit gradient (a constraint multiplied by a large factor keeps
-            // its classification); the others by the absolute slack
             let row_scale = s.row_scale(r);
-            let scale = if s.nu0[r].abs() * row_scale > share_tol {
+            s.nu_scale[r] = if s.nu0[r].abs() * row_scale > share_tol {
                 row_scale
             } else {
                 1.0
             };
+        }
+        let numax = s.scaled_numax(&s.nu0);
+        let mut weak = vec![];
+        for r in 0..rows {
+            let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
+            let scale = s.nu_scale[r];
+            let nu_r = s.nu0[r] * scale;
             let active_slack = |tol: f64, b: f64| tol * (scale + b.abs());
             let at_upper = u.is_finite() && u - c <= active_slack(settings.active_tol, u);
             let at_lower = l.is_finite() && c - l <= active_slack(settings.active_tol, l);
@@ -1792,9 +1815,9 @@ impl Sensitivity {
                         settings.active_tol.sqrt(),
                         if u - c < c - l { u } else { l },
                     )
-                && s.nu0[r].abs() <= settings.multiplier_tol.sqrt() * (1.0 + numax);
+                && nu_r.abs() <= settings.multiplier_tol.sqrt() * (1.0 + numax);
             if (matches!(s.state0[r], RowState::Upper | RowState::Lower)
-                && s.nu0[r].abs() <= settings.multiplier_tol * (1.0 + numax))
+                && nu_r.abs() <= settings.multiplier_tol * (1.0 + numax))
                 || near
             {
                 weak.push(r);
@@ -2072,8 +2095,8 @@ impl Sensitivity {
         // tolerance, as `multiplier_signs_ok`), and the point stays as stationary as it was
         let mtol = self.settings.multiplier_tol;
         let signs_ok = kept.iter().all(|&r| match self.state0[r] {
-            RowState::Upper => nu[r] >= -mtol,
-            RowState::Lower => nu[r] <= mtol,
+            RowState::Upper => nu[r] * self.nu_scale[r] >= -mtol,
+            RowState::Lower => nu[r] * self.nu_scale[r] <= mtol,
             _ => true,
         });
         if !signs_ok || nu.iter().any(|v| !v.is_finite()) {
@@ -2096,7 +2119,7 @@ impl Sensitivity {
         if !(after <= before + self.settings.kkt_tol * (1.0 + max_abs(0.0, &grad))) {
             return Ok(vec![]);
         }
-        let numax = nu.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let numax = self.scaled_numax(&nu);
         self.nu0 = nu;
         for &r in &removed {
             self.state0[r] = RowState::Inactive;
@@ -2122,7 +2145,8 @@ impl Sensitivity {
         weak.retain(|r| removed.binary_search(r).is_err());
         for &r in &kept {
             if matches!(self.state0[r], RowState::Upper | RowState::Lower)
-                && self.nu0[r].abs() <= self.settings.multiplier_tol * (1.0 + numax)
+                && (self.nu0[r] * self.nu_scale[r]).abs()
+                    <= self.settings.multiplier_tol * (1.0 + numax)
                 && !weak.contains(&r)
             {
                 weak.push(r);
@@ -2524,7 +2548,7 @@ impl Sensitivity {
                 let c = b.q;
                 b.rows[c] = r;
                 b.kinds[c] = kind;
-                let late = kind == BorderKind::Add && r == self.swapped;
+                let late = kind == BorderKind::Add && self.swapped_in[r];
                 b.late[c] = late;
                 let removable =
                     kind == BorderKind::Add && licq.is_some() && !late && self.added.contains(&r);
@@ -2604,10 +2628,7 @@ impl Sensitivity {
                     self.state[r] = RowState::Inactive;
                     self.nu[r] = 0.0;
                     self.added.retain(|&a| a != r);
-                    let again =
-                        self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == self.step;
-                    self.deferred_runs[r] = if again { self.deferred_runs[r] + 1 } else { 1 };
-                    self.deferred_at[r] = self.step;
+                    record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
                     if let Some(count) = licq.as_deref_mut() {
                         *count += 1;
                     }
@@ -2953,14 +2974,27 @@ impl Sensitivity {
     }
 
     /// Every active row's multiplier in `nu` has the sign of an optimum for `state`
-    /// (within `multiplier_tol`): `≥` at upper bounds, `≤` at lower bounds.
+    /// (within `multiplier_tol`, of the multiplier times its `nu_scale`): `≥` at upper
+    /// bounds, `≤` at lower bounds.
     fn multiplier_signs_ok(&self, state: &[RowState]) -> bool {
         let tol = self.settings.multiplier_tol;
-        state.iter().zip(&self.nu).all(|(st, &v)| match st {
-            RowState::Upper => v >= -tol,
-            RowState::Lower => v <= tol,
-            _ => true,
-        })
+        state
+            .iter()
+            .zip(&self.nu)
+            .zip(&self.nu_scale)
+            .all(|((st, &v), &sc)| match st {
+                RowState::Upper => v * sc >= -tol,
+                RowState::Lower => v * sc <= tol,
+                _ => true,
+            })
+    }
+
+    /// `max_r |ν_r| nu_scale_r`: the largest multiplier as the multiplier tolerances see
+    /// it.
+    fn scaled_numax(&self, nu: &[f64]) -> f64 {
+        nu.iter()
+            .zip(&self.nu_scale)
+            .fold(0.0_f64, |a, (v, sc)| a.max((v * sc).abs()))
     }
 
     /// (w, ν) ← the first-order estimate for the current Δp.
@@ -3395,10 +3429,7 @@ impl Sensitivity {
             if k > 0 && !overdue && !(n1 > self.settings.licq_tol * n0) {
                 self.state[r] = RowState::Inactive;
                 self.nu[r] = 0.0;
-                let again =
-                    self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == self.step;
-                self.deferred_runs[r] = if again { self.deferred_runs[r] + 1 } else { 1 };
-                self.deferred_at[r] = self.step;
+                record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
                 *removed += 1;
                 continue;
             }
@@ -3444,6 +3475,7 @@ impl Sensitivity {
         self.secant_k = 0;
         self.deferred_at.fill(usize::MAX);
         self.deferred_runs.fill(0);
+        self.swapped_in.fill(false);
         self.step = 0;
         self.factor_budget = self.settings.max_factorizations;
         self.budget_hit = false;
@@ -3488,11 +3520,11 @@ impl Sensitivity {
             // active-set update (iterative+)
             let mut changed = false;
             self.added.clear();
-            self.swapped = usize::MAX;
             if update {
-                let numax = max_abs(0.0, &self.nu);
+                let numax = self.scaled_numax(&self.nu);
                 // relative to the multipliers' size (noise of the iterates), or the
                 // certificate's own absolute tolerance once a converged point failed it
+                // (multipliers times their `nu_scale`)
                 let mtol = if strict_signs {
                     self.settings.multiplier_tol
                 } else {
@@ -3509,12 +3541,12 @@ impl Sensitivity {
                                 self.added.push(r);
                             }
                         }
-                        RowState::Upper if self.nu[r] < -mtol => {
+                        RowState::Upper if self.nu[r] * self.nu_scale[r] < -mtol => {
                             self.state[r] = RowState::Inactive;
                             self.nu[r] = 0.0;
                             changed = true;
                         }
-                        RowState::Lower if self.nu[r] > mtol => {
+                        RowState::Lower if self.nu[r] * self.nu_scale[r] > mtol => {
                             self.state[r] = RowState::Inactive;
                             self.nu[r] = 0.0;
                             changed = true;
@@ -3524,7 +3556,6 @@ impl Sensitivity {
                 }
                 if !self.added.is_empty() {
                     changed = true;
-                    self.swap_dependent_added();
                 }
                 if changed {
                     changes += 1;
@@ -3551,6 +3582,10 @@ impl Sensitivity {
                 None => {
                     problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                     jv_current = true;
+                    // a twin swap needs the gradients at the iterate (a new matrix: `changed`)
+                    if update && !self.added.is_empty() {
+                        self.swap_dependent_added();
+                    }
                     self.stationarity()
                 }
             };
@@ -3851,19 +3886,21 @@ impl Sensitivity {
     }
 
     /// iterative+: a row that is violated again right after it was deferred, and whose
-    /// gradient at the nominal point is parallel to an active row's (its twin: the part
-    /// of `∇c_r` off the direction of `∇c_j` at most [`SensitivitySettings::dependent_tol`]
-    /// of its norm), replaces that row: with `∇c_r = α ∇c_j`, `ν_r = ν_j / α` carries the
-    /// stationarity over when `ν_r` has the sign of the side r enters at (the ratio test of
-    /// a dual active-set step, Goldfarb–Idnani, for one dependent row), and the twin
-    /// leaves. A row removed from the nominal active set as its twin's duplicate
-    /// ([`ActiveSetReport::dependent`]) that binds after the perturbation (other
-    /// curvature) was deferred again and again until the iteration limit. Rows that only
-    /// several active rows span together (a check point between two close ones) keep the
-    /// deferral: swapping such a row for one of its neighbours by the general ratio test
-    /// cost the refined SCARA4 plan one of its ten test re-plans and the TX90L plan one of
-    /// its five. One swap per step (the most violated candidate). Returns whether a row
-    /// swapped.
+    /// gradient at the nominal point is parallel to an active inequality row's with a
+    /// nonzero multiplier (its twin: the part of `∇c_r` off the direction of `∇c_j` at most
+    /// [`SensitivitySettings::dependent_tol`] of its norm), replaces that row: the twin
+    /// leaves, and `ν_r = ν_j (∇c_j·∇c_r)/‖∇c_r‖²` at the iterate (the least-squares
+    /// carry-over of `ν_j ∇c_j`, exact where the gradients are parallel there too) when
+    /// `ν_r` has the sign of the side r enters at — the ratio test of a dual active-set
+    /// step (Goldfarb–Idnani) for one dependent row. A row removed from the nominal active
+    /// set as its twin's duplicate ([`ActiveSetReport::dependent`]) that binds after the
+    /// perturbation (other curvature) was deferred again and again until the iteration
+    /// limit. Rows that only several active rows span together (a check point between two
+    /// close ones), and twins of equality rows or of rows with a zero multiplier, keep the
+    /// deferral: swapping a row for one of several spanning neighbours by the general
+    /// ratio test cost the refined SCARA4 plan one of its ten test re-plans and the TX90L
+    /// plan one of its five. One swap per step (the most violated candidate), after the
+    /// Jacobian at the iterate is evaluated. Returns whether a row swapped.
     fn swap_dependent_added(&mut self) -> bool {
         let tol = self.settings.dependent_tol;
         if tol == 0.0 {
@@ -3885,6 +3922,14 @@ impl Sensitivity {
         let mut gj = vec![0.0; n];
         self.row_gradient(r, &self.jv0, &mut gr);
         let nr: f64 = gr.iter().map(|x| x * x).sum();
+        // the gradients at the iterate, for the carry-over
+        let mut hr = vec![0.0; n];
+        let mut hj = vec![0.0; n];
+        self.row_gradient(r, &self.jv, &mut hr);
+        let mr: f64 = hr.iter().map(|x| x * x).sum();
+        if !(mr > 0.0) {
+            return false;
+        }
         let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
         let mut twin: Option<(usize, f64)> = None;
         for j in 0..rows {
@@ -3903,7 +3948,9 @@ impl Sensitivity {
             if !(nj > 0.0 && nr - d * d / nj <= tol * tol * nr) {
                 continue;
             }
-            let nu_r = self.nu[j] * nj / d;
+            self.row_gradient(j, &self.jv, &mut hj);
+            let e: f64 = hr.iter().zip(&hj).map(|(a, b)| a * b).sum();
+            let nu_r = self.nu[j] * e / mr;
             // r enters at its violated side and j leaves: both multipliers of their sides
             if sigma * nu_r > 0.0 && side * self.nu[j] > 0.0 {
                 twin = Some((j, nu_r));
@@ -3916,7 +3963,7 @@ impl Sensitivity {
         self.nu[j] = 0.0;
         self.state[j] = RowState::Inactive;
         self.nu[r] = nu_r;
-        self.swapped = r;
+        self.swapped_in[r] = true;
         true
     }
 
@@ -3966,6 +4013,8 @@ impl Sensitivity {
             self.state[r] = side(self, r);
             if !self.factor_current() {
                 self.state[r] = RowState::Inactive;
+                self.nu[r] = 0.0;
+                record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
                 *removed += 1;
                 ok = self.factor_current();
             }

@@ -303,7 +303,16 @@ fn a_nearly_dependent_row_with_a_real_multiplier_is_not_removed() {
 /// dual active-set step).
 #[test]
 fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
-    for (q, split) in [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)] {
+    // with the border (the default) and without (every change refactorized, rows added
+    // one by one when the factorization fails)
+    let no_border = SensitivitySettings {
+        max_low_rank_rows: 0,
+        ..SensitivitySettings::default()
+    };
+    for ((q, split), settings) in [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)]
+        .into_iter()
+        .flat_map(|c| [(c, SensitivitySettings::default()), (c, no_border)])
+    {
         let pr = Gen::new(2, vec![2.0, 2.0])
             .row(vec![1.0, 1.0], -1.0, 0.0, vec![0.0; 2], -INF, 0.0)
             .row(vec![1.0, 1.0], -1.0, q, vec![0.5, 0.5], -INF, 0.0);
@@ -311,7 +320,7 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
         let total = r.lambda[0] + r.lambda[1];
         r.lambda[0] = split * total;
         r.lambda[1] = (1.0 - split) * total;
-        let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+        let mut s = Sensitivity::new(&pr, &[1.0], &r, settings).unwrap();
         // the row with the smaller share leaves
         let removed = if split > 0.5 { 1 } else { 0 };
         assert_eq!(
@@ -319,7 +328,7 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
             vec![removed],
             "q {q}, split {split}"
         );
-        for p in [1.1, 0.9] {
+        for p in [1.1, 0.9, 1.01] {
             let e = exact(&pr, p);
             let mut a = s.new_approximation();
             s.iterative_plus(&pr, &[p], &mut a).unwrap();
@@ -332,6 +341,8 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
             assert!(max_diff(&a.w, &e.w) < 1e-7, "{:?} vs {:?}", a.w, e.w);
             let st = stationarity(&pr, p, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
             assert!(st < 1e-8, "q {q}, split {split}, p {p}: {st}");
+            // the carry-over at the iterate keeps the point stationary: no halving
+            assert_eq!(a.backtracks, 0, "q {q}, split {split}, p {p}");
             // the binding twin carries the multiplier
             let binding = if q > 0.0 { 1 } else { 0 };
             assert!(a.lambda[binding] > 1.0, "{:?}", a.lambda);

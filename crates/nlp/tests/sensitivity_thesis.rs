@@ -225,6 +225,12 @@ fn a_constraint_in_other_units_keeps_its_active_set() {
             "k = {k:e}"
         );
         assert!(s.active_set().licq_and_sosc);
+        // strongly active: its multiplier is judged as that of the scaled row (λ1 k = 4)
+        assert!(
+            s.active_set().strict_complementarity && s.active_set().weakly_active.is_empty(),
+            "k = {k:e}: {:?}",
+            s.active_set()
+        );
         assert!(
             (s.dw_dp(0)[0] - 1.0).abs() < 1e-7 && s.dw_dp(0)[1].abs() < 1e-7,
             "k = {k:e}: {:?}",
@@ -247,6 +253,29 @@ fn a_constraint_in_other_units_keeps_its_active_set() {
             "k = {k:e}: {:?}",
             a.lambda
         );
+        // below the range λ1 turns negative (λ1 k = −1 at p = −1.5, a few 1e-9 unscaled):
+        // its sign is checked as the scaled row's, so g1 leaves and w = (−1, 2)
+        s.iterative_plus(&pr, &[-1.5], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "k = {k:e}");
+        assert!(
+            (a.w[0] + 1.0).abs() < 1e-7 && (a.w[1] - 2.0).abs() < 1e-7,
+            "{:?}",
+            a.w
+        );
+        assert_eq!(a.lambda[0], 0.0);
+        s.iterative(&pr, &[-1.5], &mut a).unwrap();
+        assert_eq!(
+            a.status,
+            ApproximationStatus::ConvergedWrongActiveSet,
+            "k = {k:e}"
+        );
+        s.first_order(&pr, &[-1.5], &mut a).unwrap();
+        assert_eq!(
+            a.status,
+            ApproximationStatus::EstimateWrongActiveSet,
+            "k = {k:e}"
+        );
+        assert!(!a.is_success());
     }
 }
 

@@ -93,18 +93,18 @@ fn iterative_plus_replans_the_minimum_energy_plan() {
 #[test]
 fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     // With the default tolerance the nominal interior-point solution leaves dozens of rows
-    // with slack × multiplier ≈ μ (no clear active set). Acceleration rows with large
-    // multipliers are judged by their slack scaled to a unit gradient (their gradients are
-    // large), which counts them active (measured: 55 active rows, 25 of them weakly; with
-    // the absolute slack alone `new` reported SOSC or LICQ violated): strict complementarity
-    // fails and is reported, and iterative+ answers honestly (measured: 3 of 8 offsets
-    // re-plan, within 4.6e-7 of a fresh solve; `replan` checks each success against one).
+    // with slack × multiplier ≈ μ. Acceleration rows with large multipliers and gradients
+    // (∝ 1/T²) are judged by their slack and multiplier scaled to a unit gradient, which
+    // counts them active, strongly (measured: 55 active rows, none weakly; with the absolute
+    // slack alone `new` reported SOSC or LICQ violated, and with the scaled slack but
+    // absolute multipliers 25 of them were weakly active). iterative+ answers honestly
+    // (measured: 3 of 8 offsets re-plan, within 4.6e-7 of a fresh solve; `replan` checks
+    // each success against one, the others are reported as failures).
     let (p, p_nom, mut solver) = nominal(Variant::Acceleration, Settings::default().tol);
     let nom = solver.solve(&p);
     assert_eq!(nom.status, SolveStatus::Solved);
     let s = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap();
-    assert!(!s.active_set().strict_complementarity);
-    assert!(!s.active_set().weakly_active.is_empty());
+    assert!(s.active_set().licq_and_sosc);
     let (ok, failed, log) = replan(Variant::Acceleration, Settings::default().tol);
     assert!(
         ok >= 1 && ok + failed == PERTURBED.len(),
