@@ -329,7 +329,8 @@ pub struct SensitivitySettings {
     /// module's active-set rule).
     pub active_tol: f64,
     /// Relative multiplier threshold for weak activity and for dropping rows with
-    /// a wrong-sign multiplier (default 1e-8).
+    /// a wrong-sign multiplier (default 1e-8), applied to the multiplier times `g` for a
+    /// row the active-set rule judges by its scaled slack (see the module documentation).
     pub multiplier_tol: f64,
     /// Admissibility: every row within `feasibility_tol · (1 + |bound|)` of its
     /// bounds (default 1e-8, the interior-point solver's bound relaxation).
@@ -1047,6 +1048,12 @@ pub struct Sensitivity {
     /// tolerance: `max(1, ‖∇c‖∞)` at the nominal point for a row that the active-set rule
     /// judged by its scaled slack, else 1 (see the module's active-set rule).
     nu_scale: Vec<f64>,
+    /// Whether any `nu_scale` is not 1 (else the multiplier tolerances take the
+    /// multipliers as they are, without the products).
+    any_scaled: bool,
+    /// iterative+: rows deferred during this call (`record_deferral`); no twin can
+    /// swap in before the first.
+    deferrals: usize,
     step: usize,
     dp: Vec<f64>,
     dc: Vec<f64>,
@@ -1722,6 +1729,8 @@ impl Sensitivity {
             deferred_runs: vec![0; rows],
             swapped_in: vec![false; rows],
             nu_scale: vec![1.0; rows],
+            any_scaled: false,
+            deferrals: 0,
             step: 0,
             dp: vec![0.0; np],
             dc: vec![0.0; rows],
@@ -1780,6 +1789,7 @@ impl Sensitivity {
                 1.0
             };
         }
+        s.any_scaled = s.nu_scale.iter().any(|&sc| sc != 1.0);
         let numax = s.scaled_numax(&s.nu0);
         let mut weak = vec![];
         for r in 0..rows {
@@ -2629,6 +2639,7 @@ impl Sensitivity {
                     self.nu[r] = 0.0;
                     self.added.retain(|&a| a != r);
                     record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
+                    self.deferrals += 1;
                     if let Some(count) = licq.as_deref_mut() {
                         *count += 1;
                     }
@@ -2978,6 +2989,13 @@ impl Sensitivity {
     /// bounds, `≤` at lower bounds.
     fn multiplier_signs_ok(&self, state: &[RowState]) -> bool {
         let tol = self.settings.multiplier_tol;
+        if !self.any_scaled {
+            return state.iter().zip(&self.nu).all(|(st, &v)| match st {
+                RowState::Upper => v >= -tol,
+                RowState::Lower => v <= tol,
+                _ => true,
+            });
+        }
         state
             .iter()
             .zip(&self.nu)
@@ -2991,7 +3009,11 @@ impl Sensitivity {
 
     /// `max_r |ν_r| nu_scale_r`: the largest multiplier as the multiplier tolerances see
     /// it.
+    #[inline]
     fn scaled_numax(&self, nu: &[f64]) -> f64 {
+        if !self.any_scaled {
+            return max_abs(0.0, nu);
+        }
         nu.iter()
             .zip(&self.nu_scale)
             .fold(0.0_f64, |a, (v, sc)| a.max((v * sc).abs()))
@@ -3430,6 +3452,7 @@ impl Sensitivity {
                 self.state[r] = RowState::Inactive;
                 self.nu[r] = 0.0;
                 record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
+                self.deferrals += 1;
                 *removed += 1;
                 continue;
             }
@@ -3476,6 +3499,7 @@ impl Sensitivity {
         self.deferred_at.fill(usize::MAX);
         self.deferred_runs.fill(0);
         self.swapped_in.fill(false);
+        self.deferrals = 0;
         self.step = 0;
         self.factor_budget = self.settings.max_factorizations;
         self.budget_hit = false;
@@ -3583,7 +3607,7 @@ impl Sensitivity {
                     problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                     jv_current = true;
                     // a twin swap needs the gradients at the iterate (a new matrix: `changed`)
-                    if update && !self.added.is_empty() {
+                    if update && self.deferrals > 0 && !self.added.is_empty() {
                         self.swap_dependent_added();
                     }
                     self.stationarity()
@@ -4015,6 +4039,7 @@ impl Sensitivity {
                 self.state[r] = RowState::Inactive;
                 self.nu[r] = 0.0;
                 record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
+                self.deferrals += 1;
                 *removed += 1;
                 ok = self.factor_current();
             }

@@ -58,6 +58,7 @@ impl Problem for Thesis {
         g[0] = 2.0 * (w[0] + 1.0);
         g[1] = 2.0 * (w[1] - 2.0);
     }
+    #[inline]
     fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
         for (i, (a0, a1, ap, b)) in self.rows().enumerate() {
             g[i] = a0 * w[0] + a1 * w[1] + ap * p[0] + b;
@@ -68,6 +69,7 @@ impl Problem for Thesis {
             .flat_map(|i| [(i, 0), (i, 1)])
             .collect()
     }
+    #[inline]
     fn jacobian_values(&self, _w: &[f64], _p: &[f64], v: &mut [f64]) {
         for (i, (a0, a1, _, _)) in self.rows().enumerate() {
             v[2 * i] = a0;
