@@ -36,8 +36,10 @@
 //!   active set is updated at every iterate from the constraint *functions*
 //!   (violated inequalities are added) and the multipliers (active inequalities
 //!   whose multiplier has the wrong sign are dropped). Added rows that make the
-//!   active Jacobian rank deficient (LICQ) are removed again, in priority order.
-//!   The result is certified: [`ApproximationStatus::Converged`] only when the
+//!   active Jacobian rank deficient (LICQ) are removed again, in priority order;
+//!   a removed row that stays violated and whose gradient is parallel to an active
+//!   row's swaps in for that twin instead (see
+//!   [`SensitivitySettings::dependent_tol`]). The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
 //!   Both iterative schemes end with a second-order check ([`SecondOrder`]); with
@@ -56,8 +58,9 @@
 //!   it (see [`SensitivitySettings::broyden_memory`]). A step after which the KKT
 //!   residual (of the active set updated there) exceeds 100 times the residual before
 //!   it is halved, from the iterate and active set it started from, up to four
-//!   times (one evaluation each, no factorization; a step out of the functions'
-//!   domain is halved the same way): from a far first-order
+//!   times (one evaluation each, no factorization, counted in
+//!   [`Approximation::backtracks`]; a step out of the functions' domain is halved
+//!   the same way): from a far first-order
 //!   estimate a full step that adds rows can overshoot into a region where many
 //!   more rows are violated and the iteration never recovers (on a TX90L
 //!   minimum-energy plan, target offsets of ±1 and ±3 cm per axis at T = 1.5 and
