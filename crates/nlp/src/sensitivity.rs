@@ -83,10 +83,12 @@
 //! (equality). A row that carries a large share of the stationarity — `|ν| g`
 //! more than 1 % of the largest row's, `g = max(1, ‖∇c‖∞)` at the nominal point — is
 //! judged by its slack scaled to a unit gradient instead: `u − c ≤ active_tol ·
-//! (g + |u|)`, and every multiplier tolerance below (weak activity, the signs of
-//! the certificate and of the estimates, the drops of iterative+) applies to its
-//! multiplier times g, the multiplier of the scaled row (a row that enters the
-//! active set only later keeps the absolute tolerances). An interior-point solution leaves an active row a slack of about
+//! (g + |u|)`. Every multiplier tolerance below (weak activity, the signs of the
+//! certificate and of the estimates, the drops of iterative+) applies to a row's
+//! multiplier times its g, the multiplier of the row scaled to a unit gradient,
+//! whatever its share: a constraint multiplied by 1e8 has multipliers 1e8 times
+//! smaller, and a wrong sign of −1e-9 went unseen (a review found first order,
+//! iterative and iterative+ reporting such a point as a success). An interior-point solution leaves an active row a slack of about
 //! μ/ν, and a constraint multiplied by a factor k has k times that slack (its
 //! multiplier is ν/k), so the absolute rule alone called an active constraint
 //! written in other units inactive and dropped its multiplier (measured: the
@@ -332,8 +334,8 @@ pub struct SensitivitySettings {
     /// module's active-set rule).
     pub active_tol: f64,
     /// Relative multiplier threshold for weak activity and for dropping rows with
-    /// a wrong-sign multiplier (default 1e-8), applied to the multiplier times `g` for a
-    /// row the active-set rule judges by its scaled slack (see the module documentation).
+    /// a wrong-sign multiplier (default 1e-8), applied to the multiplier times
+    /// `g = max(1, ‖∇c‖∞)` at the nominal point (see the module documentation).
     pub multiplier_tol: f64,
     /// Admissibility: every row within `feasibility_tol · (1 + |bound|)` of its
     /// bounds (default 1e-8, the interior-point solver's bound relaxation).
@@ -1048,8 +1050,8 @@ pub struct Sensitivity {
     /// (`swap_dependent_added`; its border columns are pivoted after the drops).
     swapped_in: Vec<bool>,
     /// Per row, the factor its multiplier is multiplied by before every multiplier
-    /// tolerance: `max(1, ‖∇c‖∞)` at the nominal point for a row that the active-set rule
-    /// judged by its scaled slack, else 1 (see the module's active-set rule).
+    /// tolerance: `max(1, ‖∇c‖∞)` at the nominal point (1 for bound rows; see the
+    /// module's active-set rule).
     nu_scale: Vec<f64>,
     /// Whether any `nu_scale` is not 1 (else the multiplier tolerances take the
     /// multipliers as they are, without the products).
@@ -1780,13 +1782,15 @@ impl Sensitivity {
         // Active set.
         // a row that carries a large share of the stationarity is judged by its slack
         // scaled to a unit gradient (a constraint multiplied by a large factor keeps its
-        // classification), and its multiplier by the multiplier of that scaled row; the
-        // others by the absolute slack and multiplier
+        // classification), the others by the absolute slack; every row's multiplier by the
+        // multiplier of the scaled row
         let share_max = (0..rows).fold(0.0_f64, |a, r| a.max(s.nu0[r].abs() * s.row_scale(r)));
         let share_tol = SCALED_SLACK_SHARE * share_max;
+        let mut slack_scale = vec![1.0; rows];
         for r in 0..rows {
             let row_scale = s.row_scale(r);
-            s.nu_scale[r] = if s.nu0[r].abs() * row_scale > share_tol {
+            s.nu_scale[r] = row_scale;
+            slack_scale[r] = if s.nu0[r].abs() * row_scale > share_tol {
                 row_scale
             } else {
                 1.0
@@ -1797,8 +1801,8 @@ impl Sensitivity {
         let mut weak = vec![];
         for r in 0..rows {
             let (l, u, c) = (s.lo[r], s.up[r], s.c0[r]);
-            let scale = s.nu_scale[r];
-            let nu_r = s.nu0[r] * scale;
+            let scale = slack_scale[r];
+            let nu_r = s.nu0[r] * s.nu_scale[r];
             let active_slack = |tol: f64, b: f64| tol * (scale + b.abs());
             let at_upper = u.is_finite() && u - c <= active_slack(settings.active_tol, u);
             let at_lower = l.is_finite() && c - l <= active_slack(settings.active_tol, l);

@@ -350,3 +350,47 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
         }
     }
 }
+
+/// A: `x ≤ 0` with a large multiplier (100), B: `k (y − p) ≤ 0` with `ν_B k = 0.5`, a share
+/// below the 1 % of the scaled-slack rule (found by a review). At p = 1.6 B leaves (y =
+/// 1.5); keeping it gives y = 1.6 with `ν_B k = −0.1`, i.e. ν_B = −1e-9 at k = 1e8, inside
+/// an absolute multiplier tolerance: first order, iterative and iterative+ all reported that
+/// point as a success. Every row's multiplier is now judged times `max(1, ‖∇c‖∞)`.
+#[test]
+fn a_small_share_row_with_a_large_gradient_has_its_multiplier_judged_scaled() {
+    for k in [1.0, 1e8] {
+        let pr = Gen::new(2, vec![100.0, 1.5])
+            .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 0.0)
+            .row(vec![0.0, k], -k, 0.0, vec![0.0; 2], -INF, 0.0);
+        // the exact nominal point (an interior-point solution leaves B a slack of k μ/0.5,
+        // which the absolute slack rule calls inactive)
+        let mut r = exact(&pr, 1.0);
+        r.w = vec![0.0, 1.0];
+        r.constraint_values = vec![0.0, 0.0];
+        r.lambda = vec![100.0, 0.5 / k];
+        let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+        assert!(s.active_set().weakly_active.is_empty(), "k {k:e}");
+        let e = exact(&pr, 1.6);
+        let mut a = s.new_approximation();
+        s.first_order(&pr, &[1.6], &mut a).unwrap();
+        assert_eq!(
+            a.status,
+            ApproximationStatus::EstimateWrongActiveSet,
+            "k {k:e}"
+        );
+        s.iterative(&pr, &[1.6], &mut a).unwrap();
+        assert_eq!(
+            a.status,
+            ApproximationStatus::ConvergedWrongActiveSet,
+            "k {k:e}"
+        );
+        s.iterative_plus(&pr, &[1.6], &mut a).unwrap();
+        assert_eq!(a.status, ApproximationStatus::Converged, "k {k:e}");
+        assert!(
+            max_diff(&a.w, &e.w) < 1e-7,
+            "k {k:e}: {:?} vs {:?}",
+            a.w,
+            e.w
+        );
+    }
+}
