@@ -98,8 +98,8 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     // counts them active, strongly (measured: 55 active rows, none weakly; with the absolute
     // slack alone `new` reported SOSC or LICQ violated, and with the scaled slack but
     // absolute multipliers 25 of them were weakly active). iterative+ answers honestly
-    // (measured: 3 of 8 offsets re-plan, within 4.6e-7 of a fresh solve; `replan` checks
-    // each success against one, the others are reported as failures).
+    // (measured: 6 of 8 offsets re-plan, Δx 0.79 … 0.84 m, within 4.6e-7 of a fresh solve;
+    // `replan` checks each success against one; 0.76 and 0.78 are reported as failures).
     let (p, p_nom, mut solver) = nominal(Variant::Acceleration, Settings::default().tol);
     let nom = solver.solve(&p);
     assert_eq!(nom.status, SolveStatus::Solved);
@@ -107,7 +107,7 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     assert!(s.active_set().licq_and_sosc);
     let (ok, failed, log) = replan(Variant::Acceleration, Settings::default().tol);
     assert!(
-        ok >= 1 && ok + failed == PERTURBED.len(),
+        ok >= 5 && ok + failed == PERTURBED.len(),
         "{}",
         log.join("\n")
     );
