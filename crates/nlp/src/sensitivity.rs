@@ -1254,6 +1254,42 @@ const MAX_BACKTRACKS: usize = 4;
 /// ```
 pub const DEPENDENT_ROWS_MAX_WORK: f64 = 2e9;
 
+/// The backtracking of the iterative schemes: the fraction of the last step taken, the
+/// halvings of that step and of the whole call.
+struct Backtracking {
+    alpha: f64,
+    this_step: usize,
+    total: usize,
+}
+
+impl Backtracking {
+    fn new() -> Self {
+        Backtracking {
+            alpha: 1.0,
+            this_step: 0,
+            total: 0,
+        }
+    }
+
+    /// Halves the step once more; `false` (nothing changed) after [`MAX_BACKTRACKS`]
+    /// halvings of this step.
+    fn halve(&mut self) -> bool {
+        if self.this_step >= MAX_BACKTRACKS {
+            return false;
+        }
+        self.this_step += 1;
+        self.total += 1;
+        self.alpha *= 0.5;
+        true
+    }
+
+    /// The step is taken: the next one starts in full.
+    fn accept(&mut self) {
+        self.alpha = 1.0;
+        self.this_step = 0;
+    }
+}
+
 /// Outcome of [`Border::factor_g`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum GFactor {
@@ -3513,10 +3549,7 @@ impl Sensitivity {
         self.fac[WORK].valid = false;
         self.cur = NOMINAL;
         let mut res_prev = f64::INFINITY;
-        // backtracking of the last step: its fraction taken, and the halvings so far
-        let mut alpha = 1.0;
-        let mut backtracks = 0;
-        let mut halvings = 0;
+        let mut bt = Backtracking::new();
         let mut have_matrix = false; // a matrix for `state` is set up
         let mut jv_current = false; // jv holds the Jacobian at the iterate
         let mut evaluated;
@@ -3535,11 +3568,8 @@ impl Sensitivity {
             self.w = w;
             if ev.is_err() {
                 // a step out of the functions' domain: halved like a growing residual
-                if iters > 0 && backtracks < MAX_BACKTRACKS {
-                    backtracks += 1;
-                    halvings += 1;
-                    alpha *= 0.5;
-                    self.backtrack(alpha);
+                if iters > 0 && bt.halve() {
+                    self.backtrack(bt.alpha);
                     continue;
                 }
                 status = ApproximationStatus::EvaluationError;
@@ -3629,12 +3659,9 @@ impl Sensitivity {
                 self.corr[..n].iter().all(|v| v.is_finite())
             };
             if !sum.is_finite() && (!jac_finite || self.grad.iter().any(|v| !v.is_finite())) {
-                if iters > 0 && backtracks < MAX_BACKTRACKS {
-                    backtracks += 1;
-                    halvings += 1;
-                    alpha *= 0.5;
+                if iters > 0 && bt.halve() {
                     changes = changes_before;
-                    self.backtrack(alpha);
+                    self.backtrack(bt.alpha);
                     continue;
                 }
                 // as a failed evaluation before: the certificate re-evaluates
@@ -3661,17 +3688,13 @@ impl Sensitivity {
                 && res > tol
                 && res_prev.is_finite()
                 && !(res <= BACKTRACK_GROWTH * res_prev)
-                && backtracks < MAX_BACKTRACKS
+                && bt.halve()
             {
-                backtracks += 1;
-                halvings += 1;
-                alpha *= 0.5;
                 changes = changes_before;
-                self.backtrack(alpha);
+                self.backtrack(bt.alpha);
                 continue;
             }
-            alpha = 1.0;
-            backtracks = 0;
+            bt.accept();
             if !changed && res <= tol {
                 let viol = self.violation();
                 self.cached_viol = Some(viol);
@@ -3806,7 +3829,7 @@ impl Sensitivity {
         }
         out.status = status;
         out.iterations = iters;
-        out.backtracks = halvings;
+        out.backtracks = bt.total;
         out.active_set_changes = changes;
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
