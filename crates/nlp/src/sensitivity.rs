@@ -39,7 +39,10 @@
 //!   active Jacobian rank deficient (LICQ) are removed again, in priority order;
 //!   a removed row that stays violated and whose gradient is parallel to an active
 //!   row's swaps in for that twin instead (see
-//!   [`SensitivitySettings::dependent_tol`]). The result is certified: [`ApproximationStatus::Converged`] only when the
+//!   [`SensitivitySettings::dependent_tol`]), and one that the active rows span exactly
+//!   (a vertex, as on minimum-time plans or linear rows) enters in exchange for the row
+//!   whose multiplier the dual ratio test zeroes first (at most 1e-10 of its gradient's
+//!   norm outside their span). The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
 //!   Both iterative schemes end with a second-order check ([`SecondOrder`]); with
@@ -1235,6 +1238,19 @@ enum BorderKind {
 /// violated was deferred until the iteration limit.
 const DEFERRALS_BEFORE_ENTRY: usize = 2;
 
+/// iterative+: a row's gradient counts as spanned exactly by the active rows' (a vertex, or
+/// linear rows: [`Sensitivity::exchange_dependent_added`]) when the part outside their span
+/// is at most this fraction of its norm. Rows that are only nearly spanned, as check points
+/// close together on refined robot plans are (7e-9 … 5e-8), must stay above it.
+const EXACT_DEPENDENCE: f64 = 1e-10;
+
+/// The border's pivot of an added row is rounding noise, its gradient spanned by the base's
+/// active rows, when it is below this fraction of `‖∇c‖²/ρ` (ρ = 1 + the nominal Hessian's
+/// largest entry), the size of the pivot of a row at a right angle to them in a Hessian of
+/// that size. A lone column's pivot is its own diagonal, which the relative tests cannot
+/// judge.
+const PIVOT_FLOOR: f64 = 1e-8;
+
 /// Backtracking of the iterative schemes: a step after which the KKT residual exceeds this
 /// multiple of the residual before it is halved (on the TX90L re-plans of the module
 /// documentation: 19 of 24 converge with 100 or 1000, 18 with 10 or 3, whose extra
@@ -1473,7 +1489,21 @@ impl Border {
             if removable && self.soft[c] && d.is_finite() && d <= licq_tol * self.g[c + c * q] {
                 return GFactor::Dependent(c);
             }
-            if !d.is_finite() || d.abs() <= 1e-10 * gmax || (d > 0.0) != positive {
+            // the scale of a pivot of an independent row: its gradient's squared norm over
+            // the Hessian's largest entry (the first pivot is its own diagonal, which the
+            // tests above cannot judge)
+            let floor = if positive {
+                let o = c * self.vcap;
+                let a2: f64 = self.vval[o..o + self.vlen[c]].iter().map(|v| v * v).sum();
+                PIVOT_FLOOR * a2 / rho
+            } else {
+                0.0
+            };
+            if !d.is_finite()
+                || d.abs() <= 1e-10 * gmax
+                || (positive && d <= floor)
+                || (d > 0.0) != positive
+            {
                 return if removable && d.is_finite() {
                     GFactor::Dependent(c)
                 } else {
@@ -1556,6 +1586,68 @@ fn max_abs(start: f64, v: &[f64]) -> f64 {
 /// (share 1e-4 of the largest, slack × multiplier ≈ μ) counted active under the scaled rule,
 /// and iterative+ then re-planned 3 instead of 15 of 18 offsets.
 const SCALED_SLACK_SHARE: f64 = 1e-2;
+
+/// Gram–Schmidt on row gradients of length `n`, each projection done twice (Kahan–Parlett):
+/// an orthonormal basis `q` (row after row) of the accepted gradients and the columns of
+/// the triangular `R` (accepted gradient s = Σ_{j ≤ s} R[s][j] q_j).
+struct GramSchmidt {
+    n: usize,
+    q: Vec<f64>,
+    r_cols: Vec<Vec<f64>>,
+}
+
+impl GramSchmidt {
+    fn new(n: usize) -> Self {
+        GramSchmidt {
+            n,
+            q: Vec::new(),
+            r_cols: Vec::new(),
+        }
+    }
+
+    /// Accepted gradients.
+    fn len(&self) -> usize {
+        self.r_cols.len()
+    }
+
+    /// Projects `v` on the complement of the basis' span in place; returns its coefficients
+    /// on the basis (`Qv` before the projection) and the norms of `v` before and after.
+    fn project(&self, v: &mut [f64]) -> (Vec<f64>, f64, f64) {
+        let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let mut coef = vec![0.0; self.len()];
+        for _ in 0..2 {
+            for (j, qj) in self.q.chunks_exact(self.n).enumerate() {
+                let d: f64 = qj.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
+                coef[j] += d;
+                for (x, a) in v.iter_mut().zip(qj) {
+                    *x -= d * a;
+                }
+            }
+        }
+        let norm1 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        (coef, norm0, norm1)
+    }
+
+    /// Accepts the gradient that [`GramSchmidt::project`] left as `v` (norm `norm1 > 0`,
+    /// coefficients `coef`) as the next basis vector.
+    fn accept(&mut self, v: &[f64], mut coef: Vec<f64>, norm1: f64) {
+        coef.push(norm1);
+        self.q.extend(v.iter().map(|x| x / norm1));
+        self.r_cols.push(coef);
+    }
+
+    /// `γ ← R⁻¹ γ`: the coefficients on the accepted gradients of the vector whose
+    /// coefficients on the basis are `γ` (least squares for a vector outside their span).
+    fn solve_r(&self, gamma: &mut [f64]) {
+        for s in (0..self.len()).rev() {
+            gamma[s] /= self.r_cols[s][s];
+            let b = gamma[s];
+            for j in 0..s {
+                gamma[j] -= self.r_cols[s][j] * b;
+            }
+        }
+    }
+}
 
 /// Records that row `r` is deferred at `step` (the LICQ handling of iterative+):
 /// consecutive deferrals are counted in `runs` for the entry rule
@@ -2077,28 +2169,12 @@ impl Sensitivity {
                 .then(a.cmp(&b))
         });
         let tol = self.settings.dependent_tol;
-        // orthonormal basis Q (k × n, row-wise) of the kept gradients and the columns of
-        // R (kept gradient s = Σ_{j ≤ s} R[s][j] q_j)
-        let mut q: Vec<f64> = Vec::new();
-        let mut r_cols: Vec<Vec<f64>> = Vec::new();
+        let mut gs = GramSchmidt::new(n);
         let mut kept: Vec<usize> = Vec::new();
         let mut removed: Vec<usize> = Vec::new();
         for &r in &order {
             gradient(r, &mut v);
-            let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let k = kept.len();
-            let mut coef = vec![0.0; k + 1];
-            // twice is enough (Kahan–Parlett)
-            for _ in 0..2 {
-                for (j, qj) in q.chunks_exact(n).enumerate() {
-                    let d: f64 = qj.iter().zip(&v).map(|(a, b)| a * b).sum();
-                    coef[j] += d;
-                    for (x, a) in v.iter_mut().zip(qj) {
-                        *x -= d * a;
-                    }
-                }
-            }
-            let norm1 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let (coef, norm0, norm1) = gs.project(&mut v);
             if norm1 <= tol * norm0 || norm0 == 0.0 {
                 if is_eq(self.state0[r]) {
                     return Ok(vec![]);
@@ -2106,18 +2182,13 @@ impl Sensitivity {
                 removed.push(r);
                 continue;
             }
-            coef[k] = norm1;
-            for x in &mut v {
-                *x /= norm1;
-            }
-            q.extend_from_slice(&v);
-            r_cols.push(coef);
+            gs.accept(&v, coef, norm1);
             kept.push(r);
         }
         if removed.is_empty() {
             return Ok(vec![]);
         }
-        // t = Σ_D ν_d ∇c_d, γ = Q t, β = R⁻¹ γ
+        // t = Σ_D ν_d ∇c_d, β = R⁻¹ Q t
         let mut t = vec![0.0; n];
         for &r in &removed {
             gradient(r, &mut v);
@@ -2125,18 +2196,8 @@ impl Sensitivity {
                 *a += self.nu0[r] * b;
             }
         }
-        let k = kept.len();
-        let mut beta: Vec<f64> = q
-            .chunks_exact(n)
-            .map(|qj| qj.iter().zip(&t).map(|(a, b)| a * b).sum())
-            .collect();
-        for s in (0..k).rev() {
-            beta[s] /= r_cols[s][s];
-            let b = beta[s];
-            for j in 0..s {
-                beta[j] -= r_cols[s][j] * b;
-            }
-        }
+        let (mut beta, _, _) = gs.project(&mut t);
+        gs.solve_r(&mut beta);
         let mut nu = self.nu0.clone();
         for (&r, &b) in kept.iter().zip(&beta) {
             nu[r] += b;
@@ -3644,8 +3705,12 @@ impl Sensitivity {
                     problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                     jv_current = true;
                     // a twin swap needs the gradients at the iterate (a new matrix: `changed`)
-                    if update && self.deferrals > 0 && !self.added.is_empty() {
-                        self.swap_dependent_added();
+                    if update
+                        && self.deferrals > 0
+                        && !self.added.is_empty()
+                        && !self.swap_dependent_added()
+                    {
+                        self.exchange_dependent_added();
                     }
                     self.stationarity()
                 }
@@ -3939,6 +4004,18 @@ impl Sensitivity {
         }
     }
 
+    /// iterative+: the most violated of this step's added rows that was deferred at the
+    /// step before (the candidate of a twin swap or an exchange).
+    fn redeferred_candidate(&self) -> Option<usize> {
+        let step = self.step;
+        let viol = |r: usize| (self.c[r] - self.up[r]).max(self.lo[r] - self.c[r]);
+        self.added
+            .iter()
+            .copied()
+            .filter(|&r| self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == step)
+            .max_by(|&a, &b| viol(a).total_cmp(&viol(b)))
+    }
+
     /// iterative+: a row that is violated again right after it was deferred, and whose
     /// gradient at the nominal point is parallel to an active inequality row's with a
     /// nonzero multiplier (its twin: the part of `∇c_r` off the direction of `∇c_j` at most
@@ -3953,7 +4030,8 @@ impl Sensitivity {
     /// close ones), and twins of equality rows or of rows with a zero multiplier, keep the
     /// deferral: swapping a row for one of several spanning neighbours by the general
     /// ratio test cost the refined SCARA4 plan one of its ten test re-plans and the TX90L
-    /// plan one of its five. One swap per step (the most violated candidate), after the
+    /// plan one of its five (a row spanned exactly, as at a vertex, enters by
+    /// [`Sensitivity::exchange_dependent_added`]). One swap per step (the most violated candidate), after the
     /// Jacobian at the iterate is evaluated. Returns whether a row swapped.
     fn swap_dependent_added(&mut self) -> bool {
         let tol = self.settings.dependent_tol;
@@ -3961,15 +4039,7 @@ impl Sensitivity {
             return false;
         }
         let (n, rows) = (self.n, self.rows());
-        let step = self.step;
-        let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
-        let candidate = self
-            .added
-            .iter()
-            .copied()
-            .filter(|&r| self.deferred_at[r] != usize::MAX && self.deferred_at[r] + 1 == step)
-            .max_by(|&a, &b| viol(self, a).total_cmp(&viol(self, b)));
-        let Some(r) = candidate else {
+        let Some(r) = self.redeferred_candidate() else {
             return false;
         };
         let mut gr = vec![0.0; n];
@@ -4021,13 +4091,94 @@ impl Sensitivity {
         true
     }
 
+    /// iterative+: the general form of [`Sensitivity::swap_dependent_added`] for a row that
+    /// is violated again right after it was deferred and whose gradient at the iterate the
+    /// active rows span exactly, `∇c_r = Σ_j α_j ∇c_j` (the part outside their span at most
+    /// [`EXACT_DEPENDENCE`] of its norm: a vertex, where as many independent rows are active
+    /// as there are variables, or linear rows). It enters at the side it violates, with
+    /// the multiplier θ that the ratio test of a dual active-set step (Goldfarb–Idnani)
+    /// allows: the active multipliers move as `ν_j − θ α_j`, which keeps `∇f + Jᵀν`, until
+    /// the first inequality multiplier reaches zero; that row leaves. Without it a row at a
+    /// vertex is deferred until it is overdue, enters, and the matrix is singular. Rows
+    /// that several active rows only nearly span (check points close together on a refined
+    /// plan, fractions 7e-9 … 5e-8 of the norm outside the span) keep the deferral: an
+    /// exchange for one of the spanning neighbours lost re-plans there. `false` (nothing
+    /// changed) without a candidate, when the dense work would exceed
+    /// [`DEPENDENT_ROWS_MAX_WORK`], or when no inequality multiplier blocks (the entering
+    /// row and the active ones cannot all hold: a locally infeasible linearization).
+    fn exchange_dependent_added(&mut self) -> bool {
+        let (n, rows) = (self.n, self.rows());
+        let Some(r) = self.redeferred_candidate() else {
+            return false;
+        };
+        let active: Vec<usize> = (0..rows)
+            .filter(|&j| self.state[j].is_active() && !self.added.contains(&j))
+            .collect();
+        let k = active.len();
+        if k == 0 || k as f64 * n as f64 * k.min(n) as f64 > DEPENDENT_ROWS_MAX_WORK {
+            return false;
+        }
+        let mut gs = GramSchmidt::new(n);
+        let mut basis = Vec::with_capacity(k.min(n));
+        let mut v = vec![0.0; n];
+        for &j in &active {
+            self.row_gradient(j, &self.jv, &mut v);
+            let (coef, norm0, norm1) = gs.project(&mut v);
+            if norm1 > EXACT_DEPENDENCE * norm0 {
+                gs.accept(&v, coef, norm1);
+                basis.push(j);
+            }
+        }
+        self.row_gradient(r, &self.jv, &mut v);
+        let (mut alpha, norm0, norm1) = gs.project(&mut v);
+        if !(norm0 > 0.0 && norm1 <= EXACT_DEPENDENCE * norm0) {
+            return false;
+        }
+        gs.solve_r(&mut alpha);
+        let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
+        // ratio test: ν_j − σ t α_j keeps the sign of row j's side for t below ν_j / (σ α_j)
+        let mut leave: Option<(usize, f64)> = None;
+        for (i, &j) in basis.iter().enumerate() {
+            let side = match self.state[j] {
+                RowState::Upper => 1.0,
+                RowState::Lower => -1.0,
+                _ => continue,
+            };
+            let a = sigma * alpha[i];
+            if side * a > 0.0 {
+                let t = (self.nu[j] / a).max(0.0);
+                if leave.is_none_or(|(_, tl)| t < tl) {
+                    leave = Some((i, t));
+                }
+            }
+        }
+        let Some((l, t)) = leave else {
+            return false;
+        };
+        if !(t.is_finite() && alpha.iter().all(|a| a.is_finite())) {
+            return false;
+        }
+        for (i, &j) in basis.iter().enumerate() {
+            self.nu[j] -= sigma * t * alpha[i];
+        }
+        let j = basis[l];
+        self.nu[j] = 0.0;
+        self.state[j] = RowState::Inactive;
+        self.nu[r] = sigma * t;
+        self.swapped_in[r] = true;
+        true
+    }
+
     /// LICQ handling after a failed factorization with newly added rows: factors
     /// the matrix without them, then borders it with them, keeping them by
     /// decreasing violation as long as their gradients are independent (the
     /// rank-revealing [`Sensitivity::border_setup`], no further factorization).
     /// When more rows were added than a border holds, re-adds them one by one by
     /// decreasing violation, refactorizing each time and keeping only those that
-    /// leave the matrix regular. `true` when the final matrix is regular.
+    /// leave the matrix regular; a lone added row is deferred at once (the failed
+    /// factorization was the one with it: two factorizations fewer, which let a twin
+    /// without the border converge within the budget). `true` when the final matrix is
+    /// regular.
     fn licq_fix(&mut self, removed: &mut usize) -> bool {
         let mut added = core::mem::take(&mut self.added);
         for &r in &added {
@@ -4060,6 +4211,17 @@ impl Sensitivity {
         }
         let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
         added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+        if ok && added.len() == 1 {
+            // the failed factorization had this row alone added: re-adding it would fail
+            // the same way, and the matrix without it is factored
+            let r = added[0];
+            self.nu[r] = 0.0;
+            record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
+            self.deferrals += 1;
+            *removed += 1;
+            self.added.clear();
+            return true;
+        }
         for &r in &added {
             if !ok {
                 break;

@@ -309,13 +309,24 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
         max_low_rank_rows: 0,
         ..SensitivitySettings::default()
     };
-    for ((q, split), settings) in [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)]
+    // with six inactive rows more, the working matrix holds the active rows only, and the
+    // twin enters as a lone border column: its pivot is rounding noise of either sign (its
+    // gradient is its twin's at the nominal point); with a positive one it passed every
+    // relative test of the border and the step went through a singular matrix (measured:
+    // at q = 1, split 0.7, p = 1.1 `FactorizationLimit` after 4 halvings, 0.9 and 1.01
+    // `SingularKkt` with ν up to 1e30)
+    let cases = [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)]
         .into_iter()
         .flat_map(|c| [(c, SensitivitySettings::default()), (c, no_border)])
-    {
-        let pr = Gen::new(2, vec![2.0, 2.0])
+        .flat_map(|c| [(c, 0), (c, 6)]);
+    for (((q, split), settings), inactive) in cases {
+        let mut pr = Gen::new(2, vec![2.0, 2.0])
             .row(vec![1.0, 1.0], -1.0, 0.0, vec![0.0; 2], -INF, 0.0)
             .row(vec![1.0, 1.0], -1.0, q, vec![0.5, 0.5], -INF, 0.0);
+        for i in 0..inactive {
+            let k = i as f64;
+            pr = pr.row(vec![1.0, 0.3 * k], 0.0, 0.0, vec![0.0; 2], -INF, 10.0 + k);
+        }
         let mut r = exact(&pr, 1.0);
         let total = r.lambda[0] + r.lambda[1];
         r.lambda[0] = split * total;
@@ -328,21 +339,24 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
             vec![removed],
             "q {q}, split {split}"
         );
-        for p in [1.1, 0.9, 1.01] {
+        for p in [1.1, 0.9, 1.01, 1.3] {
             let e = exact(&pr, p);
             let mut a = s.new_approximation();
             s.iterative_plus(&pr, &[p], &mut a).unwrap();
             assert_eq!(
                 a.status,
                 ApproximationStatus::Converged,
-                "q {q}, split {split}, p {p}"
+                "q {q}, split {split}, {inactive} inactive rows, p {p}"
             );
             assert!(a.admissible);
             assert!(max_diff(&a.w, &e.w) < 1e-7, "{:?} vs {:?}", a.w, e.w);
             let st = stationarity(&pr, p, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
             assert!(st < 1e-8, "q {q}, split {split}, p {p}: {st}");
             // the carry-over at the iterate keeps the point stationary: no halving
-            assert_eq!(a.backtracks, 0, "q {q}, split {split}, p {p}");
+            assert_eq!(
+                a.backtracks, 0,
+                "q {q}, split {split}, {inactive} inactive rows, p {p}"
+            );
             // the binding twin carries the multiplier
             let binding = if q > 0.0 { 1 } else { 0 };
             assert!(a.lambda[binding] > 1.0, "{:?}", a.lambda);
@@ -392,5 +406,66 @@ fn a_small_share_row_with_a_large_gradient_has_its_multiplier_judged_scaled() {
             a.w,
             e.w
         );
+    }
+}
+
+/// A vertex: `x ≤ 1` and `y ≤ 1` both active at (1, 1), the objective pulling beyond both
+/// corners' sides, and `x + y + ½q‖w − (1, 1)‖² ≤ p` inactive at p = 2.5. Below p = 2 the
+/// third row binds; its gradient at the vertex is `∇c_x + ∇c_y`, spanned exactly by the
+/// active rows, so it can only enter if one of them leaves: the one whose multiplier the
+/// dual ratio test zeroes first (ν_j / α_j, here α = (1, 1): the smaller multiplier). It
+/// was deferred until it was overdue, entered, and the matrix was singular.
+#[test]
+fn a_row_spanned_by_the_active_rows_at_a_vertex_enters_by_an_exchange() {
+    let no_border = SensitivitySettings {
+        max_low_rank_rows: 0,
+        ..SensitivitySettings::default()
+    };
+    // (objective target, row that stays, row that leaves on the linear row; with curvature
+    // both may leave at p = 1.5)
+    for (t, stays, leaves) in [(vec![3.0, 2.0], 0, 1), (vec![2.0, 3.0], 1, 0)] {
+        for q in [0.0, 0.5] {
+            for settings in [SensitivitySettings::default(), no_border] {
+                let pr = Gen::new(2, t.clone())
+                    .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
+                    .row(vec![0.0, 1.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
+                    .row(vec![1.0, 1.0], -1.0, q, vec![1.0, 1.0], -INF, 0.0);
+                let nom = exact(&pr, 2.5);
+                let mut s = Sensitivity::new(&pr, &[2.5], &nom, settings).unwrap();
+                assert_eq!(
+                    s.active_set().rows.iter().filter(|r| r.is_active()).count(),
+                    2
+                );
+                for p in [1.9, 1.5] {
+                    let e = exact(&pr, p);
+                    let mut a = s.new_approximation();
+                    s.iterative_plus(&pr, &[p], &mut a).unwrap();
+                    let case = format!(
+                        "t {t:?}, q {q}, border {}, p {p}",
+                        settings.max_low_rank_rows
+                    );
+                    assert_eq!(a.status, ApproximationStatus::Converged, "{case}");
+                    assert!(a.admissible, "{case}");
+                    assert!(
+                        max_diff(&a.w, &e.w) < 1e-7,
+                        "{case}: {:?} vs {:?}",
+                        a.w,
+                        e.w
+                    );
+                    let st = stationarity(&pr, p, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
+                    assert!(st < 1e-8, "{case}: {st}");
+                    assert!(
+                        max_diff(&a.lambda, &e.lambda) < 1e-6,
+                        "{case}: {:?}",
+                        a.lambda
+                    );
+                    if q == 0.0 {
+                        // the ratio test's choice
+                        assert!(a.lambda[stays] > 0.1 && a.lambda[2] > 0.1, "{case}");
+                        assert!(a.lambda[leaves].abs() < 1e-8, "{case}: {:?}", a.lambda);
+                    }
+                }
+            }
+        }
     }
 }

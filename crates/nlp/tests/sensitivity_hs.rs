@@ -238,10 +238,11 @@ fn perturbed_hock_schittkowski_problems() {
     }
     assert!(problems >= 15, "too few HS problems: {problems}");
     assert!(changed >= 8, "too few active-set changes: {changed}");
-    // measured: 299 of 306 (97.7 %) on 35 problems; the failures are hs072 (one
-    // large perturbation), hs116 and hs118 (many simultaneous active-set
-    // changes: a singular KKT matrix or the iteration limit), all reported as
-    // failures; one hs072 case matches only within the reference's accuracy
-    let rate = ok as f64 / cases as f64;
-    assert!(rate >= 0.95, "success rate {ok}/{cases} = {rate:.3}");
+    // measured: 307 of 310 (99.0 %) on 35 problems; the failures are hs072 (one large
+    // perturbation: the iteration limit) and hs116 (many simultaneous active-set changes:
+    // a singular KKT matrix), all reported as failures; one hs072 case matches only within
+    // the reference's accuracy. hs118's solutions are vertices: its rows that bind after
+    // a perturbation are spanned exactly by the active ones and enter by an exchange
+    // (305 before it, 304 with the border's pivot floor alone)
+    assert!(ok >= 306, "{ok} of {cases} succeed (measured 307)");
 }
