@@ -172,6 +172,55 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     assert!(methods.contains(&Method::ExactWarm), "{methods:?}");
 }
 
+/// The minimum-time plan with motor-torque limits from a tight nominal solve (1e-12; at the
+/// default 1e-8 the slacks and multipliers of active and inactive rows overlap, and `new`
+/// reports SOSC violated, as asserted above) is a vertex: as many independent rows are
+/// active as there are variables (69), and its admissible range in Δx is about a
+/// millimetre wide. Past it a torque row binds that the active rows span exactly: it can
+/// only enter in exchange for one of them (the dual ratio test of iterative+). Small
+/// perturbations re-plan that way; larger ones cross many vertices and are reported as
+/// failures, never as a wrong success.
+#[test]
+fn the_minimum_time_torque_plan_is_a_vertex_and_small_perturbations_replan_by_exchanges() {
+    let (p, p_nom, mut solver) = nominal(Variant::Torque, 1e-12);
+    let nom = solver.solve(&p);
+    assert_eq!(nom.status, SolveStatus::Solved);
+    let mut s = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap();
+    let report = s.active_set();
+    let active = report.rows.iter().filter(|r| r.is_active()).count();
+    assert!(report.licq_and_sosc);
+    assert_eq!(active, p.num_variables(), "a vertex");
+    let range = s.admissible_ranges()[0];
+    // measured: [0.79986, 0.80060] m, limited by an acceleration and a torque row
+    assert!(range.lower > 0.799 && range.upper < 0.801, "{range:?}");
+    let mut a = s.new_approximation();
+    let (mut ok, mut log) = (0, Vec::new());
+    // measured: 0.801 and 0.805 converge (5 and 8 iterations, 2 and 5 active-set changes);
+    // 0.799 and 0.81 fail (SingularKkt: a drop at the vertex leaves a direction of
+    // negative curvature). Before the exchange all four failed.
+    for dx in [0.799, 0.801, 0.805, 0.81] {
+        let p_pert = [dx, p_nom[1]];
+        s.iterative_plus(&p, &p_pert, &mut a).unwrap();
+        if a.is_success() {
+            assert!(a.admissible && a.status == ApproximationStatus::Converged);
+            let (t, t_ref) = (
+                p.objective(&a.w, &p_pert),
+                fresh_optimum(dx, Variant::Torque),
+            );
+            assert!(
+                (t - t_ref).abs() <= 1e-6 * t_ref,
+                "Δx {dx}: T {t} vs {t_ref}"
+            );
+            ok += 1;
+        }
+        log.push(format!(
+            "Δx {dx}: {:?}, {} iterations",
+            a.status, a.iterations
+        ));
+    }
+    assert!(ok >= 2, "{}", log.join("\n"));
+}
+
 /// `Sensitivity::new` on a refined TX90L minimum-energy plan whose motor torques bind (found by
 /// a usability review): the factorization without pivoting gave one positive pivot more than
 /// there are variables, and the error said "SOSC violated: 0 negative and 0 zero
