@@ -685,6 +685,11 @@ pub struct KktSystem {
     /// (for [`RowScale`]).
     row_ptr: Vec<usize>,
     row_pos: Vec<usize>,
+    /// The column of each entry of `row_pos`.
+    row_col: Vec<usize>,
+    /// Also count a constraint row's pivot as zero when it is tiny against the size of
+    /// the terms its elimination subtracts ([`RowScale::cancellation`]).
+    cancellation_test: bool,
     backend: Backend,
     inertia: Inertia,
     factored_ok: bool,
@@ -932,6 +937,9 @@ struct RowScale<'a> {
     col_ptr: &'a [usize],
     row_ptr: &'a [usize],
     row_pos: &'a [usize],
+    row_col: &'a [usize],
+    /// Apply [`RowScale::cancellation`] to constraint rows.
+    cancellation_test: bool,
     max_abs: f64,
     /// Primal dimension (rows are the nodes from `n` on).
     n: usize,
@@ -948,6 +956,29 @@ impl RowScale<'_> {
             .map(|v| v.abs())
             .chain(row.iter().map(|&k| self.values[k].abs()))
             .fold(0.0, f64::max)
+    }
+
+    /// For a constraint row `i`, `Σ_j K_ij²/|K_jj|` over its primal columns with a nonzero
+    /// diagonal: the size of the terms that eliminating them subtracts from its pivot
+    /// (`a²/h`, where the row's own entries are `a`). The pivot of a row that the rows
+    /// before it span is this size times rounding noise, which a test against the row's
+    /// entries alone misses when `a²/h` is large (a constraint scaled by 1e6: pivot noise
+    /// 2e-4 against the test's 1e-7).
+    fn cancellation(&self, i: usize) -> f64 {
+        let (a, b) = (self.row_ptr[i], self.row_ptr[i + 1]);
+        self.row_pos[a..b]
+            .iter()
+            .zip(&self.row_col[a..b])
+            .filter(|&(_, &j)| j < self.n)
+            .map(|(&k, &j)| {
+                let h = self.values[self.diag_pos[j]].abs();
+                if h > 0.0 {
+                    self.values[k] * self.values[k] / h
+                } else {
+                    0.0
+                }
+            })
+            .sum()
     }
 
     /// `1/|K_jj|` for a row with the private column `j`, else `None`.
@@ -995,6 +1026,10 @@ fn count_inertia(ok: bool, d: &[f64], order: Option<&[usize]>, scale: &RowScale<
                 }
                 dj.abs() <= ZERO_PIVOT_ABS.max(ZERO_PIVOT_REL * s)
             });
+        let zero = zero
+            || (scale.cancellation_test
+                && node >= scale.n
+                && dj.abs() <= ZERO_PIVOT_REL * scale.cancellation(node));
         if zero {
             inertia.zero += 1;
             expected_signs = false;
@@ -1098,9 +1133,14 @@ impl KktSystem {
         }
         let mut fill = row_ptr.clone();
         let mut row_pos = vec![0usize; row_idx.len()];
-        for (k, &i) in row_idx.iter().enumerate() {
-            row_pos[fill[i]] = k;
-            fill[i] += 1;
+        let mut row_col = vec![0usize; row_idx.len()];
+        for j in 0..dim {
+            for k in col_ptr[j]..col_ptr[j + 1] {
+                let i = row_idx[k];
+                row_pos[fill[i]] = k;
+                row_col[fill[i]] = j;
+                fill[i] += 1;
+            }
         }
         Ok(KktSystem {
             n,
@@ -1117,6 +1157,8 @@ impl KktSystem {
             d: vec![0.0; dim],
             row_ptr,
             row_pos,
+            row_col,
+            cancellation_test: false,
             backend,
             inertia: Inertia::default(),
             factored_ok: false,
@@ -1125,6 +1167,15 @@ impl KktSystem {
             corr: vec![0.0; dim],
             prev: vec![0.0; dim],
         })
+    }
+
+    /// Also counts a constraint row's pivot as zero when it is below 1e-13 of the terms
+    /// its elimination subtracts (`Σ_j K_ij²/|K_jj|`), not only of the row's entries: a
+    /// stricter rank test for badly scaled rows, used by the sensitivity module (whose
+    /// certified results rest on LICQ); the interior-point solver keeps the test against
+    /// the entries.
+    pub(crate) fn set_cancellation_test(&mut self, on: bool) {
+        self.cancellation_test = on;
     }
 
     /// Total dimension `n + m`.
@@ -1265,6 +1316,8 @@ impl KktSystem {
             col_ptr: &self.col_ptr,
             row_ptr: &self.row_ptr,
             row_pos: &self.row_pos,
+            row_col: &self.row_col,
+            cancellation_test: self.cancellation_test,
             max_abs,
             n,
             diag_pos: &self.diag_pos,

@@ -1782,7 +1782,11 @@ impl Sensitivity {
                                backend: KktBackend|
          -> Result<Factor, SensitivityError> {
             Ok(Factor {
-                kkt: KktSystem::new(n, rows, hess, jac, backend)?,
+                kkt: {
+                    let mut k = KktSystem::new(n, rows, hess, jac, backend)?;
+                    k.set_cancellation_test(true);
+                    k
+                },
                 delta_w: 0.0,
                 active: vec![false; rows],
                 valid: false,
@@ -2069,6 +2073,7 @@ impl Sensitivity {
         let x_len = (self.settings.max_low_rank_rows + 1) * dc;
         let f = &mut self.fac[i];
         f.kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
+        f.kkt.set_cancellation_test(true);
         // (the primal shift stays: the last matrix's is the next one's first guess)
         f.valid = false;
         f.active.copy_from_slice(active);

@@ -469,3 +469,54 @@ fn a_row_spanned_by_the_active_rows_at_a_vertex_enters_by_an_exchange() {
         }
     }
 }
+
+/// The twins of the swap test with the second row multiplied by k (a constraint in other
+/// units; found by a review). At k = 1e6 the nominal factorization's pivot of the dependent
+/// row is rounding noise of the size of `k²` (2e-4), which the zero-pivot test against the
+/// row's entries (1e-13 · k) missed: `new` reported LICQ to hold with both rows active and
+/// dν/dp = (2.5e6, −2.5) (the sum `dν₀/dp + k dν₁/dp`, −0.5, is all that is determined), and
+/// iterative+ at p = 0.9 halved its step 8 times. The test against the terms the elimination
+/// subtracts (`a²/h`) finds the dependency.
+#[test]
+fn a_scaled_twin_is_found_dependent_at_the_nominal_point() {
+    for k in [1.0, 1e3, 1e6] {
+        for (q, split) in [(1.0, 0.3), (1.0, 0.7), (-0.5, 0.9), (-0.5, 0.1)] {
+            let pr = Gen::new(2, vec![2.0, 2.0])
+                .row(vec![1.0, 1.0], -1.0, 0.0, vec![0.0; 2], -INF, 0.0)
+                .row(vec![k, k], -k, q * k, vec![0.5, 0.5], -INF, 0.0);
+            let mut r = exact(&pr, 1.0);
+            let total = r.lambda[0] + k * r.lambda[1];
+            r.lambda[0] = split * total;
+            r.lambda[1] = (1.0 - split) * total / k;
+            let mut s = Sensitivity::new(&pr, &[1.0], &r, SensitivitySettings::default()).unwrap();
+            let case = format!("k {k:e}, q {q}, split {split}");
+            let report = s.active_set();
+            assert!(!report.licq_and_sosc, "{case}");
+            // the row with the smaller share |ν| ‖∇c‖ leaves
+            let removed = if split > 0.5 { 1 } else { 0 };
+            assert_eq!(report.dependent, vec![removed], "{case}");
+            // on w = (t, t) with the kept row binding, ν k = (2 − t)/(1 + q'(t − ½)) and
+            // dt/dp = ½ at t = ½: d(ν₀ + k ν₁)/dp = −½ − ¾ q', q' the kept row's curvature
+            let q_kept = if removed == 1 { 0.0 } else { q };
+            let dnu = s.dlambda_dp(0);
+            let expected = -0.5 - 0.75 * q_kept;
+            assert!(
+                (dnu[0] + k * dnu[1] - expected).abs() < 1e-6,
+                "{case}: {dnu:?}"
+            );
+            for p in [1.1, 0.9, 1.01, 1.3] {
+                let e = exact(&pr, p);
+                let mut a = s.new_approximation();
+                s.iterative_plus(&pr, &[p], &mut a).unwrap();
+                assert_eq!(a.status, ApproximationStatus::Converged, "{case}, p {p}");
+                assert!(
+                    max_diff(&a.w, &e.w) < 1e-7,
+                    "{case}, p {p}: {:?} vs {:?}",
+                    a.w,
+                    e.w
+                );
+                assert_eq!(a.backtracks, 0, "{case}, p {p}");
+            }
+        }
+    }
+}
