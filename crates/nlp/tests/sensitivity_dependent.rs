@@ -206,6 +206,18 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
 }
 
+/// iterative+ converged, admissibly, to the exact solution `e` (1e-7).
+fn assert_converged_to(a: &bahn_nlp::sensitivity::Approximation, e: &SolveResult, case: &str) {
+    assert_eq!(a.status, ApproximationStatus::Converged, "{case}");
+    assert!(a.admissible, "{case}");
+    assert!(
+        max_diff(&a.w, &e.w) < 1e-7,
+        "{case}: {:?} vs {:?}",
+        a.w,
+        e.w
+    );
+}
+
 /// `x ≤ 1` and `−2x ≤ −2` (antiparallel gradients of the same constraint, both active
 /// at x = 1) with the objective pulling x to −1: ν_a − 2ν_b = −2 splits the multiplier in
 /// many valid ways. The row that carries the stationarity must be kept: sorted by |ν| alone,
@@ -444,14 +456,7 @@ fn a_row_spanned_by_the_active_rows_at_a_vertex_enters_by_an_exchange() {
                         "t {t:?}, q {q}, border {}, p {p}",
                         settings.max_low_rank_rows
                     );
-                    assert_eq!(a.status, ApproximationStatus::Converged, "{case}");
-                    assert!(a.admissible, "{case}");
-                    assert!(
-                        max_diff(&a.w, &e.w) < 1e-7,
-                        "{case}: {:?} vs {:?}",
-                        a.w,
-                        e.w
-                    );
+                    assert_converged_to(&a, &e, &case);
                     let st = stationarity(&pr, p, &a.w, &a.lambda, &a.z_lower, &a.z_upper);
                     assert!(st < 1e-8, "{case}: {st}");
                     assert!(
@@ -508,13 +513,7 @@ fn a_scaled_twin_is_found_dependent_at_the_nominal_point() {
                 let e = exact(&pr, p);
                 let mut a = s.new_approximation();
                 s.iterative_plus(&pr, &[p], &mut a).unwrap();
-                assert_eq!(a.status, ApproximationStatus::Converged, "{case}, p {p}");
-                assert!(
-                    max_diff(&a.w, &e.w) < 1e-7,
-                    "{case}, p {p}: {:?} vs {:?}",
-                    a.w,
-                    e.w
-                );
+                assert_converged_to(&a, &e, &format!("{case}, p {p}"));
                 assert_eq!(a.backtracks, 0, "{case}, p {p}");
             }
         }
