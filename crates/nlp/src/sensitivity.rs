@@ -1044,6 +1044,8 @@ pub struct Sensitivity {
     rhs: Vec<f64>,
     state: Vec<RowState>,
     added: Vec<usize>,
+    /// Scratch of the LICQ handling of iterative+.
+    licq: LicqScratch,
     /// iterative+: the step at which each row was last deferred by the active-set update
     /// (see [`SensitivitySettings::licq_tol`]; `usize::MAX`: not in this call), the
     /// number of consecutive steps it was deferred at until then, and the running step.
@@ -1098,10 +1100,14 @@ pub struct Sensitivity {
     /// Jacobian only for the steps that need its entries.
     transpose_product: bool,
     /// The working factorization holds only its active rows ([`Compact`], rebuilt for
-    /// every new active set) instead of every row: when the nominal active rows are at
+    /// every new active set, or taken from [`Sensitivity::work_pool`]) instead of every row: when the nominal active rows are at
     /// most a quarter of all rows (robot plans with many check points), where the full
     /// pattern's factorization costs far more than the symbolic analysis of the small one.
     compact_work: bool,
+    /// Compact working matrices built for earlier active sets (at most [`WORK_POOL`], the
+    /// most recent last), reused when an active set returns: no symbolic analysis, no
+    /// allocation.
+    work_pool: Vec<(KktSystem, Compact)>,
 }
 
 /// Index of the nominal factorization in `Sensitivity::fac` (made in
@@ -1259,6 +1265,11 @@ const BACKTRACK_GROWTH: f64 = 100.0;
 
 /// Halvings of one step at most.
 const MAX_BACKTRACKS: usize = 4;
+
+/// Compact working matrices kept for earlier active sets ([`Sensitivity::work_pool`]): a
+/// re-plan that meets an active set one of the last calls built a matrix for reuses it
+/// instead of a new symbolic analysis (which allocates).
+const WORK_POOL: usize = 8;
 
 /// Bound on the dense Gram–Schmidt work (rows × variables × basis size, in multiply-adds)
 /// of the removal of dependent nominal active rows ([`SensitivitySettings::dependent_tol`]):
@@ -1589,63 +1600,111 @@ const SCALED_SLACK_SHARE: f64 = 1e-2;
 
 /// Gram–Schmidt on row gradients of length `n`, each projection done twice (Kahan–Parlett):
 /// an orthonormal basis `q` (row after row) of the accepted gradients and the columns of
-/// the triangular `R` (accepted gradient s = Σ_{j ≤ s} R[s][j] q_j).
+/// the triangular `R` (accepted gradient s = Σ_{j ≤ s} R[s][j] q_j), packed. The buffers
+/// keep their capacity across [`GramSchmidt::clear`], so that the LICQ handling of the
+/// iterative schemes does not allocate once they are sized.
+#[derive(Debug, Default)]
 struct GramSchmidt {
     n: usize,
     q: Vec<f64>,
-    r_cols: Vec<Vec<f64>>,
+    /// Column s of `R` at `s(s+1)/2 ..`, `s + 1` entries.
+    r: Vec<f64>,
+    /// The coefficients on the basis of the last projected vector (`Qv` before
+    /// [`GramSchmidt::project`]).
+    coef: Vec<f64>,
+    len: usize,
 }
 
 impl GramSchmidt {
-    fn new(n: usize) -> Self {
-        GramSchmidt {
-            n,
-            q: Vec::new(),
-            r_cols: Vec::new(),
-        }
+    /// Empties the basis for gradients of length `n`, keeping the buffers.
+    fn clear(&mut self, n: usize) {
+        self.n = n;
+        self.q.clear();
+        self.r.clear();
+        self.len = 0;
     }
 
-    /// Accepted gradients.
-    fn len(&self) -> usize {
-        self.r_cols.len()
-    }
-
-    /// Projects `v` on the complement of the basis' span in place; returns its coefficients
-    /// on the basis (`Qv` before the projection) and the norms of `v` before and after.
-    fn project(&self, v: &mut [f64]) -> (Vec<f64>, f64, f64) {
+    /// Projects `v` on the complement of the basis' span in place; its coefficients on the
+    /// basis are [`GramSchmidt::coefficients`] afterwards. Returns the norms of `v` before
+    /// and after.
+    fn project(&mut self, v: &mut [f64]) -> (f64, f64) {
         let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let mut coef = vec![0.0; self.len()];
+        self.coef.clear();
+        self.coef.resize(self.len, 0.0);
         for _ in 0..2 {
             for (j, qj) in self.q.chunks_exact(self.n).enumerate() {
                 let d: f64 = qj.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
-                coef[j] += d;
+                self.coef[j] += d;
                 for (x, a) in v.iter_mut().zip(qj) {
                     *x -= d * a;
                 }
             }
         }
         let norm1 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        (coef, norm0, norm1)
+        (norm0, norm1)
     }
 
-    /// Accepts the gradient that [`GramSchmidt::project`] left as `v` (norm `norm1 > 0`,
-    /// coefficients `coef`) as the next basis vector.
-    fn accept(&mut self, v: &[f64], mut coef: Vec<f64>, norm1: f64) {
-        coef.push(norm1);
+    /// The coefficients on the basis of the vector last passed to [`GramSchmidt::project`].
+    fn coefficients(&self) -> &[f64] {
+        &self.coef
+    }
+
+    /// Accepts the gradient that [`GramSchmidt::project`] left as `v` (norm `norm1 > 0`)
+    /// as the next basis vector.
+    fn accept(&mut self, v: &[f64], norm1: f64) {
+        self.r.extend_from_slice(&self.coef);
+        self.r.push(norm1);
         self.q.extend(v.iter().map(|x| x / norm1));
-        self.r_cols.push(coef);
+        self.len += 1;
     }
 
     /// `γ ← R⁻¹ γ`: the coefficients on the accepted gradients of the vector whose
     /// coefficients on the basis are `γ` (least squares for a vector outside their span).
     fn solve_r(&self, gamma: &mut [f64]) {
-        for s in (0..self.len()).rev() {
-            gamma[s] /= self.r_cols[s][s];
+        for s in (0..self.len).rev() {
+            let col = &self.r[s * (s + 1) / 2..][..s + 1];
+            gamma[s] /= col[s];
             let b = gamma[s];
             for j in 0..s {
-                gamma[j] -= self.r_cols[s][j] * b;
+                gamma[j] -= col[j] * b;
             }
         }
+    }
+}
+
+/// Scratch of the LICQ handling of iterative+ (the screen of added rows, the twin swap and
+/// the vertex exchange), sized on first use and kept across calls.
+#[derive(Debug, Default)]
+struct LicqScratch {
+    gs: GramSchmidt,
+    /// Gradients of length `n`.
+    v: Vec<f64>,
+    gr: Vec<f64>,
+    gj: Vec<f64>,
+    hr: Vec<f64>,
+    hj: Vec<f64>,
+    /// Row lists.
+    rows: Vec<usize>,
+    basis: Vec<usize>,
+    /// Coefficients on the accepted gradients.
+    alpha: Vec<f64>,
+}
+
+impl LicqScratch {
+    /// Sizes the gradient buffers for `n` variables and empties the basis.
+    fn reset(&mut self, n: usize) {
+        for b in [
+            &mut self.v,
+            &mut self.gr,
+            &mut self.gj,
+            &mut self.hr,
+            &mut self.hj,
+        ] {
+            b.resize(n, 0.0);
+        }
+        self.gs.clear(n);
+        self.rows.clear();
+        self.basis.clear();
     }
 }
 
@@ -1862,6 +1921,7 @@ impl Sensitivity {
             rhs: vec![0.0; n + rows],
             state: vec![RowState::Inactive; rows],
             added: Vec::with_capacity(rows),
+            licq: LicqScratch::default(),
             deferred_at: vec![usize::MAX; rows],
             deferred_runs: vec![0; rows],
             swapped_in: vec![false; rows],
@@ -1891,6 +1951,7 @@ impl Sensitivity {
             cached_viol: None,
             transpose_product: false,
             compact_work: false,
+            work_pool: Vec::with_capacity(WORK_POOL + 1),
         };
         // Nominal multipliers per row.
         s.nu0[..m].copy_from_slice(&nominal.lambda);
@@ -2071,33 +2132,51 @@ impl Sensitivity {
         };
         let dc = n + act.len();
         let x_len = (self.settings.max_low_rank_rows + 1) * dc;
+        let mut kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
+        kkt.set_cancellation_test(true);
         let f = &mut self.fac[i];
-        f.kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
-        f.kkt.set_cancellation_test(true);
+        let old_kkt = core::mem::replace(&mut f.kkt, kkt);
         // (the primal shift stays: the last matrix's is the next one's first guess)
         f.valid = false;
         f.active.copy_from_slice(active);
-        f.compact = Some(Compact {
+        let old = f.compact.replace(Compact {
             rows: act,
             jv: vec![0.0; entries.len()],
             entries,
             x: vec![0.0; x_len],
         });
+        if let (WORK, Some(old)) = (i, old) {
+            if self.work_pool.len() == WORK_POOL {
+                self.work_pool.remove(0);
+            }
+            self.work_pool.push((old_kkt, old));
+        }
         Ok(())
     }
 
-    /// The working factorization holds only the active rows of `state` (rebuilt when
-    /// they changed) when [`Sensitivity::compact_work`]; `false` if it could not be made.
+    /// The working factorization holds only the active rows of `state` (taken from the
+    /// pool or rebuilt when they changed) when [`Sensitivity::compact_work`]; `false` if it could not be made.
     fn compact_work_pattern(&mut self) -> bool {
         let rows = self.rows();
-        let same = match &self.fac[WORK].compact {
-            Some(c) => {
-                c.rows.len() == (0..rows).filter(|&r| self.state[r].is_active()).count()
-                    && c.rows.iter().all(|&r| self.state[r].is_active())
+        let count = self.state.iter().filter(|st| st.is_active()).count();
+        let state = &self.state;
+        let fits =
+            |c: &Compact| c.rows.len() == count && c.rows.iter().all(|&r| state[r].is_active());
+        if self.fac[WORK].compact.as_ref().is_some_and(fits) {
+            return true;
+        }
+        if let Some(k) = self.work_pool.iter().position(|(_, c)| fits(c)) {
+            // an earlier active set's matrix: swapped in, the current one pooled
+            let (kkt, c) = self.work_pool.remove(k);
+            let f = &mut self.fac[WORK];
+            let old_kkt = core::mem::replace(&mut f.kkt, kkt);
+            if let Some(old) = f.compact.replace(c) {
+                self.work_pool.push((old_kkt, old));
             }
-            None => false,
-        };
-        if same {
+            f.valid = false;
+            for r in 0..rows {
+                f.active[r] = self.state[r].is_active();
+            }
             return true;
         }
         let active: Vec<bool> = self.state.iter().map(|s| s.is_active()).collect();
@@ -2174,12 +2253,13 @@ impl Sensitivity {
                 .then(a.cmp(&b))
         });
         let tol = self.settings.dependent_tol;
-        let mut gs = GramSchmidt::new(n);
+        let mut gs = GramSchmidt::default();
+        gs.clear(n);
         let mut kept: Vec<usize> = Vec::new();
         let mut removed: Vec<usize> = Vec::new();
         for &r in &order {
             gradient(r, &mut v);
-            let (coef, norm0, norm1) = gs.project(&mut v);
+            let (norm0, norm1) = gs.project(&mut v);
             if norm1 <= tol * norm0 || norm0 == 0.0 {
                 if is_eq(self.state0[r]) {
                     return Ok(vec![]);
@@ -2187,7 +2267,7 @@ impl Sensitivity {
                 removed.push(r);
                 continue;
             }
-            gs.accept(&v, coef, norm1);
+            gs.accept(&v, norm1);
             kept.push(r);
         }
         if removed.is_empty() {
@@ -2201,7 +2281,8 @@ impl Sensitivity {
                 *a += self.nu0[r] * b;
             }
         }
-        let (mut beta, _, _) = gs.project(&mut t);
+        gs.project(&mut t);
+        let mut beta = gs.coefficients().to_vec();
         gs.solve_r(&mut beta);
         let mut nu = self.nu0.clone();
         for (&r, &b) in kept.iter().zip(&beta) {
@@ -3521,43 +3602,28 @@ impl Sensitivity {
     /// rows, and the step through them is huge.
     fn screen_added(&mut self, removed: &mut usize) {
         let (n, rows) = (self.n, self.rows());
-        let gradient = |s: &Self, r: usize, v: &mut [f64]| s.row_gradient(r, &s.jv, v);
-        let mut q: Vec<f64> = Vec::new();
-        let mut v = vec![0.0; n];
-        // projects v on the complement of q's span (twice); squared norms before and after
-        let project = |q: &[f64], v: &mut [f64]| -> (f64, f64) {
-            let n0: f64 = v.iter().map(|x| x * x).sum();
-            for _ in 0..2 {
-                for qj in q.chunks_exact(v.len()) {
-                    let d: f64 = qj.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
-                    for (x, a) in v.iter_mut().zip(qj) {
-                        *x -= d * a;
-                    }
-                }
-            }
-            (n0, v.iter().map(|x| x * x).sum())
-        };
+        let mut sc = core::mem::take(&mut self.licq);
+        sc.reset(n);
         for r in 0..rows {
             if self.state[r].is_active() && !self.added.contains(&r) {
-                gradient(self, r, &mut v);
-                let (n0, n1) = project(&q, &mut v);
-                if n1 > 1e-24 * n0 && n1 > 0.0 {
-                    let s = n1.sqrt();
-                    q.extend(v.iter().map(|x| x / s));
+                self.row_gradient(r, &self.jv, &mut sc.v);
+                let (n0, n1) = sc.gs.project(&mut sc.v);
+                if n1 > 1e-12 * n0 && n1 > 0.0 {
+                    sc.gs.accept(&sc.v, n1);
                 }
             }
         }
         let mut added = core::mem::take(&mut self.added);
         let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
         added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
-        let mut kept = Vec::with_capacity(added.len());
         for (k, &r) in added.iter().enumerate() {
-            gradient(self, r, &mut v);
-            let (n0, n1) = project(&q, &mut v);
+            self.row_gradient(r, &self.jv, &mut sc.v);
+            let (n0, n1) = sc.gs.project(&mut sc.v);
             let overdue = self.deferred_at[r] != usize::MAX
                 && self.deferred_at[r] + 1 == self.step
                 && self.deferred_runs[r] >= DEFERRALS_BEFORE_ENTRY;
-            if k > 0 && !overdue && !(n1 > self.settings.licq_tol * n0) {
+            // licq_tol bounds the squared remaining part against the squared norm
+            if k > 0 && !overdue && !(n1 * n1 > self.settings.licq_tol * (n0 * n0)) {
                 self.state[r] = RowState::Inactive;
                 self.nu[r] = 0.0;
                 record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
@@ -3566,12 +3632,15 @@ impl Sensitivity {
                 continue;
             }
             if n1 > 0.0 {
-                let s = n1.sqrt();
-                q.extend(v.iter().map(|x| x / s));
+                sc.gs.accept(&sc.v, n1);
             }
-            kept.push(r);
+            sc.rows.push(r);
         }
-        self.added = kept;
+        // the kept rows, in the screen's order, in the list's buffer
+        added.clear();
+        added.extend_from_slice(&sc.rows);
+        self.added = added;
+        self.licq = sc;
     }
 
     fn newton<P: Problem + ?Sized>(
@@ -4039,28 +4108,53 @@ impl Sensitivity {
     /// [`Sensitivity::exchange_dependent_added`]). One swap per step (the most violated candidate), after the
     /// Jacobian at the iterate is evaluated. Returns whether a row swapped.
     fn swap_dependent_added(&mut self) -> bool {
-        let tol = self.settings.dependent_tol;
-        if tol == 0.0 {
+        if self.settings.dependent_tol == 0.0 {
             return false;
         }
-        let (n, rows) = (self.n, self.rows());
+        let n = self.n;
         let Some(r) = self.redeferred_candidate() else {
             return false;
         };
-        let mut gr = vec![0.0; n];
-        let mut gj = vec![0.0; n];
-        self.row_gradient(r, &self.jv0, &mut gr);
-        let nr: f64 = gr.iter().map(|x| x * x).sum();
-        // the gradients at the iterate, for the carry-over
-        let mut hr = vec![0.0; n];
-        let mut hj = vec![0.0; n];
-        self.row_gradient(r, &self.jv, &mut hr);
+        let mut sc = core::mem::take(&mut self.licq);
+        sc.reset(n);
+        let (gr, gj, hr, hj) = (&mut sc.gr, &mut sc.gj, &mut sc.hr, &mut sc.hj);
+        self.row_gradient(r, &self.jv0, gr);
+        // the gradient at the iterate, for the carry-over
+        self.row_gradient(r, &self.jv, hr);
         let mr: f64 = hr.iter().map(|x| x * x).sum();
-        if !(mr > 0.0) {
+        let twin = if mr > 0.0 {
+            self.find_twin(r, mr, gr, gj, hr, hj)
+        } else {
+            None
+        };
+        self.licq = sc;
+        let Some((j, nu_r)) = twin else {
             return false;
-        }
+        };
+        self.nu[j] = 0.0;
+        self.state[j] = RowState::Inactive;
+        self.nu[r] = nu_r;
+        self.swapped_in[r] = true;
+        true
+    }
+
+    /// The active inequality row whose nominal gradient is parallel to row `r`'s (`gr`,
+    /// squared norm `nr` computed here) to `dependent_tol`, and the multiplier `r` takes
+    /// over from it at the iterate (`hr`, squared norm `mr`), when both signs allow: the
+    /// search of [`Sensitivity::swap_dependent_added`]. `gj`, `hj` are scratch.
+    fn find_twin(
+        &self,
+        r: usize,
+        mr: f64,
+        gr: &[f64],
+        gj: &mut [f64],
+        hr: &[f64],
+        hj: &mut [f64],
+    ) -> Option<(usize, f64)> {
+        let tol = self.settings.dependent_tol;
+        let rows = self.rows();
+        let nr: f64 = gr.iter().map(|x| x * x).sum();
         let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
-        let mut twin: Option<(usize, f64)> = None;
         for j in 0..rows {
             let side = match self.state[j] {
                 RowState::Upper => 1.0,
@@ -4070,30 +4164,22 @@ impl Sensitivity {
             if self.added.contains(&j) {
                 continue;
             }
-            self.row_gradient(j, &self.jv0, &mut gj);
+            self.row_gradient(j, &self.jv0, gj);
             let nj: f64 = gj.iter().map(|x| x * x).sum();
-            let d: f64 = gr.iter().zip(&gj).map(|(a, b)| a * b).sum();
+            let d: f64 = gr.iter().zip(gj.iter()).map(|(a, b)| a * b).sum();
             // ‖∇c_r − α ∇c_j‖² = ‖∇c_r‖² − d²/‖∇c_j‖², α = d/‖∇c_j‖²
             if !(nj > 0.0 && nr - d * d / nj <= tol * tol * nr) {
                 continue;
             }
-            self.row_gradient(j, &self.jv, &mut hj);
-            let e: f64 = hr.iter().zip(&hj).map(|(a, b)| a * b).sum();
+            self.row_gradient(j, &self.jv, hj);
+            let e: f64 = hr.iter().zip(hj.iter()).map(|(a, b)| a * b).sum();
             let nu_r = self.nu[j] * e / mr;
             // r enters at its violated side and j leaves: both multipliers of their sides
             if sigma * nu_r > 0.0 && side * self.nu[j] > 0.0 {
-                twin = Some((j, nu_r));
-                break;
+                return Some((j, nu_r));
             }
         }
-        let Some((j, nu_r)) = twin else {
-            return false;
-        };
-        self.nu[j] = 0.0;
-        self.state[j] = RowState::Inactive;
-        self.nu[r] = nu_r;
-        self.swapped_in[r] = true;
-        true
+        None
     }
 
     /// iterative+: the general form of [`Sensitivity::swap_dependent_added`] for a row that
@@ -4112,34 +4198,42 @@ impl Sensitivity {
     /// [`DEPENDENT_ROWS_MAX_WORK`], or when no inequality multiplier blocks (the entering
     /// row and the active ones cannot all hold: a locally infeasible linearization).
     fn exchange_dependent_added(&mut self) -> bool {
-        let (n, rows) = (self.n, self.rows());
         let Some(r) = self.redeferred_candidate() else {
             return false;
         };
-        let active: Vec<usize> = (0..rows)
-            .filter(|&j| self.state[j].is_active() && !self.added.contains(&j))
-            .collect();
-        let k = active.len();
+        let mut sc = core::mem::take(&mut self.licq);
+        let done = self.exchange_row(r, &mut sc);
+        self.licq = sc;
+        done
+    }
+
+    /// The work of [`Sensitivity::exchange_dependent_added`] for row `r` in the scratch `sc`.
+    fn exchange_row(&mut self, r: usize, sc: &mut LicqScratch) -> bool {
+        let (n, rows) = (self.n, self.rows());
+        sc.reset(n);
+        sc.rows
+            .extend((0..rows).filter(|&j| self.state[j].is_active() && !self.added.contains(&j)));
+        let k = sc.rows.len();
         if k == 0 || k as f64 * n as f64 * k.min(n) as f64 > DEPENDENT_ROWS_MAX_WORK {
             return false;
         }
-        let mut gs = GramSchmidt::new(n);
-        let mut basis = Vec::with_capacity(k.min(n));
-        let mut v = vec![0.0; n];
-        for &j in &active {
-            self.row_gradient(j, &self.jv, &mut v);
-            let (coef, norm0, norm1) = gs.project(&mut v);
+        for &j in &sc.rows {
+            self.row_gradient(j, &self.jv, &mut sc.v);
+            let (norm0, norm1) = sc.gs.project(&mut sc.v);
             if norm1 > EXACT_DEPENDENCE * norm0 {
-                gs.accept(&v, coef, norm1);
-                basis.push(j);
+                sc.gs.accept(&sc.v, norm1);
+                sc.basis.push(j);
             }
         }
-        self.row_gradient(r, &self.jv, &mut v);
-        let (mut alpha, norm0, norm1) = gs.project(&mut v);
+        self.row_gradient(r, &self.jv, &mut sc.v);
+        let (norm0, norm1) = sc.gs.project(&mut sc.v);
         if !(norm0 > 0.0 && norm1 <= EXACT_DEPENDENCE * norm0) {
             return false;
         }
-        gs.solve_r(&mut alpha);
+        sc.alpha.clear();
+        sc.alpha.extend_from_slice(sc.gs.coefficients());
+        sc.gs.solve_r(&mut sc.alpha);
+        let (basis, alpha) = (&sc.basis, &sc.alpha);
         let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
         // ratio test: ν_j − σ t α_j keeps the sign of row j's side for t below ν_j / (σ α_j)
         let mut leave: Option<(usize, f64)> = None;
@@ -4224,7 +4318,9 @@ impl Sensitivity {
             record_deferral(&mut self.deferred_at, &mut self.deferred_runs, self.step, r);
             self.deferrals += 1;
             *removed += 1;
-            self.added.clear();
+            // the list's buffer back, empty
+            added.clear();
+            self.added = added;
             return true;
         }
         for &r in &added {
@@ -4271,8 +4367,11 @@ impl Sensitivity {
     /// succeeds, `out` holds the last attempt that ran and
     /// [`Approximation::is_success`] is `false`; when every method was skipped, its
     /// status is [`ApproximationStatus::NotAttempted`]. This is the call for re-planning.
-    /// The sensitivity methods do not allocate (all storage is made in
-    /// [`Sensitivity::new`] and [`Sensitivity::new_approximation`]); the exact
+    /// The sensitivity methods other than the QP do not allocate once a first call has
+    /// sized their scratch (storage is made in [`Sensitivity::new`] and
+    /// [`Sensitivity::new_approximation`], the LICQ handling's on first use), except
+    /// for a compact working matrix of an active set none of the last 8 had
+    /// (its symbolic analysis); the QP method builds a clarabel problem, and the exact
     /// fallback allocates its warm start and result like any solve.
     ///
     /// ```

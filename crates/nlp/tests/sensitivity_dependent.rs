@@ -6,167 +6,11 @@
 use bahn_nlp::sensitivity::{
     ApproximationStatus, RangeLimit, Sensitivity, SensitivityError, SensitivitySettings,
 };
-use bahn_nlp::{NlpError, Problem, Settings, SolveResult, Solver};
+use bahn_nlp::{Problem, Settings, SolveResult, Solver};
 
-/// min ½ Σ h_j (w_j - t_j - tp_j p)²
-/// s.t. lo_i ≤ a_i·w + ap_i p + ½ q_i ‖w − z_i‖² ≤ up_i, wl ≤ w ≤ wu
-struct Gen {
-    n: usize,
-    h: Vec<f64>,
-    t: Vec<f64>,
-    tp: Vec<f64>,
-    a: Vec<Vec<f64>>,
-    ap: Vec<f64>,
-    q: Vec<f64>,
-    z: Vec<Vec<f64>>,
-    lo: Vec<f64>,
-    up: Vec<f64>,
-    wl: Vec<f64>,
-    wu: Vec<f64>,
-}
-
-impl Gen {
-    fn new(n: usize, t: Vec<f64>) -> Self {
-        Gen {
-            n,
-            h: vec![1.0; n],
-            t,
-            tp: vec![0.0; n],
-            a: vec![],
-            ap: vec![],
-            q: vec![],
-            z: vec![],
-            lo: vec![],
-            up: vec![],
-            wl: vec![f64::NEG_INFINITY; n],
-            wu: vec![f64::INFINITY; n],
-        }
-    }
-    fn row(mut self, a: Vec<f64>, ap: f64, q: f64, z: Vec<f64>, lo: f64, up: f64) -> Self {
-        self.a.push(a);
-        self.ap.push(ap);
-        self.q.push(q);
-        self.z.push(z);
-        self.lo.push(lo);
-        self.up.push(up);
-        self
-    }
-    fn m(&self) -> usize {
-        self.a.len()
-    }
-}
-
-impl Problem for Gen {
-    fn num_variables(&self) -> usize {
-        self.n
-    }
-    fn num_constraints(&self) -> usize {
-        self.m()
-    }
-    fn num_parameters(&self) -> usize {
-        1
-    }
-    fn bounds(&self, wl: &mut [f64], wu: &mut [f64], gl: &mut [f64], gu: &mut [f64]) {
-        wl.copy_from_slice(&self.wl);
-        wu.copy_from_slice(&self.wu);
-        gl.copy_from_slice(&self.lo);
-        gu.copy_from_slice(&self.up);
-    }
-    fn initial_point(&self, w: &mut [f64]) {
-        for j in 0..self.n {
-            w[j] = if self.wl[j].is_finite() && self.wu[j].is_finite() {
-                0.5 * (self.wl[j] + self.wu[j])
-            } else if self.wl[j].is_finite() {
-                self.wl[j] + 1.0
-            } else if self.wu[j].is_finite() {
-                self.wu[j] - 1.0
-            } else {
-                0.0
-            };
-        }
-    }
-    fn objective(&self, w: &[f64], p: &[f64]) -> f64 {
-        (0..self.n)
-            .map(|j| 0.5 * self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]).powi(2))
-            .sum()
-    }
-    fn gradient(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        for j in 0..self.n {
-            g[j] = self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]);
-        }
-    }
-    fn constraints(&self, w: &[f64], p: &[f64], g: &mut [f64]) {
-        for i in 0..self.m() {
-            let mut v = self.ap[i] * p[0];
-            let mut d2 = 0.0;
-            for j in 0..self.n {
-                v += self.a[i][j] * w[j];
-                d2 += (w[j] - self.z[i][j]).powi(2);
-            }
-            g[i] = v + 0.5 * self.q[i] * d2;
-        }
-    }
-    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.m())
-            .flat_map(|i| (0..self.n).map(move |j| (i, j)))
-            .collect()
-    }
-    fn jacobian_values(&self, w: &[f64], _p: &[f64], v: &mut [f64]) {
-        for i in 0..self.m() {
-            for j in 0..self.n {
-                v[i * self.n + j] = self.a[i][j] + self.q[i] * (w[j] - self.z[i][j]);
-            }
-        }
-    }
-    fn hessian_structure(&self) -> Vec<(usize, usize)> {
-        (0..self.n).map(|j| (j, j)).collect()
-    }
-    fn hessian_values(&self, _w: &[f64], _p: &[f64], s: f64, l: &[f64], v: &mut [f64]) {
-        let ql: f64 = (0..self.m()).map(|i| self.q[i] * l[i]).sum();
-        for j in 0..self.n {
-            v[j] = s * self.h[j] + ql;
-        }
-    }
-    fn objective_parameter_gradient(
-        &self,
-        w: &[f64],
-        p: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), NlpError> {
-        out[0] = (0..self.n)
-            .map(|j| -self.h[j] * (w[j] - self.t[j] - self.tp[j] * p[0]) * self.tp[j])
-            .sum();
-        Ok(())
-    }
-    fn constraint_parameter_jacobian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
-        Ok((0..self.m()).map(|i| (i, 0)).collect())
-    }
-    fn constraint_parameter_jacobian_values(
-        &self,
-        _w: &[f64],
-        _p: &[f64],
-        values: &mut [f64],
-    ) -> Result<(), NlpError> {
-        values.copy_from_slice(&self.ap);
-        Ok(())
-    }
-    fn lagrangian_mixed_hessian_structure(&self) -> Result<Vec<(usize, usize)>, NlpError> {
-        Ok((0..self.n).map(|j| (j, 0)).collect())
-    }
-    fn lagrangian_mixed_hessian_values(
-        &self,
-        _w: &[f64],
-        _p: &[f64],
-        sigma: f64,
-        _lambda: &[f64],
-        values: &mut [f64],
-    ) -> Result<(), NlpError> {
-        for j in 0..self.n {
-            values[j] = -sigma * self.h[j] * self.tp[j];
-        }
-        Ok(())
-    }
-}
+#[path = "common/row_problem.rs"]
+mod row_problem;
+use row_problem::Gen;
 
 fn exact(pr: &Gen, p: f64) -> SolveResult {
     let st = Settings {
@@ -332,13 +176,7 @@ fn a_removed_twin_swaps_in_for_the_kept_one_when_it_binds() {
         .flat_map(|c| [(c, SensitivitySettings::default()), (c, no_border)])
         .flat_map(|c| [(c, 0), (c, 6)]);
     for (((q, split), settings), inactive) in cases {
-        let mut pr = Gen::new(2, vec![2.0, 2.0])
-            .row(vec![1.0, 1.0], -1.0, 0.0, vec![0.0; 2], -INF, 0.0)
-            .row(vec![1.0, 1.0], -1.0, q, vec![0.5, 0.5], -INF, 0.0);
-        for i in 0..inactive {
-            let k = i as f64;
-            pr = pr.row(vec![1.0, 0.3 * k], 0.0, 0.0, vec![0.0; 2], -INF, 10.0 + k);
-        }
+        let pr = row_problem::twins(q, inactive);
         let mut r = exact(&pr, 1.0);
         let total = r.lambda[0] + r.lambda[1];
         r.lambda[0] = split * total;
@@ -438,10 +276,7 @@ fn a_row_spanned_by_the_active_rows_at_a_vertex_enters_by_an_exchange() {
     for (t, stays, leaves) in [(vec![3.0, 2.0], 0, 1), (vec![2.0, 3.0], 1, 0)] {
         for q in [0.0, 0.5] {
             for settings in [SensitivitySettings::default(), no_border] {
-                let pr = Gen::new(2, t.clone())
-                    .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
-                    .row(vec![0.0, 1.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
-                    .row(vec![1.0, 1.0], -1.0, q, vec![1.0, 1.0], -INF, 0.0);
+                let pr = row_problem::vertex(t.clone(), q);
                 let nom = exact(&pr, 2.5);
                 let mut s = Sensitivity::new(&pr, &[2.5], &nom, settings).unwrap();
                 assert_eq!(
