@@ -3,7 +3,8 @@
 //! what every interior-point iteration and every sensitivity step calls) and the re-plans of
 //! its minimum-energy plan by iterative+ (Δx 0.80 → 0.78 and 0.76 m: rows enter the active
 //! set, the compact working matrix and its LICQ screen) and the first-order estimate.
-//! Counted by the global allocator of `allocation-counter` (the calling thread only).
+//! And a SCARA4 solve allocates nothing per interior-point iteration (its count does not
+//! grow with the iterations). Counted by the global allocator of `allocation-counter` (the calling thread only).
 
 use bahn_nlp::Problem;
 use bahn_nlp::Settings;
@@ -93,5 +94,27 @@ fn replanning_the_minimum_energy_plan_does_not_allocate() {
         assert_eq!(count, 0, "iterative+ at Δx {}: {count} allocations", p[0]);
         let count = allocations(|| s.first_order(&pr, p, &mut a).unwrap());
         assert_eq!(count, 0, "first order at Δx {}: {count} allocations", p[0]);
+    }
+}
+
+#[test]
+fn the_scara4_solve_iterations_do_not_allocate() {
+    for variant in [Variant::Torque, Variant::Energy { duration: 0.5 }] {
+        let pr = problem(variant);
+        let count = |iterations: usize| {
+            let settings = bahn_nlp::Settings {
+                max_iter: iterations,
+                ..Default::default()
+            };
+            let mut solver = pr.solver(settings).unwrap();
+            let mut run = || assert_eq!(solver.solve(&pr).iterations, iterations);
+            run();
+            allocations(run)
+        };
+        let (few, more) = (count(3), count(8));
+        assert_eq!(
+            few, more,
+            "{variant:?}: 3 iterations {few}, 8 iterations {more}"
+        );
     }
 }

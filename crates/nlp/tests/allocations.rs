@@ -1,4 +1,6 @@
-//! The re-planning hot path allocates nothing: once a first call has sized the scratch
+//! The hot paths allocate nothing. The interior-point solver: a solve allocates its start
+//! and its result, and nothing per iteration (the count does not grow with the iterations).
+//! The re-planning methods: once a first call has sized the scratch
 //! (border columns, the Gram–Schmidt basis of the LICQ handling, the candidate lists of the
 //! twin swap and the vertex exchange), further calls of the first-order estimate, the
 //! directional homotopy, iterative, iterative+ and `approximate` make no heap allocation,
@@ -15,7 +17,7 @@ mod row_problem;
 mod thesis;
 
 use bahn_nlp::sensitivity::{Approximation, DEFAULT_ORDER, Sensitivity, SensitivitySettings};
-use bahn_nlp::{Problem, Settings, SolveResult, Solver};
+use bahn_nlp::{Problem, Settings, SolveResult, Solver, WarmStart};
 
 /// Heap allocations of this thread while `f` runs.
 fn allocations(f: impl FnOnce()) -> u64 {
@@ -136,4 +138,62 @@ fn a_vertex_exchange_does_not_allocate() {
     let nom = solve(&pr, &[2.5]);
     let mut s = Sensitivity::new(&pr, &[2.5], &nom, SensitivitySettings::default()).unwrap();
     assert_no_allocation("vertex", &pr, &mut s, &[vec![1.9], vec![1.5]]);
+}
+
+/// Allocations of a solve at `p` that stops after `iterations` iterations (cold, or warm
+/// from the solution at `p_start`), after one such solve sized everything.
+fn solve_allocations(
+    problem: &dyn Problem,
+    p: &[f64],
+    p_start: &[f64],
+    iterations: usize,
+    warm: bool,
+) -> u64 {
+    let settings = Settings {
+        max_iter: iterations,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(problem, settings).unwrap();
+    solver.set_parameters(p).unwrap();
+    let start = WarmStart::from_result(&solve(problem, p_start), Some(1e-2));
+    let mut run = || {
+        let r = if warm {
+            solver.solve_warm(problem, &start).unwrap()
+        } else {
+            solver.solve(problem)
+        };
+        assert_eq!(r.iterations, iterations);
+    };
+    run();
+    allocations(run)
+}
+
+type SolveCase<'a> = (&'a str, &'a dyn Problem, Vec<f64>, Vec<f64>);
+
+#[test]
+fn the_interior_point_iterations_do_not_allocate() {
+    let pendulum = param_ocp::pendulum(50, 2.0, 1.0);
+    let thesis = thesis::Thesis::default();
+    let twins = row_problem::twins(1.0, 6);
+    // (name, problem, p, the parameters of the warm start's solution)
+    let cases: [SolveCase; 3] = [
+        (
+            "pendulum N = 50",
+            &pendulum,
+            param_ocp::P_NOM.to_vec(),
+            vec![1.05, 1.0],
+        ),
+        ("thesis (2.1.28)", &thesis, vec![1.0], vec![2.5]),
+        ("twins", &twins, vec![1.0], vec![1.3]),
+    ];
+    for (case, problem, p, p_start) in cases {
+        for warm in [false, true] {
+            let few = solve_allocations(problem, &p, &p_start, 2, warm);
+            let more = solve_allocations(problem, &p, &p_start, 4, warm);
+            assert_eq!(
+                few, more,
+                "{case}, warm {warm}: 2 iterations {few}, 4 iterations {more}"
+            );
+        }
+    }
 }
