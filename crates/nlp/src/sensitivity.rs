@@ -1254,7 +1254,13 @@ const EXACT_DEPENDENCE: f64 = 1e-10;
 /// active rows, when it is below this fraction of `‖∇c‖²/ρ` (ρ = 1 + the nominal Hessian's
 /// largest entry), the size of the pivot of a row at a right angle to them in a Hessian of
 /// that size. A lone column's pivot is its own diagonal, which the relative tests cannot
-/// judge.
+/// judge. The pivot of a row whose gradient lies a fraction δ outside the span is about
+/// δ²‖∇c‖²/ρ, so rows independent to δ below 1e-4 are deferred too; the row that enters
+/// overdue by the deferral rule ([`DEFERRALS_BEFORE_ENTRY`]) is exempt. Without the
+/// exemption (a review found) such a row, independent to δ = 3e-6 … 5e-5 and nearly
+/// parallel to an active one, was deferred at every step until `MaxIterations`; a floor
+/// of 1e-12 instead, the square of the default `dependent_tol`, lost two perturbations of
+/// hs118 (vertex solutions, `FactorizationLimit`).
 const PIVOT_FLOOR: f64 = 1e-8;
 
 /// Backtracking of the iterative schemes: a step after which the KKT residual exceeds this
@@ -1502,8 +1508,8 @@ impl Border {
             }
             // the scale of a pivot of an independent row: its gradient's squared norm over
             // the Hessian's largest entry (the first pivot is its own diagonal, which the
-            // tests above cannot judge)
-            let floor = if positive {
+            // tests above cannot judge); not for the overdue row (`prio` f64::MAX)
+            let floor = if positive && self.prio[c] != f64::MAX {
                 let o = c * self.vcap;
                 let a2: f64 = self.vval[o..o + self.vlen[c]].iter().map(|v| v * v).sum();
                 PIVOT_FLOOR * a2 / rho
@@ -2054,22 +2060,40 @@ impl Sensitivity {
         s.compact_work = 4 * nominal_active <= rows;
         s.build_nominal_factor(&hess_struct, &jac_struct)?;
         s.state.copy_from_slice(&s.state0);
-        match s.factor_nominal() {
+        let first = s.factor_nominal();
+        // a zero pivot can be the cancellation test's verdict on a small but accurate pivot
+        // (a small Hessian diagonal makes the terms its elimination subtracts large; a
+        // review found this): the rows are then judged by Gram–Schmidt as for LICQ
+        let zero_pivot =
+            matches!(first, Err(SensitivityError::SoscViolated { zero, .. }) if zero > 0);
+        match first {
             Ok(()) => s.report.licq_and_sosc = true,
             Err(
                 e @ (SensitivityError::LicqViolated { .. }
-                | SensitivityError::InaccurateInertia { .. }),
-            ) if s.settings.dependent_tol > 0.0 => {
+                | SensitivityError::InaccurateInertia { .. }
+                | SensitivityError::SoscViolated { .. }),
+            ) if s.settings.dependent_tol > 0.0
+                && (zero_pivot || !matches!(e, SensitivityError::SoscViolated { .. })) =>
+            {
                 let removed = s.remove_dependent_rows(problem, p_nom)?;
                 if removed.is_empty() {
-                    return Err(e);
+                    // independent rows (to `dependent_tol`): the factorization without the
+                    // cancellation test decides, or the first error stands
+                    let independent = zero_pivot
+                        && s.dependent_active_rows()
+                            .is_some_and(|(_, d, _)| d.is_empty());
+                    if !(independent && s.factor_nominal_without_cancellation_test()) {
+                        return Err(e);
+                    }
+                    s.report.licq_and_sosc = true;
+                } else {
+                    s.build_nominal_factor(&hess_struct, &jac_struct)?;
+                    s.state.copy_from_slice(&s.state0);
+                    s.factor_nominal()?;
+                    // LICQ holds for the reduced active set only
+                    s.report.licq_and_sosc = false;
+                    s.report.dependent = removed;
                 }
-                s.build_nominal_factor(&hess_struct, &jac_struct)?;
-                s.state.copy_from_slice(&s.state0);
-                s.factor_nominal()?;
-                // LICQ holds for the reduced active set only
-                s.report.licq_and_sosc = false;
-                s.report.dependent = removed;
             }
             Err(e) => return Err(e),
         }
@@ -2213,29 +2237,19 @@ impl Sensitivity {
         }
     }
 
-    /// Takes the active inequality rows whose gradients the other active rows span (to
-    /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
-    /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
-    /// equality rows first, then the inequality rows by decreasing share `|ν| ‖∇c‖` of the
-    /// stationarity, so that of dependent rows the one with the smaller share is tested
-    /// last and removed; the removed rows' multipliers are carried
-    /// over to the kept rows by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which
-    /// keeps the nominal point stationary, and the Lagrangian's nominal Hessians are
-    /// evaluated again with them. Returns the removed rows; none (and nothing changed)
-    /// when an equality row is dependent, when a kept multiplier would get the wrong
-    /// sign, when the carried-over multipliers leave the point less stationary than
-    /// `kkt_tol` allows (the removed part of a nearly dependent gradient), or when the
-    /// dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
-    fn remove_dependent_rows<P: Problem + ?Sized>(
-        &mut self,
-        problem: &P,
-        p_nom: &[f64],
-    ) -> Result<Vec<usize>, SensitivityError> {
-        let (n, m, rows) = (self.n, self.m, self.rows());
+    /// The Gram–Schmidt classification of the nominal active rows that
+    /// [`Sensitivity::remove_dependent_rows`] acts on: the equality rows first, then the
+    /// inequality rows by decreasing share `|ν| ‖∇c‖` of the stationarity; a row whose
+    /// gradient the rows before it span to [`SensitivitySettings::dependent_tol`] is
+    /// dependent. The kept and the dependent rows and the basis of the kept ones; `None`
+    /// when the dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`] or an equality row is
+    /// dependent.
+    fn dependent_active_rows(&self) -> Option<(Vec<usize>, Vec<usize>, GramSchmidt)> {
+        let (n, rows) = (self.n, self.rows());
         let mut order: Vec<usize> = (0..rows).filter(|&r| self.state0[r].is_active()).collect();
         let work = order.len() as f64 * n as f64 * order.len().min(n) as f64;
         if work > DEPENDENT_ROWS_MAX_WORK {
-            return Ok(vec![]);
+            return None;
         }
         let is_eq = |st: RowState| st == RowState::Equality;
         let gradient = |r: usize, v: &mut [f64]| self.row_gradient(r, &self.jv0, v);
@@ -2262,7 +2276,7 @@ impl Sensitivity {
             let (norm0, norm1) = gs.project(&mut v);
             if norm1 <= tol * norm0 || norm0 == 0.0 {
                 if is_eq(self.state0[r]) {
-                    return Ok(vec![]);
+                    return None;
                 }
                 removed.push(r);
                 continue;
@@ -2270,6 +2284,33 @@ impl Sensitivity {
             gs.accept(&v, norm1);
             kept.push(r);
         }
+        Some((kept, removed, gs))
+    }
+
+    /// Takes the active inequality rows whose gradients the other active rows span (to
+    /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
+    /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
+    /// equality rows first, then the inequality rows by decreasing share `|ν| ‖∇c‖` of the
+    /// stationarity, so that of dependent rows the one with the smaller share is tested
+    /// last and removed; the removed rows' multipliers are carried
+    /// over to the kept rows by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which
+    /// keeps the nominal point stationary, and the Lagrangian's nominal Hessians are
+    /// evaluated again with them. Returns the removed rows; none (and nothing changed)
+    /// when an equality row is dependent, when a kept multiplier would get the wrong
+    /// sign, when the carried-over multipliers leave the point less stationary than
+    /// `kkt_tol` allows (the removed part of a nearly dependent gradient), or when the
+    /// dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
+    fn remove_dependent_rows<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_nom: &[f64],
+    ) -> Result<Vec<usize>, SensitivityError> {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let Some((kept, mut removed, mut gs)) = self.dependent_active_rows() else {
+            return Ok(vec![]);
+        };
+        let gradient = |r: usize, v: &mut [f64]| self.row_gradient(r, &self.jv0, v);
+        let mut v = vec![0.0; n];
         if removed.is_empty() {
             return Ok(vec![]);
         }
@@ -2547,6 +2588,18 @@ impl Sensitivity {
             negative: if zero > 0 { 0 } else { negative },
             zero,
         })
+    }
+
+    /// The nominal factorization again without the cancellation test (a constraint pivot
+    /// small against the terms its elimination subtracts stands): for active rows that
+    /// Gram–Schmidt found independent. `true` with the correct inertia; the test is on
+    /// again afterwards.
+    fn factor_nominal_without_cancellation_test(&mut self) -> bool {
+        self.fac[NOMINAL].kkt.set_cancellation_test(false);
+        self.state.copy_from_slice(&self.state0);
+        let ok = self.factor_nominal().is_ok();
+        self.fac[NOMINAL].kkt.set_cancellation_test(true);
+        ok
     }
 
     /// rhs = −[∂²L/∂w∂p Δp; ∂cₐ/∂p Δp] at the nominal point (inactive rows 0).

@@ -354,3 +354,71 @@ fn a_scaled_twin_is_found_dependent_at_the_nominal_point() {
         }
     }
 }
+
+/// `x ≤ 0` and `x + εy ≤ 0`, both active at the vertex (0, 0) with multipliers (1, 1), the
+/// objective ½h₁(x − 2/h₁)² + ½(y − ε − p)² (found by a review). The gradients are
+/// independent (1e-4 … 1e-2 apart, 100× `dependent_tol` and more), but with a small h₁ the
+/// second row's pivot ε² is small against the 1/h₁ its elimination subtracts, and the
+/// cancellation test called it zero: `new` reported `SoscViolated` (0 negative, 1 zero) for
+/// a point without a null space. Gram–Schmidt now judges such rows; independent, they keep
+/// the factorization without that test. On the vertex w stays, and ν₂ = (ε + p − y)/ε:
+/// dν/dp = (−1/ε, 1/ε).
+#[test]
+fn independent_rows_with_a_small_hessian_entry_keep_their_sensitivities() {
+    for (h1, eps) in [(1e-2, 1e-4), (1e-6, 1e-4), (1e-8, 1e-3), (1e-10, 1e-2)] {
+        let mut pr = Gen::new(2, vec![2.0 / h1, eps])
+            .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 0.0)
+            .row(vec![1.0, eps], 0.0, 0.0, vec![0.0; 2], -INF, 0.0);
+        pr.h = vec![h1, 1.0];
+        pr.tp = vec![0.0, 1.0];
+        let mut r = exact(&Gen::new(2, vec![0.0; 2]), 0.0);
+        r.w = vec![0.0, 0.0];
+        r.constraint_values = vec![0.0, 0.0];
+        r.lambda = vec![1.0, 1.0];
+        let case = format!("h1 {h1:e}, ε {eps:e}");
+        let s = Sensitivity::new(&pr, &[0.0], &r, SensitivitySettings::default())
+            .unwrap_or_else(|e| panic!("{case}: {e:?}"));
+        assert!(s.active_set().licq_and_sosc, "{case}");
+        assert!(s.active_set().dependent.is_empty(), "{case}");
+        let (dw, dnu) = (s.dw_dp(0), s.dlambda_dp(0));
+        assert!(dw.iter().all(|v| v.abs() < 1e-6), "{case}: {dw:?}");
+        // the pivot is accurate to about 3 digits at h1 = 1e-6 (ε² against 1/h1)
+        for (got, want) in dnu.iter().zip([-1.0 / eps, 1.0 / eps]) {
+            assert!((got - want).abs() <= 1e-2 * want.abs(), "{case}: {dnu:?}");
+        }
+    }
+}
+
+/// `x ≤ 1` active at p = 0 (target (3, 2)), and `x + δy + δp ≤ 1 + 2.5δ`, which binds at
+/// p = 1 in its place (found by a review). Its gradient lies a fraction δ outside the
+/// active row's direction: independent (δ above `dependent_tol`), but its border pivot
+/// δ²/ρ was below the pivot floor of 1e-8·‖∇c‖²/ρ for δ < 7e-5, also when it entered
+/// overdue, and iterative+ deferred it at every step until `MaxIterations`.
+#[test]
+fn a_row_nearly_parallel_to_an_active_one_enters_through_the_border() {
+    let no_border = SensitivitySettings {
+        max_low_rank_rows: 0,
+        ..SensitivitySettings::default()
+    };
+    for delta in [1e-3, 1e-4, 5e-5, 2e-5, 1e-5, 3e-6] {
+        for settings in [SensitivitySettings::default(), no_border] {
+            let pr = Gen::new(2, vec![3.0, 2.0])
+                .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 1.0)
+                .row(
+                    vec![1.0, delta],
+                    delta,
+                    0.0,
+                    vec![0.0; 2],
+                    -INF,
+                    1.0 + 2.5 * delta,
+                );
+            let nom = exact(&pr, 0.0);
+            let mut s = Sensitivity::new(&pr, &[0.0], &nom, settings).unwrap();
+            let e = exact(&pr, 1.0);
+            let mut a = s.new_approximation();
+            s.iterative_plus(&pr, &[1.0], &mut a).unwrap();
+            let case = format!("δ {delta:e}, border {}", settings.max_low_rank_rows);
+            assert_converged_to(&a, &e, &case);
+        }
+    }
+}
