@@ -16,18 +16,11 @@ mod row_problem;
 #[path = "common/thesis.rs"]
 mod thesis;
 
+#[path = "../../bspline/tests/common/allocations.rs"]
+mod allocation_count;
+use allocation_count::allocations;
 use bahn_nlp::sensitivity::{Approximation, DEFAULT_ORDER, Sensitivity, SensitivitySettings};
 use bahn_nlp::{Problem, Settings, SolveResult, Solver, WarmStart};
-
-/// Heap allocations of this thread while `f` runs.
-fn allocations(f: impl FnOnce()) -> u64 {
-    // the counter is this binary's allocator: one allocation is seen
-    let one = allocation_counter::measure(|| {
-        std::hint::black_box(vec![1.0_f64]);
-    });
-    assert_eq!(one.count_total, 1);
-    allocation_counter::measure(f).count_total
-}
 
 type Method = fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation);
 

@@ -6,20 +6,13 @@
 //! And a SCARA4 solve allocates nothing per interior-point iteration (its count does not
 //! grow with the iterations). Counted by the global allocator of `allocation-counter` (the calling thread only).
 
+#[path = "../../bspline/tests/common/allocations.rs"]
+mod allocation_count;
+use allocation_count::allocations;
 use bahn_nlp::Problem;
 use bahn_nlp::Settings;
 use bahn_nlp::sensitivity::{Sensitivity, SensitivitySettings};
 use bahn_ocp::scara4::{self, Variant};
-
-/// Heap allocations of this thread while `f` runs.
-fn allocations(f: impl FnOnce()) -> u64 {
-    // the counter is this binary's allocator: one allocation is seen
-    let one = allocation_counter::measure(|| {
-        std::hint::black_box(vec![1.0_f64]);
-    });
-    assert_eq!(one.count_total, 1);
-    allocation_counter::measure(f).count_total
-}
 
 fn problem(variant: Variant) -> bahn_ocp::SplineProblem {
     let model = scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots")).unwrap();
