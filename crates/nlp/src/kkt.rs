@@ -1171,9 +1171,10 @@ impl KktSystem {
 
     /// Also counts a constraint row's pivot as zero when it is below 1e-13 of the terms
     /// its elimination subtracts (`Σ_j K_ij²/|K_jj|`), not only of the row's entries: a
-    /// stricter rank test for badly scaled rows, used by the sensitivity module (whose
-    /// certified results rest on LICQ); the interior-point solver keeps the test against
-    /// the entries.
+    /// stricter rank test for badly scaled rows, used by the sensitivity module's nominal
+    /// factorization (whose sensitivities rest on LICQ; its zero pivots are then judged
+    /// by Gram–Schmidt); the interior-point solver and the working matrices of the
+    /// iterative schemes keep the test against the entries.
     pub(crate) fn set_cancellation_test(&mut self, on: bool) {
         self.cancellation_test = on;
     }

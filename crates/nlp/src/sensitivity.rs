@@ -1848,9 +1848,9 @@ impl Sensitivity {
          -> Result<Factor, SensitivityError> {
             Ok(Factor {
                 kkt: {
-                    let mut k = KktSystem::new(n, rows, hess, jac, backend)?;
-                    k.set_cancellation_test(true);
-                    k
+                    // the cancellation test is the nominal factorization's only (see
+                    // `build_compact`)
+                    KktSystem::new(n, rows, hess, jac, backend)?
                 },
                 delta_w: 0.0,
                 active: vec![false; rows],
@@ -2157,7 +2157,11 @@ impl Sensitivity {
         let dc = n + act.len();
         let x_len = (self.settings.max_low_rank_rows + 1) * dc;
         let mut kkt = KktSystem::new(n, act.len(), hess_struct, &cjac, backend)?;
-        kkt.set_cancellation_test(true);
+        // the nominal factorization counts a constraint pivot small against the terms its
+        // elimination subtracts as zero, and Gram–Schmidt then judges the rows (`new`);
+        // in the working matrices such a pivot of regular rows (a small Hessian diagonal)
+        // failed every refactorization, and their dependent rows are the LICQ handling's
+        kkt.set_cancellation_test(i == NOMINAL);
         let f = &mut self.fac[i];
         let old_kkt = core::mem::replace(&mut f.kkt, kkt);
         // (the primal shift stays: the last matrix's is the next one's first guess)

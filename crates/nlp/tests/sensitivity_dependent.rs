@@ -422,3 +422,31 @@ fn a_row_nearly_parallel_to_an_active_one_enters_through_the_border() {
         }
     }
 }
+
+/// The rows of the test above with only `x ≤ 0` active at p = −1 and `x + εy + εp ≤ 0`
+/// binding for p > 0, re-planned without the border (every change refactorized). The
+/// working matrix with both rows is regular, but with the cancellation test its second
+/// row's pivot counted as zero: each factorization failed and iterative+ ended at
+/// `FactorizationLimit` (h₁ = 1e-6 and 1e-8). The test now applies to the nominal
+/// factorization only, whose zero pivots Gram–Schmidt judges.
+#[test]
+fn rows_with_a_small_hessian_entry_replan_without_the_border() {
+    let no_border = SensitivitySettings {
+        max_low_rank_rows: 0,
+        ..SensitivitySettings::default()
+    };
+    for (h1, eps) in [(1e-2, 1e-4), (1e-6, 1e-4), (1e-8, 1e-3)] {
+        let mut pr = Gen::new(2, vec![2.0 / h1, 0.5])
+            .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -INF, 0.0)
+            .row(vec![1.0, eps], eps, 0.0, vec![0.0; 2], -INF, 0.0);
+        pr.h = vec![h1, 1.0];
+        let nom = exact(&pr, -1.0);
+        let mut s = Sensitivity::new(&pr, &[-1.0], &nom, no_border).unwrap();
+        for p in [0.5, 1.0] {
+            let e = exact(&pr, p);
+            let mut a = s.new_approximation();
+            s.iterative_plus(&pr, &[p], &mut a).unwrap();
+            assert_converged_to(&a, &e, &format!("h1 {h1:e}, ε {eps:e}, p {p}"));
+        }
+    }
+}
