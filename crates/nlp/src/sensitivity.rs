@@ -1847,11 +1847,9 @@ impl Sensitivity {
                                backend: KktBackend|
          -> Result<Factor, SensitivityError> {
             Ok(Factor {
-                kkt: {
-                    // the cancellation test is the nominal factorization's only (see
-                    // `build_compact`)
-                    KktSystem::new(n, rows, hess, jac, backend)?
-                },
+                // without the cancellation test, which is the nominal factorization's
+                // only (see `build_compact`)
+                kkt: KktSystem::new(n, rows, hess, jac, backend)?,
                 delta_w: 0.0,
                 active: vec![false; rows],
                 valid: false,
@@ -2061,38 +2059,42 @@ impl Sensitivity {
         s.build_nominal_factor(&hess_struct, &jac_struct)?;
         s.state.copy_from_slice(&s.state0);
         let first = s.factor_nominal();
-        // a zero pivot can be the cancellation test's verdict on a small but accurate pivot
-        // (a small Hessian diagonal makes the terms its elimination subtracts large; a
-        // review found this): the rows are then judged by Gram–Schmidt as for LICQ
-        let zero_pivot =
-            matches!(first, Err(SensitivityError::SoscViolated { zero, .. }) if zero > 0);
+        // rank-deficient active rows are taken out; a zero pivot reported as SOSC can be the
+        // cancellation test's verdict on a small but accurate pivot (a small Hessian diagonal
+        // makes the terms its elimination subtracts large; a review found this), so those
+        // rows are judged by Gram–Schmidt too
+        let diagnose = s.settings.dependent_tol > 0.0
+            && match &first {
+                Err(SensitivityError::LicqViolated { .. })
+                | Err(SensitivityError::InaccurateInertia { .. }) => true,
+                Err(SensitivityError::SoscViolated { zero, .. }) => *zero > 0,
+                _ => false,
+            };
         match first {
             Ok(()) => s.report.licq_and_sosc = true,
-            Err(
-                e @ (SensitivityError::LicqViolated { .. }
-                | SensitivityError::InaccurateInertia { .. }
-                | SensitivityError::SoscViolated { .. }),
-            ) if s.settings.dependent_tol > 0.0
-                && (zero_pivot || !matches!(e, SensitivityError::SoscViolated { .. })) =>
-            {
-                let removed = s.remove_dependent_rows(problem, p_nom)?;
-                if removed.is_empty() {
-                    // independent rows (to `dependent_tol`): the factorization without the
-                    // cancellation test decides, or the first error stands
-                    let independent = zero_pivot
-                        && s.dependent_active_rows()
-                            .is_some_and(|(_, d, _)| d.is_empty());
-                    if !(independent && s.factor_nominal_without_cancellation_test()) {
-                        return Err(e);
-                    }
-                    s.report.licq_and_sosc = true;
-                } else {
+            Err(e) if diagnose => {
+                let classes = s.dependent_active_rows();
+                let independent = classes.as_ref().is_some_and(|(_, d, _)| d.is_empty());
+                let removed = match classes {
+                    Some(c) => s.remove_dependent_rows(problem, p_nom, c)?,
+                    None => vec![],
+                };
+                if !removed.is_empty() {
                     s.build_nominal_factor(&hess_struct, &jac_struct)?;
                     s.state.copy_from_slice(&s.state0);
                     s.factor_nominal()?;
                     // LICQ holds for the reduced active set only
                     s.report.licq_and_sosc = false;
                     s.report.dependent = removed;
+                } else if independent
+                    && matches!(e, SensitivityError::SoscViolated { .. })
+                    && s.factor_nominal_without_cancellation_test()
+                {
+                    // independent rows (to `dependent_tol`): the factorization without the
+                    // cancellation test decides
+                    s.report.licq_and_sosc = true;
+                } else {
+                    return Err(e);
                 }
             }
             Err(e) => return Err(e),
@@ -2185,7 +2187,6 @@ impl Sensitivity {
     /// The working factorization holds only the active rows of `state` (taken from the
     /// pool or rebuilt when they changed) when [`Sensitivity::compact_work`]; `false` if it could not be made.
     fn compact_work_pattern(&mut self) -> bool {
-        let rows = self.rows();
         let count = self.state.iter().filter(|st| st.is_active()).count();
         let state = &self.state;
         let fits =
@@ -2201,10 +2202,8 @@ impl Sensitivity {
             if let Some(old) = f.compact.replace(c) {
                 self.work_pool.push((old_kkt, old));
             }
+            // (`set_pattern`, the only caller, writes `active` next)
             f.valid = false;
-            for r in 0..rows {
-                f.active[r] = self.state[r].is_active();
-            }
             return true;
         }
         let active: Vec<bool> = self.state.iter().map(|s| s.is_active()).collect();
@@ -2291,33 +2290,28 @@ impl Sensitivity {
         Some((kept, removed, gs))
     }
 
-    /// Takes the active inequality rows whose gradients the other active rows span (to
-    /// [`SensitivitySettings::dependent_tol`]) out of the nominal active set, after the
-    /// nominal factorization failed. Gram–Schmidt on the active gradients, dense: the
-    /// equality rows first, then the inequality rows by decreasing share `|ν| ‖∇c‖` of the
-    /// stationarity, so that of dependent rows the one with the smaller share is tested
-    /// last and removed; the removed rows' multipliers are carried
-    /// over to the kept rows by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which
-    /// keeps the nominal point stationary, and the Lagrangian's nominal Hessians are
-    /// evaluated again with them. Returns the removed rows; none (and nothing changed)
-    /// when an equality row is dependent, when a kept multiplier would get the wrong
-    /// sign, when the carried-over multipliers leave the point less stationary than
-    /// `kkt_tol` allows (the removed part of a nearly dependent gradient), or when the
-    /// dense work would exceed [`DEPENDENT_ROWS_MAX_WORK`].
+    /// Takes the dependent rows of the Gram–Schmidt classification `(kept, removed, basis)`
+    /// of [`Sensitivity::dependent_active_rows`] (the one with the smaller share of
+    /// dependent rows is the one found dependent) out of the nominal active set, after the
+    /// nominal factorization failed: their multipliers are carried over to the kept rows
+    /// by least squares (`ν_S += R⁻¹Qᵀ Σ_D ν_d ∇c_d`), which keeps the nominal point
+    /// stationary, and the Lagrangian's nominal Hessians are evaluated again with them.
+    /// Returns the removed rows; none (and nothing changed) when none is dependent, when
+    /// a kept multiplier would get the wrong sign, or when the carried-over multipliers
+    /// leave the point less stationary than `kkt_tol` allows (the removed part of a nearly
+    /// dependent gradient).
     fn remove_dependent_rows<P: Problem + ?Sized>(
         &mut self,
         problem: &P,
         p_nom: &[f64],
+        (kept, mut removed, mut gs): (Vec<usize>, Vec<usize>, GramSchmidt),
     ) -> Result<Vec<usize>, SensitivityError> {
-        let (n, m, rows) = (self.n, self.m, self.rows());
-        let Some((kept, mut removed, mut gs)) = self.dependent_active_rows() else {
-            return Ok(vec![]);
-        };
-        let gradient = |r: usize, v: &mut [f64]| self.row_gradient(r, &self.jv0, v);
-        let mut v = vec![0.0; n];
         if removed.is_empty() {
             return Ok(vec![]);
         }
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let gradient = |r: usize, v: &mut [f64]| self.row_gradient(r, &self.jv0, v);
+        let mut v = vec![0.0; n];
         // t = Σ_D ν_d ∇c_d, β = R⁻¹ Q t
         let mut t = vec![0.0; n];
         for &r in &removed {

@@ -196,8 +196,9 @@ fn the_minimum_time_torque_plan_is_a_vertex_and_small_perturbations_replan_by_ex
     let mut a = s.new_approximation();
     let (mut ok, mut log) = (0, Vec::new());
     // measured: 0.801 and 0.805 converge (5 and 8 iterations, 2 and 5 active-set changes);
-    // 0.799 and 0.81 fail (SingularKkt: a drop at the vertex leaves a direction of
-    // negative curvature). Before the exchange all four failed.
+    // 0.799 and 0.81 fail (SingularKkt; at 0.81 the first-order estimate violates more
+    // rows than leave: 72 active rows for 69 variables). Before the exchange all four
+    // failed.
     for dx in [0.799, 0.801, 0.805, 0.81] {
         let p_pert = [dx, p_nom[1]];
         s.iterative_plus(&p, &p_pert, &mut a).unwrap();
