@@ -6,7 +6,8 @@
 //! N = 50, 200 at p = (1, 1) → (1.05, 1) (control bounds enter and leave the
 //! active set), and the SCARA4 conveyor pick's minimum-energy plan (T = 0.5 s)
 //! re-planned from Δx = 0.80 m to 0.78 m (two active-set changes), and the same plan refined
-//! until it verifies, re-planned to 0.76 m. A summary table
+//! until it verifies, re-planned to 0.76 m, and the minimum-time plan with motor-torque
+//! limits (a vertex) re-planned to 0.81 m and 0.78 m. A summary table
 //! with the ratios is printed before the criterion runs (paired timing: rounds of
 //! alternating batches of the cold solve, the warm solve and the method, the fastest batch
 //! of each and the median per-round ratio), with each result's distance
@@ -21,7 +22,7 @@ mod thesis;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use bahn_nlp::sensitivity::{Approximation, Sensitivity, SensitivitySettings};
+use bahn_nlp::sensitivity::{Approximation, Sensitivity, SensitivityError, SensitivitySettings};
 use bahn_nlp::{Problem, Settings, SolveResult, Solver, WarmStart};
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -77,6 +78,9 @@ struct Case<P: Problem> {
     problem: P,
     p_nom: Vec<f64>,
     p_pert: Vec<f64>,
+    /// Tolerance of the nominal solve (the solver's default but for the minimum-time plan,
+    /// whose active set only a tight solve identifies).
+    nominal_tol: f64,
 }
 
 /// The primal-dual warm start of `Sensitivity::exact_warm` (its barrier included).
@@ -84,27 +88,33 @@ fn warm(r: &SolveResult) -> WarmStart {
     WarmStart::from_result(r, Some(SensitivitySettings::default().exact_warm_mu))
 }
 
-type Method = fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation);
+type Method =
+    fn(&mut Sensitivity, &dyn Problem, &[f64], &mut Approximation) -> Result<(), SensitivityError>;
 
 fn methods() -> [(&'static str, Method); 5] {
     [
-        ("first-order", |s, p, q, a| s.first_order(p, q, a).unwrap()),
-        ("directional", |s, p, q, a| s.directional(p, q, a).unwrap()),
-        // the QP model is checked for convexity on the first call (cached)
-        ("QP", |s, p, q, a| s.qp(p, q, a).unwrap()),
-        ("iterative", |s, p, q, a| s.iterative(p, q, a).unwrap()),
-        ("iterative+", |s, p, q, a| {
-            s.iterative_plus(p, q, a).unwrap()
-        }),
+        ("first-order", |s, p, q, a| s.first_order(p, q, a)),
+        ("directional", |s, p, q, a| s.directional(p, q, a)),
+        // the QP model is checked for convexity on the first call (cached); a nonconvex
+        // model is an error, and the method is left out
+        ("QP", |s, p, q, a| s.qp(p, q, a)),
+        ("iterative", |s, p, q, a| s.iterative(p, q, a)),
+        ("iterative+", |s, p, q, a| s.iterative_plus(p, q, a)),
     ]
 }
 
 fn setup<P: Problem>(c: &Case<P>) -> (Solver, SolveResult, Sensitivity) {
-    let mut solver = Solver::new(&c.problem, Settings::default()).unwrap();
+    let settings = Settings {
+        tol: c.nominal_tol,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&c.problem, settings).unwrap();
     solver.set_parameters(&c.p_nom).unwrap();
     let nom = solver.solve(&c.problem);
     assert!(nom.status.is_success());
     let s = Sensitivity::new(&c.problem, &c.p_nom, &nom, SensitivitySettings::default()).unwrap();
+    // the baselines solve at the default tolerance
+    let mut solver = Solver::new(&c.problem, Settings::default()).unwrap();
     solver.set_parameters(&c.p_pert).unwrap();
     (solver, nom, s)
 }
@@ -142,7 +152,10 @@ fn summary<P: Problem>(c: &Case<P>) {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut a = s.new_approximation();
     for (name, m) in methods() {
-        m(&mut s, pr, &c.p_pert, &mut a);
+        if let Err(e) = m(&mut s, pr, &c.p_pert, &mut a) {
+            println!("| {name} | — ({e}) | | | | | | | | | | |");
+            continue;
+        }
         // the solver is shared by the two baselines (they run one after the other)
         let solver = std::cell::RefCell::new(&mut solver);
         let ([t_cold, t_warm, t], r_cold, r_warm) = paired(
@@ -152,7 +165,7 @@ fn summary<P: Problem>(c: &Case<P>) {
             || {
                 black_box(solver.borrow_mut().solve_warm(pr, &ws).unwrap());
             },
-            || m(&mut s, pr, &c.p_pert, black_box(&mut a)),
+            || m(&mut s, pr, &c.p_pert, black_box(&mut a)).unwrap(),
         );
         println!(
             "| {name} | {t:.2} | {t_cold:.1} | {t_warm:.1} | {r_cold:.1}× | {r_warm:.1}× | {} | {:.1e} | {:.1e} | {} | {} | {} |",
@@ -177,8 +190,11 @@ fn bench_case<P: Problem>(cr: &mut Criterion, c: &Case<P>) {
     });
     let mut a = s.new_approximation();
     for (name, m) in methods() {
+        if m(&mut s, pr, &c.p_pert, &mut a).is_err() {
+            continue;
+        }
         g.bench_function(name, |b| {
-            b.iter(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)))
+            b.iter(|| m(&mut s, pr, &c.p_pert, black_box(&mut a)).unwrap())
         });
     }
     g.finish();
@@ -200,6 +216,7 @@ fn scara4_energy() -> Case<bahn_ocp::SplineProblem> {
         problem,
         p_nom,
         p_pert,
+        nominal_tol: Settings::default().tol,
     }
 }
 
@@ -221,6 +238,27 @@ fn scara4_energy_refined() -> Case<bahn_ocp::SplineProblem> {
         problem: plan.problem,
         p_nom: nominal.p_nom.clone(),
         p_pert: vec![0.76, nominal.p_nom[1]],
+        nominal_tol: Settings::default().tol,
+    }
+}
+
+/// The minimum-time plan with motor-torque limits, from a tight nominal solve (1e-12: at
+/// the default tolerance `Sensitivity::new` reports SOSC violated), a vertex (69 active rows
+/// for 69 variables) whose admissible range is [0.79986, 0.80060] m: re-planned to
+/// `dx` (the directional path to 0.81 m crosses 7 vertices, to 0.78 m 57).
+fn scara4_min_time_torque(dx: f64) -> Case<bahn_ocp::SplineProblem> {
+    let model = bahn_ocp::scara4::model(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"))
+        .expect("SCARA4 model");
+    let problem = bahn_ocp::scara4::problem(model, 0.80, bahn_ocp::scara4::Variant::Torque)
+        .expect("SCARA4 problem");
+    let p_nom = problem.spec().parameters.clone();
+    let p_pert = vec![dx, p_nom[1]];
+    Case {
+        name: format!("scara4_min_time_torque_dx0.80_to_{dx:.2}"),
+        problem,
+        p_nom,
+        p_pert,
+        nominal_tol: 1e-12,
     }
 }
 
@@ -230,6 +268,7 @@ fn benches(cr: &mut Criterion) {
         problem: thesis::Thesis::default(),
         p_nom: vec![1.0],
         p_pert: vec![2.5],
+        nominal_tol: Settings::default().tol,
     };
     let ocps: Vec<_> = [50, 200]
         .into_iter()
@@ -238,22 +277,30 @@ fn benches(cr: &mut Criterion) {
             problem: param_ocp::pendulum(n, 2.0, 1.0),
             p_nom: param_ocp::P_NOM.to_vec(),
             p_pert: vec![1.05, 1.0],
+            nominal_tol: Settings::default().tol,
         })
         .collect();
     let scara = scara4_energy();
     let scara_refined = scara4_energy_refined();
+    let min_time = [scara4_min_time_torque(0.81), scara4_min_time_torque(0.78)];
     summary(&th);
     for c in &ocps {
         summary(c);
     }
     summary(&scara);
     summary(&scara_refined);
+    for c in &min_time {
+        summary(c);
+    }
     bench_case(cr, &th);
     for c in &ocps {
         bench_case(cr, c);
     }
     bench_case(cr, &scara);
     bench_case(cr, &scara_refined);
+    for c in &min_time {
+        bench_case(cr, c);
+    }
 }
 
 criterion_group! {

@@ -14,10 +14,13 @@
 //!   the active set, the sensitivities are recomputed on the same factorization
 //!   pattern and the path continues. It works on linearized constraints, so it is
 //!   exact for QPs with parametric right-hand sides and first-order accurate
-//!   otherwise — as long as the active rows along the path stay linearly
-//!   independent: a row that joins a vertex (n active rows) would need another row
-//!   to leave at the same time, which the method does not do
-//!   ([`ApproximationStatus::SingularKkt`]).
+//!   otherwise. At a vertex (as many independent active rows as variables, the
+//!   structure of minimum-time plans) a blocking row is spanned by the active ones and
+//!   enters in exchange for the row the dual ratio test picks, and a multiplier that
+//!   reaches zero opens an edge: with positive curvature along it the row just leaves,
+//!   without (a linear objective) the path moves along the edge, at the same parameter,
+//!   to the next vertex (a primal pivot, as in a parametric LP). The exchange's bordered
+//!   matrix is factored with 2 × 2 pivots where neither of its two columns can go first.
 //! * [`Sensitivity::qp`] — (2.1.24)–(2.1.26): the quadratic model with the
 //!   Hessian of the Lagrangian and the linearized constraints at the nominal
 //!   solution (with the parametric terms), solved with clarabel; exact for QPs
@@ -42,7 +45,14 @@
 //!   [`SensitivitySettings::dependent_tol`]), and one that the active rows span exactly
 //!   (a vertex, as on minimum-time plans or linear rows) enters in exchange for the row
 //!   whose multiplier the dual ratio test zeroes first (at most 1e-10 of its gradient's
-//!   norm outside their span). The result is certified: [`ApproximationStatus::Converged`] only when the
+//!   norm outside their span); at a vertex the rows that bind enter at once by such
+//!   exchanges, and a row that leaves onto an edge without curvature is replaced by the
+//!   row that blocks along the edge. Where it starts is [`IterativeStart`]: from a
+//!   vertex (whose admissible range is tiny and whose active set changes at every
+//!   breakpoint) at the end of the directional path, whose error iterative+ then corrects
+//!   with quadratic models at the iterate solved by the same path (sequential quadratic
+//!   programming steps); elsewhere from the first-order estimate, and from the path only
+//!   when that fails. The result is certified: [`ApproximationStatus::Converged`] only when the
 //!   KKT residual is below tolerance *and* every constraint holds within
 //!   [`SensitivitySettings::feasibility_tol`]; never an inadmissible success.
 //!   Both iterative schemes end with a second-order check ([`SecondOrder`]); with
@@ -388,9 +398,14 @@ pub struct SensitivitySettings {
     pub kkt_tol: f64,
     /// Newton iterations of the iterative schemes (default 25).
     pub max_iter: usize,
-    /// Active-set changes allowed in iterative+ before it reports cycling (default 50).
+    /// Active-set changes allowed in iterative+ before it reports cycling (default 50): in
+    /// the Newton-type steps from the first-order estimate, and four times as many in the
+    /// corrector steps from the directional homotopy (whose paths are bounded by
+    /// `max_pieces`).
     pub max_active_set_changes: usize,
-    /// Pieces of the directional homotopy (default 50).
+    /// Pieces of a directional homotopy path (default 200: the SCARA4 motor-torque
+    /// minimum-time plan, a vertex, crosses 57 and 68 vertices from Δx = 0.80 m to 0.78
+    /// and 0.76 m, the pendulum OCP 17 breakpoints).
     pub max_pieces: usize,
     /// Iterative refinement steps per KKT solve (default 2).
     pub max_refinement: usize,
@@ -429,7 +444,10 @@ pub struct SensitivitySettings {
     /// successful re-plans need 0–2; on degenerate minimum-time plans, where dropped rows
     /// leave directions without curvature and the LICQ handling re-adds rows one
     /// factorization at a time, failing calls took up to 45 factorize steps (81 ms on the
-    /// SCARA4 plan), now 4–8 (4–14 ms).
+    /// SCARA4 plan), now 4–8 (4–14 ms). It bounds the Newton-type steps from the
+    /// first-order estimate; a directional homotopy path (the start and the corrector of
+    /// iterative+ from the path, see [`IterativeStart`]) may make `max_factorizations` and
+    /// two per piece more (an exchange or a pivot and the next piece's matrix).
     pub max_factorizations: usize,
     /// Second-order check of the iterative schemes with the Hessian at the
     /// returned point (one Hessian evaluation and factorization more; default
@@ -438,10 +456,37 @@ pub struct SensitivitySettings {
     /// saddle point or maximum on its active set), one whose Hessian is not finite
     /// [`ApproximationStatus::EvaluationError`]: neither is a success.
     pub exact_second_order_check: bool,
+    /// Where iterative+ starts (default [`IterativeStart::Auto`]).
+    pub iterative_start: IterativeStart,
     /// Initial barrier parameter of [`Sensitivity::exact_warm`] (default 1e-4: 9–10
     /// iterations on the benchmarked re-plans, against 12–15 from the cold `mu_init` 0.1
     /// and 8–12 at 1e-5 … 1e-6).
     pub exact_warm_mu: f64,
+}
+
+/// The starting point of iterative+ ([`SensitivitySettings::iterative_start`]).
+///
+/// ```
+/// use bahn_nlp::sensitivity::{IterativeStart, SensitivitySettings};
+/// let s = SensitivitySettings { iterative_start: IterativeStart::Directional, ..Default::default() };
+/// assert_ne!(s.iterative_start, SensitivitySettings::default().iterative_start);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IterativeStart {
+    /// The first-order estimate with the nominal active set (Algorithm 2 as published).
+    FirstOrder,
+    /// The end of the directional homotopy ([`Sensitivity::directional`]) with its
+    /// active set, or the first-order estimate when the path does not reach `p_pert`.
+    /// Each piece costs a bordered solve or a factorization, so this pays where the
+    /// active set changes many times over the perturbation: at a vertex.
+    Directional,
+    /// `Directional` when the nominal solution is a vertex (as many active rows as
+    /// variables, independent: the minimum-time plans with motor-torque limits, whose
+    /// admissible range is about a millimetre and whose perturbed active sets differ in
+    /// many rows); else `FirstOrder`, and when that call fails, again from the end of the
+    /// directional homotopy (the failed result stands when the path does not reach
+    /// `p_pert`).
+    Auto,
 }
 
 impl Default for SensitivitySettings {
@@ -455,7 +500,7 @@ impl Default for SensitivitySettings {
             kkt_tol: 1e-8,
             max_iter: 25,
             max_active_set_changes: 50,
-            max_pieces: 50,
+            max_pieces: 200,
             max_refinement: 2,
             dense_threshold: 40,
             frozen_matrix: true,
@@ -463,6 +508,7 @@ impl Default for SensitivitySettings {
             broyden_memory: 8,
             max_factorizations: 8,
             exact_second_order_check: false,
+            iterative_start: IterativeStart::Auto,
             exact_warm_mu: 1e-4,
         }
     }
@@ -744,8 +790,13 @@ pub struct Approximation {
     /// each costs an evaluation of the functions and no factorization. 0 for the other
     /// methods.
     pub backtracks: usize,
-    /// Active-set changes made.
+    /// Active-set changes made (for iterative+ started from the directional homotopy,
+    /// those of the path included).
     pub active_set_changes: usize,
+    /// Pieces of the directional homotopy: of [`Sensitivity::directional`], or the path
+    /// iterative+ started from ([`IterativeStart`]); 0 when it started from the
+    /// first-order estimate, and for the other methods.
+    pub homotopy_pieces: usize,
     /// Rows removed from the active set because their gradients were linearly
     /// dependent on the others (LICQ handling of iterative+).
     pub licq_removed: usize,
@@ -786,6 +837,7 @@ impl Approximation {
             iterations: 0,
             backtracks: 0,
             active_set_changes: 0,
+            homotopy_pieces: 0,
             licq_removed: 0,
             factorizations: 0,
             solves: 0,
@@ -1044,6 +1096,15 @@ pub struct Sensitivity {
     rhs: Vec<f64>,
     state: Vec<RowState>,
     added: Vec<usize>,
+    /// iterative+: the rows this step dropped, with their state and multiplier before.
+    dropped: Vec<(usize, RowState, f64)>,
+    /// The directions of a homotopy path (`path_run`): of the stationarity (length n)
+    /// and of the row values (all rows).
+    path_s: Vec<f64>,
+    path_r: Vec<f64>,
+    /// The path's matrices hold the Hessian and Jacobian at the iterate (`hv`, `jv`): the
+    /// nominal factorization is not used, and `frozen_matrix` keeps `hv`.
+    matrix_at_iterate: bool,
     /// Scratch of the LICQ handling of iterative+.
     licq: LicqScratch,
     /// iterative+: the step at which each row was last deferred by the active-set update
@@ -1222,6 +1283,55 @@ impl Factor {
     }
 }
 
+/// The curvature `dᵀHd` of the Hessian (`structure`, lower-triangle `values`) along `d`,
+/// less `1e-10 · max(1, ‖H‖max) · ‖d‖²`: positive when the edge `d` has curvature beyond
+/// rounding.
+fn edge_curvature(structure: &[(usize, usize)], values: &[f64], d: &[f64]) -> f64 {
+    let (mut curv, mut hmax) = (0.0, 0.0_f64);
+    for (&(r, c), &h) in structure.iter().zip(values) {
+        hmax = hmax.max(h.abs());
+        curv += if r == c {
+            h * d[r] * d[r]
+        } else {
+            2.0 * h * d[r] * d[c]
+        };
+    }
+    let dd: f64 = d.iter().map(|x| x * x).sum();
+    curv - 1e-10 * hmax.max(1.0) * dd
+}
+
+/// The outcome of `Sensitivity::vertex_primal_pivot`.
+enum Pivot {
+    /// This row entered.
+    Done(usize),
+    /// The edge has curvature: the drop stands (curvature checked first).
+    NotNeeded,
+    /// No matrix or no blocking row: the drop stands.
+    Failed,
+}
+
+/// Where `Sensitivity::newton` starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    /// The first-order estimate.
+    FirstOrder,
+    /// The end of the directional homotopy (the first-order estimate when the path does
+    /// not reach `p_pert`).
+    Path,
+    /// The end of the directional homotopy, after a call from the first-order estimate
+    /// failed ([`IterativeStart::Auto`]); when the path does not reach `p_pert`, the
+    /// failed call's result stands.
+    PathAfterFailure,
+}
+
+/// The outcome of one step of the path corrector (`Sensitivity::path_step`).
+enum PathStep {
+    /// The next step follows.
+    Continue,
+    /// The call ends with this status.
+    Done(ApproximationStatus),
+}
+
 /// What a border column of [`Border`] does to the base matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum BorderKind {
@@ -1377,6 +1487,11 @@ struct Border {
     g: Vec<f64>,
     ldl: Vec<f64>,
     order: Vec<usize>,
+    /// [`Border::factor_g_pivoted`]: per position of `order`, 1 for a 1 × 1 pivot, 2 for
+    /// the first of a 2 × 2 one (0 for its second), and whether that factorization is the
+    /// one in `ldl`.
+    blocks: Vec<u8>,
+    pivoted: bool,
     /// Right-hand side of each column's row (`β`), the border unknowns `t` and
     /// scratch.
     beta: Vec<f64>,
@@ -1407,6 +1522,8 @@ impl Border {
             g: vec![0.0; cap * cap],
             ldl: vec![0.0; cap * cap],
             order: vec![0; cap],
+            blocks: vec![1; cap],
+            pivoted: false,
             beta: vec![0.0; cap],
             t: vec![0.0; cap],
             tmp: vec![0.0; cap],
@@ -1457,6 +1574,7 @@ impl Border {
     /// `licq_tol` times its diagonal (deferred); [`GFactor::Failed`] otherwise.
     fn factor_g(&mut self, rho: f64, dim: usize, licq_tol: f64) -> GFactor {
         let q = self.q;
+        self.pivoted = false;
         for j in 0..q {
             for i in 0..=j {
                 let mut v = self.vdot(i, &self.z[j * dim..(j + 1) * dim]);
@@ -1540,9 +1658,183 @@ impl Border {
         GFactor::Regular
     }
 
-    /// t ← G⁻¹ t with the LDLᵀ of [`Border::factor_g`].
+    /// The symmetric indefinite LDLᵀ of `G` with Bunch–Kaufman pivoting (1 × 1 and
+    /// 2 × 2 pivots, growth factor α = (1 + √17)/8), for the exchanges at a vertex, where
+    /// the ordered [`Border::factor_g`] fails whichever column goes first: the added row
+    /// alone makes the active rows dependent (a zero pivot), and the dropped row alone
+    /// leaves an edge without positive curvature (a pivot of the wrong sign), while the
+    /// exchange together has the correct inertia. `true` when `G` has one positive
+    /// eigenvalue per added row and one negative per dropped row (and ρ column), none
+    /// of them negligible (Haynsworth's additivity then gives `K` the correct inertia);
+    /// [`Border::solve_g`] uses it afterwards. `G` must be filled by `factor_g`.
+    fn factor_g_pivoted(&mut self) -> bool {
+        let q = self.q;
+        let alpha = (1.0 + 17f64.sqrt()) / 8.0;
+        let a = &mut self.ldl;
+        a[..q * q].copy_from_slice(&self.g[..q * q]);
+        for (k, o) in self.order[..q].iter_mut().enumerate() {
+            *o = k;
+        }
+        let gmax = (0..q * q).fold(0.0_f64, |m, i| m.max(a[i].abs()));
+        // swaps positions i and j (rows of the computed columns before `k` too)
+        fn swap(a: &mut [f64], order: &mut [usize], q: usize, i: usize, j: usize) {
+            if i == j {
+                return;
+            }
+            order.swap(i, j);
+            for c in 0..q {
+                a.swap(i + c * q, j + c * q);
+            }
+            for r in 0..q {
+                a.swap(r + i * q, r + j * q);
+            }
+        }
+        let (mut pos, mut neg) = (0, 0);
+        let mut k = 0;
+        while k < q {
+            let akk = a[k + k * q].abs();
+            let (mut r, mut colmax) = (k, 0.0_f64);
+            for i in k + 1..q {
+                if a[i + k * q].abs() > colmax {
+                    colmax = a[i + k * q].abs();
+                    r = i;
+                }
+            }
+            let two = if akk >= alpha * colmax || colmax == 0.0 {
+                false
+            } else {
+                let rowmax = (k..q)
+                    .filter(|&j| j != r)
+                    .fold(0.0_f64, |m, j| m.max(a[r + j * q].abs()));
+                if akk * rowmax >= alpha * colmax * colmax {
+                    false
+                } else if a[r + r * q].abs() >= alpha * rowmax {
+                    swap(a, &mut self.order, q, k, r);
+                    false
+                } else {
+                    swap(a, &mut self.order, q, k + 1, r);
+                    true
+                }
+            };
+            if !two {
+                let d = a[k + k * q];
+                if !(d.abs() > 1e-10 * gmax) {
+                    return false;
+                }
+                if d > 0.0 {
+                    pos += 1;
+                } else {
+                    neg += 1;
+                }
+                for i in k + 1..q {
+                    a[i + k * q] /= d;
+                }
+                for j in k + 1..q {
+                    let f = a[j + k * q] * d;
+                    for i in k + 1..q {
+                        a[i + j * q] -= a[i + k * q] * f;
+                    }
+                }
+                self.blocks[k] = 1;
+                k += 1;
+            } else {
+                let (d11, d21, d22) = (a[k + k * q], a[k + 1 + k * q], a[k + 1 + (k + 1) * q]);
+                let det = d11 * d22 - d21 * d21;
+                if !(det.abs() > 1e-20 * gmax * gmax) {
+                    return false;
+                }
+                if det < 0.0 {
+                    pos += 1;
+                    neg += 1;
+                } else if d11 + d22 > 0.0 {
+                    pos += 2;
+                } else {
+                    neg += 2;
+                }
+                // L = C D⁻¹ for the rows below the block, S ← S − C D⁻¹ Cᵀ
+                for i in k + 2..q {
+                    let (c1, c2) = (a[i + k * q], a[i + (k + 1) * q]);
+                    a[i + k * q] = (d22 * c1 - d21 * c2) / det;
+                    a[i + (k + 1) * q] = (d11 * c2 - d21 * c1) / det;
+                }
+                for j in k + 2..q {
+                    let (c1, c2) = (
+                        a[j + k * q] * d11 + a[j + (k + 1) * q] * d21,
+                        a[j + k * q] * d21 + a[j + (k + 1) * q] * d22,
+                    );
+                    for i in k + 2..q {
+                        a[i + j * q] -= a[i + k * q] * c1 + a[i + (k + 1) * q] * c2;
+                    }
+                }
+                self.blocks[k] = 2;
+                self.blocks[k + 1] = 0;
+                k += 2;
+            }
+        }
+        let adds = (0..q).filter(|&c| self.kinds[c] == BorderKind::Add).count();
+        self.pivoted = pos == adds && neg == q - adds;
+        self.pivoted
+    }
+
+    /// t ← G⁻¹ t with the LDLᵀ of [`Border::factor_g`] (or of
+    /// [`Border::factor_g_pivoted`]).
     fn solve_g(&mut self) {
         let q = self.q;
+        if self.pivoted {
+            let a = &self.ldl;
+            for k in 0..q {
+                self.tmp[k] = self.t[self.order[k]];
+            }
+            // L y = t (unit lower, 2 × 2 blocks with their two columns)
+            let mut k = 0;
+            while k < q {
+                let w = if self.blocks[k] == 2 { 2 } else { 1 };
+                for c in k..k + w {
+                    let v = self.tmp[c];
+                    for i in k + w..q {
+                        self.tmp[i] -= a[i + c * q] * v;
+                    }
+                }
+                k += w;
+            }
+            // D z = y
+            let mut k = 0;
+            while k < q {
+                if self.blocks[k] == 2 {
+                    let (d11, d21, d22) = (a[k + k * q], a[k + 1 + k * q], a[k + 1 + (k + 1) * q]);
+                    let det = d11 * d22 - d21 * d21;
+                    let (y1, y2) = (self.tmp[k], self.tmp[k + 1]);
+                    self.tmp[k] = (d22 * y1 - d21 * y2) / det;
+                    self.tmp[k + 1] = (d11 * y2 - d21 * y1) / det;
+                    k += 2;
+                } else {
+                    self.tmp[k] /= a[k + k * q];
+                    k += 1;
+                }
+            }
+            // Lᵀ x = z
+            let mut k = q;
+            while k > 0 {
+                let w = if k >= 2 && self.blocks[k - 2] == 2 {
+                    2
+                } else {
+                    1
+                };
+                let start = k - w;
+                for c in start..k {
+                    let mut v = self.tmp[c];
+                    for i in k..q {
+                        v -= a[i + c * q] * self.tmp[i];
+                    }
+                    self.tmp[c] = v;
+                }
+                k = start;
+            }
+            for k in 0..q {
+                self.t[self.order[k]] = self.tmp[k];
+            }
+            return;
+        }
         for k in 0..q {
             self.tmp[k] = self.t[self.order[k]];
         }
@@ -1925,6 +2217,10 @@ impl Sensitivity {
             rhs: vec![0.0; n + rows],
             state: vec![RowState::Inactive; rows],
             added: Vec::with_capacity(rows),
+            dropped: Vec::with_capacity(rows),
+            path_s: vec![0.0; n],
+            path_r: vec![0.0; rows],
+            matrix_at_iterate: false,
             licq: LicqScratch::default(),
             deferred_at: vec![usize::MAX; rows],
             deferred_runs: vec![0; rows],
@@ -2614,6 +2910,22 @@ impl Sensitivity {
         }
     }
 
+    /// rhs ← −[path_s; path_r at the active rows] (0 at the inactive ones): the right-hand
+    /// side of a piece of `path_run`.
+    fn path_rhs(&mut self) {
+        let n = self.n;
+        for (v, &d) in self.rhs[..n].iter_mut().zip(&self.path_s) {
+            *v = -d;
+        }
+        for r in 0..self.lo.len() {
+            self.rhs[n + r] = if self.state[r].is_active() {
+                -self.path_r[r]
+            } else {
+                0.0
+            };
+        }
+    }
+
     /// Solves in place with the current factorization and undoes the ρ shift of
     /// the bound rows in their multipliers.
     fn solve_rhs(&mut self) -> f64 {
@@ -2885,6 +3197,8 @@ impl Sensitivity {
                         *count += 1;
                     }
                 }
+                // an exchange at a vertex: neither of its columns can go first
+                _ if b.late[..b.q].iter().any(|&l| l) && b.factor_g_pivoted() => break,
                 _ => {
                     b.q = 0;
                     return false;
@@ -3405,54 +3719,207 @@ impl Sensitivity {
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
         self.check_p(p_pert, out)?;
-        let (n, m, rows) = (self.n, self.m, self.rows());
         out.method = Method::Directional;
-        out.status = ApproximationStatus::Estimate;
         out.licq_removed = 0;
-        out.active_set_changes = 0;
         out.backtracks = 0;
+        let (status, pieces, changes) = self.homotopy();
+        out.status = status;
+        out.active_set_changes = changes;
+        out.iterations = pieces;
+        out.homotopy_pieces = pieces;
+        self.certify(problem, p_pert, out)?;
+        self.check_estimate_signs(&self.state, out);
+        Ok(())
+    }
+
+    /// The path of [`Sensitivity::directional`] from the nominal solution to `dp` (set
+    /// by `check_p`): leaves `w`, `nu`, `state` at its end (the linearized row values in
+    /// `c`) and returns the status ([`ApproximationStatus::Estimate`] when the path
+    /// reached `p_pert`), the pieces and the active-set changes. The Newton-type
+    /// matrices are the nominal one, bordered with the changed rows or refactorized
+    /// (`frozen_matrix`, with the nominal Jacobian).
+    ///
+    /// At a vertex (as many independent active rows as variables, as on minimum-time
+    /// plans) a blocking row is spanned by the active ones: it enters in exchange for the
+    /// row the dual ratio test picks ([`Sensitivity::exchange_row`]); and a row whose
+    /// multiplier reaches zero there opens an edge, along which the solution moves, at the
+    /// same parameter, to the next vertex when the edge has no positive curvature
+    /// ([`Sensitivity::vertex_primal_pivot`]). Without these the path ended at the first
+    /// breakpoint of such plans ([`ApproximationStatus::SingularKkt`]).
+    fn homotopy(&mut self) -> (ApproximationStatus, usize, usize) {
         self.w.copy_from_slice(&self.w0);
         self.nu.copy_from_slice(&self.nu0);
         self.state.copy_from_slice(&self.state0);
+        // the matrices of the path: the nominal Hessian and Jacobian (`frozen_matrix`
+        // reads jv, the pivots hv)
+        self.jv.copy_from_slice(&self.jv0);
+        self.hv.copy_from_slice(&self.hv0);
+        self.matrix_at_iterate = false;
+        // the path's directions: L_wp Δp and c_p Δp
+        self.path_s.fill(0.0);
+        for (k, &(r, c)) in self.mixed_struct.iter().enumerate() {
+            self.path_s[r] += self.mixed0[k] * self.dp[c];
+        }
+        self.path_r.fill(0.0);
+        for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
+            self.path_r[r] += self.dgdp0[k] * self.dp[c];
+        }
         // linearized row values along the path, in self.c (start: nominal)
+        self.c.copy_from_slice(&self.c0);
+        self.path_run()
+    }
+
+    /// The homotopy loop of [`Sensitivity::homotopy`] and of the path corrector
+    /// ([`Sensitivity::path_step`]): from `w`, `nu`, `state` and the linearized row values
+    /// in `c` (feasible, the active ones at their bounds), the KKT point of the quadratic
+    /// model whose stationarity moves by `path_s` and whose rows move by `path_r` over
+    /// τ ∈ [0, 1], with the matrices of `hv`, `jv` (at the nominal point, or with
+    /// `matrix_at_iterate` at the iterate).
+    fn path_run(&mut self) -> (ApproximationStatus, usize, usize) {
+        // a path's factorizations are bounded through its pieces: `max_factorizations`
+        // and two per piece (an exchange or a pivot and the next piece's matrix)
+        let budget = self.factor_budget;
+        self.factor_budget = self.n_factor.saturating_add(
+            self.settings
+                .max_factorizations
+                .saturating_add(self.settings.max_pieces.saturating_mul(2)),
+        );
+        let result = self.path_loop();
+        self.factor_budget = budget;
+        result
+    }
+
+    /// The loop of [`Sensitivity::path_run`].
+    fn path_loop(&mut self) -> (ApproximationStatus, usize, usize) {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        self.border.q = 0;
+        self.fac[WORK].valid = false;
+        self.cur = NOMINAL;
+        self.added.clear();
+        self.swapped_in.fill(false);
         let mut cl = core::mem::take(&mut self.c);
-        cl.copy_from_slice(&self.c0);
         let mut t = 0.0;
         let mut pieces = 0;
+        let mut changes = 0;
+        let mut status = ApproximationStatus::Estimate;
         let mut last_row = usize::MAX;
         // the state of `last_row` before its change
         let mut last_state = RowState::Inactive;
+        // the row an exchange or a pivot took out, and its state before (not re-added at
+        // that bound on the next piece)
+        let mut left_row = usize::MAX;
+        let mut left_state = RowState::Inactive;
+        let mut unused = 0;
         while t < 1.0 {
             if pieces >= self.settings.max_pieces {
-                out.status = ApproximationStatus::ActiveSetLimit;
+                status = ApproximationStatus::ActiveSetLimit;
                 break;
             }
             pieces += 1;
-            let ok = if self.state == self.state0 {
-                // the nominal factorization, kept from `new`
-                self.cur = NOMINAL;
-                self.border.q = 0;
-                true
+            let active_rows = (0..rows).filter(|&r| self.state[r].is_active()).count();
+            let just_added = last_row != usize::MAX
+                && last_state == RowState::Inactive
+                && matches!(self.state[last_row], RowState::Upper | RowState::Lower);
+            let just_dropped = last_row != usize::MAX
+                && matches!(last_state, RowState::Upper | RowState::Lower)
+                && self.state[last_row] == RowState::Inactive
+                && active_rows + 1 == n;
+            let mut pivoted = false;
+            let mut ok = if just_added && active_rows > n {
+                // more active rows than variables: the row just added is spanned
+                false
+            } else if just_dropped {
+                // the row just dropped left a vertex: the curvature of the edge it opens
+                // decides before any matrix (a primal shift of a zero pivot hides a zero
+                // curvature), and without curvature the plan pivots to the next vertex
+                let j = last_row;
+                match self.vertex_primal_pivot(j, last_state, &mut cl, true) {
+                    Pivot::Done(b) => {
+                        left_row = j;
+                        left_state = last_state;
+                        last_row = b;
+                        last_state = RowState::Inactive;
+                        changes += 1;
+                        pivoted = true;
+                        self.path_rhs();
+                        self.frozen_matrix(false, &mut unused)
+                    }
+                    Pivot::NotNeeded => {
+                        self.path_rhs();
+                        self.frozen_matrix(false, &mut unused)
+                    }
+                    Pivot::Failed => false,
+                }
             } else {
-                self.factor_at_nominal(WORK)
+                self.path_rhs();
+                self.frozen_matrix(false, &mut unused)
             };
+            if !ok && just_added {
+                // the row just added is spanned by the active ones (a vertex): it
+                // enters in exchange for the row the dual ratio test picks
+                let r = last_row;
+                let sigma = if self.state[r] == RowState::Upper {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let before = self.state[r];
+                self.state[r] = RowState::Inactive;
+                let mut sc = core::mem::take(&mut self.licq);
+                // at a vertex the matrix of the last piece (without r) gives the
+                // coefficients by one solve
+                let leaving = if active_rows > n {
+                    self.exchange_row_by_solve(r, sigma, &mut sc)
+                } else {
+                    self.exchange_row(r, sigma, &mut sc)
+                };
+                self.licq = sc;
+                match leaving {
+                    Some(j) => {
+                        // its border column is pivoted after the drop
+                        self.swapped_in[r] = true;
+                        left_row = j;
+                        left_state = if cl[j] >= self.up[j] {
+                            RowState::Upper
+                        } else {
+                            RowState::Lower
+                        };
+                        changes += 1;
+                        self.path_rhs();
+                        ok = self.frozen_matrix(false, &mut unused);
+                    }
+                    None => self.state[r] = before,
+                }
+            } else if !ok && just_dropped && !pivoted {
+                // the matrix without the row just dropped has the wrong inertia: the edge
+                // has negative curvature along the way (a primal pivot as above)
+                let j = last_row;
+                if let Pivot::Done(b) = self.vertex_primal_pivot(j, last_state, &mut cl, false) {
+                    left_row = j;
+                    left_state = last_state;
+                    last_row = b;
+                    last_state = RowState::Inactive;
+                    changes += 1;
+                    self.path_rhs();
+                    ok = self.frozen_matrix(false, &mut unused);
+                }
+            }
             if !ok {
-                out.status = ApproximationStatus::SingularKkt;
+                status = ApproximationStatus::SingularKkt;
                 break;
             }
-            self.directional_rhs();
             self.solve_rhs();
             // dc along the piece for every row
             self.dc.fill(0.0);
             for k in 0..self.nnz_j {
                 let (r, c) = self.jstruct[k];
-                self.dc[r] += self.jv0[k] * self.rhs[c];
+                self.dc[r] += self.jv[k] * self.rhs[c];
             }
             for (k, &v) in self.bvar.iter().enumerate() {
                 self.dc[m + k] = self.rhs[v];
             }
-            for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
-                self.dc[r] += self.dgdp0[k] * self.dp[c];
+            for (d, &v) in self.dc.iter_mut().zip(&self.path_r) {
+                *d += v;
             }
             // longest step τ ≤ 1 − t on this piece
             let mut tau = 1.0 - t;
@@ -3460,11 +3927,13 @@ impl Sensitivity {
             let eps = 1e-14;
             for r in 0..rows {
                 // the row changed last is not changed back at once (anti-cycling): a
-                // row just added keeps its multiplier, a row just dropped is not
-                // re-added at the bound it left; its other bound still blocks (a
-                // two-sided row crossing its band)
+                // row just added keeps its multiplier, a row just dropped (or exchanged
+                // out) is not re-added at the bound it left; its other bound still
+                // blocks (a two-sided row crossing its band)
                 let left = if r == last_row {
                     last_state
+                } else if r == left_row {
+                    left_state
                 } else {
                     RowState::Inactive
                 };
@@ -3525,16 +3994,213 @@ impl Sensitivity {
                         };
                     }
                     last_row = r;
-                    out.active_set_changes += 1;
+                    left_row = usize::MAX;
+                    changes += 1;
                 }
                 None => break,
             }
         }
         self.c = cl;
-        out.iterations = pieces;
-        self.certify(problem, p_pert, out)?;
-        self.check_estimate_signs(&self.state, out);
-        Ok(())
+        (status, pieces, changes)
+    }
+
+    /// One step of the path corrector of iterative+ (started from the end of the
+    /// directional homotopy, [`IterativeStart`]): evaluates the functions, the Jacobian
+    /// and the gradient at the iterate; ends the call when the KKT residual of the active
+    /// set is within `kkt_tol` and the point is admissible with consistent multiplier
+    /// signs ([`ApproximationStatus::Converged`]); else evaluates the Hessian and moves to
+    /// the KKT point of the quadratic model at the iterate (its linearized rows), found by
+    /// the homotopy from the iterate's active set ([`Sensitivity::path_run`]): a
+    /// sequential quadratic programming step whose subproblem is solved by the exchanges
+    /// and pivots of the path. Where Newton-type steps with the active-set rules of
+    /// Algorithm 2 zigzag between vertices (the minimum-time plans), the model's solution
+    /// takes the active set of the next iterate at once.
+    fn path_step<P: Problem + ?Sized>(
+        &mut self,
+        problem: &P,
+        p_pert: &[f64],
+        iters: &mut usize,
+        changes: &mut usize,
+    ) -> PathStep {
+        let (n, rows) = (self.n, self.rows());
+        let w = core::mem::take(&mut self.w);
+        let ev = self.eval_rows(problem, &w, p_pert, true);
+        self.w = w;
+        if ev.is_err() {
+            return PathStep::Done(ApproximationStatus::EvaluationError);
+        }
+        problem.gradient(&self.w, p_pert, &mut self.grad);
+        let stat = self.stationarity();
+        let mut res = stat;
+        for r in 0..rows {
+            let a = match self.state[r] {
+                RowState::Upper => (self.c[r] - self.up[r]).abs(),
+                RowState::Lower | RowState::Equality => (self.c[r] - self.lo[r]).abs(),
+                RowState::Inactive => 0.0,
+            };
+            res = res.max(a);
+        }
+        if !res.is_finite() || self.grad.iter().any(|v| !v.is_finite()) {
+            return PathStep::Done(ApproximationStatus::EvaluationError);
+        }
+        self.cached_stat = Some(stat);
+        if res <= self.settings.kkt_tol {
+            let viol = self.violation();
+            self.cached_viol = Some(viol);
+            if viol.2 && self.multiplier_signs_ok(&self.state) {
+                return PathStep::Done(ApproximationStatus::Converged);
+            }
+        }
+        if *iters >= self.settings.max_iter {
+            return PathStep::Done(ApproximationStatus::MaxIterations);
+        }
+        problem.hessian_values(&self.w, p_pert, 1.0, &self.nu[..self.m], &mut self.hv);
+        if self.hv.iter().any(|v| !v.is_finite()) {
+            return PathStep::Done(ApproximationStatus::EvaluationError);
+        }
+        *iters += 1;
+        // the model's path: from the stationarity −J_Aᵀν (the iterate optimal) to ∇f, and
+        // from the rows' values clamped to their bounds (the active ones at them) to c
+        self.path_s.copy_from_slice(&self.rhs[..n]);
+        for r in 0..rows {
+            let start = match self.state[r] {
+                RowState::Upper => self.up[r],
+                RowState::Lower | RowState::Equality => self.lo[r],
+                RowState::Inactive => self.c[r].min(self.up[r]).max(self.lo[r]),
+            };
+            self.path_r[r] = self.c[r] - start;
+            self.c[r] = start;
+        }
+        self.matrix_at_iterate = true;
+        let (st, _, ch) = self.path_run();
+        self.matrix_at_iterate = false;
+        *changes += ch;
+        if st != ApproximationStatus::Estimate {
+            return PathStep::Done(st);
+        }
+        if *changes > self.settings.max_active_set_changes.saturating_mul(4) {
+            return PathStep::Done(ApproximationStatus::ActiveSetLimit);
+        }
+        PathStep::Continue
+    }
+
+    /// The nominal active set is a vertex: as many active rows as variables (independent,
+    /// as `new` checked LICQ).
+    fn nominal_is_vertex(&self) -> bool {
+        self.state0.iter().filter(|s| s.is_active()).count() == self.n
+    }
+
+    /// The primal pivot of the directional homotopy: row `j` (state `j_state` before its
+    /// multiplier reached zero) leaves a vertex (as many independent active rows as
+    /// variables) and the edge it opens has no positive curvature (the matrix without it
+    /// has the wrong inertia), so the linearized solution moves along that edge, at the
+    /// same parameter, to the first row that blocks (ratio test on the linearized rows
+    /// `cl`), which enters. Along the edge the quadratic model does not increase: its slope
+    /// is 0 (ν_j = 0) and its curvature not positive. The multipliers then follow from the
+    /// stationarity of the linearization at the new vertex. Returns the entering row;
+    /// `None` (row `j` inactive, as after the drop) without a matrix or a blocking row.
+    fn vertex_primal_pivot(
+        &mut self,
+        j: usize,
+        j_state: RowState,
+        cl: &mut [f64],
+        check_curvature: bool,
+    ) -> Pivot {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        let mut unused = 0;
+        // the edge: every other active row's linearization kept, row j into its interior
+        self.state[j] = j_state;
+        let sigma = if j_state == RowState::Upper {
+            1.0
+        } else {
+            -1.0
+        };
+        self.rhs.fill(0.0);
+        self.rhs[n + j] = -sigma;
+        if !self.frozen_matrix(false, &mut unused) {
+            self.state[j] = RowState::Inactive;
+            return Pivot::Failed;
+        }
+        self.solve_rhs();
+        let mut sc = core::mem::take(&mut self.licq);
+        sc.reset(n);
+        let d = &mut sc.v;
+        d.copy_from_slice(&self.rhs[..n]);
+        if check_curvature && edge_curvature(&self.hstruct, &self.hv, d) > 0.0 {
+            self.licq = sc;
+            self.state[j] = RowState::Inactive;
+            return Pivot::NotNeeded;
+        }
+        self.dc.fill(0.0);
+        for k in 0..self.nnz_j {
+            let (r, c) = self.jstruct[k];
+            self.dc[r] += self.jv[k] * d[c];
+        }
+        for (k, &v) in self.bvar.iter().enumerate() {
+            self.dc[m + k] = d[v];
+        }
+        let eps = 1e-14;
+        let mut best: Option<(usize, RowState, f64)> = None;
+        for r in 0..rows {
+            if r == j || self.state[r].is_active() {
+                continue;
+            }
+            let dr = self.dc[r];
+            let cand = if dr > eps && self.up[r].is_finite() {
+                Some((RowState::Upper, ((self.up[r] - cl[r]) / dr).max(0.0)))
+            } else if dr < -eps && self.lo[r].is_finite() {
+                Some((RowState::Lower, ((self.lo[r] - cl[r]) / dr).max(0.0)))
+            } else {
+                None
+            };
+            if let Some((st, step)) = cand
+                && best.is_none_or(|(_, _, b)| step < b)
+            {
+                best = Some((r, st, step));
+            }
+        }
+        self.state[j] = RowState::Inactive;
+        let Some((b, b_state, step)) = best else {
+            self.licq = sc;
+            return Pivot::Failed;
+        };
+        let d = &sc.v;
+        for i in 0..n {
+            self.w[i] += step * d[i];
+        }
+        for r in 0..rows {
+            cl[r] += step * self.dc[r];
+        }
+        // −step·H d: the stationarity that the multipliers of the new vertex take up
+        self.rhs.fill(0.0);
+        for (k, &(r, c)) in self.hstruct.iter().enumerate() {
+            let h = self.hv[k];
+            self.rhs[r] -= step * h * d[c];
+            if r != c {
+                self.rhs[c] -= step * h * d[r];
+            }
+        }
+        self.licq = sc;
+        self.nu[j] = 0.0;
+        self.state[b] = b_state;
+        self.nu[b] = 0.0;
+        // b replaces j: its border column is pivoted after the drop
+        self.swapped_in[b] = true;
+        cl[b] = if b_state == RowState::Upper {
+            self.up[b]
+        } else {
+            self.lo[b]
+        };
+        if !self.frozen_matrix(false, &mut unused) {
+            return Pivot::Done(b);
+        }
+        self.solve_rhs();
+        for r in 0..rows {
+            if self.state[r].is_active() {
+                self.nu[r] += self.rhs[n + r];
+            }
+        }
+        Pivot::Done(b)
     }
 
     /// Algorithm 1 (`iterative`): Newton iterations on the KKT conditions of the
@@ -3561,7 +4227,7 @@ impl Sensitivity {
         p_pert: &[f64],
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
-        self.newton(problem, p_pert, out, false)
+        self.newton(problem, p_pert, out, false, Start::FirstOrder)
     }
 
     /// Algorithm 2 (`iterative+`): Newton iterations at `p_pert` with active-set
@@ -3587,7 +4253,21 @@ impl Sensitivity {
         p_pert: &[f64],
         out: &mut Approximation,
     ) -> Result<(), SensitivityError> {
-        self.newton(problem, p_pert, out, true)
+        let start = match self.settings.iterative_start {
+            IterativeStart::FirstOrder => Start::FirstOrder,
+            IterativeStart::Directional => Start::Path,
+            IterativeStart::Auto if self.nominal_is_vertex() => Start::Path,
+            IterativeStart::Auto => Start::FirstOrder,
+        };
+        self.newton(problem, p_pert, out, true, start)?;
+        if self.settings.iterative_start == IterativeStart::Auto
+            && start == Start::FirstOrder
+            && !out.is_success()
+        {
+            // the active set changed more than the Newton-type steps could follow
+            self.newton(problem, p_pert, out, true, Start::PathAfterFailure)?;
+        }
+        Ok(())
     }
 
     /// Assembles and factors the working matrix at the current iterate (hv, jv
@@ -3608,9 +4288,18 @@ impl Sensitivity {
     /// when no matrix with the correct inertia was found.
     fn frozen_matrix(&mut self, update: bool, removed: &mut usize) -> bool {
         let rows = self.rows();
+        if update && self.vertex_edge_pivot(true) {
+            // a drop at a vertex onto an edge without curvature: a pivot instead
+            self.dropped.clear();
+        }
         let same =
             |f: &Factor, st: &[RowState]| (0..rows).all(|r| f.active[r] == st[r].is_active());
-        for i in [WORK, NOMINAL] {
+        let bases: &[usize] = if self.matrix_at_iterate {
+            &[WORK]
+        } else {
+            &[WORK, NOMINAL]
+        };
+        for &i in bases {
             if self.fac[i].valid && same(&self.fac[i], &self.state) {
                 self.cur = i;
                 self.border.q = 0;
@@ -3618,7 +4307,11 @@ impl Sensitivity {
             }
         }
         if self.border.cap > 0 {
-            let q0 = self.border_columns(NOMINAL);
+            let q0 = if self.matrix_at_iterate {
+                usize::MAX
+            } else {
+                self.border_columns(NOMINAL)
+            };
             let qw = if self.fac[WORK].valid {
                 self.border_columns(WORK)
             } else {
@@ -3631,7 +4324,9 @@ impl Sensitivity {
                 return true;
             }
         }
-        self.hv.copy_from_slice(&self.hv0);
+        if !self.matrix_at_iterate {
+            self.hv.copy_from_slice(&self.hv0);
+        }
         if update && self.compact_work && !self.added.is_empty() {
             self.screen_added(removed);
         }
@@ -3639,8 +4334,167 @@ impl Sensitivity {
         if !ok && update && !self.added.is_empty() {
             ok = self.licq_fix(removed);
         }
+        if !ok && update && self.vertex_edge_pivot(false) {
+            self.dropped.clear();
+            ok = self.frozen_matrix(update, removed);
+        }
         self.fac[WORK].valid = ok;
         ok
+    }
+
+    /// iterative+: the matrix failed after this step dropped rows at a vertex (as many
+    /// independent active rows as variables), or (`regular`, before any matrix is tried)
+    /// one row dropped there opens an edge without curvature (`dᵀHd` with the Newton-type
+    /// matrix's Hessian; the primal shift of a zero pivot, in a factorization or in the
+    /// border's base, hides it, and the step along the edge was of the size of 1/δ): the
+    /// Newton-type step along that edge is undefined. The row with the most
+    /// negative scaled multiplier leaves alone (the other dropped rows are restored with
+    /// their multipliers, for later steps); when that leaves one row fewer than
+    /// variables, the inactive row that first blocks along the edge (the linearization at
+    /// the iterate, ratio test) enters in its place: a primal pivot, as in
+    /// [`Sensitivity::vertex_primal_pivot`] of the directional homotopy, without the
+    /// move (the next Newton-type step makes it). When rows were also added, the
+    /// restored rows make room for them by the dual exchange
+    /// ([`Sensitivity::exchange_surplus_added`]). Returns whether the active set changed
+    /// (the caller builds the matrix again).
+    fn vertex_edge_pivot(&mut self, regular: bool) -> bool {
+        let (n, m, rows) = (self.n, self.m, self.rows());
+        if self.dropped.is_empty() || (regular && self.dropped.len() > 1) {
+            return false;
+        }
+        let active = (0..rows).filter(|&r| self.state[r].is_active()).count();
+        // (the LICQ handling may have deferred added rows again)
+        let added = self
+            .added
+            .iter()
+            .filter(|&&r| self.state[r].is_active())
+            .count();
+        let before = active + self.dropped.len() - added;
+        if before != n || active >= n || (regular && active + 1 != n) {
+            return false;
+        }
+        // the row that leaves: the most negative multiplier (scaled, with its side)
+        let side = |st: RowState| if st == RowState::Upper { 1.0 } else { -1.0 };
+        let mut k_out = 0;
+        let mut worst = f64::INFINITY;
+        for (k, &(r, st, nu)) in self.dropped.iter().enumerate() {
+            let v = side(st) * nu * self.nu_scale[r];
+            if v < worst {
+                worst = v;
+                k_out = k;
+            }
+        }
+        let (j, j_state, _) = self.dropped[k_out];
+        for (k, &(r, st, nu)) in self.dropped.iter().enumerate() {
+            if k != k_out {
+                self.state[r] = st;
+                self.nu[r] = nu;
+            }
+        }
+        let active = active + self.dropped.len() - 1;
+        if active > n {
+            // rows were added too: they enter by exchanges
+            let exchanged = self.exchange_surplus_added();
+            self.refresh_step_rhs();
+            return exchanged;
+        }
+        if active == n {
+            self.refresh_step_rhs();
+            return true;
+        }
+        // the edge: orthogonal to the other active gradients, row j into its interior
+        let mut sc = core::mem::take(&mut self.licq);
+        sc.reset(n);
+        let mut independent = true;
+        for r in 0..rows {
+            if self.state[r].is_active() {
+                self.row_gradient(r, &self.jv, &mut sc.v);
+                let (n0, n1) = sc.gs.project(&mut sc.v);
+                if n1 > EXACT_DEPENDENCE * n0 {
+                    sc.gs.accept(&sc.v, n1);
+                } else {
+                    independent = false;
+                }
+            }
+        }
+        self.row_gradient(j, &self.jv, &mut sc.v);
+        let g = sc.gs.project(&mut sc.v);
+        let d = &mut sc.v;
+        // ∇c_j·d = ‖d‖² for the projected gradient d: scale so that row j moves by −σ
+        let dd: f64 = d.iter().map(|x| x * x).sum();
+        if !independent || !(g.1 > EXACT_DEPENDENCE * g.0) || !(dd > 0.0) {
+            self.licq = sc;
+            return false;
+        }
+        let scale = -side(j_state) / dd;
+        for x in d.iter_mut() {
+            *x *= scale;
+        }
+        if regular {
+            // the matrix was factored (a primal shift hides a zero curvature): the
+            // curvature along the edge decides, dᵀHd against the Hessian's scale
+            // the Hessian of the Newton-type matrix
+            let hv = if self.matrix_at_iterate {
+                &self.hv
+            } else {
+                &self.hv0
+            };
+            if edge_curvature(&self.hstruct, hv, d) > 0.0 {
+                self.licq = sc;
+                return false;
+            }
+        }
+        // J d at the iterate, every row
+        self.dc.fill(0.0);
+        for k in 0..self.nnz_j {
+            let (r, c) = self.jstruct[k];
+            self.dc[r] += self.jv[k] * d[c];
+        }
+        for (k, &v) in self.bvar.iter().enumerate() {
+            self.dc[m + k] = d[v];
+        }
+        self.licq = sc;
+        let eps = 1e-14;
+        let mut best: Option<(usize, RowState, f64)> = None;
+        for r in 0..rows {
+            if r == j || self.state[r].is_active() {
+                continue;
+            }
+            let dr = self.dc[r];
+            let cand = if dr > eps && self.up[r].is_finite() {
+                Some((RowState::Upper, ((self.up[r] - self.c[r]) / dr).max(0.0)))
+            } else if dr < -eps && self.lo[r].is_finite() {
+                Some((RowState::Lower, ((self.lo[r] - self.c[r]) / dr).max(0.0)))
+            } else {
+                None
+            };
+            if let Some((st, step)) = cand
+                && best.is_none_or(|(_, _, b)| step < b)
+            {
+                best = Some((r, st, step));
+            }
+        }
+        let Some((b, b_state, _)) = best else {
+            return false;
+        };
+        self.state[b] = b_state;
+        self.nu[b] = 0.0;
+        // b replaces j: its border column is pivoted after the drop
+        self.swapped_in[b] = true;
+        self.refresh_step_rhs();
+        true
+    }
+
+    /// The Newton-type step's right-hand side `−[∇f + Jᵀν; cₐ − bₐ]` again, after the
+    /// active set or the multipliers changed in the middle of a step (the gradient and
+    /// the Jacobian are those of the iterate).
+    fn refresh_step_rhs(&mut self) {
+        let n = self.n;
+        self.stationarity();
+        for v in &mut self.rhs[..n] {
+            *v = -*v;
+        }
+        self.step_rows_rhs();
     }
 
     /// The LICQ handling of a refactorization with a compact working matrix (few active
@@ -3700,10 +4554,41 @@ impl Sensitivity {
         p_pert: &[f64],
         out: &mut Approximation,
         update: bool,
+        start: Start,
     ) -> Result<(), SensitivityError> {
-        // start: the first-order estimate
-        self.check_p(p_pert, out)?;
-        self.predict();
+        // start: the first-order estimate, or the end of the directional homotopy
+        if start == Start::PathAfterFailure {
+            // p_pert checked by the failed call, whose counters go on
+            let (st, pieces, ch) = self.homotopy();
+            if st != ApproximationStatus::Estimate {
+                // `out` keeps the failed call's result; the path's work is counted
+                out.factorizations = self.n_factor;
+                out.solves = self.n_solve;
+                return Ok(());
+            }
+            out.homotopy_pieces = pieces;
+            out.active_set_changes = ch;
+        } else {
+            self.check_p(p_pert, out)?;
+            out.homotopy_pieces = 0;
+            out.active_set_changes = 0;
+            if start == Start::Path {
+                let (st, pieces, ch) = self.homotopy();
+                if st == ApproximationStatus::Estimate {
+                    out.homotopy_pieces = pieces;
+                    out.active_set_changes = ch;
+                }
+            }
+        }
+        let path_changes = out.active_set_changes;
+        if out.homotopy_pieces == 0 {
+            self.predict();
+            self.state.copy_from_slice(&self.state0);
+        }
+        // from the path's end the corrector is a sequence of quadratic models solved by
+        // the homotopy (`path_step`), not the Newton-type steps below
+        let path_mode = out.homotopy_pieces > 0;
+        self.matrix_at_iterate = false;
         out.method = if update {
             Method::IterativePlus
         } else {
@@ -3712,11 +4597,12 @@ impl Sensitivity {
         let (n, m, rows) = (self.n, self.m, self.rows());
         let tol = self.settings.kkt_tol;
         let ftol = self.settings.feasibility_tol;
-        self.state.copy_from_slice(&self.state0);
+
         let mut changes = 0;
         let mut removed = 0;
         let mut status = ApproximationStatus::MaxIterations;
         let mut iters = 0;
+
         // Newton-type iteration on the factorization at the nominal point (no
         // Hessian evaluations; active-set changes bordered or refactorized, see
         // `frozen_matrix`); switches to exact Newton (re-evaluated Hessian and
@@ -3730,7 +4616,9 @@ impl Sensitivity {
         self.swapped_in.fill(false);
         self.deferrals = 0;
         self.step = 0;
-        self.factor_budget = self.settings.max_factorizations;
+        self.factor_budget = self
+            .n_factor
+            .saturating_add(self.settings.max_factorizations);
         self.budget_hit = false;
         self.fac[WORK].valid = false;
         self.cur = NOMINAL;
@@ -3746,6 +4634,17 @@ impl Sensitivity {
             evaluated = false;
             self.cached_stat = None;
             self.cached_viol = None;
+            if path_mode {
+                match self.path_step(problem, p_pert, &mut iters, &mut changes) {
+                    PathStep::Continue => continue,
+                    PathStep::Done(st) => {
+                        status = st;
+                        evaluated = st != ApproximationStatus::EvaluationError;
+                        jv_current = evaluated;
+                        break;
+                    }
+                }
+            }
             // evaluate at the iterate (c, jv, grad; hv below); jv and grad are
             // checked through the stationarity below (a non-finite entry makes
             // it non-finite), not by passes of their own
@@ -3767,6 +4666,7 @@ impl Sensitivity {
             // active-set update (iterative+)
             let mut changed = false;
             self.added.clear();
+            self.dropped.clear();
             if update {
                 let numax = self.scaled_numax(&self.nu);
                 // relative to the multipliers' size (noise of the iterates), or the
@@ -3789,11 +4689,13 @@ impl Sensitivity {
                             }
                         }
                         RowState::Upper if self.nu[r] * self.nu_scale[r] < -mtol => {
+                            self.dropped.push((r, RowState::Upper, self.nu[r]));
                             self.state[r] = RowState::Inactive;
                             self.nu[r] = 0.0;
                             changed = true;
                         }
                         RowState::Lower if self.nu[r] * self.nu_scale[r] > mtol => {
+                            self.dropped.push((r, RowState::Lower, self.nu[r]));
                             self.state[r] = RowState::Inactive;
                             self.nu[r] = 0.0;
                             changed = true;
@@ -3830,9 +4732,12 @@ impl Sensitivity {
                     problem.jacobian_values(&self.w, p_pert, &mut self.jv[..self.nnz_j]);
                     jv_current = true;
                     // a twin swap needs the gradients at the iterate (a new matrix: `changed`)
+                    // (more active rows than variables: the added rows enter by exchanges;
+                    // else a twin swap or a vertex exchange of a row deferred before)
                     if update
-                        && self.deferrals > 0
                         && !self.added.is_empty()
+                        && !self.exchange_surplus_added()
+                        && self.deferrals > 0
                         && !self.swap_dependent_added()
                     {
                         self.exchange_dependent_added();
@@ -4020,7 +4925,7 @@ impl Sensitivity {
         out.status = status;
         out.iterations = iters;
         out.backtracks = bt.total;
-        out.active_set_changes = changes;
+        out.active_set_changes = changes + path_changes;
         out.licq_removed = removed;
         self.certify_with(problem, p_pert, out, evaluated)?;
         out.second_order = second;
@@ -4252,40 +5157,125 @@ impl Sensitivity {
         let Some(r) = self.redeferred_candidate() else {
             return false;
         };
+        let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
         let mut sc = core::mem::take(&mut self.licq);
-        let done = self.exchange_row(r, &mut sc);
+        let done = self.exchange_row(r, sigma, &mut sc).is_some();
         self.licq = sc;
+        if done {
+            self.swapped_in[r] = true;
+        }
         done
     }
 
-    /// The work of [`Sensitivity::exchange_dependent_added`] for row `r` in the scratch `sc`.
-    fn exchange_row(&mut self, r: usize, sc: &mut LicqScratch) -> bool {
+    /// iterative+: when this step's additions make more rows active than there are
+    /// variables (a vertex, as after the directional homotopy or at a minimum-time plan),
+    /// the added rows enter at once by the dual exchange of
+    /// [`Sensitivity::exchange_dependent_added`], most violated first, as long as the
+    /// active rows outnumber the variables; an added row that no exchange admits stays for
+    /// the LICQ handling of the factorization. Returns whether a row was exchanged.
+    fn exchange_surplus_added(&mut self) -> bool {
         let (n, rows) = (self.n, self.rows());
-        sc.reset(n);
-        sc.rows
-            .extend((0..rows).filter(|&j| self.state[j].is_active() && !self.added.contains(&j)));
-        let k = sc.rows.len();
-        if k == 0 || k as f64 * n as f64 * k.min(n) as f64 > DEPENDENT_ROWS_MAX_WORK {
+        let mut active = (0..rows).filter(|&r| self.state[r].is_active()).count();
+        if active <= n {
             return false;
         }
+        let mut added = core::mem::take(&mut self.added);
+        let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
+        added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
+        let mut sc = core::mem::take(&mut self.licq);
+        let mut any = false;
+        let mut k = 0;
+        while k < added.len() && active > n {
+            let r = added[k];
+            let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
+            // the other added rows take no part in the exchange's basis
+            self.added.clear();
+            self.added.extend(added.iter().copied().filter(|&a| a != r));
+            if self.exchange_row(r, sigma, &mut sc).is_some() {
+                self.swapped_in[r] = true;
+                added.remove(k);
+                active -= 1;
+                any = true;
+            } else {
+                k += 1;
+            }
+        }
+        self.licq = sc;
+        self.added = added;
+        any
+    }
+
+    /// The dual exchange of [`Sensitivity::exchange_dependent_added`] for row `r` entering
+    /// at side `sigma` (+1 upper, −1 lower), in the scratch `sc`, with the Jacobian in `jv`
+    /// (at the iterate, or the nominal one on the directional homotopy); the rows of
+    /// `added` do not take part. Returns the row
+    /// that left (`r` active with its multiplier, the leaving row inactive), `None` with
+    /// nothing changed.
+    fn exchange_row(&mut self, r: usize, sigma: f64, sc: &mut LicqScratch) -> Option<usize> {
+        let (n, rows) = (self.n, self.rows());
+        sc.reset(n);
+        sc.rows.extend(
+            (0..rows).filter(|&j| j != r && self.state[j].is_active() && !self.added.contains(&j)),
+        );
+        let k = sc.rows.len();
+        if k == 0 || k as f64 * n as f64 * k.min(n) as f64 > DEPENDENT_ROWS_MAX_WORK {
+            return None;
+        }
+        let jv = &self.jv;
         for &j in &sc.rows {
-            self.row_gradient(j, &self.jv, &mut sc.v);
+            self.row_gradient(j, jv, &mut sc.v);
             let (norm0, norm1) = sc.gs.project(&mut sc.v);
             if norm1 > EXACT_DEPENDENCE * norm0 {
                 sc.gs.accept(&sc.v, norm1);
                 sc.basis.push(j);
             }
         }
-        self.row_gradient(r, &self.jv, &mut sc.v);
+        self.row_gradient(r, jv, &mut sc.v);
         let (norm0, norm1) = sc.gs.project(&mut sc.v);
         if !(norm0 > 0.0 && norm1 <= EXACT_DEPENDENCE * norm0) {
-            return false;
+            return None;
         }
         sc.alpha.clear();
         sc.alpha.extend_from_slice(sc.gs.coefficients());
         sc.gs.solve_r(&mut sc.alpha);
+        self.apply_exchange(r, sigma, sc)
+    }
+
+    /// The exchange at a vertex of the directional homotopy: the row `r` entering at side
+    /// `sigma` is spanned by the active rows (there are more of them with it than
+    /// variables), and its coefficients on them solve `J_Aᵀ α = ∇c_r`, which the current
+    /// matrix (that of the active set without `r`) gives with one solve:
+    /// `K [x; α] = [∇c_r; 0]` has `x = 0` at a vertex. Replaces the Gram–Schmidt
+    /// projection of [`Sensitivity::exchange_row`] (O(n³) per exchange; 38 % of a SCARA4
+    /// minimum-time re-plan) by a solve; then the same ratio test.
+    fn exchange_row_by_solve(
+        &mut self,
+        r: usize,
+        sigma: f64,
+        sc: &mut LicqScratch,
+    ) -> Option<usize> {
+        let (n, rows) = (self.n, self.rows());
+        sc.reset(n);
+        self.rhs.fill(0.0);
+        self.row_gradient(r, &self.jv, &mut sc.v);
+        self.rhs[..n].copy_from_slice(&sc.v);
+        self.solve_rhs();
+        sc.alpha.clear();
+        for j in 0..rows {
+            if j != r && self.state[j].is_active() {
+                sc.basis.push(j);
+                sc.alpha.push(self.rhs[n + j]);
+            }
+        }
+        self.apply_exchange(r, sigma, sc)
+    }
+
+    /// The dual ratio test and update of an exchange: row `r` enters at side `sigma`, the
+    /// active rows `sc.basis` with coefficients `sc.alpha` (`∇c_r = Σ α_j ∇c_j`) move their
+    /// multipliers as `ν_j − σ t α_j`, and the first inequality row whose multiplier
+    /// reaches zero leaves. Returns it; `None` (nothing changed) when none blocks.
+    fn apply_exchange(&mut self, r: usize, sigma: f64, sc: &LicqScratch) -> Option<usize> {
         let (basis, alpha) = (&sc.basis, &sc.alpha);
-        let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
         // ratio test: ν_j − σ t α_j keeps the sign of row j's side for t below ν_j / (σ α_j)
         let mut leave: Option<(usize, f64)> = None;
         for (i, &j) in basis.iter().enumerate() {
@@ -4302,11 +5292,9 @@ impl Sensitivity {
                 }
             }
         }
-        let Some((l, t)) = leave else {
-            return false;
-        };
+        let (l, t) = leave?;
         if !(t.is_finite() && alpha.iter().all(|a| a.is_finite())) {
-            return false;
+            return None;
         }
         for (i, &j) in basis.iter().enumerate() {
             self.nu[j] -= sigma * t * alpha[i];
@@ -4314,9 +5302,13 @@ impl Sensitivity {
         let j = basis[l];
         self.nu[j] = 0.0;
         self.state[j] = RowState::Inactive;
+        self.state[r] = if sigma > 0.0 {
+            RowState::Upper
+        } else {
+            RowState::Lower
+        };
         self.nu[r] = sigma * t;
-        self.swapped_in[r] = true;
-        true
+        Some(j)
     }
 
     /// LICQ handling after a failed factorization with newly added rows: factors

@@ -8,7 +8,7 @@ use bahn_nlp::Problem;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
 use bahn_nlp::sensitivity::{
-    Approximation, ApproximationStatus, Method, Sensitivity, SensitivitySettings,
+    Approximation, ApproximationStatus, Method, SecondOrder, Sensitivity, SensitivitySettings,
 };
 use bahn_nlp::{Settings, SolveResult, Solver};
 
@@ -130,7 +130,14 @@ fn derivatives_and_a_sweep_of_large_perturbations() {
         1e-6,
     );
     let mut a = s.new_approximation();
-    let mut successes = 0;
+    // the same with the exact second-order check, for successes at another local minimum
+    let certified = SensitivitySettings {
+        exact_second_order_check: true,
+        ..SensitivitySettings::default()
+    };
+    let mut s2 = Sensitivity::new(&bp, &p0, &nom, certified).unwrap();
+    let mut a2 = s2.new_approximation();
+    let (mut successes, mut elsewhere) = (0, 0);
     for k in 0..60 {
         let t = k as f64 * 0.37;
         let pp = [p0[0] + 1.5 * t.sin(), p0[1] + 1.2 * (1.3 * t).cos() - 1.2];
@@ -143,10 +150,30 @@ fn derivatives_and_a_sweep_of_large_perturbations() {
             check_kkt(&bp, &pp, &a, 1e-7).unwrap_or_else(|e| panic!("{k} {method:?}: {e}"));
             let e = exact(&bp, &pp);
             let d = (0..3).fold(0.0_f64, |x, i| x.max((a.w[i] - e.w[i]).abs()));
-            assert!(d < 1e-6, "{k} {pp:?} {method:?}: |w − w_exact| = {d:e}");
+            if d < 1e-6 {
+                continue;
+            }
+            // the feasible set (an annulus) is not convex: a success away from the exact
+            // solve (from the problem's start) must be a certified local minimum, its
+            // reduced Hessian positive definite at the point itself
+            run(&mut s2, &bp, method, &pp, &mut a2).unwrap();
+            assert!(
+                a2.is_success()
+                    && a2.second_order == SecondOrder::PositiveDefinite { exact: true }
+                    && (0..3).all(|i| (a2.w[i] - a.w[i]).abs() < 1e-9),
+                "{k} {pp:?} {method:?}: |w − w_exact| = {d:e}, {:?} {:?}",
+                a2.status,
+                a2.second_order
+            );
+            elsewhere += 1;
         }
     }
-    assert!(successes >= 30, "{successes}");
+    // measured: 1 (k = 28, iterative+ from the directional homotopy after the first-order
+    // start failed, at a minimum other than the exact solve's)
+    assert!(
+        successes >= 30 && elsewhere <= 2,
+        "{successes}, {elsewhere}"
+    );
 }
 
 #[path = "common/lq.rs"]

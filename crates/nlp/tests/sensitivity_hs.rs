@@ -238,11 +238,12 @@ fn perturbed_hock_schittkowski_problems() {
     }
     assert!(problems >= 15, "too few HS problems: {problems}");
     assert!(changed >= 8, "too few active-set changes: {changed}");
-    // measured: 307 of 310 (99.0 %) on 35 problems; the failures are hs072 (one large
-    // perturbation: the iteration limit) and hs116 (many simultaneous active-set changes:
-    // a singular KKT matrix), all reported as failures; one hs072 case matches only within
-    // the reference's accuracy. hs118's solutions are vertices: its rows that bind after
-    // a perturbation are spanned exactly by the active ones and enter by an exchange
-    // (305 before it, 304 with the border's pivot floor alone)
-    assert!(ok >= 306, "{ok} of {cases} succeed (measured 307)");
+    // measured: 310 of 310 on 35 problems; one hs072 case matches only within the
+    // reference's accuracy. hs118's solutions are vertices: its rows that bind after a
+    // perturbation are spanned exactly by the active ones and enter by an exchange (305
+    // before it, 304 with the border's pivot floor alone). Before the second attempt from
+    // the directional homotopy (`IterativeStart::Auto`) 307: hs072 at one large
+    // perturbation (the iteration limit) and hs116 at two (many simultaneous active-set
+    // changes: a singular KKT matrix) were reported as failures.
+    assert!(ok >= 309, "{ok} of {cases} succeed (measured 310)");
 }

@@ -9,7 +9,9 @@ mod fd_sensitivity;
 use bahn_nlp::SolveResult;
 use bahn_nlp::dual::num_dual::DualNum;
 use bahn_nlp::dual::{BlockProblem, ParametricBlock};
-use bahn_nlp::sensitivity::{ApproximationStatus, RowState, Sensitivity, SensitivitySettings};
+use bahn_nlp::sensitivity::{
+    ApproximationStatus, IterativeStart, RowState, Sensitivity, SensitivitySettings,
+};
 
 struct Obj;
 impl ParametricBlock<3, 2> for Obj {
@@ -265,11 +267,14 @@ fn secant_updates_speed_up_the_frozen_iteration() {
 #[test]
 fn factorization_limit_stops_a_call_and_is_a_failure() {
     // The large perturbations change the active set and need refactorizations; with a
-    // budget of one the calls that need more stop early, reported as failures.
+    // budget of one the calls that need more stop early, reported as failures. (The budget
+    // is that of the Newton-type steps from the first-order estimate; the second attempt of
+    // `IterativeStart::Auto` from the directional homotopy is bounded through its pieces.)
     let bp = problem();
     let nominal = exact(&bp, &P_NOM);
     let settings = SensitivitySettings {
         max_factorizations: 1,
+        iterative_start: IterativeStart::FirstOrder,
         ..Default::default()
     };
     let mut s = Sensitivity::new(&bp, &P_NOM, &nominal, settings).unwrap();

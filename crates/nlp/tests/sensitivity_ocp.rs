@@ -297,8 +297,11 @@ fn iterative_plus_uses_the_transpose_product_where_it_can() {
 fn active_set_limit_reports_the_residual_of_the_returned_point() {
     let bp = pendulum(50, T, U_MAX);
     let nom = exact(&bp, &P_NOM);
+    // (the limit of the Newton-type steps from the first-order estimate; a second attempt
+    // from the directional homotopy, `IterativeStart::Auto`, re-plans this case)
     let settings = SensitivitySettings {
         max_active_set_changes: 1,
+        iterative_start: bahn_nlp::sensitivity::IterativeStart::FirstOrder,
         ..Default::default()
     };
     let mut s = Sensitivity::new(&bp, &P_NOM, &nom, settings).unwrap();

@@ -225,8 +225,10 @@ fn random_convex_qps_with_perturbed_right_hand_sides() {
         "too few active-set changes to be a test: {changed}"
     );
     assert_eq!(qp_ok, cases, "QP approximation: failures {failures:?}");
+    // measured: 200 of 200 (199 before the second attempt of `IterativeStart::Auto` from
+    // the directional homotopy: case 185 ended at the iteration limit)
     assert!(
-        ok >= 196,
+        ok >= 199,
         "success rate {ok}/{cases}; failures {failures:?}"
     );
 }

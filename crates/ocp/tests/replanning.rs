@@ -52,9 +52,17 @@ fn replan(variant: Variant, tol: f64) -> (usize, usize, Vec<String>) {
     for dx in PERTURBED {
         let p_pert = [dx, p_nom[1]];
         s.iterative_plus(&p, &p_pert, &mut a).unwrap();
-        // a failing call stops within its factorization budget (degenerate minimum-time
-        // plans took up to 45 factorizations before the budget)
-        assert!(a.factorizations <= SensitivitySettings::default().max_factorizations);
+        // a call stops within its factorization budget (degenerate minimum-time plans
+        // took up to 45 factorizations before the budget): that of the Newton-type steps,
+        // and for a second attempt from the directional homotopy (`IterativeStart::Auto`)
+        // that of its paths, bounded through their pieces
+        let d = SensitivitySettings::default();
+        let budget =
+            d.max_factorizations + (d.max_factorizations + 2 * d.max_pieces) * (d.max_iter + 1);
+        assert!(a.factorizations <= budget, "{}", a.factorizations);
+        if a.homotopy_pieces == 0 && !a.is_success() {
+            assert!(a.factorizations <= d.max_factorizations);
+        }
         if a.is_success() {
             assert!(a.admissible && a.status == ApproximationStatus::Converged);
             let (j, j_ref) = (p.objective(&a.w, &p_pert), fresh_optimum(dx, variant));
@@ -64,11 +72,12 @@ fn replan(variant: Variant, tol: f64) -> (usize, usize, Vec<String>) {
             );
             ok += 1;
             log.push(format!(
-                "Δx {dx}: J {j:.9} vs fresh {j_ref:.9} ({:.1e} relative), {} iterations, {} active-set changes, {} factorizations",
+                "Δx {dx}: J {j:.9} vs fresh {j_ref:.9} ({:.1e} relative), {} iterations, {} active-set changes, {} factorizations, {} homotopy pieces",
                 (j - j_ref).abs() / j_ref.abs(),
                 a.iterations,
                 a.active_set_changes,
-                a.factorizations
+                a.factorizations,
+                a.homotopy_pieces
             ));
         } else {
             failed += 1;
@@ -91,26 +100,24 @@ fn iterative_plus_replans_the_minimum_energy_plan() {
 }
 
 #[test]
-fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
+fn minimum_time_plans_with_acceleration_limits_replan_at_every_offset() {
     // With the default tolerance the nominal interior-point solution leaves dozens of rows
     // with slack × multiplier ≈ μ. Acceleration rows with large multipliers and gradients
     // (∝ 1/T²) are judged by their slack and multiplier scaled to a unit gradient, which
     // counts them active, strongly (measured: 55 active rows, none weakly; with the absolute
     // slack alone `new` reported SOSC or LICQ violated, and with the scaled slack but
-    // absolute multipliers 25 of them were weakly active). iterative+ answers honestly
-    // (measured: 6 of 8 offsets re-plan, Δx 0.79 … 0.84 m, within 4.6e-7 of a fresh solve;
-    // `replan` checks each success against one; 0.76 and 0.78 are reported as failures).
+    // absolute multipliers 25 of them were weakly active). Measured: all 8 offsets
+    // Δx 0.76 … 0.84 m re-plan, within 4.6e-7 of a fresh solve (`replan` checks each);
+    // 0.76 only by the second attempt from the directional homotopy
+    // (`IterativeStart::Auto`), after the Newton-type steps from the first-order estimate
+    // ran out of factorizations. Before that second attempt 6 of 8 re-planned.
     let (p, p_nom, mut solver) = nominal(Variant::Acceleration, Settings::default().tol);
     let nom = solver.solve(&p);
     assert_eq!(nom.status, SolveStatus::Solved);
     let s = Sensitivity::new(&p, &p_nom, &nom, SensitivitySettings::default()).unwrap();
     assert!(s.active_set().licq_and_sosc);
-    let (ok, failed, log) = replan(Variant::Acceleration, Settings::default().tol);
-    assert!(
-        ok >= 5 && ok + failed == PERTURBED.len(),
-        "{}",
-        log.join("\n")
-    );
+    let (ok, _, log) = replan(Variant::Acceleration, Settings::default().tol);
+    assert!(ok >= 7, "{}", log.join("\n"));
     // With motor-torque limits the reduced Hessian at the active set is indefinite: the
     // sensitivities do not exist and this is reported, not guessed.
     let (p, p_nom, mut solver) = nominal(Variant::Torque, Settings::default().tol);
@@ -124,19 +131,15 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
         ),
         "{e}"
     );
-    // A tight nominal solve identifies the active set; small perturbations re-plan, the
-    // others are reported as failures (a linear objective: dropping a row leaves a direction
-    // without curvature, the Newton-type matrix becomes singular).
-    let (ok, failed, log) = replan(Variant::Acceleration, 1e-10);
-    assert!(
-        ok >= 1 && ok + failed == PERTURBED.len(),
-        "{}",
-        log.join("\n")
-    );
-    // The re-planning entry point answers every case: iterative+ where it succeeds, else a
-    // warm-started exact solve. Admissibility at 1e-7 relative: the interior-point solution
-    // may exceed its relaxed bounds by its primal residual (at Δx = 0.76 by 1.1e-6 on an
-    // 80 rad/s² row, 1.4e-8 relative), which the default 1e-8 reports as inadmissible.
+    // From a tight nominal solve too (measured: 8 of 8; before the second attempt from the
+    // path, 6).
+    let (ok, _, log) = replan(Variant::Acceleration, 1e-10);
+    assert!(ok >= 7, "{}", log.join("\n"));
+    // The re-planning entry point answers every case, iterative+ where it succeeds, else a
+    // warm-started exact solve (measured: iterative+ at all 8). Admissibility at 1e-7
+    // relative: the interior-point solution may exceed its relaxed bounds by its primal
+    // residual (at Δx = 0.76 by 1.1e-6 on an 80 rad/s² row, 1.4e-8 relative), which the
+    // default 1e-8 reports as inadmissible.
     let (p, p_nom, mut solver) = nominal(Variant::Acceleration, 1e-10);
     let nom = solver.solve(&p);
     let settings = SensitivitySettings {
@@ -145,7 +148,7 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
     };
     let mut s = Sensitivity::new(&p, &p_nom, &nom, settings).unwrap();
     let mut a = s.new_approximation();
-    let mut methods = Vec::new();
+    let mut by_iterative_plus = 0;
     for dx in PERTURBED {
         let p_pert = [dx, p_nom[1]];
         s.approximate(&p, &p_pert, &DEFAULT_ORDER, Some(&mut solver), &mut a)
@@ -166,22 +169,25 @@ fn minimum_time_plans_are_degenerate_and_fall_back_to_a_warm_solve() {
             (j - j_ref).abs() <= 1e-6 * j_ref,
             "Δx {dx}: T {j} vs {j_ref}"
         );
-        methods.push(a.method);
+        if a.method == Method::IterativePlus {
+            by_iterative_plus += 1;
+        }
     }
-    assert!(methods.contains(&Method::IterativePlus), "{methods:?}");
-    assert!(methods.contains(&Method::ExactWarm), "{methods:?}");
+    assert!(by_iterative_plus >= 7, "{by_iterative_plus} of 8");
 }
 
 /// The minimum-time plan with motor-torque limits from a tight nominal solve (1e-12; at the
 /// default 1e-8 the slacks and multipliers of active and inactive rows overlap, and `new`
 /// reports SOSC violated, as asserted above) is a vertex: as many independent rows are
 /// active as there are variables (69), and its admissible range in Δx is about a
-/// millimetre wide. Past it a torque row binds that the active rows span exactly: it can
-/// only enter in exchange for one of them (the dual ratio test of iterative+). Small
-/// perturbations re-plan that way; larger ones cross many vertices and are reported as
-/// failures, never as a wrong success.
+/// millimetre wide. Past it the active set changes at every few tenths of a millimetre (the
+/// directional homotopy crosses 57 vertices to Δx = 0.78 m): a row that binds is spanned
+/// by the active ones and enters in exchange for one of them, and a row that leaves opens
+/// an edge without curvature (a linear objective), along which the plan moves to the next
+/// vertex. iterative+ therefore starts from the end of that path (`IterativeStart::Auto`)
+/// and corrects it by quadratic models solved the same way.
 #[test]
-fn the_minimum_time_torque_plan_is_a_vertex_and_small_perturbations_replan_by_exchanges() {
+fn the_minimum_time_torque_plan_is_a_vertex_and_replans_along_the_homotopy() {
     let (p, p_nom, mut solver) = nominal(Variant::Torque, 1e-12);
     let nom = solver.solve(&p);
     assert_eq!(nom.status, SolveStatus::Solved);
@@ -194,32 +200,77 @@ fn the_minimum_time_torque_plan_is_a_vertex_and_small_perturbations_replan_by_ex
     // measured: [0.79986, 0.80060] m, limited by an acceleration and a torque row
     assert!(range.lower > 0.799 && range.upper < 0.801, "{range:?}");
     let mut a = s.new_approximation();
-    let (mut ok, mut log) = (0, Vec::new());
-    // measured: 0.801 and 0.805 converge (5 and 8 iterations, 2 and 5 active-set changes);
-    // 0.799 and 0.81 fail (SingularKkt; at 0.81 the first-order estimate violates more
-    // rows than leave: 72 active rows for 69 variables). Before the exchange all four
-    // failed.
-    for dx in [0.799, 0.801, 0.805, 0.81] {
+    let (mut matched, mut log) = (0, Vec::new());
+    // measured: 8 of 10 within 6e-7 of a fresh solve (Δx 0.78 … 0.82, 1 to 3 corrector
+    // steps after 2 to 57 pieces); at 0.84 a certified local optimum 3.0e-5 above the
+    // fresh solve's, which a warm-started solve from it keeps; 0.76 reported as
+    // SingularKkt. From the first-order estimate 2 of them converged (0.801 and 0.805).
+    for dx in [
+        0.76, 0.78, 0.79, 0.795, 0.799, 0.801, 0.805, 0.81, 0.82, 0.84,
+    ] {
         let p_pert = [dx, p_nom[1]];
         s.iterative_plus(&p, &p_pert, &mut a).unwrap();
-        if a.is_success() {
-            assert!(a.admissible && a.status == ApproximationStatus::Converged);
-            let (t, t_ref) = (
-                p.objective(&a.w, &p_pert),
-                fresh_optimum(dx, Variant::Torque),
-            );
-            assert!(
-                (t - t_ref).abs() <= 1e-6 * t_ref,
-                "Δx {dx}: T {t} vs {t_ref}"
-            );
-            ok += 1;
-        }
         log.push(format!(
-            "Δx {dx}: {:?}, {} iterations",
-            a.status, a.iterations
+            "Δx {dx}: {:?}, {} iterations, {} homotopy pieces, {} factorizations",
+            a.status, a.iterations, a.homotopy_pieces, a.factorizations
         ));
+        if !a.is_success() {
+            continue;
+        }
+        assert!(a.admissible && a.status == ApproximationStatus::Converged);
+        assert!(a.homotopy_pieces > 0, "Δx {dx}: started from the path");
+        let (t, t_ref) = (
+            p.objective(&a.w, &p_pert),
+            fresh_optimum(dx, Variant::Torque),
+        );
+        if (t - t_ref).abs() <= 1e-6 * t_ref {
+            matched += 1;
+            continue;
+        }
+        // another local optimum: a vertex (as many rows at their bounds as variables) whose
+        // multipliers are all strictly of their sign satisfies the first-order sufficient
+        // conditions of a strict local minimum (every feasible direction raises the
+        // Lagrangian at first order); multipliers measured against the rows' gradients
+        let (nv, mc) = (p.num_variables(), p.num_constraints());
+        let (mut gl, mut gu) = (vec![0.0; mc], vec![0.0; mc]);
+        let (mut wl, mut wu) = (vec![0.0; nv], vec![0.0; nv]);
+        p.bounds(&mut wl, &mut wu, &mut gl, &mut gu);
+        let structure = p.jacobian_structure();
+        let mut jv = vec![0.0; structure.len()];
+        p.jacobian_values(&a.w, &p_pert, &mut jv);
+        let mut gnorm = vec![0.0_f64; mc];
+        for (&(r, _), v) in structure.iter().zip(&jv) {
+            gnorm[r] = gnorm[r].max(v.abs());
+        }
+        let at = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs());
+        let (mut binding, mut weakest) = (0, f64::INFINITY);
+        for (i, &g) in a.constraint_values.iter().enumerate() {
+            let (lower, upper) = (at(g, gl[i]), at(g, gu[i]));
+            if lower && upper {
+                // an equality row: binding, either sign
+                binding += 1;
+            } else if lower || upper {
+                binding += 1;
+                // λ ≤ 0 at a lower bound, ≥ 0 at an upper one (of the sign, strictly)
+                let signed = if upper { a.lambda[i] } else { -a.lambda[i] };
+                weakest = weakest.min(signed * gnorm[i].max(1.0));
+            }
+        }
+        for j in 0..nv {
+            if at(a.w[j], wl[j]) || at(a.w[j], wu[j]) {
+                binding += 1;
+                weakest = weakest.min(a.z_lower[j].max(a.z_upper[j]));
+            }
+        }
+        assert_eq!(binding, p.num_variables(), "Δx {dx}: a vertex");
+        assert!(
+            weakest > 1e-6,
+            "Δx {dx}: weakest scaled multiplier {weakest:e}"
+        );
+        log.push(format!("  another local optimum: T {t} vs fresh {t_ref}"));
     }
-    assert!(ok >= 2, "{}", log.join("\n"));
+    println!("{}", log.join("\n"));
+    assert!(matched >= 7, "{}", log.join("\n"));
 }
 
 /// `Sensitivity::new` on a refined TX90L minimum-energy plan whose motor torques bind (found by
