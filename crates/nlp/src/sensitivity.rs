@@ -1328,8 +1328,10 @@ enum Start {
 enum PathStep {
     /// The next step follows.
     Continue,
-    /// The call ends with this status.
+    /// The call ends with this status, the functions evaluated at the point.
     Done(ApproximationStatus),
+    /// The call ends with this status after a path moved the point (not evaluated there).
+    Stopped(ApproximationStatus),
 }
 
 /// What a border column of [`Border`] does to the base matrix.
@@ -4075,11 +4077,14 @@ impl Sensitivity {
         let (st, _, ch) = self.path_run();
         self.matrix_at_iterate = false;
         *changes += ch;
+        // the path moved the iterate: what was evaluated above is not that of the point
+        self.cached_stat = None;
+        self.cached_viol = None;
         if st != ApproximationStatus::Estimate {
-            return PathStep::Done(st);
+            return PathStep::Stopped(st);
         }
         if *changes > self.settings.max_active_set_changes.saturating_mul(4) {
-            return PathStep::Done(ApproximationStatus::ActiveSetLimit);
+            return PathStep::Stopped(ApproximationStatus::ActiveSetLimit);
         }
         PathStep::Continue
     }
@@ -4641,6 +4646,13 @@ impl Sensitivity {
                         status = st;
                         evaluated = st != ApproximationStatus::EvaluationError;
                         jv_current = evaluated;
+                        break;
+                    }
+                    PathStep::Stopped(st) => {
+                        // the certificate evaluates at the returned point
+                        status = st;
+                        evaluated = false;
+                        jv_current = false;
                         break;
                     }
                 }

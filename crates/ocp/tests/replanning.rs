@@ -215,6 +215,15 @@ fn the_minimum_time_torque_plan_is_a_vertex_and_replans_along_the_homotopy() {
             a.status, a.iterations, a.homotopy_pieces, a.factorizations
         ));
         if !a.is_success() {
+            // a failure's certificate is that of the point it returns (a path that stops
+            // leaves the iterate where the linearization put it: evaluated again)
+            let mut g = vec![0.0; p.num_constraints()];
+            p.constraints(&a.w, &p_pert, &mut g);
+            let d = g
+                .iter()
+                .zip(&a.constraint_values)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(d <= 1e-12, "Δx {dx}: certificate off by {d:e}");
             continue;
         }
         assert!(a.admissible && a.status == ApproximationStatus::Converged);
