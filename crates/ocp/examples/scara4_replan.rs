@@ -7,8 +7,16 @@
 //! whether the re-planned trajectory passes the fine-grid verifier (1000 points, also between
 //! the check points, where the sensitivities certify nothing).
 //!
-//! `cargo run --release -p bahn-ocp --example scara4_replan -- [half-width] [step]`
-//! (the grid Δx = 0.80 ± half-width in steps of `step`, default ± 0.10 m in 0.02 m steps).
+//! `cargo run --release -p bahn-ocp --example scara4_replan -- [half-width] [step] [variant]`
+//! (the grid Δx = 0.80 ± half-width in steps of `step`, default ± 0.10 m in 0.02 m steps;
+//! `variant` `energy` (default), or `time` for the minimum-time plan with motor-torque
+//! limits and `time-acc` for the one with acceleration limits). A minimum-time plan is solved
+//! to 1e-12 at the nominal offset and not refined there: its degenerate solution (a linear
+//! objective) needs the tight solve for its active set, a vertex, and iterative+ re-plans it
+//! from the end of the directional path across the vertices (`IterativeStart`); the
+//! re-planned trajectories exceed the motor torques between the check points (by 2.7e-3 of
+//! the limit, as the nominal plan does) and are refined at their offset, warm from the
+//! re-plan.
 
 use std::time::Instant;
 
@@ -28,38 +36,74 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             format!("need half-width ≥ 0 and step > 0, got {half_width} and {step}").into(),
         );
     }
+    let variant = match args.next().as_deref() {
+        None | Some("energy") => Variant::Energy { duration: 0.5 },
+        Some("time") => Variant::Torque,
+        Some("time-acc") => Variant::Acceleration,
+        Some(other) => {
+            return Err(format!("variant: energy, time or time-acc, got {other}").into());
+        }
+    };
+    let min_time = !matches!(variant, Variant::Energy { .. });
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots");
     let model = scara4::model(dir)?;
     let dx_nom = 0.80;
-    let variant = Variant::Energy { duration: 0.5 };
 
-    // The nominal plan: solved, then refined until it verifies on the fine grid. The
-    // re-planning works on the refined transcription (its check points included).
+    // The nominal plan: solved, then (minimum energy) refined until it verifies on the fine
+    // grid. The re-planning works on that transcription (its check points included).
     let nominal = scara4::problem(model, dx_nom, variant)?;
-    let result = nominal.solver(Settings::default())?.solve(&nominal);
-    let plan = refine_admissible(nominal, result, &RefineSettings::default())?;
-    if !plan.is_admissible() {
-        return Err(format!(
-            "the nominal plan is not admissible: {:?}",
-            plan.report.worst()
-        )
-        .into());
-    }
-    let mut problem = plan.problem;
+    let (mut problem, nominal_result, rounds) = if min_time {
+        // not refined: on the refined transcription (198 check points, clustered around
+        // the torque peaks) iterative+ re-planned none of the offsets, and every re-plan
+        // fell back to the warm exact solve
+        let tight = Settings {
+            tol: 1e-12,
+            ..Settings::default()
+        };
+        let result = nominal.solver(tight)?.solve(&nominal);
+        if result.status != SolveStatus::Solved {
+            return Err(format!("the nominal solve: {:?}", result.status).into());
+        }
+        (nominal, result, 0)
+    } else {
+        let result = nominal.solver(Settings::default())?.solve(&nominal);
+        let plan = refine_admissible(nominal, result, &RefineSettings::default())?;
+        if !plan.is_admissible() {
+            return Err(format!(
+                "the nominal plan is not admissible: {:?}",
+                plan.report.worst()
+            )
+            .into());
+        }
+        (plan.problem, plan.result, plan.rounds)
+    };
     let p_nom = problem.spec().parameters.clone();
     println!(
-        "nominal Δx = {dx_nom:.2} m: J_E = {:.6}, {} refinement rounds, {} check points",
-        plan.result.objective,
-        plan.rounds,
+        "nominal Δx = {dx_nom:.2} m: {} = {:.6}, {rounds} refinement rounds, {} check points",
+        if min_time { "T" } else { "J_E" },
+        nominal_result.objective,
         problem.check_points().len()
     );
     let t0 = Instant::now();
     let mut sens = Sensitivity::new(
         &problem,
         &p_nom,
-        &plan.result,
+        &nominal_result,
         SensitivitySettings::default(),
     )?;
+    if min_time {
+        let active = sens
+            .active_set()
+            .rows
+            .iter()
+            .filter(|r| r.is_active())
+            .count();
+        println!(
+            "{active} active rows for {} variables (a vertex: {})",
+            bahn_nlp::Problem::num_variables(&problem),
+            active == bahn_nlp::Problem::num_variables(&problem)
+        );
+    }
     println!(
         "sensitivities at the nominal solution: {:.2} ms (once)\n",
         t0.elapsed().as_secs_f64() * 1e3
@@ -135,7 +179,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 None => solve_admissible(problem.spec().clone(), Some(&approx.w), &settings)?,
             };
             refined_late.push(format!(
-                "Δx = {dx:.2} m: fine grid exceeded by {:+.1e} ({}); refined: admissible {}, {} rounds, {:.1} ms, J_E {:+.2e} relative to the unrefined exact solve",
+                "Δx = {dx:.2} m: fine grid exceeded by {:+.1e} ({}); refined: admissible {}, {} rounds, {:.1} ms, J {:+.2e} relative to the unrefined exact solve",
                 report.worst().map_or(f64::NAN, |v| v.worst),
                 report.worst().map_or(String::new(), |v| v.kind.to_string()),
                 refined.is_admissible(),
