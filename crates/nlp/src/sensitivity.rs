@@ -1098,6 +1098,8 @@ pub struct Sensitivity {
     added: Vec<usize>,
     /// iterative+: the rows this step dropped, with their state and multiplier before.
     dropped: Vec<(usize, RowState, f64)>,
+    /// Scratch row list of `exchange_surplus_added`.
+    surplus: Vec<usize>,
     /// The directions of a homotopy path (`path_run`): of the stationarity (length n)
     /// and of the row values (all rows).
     path_s: Vec<f64>,
@@ -2220,6 +2222,7 @@ impl Sensitivity {
             state: vec![RowState::Inactive; rows],
             added: Vec::with_capacity(rows),
             dropped: Vec::with_capacity(rows),
+            surplus: Vec::with_capacity(rows),
             path_s: vec![0.0; n],
             path_r: vec![0.0; rows],
             matrix_at_iterate: false,
@@ -3526,6 +3529,7 @@ impl Sensitivity {
         out.iterations = 0;
         out.backtracks = 0;
         out.active_set_changes = 0;
+        out.homotopy_pieces = 0;
         out.licq_removed = 0;
         self.certify(problem, p_pert, out)?;
         self.check_estimate_signs(&self.state0, out);
@@ -4340,8 +4344,10 @@ impl Sensitivity {
             ok = self.licq_fix(removed);
         }
         if !ok && update && self.vertex_edge_pivot(false) {
+            // the matrix of the pivoted active set (which keeps the working matrix's
+            // validity to itself: this one failed)
             self.dropped.clear();
-            ok = self.frozen_matrix(update, removed);
+            return self.frozen_matrix(update, removed);
         }
         self.fac[WORK].valid = ok;
         ok
@@ -4399,9 +4405,12 @@ impl Sensitivity {
         let active = active + self.dropped.len() - 1;
         if active > n {
             // rows were added too: they enter by exchanges
-            let exchanged = self.exchange_surplus_added();
+            if !self.exchange_surplus_added() {
+                self.undo_restored(k_out);
+                return false;
+            }
             self.refresh_step_rhs();
-            return exchanged;
+            return true;
         }
         if active == n {
             self.refresh_step_rhs();
@@ -4429,6 +4438,7 @@ impl Sensitivity {
         let dd: f64 = d.iter().map(|x| x * x).sum();
         if !independent || !(g.1 > EXACT_DEPENDENCE * g.0) || !(dd > 0.0) {
             self.licq = sc;
+            self.undo_restored(k_out);
             return false;
         }
         let scale = -side(j_state) / dd;
@@ -4480,6 +4490,7 @@ impl Sensitivity {
             }
         }
         let Some((b, b_state, _)) = best else {
+            self.undo_restored(k_out);
             return false;
         };
         self.state[b] = b_state;
@@ -4488,6 +4499,18 @@ impl Sensitivity {
         self.swapped_in[b] = true;
         self.refresh_step_rhs();
         true
+    }
+
+    /// Takes the dropped rows that [`Sensitivity::vertex_edge_pivot`] restored (all but
+    /// `k_out`) out again: a pivot that does not happen leaves the step's drops as they were.
+    fn undo_restored(&mut self, k_out: usize) {
+        for k in 0..self.dropped.len() {
+            if k != k_out {
+                let r = self.dropped[k].0;
+                self.state[r] = RowState::Inactive;
+                self.nu[r] = 0.0;
+            }
+        }
     }
 
     /// The Newton-type step's right-hand side `−[∇f + Jᵀν; cₐ − bₐ]` again, after the
@@ -5195,15 +5218,20 @@ impl Sensitivity {
         let viol = |s: &Self, r: usize| (s.c[r] - s.up[r]).max(s.lo[r] - s.c[r]);
         added.sort_unstable_by(|&a, &b| viol(self, b).total_cmp(&viol(self, a)));
         let mut sc = core::mem::take(&mut self.licq);
+        // the other added rows, which take no part in the exchange's basis, in a buffer of
+        // its own (sized in `new`: no allocation)
+        let mut others = core::mem::take(&mut self.surplus);
         let mut any = false;
         let mut k = 0;
         while k < added.len() && active > n {
             let r = added[k];
             let sigma = if self.c[r] > self.up[r] { 1.0 } else { -1.0 };
-            // the other added rows take no part in the exchange's basis
-            self.added.clear();
-            self.added.extend(added.iter().copied().filter(|&a| a != r));
-            if self.exchange_row(r, sigma, &mut sc).is_some() {
+            others.clear();
+            others.extend(added.iter().copied().filter(|&a| a != r));
+            self.added = others;
+            let exchanged = self.exchange_row(r, sigma, &mut sc).is_some();
+            others = core::mem::take(&mut self.added);
+            if exchanged {
                 self.swapped_in[r] = true;
                 added.remove(k);
                 active -= 1;
@@ -5212,6 +5240,7 @@ impl Sensitivity {
                 k += 1;
             }
         }
+        self.surplus = others;
         self.licq = sc;
         self.added = added;
         any
@@ -5539,6 +5568,7 @@ impl Sensitivity {
             self.nu[m + k] = r.z_upper[j] - r.z_lower[j];
         }
         out.method = Method::ExactWarm;
+        out.homotopy_pieces = 0;
         out.status = if r.status.is_success() {
             ApproximationStatus::Converged
         } else {

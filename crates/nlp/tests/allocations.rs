@@ -133,6 +133,42 @@ fn a_vertex_exchange_does_not_allocate() {
     assert_no_allocation("vertex", &pr, &mut s, &[vec![1.9], vec![1.5]]);
 }
 
+/// The same vertex re-planned along the directional path (`IterativeStart::Auto` at a
+/// vertex, and the explicit start) and from the first-order estimate, where two rows that
+/// bind at once enter by exchanges (`exchange_surplus_added`: the first version allocated
+/// its row list on each call; found by a review), with and without the border.
+#[test]
+fn vertex_paths_and_surplus_exchanges_do_not_allocate() {
+    use bahn_nlp::sensitivity::IterativeStart;
+    let inf = f64::INFINITY;
+    let two_rows = row_problem::Gen::new(2, vec![3.0, 3.0])
+        .row(vec![1.0, 0.0], 0.0, 0.0, vec![0.0; 2], -inf, 1.0)
+        .row(vec![0.0, 1.0], 0.0, 0.0, vec![0.0; 2], -inf, 1.0)
+        .row(vec![1.0, 2.0], -1.0, 0.0, vec![0.0; 2], -inf, 0.0)
+        .row(vec![2.0, 1.0], -1.0, 0.0, vec![0.0; 2], -inf, 0.0);
+    let vertex = row_problem::vertex(vec![3.0, 2.0], 0.5);
+    for start in [
+        IterativeStart::Auto,
+        IterativeStart::Directional,
+        IterativeStart::FirstOrder,
+    ] {
+        for border in [8, 0] {
+            let settings = SensitivitySettings {
+                iterative_start: start,
+                max_low_rank_rows: border,
+                ..SensitivitySettings::default()
+            };
+            let case = format!("{start:?}, border {border}");
+            let nom = solve(&two_rows, &[3.5]);
+            let mut s = Sensitivity::new(&two_rows, &[3.5], &nom, settings).unwrap();
+            assert_no_allocation(&case, &two_rows, &mut s, &[vec![2.8], vec![2.9]]);
+            let nom = solve(&vertex, &[2.5]);
+            let mut s = Sensitivity::new(&vertex, &[2.5], &nom, settings).unwrap();
+            assert_no_allocation(&case, &vertex, &mut s, &[vec![1.9], vec![1.5]]);
+        }
+    }
+}
+
 /// Allocations of a solve at `p` that stops after `iterations` iterations (cold, or warm
 /// from the solution at `p_start`), after one such solve sized everything.
 fn solve_allocations(

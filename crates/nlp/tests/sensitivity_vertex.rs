@@ -248,6 +248,13 @@ fn the_directional_homotopy_enters_a_spanned_row_by_an_exchange() {
                     assert!(a.homotopy_pieces > 0, "{case}");
                     assert!(max_diff(&a.w, &e.w) < 1e-7, "{case}: {:?}", a.w);
                     assert!(max_diff(&a.lambda, &e.lambda) < 1e-6, "{case}");
+                    // the other methods report no path (a stale count before; review)
+                    s.first_order(&pr, &[p], &mut a).unwrap();
+                    assert_eq!(a.homotopy_pieces, 0, "{case}");
+                    s.directional(&pr, &[p], &mut a).unwrap();
+                    let mut solver = Solver::new(&pr, Settings::default()).unwrap();
+                    s.exact_warm(&pr, &[p], &mut solver, &mut a).unwrap();
+                    assert_eq!(a.homotopy_pieces, 0, "{case}");
                 }
             }
         }

@@ -315,6 +315,7 @@ impl Sensitivity {
         // attempt of `approximate`
         out.method = Method::Qp;
         out.active_set_changes = 0;
+        out.homotopy_pieces = 0;
         out.backtracks = 0;
         out.licq_removed = 0;
         solver.solve();
