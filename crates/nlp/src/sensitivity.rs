@@ -4099,6 +4099,45 @@ impl Sensitivity {
         self.state0.iter().filter(|s| s.is_active()).count() == self.n
     }
 
+    /// `dc ← J d` for every row (bound rows included), with the Jacobian in `jv`.
+    fn rows_along(&mut self, d: &[f64]) {
+        let m = self.m;
+        self.dc.fill(0.0);
+        for k in 0..self.nnz_j {
+            let (r, c) = self.jstruct[k];
+            self.dc[r] += self.jv[k] * d[c];
+        }
+        for (k, &v) in self.bvar.iter().enumerate() {
+            self.dc[m + k] = d[v];
+        }
+    }
+
+    /// The primal ratio test along an edge: of the inactive rows other than `j`, with values
+    /// `values` and rates `dc`, the one that reaches a bound first, its side and the step.
+    fn first_blocking_row(&self, j: usize, values: &[f64]) -> Option<(usize, RowState, f64)> {
+        let eps = 1e-14;
+        let mut best: Option<(usize, RowState, f64)> = None;
+        for r in 0..self.rows() {
+            if r == j || self.state[r].is_active() {
+                continue;
+            }
+            let dr = self.dc[r];
+            let cand = if dr > eps && self.up[r].is_finite() {
+                Some((RowState::Upper, ((self.up[r] - values[r]) / dr).max(0.0)))
+            } else if dr < -eps && self.lo[r].is_finite() {
+                Some((RowState::Lower, ((self.lo[r] - values[r]) / dr).max(0.0)))
+            } else {
+                None
+            };
+            if let Some((st, step)) = cand
+                && best.is_none_or(|(_, _, b)| step < b)
+            {
+                best = Some((r, st, step));
+            }
+        }
+        best
+    }
+
     /// The primal pivot of the directional homotopy: row `j` (state `j_state` before its
     /// multiplier reached zero) leaves a vertex (as many independent active rows as
     /// variables) and the edge it opens has no positive curvature (the matrix without it
@@ -4115,7 +4154,7 @@ impl Sensitivity {
         cl: &mut [f64],
         check_curvature: bool,
     ) -> Pivot {
-        let (n, m, rows) = (self.n, self.m, self.rows());
+        let (n, rows) = (self.n, self.rows());
         let mut unused = 0;
         // the edge: every other active row's linearization kept, row j into its interior
         self.state[j] = j_state;
@@ -4140,34 +4179,8 @@ impl Sensitivity {
             self.state[j] = RowState::Inactive;
             return Pivot::NotNeeded;
         }
-        self.dc.fill(0.0);
-        for k in 0..self.nnz_j {
-            let (r, c) = self.jstruct[k];
-            self.dc[r] += self.jv[k] * d[c];
-        }
-        for (k, &v) in self.bvar.iter().enumerate() {
-            self.dc[m + k] = d[v];
-        }
-        let eps = 1e-14;
-        let mut best: Option<(usize, RowState, f64)> = None;
-        for r in 0..rows {
-            if r == j || self.state[r].is_active() {
-                continue;
-            }
-            let dr = self.dc[r];
-            let cand = if dr > eps && self.up[r].is_finite() {
-                Some((RowState::Upper, ((self.up[r] - cl[r]) / dr).max(0.0)))
-            } else if dr < -eps && self.lo[r].is_finite() {
-                Some((RowState::Lower, ((self.lo[r] - cl[r]) / dr).max(0.0)))
-            } else {
-                None
-            };
-            if let Some((st, step)) = cand
-                && best.is_none_or(|(_, _, b)| step < b)
-            {
-                best = Some((r, st, step));
-            }
-        }
+        self.rows_along(d);
+        let best = self.first_blocking_row(j, cl);
         self.state[j] = RowState::Inactive;
         let Some((b, b_state, step)) = best else {
             self.licq = sc;
@@ -4369,7 +4382,7 @@ impl Sensitivity {
     /// ([`Sensitivity::exchange_surplus_added`]). Returns whether the active set changed
     /// (the caller builds the matrix again).
     fn vertex_edge_pivot(&mut self, regular: bool) -> bool {
-        let (n, m, rows) = (self.n, self.m, self.rows());
+        let (n, rows) = (self.n, self.rows());
         if self.dropped.is_empty() || (regular && self.dropped.len() > 1) {
             return false;
         }
@@ -4460,35 +4473,9 @@ impl Sensitivity {
             }
         }
         // J d at the iterate, every row
-        self.dc.fill(0.0);
-        for k in 0..self.nnz_j {
-            let (r, c) = self.jstruct[k];
-            self.dc[r] += self.jv[k] * d[c];
-        }
-        for (k, &v) in self.bvar.iter().enumerate() {
-            self.dc[m + k] = d[v];
-        }
+        self.rows_along(d);
         self.licq = sc;
-        let eps = 1e-14;
-        let mut best: Option<(usize, RowState, f64)> = None;
-        for r in 0..rows {
-            if r == j || self.state[r].is_active() {
-                continue;
-            }
-            let dr = self.dc[r];
-            let cand = if dr > eps && self.up[r].is_finite() {
-                Some((RowState::Upper, ((self.up[r] - self.c[r]) / dr).max(0.0)))
-            } else if dr < -eps && self.lo[r].is_finite() {
-                Some((RowState::Lower, ((self.lo[r] - self.c[r]) / dr).max(0.0)))
-            } else {
-                None
-            };
-            if let Some((st, step)) = cand
-                && best.is_none_or(|(_, _, b)| step < b)
-            {
-                best = Some((r, st, step));
-            }
-        }
+        let best = self.first_blocking_row(j, &self.c);
         let Some((b, b_state, _)) = best else {
             self.undo_restored(k_out);
             return false;
