@@ -97,16 +97,12 @@ impl Problem for Lp {
     }
 }
 
+#[path = "common/fd_sensitivity.rs"]
+#[allow(dead_code)]
+mod fd_sensitivity;
+
 fn exact<P: Problem>(pr: &P, p: f64) -> SolveResult {
-    let st = Settings {
-        tol: 1e-11,
-        ..Settings::default()
-    };
-    let mut s = Solver::new(pr, st).unwrap();
-    s.set_parameters(&[p]).unwrap();
-    let r = s.solve(pr);
-    assert!(r.status.is_success(), "p = {p}: {:?}", r.status);
-    r
+    fd_sensitivity::exact_at(pr, &[p], 1e-11)
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
