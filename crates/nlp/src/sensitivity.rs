@@ -4037,14 +4037,11 @@ impl Sensitivity {
         }
         problem.gradient(&self.w, p_pert, &mut self.grad);
         let stat = self.stationarity();
+        // (a NaN stationarity stays NaN: not masked by the rows' residuals)
         let mut res = stat;
-        for r in 0..rows {
-            let a = match self.state[r] {
-                RowState::Upper => (self.c[r] - self.up[r]).abs(),
-                RowState::Lower | RowState::Equality => (self.c[r] - self.lo[r]).abs(),
-                RowState::Inactive => 0.0,
-            };
-            res = res.max(a);
+        let rows_res = self.active_row_residual();
+        if rows_res > res {
+            res = rows_res;
         }
         if !res.is_finite() || self.grad.iter().any(|v| !v.is_finite()) {
             return PathStep::Done(ApproximationStatus::EvaluationError);
@@ -4091,6 +4088,22 @@ impl Sensitivity {
             return PathStep::Stopped(ApproximationStatus::ActiveSetLimit);
         }
         PathStep::Continue
+    }
+
+    /// `max |c_r − b_r|` over the active rows at their bounds (NaN entries skipped).
+    fn active_row_residual(&self) -> f64 {
+        let mut res = 0.0;
+        for r in 0..self.rows() {
+            let a = match self.state[r] {
+                RowState::Upper => (self.c[r] - self.up[r]).abs(),
+                RowState::Lower | RowState::Equality => (self.c[r] - self.lo[r]).abs(),
+                RowState::Inactive => 0.0,
+            };
+            if a > res {
+                res = a;
+            }
+        }
+        res
     }
 
     /// The nominal active set is a vertex: as many active rows as variables (independent,
@@ -4788,15 +4801,9 @@ impl Sensitivity {
             }
             self.cached_stat = Some(stat);
             let mut res = stat;
-            for r in 0..rows {
-                let a = match self.state[r] {
-                    RowState::Upper => (self.c[r] - self.up[r]).abs(),
-                    RowState::Lower | RowState::Equality => (self.c[r] - self.lo[r]).abs(),
-                    RowState::Inactive => 0.0,
-                };
-                if a > res {
-                    res = a;
-                }
+            let rows_res = self.active_row_residual();
+            if rows_res > res {
+                res = rows_res;
             }
             // globalization: a step that multiplies the residual by more than
             // BACKTRACK_GROWTH is halved (from the iterate it started from, with its
