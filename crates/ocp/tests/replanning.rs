@@ -282,15 +282,9 @@ fn the_minimum_time_torque_plan_is_a_vertex_and_replans_along_the_homotopy() {
     assert!(matched >= 7, "{}", log.join("\n"));
 }
 
-/// `Sensitivity::new` on a refined TX90L minimum-energy plan whose motor torques bind (found by
-/// a usability review): the factorization without pivoting gave one positive pivot more than
-/// there are variables, and the error said "SOSC violated: 0 negative and 0 zero
-/// eigenvalue(s)". A reported SOSC failure must name a negative or zero eigenvalue; this one is
-/// `InaccurateInertia` now (or, should the factorization become accurate here, a success or
-/// another honest error) when dependent rows are kept; by default they leave the active set
-/// and the plan re-plans by iterative+.
-#[test]
-fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
+/// The refined TX90L minimum-energy plan of duration `duration` whose joint torques bind,
+/// with its nominal tip target (the parameters).
+fn tx90l_plan(duration: f64) -> (bahn_ocp::AdmissiblePlan<SplineProblem>, Vec<f64>) {
     use bahn_ocp::{
         Boundary, Duration, JointLimits, Objective, PointConstraint, PointTerm, RefineSettings,
         SplineGrid, SplineSpec, interpolation_guess, nearest_configuration, refine_admissible,
@@ -319,7 +313,6 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
             vec![0.0],
         )
     };
-    let duration = 1.5;
     let spec = SplineSpec {
         grid: SplineGrid {
             degree: 3,
@@ -358,6 +351,19 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     assert_eq!(result.status, SolveStatus::Solved);
     let plan = refine_admissible(problem, result, &RefineSettings::default()).unwrap();
     assert!(plan.is_admissible());
+    (plan, p_nom)
+}
+
+/// `Sensitivity::new` on a refined TX90L minimum-energy plan whose motor torques bind (found by
+/// a usability review): the factorization without pivoting gave one positive pivot more than
+/// there are variables, and the error said "SOSC violated: 0 negative and 0 zero
+/// eigenvalue(s)". A reported SOSC failure must name a negative or zero eigenvalue; this one is
+/// `InaccurateInertia` now (or, should the factorization become accurate here, a success or
+/// another honest error) when dependent rows are kept; by default they leave the active set
+/// and the plan re-plans by iterative+.
+#[test]
+fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
+    let (plan, p_nom) = tx90l_plan(1.5);
     // the old check alone (`dependent_tol` 0): an honest error
     let strict = SensitivitySettings {
         dependent_tol: 0.0,
@@ -382,8 +388,9 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
     // by default the check point rows that their neighbours span (a row between two
     // close check points is nearly their interpolation) leave the nominal active set,
     // and the plan re-plans (measured: row 589 removed; 15 of 18 offsets of ±3, ±10,
-    // ±30 mm per axis converge, each within 4.8e-9 of a fresh solve; the last two below
-    // only with the backtracking of iterative+, counted in `Approximation::backtracks`)
+    // ±30 mm per axis converged from the first-order estimate, each within 4.8e-9 of a
+    // fresh solve, all 18 with the second attempt from the directional path; the last two
+    // below only with the backtracking of iterative+, counted in `Approximation::backtracks`)
     let mut s = Sensitivity::new(
         &plan.problem,
         &p_nom,
@@ -429,4 +436,54 @@ fn a_binding_torque_plan_errs_honestly_or_replans_without_its_dependent_rows() {
         );
         problem.set_parameters(&p_nom).unwrap();
     }
+}
+
+/// The same TX90L plan with T = 1.0 s, where the torques bind so long that iterative+ from
+/// the first-order estimate failed at every offset (`FactorizationLimit`). Its second
+/// attempt from the directional homotopy (`IterativeStart::Auto`) re-plans them: measured
+/// 16 of the 18 offsets of ±3, ±10, ±30 mm per axis, each within 1e-6 of a warm exact solve
+/// to 1e-10 (14–67 ms; 2 reported as `SingularKkt`). At T = 1.5 s and 2 s all 18 (15 before).
+#[test]
+fn a_long_binding_torque_plan_replans_from_the_path() {
+    let (plan, p_nom) = tx90l_plan(1.0);
+    let mut s = Sensitivity::new(
+        &plan.problem,
+        &p_nom,
+        &plan.result,
+        SensitivitySettings::default(),
+    )
+    .unwrap();
+    let mut a = s.new_approximation();
+    let (mut matched, mut log) = (0, Vec::new());
+    let tight = Settings {
+        tol: 1e-10,
+        ..Settings::default()
+    };
+    for axis in 0..3 {
+        for d in [-0.03, -0.01, -0.003, 0.003, 0.01, 0.03] {
+            let mut p = p_nom.clone();
+            p[axis] += d;
+            s.iterative_plus(&plan.problem, &p, &mut a).unwrap();
+            log.push(format!(
+                "axis {axis}, {d}: {:?}, {} homotopy pieces",
+                a.status, a.homotopy_pieces
+            ));
+            if !a.is_success() {
+                continue;
+            }
+            let mut warm = plan.problem.solver(tight.clone()).unwrap();
+            warm.set_parameters(&p).unwrap();
+            let start = bahn_nlp::WarmStart::from_result(&plan.result, Some(1e-4));
+            let r = warm.solve_warm(&plan.problem, &start).unwrap();
+            assert_eq!(r.status, SolveStatus::Solved, "axis {axis}, {d}");
+            let j = plan.problem.objective(&a.w, &p);
+            assert!(
+                (j - r.objective).abs() <= 1e-6 * r.objective,
+                "axis {axis}, {d}: {j} against {}",
+                r.objective
+            );
+            matched += 1;
+        }
+    }
+    assert!(matched >= 14, "{matched} of 18:\n{}", log.join("\n"));
 }
