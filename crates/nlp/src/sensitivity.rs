@@ -2903,15 +2903,20 @@ impl Sensitivity {
 
     /// rhs = −[∂²L/∂w∂p Δp; ∂cₐ/∂p Δp] at the nominal point (inactive rows 0).
     fn directional_rhs(&mut self) {
-        let n = self.n;
-        self.rhs.fill(0.0);
+        self.parametric_directions();
+        self.path_rhs();
+    }
+
+    /// The directions of the parametric path at the nominal point: `path_s ← ∂²L/∂w∂p Δp`
+    /// and `path_r ← ∂c/∂p Δp` (every row).
+    fn parametric_directions(&mut self) {
+        self.path_s.fill(0.0);
         for (k, &(r, c)) in self.mixed_struct.iter().enumerate() {
-            self.rhs[r] -= self.mixed0[k] * self.dp[c];
+            self.path_s[r] += self.mixed0[k] * self.dp[c];
         }
+        self.path_r.fill(0.0);
         for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
-            if self.state[r].is_active() {
-                self.rhs[n + r] -= self.dgdp0[k] * self.dp[c];
-            }
+            self.path_r[r] += self.dgdp0[k] * self.dp[c];
         }
     }
 
@@ -3761,15 +3766,7 @@ impl Sensitivity {
         self.jv.copy_from_slice(&self.jv0);
         self.hv.copy_from_slice(&self.hv0);
         self.matrix_at_iterate = false;
-        // the path's directions: L_wp Δp and c_p Δp
-        self.path_s.fill(0.0);
-        for (k, &(r, c)) in self.mixed_struct.iter().enumerate() {
-            self.path_s[r] += self.mixed0[k] * self.dp[c];
-        }
-        self.path_r.fill(0.0);
-        for (k, &(r, c)) in self.dgdp_struct.iter().enumerate() {
-            self.path_r[r] += self.dgdp0[k] * self.dp[c];
-        }
+        self.parametric_directions();
         // linearized row values along the path, in self.c (start: nominal)
         self.c.copy_from_slice(&self.c0);
         self.path_run()
